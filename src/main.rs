@@ -87,6 +87,28 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Benchmark the pipeline: file → code phases for slider_crank, prbm and the
+    /// N-link pendulum, generated-code size, rustc build times and ns per call,
+    /// and the 10 s closed loop. Tables on stdout; lagrangen.json and
+    /// lagrangen.md in the output folder.
+    Bench {
+        /// The N-link pendulum sizes.
+        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,12,16,20")]
+        links: Vec<usize>,
+        /// Runs of each pipeline measurement (min / median / max are reported).
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u16).range(1..=1000))]
+        repeat: u16,
+        /// Clean rustc builds of each generated module, debug and release (0 skips
+        /// the build times and the ns-per-call timings).
+        #[arg(long, default_value_t = 1)]
+        build_repeat: usize,
+        /// The folder with slider_crank.toml and prbm.toml.
+        #[arg(long, default_value = "models")]
+        models: PathBuf,
+        /// The output folder (scratch crates go to its `scratch/`).
+        #[arg(long, default_value = "bench/out")]
+        out: PathBuf,
+    },
     /// Audit a paper's printed equations against the derivation: numbered
     /// findings on stdout, audit.md and audit.json in the output folder.
     Audit {
@@ -172,6 +194,42 @@ fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> R
     Ok(outcome.all_passed())
 }
 
+fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out: &Path) -> Result<(), String> {
+    use lagrangen_bench as b;
+    lagrangen_verify::claim_out_dir(out)?;
+    let cases = b::cases(models, links, &out.join("scratch").join("models"))?;
+    let mut pipeline = Vec::new();
+    for c in &cases {
+        eprintln!("pipeline: {} ({repeat} runs)", c.name);
+        pipeline.push(b::pipeline_stats(c, repeat)?);
+    }
+    eprintln!("closed loop ({repeat} runs)");
+    let closed = b::closed_loop(repeat)?;
+    let mut builds = Vec::new();
+    if build_repeat > 0 {
+        for r in &pipeline {
+            eprintln!("rustc build and calls: {} ({build_repeat} debug + release builds)", r.case.name);
+            builds.push(b::build_and_call(&r.case.name, &r.source, &out.join("scratch").join("crates"), build_repeat, 15)?);
+        }
+    }
+    let mut md = format!("{}\n{}\n", b::report::pipeline_table(&pipeline), b::report::loop_table(&closed));
+    if !builds.is_empty() {
+        md += &format!("{}\n", b::report::build_table(&builds));
+    }
+    let json = serde_json::json!({
+        "generator": env!("CARGO_PKG_VERSION"),
+        "repeat": repeat,
+        "pipeline": b::report::pipeline_json(&pipeline),
+        "closed_loop": b::report::loop_json(&closed),
+        "build": b::report::build_json(&builds),
+    });
+    write_output(&out.join("lagrangen.md"), &md, true)?;
+    write_output(&out.join("lagrangen.json"), &(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"), true)?;
+    print!("{md}");
+    eprintln!("wrote {} and {}", out.join("lagrangen.md").display(), out.join("lagrangen.json").display());
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<(), String> {
     let command = cli.command.unwrap_or(Command::Paper { out: PathBuf::from("out"), force_as_torque: false, sweep_grid: 9, quiet: false });
     match command {
@@ -222,6 +280,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Bench { links, repeat, build_repeat, models, out } => bench(&links, usize::from(repeat), build_repeat, &models, &out),
         Command::Audit { paper, out, report_only } => lagrangen_verify::audit::cli(paper, &out, report_only),
     }
 }

@@ -146,4 +146,50 @@ fn energy_is_conserved_by_the_generated_dynamics() {
     let p = tp::Params { b1: 0.0, ..Default::default() };
     let drift = energy_drift::<6, 1>(|x, u| tp::rhs(x, u, &p), |x| tp::energy(x, &p), [1.0, -0.5, 0.8, 0.0, 0.0, 0.0]);
     assert!(drift <= 1e-8, "triple_pendulum energy drift {drift:e}");
+    // The 6-link pendulum on a cart (no damping in the family): chaotic, so
+    // a shorter span; the tolerance is the same.
+    use lagrangen_generated::pendulum_cart_6 as pc;
+    let p = pc::Params::default();
+    let mut x0 = [0.0; 14];
+    for (i, v) in x0.iter_mut().enumerate().take(7).skip(1) {
+        *v = 0.4 - 0.15 * i as f64;
+    }
+    x0[7] = 0.5;
+    let drift = energy_drift::<14, 1>(|x, u| pc::rhs(x, u, &p), |x| pc::energy(x, &p), x0);
+    assert!(drift <= 1e-8, "pendulum_cart_6 energy drift {drift:e}");
+}
+
+/// A 12-link pendulum: its long functions are split into blocks (unsplit,
+/// a debug build overflows rustc's stack at about 3 000 `let`s in a row),
+/// the module builds in debug and in release with no dependencies, and
+/// the release build's `rhs` agrees with M⁻¹(Q − h) of the derivation,
+/// evaluated independently here (tree evaluation and an LU solve).
+#[test]
+fn a_large_model_builds_in_debug_and_release_and_agrees() {
+    let dir = root().join("target/test-large-model");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("pendulum_12.toml");
+    std::fs::write(&path, lagrangen_derive::family::n_link_pendulum(12, false).unwrap()).unwrap();
+    let d = derive(&Model::load(&path).unwrap()).unwrap();
+    let src = lagrangen_codegen::generate_source(&d).unwrap();
+    assert!(src.contains("let [") && src.contains("m::cholesky_solve_rows"), "expected split blocks and the looped Jacobian solve");
+    let r = lagrangen_bench::build_and_call("pendulum_12", &src, &dir.join("crates"), 1, 3).unwrap();
+    let (x, u, f) = r.sample;
+    let n = d.nq();
+    let mut vars = std::collections::BTreeMap::new();
+    for i in 0..n {
+        vars.insert(d.q[i].clone(), x[i]);
+        vars.insert(d.qd[i].clone(), x[n + i]);
+    }
+    for (j, s) in d.u.iter().enumerate() {
+        vars.insert(s.clone(), u[j]);
+    }
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| d.eval(&d.mass_matrix[i][j], &vars));
+    let rhs = nalgebra::DVector::from_fn(n, |i, _| d.eval(&d.gen_forces[i], &vars) - d.eval(&d.bias[i], &vars));
+    let qdd = m.lu().solve(&rhs).unwrap();
+    for i in 0..n {
+        assert_eq!(f[i], x[n + i], "f[{i}] is q̇");
+        let w = qdd[i];
+        assert!((f[n + i] - w).abs() <= 1e-9 * w.abs().max(1.0), "q̈[{i}]: generated {} vs derivation {w}", f[n + i]);
+    }
 }

@@ -219,6 +219,9 @@ check_model!(slider_crank_generated_matches_derivation, slider_crank, "slider_cr
 check_model!(prbm_generated_matches_derivation, prbm, "prbm");
 check_model!(double_pendulum_generated_matches_derivation, double_pendulum, "double_pendulum");
 check_model!(triple_pendulum_generated_matches_derivation, triple_pendulum, "triple_pendulum");
+// Seven coordinates: the Jacobian's columns are solved in a loop, jacobian_x
+// comes from rhs_and_jacobians, and the long functions are split in blocks.
+check_model!(pendulum_cart_6_generated_matches_derivation, pendulum_cart_6, "pendulum_cart_6");
 
 #[test]
 fn slider_crank_linearization_matches_paper_eq_17() {

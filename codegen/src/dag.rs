@@ -14,6 +14,26 @@ use quote::quote;
 
 pub type Id = usize;
 
+/// FNV-1a: the DAG hashes many nodes and sums; SipHash's DoS resistance is
+/// not needed for the generator's own data.
+#[derive(Default, Clone, Copy)]
+pub struct Fnv(u64);
+
+impl std::hash::Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut h = if self.0 == 0 { 0xcbf29ce484222325 } else { self.0 };
+        for b in bytes {
+            h = (h ^ u64::from(*b)).wrapping_mul(0x100000001b3);
+        }
+        self.0 = h;
+    }
+}
+
+type FnvMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<Fnv>>;
+
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Node {
     /// A literal, as the bits of an f64.
@@ -51,15 +71,20 @@ impl OpCount {
 #[derive(Default)]
 pub struct Dag {
     pub nodes: Vec<Node>,
-    index: HashMap<Node, Id>,
+    index: FnvMap<Node, Id>,
     /// Lowered definitions (named intermediates), by name.
     defs: BTreeMap<String, Expr>,
     def_ids: HashMap<String, Id>,
+    /// Names of the model's parameters (constant within a call).
+    params: std::collections::BTreeSet<String>,
+    /// Sums already lowered (the same sum recurs across entries of M, h
+    /// and their derivatives; lowering one with its collection is costly).
+    sums: FnvMap<Expr, Id>,
 }
 
 impl Dag {
-    pub fn new(defs: &[(String, Expr)]) -> Dag {
-        Dag { defs: defs.iter().cloned().collect(), ..Default::default() }
+    pub fn new(defs: &[(String, Expr)], params: &[String]) -> Dag {
+        Dag { defs: defs.iter().cloned().collect(), params: params.iter().cloned().collect(), ..Default::default() }
     }
 
     pub fn intern(&mut self, n: Node) -> Id {
@@ -180,6 +205,7 @@ impl Dag {
                 }
                 self.var(s)
             }
+            Expr::Add(_) if self.sums.contains_key(e) => self.sums[e],
             Expr::Add(v) => {
                 // Σ aᵢ/d over terms with the same symbolic denominator d
                 // becomes (Σ aᵢ)/d: one division per denominator.
@@ -192,7 +218,7 @@ impl Dag {
                 }
                 let mut parts = Vec::new();
                 for (den, nums) in groups {
-                    let s = self.lower_sum(&nums);
+                    let s = self.lower_collected(&nums);
                     if matches!(den, Expr::Num(_)) {
                         parts.push(s);
                     } else {
@@ -200,7 +226,9 @@ impl Dag {
                         parts.push(self.div(s, d));
                     }
                 }
-                self.add(parts)
+                let id = self.add(parts);
+                self.sums.insert(e.clone(), id);
+                id
             }
             Expr::Mul(_) => {
                 let (c, num, den) = lagrangen_derive::expr::split_fraction(e);
@@ -238,6 +266,56 @@ impl Dag {
 }
 
 impl Dag {
+    /// Whether `e` is constant within a call: numbers and parameters only.
+    fn is_constant(&self, e: &Expr) -> bool {
+        match e {
+            Expr::Num(_) => true,
+            Expr::Sym(s) => s == "pi" || self.params.contains(s),
+            Expr::Add(v) | Expr::Mul(v) => v.iter().all(|c| self.is_constant(c)),
+            Expr::Pow(b, _) | Expr::Fun(_, b) => self.is_constant(b),
+        }
+    }
+
+    /// A sum with its terms collected by their state-dependent part: the
+    /// expanded Σ_t c_t(p)·s_t(x, u) becomes Σ_s (Σ c(p))·s, and each
+    /// coefficient sum has its common monomial factor taken out, so that
+    /// `l1·l2·m3·cos θ1 + l1·l2·m4·cos θ1` is computed as
+    /// `l1·l2·(m3 + m4)·cos θ1`. Equal coefficient sums (such as the mass
+    /// sums of a chain) are then shared by hash-consing. Exact: only the
+    /// distributive law is used.
+    fn lower_collected(&mut self, terms: &[Expr]) -> Id {
+        let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
+        for t in terms {
+            let factors: Vec<Expr> = match t {
+                Expr::Mul(v) => v.clone(),
+                other => vec![other.clone()],
+            };
+            let (coef, state): (Vec<Expr>, Vec<Expr>) = factors.into_iter().partition(|f| self.is_constant(f));
+            groups.entry(Expr::mul(state)).or_default().push(Expr::mul(coef));
+        }
+        let parts: Vec<Expr> = if groups.len() == terms.len() {
+            terms.to_vec()
+        } else {
+            let mut parts = Vec::with_capacity(groups.len());
+            for (state, coefs) in groups {
+                let coef = factor_content(&coefs);
+                if state == Expr::num(1) && coef.is_none() {
+                    // A constant sum without a common factor: nothing to collect.
+                    return self.lower_sum(terms);
+                }
+                let coef = coef.unwrap_or_else(|| Expr::add(coefs));
+                parts.push(Expr::mul(vec![coef, state]));
+            }
+            parts
+        };
+        // A factor common to all the groups, e.g. l1·l2·μ in
+        // l1·l2·μ·(sin θ1 sin θ2 + cos θ1 cos θ2).
+        match factor_content(&parts) {
+            Some(f) => self.lower(&f),
+            None => self.lower_sum(&parts),
+        }
+    }
+
     /// A sum with the negative terms subtracted: `(a + b) − (c + d)`.
     fn lower_sum(&mut self, terms: &[Expr]) -> Id {
         let (mut pos, mut negs) = (Vec::new(), Vec::new());
@@ -254,6 +332,95 @@ impl Dag {
         let n = self.add(negs);
         self.sub(p, n)
     }
+}
+
+/// `Σ t` as `content · Σ (t / content)` when the terms share a monomial
+/// factor (a common power of a symbol, a common rational, or all negative
+/// signs); None when the content is 1.
+fn factor_content(terms: &[Expr]) -> Option<Expr> {
+    if terms.len() < 2 {
+        return None;
+    }
+    // Each term as (rational, base → exponent).
+    let split: Vec<(Rational, BTreeMap<Expr, Rational>)> = terms
+        .iter()
+        .map(|t| {
+            let factors: Vec<&Expr> = match t {
+                Expr::Mul(v) => v.iter().collect(),
+                other => vec![other],
+            };
+            let mut c = Rational::ONE;
+            let mut m: BTreeMap<Expr, Rational> = BTreeMap::new();
+            for f in factors {
+                match f {
+                    Expr::Num(r) => c = *r,
+                    Expr::Pow(b, p) => {
+                        m.insert((**b).clone(), *p);
+                    }
+                    other => {
+                        m.insert(other.clone(), Rational::ONE);
+                    }
+                }
+            }
+            (c, m)
+        })
+        .collect();
+    let mut common: BTreeMap<Expr, Rational> = BTreeMap::new();
+    for (base, e) in &split[0].1 {
+        let mut min = *e;
+        let mut everywhere = e.num > 0;
+        for (_, m) in &split[1..] {
+            match m.get(base) {
+                Some(f) if f.num > 0 => {
+                    if f.to_f64() < min.to_f64() {
+                        min = *f;
+                    }
+                }
+                _ => everywhere = false,
+            }
+        }
+        if everywhere {
+            common.insert(base.clone(), min);
+        }
+    }
+    let gcd = |mut a: i128, mut b: i128| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a.abs()
+    };
+    let mut num = 0i128;
+    let mut den = 1i128;
+    for (c, _) in &split {
+        num = gcd(num, c.num);
+        den = den / gcd(den, c.den) * c.den;
+    }
+    let negative = split.iter().all(|(c, _)| c.num < 0);
+    let content_c = Rational::new(if negative { -num } else { num }, den);
+    if common.is_empty() && content_c.is_one() {
+        return None;
+    }
+    let inv = Rational::new(content_c.den, content_c.num);
+    let rest: Vec<Expr> = split
+        .into_iter()
+        .map(|(c, m)| {
+            let mut f = vec![Expr::rat(c.checked_mul(inv).expect("the content divides every coefficient"))];
+            for (base, e) in m {
+                let e = match common.get(&base) {
+                    Some(k) => e.checked_add(k.neg()).expect("exponent"),
+                    None => e,
+                };
+                if !e.is_zero() {
+                    f.push(Expr::pow(base, e));
+                }
+            }
+            Expr::mul(f)
+        })
+        .collect();
+    let mut content: Vec<Expr> = vec![Expr::rat(content_c)];
+    content.extend(common.into_iter().map(|(b, e)| Expr::pow(b, e)));
+    content.push(Expr::add(rest));
+    Some(Expr::mul(content))
 }
 
 /// If `t` is `−1·rest`, the `rest`.

@@ -21,6 +21,7 @@
 //! that also provides the math shim `m` (see [`MATH_SHIM`]).
 
 pub mod dag;
+mod chunk;
 mod module;
 
 use std::path::{Path, PathBuf};
@@ -96,6 +97,40 @@ mod imp {
 
 #[allow(unused_imports)]
 pub use imp::*;
+
+/// Solves L·Lᵀ·Z = B in place (B becomes Z) for C right-hand sides at once,
+/// with L the lower Cholesky factor of a symmetric positive definite matrix
+/// (row-major, upper part unused); row i of `b` holds entry i of every
+/// right-hand side, so the inner loops run across independent columns.
+#[allow(dead_code, clippy::needless_range_loop)]
+pub fn cholesky_solve_rows<const N: usize, const C: usize>(l: &[[f64; N]; N], b: &mut [[f64; C]; N]) {
+    for i in 0..N {
+        let (done, rest) = b.split_at_mut(i);
+        let bi = &mut rest[0];
+        for k in 0..i {
+            let lik = l[i][k];
+            for c in 0..C {
+                bi[c] -= lik * done[k][c];
+            }
+        }
+        for c in 0..C {
+            bi[c] /= l[i][i];
+        }
+    }
+    for i in (0..N).rev() {
+        let (upto, after) = b.split_at_mut(i + 1);
+        let bi = &mut upto[i];
+        for k in i + 1..N {
+            let lki = l[k][i];
+            for c in 0..C {
+                bi[c] -= lki * after[k - i - 1][c];
+            }
+        }
+        for c in 0..C {
+            bi[c] /= l[i][i];
+        }
+    }
+}
 "#;
 
 /// The path of a model as written in headers: relative to the workspace

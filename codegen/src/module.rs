@@ -165,21 +165,21 @@ struct Roots {
     bq: Vec<Vec<Id>>,
 }
 
-fn neg(e: &Expr) -> Expr {
-    Expr::mul(vec![Expr::num(-1), e.clone()])
-}
-
 fn lower_roots(d: &Derivation, dag: &mut Dag, need_jx: bool, need_ju: bool) -> Roots {
     let n = d.nq();
     let m = (0..n).map(|i| (0..n).map(|j| dag.lower(&d.mass_matrix[i.max(j)][i.min(j)])).collect()).collect();
-    let r = (0..n).map(|i| dag.lower(&Expr::add(vec![d.gen_forces[i].clone(), neg(&d.bias[i])]))).collect();
+    let diff = |dag: &mut Dag, a: &Expr, b: &Expr| {
+        let (x, y) = (dag.lower(a), dag.lower(b));
+        dag.sub(x, y)
+    };
+    let r = (0..n).map(|i| diff(dag, &d.gen_forces[i], &d.bias[i])).collect();
     let (mut dm, mut dr_dq, mut dr_dqd, mut bq) = (vec![], vec![], vec![], vec![]);
     if need_jx {
         dm = (0..n).map(|k| (0..n).map(|i| (0..n).map(|j| dag.lower(&d.dmass_dq[k][i][j])).collect()).collect()).collect();
         dr_dq = (0..n)
-            .map(|i| (0..n).map(|k| dag.lower(&Expr::add(vec![d.dforce_dq[i][k].clone(), neg(&d.dbias_dq[i][k])]))).collect())
+            .map(|i| (0..n).map(|k| diff(dag, &d.dforce_dq[i][k], &d.dbias_dq[i][k])).collect())
             .collect();
-        dr_dqd = (0..n).map(|i| (0..n).map(|k| dag.lower(&neg(&d.dbias_dqd[i][k]))).collect()).collect();
+        dr_dqd = (0..n).map(|i| (0..n).map(|k| { let h = dag.lower(&d.dbias_dqd[i][k]); dag.neg(h) }).collect()).collect();
     }
     if need_ju {
         bq = (0..n).map(|i| (0..d.nu()).map(|j| dag.lower(&d.input_matrix[i][j])).collect()).collect();
@@ -201,7 +201,7 @@ fn dynamics_body(d: &Derivation, want: Want) -> (TokenStream, OpCount) {
     let nu = d.nu();
     let need_jx = matches!(want, Want::JacX | Want::All);
     let need_ju = matches!(want, Want::JacU | Want::All);
-    let mut dag = Dag::new(&d.definitions);
+    let mut dag = Dag::new(&d.definitions, &param_names(d));
     let roots = lower_roots(d, &mut dag, need_jx, need_ju);
     let mut all: Vec<Id> = Vec::new();
     for i in 0..n {
@@ -257,13 +257,64 @@ fn dynamics_body(d: &Derivation, want: Want) -> (TokenStream, OpCount) {
     let mut chol = Chol::new(n, &mref, &mut ops);
     let qdd = chol.solve(&rtok, &mut ops);
     let mut jx_cols: Vec<Vec<proc_macro2::Ident>> = Vec::new();
-    if need_jx {
+    // From LOOP_SOLVE_MIN_NQ coordinates on, the 2N right-hand sides of the
+    // Jacobian are solved by loops over all columns at once
+    // (`m::cholesky_solve_rows`, vectorized across the columns)
+    // rather than unrolled: 2N·N² straight-line statements would dominate
+    // the code and its compile time, and a loop is as fast there.
+    let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
+    let mut jx_loop = quote!();
+    if looped {
+        // rows[i][c]: entry i of right-hand side c (c < N: ∂/∂q_c, else ∂/∂q̇_(c−N)).
+        let mut rows: Vec<Vec<TokenStream>> = vec![Vec::new(); n];
+        for (i, row) in rows.iter_mut().enumerate() {
+            for k in 0..n {
+                let base = &drq[i][k];
+                let terms: Vec<TokenStream> = (0..n)
+                    .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
+                    .map(|j| {
+                        let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
+                        ops.muls += 1;
+                        ops.adds += 1;
+                        quote!(- (#dmij) * #qj)
+                    })
+                    .collect();
+                row.push(quote!((#base) #(#terms)*));
+            }
+            for k in 0..n {
+                row.push(drqd[i][k].clone());
+            }
+        }
+        let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
+        // Per solve: n(n − 1) multiply-adds and 2n divisions.
+        ops.muls += 2 * n * n * (n - 1);
+        ops.adds += 2 * n * n * (n - 1);
+        ops.divs += 2 * n * 2 * n;
+        let lrows: Vec<TokenStream> = (0..n)
+            .map(|i| {
+                let cells: Vec<TokenStream> = (0..n).map(|j| if j <= i { let l = Chol::l(i, j); quote!(#l) } else { quote!(0.0) }).collect();
+                quote!([#(#cells),*])
+            })
+            .collect();
+        jx_loop = quote! {
+            let chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];
+            let mut rows: [[f64; NX]; NQ] = [#(#rows),*];
+            m::cholesky_solve_rows(&chol_l, &mut rows);
+            let mut jx = [[0.0f64; NX]; NX];
+            for i in 0..NQ {
+                jx[i][NQ + i] = 1.0;
+                jx[NQ + i] = rows[i];
+            }
+        };
+    }
+    if need_jx && !looped {
         // ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈).
         for k in 0..n {
             let b: Vec<TokenStream> = (0..n)
                 .map(|i| {
                     let base = &drq[i][k];
                     let terms: Vec<TokenStream> = (0..n)
+                        .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
                         .map(|j| {
                             let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
                             ops.muls += 1;
@@ -292,7 +343,7 @@ fn dynamics_body(d: &Derivation, want: Want) -> (TokenStream, OpCount) {
     let nx = 2 * n;
     let qd_idx: Vec<proc_macro2::Literal> = (n..nx).map(proc_macro2::Literal::usize_unsuffixed).collect();
     let rhs_out = quote!([#(x[#qd_idx],)* #(#qdd),*]);
-    let jx_out = if need_jx { state_matrix(n, &jx_cols) } else { quote!() };
+    let jx_out = if looped { quote!(jx) } else if need_jx { state_matrix(n, &jx_cols) } else { quote!() };
     let ju_out = if need_ju { input_matrix(n, &ju_cols) } else { quote!() };
     let ret = match want {
         Want::Rhs => rhs_out,
@@ -300,17 +351,27 @@ fn dynamics_body(d: &Derivation, want: Want) -> (TokenStream, OpCount) {
         Want::JacU => ju_out,
         Want::All => quote!((#rhs_out, #jx_out, #ju_out)),
     };
-    (quote!(#(#body)* #ret), ops)
+    (body_block(body, quote!(#jx_loop #ret)), ops)
+}
+
+/// A function body: `stmts` (split into blocks when long, see [`crate::chunk`]) then `tail`.
+fn body_block(stmts: Vec<TokenStream>, tail: TokenStream) -> TokenStream {
+    let stmts = crate::chunk::chunk_lets(stmts, &[&tail]);
+    quote!(#(#stmts)* #tail)
 }
 
 /// A function body that evaluates scalar roots and returns them in `shape`.
 fn simple_body(d: &Derivation, exprs: &[Expr], q_only: bool) -> (Vec<TokenStream>, Vec<TokenStream>, OpCount) {
-    let mut dag = Dag::new(&d.definitions);
+    let mut dag = Dag::new(&d.definitions, &param_names(d));
     let roots: Vec<Id> = exprs.iter().map(|e| dag.lower(e)).collect();
     let Emitted { stmts, outputs, ops, vars } = emit(&dag, &roots);
     let mut body = bindings(d, &vars, q_only);
     body.extend(stmts);
     (body, outputs, ops)
+}
+
+fn param_names(d: &Derivation) -> Vec<String> {
+    d.model.parameters.iter().map(|p| p.name.clone()).collect()
 }
 
 fn doc_lines(text: &str) -> Vec<TokenStream> {
@@ -325,6 +386,14 @@ fn formula(e: &Expr) -> String {
     let s = e.to_string();
     if s.len() > 600 { format!("{}… ({} nodes in all)", &s[..s.char_indices().take(600).last().map(|(i, _)| i).unwrap_or(0)], e.size()) } else { s }
 }
+
+/// From this many coordinates on, the Jacobian's columns are solved in a
+/// loop (see `dynamics_body`).
+pub const LOOP_SOLVE_MIN_NQ: usize = 6;
+
+/// From this many coordinates on, `jacobian_x` calls `rhs_and_jacobians`
+/// instead of repeating its code (see `module_tokens`).
+pub const SHARED_JACOBIAN_MIN_NQ: usize = 6;
 
 /// Tokens of the module for one model.
 pub fn module_tokens(d: &Derivation) -> TokenStream {
@@ -405,20 +474,22 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
         formula(&d.mass_matrix[0][0]),
         ops.doc()
     ));
+    let blk = body_block(body, quote!([#(#rows),*]));
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] { #(#body)* [#(#rows),*] }
+        pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] { #blk }
     });
 
     // energy.
     let (body, outs, ops) = simple_body(d, &[d.energy.clone()], false);
     let e0 = &outs[0];
     let doc = doc_lines(&format!("The total energy E = T + V, J (kinetic plus gravity and springs).\n\n{}", ops.doc()));
+    let blk = body_block(body, quote!(#e0));
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn energy(x: &[f64; NX], p: &Params) -> f64 { #(#body)* #e0 }
+        pub fn energy(x: &[f64; NX], p: &Params) -> f64 { #blk }
     });
 
     // Dynamics.
@@ -435,9 +506,15 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
         #[allow(unused_variables, clippy::all)]
         pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] { #body }
     });
-    let (body, ops) = dynamics_body(d, Want::JacX);
+    // From SHARED_JACOBIAN_MIN_NQ coordinates on, jacobian_x is the middle
+    // result of rhs_and_jacobians: it needs nearly all of its work anyway,
+    // and one copy of the largest function halves the code to compile.
+    let shared = d.nq() >= SHARED_JACOBIAN_MIN_NQ;
+    let all = dynamics_body(d, Want::All);
+    let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), all.1) } else { dynamics_body(d, Want::JacX) };
     let doc = doc_lines(&format!(
-        "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).\n\n{}",
+        "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).{}\n\n{}",
+        if shared { " Computed by `rhs_and_jacobians` (this model is large enough that one copy of that code is worth more than the few operations of f and ∂f/∂u saved)." } else { "" },
         ops.doc()
     ));
     items.push(quote! {
@@ -452,7 +529,7 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
         #[allow(unused_variables, clippy::all)]
         pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] { #body }
     });
-    let (body, ops) = dynamics_body(d, Want::All);
+    let (body, ops) = all;
     let doc = doc_lines(&format!("`rhs`, `jacobian_x` and `jacobian_u` at once, sharing all their common work.\n\n{}", ops.doc()));
     items.push(quote! {
         #(#doc)*
@@ -477,10 +554,11 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
                 formula(&a[n][0]),
                 ops.doc()
             ));
+            let blk = body_block(body, quote!(([#(#arows),*], [#(#brows),*])));
             items.push(quote! {
                 #(#doc)*
                 #[allow(unused_variables, clippy::all)]
-                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #(#body)* ([#(#arows),*], [#(#brows),*]) }
+                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #blk }
             });
         } else {
             // Closed-form M, K, C, B_q; A and B by a Cholesky solve.
@@ -506,10 +584,11 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
                 "The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `{}` (q* = [{qstar}], q̇ = 0, u = 0): M, K = ∂(Q − h)/∂q, C = ∂(Q − h)/∂q̇ and ∂Q/∂u in closed form, A = [[0, I], [M⁻¹K, M⁻¹C]] and B = [[0], [M⁻¹∂Q/∂u]] by a Cholesky solve. Returns (A, B).\n\n{}",
                 l.name, ops.doc()
             ));
+            let blk = body_block(body, quote!((#a_mat, #b_mat)));
             items.push(quote! {
                 #(#doc)*
                 #[allow(unused_variables, clippy::all)]
-                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #(#body)* (#a_mat, #b_mat) }
+                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #blk }
             });
         }
     }
@@ -523,10 +602,11 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
             "Output `{}`: {} [{}].\n\n{} = {}\n\n{}",
             o.name, o.description, o.unit.as_deref().unwrap_or("-"), o.name, formula(&o.expr), ops.doc()
         ));
+        let blk = body_block(body, quote!(#v));
         items.push(quote! {
             #(#doc)*
             #[allow(unused_variables, clippy::all)]
-            pub fn #name(x: &[f64; NX], p: &Params) -> f64 { #(#body)* #v }
+            pub fn #name(x: &[f64; NX], p: &Params) -> f64 { #blk }
         });
     }
     quote!(#(#items)*)

@@ -7,6 +7,7 @@ use crate::dims::{expect_dim, symbol_dims};
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::expr::Expr;
 use crate::lagrange::{Derivation, lookup};
+use crate::tape::{Tape, UnknownSymbol};
 use crate::units::Dim;
 
 /// Each term of each Euler–Lagrange residual M q̈ + h − Q must have the unit
@@ -87,11 +88,38 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
             derived.push((format!("input matrix B[{i}][{j}]"), b));
         }
     }
+    // Everything but the definitions (which are few, and evaluated in order)
+    // is compiled once; a sample that leaves the domain is re-evaluated by
+    // the tree evaluator, which says where.
     let params = model.param_values();
+    let mut names: Vec<String> = params.keys().cloned().collect();
+    for c in &model.coordinates {
+        names.push(c.name.clone());
+        names.push(c.velocity());
+    }
+    names.extend(model.inputs.iter().map(|u| u.name.clone()));
+    names.extend(model.definitions.iter().map(|def| def.name.clone()));
+    // The fast path evaluates the mass matrix (for the Cholesky test) and
+    // only the operations that can leave the domain, with their arguments.
+    let mut risky = std::collections::BTreeSet::new();
+    for (_, e) in &derived {
+        e.visit(&mut |x| {
+            if is_risky(x) {
+                risky.insert(x);
+            }
+        });
+    }
+    let mut exprs: Vec<&Expr> = sources.iter().map(|s| s.2).collect();
+    exprs.extend(d.mass_matrix.iter().flatten());
+    exprs.extend(risky);
+    let tape = Tape::new(&names, &exprs).map_err(|UnknownSymbol(s)| {
+        ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in a derived expression"))
+    })?;
+    let (mut scratch, mut out) = (tape.scratch(), vec![0.0; exprs.len()]);
+    let mass_at = sources.len();
+    let n = d.nq();
     for p in coordinate_samples(d) {
         let mut env: BTreeMap<String, f64> = params.clone();
-        let at: Vec<String> = model.coordinates.iter().zip(&p).map(|(c, v)| format!("{} = {v:.6}", c.name)).collect();
-        let at = at.join(", ");
         for (c, v) in model.coordinates.iter().zip(&p) {
             env.insert(c.name.clone(), *v);
             env.insert(c.velocity(), 0.7);
@@ -99,33 +127,50 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
         for u in &model.inputs {
             env.insert(u.name.clone(), 0.0);
         }
+        let at = || {
+            let at: Vec<String> = model.coordinates.iter().zip(&p).map(|(c, v)| format!("{} = {v:.6}", c.name)).collect();
+            at.join(", ")
+        };
         // Definitions in order, each checked.
         for def in &model.definitions {
             let v = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
                 ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
-                    format!("impossible geometry at {at}: {} in `{}`", v.what, v.subexpr))
+                    format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
             })?;
             env.insert(def.name.clone(), v);
         }
-        for (key, text, e) in &sources {
-            e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
-                ModelError::new(ErrorKind::Domain, &model.file, *key, Some(text),
-                    format!("impossible geometry at {at}: {} in `{}`", v.what, v.subexpr))
-            })?;
+        let inputs: Vec<f64> = names.iter().map(|s| env[s]).collect();
+        if tape.eval_checked(&inputs, &mut scratch, &mut out).is_err() {
+            for (key, text, e) in &sources {
+                e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
+                    ModelError::new(ErrorKind::Domain, &model.file, *key, Some(text),
+                        format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
+                })?;
+            }
+            for (what, e) in &derived {
+                e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
+                    ModelError::new(ErrorKind::Domain, &model.file, "equations of motion", Some(&e.to_string()),
+                        format!("{what} leaves its domain at {}: {} in `{}`", at(), v.what, v.subexpr))
+                })?;
+            }
         }
-        for (what, e) in &derived {
-            e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
-                ModelError::new(ErrorKind::Domain, &model.file, "equations of motion", Some(&e.to_string()),
-                    format!("{what} leaves its domain at {at}: {} in `{}`", v.what, v.subexpr))
-            })?;
-        }
-        let m: Vec<Vec<f64>> = d.mass_matrix.iter().map(|r| r.iter().map(|e| e.eval(&|s| lookup(&env, s))).collect()).collect();
+        let m: Vec<Vec<f64>> = (0..n).map(|i| out[mass_at + i * n..mass_at + (i + 1) * n].to_vec()).collect();
         if cholesky(&m).is_none() {
             return Err(ModelError::new(ErrorKind::MassMatrix, &model.file, "body", None,
-                format!("the mass matrix is singular or not positive definite at {at}: {m:?} (does every coordinate move some mass or inertia?)")));
+                format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", at())));
         }
     }
     Ok(())
+}
+
+/// An operation that can leave the real domain: an even root, a negative
+/// power, `asin`, `acos`, `log`.
+fn is_risky(e: &Expr) -> bool {
+    match e {
+        Expr::Pow(_, p) => p.den % 2 == 0 || p.num < 0,
+        Expr::Fun(f, _) => matches!(f, crate::expr::Func::Asin | crate::expr::Func::Acos | crate::expr::Func::Log),
+        _ => false,
+    }
 }
 
 /// Cholesky factor L (lower) of a symmetric matrix, or None when it is not

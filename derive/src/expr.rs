@@ -287,7 +287,7 @@ impl Expr {
     }
 
     /// Calls `f` on every node, parents before children.
-    pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
+    pub fn visit<'a>(&'a self, f: &mut impl FnMut(&'a Expr)) {
         f(self);
         match self {
             Expr::Add(v) | Expr::Mul(v) => v.iter().for_each(|c| c.visit(f)),
@@ -384,7 +384,7 @@ impl Expr {
     }
 }
 
-fn pow_f64(x: f64, e: Rational) -> f64 {
+pub(crate) fn pow_f64(x: f64, e: Rational) -> f64 {
     if e.is_integer() && e.num.abs() < i32::MAX as i128 {
         x.powi(e.num as i32)
     } else if e == Rational::HALF {

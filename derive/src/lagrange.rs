@@ -100,6 +100,21 @@ pub struct Derivation {
     /// For one coordinate: q̈ and its Jacobians in closed form.
     pub closed_form: Option<ClosedForm>,
     pub linearizations: Vec<crate::linearize::Linearization>,
+    /// Where the derivation spent its time.
+    pub timings: Timings,
+}
+
+/// Wall time of the phases of [`derive`], for benchmarks (`lagrangen bench`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// Forming M, the body Jacobians and every partial derivative, s.
+    pub derive: f64,
+    /// Expansion and rewriting (definitions, exact trigonometric values), s.
+    pub simplify: f64,
+    /// Units and domain checks, s.
+    pub checks: f64,
+    /// Linearization at the declared equilibria, s.
+    pub linearize: f64,
 }
 
 impl Derivation {
@@ -163,6 +178,8 @@ fn unsupported(model: &Model, key: &str, msg: String) -> ModelError {
 /// The symbolic context: coordinates and definition gradients.
 pub(crate) struct Ctx<'a> {
     pub model: &'a Model,
+    /// Seconds spent in [`Ctx::simplify`] (the rest of the derivation is `derive`).
+    pub simplify_time: std::cell::Cell<f64>,
     pub q: Vec<String>,
     pub defs: Vec<(String, Expr)>,
     /// `[def][k]`.
@@ -187,16 +204,117 @@ impl Ctx<'_> {
         Ok(Expr::add(terms))
     }
 
+    /// The simplified total derivatives ∂e/∂q_k for every k, through
+    /// definitions: one conversion of `e` and no symbolic work for a q_k or
+    /// definition that `e` does not contain.
+    pub fn grad_q(&self, e: &Expr) -> Result<Vec<Expr>> {
+        let syms = e.symbols();
+        let n = self.q.len();
+        let mut names: Vec<&str> = self.q.iter().filter(|s| syms.contains(*s)).map(String::as_str).collect();
+        let nq_in = names.len();
+        let defs: Vec<usize> = (0..self.defs.len()).filter(|&d| syms.contains(&self.defs[d].0)).collect();
+        names.extend(defs.iter().map(|&d| self.defs[d].0.as_str()));
+        let partials = self.partials(e, &names)?;
+        let mut out = Vec::with_capacity(n);
+        let mut next_q = 0;
+        for k in 0..n {
+            let direct = if next_q < nq_in && names[next_q] == self.q[k] {
+                next_q += 1;
+                Some(partials[next_q - 1].clone())
+            } else {
+                None
+            };
+            let chain: Vec<Expr> = defs
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| !self.def_grad[**d][k].is_zero())
+                .map(|(i, d)| Expr::mul(vec![partials[nq_in + i].clone(), self.def_grad[*d][k].clone()]))
+                .collect();
+            out.push(match (direct, chain.is_empty()) {
+                (None, true) => Expr::zero(),
+                (Some(d), true) => self.finish(d)?,
+                (d, false) => self.simplify(&Expr::add(d.into_iter().chain(chain).collect()))?,
+            });
+        }
+        Ok(out)
+    }
+
+    /// The simplified partial derivatives ∂e/∂x for each x in `xs` (no chain
+    /// rule: for velocities and inputs).
+    pub fn grad(&self, e: &Expr, xs: &[String]) -> Result<Vec<Expr>> {
+        let syms = e.symbols();
+        let present: Vec<&str> = xs.iter().filter(|s| syms.contains(*s)).map(String::as_str).collect();
+        let mut partials = self.partials(e, &present)?.into_iter();
+        xs.iter()
+            .map(|x| if syms.contains(x) { self.finish(partials.next().expect("one per present symbol")) } else { Ok(Expr::zero()) })
+            .collect()
+    }
+
+    /// Expanded partial derivatives by symbolica, timed.
+    fn partials(&self, e: &Expr, xs: &[&str]) -> Result<Vec<Expr>> {
+        if xs.is_empty() {
+            return Ok(vec![]);
+        }
+        if crate::poly::is_expanded(e)
+            && let Some(v) = crate::poly::gradient(e, xs)
+        {
+            return Ok(v);
+        }
+        let (v, expand_secs) = sym::derivatives_expanded(e, xs).map_err(|m| unsupported(self.model, "", m))?;
+        self.simplify_time.set(self.simplify_time.get() + expand_secs);
+        Ok(v)
+    }
+
+    /// [`Ctx::simplify`] of the sum of `terms`, each a sum of monomials:
+    /// combined natively when possible ([`crate::poly::collect`]), else by
+    /// the CAS.
+    fn simplify_sum(&self, terms: Vec<Expr>) -> Result<Expr> {
+        let t0 = std::time::Instant::now();
+        let native = if terms.iter().all(crate::poly::is_expanded) { crate::poly::collect(terms.iter().cloned()) } else { None };
+        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
+        match native {
+            Some(e) => self.finish(e),
+            None => self.simplify(&Expr::add(terms)),
+        }
+    }
+
+    /// [`Ctx::simplify`] of an expression that is already expanded.
+    fn finish(&self, e: Expr) -> Result<Expr> {
+        let t0 = std::time::Instant::now();
+        let b = crate::simplify::recognize_definitions(self, &e)?;
+        let r = if b == e { Ok(e) } else { sym::expand(&b).map_err(|m| unsupported(self.model, "", m)) };
+        let r = r.and_then(|e| self.pythagorean(e));
+        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
+        r
+    }
+
     /// Expands, recognizes definitions under radicals, folds exact
     /// trigonometric values, and expands again.
     pub fn simplify(&self, e: &Expr) -> Result<Expr> {
+        let t0 = std::time::Instant::now();
+        let r = self.simplify_untimed(e);
+        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
+        r
+    }
+
+    fn simplify_untimed(&self, e: &Expr) -> Result<Expr> {
         let err = |m: String| unsupported(self.model, "", m);
-        let a = sym::expand(e).map_err(err)?;
+        let a = match crate::poly::expand(e) {
+            Some(a) => a,
+            None => sym::expand(e).map_err(err)?,
+        };
         let b = crate::simplify::recognize_definitions(self, &a)?;
-        if b == a {
-            return Ok(a);
+        let c = if b == a { a } else { sym::expand(&b).map_err(err)? };
+        self.pythagorean(c)
+    }
+
+    /// [`crate::simplify::pythagorean`], then like terms combined.
+    fn pythagorean(&self, e: Expr) -> Result<Expr> {
+        let p = crate::simplify::pythagorean(&e);
+        if p == e {
+            return Ok(e);
         }
-        sym::expand(&b).map_err(err)
+        sym::expand(&p).map_err(|m| unsupported(self.model, "", m))
     }
 }
 
@@ -212,7 +330,8 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let qd: Vec<String> = model.coordinates.iter().map(|c| c.velocity()).collect();
     let qdd: Vec<String> = model.coordinates.iter().map(|c| c.acceleration()).collect();
     let u: Vec<String> = model.inputs.iter().map(|c| c.name.clone()).collect();
-    let mut ctx = Ctx { model: &model, q: q.clone(), defs: vec![], def_grad: vec![] };
+    let t0 = std::time::Instant::now();
+    let mut ctx = Ctx { model: &model, simplify_time: Default::default(), q: q.clone(), defs: vec![], def_grad: vec![] };
     for d in &model.definitions {
         let grad = (0..n).map(|k| ctx.dq(&d.src.expr, k).and_then(|g| ctx.simplify(&g))).collect::<Result<Vec<_>>>()?;
         ctx.defs.push((d.name.clone(), d.src.expr.clone()));
@@ -287,49 +406,40 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
 
     // ∂M/∂q_k.
     let mut dmass = vec![vec![vec![Expr::zero(); n]; n]; n];
-    for (k, dk) in dmass.iter_mut().enumerate() {
-        for i in 0..n {
-            for j in i..n {
-                let d = ctx.simplify(&ctx.dq(&mass[i][j], k)?)?;
-                dk[i][j] = d.clone();
-                dk[j][i] = d;
+    for i in 0..n {
+        for j in i..n {
+            for (k, d) in ctx.grad_q(&mass[i][j])?.into_iter().enumerate() {
+                dmass[k][i][j] = d.clone();
+                dmass[k][j][i] = d;
             }
         }
     }
     // Velocity-product terms.
     let mut coriolis = Vec::new();
     for i in 0..n {
+        // Σ_jk (∂M_ij/∂q_k − ½ ∂M_jk/∂q_i) q̇_j q̇_k, distributed term by term.
         let mut t = Vec::new();
         for j in 0..n {
             for k in 0..n {
-                let c = Expr::add(vec![
-                    dmass[k][i][j].clone(),
-                    Expr::mul(vec![Expr::rat(Rational::new(-1, 2)), dmass[i][j][k].clone()]),
-                ]);
-                if !c.is_zero() {
-                    t.push(Expr::mul(vec![c, Expr::sym(&qd[j]), Expr::sym(&qd[k])]));
+                for (dm, c) in [(&dmass[k][i][j], Rational::ONE), (&dmass[i][j][k], Rational::new(-1, 2))] {
+                    if dm.is_zero() {
+                        continue;
+                    }
+                    let mono = Expr::mul(vec![Expr::rat(c), Expr::sym(&qd[j]), Expr::sym(&qd[k])]);
+                    let mono = if j == k { Expr::mul(vec![Expr::rat(c), Expr::pow(Expr::sym(&qd[j]), two)]) } else { mono };
+                    match crate::poly::times_monomial(dm, &mono) {
+                        Some(v) => t.push(Expr::add(v)),
+                        None => t.push(Expr::mul(vec![dm.clone(), mono])),
+                    }
                 }
             }
         }
-        coriolis.push(ctx.simplify(&Expr::add(t))?);
+        coriolis.push(ctx.simplify_sum(t)?);
     }
-    let potential_forces =
-        (0..n).map(|i| ctx.dq(&potential, i).and_then(|e| ctx.simplify(&e))).collect::<Result<Vec<_>>>()?;
-    let dissipative_forces = (0..n)
-        .map(|i| {
-            sym::derivative(&rayleigh, &qd[i])
-                .map_err(|m| unsupported(&model, "rayleigh", m))
-                .and_then(|e| ctx.simplify(&e))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let potential_forces = ctx.grad_q(&potential)?;
+    let dissipative_forces = ctx.grad(&rayleigh, &qd)?;
     let bias = (0..n)
-        .map(|i| {
-            ctx.simplify(&Expr::add(vec![
-                coriolis[i].clone(),
-                potential_forces[i].clone(),
-                dissipative_forces[i].clone(),
-            ]))
-        })
+        .map(|i| ctx.simplify_sum(vec![coriolis[i].clone(), potential_forces[i].clone(), dissipative_forces[i].clone()]))
         .collect::<Result<Vec<_>>>()?;
 
     // Generalized forces by virtual work.
@@ -352,32 +462,26 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         .iter()
         .map(|row| Expr::add(row.iter().zip(&u).map(|(b, s)| Expr::mul(vec![b.clone(), Expr::sym(s)])).collect()))
         .collect();
-    let dbias_dq = (0..n)
-        .map(|i| (0..n).map(|k| ctx.dq(&bias[i], k).and_then(|e| ctx.simplify(&e))).collect::<Result<Vec<_>>>())
-        .collect::<Result<Vec<_>>>()?;
-    let dbias_dqd = (0..n)
-        .map(|i| {
-            (0..n)
-                .map(|k| {
-                    sym::derivative(&bias[i], &qd[k])
-                        .map_err(|m| unsupported(&model, "", m))
-                        .and_then(|e| ctx.simplify(&e))
-                })
-                .collect::<Result<Vec<_>>>()
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let dforce_dq = (0..n)
-        .map(|i| (0..n).map(|k| ctx.dq(&gen_forces[i], k).and_then(|e| ctx.simplify(&e))).collect::<Result<Vec<_>>>())
-        .collect::<Result<Vec<_>>>()?;
+    let dbias_dq = bias.iter().map(|h| ctx.grad_q(h)).collect::<Result<Vec<_>>>()?;
+    let dbias_dqd = bias.iter().map(|h| ctx.grad(h, &qd)).collect::<Result<Vec<_>>>()?;
+    let dforce_dq = gen_forces.iter().map(|f| ctx.grad_q(f)).collect::<Result<Vec<_>>>()?;
 
     // Energy.
     let mut kin = Vec::new();
     for i in 0..n {
         for j in 0..n {
-            kin.push(Expr::mul(vec![half.clone(), mass[i][j].clone(), Expr::sym(&qd[i]), Expr::sym(&qd[j])]));
+            let mono = if i == j {
+                Expr::mul(vec![half.clone(), Expr::pow(Expr::sym(&qd[i]), two)])
+            } else {
+                Expr::mul(vec![half.clone(), Expr::sym(&qd[i]), Expr::sym(&qd[j])])
+            };
+            match crate::poly::times_monomial(&mass[i][j], &mono) {
+                Some(v) => kin.push(Expr::add(v)),
+                None => kin.push(Expr::mul(vec![mass[i][j].clone(), mono])),
+            }
         }
     }
-    let kinetic = ctx.simplify(&Expr::add(kin))?;
+    let kinetic = ctx.simplify_sum(kin)?;
     let energy = Expr::add(vec![kinetic.clone(), potential.clone()]);
 
     // Outputs.
@@ -438,10 +542,20 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         outputs,
         closed_form,
         linearizations: vec![],
+        timings: Timings::default(),
     };
+    let simplify = ctx.simplify_time.get();
+    let t1 = std::time::Instant::now();
     crate::checks::check_dimensions(&d)?;
     crate::checks::check_domain(&d)?;
+    let t2 = std::time::Instant::now();
     d.linearizations = crate::linearize::linearize_all(&d)?;
+    d.timings = Timings {
+        derive: (t1 - t0).as_secs_f64() - simplify,
+        simplify,
+        checks: (t2 - t1).as_secs_f64(),
+        linearize: t2.elapsed().as_secs_f64(),
+    };
     Ok(d)
 }
 

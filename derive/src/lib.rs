@@ -19,8 +19,10 @@ pub mod ident;
 pub mod lagrange;
 pub mod linearize;
 pub mod model;
+mod poly;
 pub mod report;
 mod simplify;
+pub mod tape;
 pub mod sym;
 pub mod units;
 

@@ -117,6 +117,78 @@ fn match_definition(
     Ok(None)
 }
 
+/// sin²x + cos²x = 1 in an expanded sum: a pair of terms `c·sin(x)²·R` and
+/// `c·cos(x)²·R` (the same c and R) becomes `c·R`, repeatedly. This is
+/// what keeps |v|² of a rod on a chain from carrying l²(sin² + cos²) into
+/// the mass matrix and everything derived from it. Exact; other sums are
+/// left alone (no 1 − sin² rewriting, so printed forms stay recognizable).
+pub fn pythagorean(e: &Expr) -> Expr {
+    let Expr::Add(terms) = e else { return e.clone() };
+    let mut terms: Vec<Option<Expr>> = terms.iter().cloned().map(Some).collect();
+    let mut changed = false;
+    loop {
+        // (x, rest) → index, for the sin² and the cos² terms.
+        let mut sin2: std::collections::HashMap<(Expr, Expr), usize> = std::collections::HashMap::new();
+        let mut found: Vec<(usize, usize, Expr)> = Vec::new();
+        for (i, t) in terms.iter().enumerate() {
+            let Some(t) = t else { continue };
+            for (x, rest) in squares_of(t, Func::Sin) {
+                sin2.entry((x, rest)).or_insert(i);
+            }
+        }
+        let mut used = vec![false; terms.len()];
+        for (j, t) in terms.iter().enumerate() {
+            let Some(t) = t else { continue };
+            for (x, rest) in squares_of(t, Func::Cos) {
+                if let Some(&i) = sin2.get(&(x, rest.clone()))
+                    && i != j
+                    && !used[i]
+                    && !used[j]
+                {
+                    used[i] = true;
+                    used[j] = true;
+                    found.push((i, j, rest));
+                    break;
+                }
+            }
+        }
+        if found.is_empty() {
+            break;
+        }
+        changed = true;
+        for (i, j, rest) in found {
+            terms[i] = Some(rest);
+            terms[j] = None;
+        }
+    }
+    if !changed {
+        return e.clone();
+    }
+    Expr::add(terms.into_iter().flatten().collect())
+}
+
+/// For each factor f(x)^k, k ≥ 2, of a product: (x, the product with f(x)² divided out).
+fn squares_of(t: &Expr, f: Func) -> Vec<(Expr, Expr)> {
+    let factors: Vec<&Expr> = match t {
+        Expr::Mul(v) => v.iter().collect(),
+        other => vec![other],
+    };
+    let mut out = Vec::new();
+    for (k, fac) in factors.iter().enumerate() {
+        if let Expr::Pow(b, p) = fac
+            && let Expr::Fun(g, x) = &**b
+            && *g == f
+            && p.is_integer()
+            && p.num >= 2
+        {
+            let mut rest: Vec<Expr> = factors.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, e)| (*e).clone()).collect();
+            rest.push(Expr::pow((**b).clone(), Rational::int(p.num - 2)));
+            out.push(((**x).clone(), Expr::mul(rest)));
+        }
+    }
+    out
+}
+
 /// sin(kπ/n) and cos(kπ/n) for n ∈ {1, 2, 3, 4, 6} as exact numbers.
 pub fn fold_trig(e: &Expr) -> Expr {
     match e {
@@ -181,6 +253,32 @@ fn exact_trig(f: Func, c: Rational) -> Option<Expr> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pythagorean_pairs() {
+        let x = || Expr::sym("x");
+        let sin2 = Expr::pow(Expr::fun(Func::Sin, x()), Rational::int(2));
+        let cos2 = Expr::pow(Expr::fun(Func::Cos, x()), Rational::int(2));
+        let (a, b) = (Expr::sym("a"), Expr::sym("b"));
+        // a·sin²x·b + a·cos²x·b + 3 → a·b + 3
+        let e = Expr::add(vec![
+            Expr::mul(vec![a.clone(), sin2.clone(), b.clone()]),
+            Expr::mul(vec![a.clone(), cos2.clone(), b.clone()]),
+            Expr::num(3),
+        ]);
+        assert_eq!(pythagorean(&e), Expr::add(vec![Expr::mul(vec![a.clone(), b.clone()]), Expr::num(3)]));
+        // Different coefficients: unchanged.
+        let e = Expr::add(vec![Expr::mul(vec![a.clone(), sin2.clone()]), Expr::mul(vec![b.clone(), cos2.clone()])]);
+        assert_eq!(pythagorean(&e), e);
+        // sin⁴x + sin²x·cos²x → sin²x, at random points equal to the input.
+        let e = Expr::add(vec![Expr::pow(Expr::fun(Func::Sin, x()), Rational::int(4)), Expr::mul(vec![sin2.clone(), cos2.clone()])]);
+        let r = pythagorean(&e);
+        assert_eq!(r, sin2);
+        for v in [0.3, 1.7, -2.2] {
+            let env = |s: &str| if s == "x" { v } else { f64::NAN };
+            assert!((r.eval(&env) - e.eval(&env)).abs() < 1e-15);
+        }
+    }
 
     #[test]
     fn exact_trig_values() {

@@ -226,23 +226,24 @@ pub fn to_atom(e: &Expr) -> Atom {
         Expr::Num(r) => Atom::num((r.num as i64, r.den as i64)),
         Expr::Sym(s) if s == "pi" => Atom::parse("pi", NAMESPACE, ParseSettings::default()).expect("pi"),
         Expr::Sym(s) => Atom::var(symbol(s)),
-        Expr::Add(v) => {
-            let mut acc = Atom::num(0);
-            for t in v {
-                acc = acc + to_atom(t);
-            }
-            acc
-        }
-        Expr::Mul(v) => {
-            let mut acc = Atom::num(1);
-            for t in v {
-                acc = acc * to_atom(t);
-            }
-            acc
-        }
+        // Balanced: each `+` or `*` normalizes its result, so folding left
+        // would cost O(n²) for an n-term sum; halving costs O(n log n).
+        Expr::Add(v) => balanced(v, &|a, b| a + b),
+        Expr::Mul(v) => balanced(v, &|a, b| a * b),
         Expr::Pow(b, p) => to_atom(b).pow(&Atom::num((p.num as i64, p.den as i64))),
         Expr::Fun(Func::Exp, a) => euler().pow(&to_atom(a)),
         Expr::Fun(f, a) => FunctionBuilder::new(builtin(*f)).add_arg(&to_atom(a)).finish(),
+    }
+}
+
+fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
+    match v {
+        [] => unreachable!("canonical sums and products have at least two members"),
+        [x] => to_atom(x),
+        _ => {
+            let (l, r) = v.split_at(v.len() / 2);
+            op(balanced(l, op), balanced(r, op))
+        }
     }
 }
 
@@ -251,6 +252,22 @@ pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
     let a = to_atom(e);
     let d = a.derivative(symbol(x));
     to_expr(d.as_view())
+}
+
+/// ∂e/∂x for each x in `xs`, each expanded, converting `e` once; also the
+/// seconds spent expanding (the rest is differentiation and conversion).
+pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), String> {
+    let a = to_atom(e);
+    let mut expand_secs = 0.0;
+    let mut out = Vec::with_capacity(xs.len());
+    for x in xs {
+        let d = a.derivative(symbol(x));
+        let t = std::time::Instant::now();
+        let d = d.expand();
+        expand_secs += t.elapsed().as_secs_f64();
+        out.push(to_expr(d.as_view())?);
+    }
+    Ok((out, expand_secs))
 }
 
 /// Expands products and integer powers of sums (symbolica's `expand`).

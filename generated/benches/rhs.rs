@@ -136,6 +136,7 @@ fn main() {
     bench_model!(prbm);
     bench_model!(double_pendulum);
     bench_model!(triple_pendulum);
+    bench_model!(pendulum_cart_6);
     println!();
     println!("ratio generated/hand-written slider_crank rhs (medians, same run): {:.3}", gen_.1 / hand.1);
 }

@@ -50,9 +50,9 @@ impl Default for Params {
 }
 /// The mass matrix M(q), symmetric positive definite, in kg·m² for angles (kg for lengths).
 ///
-/// M[0][0] = m1*l1^2*sin(theta1)^2/4 + m1*l1^2*cos(theta1)^2/4 + m1*l1^2/12 + m2*l1^2*sin(theta1)^2 + m2*l1^2*cos(theta1)^2
+/// M[0][0] = m1*l1^2/3 + m2*l1^2
 ///
-/// Operation count: 7 adds/subs, 36 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
+/// Operation count: 2 adds/subs, 13 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let l1 = p.l1;
@@ -61,22 +61,16 @@ pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let m2 = p.m2;
     let theta1 = q[0];
     let theta2 = q[1];
-    let t0 = l1 * l1;
+    let t0 = (m1 + m2 * 3.0) * (l1 * l1) * 0.3333333333333333;
     let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2;
-    let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5;
-    let t7 = l2 * l2;
-    let t8 = 0.25 * m2 * t7 * (s5 * s5) + 0.25 * m2 * t7 * (c5 * c5)
-        + 0.08333333333333333 * m2 * t7;
-    [[t4, t6], [t6, t8]]
+    let (s2, c2) = m::sin_cos(theta2);
+    let t3 = m2 * l1 * l2 * (s1 * s2 + c1 * c2) * 0.5;
+    let t4 = m2 * 0.3333333333333333 * (l2 * l2);
+    [[t0, t3], [t3, t4]]
 }
 /// The total energy E = T + V, J (kinetic plus gravity and springs).
 ///
-/// Operation count: 12 adds/subs, 63 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
+/// Operation count: 7 adds/subs, 33 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let g = p.g;
@@ -90,20 +84,13 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let theta2_dot = x[3];
     let (s0, c0) = m::sin_cos(theta1);
     let (s1, c1) = m::sin_cos(theta2);
-    let t2 = l1 * l1;
-    let t3 = theta1_dot * theta1_dot;
-    let t4 = s0 * s0;
-    let t5 = c0 * c0;
-    let t6 = l2 * l2;
-    let t7 = theta2_dot * theta2_dot;
-    let t8 = l1 * m2 * 0.5 * l2 * theta1_dot * theta2_dot * s0 * s1
-        + l1 * m2 * c0 * 0.5 * l2 * c1 * theta1_dot * theta2_dot
-        + m2 * 0.5 * t2 * t3 * t4 + m2 * 0.5 * t2 * t3 * t5 + m1 * t2 * t3 * t4 * 0.125
-        + m1 * t2 * t3 * t5 * 0.125 + m2 * 0.125 * t6 * t7 * (s1 * s1)
-        + m2 * 0.125 * t6 * t7 * (c1 * c1) + m1 * t2 * t3 * 0.041666666666666664
-        + m2 * t6 * t7 * 0.041666666666666664
-        - (g * l1 * m2 * c0 + g * l1 * c0 * m1 * 0.5 + g * m2 * 0.5 * l2 * c1);
-    t8
+    let t2 = (l1 * m2 * 3.0 * l2 * theta1_dot * theta2_dot * s0 * s1
+        + l1 * m2 * c0 * 3.0 * l2 * c1 * theta1_dot * theta2_dot
+        + m2 * (l2 * l2) * (theta2_dot * theta2_dot)
+        + (m1 + m2 * 3.0) * (l1 * l1) * (theta1_dot * theta1_dot)
+        - (g * l1 * (m1 + m2 * 2.0) * c0 * 3.0 + g * m2 * 3.0 * l2 * c1))
+        * 0.16666666666666666;
+    t2
 }
 /// The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second.
 ///
@@ -113,7 +100,7 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// Q = tau1; 0
 ///
-/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 17 adds/subs, 77 muls, 5 divs, 2 sqrts, 2 trig/transcendental calls.
+/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 12 adds/subs, 45 muls, 5 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let b1 = p.b1;
@@ -127,39 +114,33 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let theta1_dot = x[2];
     let theta2 = x[1];
     let theta2_dot = x[3];
-    let t0 = l1 * l1;
+    let t0 = (m1 + m2 * 3.0) * (l1 * l1) * 0.3333333333333333;
     let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2;
-    let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5;
-    let t7 = l2 * l2;
-    let t8 = 0.25 * m2 * t7 * (s5 * s5) + 0.25 * m2 * t7 * (c5 * c5)
-        + 0.08333333333333333 * m2 * t7;
-    let t9 = theta2_dot * theta2_dot;
-    let t10 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t9 + b1 * theta1_dot
-            + l1 * s1 * m2 * g - (l1 * c1 * m2 * l2 * s5 * 0.5 * t9));
-    let t11 = theta1_dot * theta1_dot;
-    let t12 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t11
-        - (l1 * s1 * m2 * l2 * 0.5 * c5 * t11));
-    let m0_0 = t4;
-    let m1_0 = t6;
-    let m1_1 = t8;
+    let (s2, c2) = m::sin_cos(theta2);
+    let t3 = m2 * l1 * l2 * (s1 * s2 + c1 * c2) * 0.5;
+    let t4 = m2 * 0.3333333333333333 * (l2 * l2);
+    let t5 = theta2_dot * theta2_dot;
+    let t6 = tau1
+        - (0.5
+            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * (m1 + m2 * 2.0)
+                + m2 * l1 * l2 * s1 * c2 * t5 - (m2 * l1 * l2 * s2 * c1 * t5)));
+    let t7 = theta1_dot * theta1_dot;
+    let t8 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t7 - (l1 * s1 * c2 * t7)));
+    let m0_0 = t0;
+    let m1_0 = t3;
+    let m1_1 = t4;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l1_1 = m::sqrt(m1_1 - l1_0 * l1_0);
-    let y0_0 = ((t10)) / l0_0;
-    let y0_1 = ((t12) - l1_0 * y0_0) / l1_1;
+    let y0_0 = ((t6)) / l0_0;
+    let y0_1 = ((t8) - l1_0 * y0_0) / l1_1;
     let z0_1 = (y0_1) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1) / l0_0;
     [x[2], x[3], z0_0, z0_1]
 }
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).
 ///
-/// Operation count: 44 adds/subs, 158 muls, 21 divs, 2 sqrts, 2 trig/transcendental calls.
+/// Operation count: 30 adds/subs, 107 muls, 21 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let b1 = p.b1;
@@ -173,65 +154,58 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let theta1_dot = x[2];
     let theta2 = x[1];
     let theta2_dot = x[3];
-    let t0 = l1 * l1;
+    let t0 = (m1 + m2 * 3.0) * (l1 * l1) * 0.3333333333333333;
     let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2;
-    let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5;
-    let t7 = l2 * l2;
-    let t8 = 0.25 * m2 * t7 * (s5 * s5) + 0.25 * m2 * t7 * (c5 * c5)
-        + 0.08333333333333333 * m2 * t7;
-    let t9 = theta2_dot * theta2_dot;
-    let t10 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t9 + b1 * theta1_dot
-            + l1 * s1 * m2 * g - (l1 * c1 * m2 * l2 * s5 * 0.5 * t9));
-    let t11 = theta1_dot * theta1_dot;
-    let t12 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t11
-        - (l1 * s1 * m2 * l2 * 0.5 * c5 * t11));
-    let t13 = l1 * s1 * m2 * l2 * 0.5 * c5;
-    let t14 = l1 * c1 * m2 * l2 * s5 * 0.5;
-    let t15 = t14 - t13;
-    let t16 = t13 - t14;
-    let t17 = l1 * s1 * m2 * l2 * s5 * 0.5 * t9;
-    let t18 = l1 * c1 * m2 * l2 * 0.5 * c5 * t9;
-    let t19 = -(m1 * l1 * c1 * 0.5 * g + t17 + t18 + l1 * c1 * m2 * g);
-    let t20 = t17 + t18;
-    let t21 = l1 * s1 * m2 * l2 * s5 * 0.5 * t11;
-    let t22 = l1 * c1 * m2 * l2 * 0.5 * c5 * t11;
-    let t23 = t21 + t22;
-    let t24 = -(t21 + t22 + m2 * l2 * 0.5 * c5 * g);
-    let t25 = -b1;
-    let t26 = -(l1 * s1 * m2 * l2 * c5 * theta2_dot
-        - (l1 * c1 * m2 * l2 * s5 * theta2_dot));
-    let t27 = -(l1 * c1 * m2 * l2 * s5 * theta1_dot
-        - (l1 * s1 * m2 * l2 * c5 * theta1_dot));
-    let m0_0 = t4;
-    let m1_0 = t6;
-    let m1_1 = t8;
+    let (s2, c2) = m::sin_cos(theta2);
+    let t3 = s1 * s2 + c1 * c2;
+    let t4 = m2 * l1 * l2 * t3 * 0.5;
+    let t5 = m2 * 0.3333333333333333 * (l2 * l2);
+    let t6 = theta2_dot * theta2_dot;
+    let t7 = m1 + m2 * 2.0;
+    let t8 = tau1
+        - (0.5
+            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * t7 + m2 * l1 * l2 * s1 * c2 * t6
+                - (m2 * l1 * l2 * s2 * c1 * t6)));
+    let t9 = theta1_dot * theta1_dot;
+    let t10 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t9 - (l1 * s1 * c2 * t9)));
+    let t11 = s1 * c2;
+    let t12 = s2 * c1;
+    let t13 = t12 - t11;
+    let t14 = m2 * l1 * l2 * 0.5 * t13;
+    let t15 = t11 - t12;
+    let t16 = m2 * l1 * l2 * 0.5 * t15;
+    let t17 = -(l1 * 0.5
+        * (c1 * g * t7 + m2 * l2 * s1 * s2 * t6 + m2 * l2 * c1 * c2 * t6));
+    let t18 = m2 * l1 * l2 * t3 * 0.5 * t6;
+    let t19 = m2 * l1 * l2 * t3 * 0.5 * t9;
+    let t20 = -(m2 * l2 * 0.5 * (c2 * g + l1 * s1 * s2 * t9 + l1 * c1 * c2 * t9));
+    let t21 = -b1;
+    let t22 = -(m2 * l1 * l2 * theta2_dot * t15);
+    let t23 = -(m2 * l1 * l2 * theta1_dot * t13);
+    let m0_0 = t0;
+    let m1_0 = t4;
+    let m1_1 = t5;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l1_1 = m::sqrt(m1_1 - l1_0 * l1_0);
-    let y0_0 = ((t10)) / l0_0;
-    let y0_1 = ((t12) - l1_0 * y0_0) / l1_1;
+    let y0_0 = ((t8)) / l0_0;
+    let y0_1 = ((t10) - l1_0 * y0_0) / l1_1;
     let z0_1 = (y0_1) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1) / l0_0;
-    let y1_0 = (((t19) - (0.0) * z0_0 - (t15) * z0_1)) / l0_0;
-    let y1_1 = (((t23) - (t15) * z0_0 - (0.0) * z0_1) - l1_0 * y1_0) / l1_1;
+    let y1_0 = (((t17) - (t14) * z0_1)) / l0_0;
+    let y1_1 = (((t19) - (t14) * z0_0) - l1_0 * y1_0) / l1_1;
     let z1_1 = (y1_1) / l1_1;
     let z1_0 = (y1_0 - l1_0 * z1_1) / l0_0;
-    let y2_0 = (((t20) - (0.0) * z0_0 - (t16) * z0_1)) / l0_0;
-    let y2_1 = (((t24) - (t16) * z0_0 - (0.0) * z0_1) - l1_0 * y2_0) / l1_1;
+    let y2_0 = (((t18) - (t16) * z0_1)) / l0_0;
+    let y2_1 = (((t20) - (t16) * z0_0) - l1_0 * y2_0) / l1_1;
     let z2_1 = (y2_1) / l1_1;
     let z2_0 = (y2_0 - l1_0 * z2_1) / l0_0;
-    let y3_0 = ((t25)) / l0_0;
-    let y3_1 = ((t27) - l1_0 * y3_0) / l1_1;
+    let y3_0 = ((t21)) / l0_0;
+    let y3_1 = ((t23) - l1_0 * y3_0) / l1_1;
     let z3_1 = (y3_1) / l1_1;
     let z3_0 = (y3_0 - l1_0 * z3_1) / l0_0;
-    let y4_0 = ((t26)) / l0_0;
-    let y4_1 = ((0.0) - l1_0 * y4_0) / l1_1;
+    let y4_0 = ((t22)) / l0_0;
+    let y4_1 = ((-0.0) - l1_0 * y4_0) / l1_1;
     let z4_1 = (y4_1) / l1_1;
     let z4_0 = (y4_0 - l1_0 * z4_1) / l0_0;
     [
@@ -243,7 +217,7 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
 }
 /// The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.
 ///
-/// Operation count: 19 adds/subs, 79 muls, 9 divs, 2 sqrts, 2 trig/transcendental calls.
+/// Operation count: 14 adds/subs, 47 muls, 9 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let b1 = p.b1;
@@ -257,32 +231,26 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let theta1_dot = x[2];
     let theta2 = x[1];
     let theta2_dot = x[3];
-    let t0 = l1 * l1;
+    let t0 = (m1 + m2 * 3.0) * (l1 * l1) * 0.3333333333333333;
     let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2;
-    let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5;
-    let t7 = l2 * l2;
-    let t8 = 0.25 * m2 * t7 * (s5 * s5) + 0.25 * m2 * t7 * (c5 * c5)
-        + 0.08333333333333333 * m2 * t7;
-    let t9 = theta2_dot * theta2_dot;
-    let t10 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t9 + b1 * theta1_dot
-            + l1 * s1 * m2 * g - (l1 * c1 * m2 * l2 * s5 * 0.5 * t9));
-    let t11 = theta1_dot * theta1_dot;
-    let t12 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t11
-        - (l1 * s1 * m2 * l2 * 0.5 * c5 * t11));
-    let m0_0 = t4;
-    let m1_0 = t6;
-    let m1_1 = t8;
+    let (s2, c2) = m::sin_cos(theta2);
+    let t3 = m2 * l1 * l2 * (s1 * s2 + c1 * c2) * 0.5;
+    let t4 = m2 * 0.3333333333333333 * (l2 * l2);
+    let t5 = theta2_dot * theta2_dot;
+    let t6 = tau1
+        - (0.5
+            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * (m1 + m2 * 2.0)
+                + m2 * l1 * l2 * s1 * c2 * t5 - (m2 * l1 * l2 * s2 * c1 * t5)));
+    let t7 = theta1_dot * theta1_dot;
+    let t8 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t7 - (l1 * s1 * c2 * t7)));
+    let m0_0 = t0;
+    let m1_0 = t3;
+    let m1_1 = t4;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l1_1 = m::sqrt(m1_1 - l1_0 * l1_0);
-    let y0_0 = ((t10)) / l0_0;
-    let y0_1 = ((t12) - l1_0 * y0_0) / l1_1;
+    let y0_0 = ((t6)) / l0_0;
+    let y0_1 = ((t8) - l1_0 * y0_0) / l1_1;
     let z0_1 = (y0_1) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1) / l0_0;
     let y1_0 = ((1.0)) / l0_0;
@@ -293,7 +261,7 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
 }
 /// `rhs`, `jacobian_x` and `jacobian_u` at once, sharing all their common work.
 ///
-/// Operation count: 46 adds/subs, 160 muls, 25 divs, 2 sqrts, 2 trig/transcendental calls.
+/// Operation count: 32 adds/subs, 109 muls, 25 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs_and_jacobians(
     x: &[f64; NX],
@@ -311,65 +279,58 @@ pub fn rhs_and_jacobians(
     let theta1_dot = x[2];
     let theta2 = x[1];
     let theta2_dot = x[3];
-    let t0 = l1 * l1;
+    let t0 = (m1 + m2 * 3.0) * (l1 * l1) * 0.3333333333333333;
     let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2;
-    let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5;
-    let t7 = l2 * l2;
-    let t8 = 0.25 * m2 * t7 * (s5 * s5) + 0.25 * m2 * t7 * (c5 * c5)
-        + 0.08333333333333333 * m2 * t7;
-    let t9 = theta2_dot * theta2_dot;
-    let t10 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t9 + b1 * theta1_dot
-            + l1 * s1 * m2 * g - (l1 * c1 * m2 * l2 * s5 * 0.5 * t9));
-    let t11 = theta1_dot * theta1_dot;
-    let t12 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t11
-        - (l1 * s1 * m2 * l2 * 0.5 * c5 * t11));
-    let t13 = l1 * s1 * m2 * l2 * 0.5 * c5;
-    let t14 = l1 * c1 * m2 * l2 * s5 * 0.5;
-    let t15 = t14 - t13;
-    let t16 = t13 - t14;
-    let t17 = l1 * s1 * m2 * l2 * s5 * 0.5 * t9;
-    let t18 = l1 * c1 * m2 * l2 * 0.5 * c5 * t9;
-    let t19 = -(m1 * l1 * c1 * 0.5 * g + t17 + t18 + l1 * c1 * m2 * g);
-    let t20 = t17 + t18;
-    let t21 = l1 * s1 * m2 * l2 * s5 * 0.5 * t11;
-    let t22 = l1 * c1 * m2 * l2 * 0.5 * c5 * t11;
-    let t23 = t21 + t22;
-    let t24 = -(t21 + t22 + m2 * l2 * 0.5 * c5 * g);
-    let t25 = -b1;
-    let t26 = -(l1 * s1 * m2 * l2 * c5 * theta2_dot
-        - (l1 * c1 * m2 * l2 * s5 * theta2_dot));
-    let t27 = -(l1 * c1 * m2 * l2 * s5 * theta1_dot
-        - (l1 * s1 * m2 * l2 * c5 * theta1_dot));
-    let m0_0 = t4;
-    let m1_0 = t6;
-    let m1_1 = t8;
+    let (s2, c2) = m::sin_cos(theta2);
+    let t3 = s1 * s2 + c1 * c2;
+    let t4 = m2 * l1 * l2 * t3 * 0.5;
+    let t5 = m2 * 0.3333333333333333 * (l2 * l2);
+    let t6 = theta2_dot * theta2_dot;
+    let t7 = m1 + m2 * 2.0;
+    let t8 = tau1
+        - (0.5
+            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * t7 + m2 * l1 * l2 * s1 * c2 * t6
+                - (m2 * l1 * l2 * s2 * c1 * t6)));
+    let t9 = theta1_dot * theta1_dot;
+    let t10 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t9 - (l1 * s1 * c2 * t9)));
+    let t11 = s1 * c2;
+    let t12 = s2 * c1;
+    let t13 = t12 - t11;
+    let t14 = m2 * l1 * l2 * 0.5 * t13;
+    let t15 = t11 - t12;
+    let t16 = m2 * l1 * l2 * 0.5 * t15;
+    let t17 = -(l1 * 0.5
+        * (c1 * g * t7 + m2 * l2 * s1 * s2 * t6 + m2 * l2 * c1 * c2 * t6));
+    let t18 = m2 * l1 * l2 * t3 * 0.5 * t6;
+    let t19 = m2 * l1 * l2 * t3 * 0.5 * t9;
+    let t20 = -(m2 * l2 * 0.5 * (c2 * g + l1 * s1 * s2 * t9 + l1 * c1 * c2 * t9));
+    let t21 = -b1;
+    let t22 = -(m2 * l1 * l2 * theta2_dot * t15);
+    let t23 = -(m2 * l1 * l2 * theta1_dot * t13);
+    let m0_0 = t0;
+    let m1_0 = t4;
+    let m1_1 = t5;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l1_1 = m::sqrt(m1_1 - l1_0 * l1_0);
-    let y0_0 = ((t10)) / l0_0;
-    let y0_1 = ((t12) - l1_0 * y0_0) / l1_1;
+    let y0_0 = ((t8)) / l0_0;
+    let y0_1 = ((t10) - l1_0 * y0_0) / l1_1;
     let z0_1 = (y0_1) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1) / l0_0;
-    let y1_0 = (((t19) - (0.0) * z0_0 - (t15) * z0_1)) / l0_0;
-    let y1_1 = (((t23) - (t15) * z0_0 - (0.0) * z0_1) - l1_0 * y1_0) / l1_1;
+    let y1_0 = (((t17) - (t14) * z0_1)) / l0_0;
+    let y1_1 = (((t19) - (t14) * z0_0) - l1_0 * y1_0) / l1_1;
     let z1_1 = (y1_1) / l1_1;
     let z1_0 = (y1_0 - l1_0 * z1_1) / l0_0;
-    let y2_0 = (((t20) - (0.0) * z0_0 - (t16) * z0_1)) / l0_0;
-    let y2_1 = (((t24) - (t16) * z0_0 - (0.0) * z0_1) - l1_0 * y2_0) / l1_1;
+    let y2_0 = (((t18) - (t16) * z0_1)) / l0_0;
+    let y2_1 = (((t20) - (t16) * z0_0) - l1_0 * y2_0) / l1_1;
     let z2_1 = (y2_1) / l1_1;
     let z2_0 = (y2_0 - l1_0 * z2_1) / l0_0;
-    let y3_0 = ((t25)) / l0_0;
-    let y3_1 = ((t27) - l1_0 * y3_0) / l1_1;
+    let y3_0 = ((t21)) / l0_0;
+    let y3_1 = ((t23) - l1_0 * y3_0) / l1_1;
     let z3_1 = (y3_1) / l1_1;
     let z3_0 = (y3_0 - l1_0 * z3_1) / l0_0;
-    let y4_0 = ((t26)) / l0_0;
-    let y4_1 = ((0.0) - l1_0 * y4_0) / l1_1;
+    let y4_0 = ((t22)) / l0_0;
+    let y4_1 = ((-0.0) - l1_0 * y4_0) / l1_1;
     let z4_1 = (y4_1) / l1_1;
     let z4_0 = (y4_0 - l1_0 * z4_1) / l0_0;
     let y5_0 = ((1.0)) / l0_0;
@@ -391,7 +352,7 @@ pub fn rhs_and_jacobians(
 ///
 /// A[2][0] = -6*(2*g*m2 + g*m1)/(l1*(3*m2 + 4*m1))
 ///
-/// Operation count: 3 adds/subs, 20 muls, 8 divs, 0 sqrts, 0 trig/transcendental calls.
+/// Operation count: 3 adds/subs, 18 muls, 8 divs, 0 sqrts, 0 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let b1 = p.b1;
@@ -400,17 +361,17 @@ pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let l2 = p.l2;
     let m1 = p.m1;
     let m2 = p.m2;
-    let t0 = g * m1;
-    let t1 = g * m2 * 2.0 + t0;
-    let t2 = m2 * 3.0 + m1 * 4.0;
+    let t0 = g * (m1 + m2 * 2.0);
+    let t1 = m2 * 3.0;
+    let t2 = t1 + m1 * 4.0;
     let t3 = l1 * t2;
-    let t4 = -((t1 * 6.0) / t3);
+    let t4 = -((t0 * 6.0) / t3);
     let t5 = (g * m2 * 9.0) / t3;
     let t6 = t2 * (l1 * l1);
     let t7 = -((b1 * 12.0) / t6);
     let t8 = t2 * l2;
-    let t9 = (t1 * 9.0) / t8;
-    let t10 = -((6.0 * (t0 + g * m2 * 3.0)) / t8);
+    let t9 = (t0 * 9.0) / t8;
+    let t10 = -((6.0 * (g * (m1 + t1))) / t8);
     let t11 = l1 * t2 * l2;
     let t12 = (b1 * 18.0) / t11;
     let t13 = 12.0 / t6;
@@ -429,7 +390,7 @@ pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
 ///
 /// A[2][0] = 6*(2*g*m2 + g*m1)/(l1*(3*m2 + 4*m1))
 ///
-/// Operation count: 3 adds/subs, 20 muls, 8 divs, 0 sqrts, 0 trig/transcendental calls.
+/// Operation count: 3 adds/subs, 18 muls, 8 divs, 0 sqrts, 0 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn linearize_up(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let b1 = p.b1;
@@ -438,17 +399,17 @@ pub fn linearize_up(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let l2 = p.l2;
     let m1 = p.m1;
     let m2 = p.m2;
-    let t0 = g * m1;
-    let t1 = g * m2 * 2.0 + t0;
-    let t2 = m2 * 3.0 + m1 * 4.0;
+    let t0 = g * (m1 + m2 * 2.0);
+    let t1 = m2 * 3.0;
+    let t2 = t1 + m1 * 4.0;
     let t3 = l1 * t2;
-    let t4 = (t1 * 6.0) / t3;
+    let t4 = (t0 * 6.0) / t3;
     let t5 = -((g * m2 * 9.0) / t3);
     let t6 = t2 * (l1 * l1);
     let t7 = -((b1 * 12.0) / t6);
     let t8 = t2 * l2;
-    let t9 = -((t1 * 9.0) / t8);
-    let t10 = (6.0 * (t0 + g * m2 * 3.0)) / t8;
+    let t9 = -((t0 * 9.0) / t8);
+    let t10 = (6.0 * (g * (m1 + t1))) / t8;
     let t11 = l1 * t2 * l2;
     let t12 = (b1 * 18.0) / t11;
     let t13 = 12.0 / t6;

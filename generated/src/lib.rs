@@ -10,6 +10,7 @@
 mod m;
 
 pub mod double_pendulum;
+pub mod pendulum_cart_6;
 pub mod prbm;
 pub mod slider_crank;
 pub mod triple_pendulum;

@@ -50,9 +50,9 @@ impl Default for Params {
 }
 /// The mass matrix M(q), symmetric positive definite, in kg·m² for angles (kg for lengths).
 ///
-/// M[0][0] = m2*r2^2*sin(theta)^2/4 + m2*r2^2*cos(theta)^2/4 + m3*r2^4*sin(theta)^2*cos(theta)^2/(4*alpha) + m3*r2^2*cos(theta)^2/4 + m2*r2^2/12 + m3*r2^2*r3^2*cos(theta)^2/(12*alpha) + 2*m_s*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + m3*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + m3*r2^2*sin(theta)^2 + m_s*r2^4*sin(theta)^2*cos(theta)^2/alpha + m_s*r2^2*sin(theta)^2
+/// M[0][0] = m2*r2^2/3 + m3*r2^4*sin(theta)^2*cos(theta)^2/(4*alpha) + m3*r2^2*cos(theta)^2/4 + m3*r2^2*r3^2*cos(theta)^2/(12*alpha) + 2*m_s*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + m3*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + m3*r2^2*sin(theta)^2 + m_s*r2^4*sin(theta)^2*cos(theta)^2/alpha + m_s*r2^2*sin(theta)^2
 ///
-/// Operation count: 11 adds/subs, 40 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
+/// Operation count: 9 adds/subs, 27 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let m2 = p.m2;
@@ -63,22 +63,19 @@ pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let theta = q[0];
     let t0 = r2 * r2;
     let (s1, c1) = m::sin_cos(theta);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = t0 * t0;
-    let t5 = r3 * r3;
-    let t6 = t5 - (t0 * t2);
-    let t7 = r2 * t0;
-    let t8 = m2 * t0 * t2 * 0.25 + m2 * t0 * 0.25 * t3 + t0 * 0.25 * t3 * m3
-        + m2 * t0 * 0.08333333333333333 + t0 * t2 * m3 + t0 * t2 * m_s
-        + (t2 * 0.25 * t3 * m3 * t4 + t0 * t3 * m3 * 0.08333333333333333 * t5
-            + t2 * t3 * m_s * t4) / t6
-        + (t2 * c1 * m_s * t7 * 2.0 + t2 * c1 * m3 * t7) / m::sqrt(t6);
-    [[t8]]
+    let t2 = c1 * c1;
+    let t3 = s1 * s1;
+    let t4 = r3 * r3;
+    let t5 = t4 - (t0 * t3);
+    let t6 = m2 * t0 * 0.3333333333333333 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3
+        + t0 * t3 * m_s
+        + (t0 * t2 * (t0 * t3 * (m3 + m_s * 4.0) * 3.0 + m3 * t4) * 0.08333333333333333)
+            / t5 + (c1 * t3 * (m3 + m_s * 2.0) * (r2 * t0)) / m::sqrt(t5);
+    [[t6]]
 }
 /// The total energy E = T + V, J (kinetic plus gravity and springs).
 ///
-/// Operation count: 12 adds/subs, 59 muls, 3 divs, 1 sqrts, 2 trig/transcendental calls.
+/// Operation count: 10 adds/subs, 38 muls, 3 divs, 1 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let k = p.k;
@@ -89,33 +86,30 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let r3 = p.r3;
     let theta = x[0];
     let theta_dot = x[1];
-    let (s0, c0) = m::sin_cos(theta);
-    let t1 = m::asin((r2 * s0) / r3);
-    let t2 = r2 * r2;
-    let t3 = theta_dot * theta_dot;
-    let t4 = s0 * s0;
-    let t5 = c0 * c0;
-    let t6 = t2 * t2;
-    let t7 = r3 * r3;
-    let t8 = t7 - (t2 * t4);
-    let t9 = r2 * t2;
-    let t10 = k * (t1 * t1) * 0.5 + 0.5 * m3 * t2 * t3 * t4 + 0.5 * t2 * t3 * t4 * m_s
-        + t2 * t3 * t4 * m2 * 0.125 + t2 * t3 * m2 * 0.125 * t5
-        + m3 * t2 * t3 * 0.125 * t5 + t2 * t3 * m2 * 0.041666666666666664
-        + (0.5 * t3 * t4 * m_s * t5 * t6 + m3 * t3 * t4 * 0.125 * t5 * t6
-            + m3 * t2 * t3 * t5 * 0.041666666666666664 * t7) / t8
-        + (0.5 * m3 * t3 * t4 * c0 * t9 + t3 * t4 * m_s * c0 * t9) / m::sqrt(t8);
-    t10
+    let t0 = r2 * r2;
+    let t1 = theta_dot * theta_dot;
+    let (s2, c2) = m::sin_cos(theta);
+    let t3 = c2 * c2;
+    let t4 = m::asin((r2 * s2) / r3);
+    let t5 = s2 * s2;
+    let t6 = r3 * r3;
+    let t7 = t6 - (t0 * t5);
+    let t8 = (m3 * t0 * t1 * t3 * 3.0 + t0 * t1 * m2 * 4.0 + k * (t4 * t4) * 12.0
+        + t0 * t1 * 12.0 * (m3 + m_s) * t5) * 0.041666666666666664
+        + (t0 * t1 * t3 * 0.041666666666666664
+            * (t0 * 3.0 * t5 * (m3 + 4.0 * m_s) + m3 * t6)) / t7
+        + (t1 * c2 * t5 * (m3 + m_s * 2.0) * (r2 * t0) * 0.5) / m::sqrt(t7);
+    t8
 }
 /// The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second.
 ///
-/// q̈ = (tau - (-m_s*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/alpha - m_s*r2^3*theta_dot^2*sin(theta)^3/sqrt(alpha) - m3*r2^3*theta_dot^2*sin(theta)^3/(2*sqrt(alpha)) - m3*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*alpha) - m3*r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/(12*alpha) + m3*r2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*alpha^(3/2)) + m3*r2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*alpha^2) + m3*r2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*alpha) + m3*r2^4*r3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*alpha^2) + 2*m_s*r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + 3*m3*r2^2*theta_d… (356 nodes in all)
+/// q̈ = (tau - (-m_s*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/alpha - m_s*r2^3*theta_dot^2*sin(theta)^3/sqrt(alpha) - m3*r2^3*theta_dot^2*sin(theta)^3/(2*sqrt(alpha)) - m3*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*alpha) - m3*r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/(12*alpha) + m3*r2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*alpha^(3/2)) + m3*r2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*alpha^2) + m3*r2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*alpha) + m3*r2^4*r3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*alpha^2) + 2*m_s*r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + 3*m3*r2^2*theta_d… (340 nodes in all)
 ///
 /// h = -m_s*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/alpha - m_s*r2^3*theta_dot^2*sin(theta)^3/sqrt(alpha) - m3*r2^3*theta_dot^2*sin(theta)^3/(2*sqrt(alpha)) - m3*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*alpha) - m3*r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/(12*alpha) + m3*r2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*alpha^(3/2)) + m3*r2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*alpha^2) + m3*r2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*alpha) + m3*r2^4*r3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*alpha^2) + 2*m_s*r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + 3*m3*r2^2*theta_dot^2*sin… (230 nodes in all)
 ///
 /// Q = tau + f_b*(r2*sin(theta) + r2^2*sin(theta)*cos(theta)/sqrt(alpha))
 ///
-/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 30 adds/subs, 129 muls, 11 divs, 2 sqrts, 2 trig/transcendental calls.
+/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 20 adds/subs, 73 muls, 11 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let f_b = u[1];
@@ -130,45 +124,37 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let theta_dot = x[1];
     let t0 = r2 * r2;
     let (s1, c1) = m::sin_cos(theta);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = t0 * t0;
-    let t5 = r3 * r3;
-    let t6 = t5 - (t0 * t2);
-    let t7 = r2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * t2 * 0.25 + m2 * t0 * 0.25 * t3 + t0 * 0.25 * t3 * m3
-        + m2 * t0 * 0.08333333333333333 + t0 * t2 * m3 + t0 * t2 * m_s
-        + (t2 * 0.25 * t3 * m3 * t4 + t0 * t3 * m3 * 0.08333333333333333 * t5
-            + t2 * t3 * m_s * t4) / t6
-        + (t2 * c1 * m_s * t7 * 2.0 + t2 * c1 * m3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t2;
-    let t12 = c1 * t3;
+    let t2 = c1 * c1;
+    let t3 = s1 * s1;
+    let t4 = m_s * 4.0;
+    let t5 = m3 + t4;
+    let t6 = r3 * r3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m_s * 2.0;
+    let t10 = r2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.3333333333333333 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3
+        + t0 * t3 * m_s + (t0 * t2 * t7 * 0.08333333333333333) / t8
+        + (c1 * t3 * t9 * t10) / t11;
     let t13 = r2 * s1;
-    let t14 = t7 * t7;
-    let t15 = r2 * t4;
-    let t16 = tau + f_b * (t13 + (t0 * s1 * c1) / t8)
-        - (t0 * s1 * c1 * m3 * t10 * 0.75 + t0 * s1 * c1 * m_s * t10
-            + (s1 * 0.25 * m3 * t4 * t10 * t12 + s1 * m_s * t4 * t10 * t12
-                - (c1 * m_s * t4 * t10 * t11 + 0.25 * c1 * m3 * t4 * t10 * t11
-                    + t0 * s1 * c1 * m3 * 0.08333333333333333 * t5 * t10)) / t6
-            + (r2 * c1 * k * m::asin(t13 / r3)) / (r3 * m::sqrt(t6 / t5))
-            + (s1 * t3 * m_s * t7 * 2.0 * t10 + s1 * t3 * m3 * t7 * t10
-                - (m_s * t7 * t10 * t11 + m3 * t7 * t10 * t11 * 0.5)) / t8
-            + (0.25 * m3 * t10 * t11 * t12 * t14
-                + s1 * m3 * 0.08333333333333333 * t4 * t5 * t10 * t12
-                + m_s * t10 * t11 * t12 * t14) / (t6 * t6)
-            + (t3 * m3 * t10 * t11 * 0.5 * t15 + t3 * m_s * t10 * t11 * t15)
-                / (t8 * (t8 * t8)));
-    let m0_0 = t9;
+    let t14 = theta_dot * theta_dot;
+    let t15 = t0 * t0;
+    let t16 = tau + f_b * (t13 + (t0 * c1 * s1) / t11)
+        - (t0 * c1 * 0.25 * s1 * (t4 + m3 * 3.0) * t14
+            + (t0 * c1 * s1 * 0.08333333333333333 * t14 * (t0 * t2 * t5 * 3.0 - t7)) / t8
+            + (r2 * c1 * k * m::asin(t13 / r3)) / (r3 * m::sqrt(t8 / t6))
+            + (s1 * t9 * t10 * t14 * (t2 * 2.0 - t3) * 0.5) / t11
+            + (s1 * t7 * 0.08333333333333333 * t14 * t15 * (c1 * t2)) / (t8 * t8)
+            + (t2 * t9 * t14 * 0.5 * (r2 * t15) * (s1 * t3)) / (t11 * (t11 * t11)));
+    let m0_0 = t12;
     let l0_0 = m0_0;
     let z0_0 = (t16) / l0_0;
     [x[1], z0_0]
 }
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).
 ///
-/// Operation count: 98 adds/subs, 440 muls, 31 divs, 2 sqrts, 2 trig/transcendental calls.
+/// Operation count: 51 adds/subs, 207 muls, 31 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let f_b = u[1];
@@ -183,103 +169,78 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let theta_dot = x[1];
     let t0 = r2 * r2;
     let (s1, c1) = m::sin_cos(theta);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = t0 * t0;
-    let t5 = r3 * r3;
-    let t6 = t5 - (t0 * t2);
-    let t7 = r2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * t2 * 0.25 + m2 * t0 * 0.25 * t3 + t0 * 0.25 * t3 * m3
-        + m2 * t0 * 0.08333333333333333 + t0 * t2 * m3 + t0 * t2 * m_s
-        + (t2 * 0.25 * t3 * m3 * t4 + t0 * t3 * m3 * 0.08333333333333333 * t5
-            + t2 * t3 * m_s * t4) / t6
-        + (t2 * c1 * m_s * t7 * 2.0 + t2 * c1 * m3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t2;
-    let t12 = c1 * t3;
+    let t2 = c1 * c1;
+    let t3 = s1 * s1;
+    let t4 = m_s * 4.0;
+    let t5 = m3 + t4;
+    let t6 = r3 * r3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m_s * 2.0;
+    let t10 = r2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.3333333333333333 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3
+        + t0 * t3 * m_s + (t0 * t2 * t7 * 0.08333333333333333) / t8
+        + (c1 * t3 * t9 * t10) / t11;
     let t13 = r2 * s1;
-    let t14 = m::asin(t13 / r3);
-    let t15 = m::sqrt(t6 / t5);
-    let t16 = r3 * t15;
-    let t17 = t7 * t7;
-    let t18 = t6 * t6;
-    let t19 = r2 * t4;
-    let t20 = t8 * t8;
-    let t21 = t8 * t20;
-    let t22 = tau + f_b * (t13 + (t0 * s1 * c1) / t8)
-        - (t0 * s1 * c1 * m3 * t10 * 0.75 + t0 * s1 * c1 * m_s * t10
-            + (s1 * 0.25 * m3 * t4 * t10 * t12 + s1 * m_s * t4 * t10 * t12
-                - (c1 * m_s * t4 * t10 * t11 + 0.25 * c1 * m3 * t4 * t10 * t11
-                    + t0 * s1 * c1 * m3 * 0.08333333333333333 * t5 * t10)) / t6
-            + (r2 * c1 * k * t14) / t16
-            + (s1 * t3 * m_s * t7 * 2.0 * t10 + s1 * t3 * m3 * t7 * t10
-                - (m_s * t7 * t10 * t11 + m3 * t7 * t10 * t11 * 0.5)) / t8
-            + (0.25 * m3 * t10 * t11 * t12 * t17
-                + s1 * m3 * 0.08333333333333333 * t4 * t5 * t10 * t12
-                + m_s * t10 * t11 * t12 * t17) / t18
-            + (t3 * m3 * t10 * t11 * 0.5 * t19 + t3 * m_s * t10 * t11 * t19) / t21);
-    let t23 = t0 * s1 * c1 * m_s * 2.0 + t0 * s1 * c1 * m3 * 1.5
-        + (s1 * m3 * t4 * t12 * 0.5 + s1 * m_s * t4 * 2.0 * t12
-            - (c1 * m_s * t4 * 2.0 * t11 + c1 * m3 * t4 * t11 * 0.5
-                + t0 * s1 * c1 * m3 * t5 * 0.16666666666666666)) / t6
-        + (s1 * t3 * m3 * t7 * 2.0 + s1 * t3 * m_s * t7 * 4.0
-            - (m_s * t7 * 2.0 * t11 + m3 * t7 * t11)) / t8
-        + (m3 * t11 * t12 * 0.5 * t17 + s1 * m3 * t4 * t5 * t12 * 0.16666666666666666
-            + m_s * 2.0 * t11 * t12 * t17) / t18
-        + (t3 * m_s * 2.0 * t11 * t19 + t3 * m3 * t11 * t19) / t21;
-    let t24 = t2 * t2;
-    let t25 = t3 * t3;
-    let t26 = t4 * t4;
-    let t27 = r2 * t17;
-    let t28 = r2 * c1 * f_b
-        - (t0 * t3 * m3 * t10 * 0.75 + t0 * t3 * m_s * t10
-            - (t0 * t2 * m3 * t10 * 0.75 + t0 * t2 * m_s * t10)
-            + (0.25 * m3 * t4 * t10 * t24 + 0.25 * m3 * t4 * t10 * t25
-                + t0 * t2 * m3 * 0.08333333333333333 * t5 * t10 + t0 * t3 * k
-                + m_s * t4 * t10 * t24 + m_s * t4 * t10 * t25
-                - (t2 * t3 * m_s * t4 * t10 * 6.0 + t2 * t3 * m3 * t4 * t10 * 1.5
-                    + t0 * t3 * m3 * 0.08333333333333333 * t5 * t10)) / t6
-            + (-(r2 * s1 * k * t14)) / t16
-            + (s1 * t3 * t7 * k * t14) / ((r3 * t5) * (t15 * (t15 * t15)))
-            + (m_s * t7 * 2.0 * t10 * t12 + m3 * t7 * t10 * t12
-                - (t2 * c1 * m_s * t7 * t10 * 7.0 + t2 * c1 * m3 * t7 * t10 * 3.5)) / t8
-            + (m3 * 0.08333333333333333 * t4 * t5 * t10 * t25
-                + t2 * m_s * t10 * t17 * t25 * 5.0 + t2 * m3 * t10 * t17 * t25 * 1.25
-                - (t3 * m_s * t10 * t17 * t24 * 5.0 + t3 * m3 * t10 * t17 * t24 * 1.25
-                    + t2 * t3 * m3 * t4 * t5 * t10 * 0.4166666666666667)) / t18
-            + (t2 * m3 * t5 * t10 * t17 * t25 * 0.3333333333333333
-                + m_s * t10 * 4.0 * t24 * t25 * t26 + m3 * t10 * t24 * t25 * t26)
-                / (t6 * t18)
-            + (t2 * m_s * t10 * t12 * t19 * 5.0 + t2 * m3 * t10 * t12 * t19 * 2.5
-                - (c1 * m_s * t10 * t19 * t24 * 3.0 + c1 * m3 * t10 * t19 * 1.5 * t24))
-                / t21
-            + (m_s * t10 * t12 * t24 * 3.0 * t27 + m3 * t10 * t12 * 1.5 * t24 * t27)
-                / (t8 * (t20 * t20))) + (t0 * t3 * f_b - (t0 * t2 * f_b)) / t8
-        + (t2 * t3 * t4 * f_b) / t21;
-    let t29 = -(t0 * s1 * c1 * m_s * 2.0 * theta_dot
-        + t0 * s1 * c1 * m3 * theta_dot * 1.5
-        + (s1 * m3 * t4 * theta_dot * t12 * 0.5 + s1 * m_s * t4 * 2.0 * theta_dot * t12
-            - (c1 * m_s * t4 * 2.0 * theta_dot * t11
-                + c1 * m3 * t4 * theta_dot * t11 * 0.5
-                + t0 * s1 * c1 * m3 * t5 * theta_dot * 0.16666666666666666)) / t6
-        + (s1 * t3 * m3 * t7 * 2.0 * theta_dot + s1 * t3 * m_s * t7 * theta_dot * 4.0
-            - (m_s * t7 * 2.0 * theta_dot * t11 + m3 * t7 * theta_dot * t11)) / t8
-        + (m3 * theta_dot * t11 * t12 * 0.5 * t17
-            + s1 * m3 * t4 * t5 * theta_dot * t12 * 0.16666666666666666
-            + m_s * 2.0 * theta_dot * t11 * t12 * t17) / t18
-        + (t3 * m_s * 2.0 * theta_dot * t11 * t19 + t3 * m3 * theta_dot * t11 * t19)
-            / t21);
-    let m0_0 = t9;
+    let t14 = t4 + m3 * 3.0;
+    let t15 = theta_dot * theta_dot;
+    let t16 = t0 * t2 * t5 * 3.0 - t7;
+    let t17 = m::asin(t13 / r3);
+    let t18 = m::sqrt(t8 / t6);
+    let t19 = r3 * t18;
+    let t20 = t2 * 2.0;
+    let t21 = t20 - t3;
+    let t22 = t0 * t0;
+    let t23 = c1 * t2;
+    let t24 = t8 * t8;
+    let t25 = r2 * t22;
+    let t26 = s1 * t3;
+    let t27 = t11 * t11;
+    let t28 = t11 * t27;
+    let t29 = tau + f_b * (t13 + (t0 * c1 * s1) / t11)
+        - (t0 * c1 * 0.25 * s1 * t14 * t15
+            + (t0 * c1 * s1 * 0.08333333333333333 * t15 * t16) / t8
+            + (r2 * c1 * k * t17) / t19 + (s1 * t9 * t10 * t15 * t21 * 0.5) / t11
+            + (s1 * t7 * 0.08333333333333333 * t15 * t22 * t23) / t24
+            + (t2 * t9 * t15 * 0.5 * t25 * t26) / t28);
+    let t30 = t0 * c1 * s1 * t14 * 0.5 + (t0 * c1 * s1 * t16 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * t21) / t11 + (s1 * t7 * t22 * t23 * 0.16666666666666666) / t24
+        + (t2 * t9 * t25 * t26) / t28;
+    let t31 = t2 - t3;
+    let t32 = t3 * t3;
+    let t33 = t2 * t2;
+    let t34 = t10 * t10;
+    let t35 = r2 * c1 * f_b + (t0 * f_b * t31) / t11 + (t2 * t3 * f_b * t22) / t28
+        - (t0 * 0.25 * t14 * t15 * t31
+            + (t0 * 0.08333333333333333
+                * (t0 * t5 * 3.0 * t15 * t32 + t0 * t5 * 3.0 * t15 * t33 + t2 * k * 12.0
+                    + m3 * t3 * t6 * t15
+                    - (t0 * t2 * t3 * t5 * t15 * 18.0 + m3 * t2 * t6 * t15))) / t8
+            + (-(r2 * s1 * k * t17)) / t19
+            + (t2 * s1 * t10 * k * t17) / ((r3 * t6) * (t18 * (t18 * t18)))
+            + (c1 * t9 * t10 * t15 * 0.5 * (t20 - (t3 * 7.0))) / t11
+            + (t2 * 0.08333333333333333 * t15 * t22
+                * (t0 * t2 * t3 * t5 * 15.0 + m3 * t2 * t6
+                    - (t0 * t5 * t32 * 15.0 + m3 * t3 * t6 * 5.0))) / t24
+            + (0.3333333333333333 * t3 * t7 * t15 * t33 * t34) / (t8 * t24)
+            + (c1 * t3 * t9 * t15 * 0.5 * t25 * (t2 * 5.0 - (t3 * 3.0))) / t28
+            + (t9 * t15 * t23 * t32 * (r2 * t34) * 1.5) / (t11 * (t27 * t27)));
+    let t36 = -(t0 * c1 * s1 * t14 * theta_dot * 0.5
+        + (t0 * c1 * s1 * theta_dot * t16 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * theta_dot * t21) / t11
+        + (s1 * t7 * theta_dot * t22 * t23 * 0.16666666666666666) / t24
+        + (t2 * t9 * theta_dot * t25 * t26) / t28);
+    let m0_0 = t12;
     let l0_0 = m0_0;
-    let z0_0 = (t22) / l0_0;
-    let z1_0 = ((t28) - (t23) * z0_0) / l0_0;
-    let z2_0 = (t29) / l0_0;
+    let z0_0 = (t29) / l0_0;
+    let z1_0 = ((t35) - (t30) * z0_0) / l0_0;
+    let z2_0 = (t36) / l0_0;
     [[0.0, 1.0], [z1_0, z2_0]]
 }
 /// The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.
 ///
-/// Operation count: 30 adds/subs, 129 muls, 13 divs, 2 sqrts, 2 trig/transcendental calls.
+/// Operation count: 20 adds/subs, 73 muls, 13 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let f_b = u[1];
@@ -294,48 +255,40 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let theta_dot = x[1];
     let t0 = r2 * r2;
     let (s1, c1) = m::sin_cos(theta);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = t0 * t0;
-    let t5 = r3 * r3;
-    let t6 = t5 - (t0 * t2);
-    let t7 = r2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * t2 * 0.25 + m2 * t0 * 0.25 * t3 + t0 * 0.25 * t3 * m3
-        + m2 * t0 * 0.08333333333333333 + t0 * t2 * m3 + t0 * t2 * m_s
-        + (t2 * 0.25 * t3 * m3 * t4 + t0 * t3 * m3 * 0.08333333333333333 * t5
-            + t2 * t3 * m_s * t4) / t6
-        + (t2 * c1 * m_s * t7 * 2.0 + t2 * c1 * m3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t2;
-    let t12 = c1 * t3;
+    let t2 = c1 * c1;
+    let t3 = s1 * s1;
+    let t4 = m_s * 4.0;
+    let t5 = m3 + t4;
+    let t6 = r3 * r3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m_s * 2.0;
+    let t10 = r2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.3333333333333333 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3
+        + t0 * t3 * m_s + (t0 * t2 * t7 * 0.08333333333333333) / t8
+        + (c1 * t3 * t9 * t10) / t11;
     let t13 = r2 * s1;
-    let t14 = t7 * t7;
-    let t15 = r2 * t4;
-    let t16 = t13 + (t0 * s1 * c1) / t8;
-    let t17 = tau + f_b * t16
-        - (t0 * s1 * c1 * m3 * t10 * 0.75 + t0 * s1 * c1 * m_s * t10
-            + (s1 * 0.25 * m3 * t4 * t10 * t12 + s1 * m_s * t4 * t10 * t12
-                - (c1 * m_s * t4 * t10 * t11 + 0.25 * c1 * m3 * t4 * t10 * t11
-                    + t0 * s1 * c1 * m3 * 0.08333333333333333 * t5 * t10)) / t6
-            + (r2 * c1 * k * m::asin(t13 / r3)) / (r3 * m::sqrt(t6 / t5))
-            + (s1 * t3 * m_s * t7 * 2.0 * t10 + s1 * t3 * m3 * t7 * t10
-                - (m_s * t7 * t10 * t11 + m3 * t7 * t10 * t11 * 0.5)) / t8
-            + (0.25 * m3 * t10 * t11 * t12 * t14
-                + s1 * m3 * 0.08333333333333333 * t4 * t5 * t10 * t12
-                + m_s * t10 * t11 * t12 * t14) / (t6 * t6)
-            + (t3 * m3 * t10 * t11 * 0.5 * t15 + t3 * m_s * t10 * t11 * t15)
-                / (t8 * (t8 * t8)));
-    let m0_0 = t9;
+    let t14 = t13 + (t0 * c1 * s1) / t11;
+    let t15 = theta_dot * theta_dot;
+    let t16 = t0 * t0;
+    let t17 = tau + f_b * t14
+        - (t0 * c1 * 0.25 * s1 * (t4 + m3 * 3.0) * t15
+            + (t0 * c1 * s1 * 0.08333333333333333 * t15 * (t0 * t2 * t5 * 3.0 - t7)) / t8
+            + (r2 * c1 * k * m::asin(t13 / r3)) / (r3 * m::sqrt(t8 / t6))
+            + (s1 * t9 * t10 * t15 * (t2 * 2.0 - t3) * 0.5) / t11
+            + (s1 * t7 * 0.08333333333333333 * t15 * t16 * (c1 * t2)) / (t8 * t8)
+            + (t2 * t9 * t15 * 0.5 * (r2 * t16) * (s1 * t3)) / (t11 * (t11 * t11)));
+    let m0_0 = t12;
     let l0_0 = m0_0;
     let z0_0 = (t17) / l0_0;
     let z1_0 = (1.0) / l0_0;
-    let z2_0 = (t16) / l0_0;
+    let z2_0 = (t14) / l0_0;
     [[0.0, 0.0], [z1_0, z2_0]]
 }
 /// `rhs`, `jacobian_x` and `jacobian_u` at once, sharing all their common work.
 ///
-/// Operation count: 98 adds/subs, 440 muls, 33 divs, 2 sqrts, 2 trig/transcendental calls.
+/// Operation count: 51 adds/subs, 207 muls, 33 divs, 2 sqrts, 2 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs_and_jacobians(
     x: &[f64; NX],
@@ -354,101 +307,76 @@ pub fn rhs_and_jacobians(
     let theta_dot = x[1];
     let t0 = r2 * r2;
     let (s1, c1) = m::sin_cos(theta);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = t0 * t0;
-    let t5 = r3 * r3;
-    let t6 = t5 - (t0 * t2);
-    let t7 = r2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * t2 * 0.25 + m2 * t0 * 0.25 * t3 + t0 * 0.25 * t3 * m3
-        + m2 * t0 * 0.08333333333333333 + t0 * t2 * m3 + t0 * t2 * m_s
-        + (t2 * 0.25 * t3 * m3 * t4 + t0 * t3 * m3 * 0.08333333333333333 * t5
-            + t2 * t3 * m_s * t4) / t6
-        + (t2 * c1 * m_s * t7 * 2.0 + t2 * c1 * m3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t2;
-    let t12 = c1 * t3;
+    let t2 = c1 * c1;
+    let t3 = s1 * s1;
+    let t4 = m_s * 4.0;
+    let t5 = m3 + t4;
+    let t6 = r3 * r3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m_s * 2.0;
+    let t10 = r2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.3333333333333333 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3
+        + t0 * t3 * m_s + (t0 * t2 * t7 * 0.08333333333333333) / t8
+        + (c1 * t3 * t9 * t10) / t11;
     let t13 = r2 * s1;
-    let t14 = m::asin(t13 / r3);
-    let t15 = m::sqrt(t6 / t5);
-    let t16 = r3 * t15;
-    let t17 = t7 * t7;
-    let t18 = t6 * t6;
-    let t19 = r2 * t4;
-    let t20 = t8 * t8;
-    let t21 = t8 * t20;
-    let t22 = t13 + (t0 * s1 * c1) / t8;
-    let t23 = tau + f_b * t22
-        - (t0 * s1 * c1 * m3 * t10 * 0.75 + t0 * s1 * c1 * m_s * t10
-            + (s1 * 0.25 * m3 * t4 * t10 * t12 + s1 * m_s * t4 * t10 * t12
-                - (c1 * m_s * t4 * t10 * t11 + 0.25 * c1 * m3 * t4 * t10 * t11
-                    + t0 * s1 * c1 * m3 * 0.08333333333333333 * t5 * t10)) / t6
-            + (r2 * c1 * k * t14) / t16
-            + (s1 * t3 * m_s * t7 * 2.0 * t10 + s1 * t3 * m3 * t7 * t10
-                - (m_s * t7 * t10 * t11 + m3 * t7 * t10 * t11 * 0.5)) / t8
-            + (0.25 * m3 * t10 * t11 * t12 * t17
-                + s1 * m3 * 0.08333333333333333 * t4 * t5 * t10 * t12
-                + m_s * t10 * t11 * t12 * t17) / t18
-            + (t3 * m3 * t10 * t11 * 0.5 * t19 + t3 * m_s * t10 * t11 * t19) / t21);
-    let t24 = t0 * s1 * c1 * m_s * 2.0 + t0 * s1 * c1 * m3 * 1.5
-        + (s1 * m3 * t4 * t12 * 0.5 + s1 * m_s * t4 * 2.0 * t12
-            - (c1 * m_s * t4 * 2.0 * t11 + c1 * m3 * t4 * t11 * 0.5
-                + t0 * s1 * c1 * m3 * t5 * 0.16666666666666666)) / t6
-        + (s1 * t3 * m3 * t7 * 2.0 + s1 * t3 * m_s * t7 * 4.0
-            - (m_s * t7 * 2.0 * t11 + m3 * t7 * t11)) / t8
-        + (m3 * t11 * t12 * 0.5 * t17 + s1 * m3 * t4 * t5 * t12 * 0.16666666666666666
-            + m_s * 2.0 * t11 * t12 * t17) / t18
-        + (t3 * m_s * 2.0 * t11 * t19 + t3 * m3 * t11 * t19) / t21;
-    let t25 = t2 * t2;
-    let t26 = t3 * t3;
-    let t27 = t4 * t4;
-    let t28 = r2 * t17;
-    let t29 = r2 * c1 * f_b
-        - (t0 * t3 * m3 * t10 * 0.75 + t0 * t3 * m_s * t10
-            - (t0 * t2 * m3 * t10 * 0.75 + t0 * t2 * m_s * t10)
-            + (0.25 * m3 * t4 * t10 * t25 + 0.25 * m3 * t4 * t10 * t26
-                + t0 * t2 * m3 * 0.08333333333333333 * t5 * t10 + t0 * t3 * k
-                + m_s * t4 * t10 * t25 + m_s * t4 * t10 * t26
-                - (t2 * t3 * m_s * t4 * t10 * 6.0 + t2 * t3 * m3 * t4 * t10 * 1.5
-                    + t0 * t3 * m3 * 0.08333333333333333 * t5 * t10)) / t6
-            + (-(r2 * s1 * k * t14)) / t16
-            + (s1 * t3 * t7 * k * t14) / ((r3 * t5) * (t15 * (t15 * t15)))
-            + (m_s * t7 * 2.0 * t10 * t12 + m3 * t7 * t10 * t12
-                - (t2 * c1 * m_s * t7 * t10 * 7.0 + t2 * c1 * m3 * t7 * t10 * 3.5)) / t8
-            + (m3 * 0.08333333333333333 * t4 * t5 * t10 * t26
-                + t2 * m_s * t10 * t17 * t26 * 5.0 + t2 * m3 * t10 * t17 * t26 * 1.25
-                - (t3 * m_s * t10 * t17 * t25 * 5.0 + t3 * m3 * t10 * t17 * t25 * 1.25
-                    + t2 * t3 * m3 * t4 * t5 * t10 * 0.4166666666666667)) / t18
-            + (t2 * m3 * t5 * t10 * t17 * t26 * 0.3333333333333333
-                + m_s * t10 * 4.0 * t25 * t26 * t27 + m3 * t10 * t25 * t26 * t27)
-                / (t6 * t18)
-            + (t2 * m_s * t10 * t12 * t19 * 5.0 + t2 * m3 * t10 * t12 * t19 * 2.5
-                - (c1 * m_s * t10 * t19 * t25 * 3.0 + c1 * m3 * t10 * t19 * 1.5 * t25))
-                / t21
-            + (m_s * t10 * t12 * t25 * 3.0 * t28 + m3 * t10 * t12 * 1.5 * t25 * t28)
-                / (t8 * (t20 * t20))) + (t0 * t3 * f_b - (t0 * t2 * f_b)) / t8
-        + (t2 * t3 * t4 * f_b) / t21;
-    let t30 = -(t0 * s1 * c1 * m_s * 2.0 * theta_dot
-        + t0 * s1 * c1 * m3 * theta_dot * 1.5
-        + (s1 * m3 * t4 * theta_dot * t12 * 0.5 + s1 * m_s * t4 * 2.0 * theta_dot * t12
-            - (c1 * m_s * t4 * 2.0 * theta_dot * t11
-                + c1 * m3 * t4 * theta_dot * t11 * 0.5
-                + t0 * s1 * c1 * m3 * t5 * theta_dot * 0.16666666666666666)) / t6
-        + (s1 * t3 * m3 * t7 * 2.0 * theta_dot + s1 * t3 * m_s * t7 * theta_dot * 4.0
-            - (m_s * t7 * 2.0 * theta_dot * t11 + m3 * t7 * theta_dot * t11)) / t8
-        + (m3 * theta_dot * t11 * t12 * 0.5 * t17
-            + s1 * m3 * t4 * t5 * theta_dot * t12 * 0.16666666666666666
-            + m_s * 2.0 * theta_dot * t11 * t12 * t17) / t18
-        + (t3 * m_s * 2.0 * theta_dot * t11 * t19 + t3 * m3 * theta_dot * t11 * t19)
-            / t21);
-    let m0_0 = t9;
+    let t14 = t13 + (t0 * c1 * s1) / t11;
+    let t15 = t4 + m3 * 3.0;
+    let t16 = theta_dot * theta_dot;
+    let t17 = t0 * t2 * t5 * 3.0 - t7;
+    let t18 = m::asin(t13 / r3);
+    let t19 = m::sqrt(t8 / t6);
+    let t20 = r3 * t19;
+    let t21 = t2 * 2.0;
+    let t22 = t21 - t3;
+    let t23 = t0 * t0;
+    let t24 = c1 * t2;
+    let t25 = t8 * t8;
+    let t26 = r2 * t23;
+    let t27 = s1 * t3;
+    let t28 = t11 * t11;
+    let t29 = t11 * t28;
+    let t30 = tau + f_b * t14
+        - (t0 * c1 * 0.25 * s1 * t15 * t16
+            + (t0 * c1 * s1 * 0.08333333333333333 * t16 * t17) / t8
+            + (r2 * c1 * k * t18) / t20 + (s1 * t9 * t10 * t16 * t22 * 0.5) / t11
+            + (s1 * t7 * 0.08333333333333333 * t16 * t23 * t24) / t25
+            + (t2 * t9 * t16 * 0.5 * t26 * t27) / t29);
+    let t31 = t0 * c1 * s1 * t15 * 0.5 + (t0 * c1 * s1 * t17 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * t22) / t11 + (s1 * t7 * t23 * t24 * 0.16666666666666666) / t25
+        + (t2 * t9 * t26 * t27) / t29;
+    let t32 = t2 - t3;
+    let t33 = t3 * t3;
+    let t34 = t2 * t2;
+    let t35 = t10 * t10;
+    let t36 = r2 * c1 * f_b + (t0 * f_b * t32) / t11 + (t2 * t3 * f_b * t23) / t29
+        - (t0 * 0.25 * t15 * t16 * t32
+            + (t0 * 0.08333333333333333
+                * (t0 * t5 * 3.0 * t16 * t33 + t0 * t5 * 3.0 * t16 * t34 + t2 * k * 12.0
+                    + m3 * t3 * t6 * t16
+                    - (t0 * t2 * t3 * t5 * t16 * 18.0 + m3 * t2 * t6 * t16))) / t8
+            + (-(r2 * s1 * k * t18)) / t20
+            + (t2 * s1 * t10 * k * t18) / ((r3 * t6) * (t19 * (t19 * t19)))
+            + (c1 * t9 * t10 * t16 * 0.5 * (t21 - (t3 * 7.0))) / t11
+            + (t2 * 0.08333333333333333 * t16 * t23
+                * (t0 * t2 * t3 * t5 * 15.0 + m3 * t2 * t6
+                    - (t0 * t5 * t33 * 15.0 + m3 * t3 * t6 * 5.0))) / t25
+            + (0.3333333333333333 * t3 * t7 * t16 * t34 * t35) / (t8 * t25)
+            + (c1 * t3 * t9 * t16 * 0.5 * t26 * (t2 * 5.0 - (t3 * 3.0))) / t29
+            + (t9 * t16 * t24 * t33 * (r2 * t35) * 1.5) / (t11 * (t28 * t28)));
+    let t37 = -(t0 * c1 * s1 * t15 * theta_dot * 0.5
+        + (t0 * c1 * s1 * theta_dot * t17 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * theta_dot * t22) / t11
+        + (s1 * t7 * theta_dot * t23 * t24 * 0.16666666666666666) / t25
+        + (t2 * t9 * theta_dot * t26 * t27) / t29);
+    let m0_0 = t12;
     let l0_0 = m0_0;
-    let z0_0 = (t23) / l0_0;
-    let z1_0 = ((t29) - (t24) * z0_0) / l0_0;
-    let z2_0 = (t30) / l0_0;
+    let z0_0 = (t30) / l0_0;
+    let z1_0 = ((t36) - (t31) * z0_0) / l0_0;
+    let z2_0 = (t37) / l0_0;
     let z3_0 = (1.0) / l0_0;
-    let z4_0 = (t22) / l0_0;
+    let z4_0 = (t14) / l0_0;
     ([x[1], z0_0], [[0.0, 1.0], [z1_0, z2_0]], [[0.0, 0.0], [z3_0, z4_0]])
 }
 /// The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `tdc` (q* = [0], q̇ = 0, u = 0), from the closed form in the parameters: returns (A, B).

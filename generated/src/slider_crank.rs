@@ -55,7 +55,7 @@ impl Default for Params {
 ///
 /// M[0][0] = m2*l2^2/2 + m3*l2^4*sin(theta)^2*cos(theta)^2/(4*beta) + m3*l2^2*cos(theta)^2/4 + m3*l2^2*l3^2*cos(theta)^2/(12*beta) + 2*m4*l2^3*sin(theta)^2*cos(theta)/sqrt(beta) + m3*l2^3*sin(theta)^2*cos(theta)/sqrt(beta) + m3*l2^2*sin(theta)^2 + m4*l2^4*sin(theta)^2*cos(theta)^2/beta + m4*l2^2*sin(theta)^2
 ///
-/// Operation count: 9 adds/subs, 34 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
+/// Operation count: 9 adds/subs, 27 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let l2 = p.l2;
@@ -68,19 +68,16 @@ pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let (s1, c1) = m::sin_cos(theta);
     let t2 = c1 * c1;
     let t3 = s1 * s1;
-    let t4 = t0 * t0;
-    let t5 = l3 * l3;
-    let t6 = t5 - (t0 * t3);
-    let t7 = l2 * t0;
-    let t8 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
-        + (m3 * t2 * 0.25 * t3 * t4 + t0 * m3 * t2 * t5 * 0.08333333333333333
-            + t2 * t3 * m4 * t4) / t6
-        + (c1 * t3 * m4 * t7 * 2.0 + m3 * c1 * t3 * t7) / m::sqrt(t6);
-    [[t8]]
+    let t4 = l3 * l3;
+    let t5 = t4 - (t0 * t3);
+    let t6 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
+        + (t0 * t2 * (t0 * t3 * (m3 + m4 * 4.0) * 3.0 + m3 * t4) * 0.08333333333333333)
+            / t5 + (c1 * t3 * (m3 + m4 * 2.0) * (l2 * t0)) / m::sqrt(t5);
+    [[t6]]
 }
 /// The total energy E = T + V, J (kinetic plus gravity and springs).
 ///
-/// Operation count: 10 adds/subs, 51 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
+/// Operation count: 10 adds/subs, 37 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let g = p.g;
@@ -91,21 +88,20 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let m4 = p.m4;
     let theta = x[0];
     let theta_dot = x[1];
-    let (s0, c0) = m::sin_cos(theta);
-    let t1 = l2 * l2;
-    let t2 = theta_dot * theta_dot;
-    let t3 = s0 * s0;
-    let t4 = c0 * c0;
-    let t5 = t1 * t1;
-    let t6 = l3 * l3;
-    let t7 = t6 - (t1 * t3);
-    let t8 = l2 * t1;
-    let t9 = g * l2 * m3 * s0 * 0.5 + m3 * 0.5 * t1 * t2 * t3 + 0.5 * t1 * t2 * t3 * m4
-        + t1 * t2 * m2 * 0.25 + m3 * t1 * t2 * t4 * 0.125
-        + (0.5 * t2 * t3 * m4 * t4 * t5 + m3 * t2 * t3 * t4 * 0.125 * t5
-            + m3 * t1 * t2 * t4 * t6 * 0.041666666666666664) / t7
-        + (m3 * 0.5 * t2 * t3 * c0 * t8 + t2 * t3 * m4 * c0 * t8) / m::sqrt(t7);
-    t9
+    let t0 = theta_dot * theta_dot;
+    let (s1, c1) = m::sin_cos(theta);
+    let t2 = s1 * s1;
+    let t3 = c1 * c1;
+    let t4 = l2 * l2;
+    let t5 = l3 * l3;
+    let t6 = t5 - (t2 * t4);
+    let t7 = l2
+        * (l2 * m2 * t0 * 2.0 + g * m3 * s1 * 4.0 + l2 * t0 * 4.0 * (m3 + m4) * t2
+            + l2 * t0 * m3 * t3) * 0.125
+        + (t0 * t3 * t4 * (t2 * (m3 + 4.0 * m4) * t4 * 3.0 + m3 * t5)
+            * 0.041666666666666664) / t6
+        + (t0 * t2 * c1 * (m3 + 2.0 * m4) * (l2 * t4) * 0.5) / m::sqrt(t6);
+    t7
 }
 /// The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second.
 ///
@@ -115,7 +111,7 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// Q = tau_u + f_g*(l2*sin(theta) + l2^2*sin(theta)*cos(theta)/sqrt(beta))
 ///
-/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 29 adds/subs, 124 muls, 8 divs, 1 sqrts, 1 trig/transcendental calls.
+/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 21 adds/subs, 75 muls, 8 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let b = p.b;
@@ -133,41 +129,34 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let (s1, c1) = m::sin_cos(theta);
     let t2 = c1 * c1;
     let t3 = s1 * s1;
-    let t4 = t0 * t0;
-    let t5 = l3 * l3;
-    let t6 = t5 - (t0 * t3);
-    let t7 = l2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
-        + (m3 * t2 * 0.25 * t3 * t4 + t0 * m3 * t2 * t5 * 0.08333333333333333
-            + t2 * t3 * m4 * t4) / t6
-        + (c1 * t3 * m4 * t7 * 2.0 + m3 * c1 * t3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t3;
-    let t12 = c1 * t2;
-    let t13 = t7 * t7;
-    let t14 = l2 * t4;
-    let t15 = tau_u + f_g * (l2 * s1 + (t0 * c1 * s1) / t8)
-        - (l2 * 0.5 * m3 * c1 * g + t0 * m3 * c1 * s1 * t10 * 0.75 + theta_dot * b
-            + t0 * c1 * s1 * m4 * t10
-            + (m3 * 0.25 * s1 * t4 * t10 * t12 + s1 * m4 * t4 * t10 * t12
-                - (c1 * m4 * t4 * t10 * t11 + m3 * c1 * 0.25 * t4 * t10 * t11
-                    + t0 * m3 * c1 * s1 * t5 * 0.08333333333333333 * t10)) / t6
-            + (t2 * s1 * m4 * t7 * 2.0 * t10 + m3 * t2 * s1 * t7 * t10
-                - (m4 * t7 * t10 * t11 + 0.5 * m3 * t7 * t10 * t11)) / t8
-            + (m3 * 0.25 * t10 * t11 * t12 * t13
-                + m3 * s1 * t4 * t5 * 0.08333333333333333 * t10 * t12
-                + m4 * t10 * t11 * t12 * t13) / (t6 * t6)
-            + (0.5 * m3 * t2 * t10 * t11 * t14 + t2 * m4 * t10 * t11 * t14)
-                / (t8 * (t8 * t8)));
-    let m0_0 = t9;
+    let t4 = m4 * 4.0;
+    let t5 = m3 + t4;
+    let t6 = l3 * l3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m4 * 2.0;
+    let t10 = l2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
+        + (t0 * t2 * t7 * 0.08333333333333333) / t8 + (c1 * t3 * t9 * t10) / t11;
+    let t13 = theta_dot * theta_dot;
+    let t14 = t0 * t0;
+    let t15 = tau_u + f_g * (l2 * s1 + (t0 * c1 * s1) / t11)
+        - (0.25
+            * (l2 * m3 * c1 * 2.0 * g + 4.0 * b * theta_dot
+                + t0 * c1 * s1 * (t4 + m3 * 3.0) * t13)
+            + (t0 * c1 * s1 * 0.08333333333333333 * t13 * (t0 * t2 * t5 * 3.0 - t7)) / t8
+            + (0.5 * s1 * t9 * t10 * t13 * (t2 * 2.0 - t3)) / t11
+            + (s1 * t7 * 0.08333333333333333 * t13 * t14 * (c1 * t2)) / (t8 * t8)
+            + (0.5 * t2 * t9 * t13 * (l2 * t14) * (s1 * t3)) / (t11 * (t11 * t11)));
+    let m0_0 = t12;
     let l0_0 = m0_0;
     let z0_0 = (t15) / l0_0;
     [x[1], z0_0]
 }
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).
 ///
-/// Operation count: 96 adds/subs, 426 muls, 26 divs, 1 sqrts, 1 trig/transcendental calls.
+/// Operation count: 53 adds/subs, 202 muls, 26 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let b = p.b;
@@ -185,94 +174,70 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let (s1, c1) = m::sin_cos(theta);
     let t2 = c1 * c1;
     let t3 = s1 * s1;
-    let t4 = t0 * t0;
-    let t5 = l3 * l3;
-    let t6 = t5 - (t0 * t3);
-    let t7 = l2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
-        + (m3 * t2 * 0.25 * t3 * t4 + t0 * m3 * t2 * t5 * 0.08333333333333333
-            + t2 * t3 * m4 * t4) / t6
-        + (c1 * t3 * m4 * t7 * 2.0 + m3 * c1 * t3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t3;
-    let t12 = c1 * t2;
-    let t13 = t7 * t7;
-    let t14 = t6 * t6;
-    let t15 = l2 * t4;
-    let t16 = t8 * t8;
-    let t17 = t8 * t16;
-    let t18 = tau_u + f_g * (l2 * s1 + (t0 * c1 * s1) / t8)
-        - (l2 * 0.5 * m3 * c1 * g + t0 * m3 * c1 * s1 * t10 * 0.75 + theta_dot * b
-            + t0 * c1 * s1 * m4 * t10
-            + (m3 * 0.25 * s1 * t4 * t10 * t12 + s1 * m4 * t4 * t10 * t12
-                - (c1 * m4 * t4 * t10 * t11 + m3 * c1 * 0.25 * t4 * t10 * t11
-                    + t0 * m3 * c1 * s1 * t5 * 0.08333333333333333 * t10)) / t6
-            + (t2 * s1 * m4 * t7 * 2.0 * t10 + m3 * t2 * s1 * t7 * t10
-                - (m4 * t7 * t10 * t11 + 0.5 * m3 * t7 * t10 * t11)) / t8
-            + (m3 * 0.25 * t10 * t11 * t12 * t13
-                + m3 * s1 * t4 * t5 * 0.08333333333333333 * t10 * t12
-                + m4 * t10 * t11 * t12 * t13) / t14
-            + (0.5 * m3 * t2 * t10 * t11 * t15 + t2 * m4 * t10 * t11 * t15) / t17);
-    let t19 = t0 * c1 * s1 * m4 * 2.0 + t0 * m3 * c1 * s1 * 1.5
-        + (0.5 * m3 * s1 * t4 * t12 + s1 * m4 * t4 * 2.0 * t12
-            - (c1 * m4 * t4 * 2.0 * t11 + 0.5 * m3 * c1 * t4 * t11
-                + t0 * m3 * c1 * s1 * t5 * 0.16666666666666666)) / t6
-        + (m3 * t2 * s1 * t7 * 2.0 + t2 * s1 * m4 * t7 * 4.0
-            - (m4 * t7 * 2.0 * t11 + m3 * t7 * t11)) / t8
-        + (0.5 * m3 * t11 * t12 * t13 + m3 * s1 * t4 * t5 * t12 * 0.16666666666666666
-            + m4 * 2.0 * t11 * t12 * t13) / t14
-        + (t2 * m4 * 2.0 * t11 * t15 + m3 * t2 * t11 * t15) / t17;
-    let t20 = t3 * t3;
-    let t21 = t2 * t2;
-    let t22 = t4 * t4;
-    let t23 = l2 * t13;
-    let t24 = l2 * c1 * f_g
-        - (t0 * m3 * t2 * t10 * 0.75 + t0 * t2 * m4 * t10
-            - (t0 * m3 * t3 * t10 * 0.75 + t0 * t3 * m4 * t10 + l2 * 0.5 * m3 * s1 * g)
-            + (m3 * 0.25 * t4 * t10 * t20 + m3 * 0.25 * t4 * t10 * t21
-                + t0 * m3 * t3 * t5 * 0.08333333333333333 * t10 + m4 * t4 * t10 * t20
-                + m4 * t4 * t10 * t21
-                - (t2 * t3 * m4 * t4 * t10 * 6.0 + m3 * t2 * t3 * t4 * t10 * 1.5
-                    + t0 * m3 * t2 * t5 * 0.08333333333333333 * t10)) / t6
-            + (m4 * t7 * 2.0 * t10 * t12 + m3 * t7 * t10 * t12
-                - (c1 * t3 * m4 * t7 * t10 * 7.0 + m3 * c1 * t3 * t7 * t10 * 3.5)) / t8
-            + (m3 * t4 * t5 * 0.08333333333333333 * t10 * t21
-                + t3 * m4 * t10 * t13 * t21 * 5.0 + m3 * t3 * t10 * t13 * t21 * 1.25
-                - (t2 * m4 * t10 * t13 * t20 * 5.0 + m3 * t2 * t10 * t13 * t20 * 1.25
-                    + m3 * t2 * t3 * t4 * t5 * t10 * 0.4166666666666667)) / t14
-            + (m3 * t3 * t5 * t10 * t13 * t21 * 0.3333333333333333
-                + m4 * t10 * 4.0 * t20 * t21 * t22 + m3 * t10 * t20 * t21 * t22)
-                / (t6 * t14)
-            + (t3 * m4 * t10 * t12 * t15 * 5.0 + m3 * t3 * t10 * t12 * t15 * 2.5
-                - (c1 * m4 * t10 * t15 * t20 * 3.0 + m3 * c1 * t10 * t15 * 1.5 * t20))
-                / t17
-            + (m4 * t10 * t12 * t20 * 3.0 * t23 + m3 * t10 * t12 * 1.5 * t20 * t23)
-                / (t8 * (t16 * t16))) + (t0 * t2 * f_g - (t0 * t3 * f_g)) / t8
-        + (t2 * t3 * t4 * f_g) / t17;
-    let t25 = -(b + t0 * c1 * s1 * m4 * 2.0 * theta_dot
+    let t4 = m4 * 4.0;
+    let t5 = m3 + t4;
+    let t6 = l3 * l3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m4 * 2.0;
+    let t10 = l2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
+        + (t0 * t2 * t7 * 0.08333333333333333) / t8 + (c1 * t3 * t9 * t10) / t11;
+    let t13 = t4 + m3 * 3.0;
+    let t14 = theta_dot * theta_dot;
+    let t15 = t0 * t2 * t5 * 3.0 - t7;
+    let t16 = t2 * 2.0;
+    let t17 = t16 - t3;
+    let t18 = t0 * t0;
+    let t19 = c1 * t2;
+    let t20 = t8 * t8;
+    let t21 = l2 * t18;
+    let t22 = s1 * t3;
+    let t23 = t11 * t11;
+    let t24 = t11 * t23;
+    let t25 = tau_u + f_g * (l2 * s1 + (t0 * c1 * s1) / t11)
+        - (0.25
+            * (l2 * m3 * c1 * 2.0 * g + 4.0 * b * theta_dot + t0 * c1 * s1 * t13 * t14)
+            + (t0 * c1 * s1 * 0.08333333333333333 * t14 * t15) / t8
+            + (0.5 * s1 * t9 * t10 * t14 * t17) / t11
+            + (s1 * t7 * 0.08333333333333333 * t14 * t18 * t19) / t20
+            + (0.5 * t2 * t9 * t14 * t21 * t22) / t24);
+    let t26 = t0 * 0.5 * c1 * s1 * t13 + (t0 * c1 * s1 * t15 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * t17) / t11 + (s1 * t7 * t18 * t19 * 0.16666666666666666) / t20
+        + (t2 * t9 * t21 * t22) / t24;
+    let t27 = m3 * t2 * t6;
+    let t28 = t3 * t3;
+    let t29 = t2 * t2;
+    let t30 = t10 * t10;
+    let t31 = l2 * c1 * f_g + (t0 * f_g * (t2 - t3)) / t11 + (t2 * t3 * f_g * t18) / t24
+        - (l2 * 0.25 * (l2 * t2 * t13 * t14 - (m3 * s1 * 2.0 * g + l2 * t3 * t13 * t14))
+            + (t0 * 0.08333333333333333 * t14
+                * (t0 * t5 * 3.0 * t28 + t0 * t5 * 3.0 * t29 + m3 * t3 * t6
+                    - (t0 * t2 * t3 * t5 * 18.0 + t27))) / t8
+            + (0.5 * c1 * t9 * t10 * t14 * (t16 - (t3 * 7.0))) / t11
+            + (t2 * 0.08333333333333333 * t14 * t18
+                * (t27 + t0 * t2 * t3 * t5 * 15.0
+                    - (t0 * t5 * t28 * 15.0 + m3 * t3 * t6 * 5.0))) / t20
+            + (t3 * t7 * t14 * t29 * t30 * 0.3333333333333333) / (t8 * t20)
+            + (0.5 * c1 * t3 * t9 * t14 * t21 * (t2 * 5.0 - (t3 * 3.0))) / t24
+            + (t9 * t14 * t19 * t28 * (l2 * t30) * 1.5) / (t11 * (t23 * t23)));
+    let t32 = -(b + t0 * c1 * s1 * m4 * 2.0 * theta_dot
         + t0 * m3 * c1 * s1 * theta_dot * 1.5
-        + (0.5 * m3 * s1 * t4 * theta_dot * t12 + s1 * m4 * t4 * 2.0 * theta_dot * t12
-            - (c1 * m4 * t4 * 2.0 * theta_dot * t11
-                + 0.5 * m3 * c1 * t4 * theta_dot * t11
-                + t0 * m3 * c1 * s1 * t5 * theta_dot * 0.16666666666666666)) / t6
-        + (m3 * t2 * s1 * t7 * 2.0 * theta_dot + t2 * s1 * m4 * t7 * theta_dot * 4.0
-            - (m4 * t7 * 2.0 * theta_dot * t11 + m3 * t7 * theta_dot * t11)) / t8
-        + (0.5 * m3 * theta_dot * t11 * t12 * t13
-            + m3 * s1 * t4 * t5 * theta_dot * t12 * 0.16666666666666666
-            + m4 * 2.0 * theta_dot * t11 * t12 * t13) / t14
-        + (t2 * m4 * 2.0 * theta_dot * t11 * t15 + m3 * t2 * theta_dot * t11 * t15)
-            / t17);
-    let m0_0 = t9;
+        + (t0 * c1 * s1 * theta_dot * t15 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * theta_dot * t17) / t11
+        + (s1 * t7 * theta_dot * t18 * t19 * 0.16666666666666666) / t20
+        + (t2 * t9 * theta_dot * t21 * t22) / t24);
+    let m0_0 = t12;
     let l0_0 = m0_0;
-    let z0_0 = (t18) / l0_0;
-    let z1_0 = ((t24) - (t19) * z0_0) / l0_0;
-    let z2_0 = (t25) / l0_0;
+    let z0_0 = (t25) / l0_0;
+    let z1_0 = ((t31) - (t26) * z0_0) / l0_0;
+    let z2_0 = (t32) / l0_0;
     [[0.0, 1.0], [z1_0, z2_0]]
 }
 /// The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.
 ///
-/// Operation count: 29 adds/subs, 124 muls, 10 divs, 1 sqrts, 1 trig/transcendental calls.
+/// Operation count: 21 adds/subs, 75 muls, 10 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let b = p.b;
@@ -290,44 +255,37 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let (s1, c1) = m::sin_cos(theta);
     let t2 = c1 * c1;
     let t3 = s1 * s1;
-    let t4 = t0 * t0;
-    let t5 = l3 * l3;
-    let t6 = t5 - (t0 * t3);
-    let t7 = l2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
-        + (m3 * t2 * 0.25 * t3 * t4 + t0 * m3 * t2 * t5 * 0.08333333333333333
-            + t2 * t3 * m4 * t4) / t6
-        + (c1 * t3 * m4 * t7 * 2.0 + m3 * c1 * t3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t3;
-    let t12 = c1 * t2;
-    let t13 = t7 * t7;
-    let t14 = l2 * t4;
-    let t15 = l2 * s1 + (t0 * c1 * s1) / t8;
-    let t16 = tau_u + f_g * t15
-        - (l2 * 0.5 * m3 * c1 * g + t0 * m3 * c1 * s1 * t10 * 0.75 + theta_dot * b
-            + t0 * c1 * s1 * m4 * t10
-            + (m3 * 0.25 * s1 * t4 * t10 * t12 + s1 * m4 * t4 * t10 * t12
-                - (c1 * m4 * t4 * t10 * t11 + m3 * c1 * 0.25 * t4 * t10 * t11
-                    + t0 * m3 * c1 * s1 * t5 * 0.08333333333333333 * t10)) / t6
-            + (t2 * s1 * m4 * t7 * 2.0 * t10 + m3 * t2 * s1 * t7 * t10
-                - (m4 * t7 * t10 * t11 + 0.5 * m3 * t7 * t10 * t11)) / t8
-            + (m3 * 0.25 * t10 * t11 * t12 * t13
-                + m3 * s1 * t4 * t5 * 0.08333333333333333 * t10 * t12
-                + m4 * t10 * t11 * t12 * t13) / (t6 * t6)
-            + (0.5 * m3 * t2 * t10 * t11 * t14 + t2 * m4 * t10 * t11 * t14)
-                / (t8 * (t8 * t8)));
-    let m0_0 = t9;
+    let t4 = m4 * 4.0;
+    let t5 = m3 + t4;
+    let t6 = l3 * l3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m4 * 2.0;
+    let t10 = l2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
+        + (t0 * t2 * t7 * 0.08333333333333333) / t8 + (c1 * t3 * t9 * t10) / t11;
+    let t13 = l2 * s1 + (t0 * c1 * s1) / t11;
+    let t14 = theta_dot * theta_dot;
+    let t15 = t0 * t0;
+    let t16 = tau_u + f_g * t13
+        - (0.25
+            * (l2 * m3 * c1 * 2.0 * g + 4.0 * b * theta_dot
+                + t0 * c1 * s1 * (t4 + m3 * 3.0) * t14)
+            + (t0 * c1 * s1 * 0.08333333333333333 * t14 * (t0 * t2 * t5 * 3.0 - t7)) / t8
+            + (0.5 * s1 * t9 * t10 * t14 * (t2 * 2.0 - t3)) / t11
+            + (s1 * t7 * 0.08333333333333333 * t14 * t15 * (c1 * t2)) / (t8 * t8)
+            + (0.5 * t2 * t9 * t14 * (l2 * t15) * (s1 * t3)) / (t11 * (t11 * t11)));
+    let m0_0 = t12;
     let l0_0 = m0_0;
     let z0_0 = (t16) / l0_0;
     let z1_0 = (1.0) / l0_0;
-    let z2_0 = (t15) / l0_0;
+    let z2_0 = (t13) / l0_0;
     [[0.0, 0.0], [z1_0, z2_0]]
 }
 /// `rhs`, `jacobian_x` and `jacobian_u` at once, sharing all their common work.
 ///
-/// Operation count: 96 adds/subs, 426 muls, 28 divs, 1 sqrts, 1 trig/transcendental calls.
+/// Operation count: 53 adds/subs, 202 muls, 28 divs, 1 sqrts, 1 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs_and_jacobians(
     x: &[f64; NX],
@@ -349,92 +307,68 @@ pub fn rhs_and_jacobians(
     let (s1, c1) = m::sin_cos(theta);
     let t2 = c1 * c1;
     let t3 = s1 * s1;
-    let t4 = t0 * t0;
-    let t5 = l3 * l3;
-    let t6 = t5 - (t0 * t3);
-    let t7 = l2 * t0;
-    let t8 = m::sqrt(t6);
-    let t9 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
-        + (m3 * t2 * 0.25 * t3 * t4 + t0 * m3 * t2 * t5 * 0.08333333333333333
-            + t2 * t3 * m4 * t4) / t6
-        + (c1 * t3 * m4 * t7 * 2.0 + m3 * c1 * t3 * t7) / t8;
-    let t10 = theta_dot * theta_dot;
-    let t11 = s1 * t3;
-    let t12 = c1 * t2;
-    let t13 = t7 * t7;
-    let t14 = t6 * t6;
-    let t15 = l2 * t4;
-    let t16 = t8 * t8;
-    let t17 = t8 * t16;
-    let t18 = l2 * s1 + (t0 * c1 * s1) / t8;
-    let t19 = tau_u + f_g * t18
-        - (l2 * 0.5 * m3 * c1 * g + t0 * m3 * c1 * s1 * t10 * 0.75 + theta_dot * b
-            + t0 * c1 * s1 * m4 * t10
-            + (m3 * 0.25 * s1 * t4 * t10 * t12 + s1 * m4 * t4 * t10 * t12
-                - (c1 * m4 * t4 * t10 * t11 + m3 * c1 * 0.25 * t4 * t10 * t11
-                    + t0 * m3 * c1 * s1 * t5 * 0.08333333333333333 * t10)) / t6
-            + (t2 * s1 * m4 * t7 * 2.0 * t10 + m3 * t2 * s1 * t7 * t10
-                - (m4 * t7 * t10 * t11 + 0.5 * m3 * t7 * t10 * t11)) / t8
-            + (m3 * 0.25 * t10 * t11 * t12 * t13
-                + m3 * s1 * t4 * t5 * 0.08333333333333333 * t10 * t12
-                + m4 * t10 * t11 * t12 * t13) / t14
-            + (0.5 * m3 * t2 * t10 * t11 * t15 + t2 * m4 * t10 * t11 * t15) / t17);
-    let t20 = t0 * c1 * s1 * m4 * 2.0 + t0 * m3 * c1 * s1 * 1.5
-        + (0.5 * m3 * s1 * t4 * t12 + s1 * m4 * t4 * 2.0 * t12
-            - (c1 * m4 * t4 * 2.0 * t11 + 0.5 * m3 * c1 * t4 * t11
-                + t0 * m3 * c1 * s1 * t5 * 0.16666666666666666)) / t6
-        + (m3 * t2 * s1 * t7 * 2.0 + t2 * s1 * m4 * t7 * 4.0
-            - (m4 * t7 * 2.0 * t11 + m3 * t7 * t11)) / t8
-        + (0.5 * m3 * t11 * t12 * t13 + m3 * s1 * t4 * t5 * t12 * 0.16666666666666666
-            + m4 * 2.0 * t11 * t12 * t13) / t14
-        + (t2 * m4 * 2.0 * t11 * t15 + m3 * t2 * t11 * t15) / t17;
-    let t21 = t3 * t3;
-    let t22 = t2 * t2;
-    let t23 = t4 * t4;
-    let t24 = l2 * t13;
-    let t25 = l2 * c1 * f_g
-        - (t0 * m3 * t2 * t10 * 0.75 + t0 * t2 * m4 * t10
-            - (t0 * m3 * t3 * t10 * 0.75 + t0 * t3 * m4 * t10 + l2 * 0.5 * m3 * s1 * g)
-            + (m3 * 0.25 * t4 * t10 * t21 + m3 * 0.25 * t4 * t10 * t22
-                + t0 * m3 * t3 * t5 * 0.08333333333333333 * t10 + m4 * t4 * t10 * t21
-                + m4 * t4 * t10 * t22
-                - (t2 * t3 * m4 * t4 * t10 * 6.0 + m3 * t2 * t3 * t4 * t10 * 1.5
-                    + t0 * m3 * t2 * t5 * 0.08333333333333333 * t10)) / t6
-            + (m4 * t7 * 2.0 * t10 * t12 + m3 * t7 * t10 * t12
-                - (c1 * t3 * m4 * t7 * t10 * 7.0 + m3 * c1 * t3 * t7 * t10 * 3.5)) / t8
-            + (m3 * t4 * t5 * 0.08333333333333333 * t10 * t22
-                + t3 * m4 * t10 * t13 * t22 * 5.0 + m3 * t3 * t10 * t13 * t22 * 1.25
-                - (t2 * m4 * t10 * t13 * t21 * 5.0 + m3 * t2 * t10 * t13 * t21 * 1.25
-                    + m3 * t2 * t3 * t4 * t5 * t10 * 0.4166666666666667)) / t14
-            + (m3 * t3 * t5 * t10 * t13 * t22 * 0.3333333333333333
-                + m4 * t10 * 4.0 * t21 * t22 * t23 + m3 * t10 * t21 * t22 * t23)
-                / (t6 * t14)
-            + (t3 * m4 * t10 * t12 * t15 * 5.0 + m3 * t3 * t10 * t12 * t15 * 2.5
-                - (c1 * m4 * t10 * t15 * t21 * 3.0 + m3 * c1 * t10 * t15 * 1.5 * t21))
-                / t17
-            + (m4 * t10 * t12 * t21 * 3.0 * t24 + m3 * t10 * t12 * 1.5 * t21 * t24)
-                / (t8 * (t16 * t16))) + (t0 * t2 * f_g - (t0 * t3 * f_g)) / t8
-        + (t2 * t3 * t4 * f_g) / t17;
-    let t26 = -(b + t0 * c1 * s1 * m4 * 2.0 * theta_dot
+    let t4 = m4 * 4.0;
+    let t5 = m3 + t4;
+    let t6 = l3 * l3;
+    let t7 = t0 * t3 * t5 * 3.0 + m3 * t6;
+    let t8 = t6 - (t0 * t3);
+    let t9 = m3 + m4 * 2.0;
+    let t10 = l2 * t0;
+    let t11 = m::sqrt(t8);
+    let t12 = m2 * t0 * 0.5 + t0 * m3 * t2 * 0.25 + t0 * m3 * t3 + t0 * t3 * m4
+        + (t0 * t2 * t7 * 0.08333333333333333) / t8 + (c1 * t3 * t9 * t10) / t11;
+    let t13 = l2 * s1 + (t0 * c1 * s1) / t11;
+    let t14 = t4 + m3 * 3.0;
+    let t15 = theta_dot * theta_dot;
+    let t16 = t0 * t2 * t5 * 3.0 - t7;
+    let t17 = t2 * 2.0;
+    let t18 = t17 - t3;
+    let t19 = t0 * t0;
+    let t20 = c1 * t2;
+    let t21 = t8 * t8;
+    let t22 = l2 * t19;
+    let t23 = s1 * t3;
+    let t24 = t11 * t11;
+    let t25 = t11 * t24;
+    let t26 = tau_u + f_g * t13
+        - (0.25
+            * (l2 * m3 * c1 * 2.0 * g + 4.0 * b * theta_dot + t0 * c1 * s1 * t14 * t15)
+            + (t0 * c1 * s1 * 0.08333333333333333 * t15 * t16) / t8
+            + (0.5 * s1 * t9 * t10 * t15 * t18) / t11
+            + (s1 * t7 * 0.08333333333333333 * t15 * t19 * t20) / t21
+            + (0.5 * t2 * t9 * t15 * t22 * t23) / t25);
+    let t27 = t0 * 0.5 * c1 * s1 * t14 + (t0 * c1 * s1 * t16 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * t18) / t11 + (s1 * t7 * t19 * t20 * 0.16666666666666666) / t21
+        + (t2 * t9 * t22 * t23) / t25;
+    let t28 = m3 * t2 * t6;
+    let t29 = t3 * t3;
+    let t30 = t2 * t2;
+    let t31 = t10 * t10;
+    let t32 = l2 * c1 * f_g + (t0 * f_g * (t2 - t3)) / t11 + (t2 * t3 * f_g * t19) / t25
+        - (l2 * 0.25 * (l2 * t2 * t14 * t15 - (m3 * s1 * 2.0 * g + l2 * t3 * t14 * t15))
+            + (t0 * 0.08333333333333333 * t15
+                * (t0 * t5 * 3.0 * t29 + t0 * t5 * 3.0 * t30 + m3 * t3 * t6
+                    - (t0 * t2 * t3 * t5 * 18.0 + t28))) / t8
+            + (0.5 * c1 * t9 * t10 * t15 * (t17 - (t3 * 7.0))) / t11
+            + (t2 * 0.08333333333333333 * t15 * t19
+                * (t28 + t0 * t2 * t3 * t5 * 15.0
+                    - (t0 * t5 * t29 * 15.0 + m3 * t3 * t6 * 5.0))) / t21
+            + (t3 * t7 * t15 * t30 * t31 * 0.3333333333333333) / (t8 * t21)
+            + (0.5 * c1 * t3 * t9 * t15 * t22 * (t2 * 5.0 - (t3 * 3.0))) / t25
+            + (t9 * t15 * t20 * t29 * (l2 * t31) * 1.5) / (t11 * (t24 * t24)));
+    let t33 = -(b + t0 * c1 * s1 * m4 * 2.0 * theta_dot
         + t0 * m3 * c1 * s1 * theta_dot * 1.5
-        + (0.5 * m3 * s1 * t4 * theta_dot * t12 + s1 * m4 * t4 * 2.0 * theta_dot * t12
-            - (c1 * m4 * t4 * 2.0 * theta_dot * t11
-                + 0.5 * m3 * c1 * t4 * theta_dot * t11
-                + t0 * m3 * c1 * s1 * t5 * theta_dot * 0.16666666666666666)) / t6
-        + (m3 * t2 * s1 * t7 * 2.0 * theta_dot + t2 * s1 * m4 * t7 * theta_dot * 4.0
-            - (m4 * t7 * 2.0 * theta_dot * t11 + m3 * t7 * theta_dot * t11)) / t8
-        + (0.5 * m3 * theta_dot * t11 * t12 * t13
-            + m3 * s1 * t4 * t5 * theta_dot * t12 * 0.16666666666666666
-            + m4 * 2.0 * theta_dot * t11 * t12 * t13) / t14
-        + (t2 * m4 * 2.0 * theta_dot * t11 * t15 + m3 * t2 * theta_dot * t11 * t15)
-            / t17);
-    let m0_0 = t9;
+        + (t0 * c1 * s1 * theta_dot * t16 * 0.16666666666666666) / t8
+        + (s1 * t9 * t10 * theta_dot * t18) / t11
+        + (s1 * t7 * theta_dot * t19 * t20 * 0.16666666666666666) / t21
+        + (t2 * t9 * theta_dot * t22 * t23) / t25);
+    let m0_0 = t12;
     let l0_0 = m0_0;
-    let z0_0 = (t19) / l0_0;
-    let z1_0 = ((t25) - (t20) * z0_0) / l0_0;
-    let z2_0 = (t26) / l0_0;
+    let z0_0 = (t26) / l0_0;
+    let z1_0 = ((t32) - (t27) * z0_0) / l0_0;
+    let z2_0 = (t33) / l0_0;
     let z3_0 = (1.0) / l0_0;
-    let z4_0 = (t18) / l0_0;
+    let z4_0 = (t13) / l0_0;
     ([x[1], z0_0], [[0.0, 1.0], [z1_0, z2_0]], [[0.0, 0.0], [z3_0, z4_0]])
 }
 /// The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `p` (q* = [-pi/2], q̇ = 0, u = 0), from the closed form in the parameters: returns (A, B).

@@ -57,9 +57,9 @@ impl Default for Params {
 }
 /// The mass matrix M(q), symmetric positive definite, in kg·m² for angles (kg for lengths).
 ///
-/// M[0][0] = m1*l1^2*sin(theta1)^2/4 + m1*l1^2*cos(theta1)^2/4 + m1*l1^2/12 + m2*l1^2*sin(theta1)^2 + m2*l1^2*cos(theta1)^2 + m3*l1^2*sin(theta1)^2 + m3*l1^2*cos(theta1)^2
+/// M[0][0] = m1*l1^2/3 + m2*l1^2 + m3*l1^2
 ///
-/// Operation count: 17 adds/subs, 83 muls, 0 divs, 0 sqrts, 3 trig/transcendental calls.
+/// Operation count: 7 adds/subs, 30 muls, 0 divs, 0 sqrts, 3 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let l1 = p.l1;
@@ -71,31 +71,21 @@ pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
     let theta1 = q[0];
     let theta2 = q[1];
     let theta3 = q[2];
-    let t0 = l1 * l1;
-    let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2 + t0 * t2 * m3 + t0 * t3 * m3;
-    let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5
-        + l1 * s1 * m3 * l2 * s5 + l1 * c1 * m3 * l2 * c5;
-    let (s7, c7) = m::sin_cos(theta3);
-    let t8 = l1 * s1 * m3 * 0.5 * l3 * s7 + l1 * c1 * m3 * 0.5 * l3 * c7;
-    let t9 = l2 * l2;
-    let t10 = s5 * s5;
-    let t11 = c5 * c5;
-    let t12 = 0.25 * m2 * t9 * t10 + 0.25 * m2 * t9 * t11 + 0.08333333333333333 * m2 * t9
-        + m3 * t9 * t10 + m3 * t9 * t11;
-    let t13 = m3 * l2 * s5 * 0.5 * l3 * s7 + m3 * l2 * 0.5 * c5 * l3 * c7;
-    let t14 = l3 * l3;
-    let t15 = 0.25 * m3 * t14 * (s7 * s7) + 0.25 * m3 * t14 * (c7 * c7)
-        + 0.08333333333333333 * m3 * t14;
-    [[t4, t6, t8], [t6, t12, t13], [t8, t13, t15]]
+    let t0 = 3.0 * m3;
+    let t1 = (m1 + m2 * 3.0 + t0) * (l1 * l1) * 0.3333333333333333;
+    let (s2, c2) = m::sin_cos(theta1);
+    let (s3, c3) = m::sin_cos(theta2);
+    let t4 = l1 * l2 * (m2 + m3 * 2.0) * (s2 * s3 + c2 * c3) * 0.5;
+    let (s5, c5) = m::sin_cos(theta3);
+    let t6 = m3 * l1 * 0.5 * l3 * (s2 * s5 + c2 * c5);
+    let t7 = 0.3333333333333333 * (m2 + t0) * (l2 * l2);
+    let t8 = m3 * l2 * 0.5 * l3 * (s3 * s5 + c3 * c5);
+    let t9 = m3 * 0.3333333333333333 * (l3 * l3);
+    [[t1, t4, t6], [t4, t7, t8], [t6, t8, t9]]
 }
 /// The total energy E = T + V, J (kinetic plus gravity and springs).
 ///
-/// Operation count: 28 adds/subs, 144 muls, 0 divs, 0 sqrts, 3 trig/transcendental calls.
+/// Operation count: 17 adds/subs, 71 muls, 0 divs, 0 sqrts, 3 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let g = p.g;
@@ -111,37 +101,24 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
     let theta2_dot = x[4];
     let theta3 = x[2];
     let theta3_dot = x[5];
-    let (s0, c0) = m::sin_cos(theta1);
-    let (s1, c1) = m::sin_cos(theta2);
-    let (s2, c2) = m::sin_cos(theta3);
-    let t3 = l1 * l1;
-    let t4 = theta1_dot * theta1_dot;
-    let t5 = s0 * s0;
-    let t6 = c0 * c0;
-    let t7 = l2 * l2;
-    let t8 = theta2_dot * theta2_dot;
-    let t9 = s1 * s1;
-    let t10 = c1 * c1;
-    let t11 = l3 * l3;
-    let t12 = theta3_dot * theta3_dot;
-    let t13 = l1 * m2 * l2 * 0.5 * theta1_dot * theta2_dot * s0 * s1
-        + l1 * m2 * c0 * l2 * c1 * 0.5 * theta1_dot * theta2_dot
-        + l1 * m3 * 0.5 * l3 * theta1_dot * s0 * theta3_dot * s2
-        + l1 * c0 * m3 * 0.5 * l3 * c2 * theta1_dot * theta3_dot
-        + m3 * l2 * 0.5 * l3 * theta2_dot * s1 * theta3_dot * s2
-        + m3 * l2 * c1 * 0.5 * l3 * c2 * theta2_dot * theta3_dot
-        + m2 * 0.5 * t3 * t4 * t5 + m2 * 0.5 * t3 * t4 * t6 + m3 * 0.5 * t3 * t4 * t5
-        + m3 * 0.5 * t3 * t4 * t6 + m3 * 0.5 * t7 * t8 * t9 + m3 * 0.5 * t7 * t8 * t10
-        + m1 * t3 * t4 * t5 * 0.125 + m1 * t3 * t4 * t6 * 0.125
-        + m2 * t7 * t8 * t9 * 0.125 + m2 * t7 * t8 * t10 * 0.125
-        + m3 * 0.125 * t11 * t12 * (s2 * s2) + m3 * 0.125 * t11 * t12 * (c2 * c2)
-        + m1 * t3 * t4 * 0.041666666666666664 + m2 * t7 * t8 * 0.041666666666666664
-        + m3 * t11 * t12 * 0.041666666666666664
-        + l1 * m3 * l2 * theta1_dot * theta2_dot * s0 * s1
-        + l1 * c0 * m3 * l2 * c1 * theta1_dot * theta2_dot
-        - (g * l1 * m2 * c0 + g * l1 * c0 * m3 + g * m3 * l2 * c1
-            + g * l1 * c0 * m1 * 0.5 + g * m2 * l2 * c1 * 0.5 + g * m3 * 0.5 * l3 * c2);
-    t13
+    let t0 = 2.0 * m3;
+    let (s1, c1) = m::sin_cos(theta1);
+    let t2 = m2 + t0;
+    let (s3, c3) = m::sin_cos(theta2);
+    let (s4, c4) = m::sin_cos(theta3);
+    let t5 = m3 * 3.0;
+    let t6 = (l1 * 3.0 * l2 * t2 * theta1_dot * theta2_dot * s1 * s3
+        + l1 * c1 * 3.0 * l2 * t2 * c3 * theta1_dot * theta2_dot
+        + l1 * m3 * 3.0 * l3 * theta1_dot * s1 * theta3_dot * s4
+        + l1 * m3 * c1 * 3.0 * l3 * c4 * theta1_dot * theta3_dot
+        + m3 * 3.0 * l2 * l3 * theta2_dot * s3 * theta3_dot * s4
+        + m3 * 3.0 * l2 * c3 * l3 * c4 * theta2_dot * theta3_dot
+        + m3 * (l3 * l3) * (theta3_dot * theta3_dot)
+        + (m1 + m2 * 3.0 + t5) * (l1 * l1) * (theta1_dot * theta1_dot)
+        + (m2 + t5) * (l2 * l2) * (theta2_dot * theta2_dot)
+        - (g * l1 * (m1 + m2 * 2.0 + t0) * c1 * 3.0 + g * 3.0 * l2 * t2 * c3
+            + g * m3 * 3.0 * l3 * c4)) * 0.16666666666666666;
+    t6
 }
 /// The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second.
 ///
@@ -151,7 +128,7 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// Q = tau1; 0; 0
 ///
-/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 48 adds/subs, 210 muls, 9 divs, 3 sqrts, 3 trig/transcendental calls.
+/// The mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. Operation count: 33 adds/subs, 106 muls, 9 divs, 3 sqrts, 3 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let b1 = p.b1;
@@ -169,58 +146,47 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let theta2_dot = x[4];
     let theta3 = x[2];
     let theta3_dot = x[5];
-    let t0 = l1 * l1;
-    let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2 + t0 * t2 * m3 + t0 * t3 * m3;
+    let t0 = 3.0 * m3;
+    let t1 = (m1 + m2 * 3.0 + t0) * (l1 * l1) * 0.3333333333333333;
+    let t2 = m3 * 2.0;
+    let t3 = m2 + t2;
+    let (s4, c4) = m::sin_cos(theta1);
     let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5
-        + l1 * s1 * m3 * l2 * s5 + l1 * c1 * m3 * l2 * c5;
+    let t6 = l1 * l2 * t3 * (s4 * s5 + c4 * c5) * 0.5;
     let (s7, c7) = m::sin_cos(theta3);
-    let t8 = l1 * s1 * m3 * 0.5 * l3 * s7 + l1 * c1 * m3 * 0.5 * l3 * c7;
-    let t9 = l2 * l2;
-    let t10 = s5 * s5;
-    let t11 = c5 * c5;
-    let t12 = 0.25 * m2 * t9 * t10 + 0.25 * m2 * t9 * t11 + 0.08333333333333333 * m2 * t9
-        + m3 * t9 * t10 + m3 * t9 * t11;
-    let t13 = m3 * l2 * s5 * 0.5 * l3 * s7 + m3 * l2 * 0.5 * c5 * l3 * c7;
-    let t14 = l3 * l3;
-    let t15 = 0.25 * m3 * t14 * (s7 * s7) + 0.25 * m3 * t14 * (c7 * c7)
-        + 0.08333333333333333 * m3 * t14;
-    let t16 = theta2_dot * theta2_dot;
-    let t17 = theta3_dot * theta3_dot;
-    let t18 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t16
-            + l1 * s1 * m3 * 0.5 * l3 * c7 * t17 + b1 * theta1_dot + l1 * s1 * m2 * g
-            + l1 * s1 * m3 * g + l1 * s1 * m3 * l2 * c5 * t16
-            - (l1 * c1 * m3 * l2 * s5 * t16 + l1 * c1 * m2 * l2 * s5 * 0.5 * t16
-                + l1 * c1 * m3 * 0.5 * l3 * s7 * t17));
-    let t19 = theta1_dot * theta1_dot;
-    let t20 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t19
-        + m3 * l2 * s5 * 0.5 * l3 * c7 * t17 + m3 * l2 * s5 * g
-        + l1 * c1 * m3 * l2 * s5 * t19
-        - (l1 * s1 * m3 * l2 * c5 * t19 + l1 * s1 * m2 * l2 * 0.5 * c5 * t19
-            + m3 * l2 * 0.5 * c5 * l3 * s7 * t17));
-    let t21 = -(m3 * 0.5 * l3 * s7 * g + l1 * c1 * m3 * 0.5 * l3 * s7 * t19
-        + m3 * l2 * 0.5 * c5 * l3 * s7 * t16
-        - (l1 * s1 * m3 * 0.5 * l3 * c7 * t19 + m3 * l2 * s5 * 0.5 * l3 * c7 * t16));
-    let m0_0 = t4;
+    let t8 = m3 * l1 * 0.5 * l3 * (s4 * s7 + c4 * c7);
+    let t9 = 0.3333333333333333 * (m2 + t0) * (l2 * l2);
+    let t10 = m3 * l2 * 0.5 * l3 * (s5 * s7 + c5 * c7);
+    let t11 = m3 * 0.3333333333333333 * (l3 * l3);
+    let t12 = theta2_dot * theta2_dot;
+    let t13 = theta3_dot * theta3_dot;
+    let t14 = tau1
+        - (0.5
+            * (2.0 * b1 * theta1_dot + l1 * s4 * g * (m1 + t2 + m2 * 2.0)
+                + l1 * l2 * t3 * s4 * c5 * t12 + m3 * l1 * s4 * l3 * c7 * t13
+                - (l1 * l2 * t3 * s5 * c4 * t12 + m3 * l1 * c4 * l3 * s7 * t13)));
+    let t15 = theta1_dot * theta1_dot;
+    let t16 = -(l2 * 0.5
+        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t15 + m3 * s5 * l3 * c7 * t13
+            - (l1 * t3 * s4 * c5 * t15 + m3 * c5 * l3 * s7 * t13)));
+    let t17 = -(m3 * 0.5 * l3
+        * (s7 * g + l1 * c4 * s7 * t15 + l2 * c5 * s7 * t12
+            - (l1 * s4 * c7 * t15 + l2 * s5 * c7 * t12)));
+    let m0_0 = t1;
     let m1_0 = t6;
-    let m1_1 = t12;
+    let m1_1 = t9;
     let m2_0 = t8;
-    let m2_1 = t13;
-    let m2_2 = t15;
+    let m2_1 = t10;
+    let m2_2 = t11;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l2_0 = (m2_0) / l0_0;
     let l1_1 = m::sqrt(m1_1 - l1_0 * l1_0);
     let l2_1 = (m2_1 - l2_0 * l1_0) / l1_1;
     let l2_2 = m::sqrt(m2_2 - l2_0 * l2_0 - l2_1 * l2_1);
-    let y0_0 = ((t18)) / l0_0;
-    let y0_1 = ((t20) - l1_0 * y0_0) / l1_1;
-    let y0_2 = ((t21) - l2_0 * y0_0 - l2_1 * y0_1) / l2_2;
+    let y0_0 = ((t14)) / l0_0;
+    let y0_1 = ((t16) - l1_0 * y0_0) / l1_1;
+    let y0_2 = ((t17) - l2_0 * y0_0 - l2_1 * y0_1) / l2_2;
     let z0_2 = (y0_2) / l2_2;
     let z0_1 = (y0_1 - l2_1 * z0_2) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1 - l2_0 * z0_2) / l0_0;
@@ -228,7 +194,7 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
 }
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).
 ///
-/// Operation count: 158 adds/subs, 508 muls, 45 divs, 3 sqrts, 3 trig/transcendental calls.
+/// Operation count: 99 adds/subs, 294 muls, 45 divs, 3 sqrts, 3 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let b1 = p.b1;
@@ -246,105 +212,82 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let theta2_dot = x[4];
     let theta3 = x[2];
     let theta3_dot = x[5];
-    let t0 = l1 * l1;
-    let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2 + t0 * t2 * m3 + t0 * t3 * m3;
+    let t0 = 3.0 * m3;
+    let t1 = (m1 + m2 * 3.0 + t0) * (l1 * l1) * 0.3333333333333333;
+    let t2 = m3 * 2.0;
+    let t3 = m2 + t2;
+    let (s4, c4) = m::sin_cos(theta1);
     let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5
-        + l1 * s1 * m3 * l2 * s5 + l1 * c1 * m3 * l2 * c5;
-    let (s7, c7) = m::sin_cos(theta3);
-    let t8 = l1 * s1 * m3 * 0.5 * l3 * s7 + l1 * c1 * m3 * 0.5 * l3 * c7;
-    let t9 = l2 * l2;
-    let t10 = s5 * s5;
-    let t11 = c5 * c5;
-    let t12 = 0.25 * m2 * t9 * t10 + 0.25 * m2 * t9 * t11 + 0.08333333333333333 * m2 * t9
-        + m3 * t9 * t10 + m3 * t9 * t11;
-    let t13 = m3 * l2 * s5 * 0.5 * l3 * s7 + m3 * l2 * 0.5 * c5 * l3 * c7;
-    let t14 = l3 * l3;
-    let t15 = 0.25 * m3 * t14 * (s7 * s7) + 0.25 * m3 * t14 * (c7 * c7)
-        + 0.08333333333333333 * m3 * t14;
-    let t16 = theta2_dot * theta2_dot;
-    let t17 = theta3_dot * theta3_dot;
+    let t6 = s4 * s5 + c4 * c5;
+    let t7 = l1 * l2 * t3 * t6 * 0.5;
+    let (s8, c8) = m::sin_cos(theta3);
+    let t9 = s4 * s8 + c4 * c8;
+    let t10 = m3 * l1 * 0.5 * l3 * t9;
+    let t11 = 0.3333333333333333 * (m2 + t0) * (l2 * l2);
+    let t12 = s5 * s8 + c5 * c8;
+    let t13 = m3 * l2 * 0.5 * l3 * t12;
+    let t14 = m3 * 0.3333333333333333 * (l3 * l3);
+    let t15 = theta2_dot * theta2_dot;
+    let t16 = theta3_dot * theta3_dot;
+    let t17 = m1 + t2 + m2 * 2.0;
     let t18 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t16
-            + l1 * s1 * m3 * 0.5 * l3 * c7 * t17 + b1 * theta1_dot + l1 * s1 * m2 * g
-            + l1 * s1 * m3 * g + l1 * s1 * m3 * l2 * c5 * t16
-            - (l1 * c1 * m3 * l2 * s5 * t16 + l1 * c1 * m2 * l2 * s5 * 0.5 * t16
-                + l1 * c1 * m3 * 0.5 * l3 * s7 * t17));
+        - (0.5
+            * (2.0 * b1 * theta1_dot + l1 * s4 * g * t17 + l1 * l2 * t3 * s4 * c5 * t15
+                + m3 * l1 * s4 * l3 * c8 * t16
+                - (l1 * l2 * t3 * s5 * c4 * t15 + m3 * l1 * c4 * l3 * s8 * t16)));
     let t19 = theta1_dot * theta1_dot;
-    let t20 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t19
-        + m3 * l2 * s5 * 0.5 * l3 * c7 * t17 + m3 * l2 * s5 * g
-        + l1 * c1 * m3 * l2 * s5 * t19
-        - (l1 * s1 * m3 * l2 * c5 * t19 + l1 * s1 * m2 * l2 * 0.5 * c5 * t19
-            + m3 * l2 * 0.5 * c5 * l3 * s7 * t17));
-    let t21 = -(m3 * 0.5 * l3 * s7 * g + l1 * c1 * m3 * 0.5 * l3 * s7 * t19
-        + m3 * l2 * 0.5 * c5 * l3 * s7 * t16
-        - (l1 * s1 * m3 * 0.5 * l3 * c7 * t19 + m3 * l2 * s5 * 0.5 * l3 * c7 * t16));
-    let t22 = l1 * c1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m3 * l2 * s5;
-    let t23 = l1 * s1 * m3 * l2 * c5 + l1 * s1 * m2 * l2 * 0.5 * c5;
-    let t24 = t22 - t23;
-    let t25 = l1 * s1 * m3 * 0.5 * l3 * c7;
-    let t26 = l1 * c1 * m3 * 0.5 * l3 * s7;
-    let t27 = t26 - t25;
-    let t28 = t23 - t22;
-    let t29 = m3 * l2 * s5 * 0.5 * l3 * c7;
-    let t30 = m3 * l2 * 0.5 * c5 * l3 * s7;
-    let t31 = t30 - t29;
-    let t32 = t25 - t26;
-    let t33 = t29 - t30;
-    let t34 = l1 * s1 * m2 * l2 * s5 * 0.5 * t16;
-    let t35 = l1 * c1 * m2 * l2 * 0.5 * c5 * t16;
-    let t36 = l1 * s1 * m3 * 0.5 * l3 * s7 * t17;
-    let t37 = l1 * c1 * m3 * 0.5 * l3 * c7 * t17;
-    let t38 = l1 * s1 * m3 * l2 * s5 * t16;
-    let t39 = l1 * c1 * m3 * l2 * c5 * t16;
-    let t40 = -(m1 * l1 * c1 * 0.5 * g + t34 + t35 + t36 + t37 + l1 * c1 * m2 * g
-        + l1 * c1 * m3 * g + t38 + t39);
-    let t41 = t34 + t35 + t38 + t39;
-    let t42 = t36 + t37;
-    let t43 = l1 * s1 * m3 * l2 * s5 * t19;
-    let t44 = l1 * c1 * m3 * l2 * c5 * t19;
-    let t45 = l1 * s1 * m2 * l2 * s5 * 0.5 * t19;
-    let t46 = l1 * c1 * m2 * l2 * 0.5 * c5 * t19;
-    let t47 = t43 + t44 + t45 + t46;
-    let t48 = m3 * l2 * s5 * 0.5 * l3 * s7 * t17;
-    let t49 = m3 * l2 * 0.5 * c5 * l3 * c7 * t17;
-    let t50 = -(t43 + t44 + t45 + t46 + m2 * l2 * 0.5 * c5 * g + t48 + t49
-        + m3 * l2 * c5 * g);
-    let t51 = t48 + t49;
-    let t52 = l1 * s1 * m3 * 0.5 * l3 * s7 * t19;
-    let t53 = l1 * c1 * m3 * 0.5 * l3 * c7 * t19;
-    let t54 = t52 + t53;
-    let t55 = m3 * l2 * s5 * 0.5 * l3 * s7 * t16;
-    let t56 = m3 * l2 * 0.5 * c5 * l3 * c7 * t16;
-    let t57 = t55 + t56;
-    let t58 = -(t52 + t53 + t55 + t56 + m3 * 0.5 * l3 * c7 * g);
-    let t59 = -b1;
-    let t60 = -(l1 * s1 * m3 * l2 * c5 * theta2_dot * 2.0
-        + l1 * s1 * m2 * l2 * c5 * theta2_dot
-        - (l1 * c1 * m3 * l2 * s5 * theta2_dot * 2.0
-            + l1 * c1 * m2 * l2 * s5 * theta2_dot));
-    let t61 = -(l1 * s1 * m3 * l3 * c7 * theta3_dot
-        - (l1 * c1 * m3 * l3 * s7 * theta3_dot));
-    let t62 = -(l1 * c1 * m3 * l2 * s5 * theta1_dot * 2.0
-        + l1 * c1 * m2 * l2 * s5 * theta1_dot
-        - (l1 * s1 * m3 * l2 * c5 * theta1_dot * 2.0
-            + l1 * s1 * m2 * l2 * c5 * theta1_dot));
-    let t63 = -(m3 * l2 * s5 * l3 * c7 * theta3_dot
-        - (m3 * l2 * c5 * l3 * s7 * theta3_dot));
-    let t64 = -(l1 * c1 * m3 * l3 * s7 * theta1_dot
-        - (l1 * s1 * m3 * l3 * c7 * theta1_dot));
-    let t65 = -(m3 * l2 * c5 * l3 * s7 * theta2_dot
-        - (m3 * l2 * s5 * l3 * c7 * theta2_dot));
-    let m0_0 = t4;
-    let m1_0 = t6;
-    let m1_1 = t12;
-    let m2_0 = t8;
+    let t20 = -(l2 * 0.5
+        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t19 + m3 * s5 * l3 * c8 * t16
+            - (l1 * t3 * s4 * c5 * t19 + m3 * c5 * l3 * s8 * t16)));
+    let t21 = -(m3 * 0.5 * l3
+        * (s8 * g + l1 * c4 * s8 * t19 + l2 * c5 * s8 * t15
+            - (l1 * s4 * c8 * t19 + l2 * s5 * c8 * t15)));
+    let t22 = s4 * c5;
+    let t23 = s5 * c4;
+    let t24 = t23 - t22;
+    let t25 = l1 * l2 * t3 * 0.5 * t24;
+    let t26 = s4 * c8;
+    let t27 = c4 * s8;
+    let t28 = t27 - t26;
+    let t29 = m3 * l1 * 0.5 * l3 * t28;
+    let t30 = t22 - t23;
+    let t31 = l1 * l2 * t3 * 0.5 * t30;
+    let t32 = s5 * c8;
+    let t33 = c5 * s8;
+    let t34 = t33 - t32;
+    let t35 = m3 * l2 * 0.5 * l3 * t34;
+    let t36 = t26 - t27;
+    let t37 = m3 * l1 * 0.5 * l3 * t36;
+    let t38 = t32 - t33;
+    let t39 = m3 * l2 * 0.5 * l3 * t38;
+    let t40 = -(l1 * 0.5
+        * (c4 * g * t17 + l2 * t3 * s4 * s5 * t15 + l2 * t3 * c4 * c5 * t15
+            + m3 * s4 * l3 * s8 * t16 + m3 * c4 * l3 * c8 * t16));
+    let t41 = l1 * l2 * t3 * t6 * 0.5 * t15;
+    let t42 = m3 * l1 * 0.5 * l3 * t9 * t16;
+    let t43 = l1 * l2 * t3 * t6 * 0.5 * t19;
+    let t44 = -(l2 * 0.5
+        * (t3 * c5 * g + l1 * t3 * s4 * s5 * t19 + l1 * t3 * c4 * c5 * t19
+            + m3 * s5 * l3 * s8 * t16 + m3 * c5 * l3 * c8 * t16));
+    let t45 = m3 * l2 * 0.5 * l3 * t12 * t16;
+    let t46 = m3 * l1 * 0.5 * l3 * t9 * t19;
+    let t47 = m3 * l2 * 0.5 * l3 * t12 * t15;
+    let t48 = -(m3 * 0.5 * l3
+        * (c8 * g + l1 * s4 * s8 * t19 + l1 * c4 * c8 * t19 + l2 * s5 * s8 * t15
+            + l2 * c5 * c8 * t15));
+    let t49 = -b1;
+    let t50 = -(l1 * l2 * t3 * theta2_dot * t30);
+    let t51 = -(m3 * l1 * l3 * theta3_dot * t36);
+    let t52 = -(l1 * l2 * t3 * theta1_dot * t24);
+    let t53 = -(m3 * l2 * l3 * theta3_dot * t38);
+    let t54 = -(m3 * l1 * l3 * theta1_dot * t28);
+    let t55 = -(m3 * l2 * l3 * theta2_dot * t34);
+    let m0_0 = t1;
+    let m1_0 = t7;
+    let m1_1 = t11;
+    let m2_0 = t10;
     let m2_1 = t13;
-    let m2_2 = t15;
+    let m2_2 = t14;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l2_0 = (m2_0) / l0_0;
@@ -357,45 +300,40 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let z0_2 = (y0_2) / l2_2;
     let z0_1 = (y0_1 - l2_1 * z0_2) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1 - l2_0 * z0_2) / l0_0;
-    let y1_0 = (((t40) - (0.0) * z0_0 - (t24) * z0_1 - (t27) * z0_2)) / l0_0;
-    let y1_1 = (((t47) - (t24) * z0_0 - (0.0) * z0_1 - (0.0) * z0_2) - l1_0 * y1_0)
-        / l1_1;
-    let y1_2 = (((t54) - (t27) * z0_0 - (0.0) * z0_1 - (0.0) * z0_2) - l2_0 * y1_0
-        - l2_1 * y1_1) / l2_2;
+    let y1_0 = (((t40) - (t25) * z0_1 - (t29) * z0_2)) / l0_0;
+    let y1_1 = (((t43) - (t25) * z0_0) - l1_0 * y1_0) / l1_1;
+    let y1_2 = (((t46) - (t29) * z0_0) - l2_0 * y1_0 - l2_1 * y1_1) / l2_2;
     let z1_2 = (y1_2) / l2_2;
     let z1_1 = (y1_1 - l2_1 * z1_2) / l1_1;
     let z1_0 = (y1_0 - l1_0 * z1_1 - l2_0 * z1_2) / l0_0;
-    let y2_0 = (((t41) - (0.0) * z0_0 - (t28) * z0_1 - (0.0) * z0_2)) / l0_0;
-    let y2_1 = (((t50) - (t28) * z0_0 - (0.0) * z0_1 - (t31) * z0_2) - l1_0 * y2_0)
-        / l1_1;
-    let y2_2 = (((t57) - (0.0) * z0_0 - (t31) * z0_1 - (0.0) * z0_2) - l2_0 * y2_0
-        - l2_1 * y2_1) / l2_2;
+    let y2_0 = (((t41) - (t31) * z0_1)) / l0_0;
+    let y2_1 = (((t44) - (t31) * z0_0 - (t35) * z0_2) - l1_0 * y2_0) / l1_1;
+    let y2_2 = (((t47) - (t35) * z0_1) - l2_0 * y2_0 - l2_1 * y2_1) / l2_2;
     let z2_2 = (y2_2) / l2_2;
     let z2_1 = (y2_1 - l2_1 * z2_2) / l1_1;
     let z2_0 = (y2_0 - l1_0 * z2_1 - l2_0 * z2_2) / l0_0;
-    let y3_0 = (((t42) - (0.0) * z0_0 - (0.0) * z0_1 - (t32) * z0_2)) / l0_0;
-    let y3_1 = (((t51) - (0.0) * z0_0 - (0.0) * z0_1 - (t33) * z0_2) - l1_0 * y3_0)
-        / l1_1;
-    let y3_2 = (((t58) - (t32) * z0_0 - (t33) * z0_1 - (0.0) * z0_2) - l2_0 * y3_0
-        - l2_1 * y3_1) / l2_2;
+    let y3_0 = (((t42) - (t37) * z0_2)) / l0_0;
+    let y3_1 = (((t45) - (t39) * z0_2) - l1_0 * y3_0) / l1_1;
+    let y3_2 = (((t48) - (t37) * z0_0 - (t39) * z0_1) - l2_0 * y3_0 - l2_1 * y3_1)
+        / l2_2;
     let z3_2 = (y3_2) / l2_2;
     let z3_1 = (y3_1 - l2_1 * z3_2) / l1_1;
     let z3_0 = (y3_0 - l1_0 * z3_1 - l2_0 * z3_2) / l0_0;
-    let y4_0 = ((t59)) / l0_0;
-    let y4_1 = ((t62) - l1_0 * y4_0) / l1_1;
-    let y4_2 = ((t64) - l2_0 * y4_0 - l2_1 * y4_1) / l2_2;
+    let y4_0 = ((t49)) / l0_0;
+    let y4_1 = ((t52) - l1_0 * y4_0) / l1_1;
+    let y4_2 = ((t54) - l2_0 * y4_0 - l2_1 * y4_1) / l2_2;
     let z4_2 = (y4_2) / l2_2;
     let z4_1 = (y4_1 - l2_1 * z4_2) / l1_1;
     let z4_0 = (y4_0 - l1_0 * z4_1 - l2_0 * z4_2) / l0_0;
-    let y5_0 = ((t60)) / l0_0;
-    let y5_1 = ((0.0) - l1_0 * y5_0) / l1_1;
-    let y5_2 = ((t65) - l2_0 * y5_0 - l2_1 * y5_1) / l2_2;
+    let y5_0 = ((t50)) / l0_0;
+    let y5_1 = ((-0.0) - l1_0 * y5_0) / l1_1;
+    let y5_2 = ((t55) - l2_0 * y5_0 - l2_1 * y5_1) / l2_2;
     let z5_2 = (y5_2) / l2_2;
     let z5_1 = (y5_1 - l2_1 * z5_2) / l1_1;
     let z5_0 = (y5_0 - l1_0 * z5_1 - l2_0 * z5_2) / l0_0;
-    let y6_0 = ((t61)) / l0_0;
-    let y6_1 = ((t63) - l1_0 * y6_0) / l1_1;
-    let y6_2 = ((0.0) - l2_0 * y6_0 - l2_1 * y6_1) / l2_2;
+    let y6_0 = ((t51)) / l0_0;
+    let y6_1 = ((t53) - l1_0 * y6_0) / l1_1;
+    let y6_2 = ((-0.0) - l2_0 * y6_0 - l2_1 * y6_1) / l2_2;
     let z6_2 = (y6_2) / l2_2;
     let z6_1 = (y6_1 - l2_1 * z6_2) / l1_1;
     let z6_0 = (y6_0 - l1_0 * z6_1 - l2_0 * z6_2) / l0_0;
@@ -410,7 +348,7 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
 }
 /// The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.
 ///
-/// Operation count: 54 adds/subs, 216 muls, 15 divs, 3 sqrts, 3 trig/transcendental calls.
+/// Operation count: 39 adds/subs, 112 muls, 15 divs, 3 sqrts, 3 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let b1 = p.b1;
@@ -428,58 +366,47 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let theta2_dot = x[4];
     let theta3 = x[2];
     let theta3_dot = x[5];
-    let t0 = l1 * l1;
-    let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2 + t0 * t2 * m3 + t0 * t3 * m3;
+    let t0 = 3.0 * m3;
+    let t1 = (m1 + m2 * 3.0 + t0) * (l1 * l1) * 0.3333333333333333;
+    let t2 = m3 * 2.0;
+    let t3 = m2 + t2;
+    let (s4, c4) = m::sin_cos(theta1);
     let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5
-        + l1 * s1 * m3 * l2 * s5 + l1 * c1 * m3 * l2 * c5;
+    let t6 = l1 * l2 * t3 * (s4 * s5 + c4 * c5) * 0.5;
     let (s7, c7) = m::sin_cos(theta3);
-    let t8 = l1 * s1 * m3 * 0.5 * l3 * s7 + l1 * c1 * m3 * 0.5 * l3 * c7;
-    let t9 = l2 * l2;
-    let t10 = s5 * s5;
-    let t11 = c5 * c5;
-    let t12 = 0.25 * m2 * t9 * t10 + 0.25 * m2 * t9 * t11 + 0.08333333333333333 * m2 * t9
-        + m3 * t9 * t10 + m3 * t9 * t11;
-    let t13 = m3 * l2 * s5 * 0.5 * l3 * s7 + m3 * l2 * 0.5 * c5 * l3 * c7;
-    let t14 = l3 * l3;
-    let t15 = 0.25 * m3 * t14 * (s7 * s7) + 0.25 * m3 * t14 * (c7 * c7)
-        + 0.08333333333333333 * m3 * t14;
-    let t16 = theta2_dot * theta2_dot;
-    let t17 = theta3_dot * theta3_dot;
-    let t18 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t16
-            + l1 * s1 * m3 * 0.5 * l3 * c7 * t17 + b1 * theta1_dot + l1 * s1 * m2 * g
-            + l1 * s1 * m3 * g + l1 * s1 * m3 * l2 * c5 * t16
-            - (l1 * c1 * m3 * l2 * s5 * t16 + l1 * c1 * m2 * l2 * s5 * 0.5 * t16
-                + l1 * c1 * m3 * 0.5 * l3 * s7 * t17));
-    let t19 = theta1_dot * theta1_dot;
-    let t20 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t19
-        + m3 * l2 * s5 * 0.5 * l3 * c7 * t17 + m3 * l2 * s5 * g
-        + l1 * c1 * m3 * l2 * s5 * t19
-        - (l1 * s1 * m3 * l2 * c5 * t19 + l1 * s1 * m2 * l2 * 0.5 * c5 * t19
-            + m3 * l2 * 0.5 * c5 * l3 * s7 * t17));
-    let t21 = -(m3 * 0.5 * l3 * s7 * g + l1 * c1 * m3 * 0.5 * l3 * s7 * t19
-        + m3 * l2 * 0.5 * c5 * l3 * s7 * t16
-        - (l1 * s1 * m3 * 0.5 * l3 * c7 * t19 + m3 * l2 * s5 * 0.5 * l3 * c7 * t16));
-    let m0_0 = t4;
+    let t8 = m3 * l1 * 0.5 * l3 * (s4 * s7 + c4 * c7);
+    let t9 = 0.3333333333333333 * (m2 + t0) * (l2 * l2);
+    let t10 = m3 * l2 * 0.5 * l3 * (s5 * s7 + c5 * c7);
+    let t11 = m3 * 0.3333333333333333 * (l3 * l3);
+    let t12 = theta2_dot * theta2_dot;
+    let t13 = theta3_dot * theta3_dot;
+    let t14 = tau1
+        - (0.5
+            * (2.0 * b1 * theta1_dot + l1 * s4 * g * (m1 + t2 + m2 * 2.0)
+                + l1 * l2 * t3 * s4 * c5 * t12 + m3 * l1 * s4 * l3 * c7 * t13
+                - (l1 * l2 * t3 * s5 * c4 * t12 + m3 * l1 * c4 * l3 * s7 * t13)));
+    let t15 = theta1_dot * theta1_dot;
+    let t16 = -(l2 * 0.5
+        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t15 + m3 * s5 * l3 * c7 * t13
+            - (l1 * t3 * s4 * c5 * t15 + m3 * c5 * l3 * s7 * t13)));
+    let t17 = -(m3 * 0.5 * l3
+        * (s7 * g + l1 * c4 * s7 * t15 + l2 * c5 * s7 * t12
+            - (l1 * s4 * c7 * t15 + l2 * s5 * c7 * t12)));
+    let m0_0 = t1;
     let m1_0 = t6;
-    let m1_1 = t12;
+    let m1_1 = t9;
     let m2_0 = t8;
-    let m2_1 = t13;
-    let m2_2 = t15;
+    let m2_1 = t10;
+    let m2_2 = t11;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l2_0 = (m2_0) / l0_0;
     let l1_1 = m::sqrt(m1_1 - l1_0 * l1_0);
     let l2_1 = (m2_1 - l2_0 * l1_0) / l1_1;
     let l2_2 = m::sqrt(m2_2 - l2_0 * l2_0 - l2_1 * l2_1);
-    let y0_0 = ((t18)) / l0_0;
-    let y0_1 = ((t20) - l1_0 * y0_0) / l1_1;
-    let y0_2 = ((t21) - l2_0 * y0_0 - l2_1 * y0_1) / l2_2;
+    let y0_0 = ((t14)) / l0_0;
+    let y0_1 = ((t16) - l1_0 * y0_0) / l1_1;
+    let y0_2 = ((t17) - l2_0 * y0_0 - l2_1 * y0_1) / l2_2;
     let z0_2 = (y0_2) / l2_2;
     let z0_1 = (y0_1 - l2_1 * z0_2) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1 - l2_0 * z0_2) / l0_0;
@@ -493,7 +420,7 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
 }
 /// `rhs`, `jacobian_x` and `jacobian_u` at once, sharing all their common work.
 ///
-/// Operation count: 164 adds/subs, 514 muls, 51 divs, 3 sqrts, 3 trig/transcendental calls.
+/// Operation count: 105 adds/subs, 300 muls, 51 divs, 3 sqrts, 3 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn rhs_and_jacobians(
     x: &[f64; NX],
@@ -515,105 +442,82 @@ pub fn rhs_and_jacobians(
     let theta2_dot = x[4];
     let theta3 = x[2];
     let theta3_dot = x[5];
-    let t0 = l1 * l1;
-    let (s1, c1) = m::sin_cos(theta1);
-    let t2 = s1 * s1;
-    let t3 = c1 * c1;
-    let t4 = m1 * t0 * t2 * 0.25 + m1 * t0 * 0.25 * t3 + m1 * t0 * 0.08333333333333333
-        + t0 * t2 * m2 + t0 * t3 * m2 + t0 * t2 * m3 + t0 * t3 * m3;
+    let t0 = 3.0 * m3;
+    let t1 = (m1 + m2 * 3.0 + t0) * (l1 * l1) * 0.3333333333333333;
+    let t2 = m3 * 2.0;
+    let t3 = m2 + t2;
+    let (s4, c4) = m::sin_cos(theta1);
     let (s5, c5) = m::sin_cos(theta2);
-    let t6 = l1 * s1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m2 * l2 * 0.5 * c5
-        + l1 * s1 * m3 * l2 * s5 + l1 * c1 * m3 * l2 * c5;
-    let (s7, c7) = m::sin_cos(theta3);
-    let t8 = l1 * s1 * m3 * 0.5 * l3 * s7 + l1 * c1 * m3 * 0.5 * l3 * c7;
-    let t9 = l2 * l2;
-    let t10 = s5 * s5;
-    let t11 = c5 * c5;
-    let t12 = 0.25 * m2 * t9 * t10 + 0.25 * m2 * t9 * t11 + 0.08333333333333333 * m2 * t9
-        + m3 * t9 * t10 + m3 * t9 * t11;
-    let t13 = m3 * l2 * s5 * 0.5 * l3 * s7 + m3 * l2 * 0.5 * c5 * l3 * c7;
-    let t14 = l3 * l3;
-    let t15 = 0.25 * m3 * t14 * (s7 * s7) + 0.25 * m3 * t14 * (c7 * c7)
-        + 0.08333333333333333 * m3 * t14;
-    let t16 = theta2_dot * theta2_dot;
-    let t17 = theta3_dot * theta3_dot;
+    let t6 = s4 * s5 + c4 * c5;
+    let t7 = l1 * l2 * t3 * t6 * 0.5;
+    let (s8, c8) = m::sin_cos(theta3);
+    let t9 = s4 * s8 + c4 * c8;
+    let t10 = m3 * l1 * 0.5 * l3 * t9;
+    let t11 = 0.3333333333333333 * (m2 + t0) * (l2 * l2);
+    let t12 = s5 * s8 + c5 * c8;
+    let t13 = m3 * l2 * 0.5 * l3 * t12;
+    let t14 = m3 * 0.3333333333333333 * (l3 * l3);
+    let t15 = theta2_dot * theta2_dot;
+    let t16 = theta3_dot * theta3_dot;
+    let t17 = m1 + t2 + m2 * 2.0;
     let t18 = tau1
-        - (m1 * l1 * s1 * 0.5 * g + l1 * s1 * m2 * l2 * 0.5 * c5 * t16
-            + l1 * s1 * m3 * 0.5 * l3 * c7 * t17 + b1 * theta1_dot + l1 * s1 * m2 * g
-            + l1 * s1 * m3 * g + l1 * s1 * m3 * l2 * c5 * t16
-            - (l1 * c1 * m3 * l2 * s5 * t16 + l1 * c1 * m2 * l2 * s5 * 0.5 * t16
-                + l1 * c1 * m3 * 0.5 * l3 * s7 * t17));
+        - (0.5
+            * (2.0 * b1 * theta1_dot + l1 * s4 * g * t17 + l1 * l2 * t3 * s4 * c5 * t15
+                + m3 * l1 * s4 * l3 * c8 * t16
+                - (l1 * l2 * t3 * s5 * c4 * t15 + m3 * l1 * c4 * l3 * s8 * t16)));
     let t19 = theta1_dot * theta1_dot;
-    let t20 = -(m2 * l2 * s5 * 0.5 * g + l1 * c1 * m2 * l2 * s5 * 0.5 * t19
-        + m3 * l2 * s5 * 0.5 * l3 * c7 * t17 + m3 * l2 * s5 * g
-        + l1 * c1 * m3 * l2 * s5 * t19
-        - (l1 * s1 * m3 * l2 * c5 * t19 + l1 * s1 * m2 * l2 * 0.5 * c5 * t19
-            + m3 * l2 * 0.5 * c5 * l3 * s7 * t17));
-    let t21 = -(m3 * 0.5 * l3 * s7 * g + l1 * c1 * m3 * 0.5 * l3 * s7 * t19
-        + m3 * l2 * 0.5 * c5 * l3 * s7 * t16
-        - (l1 * s1 * m3 * 0.5 * l3 * c7 * t19 + m3 * l2 * s5 * 0.5 * l3 * c7 * t16));
-    let t22 = l1 * c1 * m2 * l2 * s5 * 0.5 + l1 * c1 * m3 * l2 * s5;
-    let t23 = l1 * s1 * m3 * l2 * c5 + l1 * s1 * m2 * l2 * 0.5 * c5;
-    let t24 = t22 - t23;
-    let t25 = l1 * s1 * m3 * 0.5 * l3 * c7;
-    let t26 = l1 * c1 * m3 * 0.5 * l3 * s7;
-    let t27 = t26 - t25;
-    let t28 = t23 - t22;
-    let t29 = m3 * l2 * s5 * 0.5 * l3 * c7;
-    let t30 = m3 * l2 * 0.5 * c5 * l3 * s7;
-    let t31 = t30 - t29;
-    let t32 = t25 - t26;
-    let t33 = t29 - t30;
-    let t34 = l1 * s1 * m2 * l2 * s5 * 0.5 * t16;
-    let t35 = l1 * c1 * m2 * l2 * 0.5 * c5 * t16;
-    let t36 = l1 * s1 * m3 * 0.5 * l3 * s7 * t17;
-    let t37 = l1 * c1 * m3 * 0.5 * l3 * c7 * t17;
-    let t38 = l1 * s1 * m3 * l2 * s5 * t16;
-    let t39 = l1 * c1 * m3 * l2 * c5 * t16;
-    let t40 = -(m1 * l1 * c1 * 0.5 * g + t34 + t35 + t36 + t37 + l1 * c1 * m2 * g
-        + l1 * c1 * m3 * g + t38 + t39);
-    let t41 = t34 + t35 + t38 + t39;
-    let t42 = t36 + t37;
-    let t43 = l1 * s1 * m3 * l2 * s5 * t19;
-    let t44 = l1 * c1 * m3 * l2 * c5 * t19;
-    let t45 = l1 * s1 * m2 * l2 * s5 * 0.5 * t19;
-    let t46 = l1 * c1 * m2 * l2 * 0.5 * c5 * t19;
-    let t47 = t43 + t44 + t45 + t46;
-    let t48 = m3 * l2 * s5 * 0.5 * l3 * s7 * t17;
-    let t49 = m3 * l2 * 0.5 * c5 * l3 * c7 * t17;
-    let t50 = -(t43 + t44 + t45 + t46 + m2 * l2 * 0.5 * c5 * g + t48 + t49
-        + m3 * l2 * c5 * g);
-    let t51 = t48 + t49;
-    let t52 = l1 * s1 * m3 * 0.5 * l3 * s7 * t19;
-    let t53 = l1 * c1 * m3 * 0.5 * l3 * c7 * t19;
-    let t54 = t52 + t53;
-    let t55 = m3 * l2 * s5 * 0.5 * l3 * s7 * t16;
-    let t56 = m3 * l2 * 0.5 * c5 * l3 * c7 * t16;
-    let t57 = t55 + t56;
-    let t58 = -(t52 + t53 + t55 + t56 + m3 * 0.5 * l3 * c7 * g);
-    let t59 = -b1;
-    let t60 = -(l1 * s1 * m3 * l2 * c5 * theta2_dot * 2.0
-        + l1 * s1 * m2 * l2 * c5 * theta2_dot
-        - (l1 * c1 * m3 * l2 * s5 * theta2_dot * 2.0
-            + l1 * c1 * m2 * l2 * s5 * theta2_dot));
-    let t61 = -(l1 * s1 * m3 * l3 * c7 * theta3_dot
-        - (l1 * c1 * m3 * l3 * s7 * theta3_dot));
-    let t62 = -(l1 * c1 * m3 * l2 * s5 * theta1_dot * 2.0
-        + l1 * c1 * m2 * l2 * s5 * theta1_dot
-        - (l1 * s1 * m3 * l2 * c5 * theta1_dot * 2.0
-            + l1 * s1 * m2 * l2 * c5 * theta1_dot));
-    let t63 = -(m3 * l2 * s5 * l3 * c7 * theta3_dot
-        - (m3 * l2 * c5 * l3 * s7 * theta3_dot));
-    let t64 = -(l1 * c1 * m3 * l3 * s7 * theta1_dot
-        - (l1 * s1 * m3 * l3 * c7 * theta1_dot));
-    let t65 = -(m3 * l2 * c5 * l3 * s7 * theta2_dot
-        - (m3 * l2 * s5 * l3 * c7 * theta2_dot));
-    let m0_0 = t4;
-    let m1_0 = t6;
-    let m1_1 = t12;
-    let m2_0 = t8;
+    let t20 = -(l2 * 0.5
+        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t19 + m3 * s5 * l3 * c8 * t16
+            - (l1 * t3 * s4 * c5 * t19 + m3 * c5 * l3 * s8 * t16)));
+    let t21 = -(m3 * 0.5 * l3
+        * (s8 * g + l1 * c4 * s8 * t19 + l2 * c5 * s8 * t15
+            - (l1 * s4 * c8 * t19 + l2 * s5 * c8 * t15)));
+    let t22 = s4 * c5;
+    let t23 = s5 * c4;
+    let t24 = t23 - t22;
+    let t25 = l1 * l2 * t3 * 0.5 * t24;
+    let t26 = s4 * c8;
+    let t27 = c4 * s8;
+    let t28 = t27 - t26;
+    let t29 = m3 * l1 * 0.5 * l3 * t28;
+    let t30 = t22 - t23;
+    let t31 = l1 * l2 * t3 * 0.5 * t30;
+    let t32 = s5 * c8;
+    let t33 = c5 * s8;
+    let t34 = t33 - t32;
+    let t35 = m3 * l2 * 0.5 * l3 * t34;
+    let t36 = t26 - t27;
+    let t37 = m3 * l1 * 0.5 * l3 * t36;
+    let t38 = t32 - t33;
+    let t39 = m3 * l2 * 0.5 * l3 * t38;
+    let t40 = -(l1 * 0.5
+        * (c4 * g * t17 + l2 * t3 * s4 * s5 * t15 + l2 * t3 * c4 * c5 * t15
+            + m3 * s4 * l3 * s8 * t16 + m3 * c4 * l3 * c8 * t16));
+    let t41 = l1 * l2 * t3 * t6 * 0.5 * t15;
+    let t42 = m3 * l1 * 0.5 * l3 * t9 * t16;
+    let t43 = l1 * l2 * t3 * t6 * 0.5 * t19;
+    let t44 = -(l2 * 0.5
+        * (t3 * c5 * g + l1 * t3 * s4 * s5 * t19 + l1 * t3 * c4 * c5 * t19
+            + m3 * s5 * l3 * s8 * t16 + m3 * c5 * l3 * c8 * t16));
+    let t45 = m3 * l2 * 0.5 * l3 * t12 * t16;
+    let t46 = m3 * l1 * 0.5 * l3 * t9 * t19;
+    let t47 = m3 * l2 * 0.5 * l3 * t12 * t15;
+    let t48 = -(m3 * 0.5 * l3
+        * (c8 * g + l1 * s4 * s8 * t19 + l1 * c4 * c8 * t19 + l2 * s5 * s8 * t15
+            + l2 * c5 * c8 * t15));
+    let t49 = -b1;
+    let t50 = -(l1 * l2 * t3 * theta2_dot * t30);
+    let t51 = -(m3 * l1 * l3 * theta3_dot * t36);
+    let t52 = -(l1 * l2 * t3 * theta1_dot * t24);
+    let t53 = -(m3 * l2 * l3 * theta3_dot * t38);
+    let t54 = -(m3 * l1 * l3 * theta1_dot * t28);
+    let t55 = -(m3 * l2 * l3 * theta2_dot * t34);
+    let m0_0 = t1;
+    let m1_0 = t7;
+    let m1_1 = t11;
+    let m2_0 = t10;
     let m2_1 = t13;
-    let m2_2 = t15;
+    let m2_2 = t14;
     let l0_0 = m::sqrt(m0_0);
     let l1_0 = (m1_0) / l0_0;
     let l2_0 = (m2_0) / l0_0;
@@ -626,45 +530,40 @@ pub fn rhs_and_jacobians(
     let z0_2 = (y0_2) / l2_2;
     let z0_1 = (y0_1 - l2_1 * z0_2) / l1_1;
     let z0_0 = (y0_0 - l1_0 * z0_1 - l2_0 * z0_2) / l0_0;
-    let y1_0 = (((t40) - (0.0) * z0_0 - (t24) * z0_1 - (t27) * z0_2)) / l0_0;
-    let y1_1 = (((t47) - (t24) * z0_0 - (0.0) * z0_1 - (0.0) * z0_2) - l1_0 * y1_0)
-        / l1_1;
-    let y1_2 = (((t54) - (t27) * z0_0 - (0.0) * z0_1 - (0.0) * z0_2) - l2_0 * y1_0
-        - l2_1 * y1_1) / l2_2;
+    let y1_0 = (((t40) - (t25) * z0_1 - (t29) * z0_2)) / l0_0;
+    let y1_1 = (((t43) - (t25) * z0_0) - l1_0 * y1_0) / l1_1;
+    let y1_2 = (((t46) - (t29) * z0_0) - l2_0 * y1_0 - l2_1 * y1_1) / l2_2;
     let z1_2 = (y1_2) / l2_2;
     let z1_1 = (y1_1 - l2_1 * z1_2) / l1_1;
     let z1_0 = (y1_0 - l1_0 * z1_1 - l2_0 * z1_2) / l0_0;
-    let y2_0 = (((t41) - (0.0) * z0_0 - (t28) * z0_1 - (0.0) * z0_2)) / l0_0;
-    let y2_1 = (((t50) - (t28) * z0_0 - (0.0) * z0_1 - (t31) * z0_2) - l1_0 * y2_0)
-        / l1_1;
-    let y2_2 = (((t57) - (0.0) * z0_0 - (t31) * z0_1 - (0.0) * z0_2) - l2_0 * y2_0
-        - l2_1 * y2_1) / l2_2;
+    let y2_0 = (((t41) - (t31) * z0_1)) / l0_0;
+    let y2_1 = (((t44) - (t31) * z0_0 - (t35) * z0_2) - l1_0 * y2_0) / l1_1;
+    let y2_2 = (((t47) - (t35) * z0_1) - l2_0 * y2_0 - l2_1 * y2_1) / l2_2;
     let z2_2 = (y2_2) / l2_2;
     let z2_1 = (y2_1 - l2_1 * z2_2) / l1_1;
     let z2_0 = (y2_0 - l1_0 * z2_1 - l2_0 * z2_2) / l0_0;
-    let y3_0 = (((t42) - (0.0) * z0_0 - (0.0) * z0_1 - (t32) * z0_2)) / l0_0;
-    let y3_1 = (((t51) - (0.0) * z0_0 - (0.0) * z0_1 - (t33) * z0_2) - l1_0 * y3_0)
-        / l1_1;
-    let y3_2 = (((t58) - (t32) * z0_0 - (t33) * z0_1 - (0.0) * z0_2) - l2_0 * y3_0
-        - l2_1 * y3_1) / l2_2;
+    let y3_0 = (((t42) - (t37) * z0_2)) / l0_0;
+    let y3_1 = (((t45) - (t39) * z0_2) - l1_0 * y3_0) / l1_1;
+    let y3_2 = (((t48) - (t37) * z0_0 - (t39) * z0_1) - l2_0 * y3_0 - l2_1 * y3_1)
+        / l2_2;
     let z3_2 = (y3_2) / l2_2;
     let z3_1 = (y3_1 - l2_1 * z3_2) / l1_1;
     let z3_0 = (y3_0 - l1_0 * z3_1 - l2_0 * z3_2) / l0_0;
-    let y4_0 = ((t59)) / l0_0;
-    let y4_1 = ((t62) - l1_0 * y4_0) / l1_1;
-    let y4_2 = ((t64) - l2_0 * y4_0 - l2_1 * y4_1) / l2_2;
+    let y4_0 = ((t49)) / l0_0;
+    let y4_1 = ((t52) - l1_0 * y4_0) / l1_1;
+    let y4_2 = ((t54) - l2_0 * y4_0 - l2_1 * y4_1) / l2_2;
     let z4_2 = (y4_2) / l2_2;
     let z4_1 = (y4_1 - l2_1 * z4_2) / l1_1;
     let z4_0 = (y4_0 - l1_0 * z4_1 - l2_0 * z4_2) / l0_0;
-    let y5_0 = ((t60)) / l0_0;
-    let y5_1 = ((0.0) - l1_0 * y5_0) / l1_1;
-    let y5_2 = ((t65) - l2_0 * y5_0 - l2_1 * y5_1) / l2_2;
+    let y5_0 = ((t50)) / l0_0;
+    let y5_1 = ((-0.0) - l1_0 * y5_0) / l1_1;
+    let y5_2 = ((t55) - l2_0 * y5_0 - l2_1 * y5_1) / l2_2;
     let z5_2 = (y5_2) / l2_2;
     let z5_1 = (y5_1 - l2_1 * z5_2) / l1_1;
     let z5_0 = (y5_0 - l1_0 * z5_1 - l2_0 * z5_2) / l0_0;
-    let y6_0 = ((t61)) / l0_0;
-    let y6_1 = ((t63) - l1_0 * y6_0) / l1_1;
-    let y6_2 = ((0.0) - l2_0 * y6_0 - l2_1 * y6_1) / l2_2;
+    let y6_0 = ((t51)) / l0_0;
+    let y6_1 = ((t53) - l1_0 * y6_0) / l1_1;
+    let y6_2 = ((-0.0) - l2_0 * y6_0 - l2_1 * y6_1) / l2_2;
     let z6_2 = (y6_2) / l2_2;
     let z6_1 = (y6_1 - l2_1 * z6_2) / l1_1;
     let z6_0 = (y6_0 - l1_0 * z6_1 - l2_0 * z6_2) / l0_0;
@@ -691,7 +590,7 @@ pub fn rhs_and_jacobians(
 ///
 /// A[3][0] = -3*(3*g*m1*m3 + 4*g*m1*m2 + 6*g*m3^2 + 8*g*m2^2 + 14*g*m2*m3)/(2*l1*(3*m1*m3 + 3*m2*m3 + 3*m2^2 + 4*m1*m2))
 ///
-/// Operation count: 30 adds/subs, 106 muls, 15 divs, 0 sqrts, 0 trig/transcendental calls.
+/// Operation count: 28 adds/subs, 79 muls, 15 divs, 0 sqrts, 0 trig/transcendental calls.
 #[allow(unused_variables, clippy::all)]
 pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let b1 = p.b1;
@@ -702,48 +601,50 @@ pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let m1 = p.m1;
     let m2 = p.m2;
     let m3 = p.m3;
-    let t0 = g * m1 * m2 * 4.0;
-    let t1 = m3 * m3;
-    let t2 = g * t1 * 6.0;
-    let t3 = m2 * m2;
-    let t4 = m1 * m3 * 3.0 + m3 * 3.0 * m2 + 3.0 * t3 + m1 * m2 * 4.0;
-    let t5 = l1 * t4;
-    let t6 = -(((g * m1 * m3 * 3.0 + t0 + t2 + g * t3 * 8.0 + g * m3 * m2 * 14.0) * 1.5)
-        / t5);
-    let t7 = g * t3 * 2.0;
-    let t8 = g * t1 * 2.0;
-    let t9 = ((t7 + t8 + g * m3 * m2 * 5.0) * 4.5) / t5;
-    let t10 = -((g * m3 * m2 * 4.5) / t5);
-    let t11 = t4 * (l1 * l1);
-    let t12 = -((3.0 * (m3 * 3.0 * b1 + m2 * 4.0 * b1)) / t11);
-    let t13 = g * m1 * m2 * 2.0;
-    let t14 = g * m3 * m2 * 6.0;
-    let t15 = t4 * l2;
-    let t16 = (4.5 * (t8 + t13 + g * 4.0 * t3 + t14 + g * m1 * m3)) / t15;
-    let t17 = -((1.5
-        * (t0 + t2 + g * m1 * m3 * 8.0 + g * t3 * 12.0 + g * m3 * m2 * 27.0)) / t15);
-    let t18 = (4.5 * (g * m1 * m3 * 2.0 + g * m3 * 3.0 * m2)) / t15;
-    let t19 = l1 * t4 * l2;
-    let t20 = ((m2 * 2.0 * b1 + m3 * b1) * 9.0) / t19;
-    let t21 = t4 * l3;
-    let t22 = -((4.5 * (t7 + g * m3 * m2 * 2.0 + g * m1 * m2)) / t21);
-    let t23 = g * 3.0 * t3;
-    let t24 = (4.5 * (t13 + t14 + t23 + g * m1 * m3 * 4.0)) / t21;
-    let t25 = -((1.5 * (t0 + t23 + g * m1 * m3 * 12.0 + g * m3 * m2 * 12.0)) / t21);
-    let t26 = l1 * t4 * l3;
-    let t27 = -((m2 * b1 * 9.0) / t26);
-    let t28 = (3.0 * (m3 * 3.0 + m2 * 4.0)) / t11;
-    let t29 = -((9.0 * (m3 + m2 * 2.0)) / t19);
-    let t30 = (m2 * 9.0) / t26;
+    let t0 = m1 * m3 * 3.0;
+    let t1 = m1 * m2 * 4.0;
+    let t2 = m3 * m3;
+    let t3 = t2 * 6.0;
+    let t4 = m2 * m2;
+    let t5 = 3.0 * t4;
+    let t6 = t0 + t1 + m3 * 3.0 * m2 + t5;
+    let t7 = l1 * t6;
+    let t8 = -(((g * (t0 + t1 + t3 + t4 * 8.0 + m3 * m2 * 14.0)) * 1.5) / t7);
+    let t9 = t2 * 2.0;
+    let t10 = ((g * (t4 * 2.0 + t9 + m3 * m2 * 5.0)) * 4.5) / t7;
+    let t11 = -((g * m3 * m2 * 4.5) / t7);
+    let t12 = m3 * 3.0 + m2 * 4.0;
+    let t13 = t6 * (l1 * l1);
+    let t14 = -((3.0 * (b1 * t12)) / t13);
+    let t15 = m1 * m2 * 2.0;
+    let t16 = m3 * m2 * 6.0;
+    let t17 = t6 * l2;
+    let t18 = (4.5 * (g * (t9 + t15 + 4.0 * t4 + t16 + m1 * m3))) / t17;
+    let t19 = -((1.5 * (g * (t1 + t3 + m1 * m3 * 8.0 + t4 * 12.0 + m3 * m2 * 27.0)))
+        / t17);
+    let t20 = (4.5 * (g * m3 * (m1 * 2.0 + 3.0 * m2))) / t17;
+    let t21 = m2 * 2.0;
+    let t22 = m3 + t21;
+    let t23 = l1 * t6 * l2;
+    let t24 = ((b1 * t22) * 9.0) / t23;
+    let t25 = t6 * l3;
+    let t26 = -((4.5 * (g * m2 * (m1 + t21 + m3 * 2.0))) / t25);
+    let t27 = (4.5 * (g * (t5 + t15 + t16 + m1 * m3 * 4.0))) / t25;
+    let t28 = -((1.5 * (g * (t1 + t5 + m1 * m3 * 12.0 + m3 * m2 * 12.0))) / t25);
+    let t29 = l1 * t6 * l3;
+    let t30 = -((m2 * b1 * 9.0) / t29);
+    let t31 = (3.0 * t12) / t13;
+    let t32 = -((t22 * 9.0) / t23);
+    let t33 = (m2 * 9.0) / t29;
     (
         [
             [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
             [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
             [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-            [t6, t9, t10, t12, 0.0, 0.0],
-            [t16, t17, t18, t20, 0.0, 0.0],
-            [t22, t24, t25, t27, 0.0, 0.0],
+            [t8, t10, t11, t14, 0.0, 0.0],
+            [t18, t19, t20, t24, 0.0, 0.0],
+            [t26, t27, t28, t30, 0.0, 0.0],
         ],
-        [[0.0], [0.0], [0.0], [t28], [t29], [t30]],
+        [[0.0], [0.0], [0.0], [t31], [t32], [t33]],
     )
 }

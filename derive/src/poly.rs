@@ -1,0 +1,306 @@
+//! Native algebra on expanded sums of monomials.
+//!
+//! Most of a derivation's expressions are expanded sums of monomials
+//! `c·Π bᵢ^eᵢ` whose bases are symbols and `sin`/`cos` of symbols. For
+//! those, products with monomials, sums with like terms combined, and
+//! partial derivatives are computed here in Rust, without a round trip
+//! through the CAS (which converts the whole expression each way). The
+//! results are the same canonical expanded forms symbolica's `expand`
+//! gives: the distributive law and like-term combination only, no
+//! identities such as sin² + cos² = 1 (see `simplify::pythagorean`).
+//! Anything else (other functions of a coordinate, powers of sums, …) is
+//! left to symbolica: [`derivative`] returns `None` for it.
+
+use std::collections::BTreeMap;
+
+use crate::expr::{Expr, Func, Rational};
+
+/// A monomial: its rational coefficient and its bases with exponents.
+type Mono = (Rational, BTreeMap<Expr, Rational>);
+
+fn monomial(t: &Expr) -> Mono {
+    let factors: Vec<&Expr> = match t {
+        Expr::Mul(v) => v.iter().collect(),
+        other => vec![other],
+    };
+    let mut c = Rational::ONE;
+    let mut m: BTreeMap<Expr, Rational> = BTreeMap::new();
+    for f in factors {
+        match f {
+            Expr::Num(r) => c = c.checked_mul(*r).expect("rational overflow in a monomial"),
+            Expr::Pow(b, p) => merge(&mut m, (**b).clone(), *p),
+            other => merge(&mut m, other.clone(), Rational::ONE),
+        }
+    }
+    (c, m)
+}
+
+fn merge(m: &mut BTreeMap<Expr, Rational>, base: Expr, e: Rational) {
+    let slot = m.entry(base).or_insert(Rational::ZERO);
+    *slot = slot.checked_add(e).expect("rational overflow in an exponent");
+}
+
+fn rebuild(c: Rational, m: BTreeMap<Expr, Rational>) -> Expr {
+    let mut f = Vec::with_capacity(m.len() + 1);
+    f.push(Expr::rat(c));
+    for (b, e) in m {
+        if !e.is_zero() {
+            f.push(Expr::pow(b, e));
+        }
+    }
+    Expr::mul(f)
+}
+
+fn terms_of(e: &Expr) -> Vec<&Expr> {
+    match e {
+        Expr::Add(v) => v.iter().collect(),
+        e if e.is_zero() => vec![],
+        other => vec![other],
+    }
+}
+
+/// Whether a monomial is in the expanded form the CAS gives, so that the
+/// algebra here agrees with it exactly: at most one numeric base (√2·√3
+/// would stay apart here but not in the CAS), no product as a base, and a
+/// sum as a base only under a non-integer power (which `expand` keeps).
+fn handled(m: &BTreeMap<Expr, Rational>) -> bool {
+    m.keys().filter(|b| matches!(b, Expr::Num(_))).count() <= 1
+        && m.iter().all(|(b, e)| match b {
+            Expr::Mul(_) => false,
+            Expr::Add(_) => !e.is_integer(),
+            _ => true,
+        })
+}
+
+/// Whether `e` is an expanded sum of monomials that this module handles.
+pub fn is_expanded(e: &Expr) -> bool {
+    terms_of(e).into_iter().all(|t| !matches!(t, Expr::Add(_)) && handled(&monomial(t).1))
+}
+
+/// Σ of monomials with like terms combined (zero terms dropped), or None
+/// when a term is not a monomial this module handles.
+pub fn collect(terms: impl IntoIterator<Item = Expr>) -> Option<Expr> {
+    let mut acc: BTreeMap<BTreeMap<Expr, Rational>, Rational> = BTreeMap::new();
+    for t in terms {
+        for t in terms_of(&t) {
+            if matches!(t, Expr::Add(_)) {
+                return None;
+            }
+            let (c, m) = monomial(t);
+            if !handled(&m) {
+                return None;
+            }
+            let m: BTreeMap<Expr, Rational> = m.into_iter().filter(|(_, e)| !e.is_zero()).collect();
+            let slot = acc.entry(m).or_insert(Rational::ZERO);
+            *slot = slot.checked_add(c)?;
+        }
+    }
+    Some(Expr::add(acc.into_iter().filter(|(_, c)| !c.is_zero()).map(|(m, c)| rebuild(c, m)).collect()))
+}
+
+/// `sum · monomial`, distributed, as a list of monomials (None when `sum`
+/// is not a sum of handled monomials).
+pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
+    let (c2, m2) = monomial(mono);
+    if !handled(&m2) {
+        return None;
+    }
+    terms_of(sum)
+        .into_iter()
+        .map(|t| {
+            if matches!(t, Expr::Add(_)) {
+                return None;
+            }
+            let (c, mut m) = monomial(t);
+            if !handled(&m) {
+                return None;
+            }
+            for (b, e) in &m2 {
+                merge(&mut m, b.clone(), *e);
+            }
+            Some(rebuild(c.checked_mul(c2)?, m))
+        })
+        .collect()
+}
+
+/// ∂e/∂x of an expanded sum of monomials, expanded, or None when some
+/// factor that contains `x` is not `x^k`, `sin(x)^k` or `cos(x)^k`.
+#[cfg(test)]
+pub fn derivative(e: &Expr, x: &str) -> Option<Expr> {
+    gradient(e, &[x]).map(|mut v| v.pop().expect("one variable"))
+}
+
+/// [`derivative`] for each of `xs` at once: each term is taken apart once.
+pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
+    // Per variable: the symbol, sin and cos of it.
+    let vars: Vec<(Expr, Expr, Expr)> = xs
+        .iter()
+        .map(|x| (Expr::sym(x), Expr::fun(Func::Sin, Expr::sym(x)), Expr::fun(Func::Cos, Expr::sym(x))))
+        .collect();
+    let mut out: Vec<Vec<Expr>> = vec![Vec::new(); xs.len()];
+    for t in terms_of(e) {
+        if matches!(t, Expr::Add(_)) {
+            return None;
+        }
+        let (c, m) = monomial(t);
+        if !handled(&m) {
+            return None;
+        }
+        for (b, k) in &m {
+            for (v, x) in xs.iter().enumerate() {
+                if !contains(b, x) {
+                    continue;
+                }
+                let (xs_, sin, cos) = &vars[v];
+                // d(b^k) = k b^(k−1) b′
+                let (coef, extra): (Rational, Option<&Expr>) = if b == xs_ {
+                    (*k, None)
+                } else if b == sin {
+                    (*k, Some(cos))
+                } else if b == cos {
+                    (k.neg(), Some(sin))
+                } else {
+                    return None;
+                };
+                let mut m2 = m.clone();
+                merge(&mut m2, b.clone(), Rational::int(-1));
+                if let Some(f) = extra {
+                    merge(&mut m2, f.clone(), Rational::ONE);
+                }
+                out[v].push(rebuild(c.checked_mul(coef)?, m2));
+            }
+        }
+    }
+    out.into_iter().map(collect).collect()
+}
+
+/// Whether a factor is an atom here: a number, a symbol, or sin/cos of a
+/// symbol (raised to any power).
+fn atom(e: &Expr) -> bool {
+    match e {
+        Expr::Num(_) | Expr::Sym(_) => true,
+        Expr::Fun(Func::Sin | Func::Cos, a) => matches!(**a, Expr::Sym(_)),
+        Expr::Pow(b, _) => atom(b) && !matches!(**b, Expr::Num(_)),
+        _ => false,
+    }
+}
+
+/// The expansion of sums of products of sums of atoms (see [`atom`]),
+/// as symbolica's `expand` would give it, or None for any other shape
+/// (powers of sums, other functions, functions of non-symbols).
+pub fn expand(e: &Expr) -> Option<Expr> {
+    let mut out: Vec<Expr> = Vec::new();
+    for t in terms_of(e) {
+        let factors: Vec<&Expr> = match t {
+            Expr::Mul(v) => v.iter().collect(),
+            other => vec![other],
+        };
+        // Distribute: the running list of monomials times each factor.
+        let mut acc: Vec<Expr> = vec![Expr::num(1)];
+        for f in factors {
+            let parts: Vec<&Expr> = match f {
+                Expr::Add(v) => v.iter().collect(),
+                other => vec![other],
+            };
+            for p in &parts {
+                let ok = match p {
+                    Expr::Mul(v) => v.iter().all(atom),
+                    other => atom(other),
+                };
+                if !ok {
+                    return None;
+                }
+            }
+            let mut next = Vec::with_capacity(acc.len() * parts.len());
+            for a in &acc {
+                for p in &parts {
+                    next.extend(times_monomial(a, p)?);
+                }
+            }
+            acc = next;
+        }
+        out.extend(acc);
+    }
+    collect(out)
+}
+
+fn contains(e: &Expr, x: &str) -> bool {
+    match e {
+        Expr::Sym(s) => s == x,
+        Expr::Num(_) => false,
+        Expr::Add(v) | Expr::Mul(v) => v.iter().any(|c| contains(c, x)),
+        Expr::Pow(b, _) | Expr::Fun(_, b) => contains(b, x),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sym;
+
+    fn p(s: &str) -> Expr {
+        sym::parse_expr(s).unwrap()
+    }
+
+    fn cas(f: impl FnOnce() -> Result<Expr, String> + Send + 'static) -> Expr {
+        sym::run(f).unwrap()
+    }
+
+    #[test]
+    fn matches_the_cas() {
+        let cases = [
+            "a*sin(x)^2*cos(y) - 3/4*b*cos(x)*sin(x)*cos(y)^3 + x^2*y*cos(x) + 7",
+            "l1*l2*m3*sin(x)*sin(y)*qd^2 + l1*l2*m3*cos(x)*cos(y)*qd^2 - x^(1/2)*sin(y)",
+            "g*m1*l1*cos(x)/2 + sin(x)^3",
+        ];
+        for c in cases {
+            let e = cas({
+                let e = p(c);
+                move || sym::expand(&e)
+            });
+            for x in ["x", "y", "qd", "a"] {
+                let native = derivative(&e, x).expect("handled");
+                let want = cas({
+                    let e = e.clone();
+                    let x = x.to_string();
+                    move || {
+                        let d = sym::derivative(&e, &x)?;
+                        sym::expand(&d)
+                    }
+                });
+                assert_eq!(native, want, "d/d{x} of {c}");
+            }
+            // Products with a monomial and like-term collection.
+            let mono = p("qd^2*b*sin(x)");
+            let native = collect(times_monomial(&e, &mono).unwrap()).unwrap();
+            let want = cas({
+                let prod = Expr::mul(vec![e.clone(), mono.clone()]);
+                move || sym::expand(&prod)
+            });
+            assert_eq!(native, want, "{c} times {mono}");
+        }
+        // Products of sums.
+        for c in ["(a*sin(x) + b*cos(y))*(a*sin(x) - 2*cos(x)*qd) + 3*(x + y)*x", "m1*(l1*sin(x)/2 + l2*sin(y))*(l1*sin(x) + l2*sin(y)) + qd^2*(a + b)"] {
+            let e = p(c);
+            let native = expand(&e).expect("handled");
+            let want = cas({
+                let e = e.clone();
+                move || sym::expand(&e)
+            });
+            assert_eq!(native, want, "expand {c}");
+        }
+        assert_eq!(expand(&p("(a + b)^2")), None);
+        assert_eq!(expand(&p("sin(x + y)*a")), None);
+        // Terms that cancel.
+        let e = collect([p("2*a*x"), p("-2*x*a"), p("b")]).unwrap();
+        assert_eq!(e, p("b"));
+    }
+
+    #[test]
+    fn unhandled_shapes_fall_back() {
+        assert_eq!(derivative(&p("sin(2*x)"), "x"), None);
+        assert_eq!(derivative(&p("(x + a)^(1/2)"), "x"), None);
+        // A factor without x is fine whatever its shape.
+        assert!(derivative(&p("(a + b)^(1/2)*x"), "x").is_some());
+    }
+}
