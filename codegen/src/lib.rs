@@ -23,6 +23,7 @@
 pub mod dag;
 mod chunk;
 mod module;
+mod print;
 
 use std::path::{Path, PathBuf};
 
@@ -163,14 +164,29 @@ fn one_line(s: &str) -> String {
 
 /// The generated Rust source of one derivation, formatted.
 pub fn generate_source(d: &Derivation) -> Result<String, CodegenError> {
-    let tokens = module::module_tokens(d);
+    let (tokens, bodies) = module::module_tokens(d);
     let file: syn::File = syn::parse2(tokens.clone()).map_err(|e| {
         if let Ok(dir) = std::env::var("LAGRANGEN_DUMP_TOKENS") {
             let _ = std::fs::write(Path::new(&dir).join(format!("{}.tokens", d.model.name)), tokens.to_string());
         }
         CodegenError::Format(format!("{e} (set LAGRANGEN_DUMP_TOKENS=DIR to dump the tokens)"))
     })?;
-    let body = prettyplease::unparse(&file);
+    let skeleton = prettyplease::unparse(&file);
+    // Put the function bodies in place of their markers.
+    let mut body = String::with_capacity(skeleton.len() + bodies.len() * 4096);
+    for line in skeleton.lines() {
+        let t = line.trim();
+        if let Some(k) = t.strip_prefix("__lagrangen_body_").and_then(|k| k.parse::<usize>().ok()) {
+            let indent = line.len() - line.trim_start().len();
+            for l in print::body_lines(&bodies[k], indent) {
+                body.push_str(&l);
+                body.push('\n');
+            }
+        } else {
+            body.push_str(line);
+            body.push('\n');
+        }
+    }
     let hash = Sha256::digest(d.model.source.as_bytes());
     let hash: String = hash.iter().map(|b| format!("{b:02x}")).collect();
     let header = Header {

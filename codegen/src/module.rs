@@ -196,13 +196,34 @@ enum Want {
     All,
 }
 
-fn dynamics_body(d: &Derivation, want: Want) -> (TokenStream, OpCount) {
+/// Everything the dynamics functions need, lowered once into one DAG; each
+/// function emits only the nodes its outputs use.
+struct Lowered {
+    dag: Dag,
+    roots: Roots,
+}
+
+fn lower_dynamics(d: &Derivation) -> Lowered {
+    let mut dag = Dag::new(&d.definitions, &param_names(d));
+    let roots = lower_roots(d, &mut dag, true, true);
+    Lowered { dag, roots }
+}
+
+fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
     let n = d.nq();
     let nu = d.nu();
     let need_jx = matches!(want, Want::JacX | Want::All);
     let need_ju = matches!(want, Want::JacU | Want::All);
-    let mut dag = Dag::new(&d.definitions, &param_names(d));
-    let roots = lower_roots(d, &mut dag, need_jx, need_ju);
+    let dag = &lowered.dag;
+    let full = &lowered.roots;
+    let roots = Roots {
+        m: full.m.clone(),
+        r: full.r.clone(),
+        dm: if need_jx { full.dm.clone() } else { vec![] },
+        dr_dq: if need_jx { full.dr_dq.clone() } else { vec![] },
+        dr_dqd: if need_jx { full.dr_dqd.clone() } else { vec![] },
+        bq: if need_ju { full.bq.clone() } else { vec![] },
+    };
     let mut all: Vec<Id> = Vec::new();
     for i in 0..n {
         for j in 0..=i {
@@ -218,7 +239,7 @@ fn dynamics_body(d: &Derivation, want: Want) -> (TokenStream, OpCount) {
     for row in roots.dr_dq.iter().chain(&roots.dr_dqd).chain(&roots.bq) {
         all.extend(row);
     }
-    let Emitted { stmts, outputs, mut ops, vars } = emit(&dag, &all);
+    let Emitted { stmts, outputs, mut ops, vars } = emit(dag, &all);
     let mut it = outputs.into_iter();
     let mut mtok = vec![vec![quote!(); n]; n];
     for (i, row) in mtok.iter_mut().enumerate() {
@@ -396,11 +417,22 @@ pub const LOOP_SOLVE_MIN_NQ: usize = 6;
 pub const SHARED_JACOBIAN_MIN_NQ: usize = 6;
 
 /// Tokens of the module for one model.
-pub fn module_tokens(d: &Derivation) -> TokenStream {
+///
+/// Function bodies are not in the tokens: each body is a marker identifier
+/// `__lagrangen_body_<k>` (model names start with a letter, so it cannot
+/// collide) and the k-th entry of the returned bodies, which
+/// [`crate::print`] prints directly.
+pub fn module_tokens(d: &Derivation) -> (TokenStream, Vec<TokenStream>) {
     let n = d.nq();
     let nu = d.nu();
     let nx = 2 * n;
     let mut items = Vec::new();
+    let mut bodies: Vec<TokenStream> = Vec::new();
+    let mut hole = |b: TokenStream| {
+        let m = format_ident!("__lagrangen_body_{}", bodies.len());
+        bodies.push(b);
+        quote!(#m)
+    };
 
     // Params.
     let fields: Vec<TokenStream> = d
@@ -475,10 +507,11 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
         ops.doc()
     ));
     let blk = body_block(body, quote!([#(#rows),*]));
+    let h = hole(blk);
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] { #blk }
+        pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] { #h }
     });
 
     // energy.
@@ -486,55 +519,61 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
     let e0 = &outs[0];
     let doc = doc_lines(&format!("The total energy E = T + V, J (kinetic plus gravity and springs).\n\n{}", ops.doc()));
     let blk = body_block(body, quote!(#e0));
+    let h = hole(blk);
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn energy(x: &[f64; NX], p: &Params) -> f64 { #blk }
+        pub fn energy(x: &[f64; NX], p: &Params) -> f64 { #h }
     });
 
     // Dynamics.
     let q_formula = if let Some(c) = &d.closed_form { format!("q̈ = {}", formula(&c.qdd)) } else { "q̈ = M⁻¹(Q − h), solved by an unrolled Cholesky factorization".into() };
-    let (body, ops) = dynamics_body(d, Want::Rhs);
+    let lowered = lower_dynamics(d);
+    let (body, ops) = dynamics_body(d, &lowered, Want::Rhs);
     let doc = doc_lines(&format!(
         "The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second.\n\n{q_formula}\n\nh = {}\n\nQ = {}\n\nThe mass matrix must be positive definite at x (it is, wherever the model's geometry is valid); elsewhere the result is NaN. {}",
         d.bias.iter().map(formula).collect::<Vec<_>>().join("; "),
         d.gen_forces.iter().map(formula).collect::<Vec<_>>().join("; "),
         ops.doc()
     ));
+    let h = hole(body);
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] { #body }
+        pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] { #h }
     });
     // From SHARED_JACOBIAN_MIN_NQ coordinates on, jacobian_x is the middle
     // result of rhs_and_jacobians: it needs nearly all of its work anyway,
     // and one copy of the largest function halves the code to compile.
     let shared = d.nq() >= SHARED_JACOBIAN_MIN_NQ;
-    let all = dynamics_body(d, Want::All);
-    let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), all.1) } else { dynamics_body(d, Want::JacX) };
+    let all = dynamics_body(d, &lowered, Want::All);
+    let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), all.1) } else { dynamics_body(d, &lowered, Want::JacX) };
     let doc = doc_lines(&format!(
         "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j. The q̈ rows are M⁻¹(∂(Q − h)/∂q − (∂M/∂q)·q̈) and M⁻¹·∂(Q − h)/∂q̇, exact (no finite differences).{}\n\n{}",
         if shared { " Computed by `rhs_and_jacobians` (this model is large enough that one copy of that code is worth more than the few operations of f and ∂f/∂u saved)." } else { "" },
         ops.doc()
     ));
+    let h = hole(body);
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] { #body }
+        pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] { #h }
     });
-    let (body, ops) = dynamics_body(d, Want::JacU);
+    let (body, ops) = dynamics_body(d, &lowered, Want::JacU);
     let doc = doc_lines(&format!("The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.\n\n{}", ops.doc()));
+    let h = hole(body);
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] { #body }
+        pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] { #h }
     });
     let (body, ops) = all;
     let doc = doc_lines(&format!("`rhs`, `jacobian_x` and `jacobian_u` at once, sharing all their common work.\n\n{}", ops.doc()));
+    let h = hole(body);
     items.push(quote! {
         #(#doc)*
         #[allow(unused_variables, clippy::all)]
-        pub fn rhs_and_jacobians(x: &[f64; NX], u: &[f64; NU], p: &Params) -> ([f64; NX], [[f64; NX]; NX], [[f64; NU]; NX]) { #body }
+        pub fn rhs_and_jacobians(x: &[f64; NX], u: &[f64; NU], p: &Params) -> ([f64; NX], [[f64; NX]; NX], [[f64; NU]; NX]) { #h }
     });
 
     // Linearizations.
@@ -555,10 +594,11 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
                 ops.doc()
             ));
             let blk = body_block(body, quote!(([#(#arows),*], [#(#brows),*])));
+            let h = hole(blk);
             items.push(quote! {
                 #(#doc)*
                 #[allow(unused_variables, clippy::all)]
-                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #blk }
+                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #h }
             });
         } else {
             // Closed-form M, K, C, B_q; A and B by a Cholesky solve.
@@ -585,10 +625,11 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
                 l.name, ops.doc()
             ));
             let blk = body_block(body, quote!((#a_mat, #b_mat)));
+            let h = hole(blk);
             items.push(quote! {
                 #(#doc)*
                 #[allow(unused_variables, clippy::all)]
-                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #blk }
+                pub fn #fname(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) { #h }
             });
         }
     }
@@ -603,11 +644,12 @@ pub fn module_tokens(d: &Derivation) -> TokenStream {
             o.name, o.description, o.unit.as_deref().unwrap_or("-"), o.name, formula(&o.expr), ops.doc()
         ));
         let blk = body_block(body, quote!(#v));
+        let h = hole(blk);
         items.push(quote! {
             #(#doc)*
             #[allow(unused_variables, clippy::all)]
-            pub fn #name(x: &[f64; NX], p: &Params) -> f64 { #blk }
+            pub fn #name(x: &[f64; NX], p: &Params) -> f64 { #h }
         });
     }
-    quote!(#(#items)*)
+    (quote!(#(#items)*), bodies)
 }

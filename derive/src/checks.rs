@@ -118,29 +118,70 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
     let (mut scratch, mut out) = (tape.scratch(), vec![0.0; exprs.len()]);
     let mass_at = sources.len();
     let n = d.nq();
-    for p in coordinate_samples(d) {
+    // Inputs by slot: parameters fixed, velocities 0.7, inputs 0.
+    let slot = |s: &str| names.iter().position(|x| x == s).expect("a named slot");
+    let mut base: Vec<f64> = names.iter().map(|s| params.get(s).copied().unwrap_or(0.0)).collect();
+    let coord_slots: Vec<usize> = model.coordinates.iter().map(|c| slot(&c.name)).collect();
+    for c in &model.coordinates {
+        base[slot(&c.velocity())] = 0.7;
+    }
+    let def_slots: Vec<usize> = model.definitions.iter().map(|def| slot(&def.name)).collect();
+    // Each definition compiled on its own, evaluated in order into its slot.
+    let def_tapes: Vec<Tape> = model
+        .definitions
+        .iter()
+        .map(|def| Tape::new(&names, &[&def.src.expr]))
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|UnknownSymbol(s)| {
+            ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in a definition"))
+        })?;
+    let mut def_scratch: Vec<Vec<f64>> = def_tapes.iter().map(Tape::scratch).collect();
+    let env_at = |p: &[f64]| {
         let mut env: BTreeMap<String, f64> = params.clone();
-        for (c, v) in model.coordinates.iter().zip(&p) {
+        for (c, v) in model.coordinates.iter().zip(p) {
             env.insert(c.name.clone(), *v);
             env.insert(c.velocity(), 0.7);
         }
         for u in &model.inputs {
             env.insert(u.name.clone(), 0.0);
         }
+        env
+    };
+    for p in coordinate_samples(d) {
         let at = || {
             let at: Vec<String> = model.coordinates.iter().zip(&p).map(|(c, v)| format!("{} = {v:.6}", c.name)).collect();
             at.join(", ")
         };
-        // Definitions in order, each checked.
-        for def in &model.definitions {
-            let v = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
-                ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
-                    format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
-            })?;
-            env.insert(def.name.clone(), v);
+        let mut inputs = base.clone();
+        for (&k, v) in coord_slots.iter().zip(&p) {
+            inputs[k] = *v;
         }
-        let inputs: Vec<f64> = names.iter().map(|s| env[s]).collect();
+        // Definitions in order, each checked; the tree evaluator says where
+        // one leaves its domain.
+        let mut env: Option<BTreeMap<String, f64>> = None;
+        for (i, (def, &k)) in model.definitions.iter().zip(&def_slots).enumerate() {
+            let mut v = [0.0];
+            if def_tapes[i].eval_checked(&inputs, &mut def_scratch[i], &mut v).is_err() {
+                let e = env.get_or_insert_with(|| {
+                    let mut e = env_at(&p);
+                    for (d2, &k2) in model.definitions.iter().zip(&def_slots).take(i) {
+                        e.insert(d2.name.clone(), inputs[k2]);
+                    }
+                    e
+                });
+                v[0] = def.src.expr.eval_checked(&|s| lookup(e, s)).map_err(|v| {
+                    ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
+                        format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
+                })?;
+                e.insert(def.name.clone(), v[0]);
+            }
+            inputs[k] = v[0];
+        }
         if tape.eval_checked(&inputs, &mut scratch, &mut out).is_err() {
+            let mut env = env.unwrap_or_else(|| env_at(&p));
+            for (def, &k) in model.definitions.iter().zip(&def_slots) {
+                env.insert(def.name.clone(), inputs[k]);
+            }
             for (key, text, e) in &sources {
                 e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
                     ModelError::new(ErrorKind::Domain, &model.file, *key, Some(text),

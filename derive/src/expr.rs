@@ -39,6 +39,9 @@ impl Rational {
 
     pub fn new(num: i128, den: i128) -> Rational {
         assert!(den != 0, "zero denominator");
+        if den == 1 {
+            return Rational { num, den };
+        }
         let g = gcd(num, den).max(1);
         let s = if den < 0 { -1 } else { 1 };
         Rational { num: s * num / g, den: s * den / g }
@@ -59,6 +62,9 @@ impl Rational {
         self.num as f64 / self.den as f64
     }
     pub fn checked_mul(self, o: Rational) -> Option<Rational> {
+        if self.den == 1 && o.den == 1 {
+            return Some(Rational::int(self.num.checked_mul(o.num)?));
+        }
         let g1 = gcd(self.num, o.den).max(1);
         let g2 = gcd(o.num, self.den).max(1);
         let num = (self.num / g1).checked_mul(o.num / g2)?;
@@ -66,6 +72,9 @@ impl Rational {
         Some(Rational::new(num, den))
     }
     pub fn checked_add(self, o: Rational) -> Option<Rational> {
+        if self.den == 1 && o.den == 1 {
+            return Some(Rational::int(self.num.checked_add(o.num)?));
+        }
         let g = gcd(self.den, o.den).max(1);
         let l = (self.den / g).checked_mul(o.den)?;
         let num = self

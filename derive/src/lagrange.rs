@@ -314,6 +314,11 @@ impl Ctx<'_> {
         if p == e {
             return Ok(e);
         }
+        if crate::poly::is_expanded(&p)
+            && let Some(c) = crate::poly::collect([p.clone()])
+        {
+            return Ok(c);
+        }
         sym::expand(&p).map_err(|m| unsupported(self.model, "", m))
     }
 }
@@ -503,13 +508,19 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let closed_form = if n == 1 {
         let num = Expr::add(vec![gen_forces[0].clone(), Expr::mul(vec![Expr::num(-1), bias[0].clone()])]);
         let qdd_e = Expr::mul(vec![num, Expr::pow(mass[0][0].clone(), Rational::int(-1))]);
-        let mut jac_x = Vec::new();
-        jac_x.push(ctx.dq(&qdd_e, 0)?);
-        jac_x.push(sym::derivative(&qdd_e, &qd[0]).map_err(|m| unsupported(&model, "", m))?);
-        let jac_u = u
-            .iter()
-            .map(|s| sym::derivative(&qdd_e, s).map_err(|m| unsupported(&model, "", m)))
-            .collect::<Result<Vec<_>>>()?;
+        // The quotient rule on pieces already derived: ∂q̈/∂q = (∂Q/∂q −
+        // ∂h/∂q − q̈·∂M/∂q)/M, ∂q̈/∂q̇ = −(∂h/∂q̇)/M, ∂q̈/∂u_j = B_j/M.
+        let inv_m = Expr::pow(mass[0][0].clone(), Rational::int(-1));
+        let over_m = |e: Expr| Expr::mul(vec![e, inv_m.clone()]);
+        let jac_x = vec![
+            over_m(Expr::add(vec![
+                dforce_dq[0][0].clone(),
+                Expr::mul(vec![Expr::num(-1), dbias_dq[0][0].clone()]),
+                Expr::mul(vec![Expr::num(-1), qdd_e.clone(), dmass[0][0][0].clone()]),
+            ])),
+            over_m(Expr::mul(vec![Expr::num(-1), dbias_dqd[0][0].clone()])),
+        ];
+        let jac_u = input_matrix[0].iter().map(|b| over_m(b.clone())).collect();
         Some(ClosedForm { qdd: qdd_e, jac_x, jac_u })
     } else {
         None

@@ -339,7 +339,15 @@ impl Model {
     }
 
     /// Parses and validates a mechanism given as text; `path` names it in errors.
+    ///
+    /// Runs on the symbolic engine thread as one job, so that its many
+    /// expression parses do not each cross threads.
     pub fn from_str(text: &str, path: &Path) -> Result<Model> {
+        let (text, path) = (text.to_string(), path.to_path_buf());
+        crate::sym::run(move || Model::from_str_on_engine(&text, &path))
+    }
+
+    fn from_str_on_engine(text: &str, path: &Path) -> Result<Model> {
         let raw: RawModel = toml::from_str(text).map_err(|e| {
             let at = e
                 .span()

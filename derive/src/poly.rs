@@ -72,9 +72,40 @@ fn handled(m: &BTreeMap<Expr, Rational>) -> bool {
         })
 }
 
-/// Whether `e` is an expanded sum of monomials that this module handles.
+/// Whether `e` is an expanded sum of monomials that this module handles
+/// ([`handled`], checked on the factors without building the monomials).
 pub fn is_expanded(e: &Expr) -> bool {
-    terms_of(e).into_iter().all(|t| !matches!(t, Expr::Add(_)) && handled(&monomial(t).1))
+    terms_of(e).into_iter().all(|t| {
+        let factors: &[Expr] = match t {
+            Expr::Mul(v) => v,
+            Expr::Add(_) => return false,
+            other => std::slice::from_ref(other),
+        };
+        let mut numeric_bases = 0;
+        for f in factors {
+            let (b, e) = match f {
+                Expr::Pow(b, p) => (&**b, *p),
+                Expr::Num(_) => continue,
+                other => (other, Rational::ONE),
+            };
+            match b {
+                Expr::Num(_) => numeric_bases += 1,
+                Expr::Mul(_) => return false,
+                Expr::Add(_) if e.is_integer() => return false,
+                _ => {}
+            }
+        }
+        // Repeated bases would merge in `monomial`; canonical products have none
+        // except through powers, which the full check handles.
+        numeric_bases <= 1 && (factors.windows(2).all(|w| base_of(&w[0]) != base_of(&w[1])) || handled(&monomial(t).1))
+    })
+}
+
+fn base_of(f: &Expr) -> &Expr {
+    match f {
+        Expr::Pow(b, _) => b,
+        other => other,
+    }
 }
 
 /// Σ of monomials with like terms combined (zero terms dropped), or None
@@ -197,7 +228,17 @@ pub fn expand(e: &Expr) -> Option<Expr> {
         };
         // Distribute: the running list of monomials times each factor.
         let mut acc: Vec<Expr> = vec![Expr::num(1)];
+        // A positive integer power of a sum is that many factors.
+        let mut owned: Vec<&Expr> = Vec::new();
         for f in factors {
+            match f {
+                Expr::Pow(b, p) if matches!(**b, Expr::Add(_)) && p.is_integer() && (1..=8).contains(&p.num) => {
+                    owned.extend(std::iter::repeat_n(&**b, p.num as usize));
+                }
+                other => owned.push(other),
+            }
+        }
+        for f in owned {
             let parts: Vec<&Expr> = match f {
                 Expr::Add(v) => v.iter().collect(),
                 other => vec![other],
@@ -289,7 +330,13 @@ mod tests {
             });
             assert_eq!(native, want, "expand {c}");
         }
-        assert_eq!(expand(&p("(a + b)^2")), None);
+        let e = p("(a*sin(x) + b*cos(x)*qd)^2*m/2 + (l*cos(y))^2");
+        let want = cas({
+            let e = e.clone();
+            move || sym::expand(&e)
+        });
+        assert_eq!(expand(&e), Some(want));
+        assert_eq!(expand(&p("(a + b)^(1/2)")), None);
         assert_eq!(expand(&p("sin(x + y)*a")), None);
         // Terms that cancel.
         let e = collect([p("2*a*x"), p("-2*x*a"), p("b")]).unwrap();

@@ -124,6 +124,10 @@ fn match_definition(
 /// left alone (no 1 − sin² rewriting, so printed forms stay recognizable).
 pub fn pythagorean(e: &Expr) -> Expr {
     let Expr::Add(terms) = e else { return e.clone() };
+    let has = |f: Func| terms.iter().any(|t| has_square(t, f));
+    if !has(Func::Sin) || !has(Func::Cos) {
+        return e.clone();
+    }
     let mut terms: Vec<Option<Expr>> = terms.iter().cloned().map(Some).collect();
     let mut changed = false;
     loop {
@@ -167,6 +171,14 @@ pub fn pythagorean(e: &Expr) -> Expr {
     Expr::add(terms.into_iter().flatten().collect())
 }
 
+fn has_square(t: &Expr, f: Func) -> bool {
+    let is_sq = |fac: &Expr| matches!(fac, Expr::Pow(b, p) if p.is_integer() && p.num >= 2 && matches!(&**b, Expr::Fun(g, _) if *g == f));
+    match t {
+        Expr::Mul(v) => v.iter().any(is_sq),
+        other => is_sq(other),
+    }
+}
+
 /// For each factor f(x)^k, k ≥ 2, of a product: (x, the product with f(x)² divided out).
 fn squares_of(t: &Expr, f: Func) -> Vec<(Expr, Expr)> {
     let factors: Vec<&Expr> = match t {
@@ -189,8 +201,25 @@ fn squares_of(t: &Expr, f: Func) -> Vec<(Expr, Expr)> {
     out
 }
 
+/// Whether `e` has a sin or cos of a rational multiple of π.
+fn has_trig_of_pi(e: &Expr) -> bool {
+    match e {
+        Expr::Num(_) | Expr::Sym(_) => false,
+        Expr::Add(v) | Expr::Mul(v) => v.iter().any(has_trig_of_pi),
+        Expr::Pow(b, _) => has_trig_of_pi(b),
+        Expr::Fun(f, a) => (matches!(f, Func::Sin | Func::Cos) && pi_multiple(a).is_some()) || has_trig_of_pi(a),
+    }
+}
+
 /// sin(kπ/n) and cos(kπ/n) for n ∈ {1, 2, 3, 4, 6} as exact numbers.
 pub fn fold_trig(e: &Expr) -> Expr {
+    if !has_trig_of_pi(e) {
+        return e.clone();
+    }
+    fold_trig_inner(e)
+}
+
+fn fold_trig_inner(e: &Expr) -> Expr {
     match e {
         Expr::Add(v) => Expr::add(v.iter().map(fold_trig).collect()),
         Expr::Mul(v) => Expr::mul(v.iter().map(fold_trig).collect()),

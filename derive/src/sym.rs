@@ -71,10 +71,13 @@ thread_local! {
 /// The symbolica symbol of a lagrangen name (engine thread only).
 pub fn symbol(name: &str) -> Symbol {
     SYMBOLS.with(|m| {
-        *m.borrow_mut().entry(name.to_owned()).or_insert_with(|| {
-            let full = format!("{NAMESPACE}::{name}");
-            symbolica::symbol!(&full)
-        })
+        if let Some(s) = m.borrow().get(name) {
+            return *s;
+        }
+        let full = format!("{NAMESPACE}::{name}");
+        let s = symbolica::symbol!(&full);
+        m.borrow_mut().insert(name.to_owned(), s);
+        s
     })
 }
 

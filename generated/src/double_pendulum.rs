@@ -88,8 +88,7 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
         + l1 * m2 * c0 * 3.0 * l2 * c1 * theta1_dot * theta2_dot
         + m2 * (l2 * l2) * (theta2_dot * theta2_dot)
         + (m1 + m2 * 3.0) * (l1 * l1) * (theta1_dot * theta1_dot)
-        - (g * l1 * (m1 + m2 * 2.0) * c0 * 3.0 + g * m2 * 3.0 * l2 * c1))
-        * 0.16666666666666666;
+        - (g * l1 * (m1 + m2 * 2.0) * c0 * 3.0 + g * m2 * 3.0 * l2 * c1)) * 0.16666666666666666;
     t2
 }
 /// The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second.
@@ -121,9 +120,8 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let t4 = m2 * 0.3333333333333333 * (l2 * l2);
     let t5 = theta2_dot * theta2_dot;
     let t6 = tau1
-        - (0.5
-            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * (m1 + m2 * 2.0)
-                + m2 * l1 * l2 * s1 * c2 * t5 - (m2 * l1 * l2 * s2 * c1 * t5)));
+        - (0.5 * (b1 * theta1_dot * 2.0 + l1 * s1 * g * (m1 + m2 * 2.0)
+            + m2 * l1 * l2 * s1 * c2 * t5 - (m2 * l1 * l2 * s2 * c1 * t5)));
     let t7 = theta1_dot * theta1_dot;
     let t8 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t7 - (l1 * s1 * c2 * t7)));
     let m0_0 = t0;
@@ -163,9 +161,8 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let t6 = theta2_dot * theta2_dot;
     let t7 = m1 + m2 * 2.0;
     let t8 = tau1
-        - (0.5
-            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * t7 + m2 * l1 * l2 * s1 * c2 * t6
-                - (m2 * l1 * l2 * s2 * c1 * t6)));
+        - (0.5 * (b1 * theta1_dot * 2.0 + l1 * s1 * g * t7 + m2 * l1 * l2 * s1 * c2 * t6
+            - (m2 * l1 * l2 * s2 * c1 * t6)));
     let t9 = theta1_dot * theta1_dot;
     let t10 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t9 - (l1 * s1 * c2 * t9)));
     let t11 = s1 * c2;
@@ -174,8 +171,7 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let t14 = m2 * l1 * l2 * 0.5 * t13;
     let t15 = t11 - t12;
     let t16 = m2 * l1 * l2 * 0.5 * t15;
-    let t17 = -(l1 * 0.5
-        * (c1 * g * t7 + m2 * l2 * s1 * s2 * t6 + m2 * l2 * c1 * c2 * t6));
+    let t17 = -(l1 * 0.5 * (c1 * g * t7 + m2 * l2 * s1 * s2 * t6 + m2 * l2 * c1 * c2 * t6));
     let t18 = m2 * l1 * l2 * t3 * 0.5 * t6;
     let t19 = m2 * l1 * l2 * t3 * 0.5 * t9;
     let t20 = -(m2 * l2 * 0.5 * (c2 * g + l1 * s1 * s2 * t9 + l1 * c1 * c2 * t9));
@@ -208,12 +204,7 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let y4_1 = ((-0.0) - l1_0 * y4_0) / l1_1;
     let z4_1 = (y4_1) / l1_1;
     let z4_0 = (y4_0 - l1_0 * z4_1) / l0_0;
-    [
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [z1_0, z2_0, z3_0, z4_0],
-        [z1_1, z2_1, z3_1, z4_1],
-    ]
+    [[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [z1_0, z2_0, z3_0, z4_0], [z1_1, z2_1, z3_1, z4_1]]
 }
 /// The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.
 ///
@@ -238,9 +229,8 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let t4 = m2 * 0.3333333333333333 * (l2 * l2);
     let t5 = theta2_dot * theta2_dot;
     let t6 = tau1
-        - (0.5
-            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * (m1 + m2 * 2.0)
-                + m2 * l1 * l2 * s1 * c2 * t5 - (m2 * l1 * l2 * s2 * c1 * t5)));
+        - (0.5 * (b1 * theta1_dot * 2.0 + l1 * s1 * g * (m1 + m2 * 2.0)
+            + m2 * l1 * l2 * s1 * c2 * t5 - (m2 * l1 * l2 * s2 * c1 * t5)));
     let t7 = theta1_dot * theta1_dot;
     let t8 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t7 - (l1 * s1 * c2 * t7)));
     let m0_0 = t0;
@@ -288,9 +278,8 @@ pub fn rhs_and_jacobians(
     let t6 = theta2_dot * theta2_dot;
     let t7 = m1 + m2 * 2.0;
     let t8 = tau1
-        - (0.5
-            * (b1 * theta1_dot * 2.0 + l1 * s1 * g * t7 + m2 * l1 * l2 * s1 * c2 * t6
-                - (m2 * l1 * l2 * s2 * c1 * t6)));
+        - (0.5 * (b1 * theta1_dot * 2.0 + l1 * s1 * g * t7 + m2 * l1 * l2 * s1 * c2 * t6
+            - (m2 * l1 * l2 * s2 * c1 * t6)));
     let t9 = theta1_dot * theta1_dot;
     let t10 = -(m2 * l2 * 0.5 * (s2 * g + l1 * s2 * c1 * t9 - (l1 * s1 * c2 * t9)));
     let t11 = s1 * c2;
@@ -299,8 +288,7 @@ pub fn rhs_and_jacobians(
     let t14 = m2 * l1 * l2 * 0.5 * t13;
     let t15 = t11 - t12;
     let t16 = m2 * l1 * l2 * 0.5 * t15;
-    let t17 = -(l1 * 0.5
-        * (c1 * g * t7 + m2 * l2 * s1 * s2 * t6 + m2 * l2 * c1 * c2 * t6));
+    let t17 = -(l1 * 0.5 * (c1 * g * t7 + m2 * l2 * s1 * s2 * t6 + m2 * l2 * c1 * c2 * t6));
     let t18 = m2 * l1 * l2 * t3 * 0.5 * t6;
     let t19 = m2 * l1 * l2 * t3 * 0.5 * t9;
     let t20 = -(m2 * l2 * 0.5 * (c2 * g + l1 * s1 * s2 * t9 + l1 * c1 * c2 * t9));
@@ -337,16 +325,7 @@ pub fn rhs_and_jacobians(
     let y5_1 = ((0.0) - l1_0 * y5_0) / l1_1;
     let z5_1 = (y5_1) / l1_1;
     let z5_0 = (y5_0 - l1_0 * z5_1) / l0_0;
-    (
-        [x[2], x[3], z0_0, z0_1],
-        [
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [z1_0, z2_0, z3_0, z4_0],
-            [z1_1, z2_1, z3_1, z4_1],
-        ],
-        [[0.0], [0.0], [z5_0], [z5_1]],
-    )
+    ([x[2], x[3], z0_0, z0_1], [[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [z1_0, z2_0, z3_0, z4_0], [z1_1, z2_1, z3_1, z4_1]], [[0.0], [0.0], [z5_0], [z5_1]])
 }
 /// The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `down` (q* = [0, 0], q̇ = 0, u = 0), from the closed form in the parameters: returns (A, B).
 ///
@@ -376,15 +355,7 @@ pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let t12 = (b1 * 18.0) / t11;
     let t13 = 12.0 / t6;
     let t14 = -(18.0 / t11);
-    (
-        [
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [t4, t5, t7, 0.0],
-            [t9, t10, t12, 0.0],
-        ],
-        [[0.0], [0.0], [t13], [t14]],
-    )
+    ([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [t4, t5, t7, 0.0], [t9, t10, t12, 0.0]], [[0.0], [0.0], [t13], [t14]])
 }
 /// The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `up` (q* = [pi, pi], q̇ = 0, u = 0), from the closed form in the parameters: returns (A, B).
 ///
@@ -414,15 +385,7 @@ pub fn linearize_up(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let t12 = (b1 * 18.0) / t11;
     let t13 = 12.0 / t6;
     let t14 = -(18.0 / t11);
-    (
-        [
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [t4, t5, t7, 0.0],
-            [t9, t10, t12, 0.0],
-        ],
-        [[0.0], [0.0], [t13], [t14]],
-    )
+    ([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [t4, t5, t7, 0.0], [t9, t10, t12, 0.0]], [[0.0], [0.0], [t13], [t14]])
 }
 /// Output `tip_x`: horizontal position of the tip [m].
 ///

@@ -161,17 +161,14 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let t12 = theta2_dot * theta2_dot;
     let t13 = theta3_dot * theta3_dot;
     let t14 = tau1
-        - (0.5
-            * (2.0 * b1 * theta1_dot + l1 * s4 * g * (m1 + t2 + m2 * 2.0)
-                + l1 * l2 * t3 * s4 * c5 * t12 + m3 * l1 * s4 * l3 * c7 * t13
-                - (l1 * l2 * t3 * s5 * c4 * t12 + m3 * l1 * c4 * l3 * s7 * t13)));
+        - (0.5 * (2.0 * b1 * theta1_dot + l1 * s4 * g * (m1 + t2 + m2 * 2.0)
+            + l1 * l2 * t3 * s4 * c5 * t12 + m3 * l1 * s4 * l3 * c7 * t13
+            - (l1 * l2 * t3 * s5 * c4 * t12 + m3 * l1 * c4 * l3 * s7 * t13)));
     let t15 = theta1_dot * theta1_dot;
-    let t16 = -(l2 * 0.5
-        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t15 + m3 * s5 * l3 * c7 * t13
-            - (l1 * t3 * s4 * c5 * t15 + m3 * c5 * l3 * s7 * t13)));
-    let t17 = -(m3 * 0.5 * l3
-        * (s7 * g + l1 * c4 * s7 * t15 + l2 * c5 * s7 * t12
-            - (l1 * s4 * c7 * t15 + l2 * s5 * c7 * t12)));
+    let t16 = -(l2 * 0.5 * (t3 * s5 * g + l1 * t3 * s5 * c4 * t15 + m3 * s5 * l3 * c7 * t13
+        - (l1 * t3 * s4 * c5 * t15 + m3 * c5 * l3 * s7 * t13)));
+    let t17 = -(m3 * 0.5 * l3 * (s7 * g + l1 * c4 * s7 * t15 + l2 * c5 * s7 * t12
+        - (l1 * s4 * c7 * t15 + l2 * s5 * c7 * t12)));
     let m0_0 = t1;
     let m1_0 = t6;
     let m1_1 = t9;
@@ -231,17 +228,14 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let t16 = theta3_dot * theta3_dot;
     let t17 = m1 + t2 + m2 * 2.0;
     let t18 = tau1
-        - (0.5
-            * (2.0 * b1 * theta1_dot + l1 * s4 * g * t17 + l1 * l2 * t3 * s4 * c5 * t15
-                + m3 * l1 * s4 * l3 * c8 * t16
-                - (l1 * l2 * t3 * s5 * c4 * t15 + m3 * l1 * c4 * l3 * s8 * t16)));
+        - (0.5 * (2.0 * b1 * theta1_dot + l1 * s4 * g * t17 + l1 * l2 * t3 * s4 * c5 * t15
+            + m3 * l1 * s4 * l3 * c8 * t16
+            - (l1 * l2 * t3 * s5 * c4 * t15 + m3 * l1 * c4 * l3 * s8 * t16)));
     let t19 = theta1_dot * theta1_dot;
-    let t20 = -(l2 * 0.5
-        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t19 + m3 * s5 * l3 * c8 * t16
-            - (l1 * t3 * s4 * c5 * t19 + m3 * c5 * l3 * s8 * t16)));
-    let t21 = -(m3 * 0.5 * l3
-        * (s8 * g + l1 * c4 * s8 * t19 + l2 * c5 * s8 * t15
-            - (l1 * s4 * c8 * t19 + l2 * s5 * c8 * t15)));
+    let t20 = -(l2 * 0.5 * (t3 * s5 * g + l1 * t3 * s5 * c4 * t19 + m3 * s5 * l3 * c8 * t16
+        - (l1 * t3 * s4 * c5 * t19 + m3 * c5 * l3 * s8 * t16)));
+    let t21 = -(m3 * 0.5 * l3 * (s8 * g + l1 * c4 * s8 * t19 + l2 * c5 * s8 * t15
+        - (l1 * s4 * c8 * t19 + l2 * s5 * c8 * t15)));
     let t22 = s4 * c5;
     let t23 = s5 * c4;
     let t24 = t23 - t22;
@@ -260,21 +254,18 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let t37 = m3 * l1 * 0.5 * l3 * t36;
     let t38 = t32 - t33;
     let t39 = m3 * l2 * 0.5 * l3 * t38;
-    let t40 = -(l1 * 0.5
-        * (c4 * g * t17 + l2 * t3 * s4 * s5 * t15 + l2 * t3 * c4 * c5 * t15
-            + m3 * s4 * l3 * s8 * t16 + m3 * c4 * l3 * c8 * t16));
+    let t40 = -(l1 * 0.5 * (c4 * g * t17 + l2 * t3 * s4 * s5 * t15 + l2 * t3 * c4 * c5 * t15
+        + m3 * s4 * l3 * s8 * t16 + m3 * c4 * l3 * c8 * t16));
     let t41 = l1 * l2 * t3 * t6 * 0.5 * t15;
     let t42 = m3 * l1 * 0.5 * l3 * t9 * t16;
     let t43 = l1 * l2 * t3 * t6 * 0.5 * t19;
-    let t44 = -(l2 * 0.5
-        * (t3 * c5 * g + l1 * t3 * s4 * s5 * t19 + l1 * t3 * c4 * c5 * t19
-            + m3 * s5 * l3 * s8 * t16 + m3 * c5 * l3 * c8 * t16));
+    let t44 = -(l2 * 0.5 * (t3 * c5 * g + l1 * t3 * s4 * s5 * t19 + l1 * t3 * c4 * c5 * t19
+        + m3 * s5 * l3 * s8 * t16 + m3 * c5 * l3 * c8 * t16));
     let t45 = m3 * l2 * 0.5 * l3 * t12 * t16;
     let t46 = m3 * l1 * 0.5 * l3 * t9 * t19;
     let t47 = m3 * l2 * 0.5 * l3 * t12 * t15;
-    let t48 = -(m3 * 0.5 * l3
-        * (c8 * g + l1 * s4 * s8 * t19 + l1 * c4 * c8 * t19 + l2 * s5 * s8 * t15
-            + l2 * c5 * c8 * t15));
+    let t48 = -(m3 * 0.5 * l3 * (c8 * g + l1 * s4 * s8 * t19 + l1 * c4 * c8 * t19
+        + l2 * s5 * s8 * t15 + l2 * c5 * c8 * t15));
     let t49 = -b1;
     let t50 = -(l1 * l2 * t3 * theta2_dot * t30);
     let t51 = -(m3 * l1 * l3 * theta3_dot * t36);
@@ -314,8 +305,7 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let z2_0 = (y2_0 - l1_0 * z2_1 - l2_0 * z2_2) / l0_0;
     let y3_0 = (((t42) - (t37) * z0_2)) / l0_0;
     let y3_1 = (((t45) - (t39) * z0_2) - l1_0 * y3_0) / l1_1;
-    let y3_2 = (((t48) - (t37) * z0_0 - (t39) * z0_1) - l2_0 * y3_0 - l2_1 * y3_1)
-        / l2_2;
+    let y3_2 = (((t48) - (t37) * z0_0 - (t39) * z0_1) - l2_0 * y3_0 - l2_1 * y3_1) / l2_2;
     let z3_2 = (y3_2) / l2_2;
     let z3_1 = (y3_1 - l2_1 * z3_2) / l1_1;
     let z3_0 = (y3_0 - l1_0 * z3_1 - l2_0 * z3_2) / l0_0;
@@ -337,14 +327,7 @@ pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] {
     let z6_2 = (y6_2) / l2_2;
     let z6_1 = (y6_1 - l2_1 * z6_2) / l1_1;
     let z6_0 = (y6_0 - l1_0 * z6_1 - l2_0 * z6_2) / l0_0;
-    [
-        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-        [z1_0, z2_0, z3_0, z4_0, z5_0, z6_0],
-        [z1_1, z2_1, z3_1, z4_1, z5_1, z6_1],
-        [z1_2, z2_2, z3_2, z4_2, z5_2, z6_2],
-    ]
+    [[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [z1_0, z2_0, z3_0, z4_0, z5_0, z6_0], [z1_1, z2_1, z3_1, z4_1, z5_1, z6_1], [z1_2, z2_2, z3_2, z4_2, z5_2, z6_2]]
 }
 /// The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are M⁻¹·∂Q/∂u.
 ///
@@ -381,17 +364,14 @@ pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] {
     let t12 = theta2_dot * theta2_dot;
     let t13 = theta3_dot * theta3_dot;
     let t14 = tau1
-        - (0.5
-            * (2.0 * b1 * theta1_dot + l1 * s4 * g * (m1 + t2 + m2 * 2.0)
-                + l1 * l2 * t3 * s4 * c5 * t12 + m3 * l1 * s4 * l3 * c7 * t13
-                - (l1 * l2 * t3 * s5 * c4 * t12 + m3 * l1 * c4 * l3 * s7 * t13)));
+        - (0.5 * (2.0 * b1 * theta1_dot + l1 * s4 * g * (m1 + t2 + m2 * 2.0)
+            + l1 * l2 * t3 * s4 * c5 * t12 + m3 * l1 * s4 * l3 * c7 * t13
+            - (l1 * l2 * t3 * s5 * c4 * t12 + m3 * l1 * c4 * l3 * s7 * t13)));
     let t15 = theta1_dot * theta1_dot;
-    let t16 = -(l2 * 0.5
-        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t15 + m3 * s5 * l3 * c7 * t13
-            - (l1 * t3 * s4 * c5 * t15 + m3 * c5 * l3 * s7 * t13)));
-    let t17 = -(m3 * 0.5 * l3
-        * (s7 * g + l1 * c4 * s7 * t15 + l2 * c5 * s7 * t12
-            - (l1 * s4 * c7 * t15 + l2 * s5 * c7 * t12)));
+    let t16 = -(l2 * 0.5 * (t3 * s5 * g + l1 * t3 * s5 * c4 * t15 + m3 * s5 * l3 * c7 * t13
+        - (l1 * t3 * s4 * c5 * t15 + m3 * c5 * l3 * s7 * t13)));
+    let t17 = -(m3 * 0.5 * l3 * (s7 * g + l1 * c4 * s7 * t15 + l2 * c5 * s7 * t12
+        - (l1 * s4 * c7 * t15 + l2 * s5 * c7 * t12)));
     let m0_0 = t1;
     let m1_0 = t6;
     let m1_1 = t9;
@@ -461,17 +441,14 @@ pub fn rhs_and_jacobians(
     let t16 = theta3_dot * theta3_dot;
     let t17 = m1 + t2 + m2 * 2.0;
     let t18 = tau1
-        - (0.5
-            * (2.0 * b1 * theta1_dot + l1 * s4 * g * t17 + l1 * l2 * t3 * s4 * c5 * t15
-                + m3 * l1 * s4 * l3 * c8 * t16
-                - (l1 * l2 * t3 * s5 * c4 * t15 + m3 * l1 * c4 * l3 * s8 * t16)));
+        - (0.5 * (2.0 * b1 * theta1_dot + l1 * s4 * g * t17 + l1 * l2 * t3 * s4 * c5 * t15
+            + m3 * l1 * s4 * l3 * c8 * t16
+            - (l1 * l2 * t3 * s5 * c4 * t15 + m3 * l1 * c4 * l3 * s8 * t16)));
     let t19 = theta1_dot * theta1_dot;
-    let t20 = -(l2 * 0.5
-        * (t3 * s5 * g + l1 * t3 * s5 * c4 * t19 + m3 * s5 * l3 * c8 * t16
-            - (l1 * t3 * s4 * c5 * t19 + m3 * c5 * l3 * s8 * t16)));
-    let t21 = -(m3 * 0.5 * l3
-        * (s8 * g + l1 * c4 * s8 * t19 + l2 * c5 * s8 * t15
-            - (l1 * s4 * c8 * t19 + l2 * s5 * c8 * t15)));
+    let t20 = -(l2 * 0.5 * (t3 * s5 * g + l1 * t3 * s5 * c4 * t19 + m3 * s5 * l3 * c8 * t16
+        - (l1 * t3 * s4 * c5 * t19 + m3 * c5 * l3 * s8 * t16)));
+    let t21 = -(m3 * 0.5 * l3 * (s8 * g + l1 * c4 * s8 * t19 + l2 * c5 * s8 * t15
+        - (l1 * s4 * c8 * t19 + l2 * s5 * c8 * t15)));
     let t22 = s4 * c5;
     let t23 = s5 * c4;
     let t24 = t23 - t22;
@@ -490,21 +467,18 @@ pub fn rhs_and_jacobians(
     let t37 = m3 * l1 * 0.5 * l3 * t36;
     let t38 = t32 - t33;
     let t39 = m3 * l2 * 0.5 * l3 * t38;
-    let t40 = -(l1 * 0.5
-        * (c4 * g * t17 + l2 * t3 * s4 * s5 * t15 + l2 * t3 * c4 * c5 * t15
-            + m3 * s4 * l3 * s8 * t16 + m3 * c4 * l3 * c8 * t16));
+    let t40 = -(l1 * 0.5 * (c4 * g * t17 + l2 * t3 * s4 * s5 * t15 + l2 * t3 * c4 * c5 * t15
+        + m3 * s4 * l3 * s8 * t16 + m3 * c4 * l3 * c8 * t16));
     let t41 = l1 * l2 * t3 * t6 * 0.5 * t15;
     let t42 = m3 * l1 * 0.5 * l3 * t9 * t16;
     let t43 = l1 * l2 * t3 * t6 * 0.5 * t19;
-    let t44 = -(l2 * 0.5
-        * (t3 * c5 * g + l1 * t3 * s4 * s5 * t19 + l1 * t3 * c4 * c5 * t19
-            + m3 * s5 * l3 * s8 * t16 + m3 * c5 * l3 * c8 * t16));
+    let t44 = -(l2 * 0.5 * (t3 * c5 * g + l1 * t3 * s4 * s5 * t19 + l1 * t3 * c4 * c5 * t19
+        + m3 * s5 * l3 * s8 * t16 + m3 * c5 * l3 * c8 * t16));
     let t45 = m3 * l2 * 0.5 * l3 * t12 * t16;
     let t46 = m3 * l1 * 0.5 * l3 * t9 * t19;
     let t47 = m3 * l2 * 0.5 * l3 * t12 * t15;
-    let t48 = -(m3 * 0.5 * l3
-        * (c8 * g + l1 * s4 * s8 * t19 + l1 * c4 * c8 * t19 + l2 * s5 * s8 * t15
-            + l2 * c5 * c8 * t15));
+    let t48 = -(m3 * 0.5 * l3 * (c8 * g + l1 * s4 * s8 * t19 + l1 * c4 * c8 * t19
+        + l2 * s5 * s8 * t15 + l2 * c5 * c8 * t15));
     let t49 = -b1;
     let t50 = -(l1 * l2 * t3 * theta2_dot * t30);
     let t51 = -(m3 * l1 * l3 * theta3_dot * t36);
@@ -544,8 +518,7 @@ pub fn rhs_and_jacobians(
     let z2_0 = (y2_0 - l1_0 * z2_1 - l2_0 * z2_2) / l0_0;
     let y3_0 = (((t42) - (t37) * z0_2)) / l0_0;
     let y3_1 = (((t45) - (t39) * z0_2) - l1_0 * y3_0) / l1_1;
-    let y3_2 = (((t48) - (t37) * z0_0 - (t39) * z0_1) - l2_0 * y3_0 - l2_1 * y3_1)
-        / l2_2;
+    let y3_2 = (((t48) - (t37) * z0_0 - (t39) * z0_1) - l2_0 * y3_0 - l2_1 * y3_1) / l2_2;
     let z3_2 = (y3_2) / l2_2;
     let z3_1 = (y3_1 - l2_1 * z3_2) / l1_1;
     let z3_0 = (y3_0 - l1_0 * z3_1 - l2_0 * z3_2) / l0_0;
@@ -573,18 +546,7 @@ pub fn rhs_and_jacobians(
     let z7_2 = (y7_2) / l2_2;
     let z7_1 = (y7_1 - l2_1 * z7_2) / l1_1;
     let z7_0 = (y7_0 - l1_0 * z7_1 - l2_0 * z7_2) / l0_0;
-    (
-        [x[3], x[4], x[5], z0_0, z0_1, z0_2],
-        [
-            [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-            [z1_0, z2_0, z3_0, z4_0, z5_0, z6_0],
-            [z1_1, z2_1, z3_1, z4_1, z5_1, z6_1],
-            [z1_2, z2_2, z3_2, z4_2, z5_2, z6_2],
-        ],
-        [[0.0], [0.0], [0.0], [z7_0], [z7_1], [z7_2]],
-    )
+    ([x[3], x[4], x[5], z0_0, z0_1, z0_2], [[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [z1_0, z2_0, z3_0, z4_0, z5_0, z6_0], [z1_1, z2_1, z3_1, z4_1, z5_1, z6_1], [z1_2, z2_2, z3_2, z4_2, z5_2, z6_2]], [[0.0], [0.0], [0.0], [z7_0], [z7_1], [z7_2]])
 }
 /// The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `down` (q* = [0, 0, 0], q̇ = 0, u = 0), from the closed form in the parameters: returns (A, B).
 ///
@@ -620,8 +582,7 @@ pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let t16 = m3 * m2 * 6.0;
     let t17 = t6 * l2;
     let t18 = (4.5 * (g * (t9 + t15 + 4.0 * t4 + t16 + m1 * m3))) / t17;
-    let t19 = -((1.5 * (g * (t1 + t3 + m1 * m3 * 8.0 + t4 * 12.0 + m3 * m2 * 27.0)))
-        / t17);
+    let t19 = -((1.5 * (g * (t1 + t3 + m1 * m3 * 8.0 + t4 * 12.0 + m3 * m2 * 27.0))) / t17);
     let t20 = (4.5 * (g * m3 * (m1 * 2.0 + 3.0 * m2))) / t17;
     let t21 = m2 * 2.0;
     let t22 = m3 + t21;
@@ -636,15 +597,5 @@ pub fn linearize_down(p: &Params) -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
     let t31 = (3.0 * t12) / t13;
     let t32 = -((t22 * 9.0) / t23);
     let t33 = (m2 * 9.0) / t29;
-    (
-        [
-            [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-            [t8, t10, t11, t14, 0.0, 0.0],
-            [t18, t19, t20, t24, 0.0, 0.0],
-            [t26, t27, t28, t30, 0.0, 0.0],
-        ],
-        [[0.0], [0.0], [0.0], [t31], [t32], [t33]],
-    )
+    ([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [t8, t10, t11, t14, 0.0, 0.0], [t18, t19, t20, t24, 0.0, 0.0], [t26, t27, t28, t30, 0.0, 0.0]], [[0.0], [0.0], [0.0], [t31], [t32], [t33]])
 }
