@@ -82,6 +82,8 @@ pub fn cases(models_dir: &Path, links: &[usize], scratch: &Path) -> Result<Vec<C
 pub struct Phases {
     /// Reading and validating the mechanism file (units, names, expressions).
     pub parse: f64,
+    /// The part of derive + simplify up to M, h and Q.
+    pub equations: f64,
     /// Body Jacobians, M, h, Q and their partial derivatives.
     pub derive: f64,
     /// Expansion and rewriting of every derived expression.
@@ -163,7 +165,7 @@ pub fn pipeline(path: &Path) -> Result<(Phases, String), String> {
     let total = t0.elapsed().as_secs_f64();
     let t = d.timings;
     Ok((
-        Phases { parse, derive: t.derive, simplify: t.simplify, checks: t.checks, linearize: t.linearize, emit, total },
+        Phases { parse, equations: t.equations, derive: t.derive, simplify: t.simplify, checks: t.checks, linearize: t.linearize, emit, total },
         source,
     ))
 }
@@ -173,6 +175,7 @@ pub fn pipeline(path: &Path) -> Result<(Phases, String), String> {
 pub struct PipelineResult {
     pub case: Case,
     pub parse: Stats,
+    pub equations: Stats,
     pub derive: Stats,
     pub simplify: Stats,
     pub checks: Stats,
@@ -200,6 +203,7 @@ pub fn pipeline_stats(case: &Case, repeat: usize) -> Result<PipelineResult, Stri
     Ok(PipelineResult {
         case: case.clone(),
         parse: st(|p| p.parse),
+        equations: st(|p| p.equations),
         derive: st(|p| p.derive),
         simplify: st(|p| p.simplify),
         checks: st(|p| p.checks),

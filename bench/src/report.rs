@@ -17,14 +17,14 @@ fn plain(s: &Stats, scale: f64, digits: usize) -> String {
 pub fn pipeline_table(rs: &[PipelineResult]) -> String {
     let mut s = String::new();
     let runs = rs.first().map_or(0, |r| r.total.runs);
-    let _ = writeln!(s, "Mechanism file to formatted code, ms (min / median / max of {runs} runs; derive and simplify are interleaved, see the README):\n");
-    let _ = writeln!(s, "| model | N | parse | derive | simplify | checks | linearize | emit | total |");
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "Mechanism file to formatted code, ms (min / median / max of {runs} runs). derive and simplify are interleaved; `equations` is the part of them up to M, h and Q; emit is code generation and formatting:\n");
+    let _ = writeln!(s, "| model | N | parse | derive | simplify | (equations) | checks | linearize | emit | total |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rs {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            r.case.name, r.case.nq, ms(&r.parse), ms(&r.derive), ms(&r.simplify), ms(&r.checks), ms(&r.linearize), ms(&r.emit), ms(&r.total)
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.case.name, r.case.nq, ms(&r.parse), ms(&r.derive), ms(&r.simplify), ms(&r.equations), ms(&r.checks), ms(&r.linearize), ms(&r.emit), ms(&r.total)
         );
     }
     let _ = writeln!(s, "\nGenerated code size (operations from the doc comment of each function):\n");
@@ -75,7 +75,7 @@ pub fn pipeline_json(rs: &[PipelineResult]) -> serde_json::Value {
             .map(|r| {
                 serde_json::json!({
                     "model": r.case.name, "nq": r.case.nq, "unit": "s",
-                    "parse": r.parse.json(), "derive": r.derive.json(), "simplify": r.simplify.json(),
+                    "parse": r.parse.json(), "equations": r.equations.json(), "derive": r.derive.json(), "simplify": r.simplify.json(),
                     "checks": r.checks.json(), "linearize": r.linearize.json(), "emit": r.emit.json(), "total": r.total.json(),
                     "lines": r.size.lines, "bytes": r.size.bytes,
                     "ops": r.size.functions.iter().map(|f| serde_json::json!({

@@ -107,6 +107,9 @@ pub struct Derivation {
 /// Wall time of the phases of [`derive`], for benchmarks (`lagrangen bench`).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timings {
+    /// From the start to the equations of motion M, h and Q (their share of
+    /// derive and simplify), s.
+    pub equations: f64,
     /// Forming M, the body Jacobians and every partial derivative, s.
     pub derive: f64,
     /// Expansion and rewriting (definitions, exact trigonometric values), s.
@@ -184,6 +187,9 @@ pub(crate) struct Ctx<'a> {
     pub defs: Vec<(String, Expr)>,
     /// `[def][k]`.
     pub def_grad: Vec<Vec<Expr>>,
+    /// Radicands already matched against the definitions (see
+    /// `simplify::recognize_definitions`), valid for `defs.len()` definitions.
+    pub def_matches: std::cell::RefCell<(usize, BTreeMap<Expr, Expr>)>,
 }
 
 impl Ctx<'_> {
@@ -336,7 +342,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let qdd: Vec<String> = model.coordinates.iter().map(|c| c.acceleration()).collect();
     let u: Vec<String> = model.inputs.iter().map(|c| c.name.clone()).collect();
     let t0 = std::time::Instant::now();
-    let mut ctx = Ctx { model: &model, simplify_time: Default::default(), q: q.clone(), defs: vec![], def_grad: vec![] };
+    let mut ctx = Ctx { model: &model, simplify_time: Default::default(), q: q.clone(), defs: vec![], def_grad: vec![], def_matches: Default::default() };
     for d in &model.definitions {
         let grad = (0..n).map(|k| ctx.dq(&d.src.expr, k).and_then(|g| ctx.simplify(&g))).collect::<Result<Vec<_>>>()?;
         ctx.defs.push((d.name.clone(), d.src.expr.clone()));
@@ -389,19 +395,6 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
                 mass[j][i] = mass[i][j].clone();
             }
         }
-    }
-    // Kinetic energy of each body, for display: ½ m |v|² + ½ J ω².
-    let mut body_energies = Vec::new();
-    for ((name, jx, jy, jw, vg), b) in body_jac.iter().zip(&model.bodies) {
-        let vel = |jac: &Vec<Expr>| {
-            Expr::add((0..n).map(|k| Expr::mul(vec![jac[k].clone(), Expr::sym(&qd[k])])).collect())
-        };
-        let t = Expr::add(vec![
-            Expr::mul(vec![half.clone(), b.mass.expr.clone(), Expr::pow(vel(jx), two)]),
-            Expr::mul(vec![half.clone(), b.mass.expr.clone(), Expr::pow(vel(jy), two)]),
-            Expr::mul(vec![half.clone(), b.inertia.expr.clone(), Expr::pow(vel(jw), two)]),
-        ]);
-        body_energies.push((name.clone(), ctx.simplify(&t)?, ctx.simplify(vg)?));
     }
     for (_, p) in &model.potentials {
         potential_terms.push(p.expr.clone());
@@ -467,6 +460,21 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         .iter()
         .map(|row| Expr::add(row.iter().zip(&u).map(|(b, s)| Expr::mul(vec![b.clone(), Expr::sym(s)])).collect()))
         .collect();
+    let equations = t0.elapsed().as_secs_f64();
+    // Kinetic energy of each body, for display: ½ m |v|² + ½ J ω².
+    let mut body_energies = Vec::new();
+    for ((name, jx, jy, jw, vg), b) in body_jac.iter().zip(&model.bodies) {
+        let vel = |jac: &Vec<Expr>| {
+            Expr::add((0..n).map(|k| Expr::mul(vec![jac[k].clone(), Expr::sym(&qd[k])])).collect())
+        };
+        let t = Expr::add(vec![
+            Expr::mul(vec![half.clone(), b.mass.expr.clone(), Expr::pow(vel(jx), two)]),
+            Expr::mul(vec![half.clone(), b.mass.expr.clone(), Expr::pow(vel(jy), two)]),
+            Expr::mul(vec![half.clone(), b.inertia.expr.clone(), Expr::pow(vel(jw), two)]),
+        ]);
+        body_energies.push((name.clone(), ctx.simplify(&t)?, ctx.simplify(vg)?));
+    }
+
     let dbias_dq = bias.iter().map(|h| ctx.grad_q(h)).collect::<Result<Vec<_>>>()?;
     let dbias_dqd = bias.iter().map(|h| ctx.grad(h, &qd)).collect::<Result<Vec<_>>>()?;
     let dforce_dq = gen_forces.iter().map(|f| ctx.grad_q(f)).collect::<Result<Vec<_>>>()?;
@@ -562,6 +570,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let t2 = std::time::Instant::now();
     d.linearizations = crate::linearize::linearize_all(&d)?;
     d.timings = Timings {
+        equations,
         derive: (t1 - t0).as_secs_f64() - simplify,
         simplify,
         checks: (t2 - t1).as_secs_f64(),

@@ -46,8 +46,12 @@ pub(crate) fn recognize_definitions(ctx: &Ctx<'_>, e: &Expr) -> Result<Expr> {
     }
     let envs = sample_envs(ctx);
     let full: Vec<Expr> = ctx.defs.iter().map(|(_, d)| inline(ctx, d)).collect();
-    let mut cache: BTreeMap<Expr, Expr> = BTreeMap::new();
-    let out = rewrite(ctx, e, &envs, &full, &mut cache)?;
+    let mut guard = ctx.def_matches.borrow_mut();
+    if guard.0 != ctx.defs.len() {
+        *guard = (ctx.defs.len(), BTreeMap::new());
+    }
+    let out = rewrite(ctx, e, &envs, &full, &mut guard.1)?;
+    drop(guard);
     Ok(fold_trig(&out))
 }
 

@@ -1,0 +1,178 @@
+#!/usr/bin/env python3
+"""Side-by-side tables of lagrangen and its peers, measured in the same run.
+
+    python3 bench/peers/compare.py LAGRANGEN_JSON PEERS_JSON [--hand FILE] [--results bench/RESULTS.md]
+
+LAGRANGEN_JSON is written by `lagrangen bench`, PEERS_JSON by peers.py, and
+FILE (optional) is the output of `cargo bench -p lagrangen-generated` (for
+the hand-written slider-crank rhs). Prints the tables and the issue's
+targets (PASS / FAIL) to stdout and writes them, with lagrangen's own
+tables, to --results. Standard library only.
+"""
+
+import argparse
+import datetime
+import json
+import platform
+import re
+import sys
+
+
+def peer(results, model, tool, stage):
+    for r in results:
+        if r["model"] == model and r["tool"] == tool and r["stage"] == stage:
+            return r
+    return None
+
+
+def fmt_s(r, scale=1.0, unit=""):
+    if r is None:
+        return "-"
+    if "timeout" in r:
+        return f"> {r['timeout']:.0f} s (timeout)"
+    if "skipped" in r and "median" not in r:
+        return "skipped"
+    return f"{r['min'] * scale:.4g} / {r['median'] * scale:.4g} / {r['max'] * scale:.4g}{unit}"
+
+
+def median(r):
+    if r is None or "median" not in r:
+        return None
+    return r["median"]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("lagrangen")
+    ap.add_argument("peers")
+    ap.add_argument("--hand", help="output of cargo bench -p lagrangen-generated")
+    ap.add_argument("--results", help="write the Markdown here (e.g. bench/RESULTS.md)")
+    ap.add_argument("--lagrangen-md", help="lagrangen's own tables (lagrangen.md) to include")
+    a = ap.parse_args()
+    lg = json.load(open(a.lagrangen))
+    pr = json.load(open(a.peers))
+    res = pr["results"]
+    pipe = {p["model"]: p for p in lg["pipeline"]}
+    build = {b["model"]: b for b in lg.get("build", [])}
+
+    out = []
+    w = out.append
+    w("## lagrangen beside SymPy, SymEngine and CasADi (same run)\n")
+    w("min / median / max; lagrangen over %d runs, peers over up to %d (see bench/peers/README.md).\n" % (lg["repeat"], pr["repeat"]))
+    w("### Mechanism file to code, s\n")
+    w("| model | lagrangen | SymPy LagrangesMethod + cse + C | SymPy KanesMethod + cse + C | CasADi SX + C | speed-up vs Lagrange / Kane (medians) |")
+    w("|---|---:|---:|---:|---:|---:|")
+    for name, p in pipe.items():
+        lt = p["total"]
+        sl = peer(res, name, "sympy-lagrange", "file_to_code")
+        sk = peer(res, name, "sympy-kane", "file_to_code")
+        ca = peer(res, name, "casadi", "file_to_code")
+        if sl is None and sk is None and ca is None:
+            continue
+        sp = []
+        for r in (sl, sk):
+            m = median(r)
+            if m is not None:
+                sp.append(f"{m / lt['median']:.0f}×")
+            elif r is not None and "timeout" in r:
+                sp.append(f"> {r['timeout'] / lt['median']:.0f}×")
+            else:
+                sp.append("-")
+        w(f"| {name} | {fmt_s(lt)} | {fmt_s(sl)} | {fmt_s(sk)} | {fmt_s(ca)} | {' / '.join(sp)} |")
+    w("")
+    w("### The derivation alone, ms\n")
+    w("lagrangen `equations`: parse excluded, from the model to M, h and Q (definitions, body Jacobians, ∂M/∂q, Coriolis terms, expansion). `derive + simplify`: all of its symbolic work, with every partial derivative the Jacobians need. SymEngine: a hand-written Euler–Lagrange derivation of M and F.\n")
+    w("| model | lagrangen equations | lagrangen derive + simplify | SymEngine hand-written | SymPy LagrangesMethod derive | SymPy KanesMethod derive |")
+    w("|---|---:|---:|---:|---:|---:|")
+    for name, p in pipe.items():
+        se = peer(res, name, "symengine", "symengine_derive")
+        if se is None:
+            continue
+        eq = p.get("equations")
+        ds = {k: p["derive"][k] + p["simplify"][k] for k in ("min", "median", "max")}
+        w(f"| {name} | {fmt_s(eq, 1e3) if eq else '-'} | {fmt_s(ds, 1e3)} | {fmt_s(se, 1e3)} | {fmt_s(peer(res, name, 'sympy-lagrange', 'derive'), 1e3)} | {fmt_s(peer(res, name, 'sympy-kane', 'derive'), 1e3)} |")
+    w("")
+    w("### rhs, ns per call\n")
+    w("lagrangen: the generated Rust in a scratch crate (release, 256 states); C: gcc %s, 1024 states, called from another translation unit.\n" % pr.get("gcc_flags", ""))
+    w("| model | lagrangen rhs | SymPy C rhs | CasADi C rhs | lambdify |")
+    w("|---|---:|---:|---:|---:|")
+    for name in pipe:
+        b = build.get(name)
+        sc = peer(res, name, "sympy-c", "sympy_c_ns")
+        cc = peer(res, name, "casadi-c", "casadi_c_ns")
+        la = peer(res, name, "lambdify", "lambdify_call")
+        if sc is None and cc is None:
+            continue
+        w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(la)} |")
+    w("")
+
+    # Targets.
+    targets = []
+
+    def target(text, ok, detail):
+        targets.append((text, ok, detail))
+
+    sc = pipe.get("slider_crank")
+    sl = peer(res, "slider_crank", "sympy-lagrange", "file_to_code")
+    if sc and median(sl):
+        r = median(sl) / sc["total"]["median"]
+        target("slider_crank file → code ≥ 100× faster than SymPy LagrangesMethod + rhs/Jacobian + cse + C", r >= 100, f"{r:.0f}× ({sc['total']['median'] * 1e3:.2f} ms vs {median(sl):.3f} s)")
+    se = peer(res, "slider_crank", "symengine", "symengine_derive")
+    if sc and median(se) and sc.get("equations"):
+        e = sc["equations"]["median"]
+        target("slider_crank derivation no slower than SymEngine's hand-written one", e <= median(se), f"equations {e * 1e3:.2f} ms (all symbolic work {1e3 * (sc['derive']['median'] + sc['simplify']['median']):.2f} ms) vs SymEngine {median(se) * 1e3:.2f} ms")
+    p8 = pipe.get("pendulum_8")
+    k8 = peer(res, "pendulum_8", "sympy-kane", "file_to_code")
+    if p8 and median(k8):
+        r = median(k8) / p8["total"]["median"]
+        target("pendulum_8 file → code ≥ 10× faster than SymPy KanesMethod + cse + C", r >= 10, f"{r:.0f}× ({p8['total']['median'] * 1e3:.1f} ms vs {median(k8):.2f} s)")
+    p20 = pipe.get("pendulum_20")
+    if p20:
+        t = p20["total"]["median"]
+        target("pendulum_20 file → code under 1 s", t < 1.0, f"{t:.3f} s median (max {p20['total']['max']:.3f} s)")
+    if a.hand:
+        text = open(a.hand).read()
+        m = re.search(r"ratio generated/hand-written slider_crank rhs \(medians, same run\): ([0-9.]+)", text)
+        if m:
+            r = float(m.group(1))
+            target("generated slider_crank rhs ≤ 1.1× the hand-written Rust one", r <= 1.1, f"ratio {r:.3f} (cargo bench -p lagrangen-generated)")
+    b = build.get("slider_crank")
+    cc = peer(res, "slider_crank", "casadi-c", "casadi_c_ns")
+    if b and median(cc):
+        g = b["rhs_ns"]["median"]
+        target("generated slider_crank rhs faster than CasADi's C (gcc -O3)", g < median(cc), f"{g:.1f} ns vs {median(cc):.1f} ns")
+    b20 = build.get("pendulum_20")
+    if b20:
+        t = b20["release_build_s"]["max"]
+        target("generated code for N = 20 builds in release in under 60 s", t < 60, f"{t:.1f} s (debug {b20['debug_build_s']['max']:.1f} s)")
+    w("### Targets\n")
+    w("| target | result | measured |")
+    w("|---|---|---|")
+    for text, ok, detail in targets:
+        w(f"| {text} | {'PASS' if ok else 'FAIL'} | {detail} |")
+    w("")
+    table = "\n".join(out)
+    print(table)
+    if a.results:
+        head = [
+            "# Benchmark results",
+            "",
+            f"Written by `bench/peers/run` on {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
+            f"{platform.machine()}, {pr['machine'].get('nproc', '?')} cores ({pr['machine'].get('cpu', '?')}), "
+            f"load average {pr['machine'].get('loadavg_start', '?')} at the start of the peers. "
+            f"Python {pr['versions'].get('python')}, SymPy {pr['versions'].get('sympy')}, SymEngine {pr['versions'].get('symengine')}, "
+            f"CasADi {pr['versions'].get('casadi')}, gcc {pr['versions'].get('gcc')}. The machine is shared: compare ratios within this file.",
+            "",
+        ]
+        body = table
+        if a.lagrangen_md:
+            body += "\n## lagrangen on its own (`lagrangen bench`)\n\n" + open(a.lagrangen_md).read()
+        if a.hand:
+            body += "\n## Generated code against hand-written Rust (`cargo bench -p lagrangen-generated`)\n\n```text\n" + open(a.hand).read().strip() + "\n```\n"
+        open(a.results, "w").write("\n".join(head) + body)
+        print(f"wrote {a.results}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
