@@ -169,7 +169,16 @@ def main():
             body += "\n## lagrangen on its own (`lagrangen bench`)\n\n" + open(a.lagrangen_md).read()
         if a.hand:
             body += "\n## Generated code against hand-written Rust (`cargo bench -p lagrangen-generated`)\n\n```text\n" + open(a.hand).read().strip() + "\n```\n"
-        open(a.results, "w").write("\n".join(head) + body)
+        # Hand-written analysis below "## Notes" is kept across runs.
+        notes = ""
+        try:
+            old = open(a.results).read()
+            i = old.find("\n## Notes")
+            if i >= 0:
+                notes = old[i:]
+        except OSError:
+            pass
+        open(a.results, "w").write("\n".join(head) + body + notes)
         print(f"wrote {a.results}", file=sys.stderr)
     return 0
 

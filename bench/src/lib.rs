@@ -300,6 +300,9 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<f64, String> {
 /// folder (`cargo build --lib --offline`, no dependencies), then times its
 /// functions with `samples` samples.
 pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, samples: usize) -> Result<BuildResult, String> {
+    // Absolute: cargo runs in the crate's folder, and CARGO_TARGET_DIR and
+    // the harness path must not be read relative to two different folders.
+    let dir = std::path::absolute(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let root = dir.join(name);
     let src = root.join("src");
     std::fs::create_dir_all(&src).map_err(|e| format!("{}: {e}", src.display()))?;

@@ -404,7 +404,21 @@ fn doc_lines(text: &str) -> Vec<TokenStream> {
 
 /// A readable formula for a doc comment, shortened if very long.
 fn formula(e: &Expr) -> String {
-    let s = e.to_string();
+    // A long sum is printed only as far as the doc comment shows it (the
+    // printed terms of the first k summands are a prefix of the whole):
+    // large models have formulas of megabytes.
+    let s = match e {
+        Expr::Add(v) => {
+            let (mut k, mut len) = (0, 0);
+            while k < v.len() && len <= 800 {
+                len += v[k].to_string().len() + 3;
+                k += 1;
+            }
+            let head = if k < v.len() { Expr::add(v[..k].to_vec()).to_string() } else { String::new() };
+            if head.len() > 600 { head } else { e.to_string() }
+        }
+        _ => e.to_string(),
+    };
     if s.len() > 600 { format!("{}… ({} nodes in all)", &s[..s.char_indices().take(600).last().map(|(i, _)| i).unwrap_or(0)], e.size()) } else { s }
 }
 
