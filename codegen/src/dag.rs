@@ -342,29 +342,7 @@ fn factor_content(terms: &[Expr]) -> Option<Expr> {
         return None;
     }
     // Each term as (rational, base → exponent).
-    let split: Vec<(Rational, BTreeMap<Expr, Rational>)> = terms
-        .iter()
-        .map(|t| {
-            let factors: Vec<&Expr> = match t {
-                Expr::Mul(v) => v.iter().collect(),
-                other => vec![other],
-            };
-            let mut c = Rational::ONE;
-            let mut m: BTreeMap<Expr, Rational> = BTreeMap::new();
-            for f in factors {
-                match f {
-                    Expr::Num(r) => c = *r,
-                    Expr::Pow(b, p) => {
-                        m.insert((**b).clone(), *p);
-                    }
-                    other => {
-                        m.insert(other.clone(), Rational::ONE);
-                    }
-                }
-            }
-            (c, m)
-        })
-        .collect();
+    let split: Vec<lagrangen_derive::poly::Mono> = terms.iter().map(lagrangen_derive::poly::monomial).collect();
     let mut common: BTreeMap<Expr, Rational> = BTreeMap::new();
     for (base, e) in &split[0].1 {
         let mut min = *e;

@@ -284,23 +284,27 @@ fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream,
     // rather than unrolled: 2N·N² straight-line statements would dominate
     // the code and its compile time, and a loop is as fast there.
     let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
+    // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
+    let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {
+        let base = &drq[i][k];
+        let terms: Vec<TokenStream> = (0..n)
+            .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
+            .map(|j| {
+                let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
+                ops.muls += 1;
+                ops.adds += 1;
+                quote!(- (#dmij) * #qj)
+            })
+            .collect();
+        quote!((#base) #(#terms)*)
+    };
     let mut jx_loop = quote!();
     if looped {
         // rows[i][c]: entry i of right-hand side c (c < N: ∂/∂q_c, else ∂/∂q̇_(c−N)).
         let mut rows: Vec<Vec<TokenStream>> = vec![Vec::new(); n];
         for (i, row) in rows.iter_mut().enumerate() {
             for k in 0..n {
-                let base = &drq[i][k];
-                let terms: Vec<TokenStream> = (0..n)
-                    .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
-                    .map(|j| {
-                        let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
-                        ops.muls += 1;
-                        ops.adds += 1;
-                        quote!(- (#dmij) * #qj)
-                    })
-                    .collect();
-                row.push(quote!((#base) #(#terms)*));
+                row.push(dq_rhs(i, k, &mut ops));
             }
             for k in 0..n {
                 row.push(drqd[i][k].clone());
@@ -331,21 +335,7 @@ fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream,
     if need_jx && !looped {
         // ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈).
         for k in 0..n {
-            let b: Vec<TokenStream> = (0..n)
-                .map(|i| {
-                    let base = &drq[i][k];
-                    let terms: Vec<TokenStream> = (0..n)
-                        .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
-                        .map(|j| {
-                            let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
-                            ops.muls += 1;
-                            ops.adds += 1;
-                            quote!(- (#dmij) * #qj)
-                        })
-                        .collect();
-                    quote!((#base) #(#terms)*)
-                })
-                .collect();
+            let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, &mut ops)).collect();
             jx_cols.push(chol.solve(&b, &mut ops));
         }
         for k in 0..n {

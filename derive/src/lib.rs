@@ -19,7 +19,7 @@ pub mod ident;
 pub mod lagrange;
 pub mod linearize;
 pub mod model;
-mod poly;
+pub mod poly;
 pub mod report;
 mod simplify;
 pub mod tape;

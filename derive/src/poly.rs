@@ -16,9 +16,11 @@ use std::collections::BTreeMap;
 use crate::expr::{Expr, Func, Rational};
 
 /// A monomial: its rational coefficient and its bases with exponents.
-type Mono = (Rational, BTreeMap<Expr, Rational>);
+pub type Mono = (Rational, BTreeMap<Expr, Rational>);
 
-fn monomial(t: &Expr) -> Mono {
+/// A product taken apart: its rational coefficient and each base with its
+/// exponent (repeated bases merged).
+pub fn monomial(t: &Expr) -> Mono {
     let factors: Vec<&Expr> = match t {
         Expr::Mul(v) => v.iter().collect(),
         other => vec![other],
