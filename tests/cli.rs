@@ -156,3 +156,64 @@ fn model_command_writes_a_derivable_pendulum() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--links"));
 }
+
+/// `lagrangen bench` writes its JSON and Markdown to the output folder (not
+/// to stdout), times every phase, and reports code sizes that match the
+/// code the generator actually produces; a folder it did not write is
+/// refused, and a bad family size is a clear error.
+#[test]
+fn bench_writes_consistent_figures_to_its_folder() {
+    let dir = tmp("cli-bench");
+    let out = dir.join("out");
+    let o = lagrangen()
+        .args(["bench", "--links", "2,3", "--repeat", "2", "--build-repeat", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("| pendulum_3 | 3 |"), "{stdout}");
+    assert!(!stdout.contains("\"pipeline\""), "JSON must not be on stdout");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("lagrangen.json")).unwrap()).unwrap();
+    let models: Vec<&str> = v["pipeline"].as_array().unwrap().iter().map(|p| p["model"].as_str().unwrap()).collect();
+    assert_eq!(models, ["slider_crank", "prbm", "pendulum_2", "pendulum_3"]);
+    for p in v["pipeline"].as_array().unwrap() {
+        let total = p["total"]["median"].as_f64().unwrap();
+        let parts: f64 = ["parse", "derive", "simplify", "checks", "linearize", "emit"].iter().map(|k| p[k]["median"].as_f64().unwrap()).sum();
+        assert!(total > 0.0 && p["total"]["runs"] == 2, "{p}");
+        // The phases are measured inside the total (medians of each, so allow slack).
+        assert!(parts <= 1.5 * total + 1e-3, "phases {parts} s against total {total} s");
+    }
+    // The reported size is the size of the code `lagrangen gen` writes (by
+    // the CLI: symbolica must not run in this process beside the CLI's).
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::fs::copy(out.join("scratch/models/pendulum_3.toml"), models.join("pendulum_3.toml")).unwrap();
+    let o = lagrangen().args(["gen", "--models"]).arg(&models).arg("--out").arg(dir.join("gen")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let src = std::fs::read_to_string(dir.join("gen/pendulum_3.rs")).unwrap();
+    let p3 = &v["pipeline"][3];
+    assert_eq!(p3["lines"].as_u64().unwrap() as usize, src.lines().count());
+    assert_eq!(p3["bytes"].as_u64().unwrap() as usize, src.len());
+    // Builds and calls: every model, finite positive figures.
+    let b = v["build"].as_array().unwrap();
+    assert_eq!(b.len(), 4);
+    for r in b {
+        for k in ["debug_build_s", "release_build_s", "rhs_ns", "jacobian_x_ns", "rhs_and_jacobians_ns"] {
+            let x = r[k]["median"].as_f64().unwrap();
+            assert!(x.is_finite() && x > 0.0, "{k} of {}: {x}", r["model"]);
+        }
+    }
+    let cl = v["closed_loop"].as_array().unwrap();
+    assert!(cl[0]["rhs_evaluations"].as_u64().unwrap() > 1000);
+    // A folder lagrangen did not write is refused and left alone.
+    let foreign = dir.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let o = lagrangen().args(["bench", "--links", "1", "--repeat", "1", "--build-repeat", "0", "--out"]).arg(&foreign).output().unwrap();
+    assert!(!o.status.success());
+    assert_eq!(std::fs::read_to_string(foreign.join("notes.txt")).unwrap(), "mine");
+    let o = lagrangen().args(["bench", "--links", "0", "--out"]).arg(dir.join("zero")).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--links"), "{}", String::from_utf8_lossy(&o.stderr));
+}
