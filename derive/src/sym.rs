@@ -177,7 +177,18 @@ fn rational_of(n: CoefficientView<'_>) -> Result<Rational, String> {
 /// the supported constructs.
 pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
     Ok(match a {
-        AtomView::Num(n) => Expr::rat(rational_of(n.get_coeff_view())?),
+        AtomView::Num(n) => Expr::rat(rational_of(n.get_coeff_view()).map_err(|e| {
+            if matches!(n.get_coeff_view(), CoefficientView::Large(..)) {
+                let digits = a.to_string().len();
+                format!(
+                    "exact arithmetic reached a number of about {digits} digits, beyond the 128-bit rationals of lagrangen's expressions: \
+                     a decimal literal with many digits (such as 0.000123456789123) multiplies out in products and powers; \
+                     use fewer digits, or make the number a named parameter"
+                )
+            } else {
+                e
+            }
+        })?),
         AtomView::Var(v) => {
             let s = v.get_symbol();
             let name = s.get_stripped_name();

@@ -177,3 +177,15 @@ fn unknown_key_is_rejected() {
     assert_eq!(e.kind, ErrorKind::Toml);
     assert!(e.message.contains("mas"), "{e}");
 }
+
+#[test]
+fn long_decimal_literals_that_outgrow_exact_arithmetic() {
+    // Cubed in the kinetic energy and differentiated, a 15-digit decimal
+    // gives rationals of ~56 digits: a clear error, not a panic or a float.
+    let e = fails(&replace(
+        "position = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]",
+        "position = [\"l2*cos(theta) + sqrt(beta) + 0.000123456789123*l2*sin(theta)^3\", \"0\"]",
+    ));
+    assert_eq!(e.kind, ErrorKind::Unsupported);
+    assert!(e.message.contains("128-bit") && e.message.contains("fewer digits"), "{e}");
+}
