@@ -205,8 +205,10 @@ impl Dag {
                 }
                 self.var(s)
             }
-            Expr::Add(_) if self.sums.contains_key(e) => self.sums[e],
             Expr::Add(v) => {
+                if let Some(&id) = self.sums.get(e) {
+                    return id;
+                }
                 // Σ aᵢ/d over terms with the same symbolic denominator d
                 // becomes (Σ aᵢ)/d: one division per denominator.
                 let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
@@ -361,12 +363,7 @@ fn factor_content(terms: &[Expr]) -> Option<Expr> {
             common.insert(base.clone(), min);
         }
     }
-    let gcd = |mut a: i128, mut b: i128| {
-        while b != 0 {
-            (a, b) = (b, a % b);
-        }
-        a.abs()
-    };
+    let gcd = lagrangen_derive::expr::gcd;
     let mut num = 0i128;
     let mut den = 1i128;
     for (c, _) in &split {

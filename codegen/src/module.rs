@@ -165,7 +165,7 @@ struct Roots {
     bq: Vec<Vec<Id>>,
 }
 
-fn lower_roots(d: &Derivation, dag: &mut Dag, need_jx: bool, need_ju: bool) -> Roots {
+fn lower_roots(d: &Derivation, dag: &mut Dag) -> Roots {
     let n = d.nq();
     let m = (0..n).map(|i| (0..n).map(|j| dag.lower(&d.mass_matrix[i.max(j)][i.min(j)])).collect()).collect();
     let diff = |dag: &mut Dag, a: &Expr, b: &Expr| {
@@ -173,17 +173,10 @@ fn lower_roots(d: &Derivation, dag: &mut Dag, need_jx: bool, need_ju: bool) -> R
         dag.sub(x, y)
     };
     let r = (0..n).map(|i| diff(dag, &d.gen_forces[i], &d.bias[i])).collect();
-    let (mut dm, mut dr_dq, mut dr_dqd, mut bq) = (vec![], vec![], vec![], vec![]);
-    if need_jx {
-        dm = (0..n).map(|k| (0..n).map(|i| (0..n).map(|j| dag.lower(&d.dmass_dq[k][i][j])).collect()).collect()).collect();
-        dr_dq = (0..n)
-            .map(|i| (0..n).map(|k| diff(dag, &d.dforce_dq[i][k], &d.dbias_dq[i][k])).collect())
-            .collect();
-        dr_dqd = (0..n).map(|i| (0..n).map(|k| { let h = dag.lower(&d.dbias_dqd[i][k]); dag.neg(h) }).collect()).collect();
-    }
-    if need_ju {
-        bq = (0..n).map(|i| (0..d.nu()).map(|j| dag.lower(&d.input_matrix[i][j])).collect()).collect();
-    }
+    let dm = (0..n).map(|k| (0..n).map(|i| (0..n).map(|j| dag.lower(&d.dmass_dq[k][i][j])).collect()).collect()).collect();
+    let dr_dq = (0..n).map(|i| (0..n).map(|k| diff(dag, &d.dforce_dq[i][k], &d.dbias_dq[i][k])).collect()).collect();
+    let dr_dqd = (0..n).map(|i| (0..n).map(|k| { let h = dag.lower(&d.dbias_dqd[i][k]); dag.neg(h) }).collect()).collect();
+    let bq = (0..n).map(|i| (0..d.nu()).map(|j| dag.lower(&d.input_matrix[i][j])).collect()).collect();
     Roots { m, r, dm, dr_dq, dr_dqd, bq }
 }
 
@@ -205,7 +198,7 @@ struct Lowered {
 
 fn lower_dynamics(d: &Derivation) -> Lowered {
     let mut dag = Dag::new(&d.definitions, &param_names(d));
-    let roots = lower_roots(d, &mut dag, true, true);
+    let roots = lower_roots(d, &mut dag);
     Lowered { dag, roots }
 }
 
@@ -214,16 +207,8 @@ fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream,
     let nu = d.nu();
     let need_jx = matches!(want, Want::JacX | Want::All);
     let need_ju = matches!(want, Want::JacU | Want::All);
-    let dag = &lowered.dag;
-    let full = &lowered.roots;
-    let roots = Roots {
-        m: full.m.clone(),
-        r: full.r.clone(),
-        dm: if need_jx { full.dm.clone() } else { vec![] },
-        dr_dq: if need_jx { full.dr_dq.clone() } else { vec![] },
-        dr_dqd: if need_jx { full.dr_dqd.clone() } else { vec![] },
-        bq: if need_ju { full.bq.clone() } else { vec![] },
-    };
+    let (dag, roots) = (&lowered.dag, &lowered.roots);
+    // The outputs this function uses, in the order they are taken back below.
     let mut all: Vec<Id> = Vec::new();
     for i in 0..n {
         for j in 0..=i {
@@ -231,13 +216,15 @@ fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream,
         }
     }
     all.extend(&roots.r);
-    for k in &roots.dm {
-        for row in k {
+    if need_jx {
+        for row in roots.dm.iter().flatten().chain(&roots.dr_dq).chain(&roots.dr_dqd) {
             all.extend(row);
         }
     }
-    for row in roots.dr_dq.iter().chain(&roots.dr_dqd).chain(&roots.bq) {
-        all.extend(row);
+    if need_ju {
+        for row in &roots.bq {
+            all.extend(row);
+        }
     }
     let Emitted { stmts, outputs, mut ops, vars } = emit(dag, &all);
     let mut it = outputs.into_iter();
@@ -248,7 +235,7 @@ fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream,
         }
     }
     let rtok: Vec<TokenStream> = (0..n).map(|_| it.next().unwrap()).collect();
-    let mut dmtok = vec![vec![vec![quote!(); n]; n]; roots.dm.len()];
+    let mut dmtok = vec![vec![vec![quote!(); n]; n]; if need_jx { n } else { 0 }];
     for k in dmtok.iter_mut() {
         for row in k.iter_mut() {
             for cell in row.iter_mut() {

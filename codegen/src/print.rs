@@ -6,8 +6,8 @@
 //! back into a syntax tree only to print them was most of the cost of
 //! emitting a large model. The layout follows prettyplease and rustfmt:
 //! one statement per line, four-space indentation, spaces around binary
-//! operators, and lines longer than [`WIDTH`] broken before a `+`, `-`, `*`
-//! or `/` with a deeper indentation.
+//! operators, and lines longer than [`WIDTH`] broken before the outermost
+//! `+` or `-` (then the next level in), continued four spaces deeper.
 
 use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
 
@@ -17,7 +17,7 @@ pub const WIDTH: usize = 96;
 /// Lines of `body` (statements and a tail expression, as in a block),
 /// each indented by `indent` spaces.
 pub fn body_lines(body: &TokenStream, indent: usize) -> Vec<String> {
-    let mut p = Printer { lines: Vec::new(), line: String::new(), indent, base: indent, depth: 0, marks: Vec::new() };
+    let mut p = Printer { lines: Vec::new(), line: String::new(), base: indent, depth: 0, marks: Vec::new() };
     p.stmts(body.clone());
     p.flush();
     p.lines
@@ -26,8 +26,6 @@ pub fn body_lines(body: &TokenStream, indent: usize) -> Vec<String> {
 struct Printer {
     lines: Vec<String>,
     line: String,
-    /// Indentation of the current statement.
-    indent: usize,
     /// Indentation of the enclosing block.
     base: usize,
     /// Parenthesis / bracket depth within the current statement.
@@ -79,7 +77,6 @@ impl Printer {
     /// loops, block expressions) with their contents indented.
     fn stmts(&mut self, ts: TokenStream) {
         self.start_line(self.base);
-        self.indent = self.base;
         let toks: Vec<TokenTree> = ts.into_iter().collect();
         let mut prev = Prev::Open;
         let mut i = 0;

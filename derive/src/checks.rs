@@ -136,7 +136,9 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
             ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in a definition"))
         })?;
     let mut def_scratch: Vec<Vec<f64>> = def_tapes.iter().map(Tape::scratch).collect();
-    let env_at = |p: &[f64]| {
+    // The environment of the tree evaluator at sample `p`, with the first
+    // `defs` definitions' values (for messages, on the slow path only).
+    let env_at = |p: &[f64], inputs: &[f64], defs: usize| {
         let mut env: BTreeMap<String, f64> = params.clone();
         for (c, v) in model.coordinates.iter().zip(p) {
             env.insert(c.name.clone(), *v);
@@ -144,6 +146,9 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
         }
         for u in &model.inputs {
             env.insert(u.name.clone(), 0.0);
+        }
+        for (def, &k) in model.definitions.iter().zip(&def_slots).take(defs) {
+            env.insert(def.name.clone(), inputs[k]);
         }
         env
     };
@@ -158,30 +163,21 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
         }
         // Definitions in order, each checked; the tree evaluator says where
         // one leaves its domain.
-        let mut env: Option<BTreeMap<String, f64>> = None;
         for (i, (def, &k)) in model.definitions.iter().zip(&def_slots).enumerate() {
             let mut v = [0.0];
             if def_tapes[i].eval_checked(&inputs, &mut def_scratch[i], &mut v).is_err() {
-                let e = env.get_or_insert_with(|| {
-                    let mut e = env_at(&p);
-                    for (d2, &k2) in model.definitions.iter().zip(&def_slots).take(i) {
-                        e.insert(d2.name.clone(), inputs[k2]);
-                    }
-                    e
-                });
-                v[0] = def.src.expr.eval_checked(&|s| lookup(e, s)).map_err(|v| {
+                let env = env_at(&p, &inputs, i);
+                v[0] = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
                     ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
                         format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
                 })?;
-                e.insert(def.name.clone(), v[0]);
             }
             inputs[k] = v[0];
         }
-        if tape.eval_checked(&inputs, &mut scratch, &mut out).is_err() {
-            let mut env = env.unwrap_or_else(|| env_at(&p));
-            for (def, &k) in model.definitions.iter().zip(&def_slots) {
-                env.insert(def.name.clone(), inputs[k]);
-            }
+        let m: Vec<Vec<f64>> = if tape.eval_checked(&inputs, &mut scratch, &mut out).is_ok() {
+            (0..n).map(|i| out[mass_at + i * n..mass_at + (i + 1) * n].to_vec()).collect()
+        } else {
+            let env = env_at(&p, &inputs, model.definitions.len());
             for (key, text, e) in &sources {
                 e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
                     ModelError::new(ErrorKind::Domain, &model.file, *key, Some(text),
@@ -194,8 +190,9 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
                         format!("{what} leaves its domain at {}: {} in `{}`", at(), v.what, v.subexpr))
                 })?;
             }
-        }
-        let m: Vec<Vec<f64>> = (0..n).map(|i| out[mass_at + i * n..mass_at + (i + 1) * n].to_vec()).collect();
+            // The tape's verdict was not confirmed: M by the tree evaluator.
+            d.mass_matrix.iter().map(|r| r.iter().map(|e| e.eval(&|s| lookup(&env, s))).collect()).collect()
+        };
         if cholesky(&m).is_none() {
             return Err(ModelError::new(ErrorKind::MassMatrix, &model.file, "body", None,
                 format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", at())));

@@ -21,7 +21,8 @@ pub struct Rational {
     pub den: i128,
 }
 
-fn gcd(mut a: i128, mut b: i128) -> i128 {
+/// The greatest common divisor of |a| and |b| (0 for two zeros).
+pub fn gcd(mut a: i128, mut b: i128) -> i128 {
     a = a.abs();
     b = b.abs();
     while b != 0 {

@@ -256,6 +256,14 @@ impl Ctx<'_> {
             .collect()
     }
 
+    /// Runs `f`, adding its wall time to `simplify_time`.
+    fn timed<R>(&self, f: impl FnOnce() -> R) -> R {
+        let t0 = std::time::Instant::now();
+        let r = f();
+        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
+        r
+    }
+
     /// Expanded partial derivatives by symbolica, timed.
     fn partials(&self, e: &Expr, xs: &[&str]) -> Result<Vec<Expr>> {
         if xs.is_empty() {
@@ -275,9 +283,7 @@ impl Ctx<'_> {
     /// combined natively when possible ([`crate::poly::collect`]), else by
     /// the CAS.
     fn simplify_sum(&self, terms: Vec<Expr>) -> Result<Expr> {
-        let t0 = std::time::Instant::now();
-        let native = if terms.iter().all(crate::poly::is_expanded) { crate::poly::collect(terms.iter().cloned()) } else { None };
-        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
+        let native = self.timed(|| if terms.iter().all(crate::poly::is_expanded) { crate::poly::collect(terms.iter().cloned()) } else { None });
         match native {
             Some(e) => self.finish(e),
             None => self.simplify(&Expr::add(terms)),
@@ -286,21 +292,17 @@ impl Ctx<'_> {
 
     /// [`Ctx::simplify`] of an expression that is already expanded.
     fn finish(&self, e: Expr) -> Result<Expr> {
-        let t0 = std::time::Instant::now();
-        let b = crate::simplify::recognize_definitions(self, &e)?;
-        let r = if b == e { Ok(e) } else { sym::expand(&b).map_err(|m| unsupported(self.model, "", m)) };
-        let r = r.and_then(|e| self.pythagorean(e));
-        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
-        r
+        self.timed(|| {
+            let b = crate::simplify::recognize_definitions(self, &e)?;
+            let c = if b == e { e } else { sym::expand(&b).map_err(|m| unsupported(self.model, "", m))? };
+            self.pythagorean(c)
+        })
     }
 
     /// Expands, recognizes definitions under radicals, folds exact
     /// trigonometric values, and expands again.
     pub fn simplify(&self, e: &Expr) -> Result<Expr> {
-        let t0 = std::time::Instant::now();
-        let r = self.simplify_untimed(e);
-        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
-        r
+        self.timed(|| self.simplify_untimed(e))
     }
 
     fn simplify_untimed(&self, e: &Expr) -> Result<Expr> {
@@ -420,14 +422,8 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         for j in 0..n {
             for k in 0..n {
                 for (dm, c) in [(&dmass[k][i][j], Rational::ONE), (&dmass[i][j][k], Rational::new(-1, 2))] {
-                    if dm.is_zero() {
-                        continue;
-                    }
-                    let mono = Expr::mul(vec![Expr::rat(c), Expr::sym(&qd[j]), Expr::sym(&qd[k])]);
-                    let mono = if j == k { Expr::mul(vec![Expr::rat(c), Expr::pow(Expr::sym(&qd[j]), two)]) } else { mono };
-                    match crate::poly::times_monomial(dm, &mono) {
-                        Some(v) => t.push(Expr::add(v)),
-                        None => t.push(Expr::mul(vec![dm.clone(), mono])),
+                    if !dm.is_zero() {
+                        t.push(times_velocities(dm, c, &qd[j], &qd[k]));
                     }
                 }
             }
@@ -483,15 +479,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let mut kin = Vec::new();
     for i in 0..n {
         for j in 0..n {
-            let mono = if i == j {
-                Expr::mul(vec![half.clone(), Expr::pow(Expr::sym(&qd[i]), two)])
-            } else {
-                Expr::mul(vec![half.clone(), Expr::sym(&qd[i]), Expr::sym(&qd[j])])
-            };
-            match crate::poly::times_monomial(&mass[i][j], &mono) {
-                Some(v) => kin.push(Expr::add(v)),
-                None => kin.push(Expr::mul(vec![mass[i][j].clone(), mono])),
-            }
+            kin.push(times_velocities(&mass[i][j], Rational::HALF, &qd[i], &qd[j]));
         }
     }
     let kinetic = ctx.simplify_sum(kin)?;
@@ -577,6 +565,21 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         linearize: t2.elapsed().as_secs_f64(),
     };
     Ok(d)
+}
+
+/// `e·c·a·b` for velocity symbols a and b (a² when they are one), with the
+/// product distributed over the terms of `e` where it can be
+/// ([`crate::poly::times_monomial`]).
+fn times_velocities(e: &Expr, c: Rational, a: &str, b: &str) -> Expr {
+    let mono = if a == b {
+        Expr::mul(vec![Expr::rat(c), Expr::pow(Expr::sym(a), Rational::int(2))])
+    } else {
+        Expr::mul(vec![Expr::rat(c), Expr::sym(a), Expr::sym(b)])
+    };
+    match crate::poly::times_monomial(e, &mono) {
+        Some(v) => Expr::add(v),
+        None => Expr::mul(vec![e.clone(), mono]),
+    }
 }
 
 /// The exact rational of a short decimal such as a gravity direction component.
