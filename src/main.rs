@@ -9,6 +9,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+/// mimalloc: the pipeline allocates many small expression nodes and token
+/// trees, and glibc's malloc cost about a quarter of its instructions.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The built-in default model: the rigid slider-crank of the paper.
 const DEFAULT_MODEL: &str = include_str!("../models/slider_crank.toml");
 

@@ -8,6 +8,10 @@ use std::path::Path;
 
 use lagrangen_bench as b;
 
+/// As in the `lagrangen` binary (src/main.rs).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     // cargo passes `--bench` (and filters); none are used.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf();
