@@ -6,33 +6,14 @@
 //! squaring, sharing x², x⁴, …), half-integer powers use one `sqrt`, and
 //! `sin`/`cos` of the same argument come from one `sin_cos` call.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
+use lagrangen_derive::hash::FnvMap;
 use lagrangen_derive::{Expr, Func, Rational};
-use proc_macro2::{Ident, Span, TokenStream};
+use proc_macro2::{Delimiter, Group, Ident, Span, TokenStream, TokenTree};
 use quote::quote;
 
 pub type Id = usize;
-
-/// FNV-1a: the DAG hashes many nodes and sums; SipHash's DoS resistance is
-/// not needed for the generator's own data.
-#[derive(Default, Clone, Copy)]
-pub struct Fnv(u64);
-
-impl std::hash::Hasher for Fnv {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        let mut h = if self.0 == 0 { 0xcbf29ce484222325 } else { self.0 };
-        for b in bytes {
-            h = (h ^ u64::from(*b)).wrapping_mul(0x100000001b3);
-        }
-        self.0 = h;
-    }
-}
-
-type FnvMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<Fnv>>;
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Node {
@@ -74,7 +55,7 @@ pub struct Dag {
     index: FnvMap<Node, Id>,
     /// Lowered definitions (named intermediates), by name.
     defs: BTreeMap<String, Expr>,
-    def_ids: HashMap<String, Id>,
+    def_ids: FnvMap<String, Id>,
     /// Names of the model's parameters (constant within a call).
     params: std::collections::BTreeSet<String>,
     /// Sums already lowered (the same sum recurs across entries of M, h
@@ -465,7 +446,7 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
         uses[r] += 1; // roots are always bound
     }
     // sin/cos pairs on the same argument.
-    let mut trig_pairs: HashMap<Id, (Option<Id>, Option<Id>)> = HashMap::new();
+    let mut trig_pairs: FnvMap<Id, (Option<Id>, Option<Id>)> = FnvMap::default();
     for id in 0..n {
         if !live[id] {
             continue;
@@ -477,11 +458,18 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
         }
     }
     let mut ops = OpCount::default();
-    let mut bound: HashMap<Id, TokenStream> = HashMap::new();
+    // The tokens of each emitted node. A node used once is moved into its
+    // user; a node used more than once is bound to a `let` (or is a leaf),
+    // so its tokens are one identifier or literal and cheap to clone.
+    // Expressions are concatenated by moving streams, never by
+    // interpolating them into `quote!` (which copies every token of the
+    // interpolated stream, quadratic in the nesting depth).
+    let mut bound: Vec<Option<TokenStream>> = vec![None; n];
     let mut stmts = Vec::new();
     let mut vars = Vec::new();
     let mut counter = 0usize;
-    let mut done_pairs: HashMap<Id, ()> = HashMap::new();
+    let mut done_pairs = vec![false; n];
+    let (plus, minus, times, over) = (quote!(+), quote!(-), quote!(*), quote!(/));
     for id in 0..n {
         if !live[id] {
             continue;
@@ -491,24 +479,24 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
             Node::Var(s) => {
                 vars.push(s.clone());
                 let i = ident(s);
-                bound.insert(id, quote!(#i));
+                bound[id] = Some(quote!(#i));
                 continue;
             }
             Node::Const(b) => {
-                let l = lit(f64::from_bits(*b));
-                bound.insert(id, l);
+                bound[id] = Some(lit(f64::from_bits(*b)));
                 continue;
             }
             Node::Fun(f @ (Func::Sin | Func::Cos), a) => {
                 if let Some((Some(s), Some(c))) = trig_pairs.get(a) {
-                    if done_pairs.insert(*a, ()).is_none() {
-                        let arg = bound[a].clone();
+                    if !done_pairs[*a] {
+                        done_pairs[*a] = true;
+                        let arg = take(&mut bound, &uses, *a);
                         let (si, ci) = (ident(&format!("s{counter}")), ident(&format!("c{counter}")));
                         counter += 1;
                         stmts.push(quote!(let (#si, #ci) = m::sin_cos(#arg);));
                         ops.trig += 1;
-                        bound.insert(*s, quote!(#si));
-                        bound.insert(*c, quote!(#ci));
+                        bound[*s] = Some(quote!(#si));
+                        bound[*c] = Some(quote!(#ci));
                     }
                     let _ = f;
                     continue;
@@ -516,68 +504,100 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
             }
             _ => {}
         }
-        let b = |c: &Id| bound[c].clone();
-        let paren = |c: &Id, dag: &Dag| -> TokenStream {
-            let t = bound[c].clone();
+        let mut b = |c: &Id| take(&mut bound, &uses, *c);
+        let paren = |c: &Id, t: TokenStream| -> TokenStream {
             match dag.nodes[*c] {
-                Node::Add(_) | Node::Sub(..) | Node::Neg(_) if uses[*c] <= 1 => quote!((#t)),
-                Node::Mul(_) | Node::Div(..) if uses[*c] <= 1 => quote!((#t)),
-                Node::Const(bits) if f64::from_bits(bits) < 0.0 => quote!((#t)),
+                Node::Add(_) | Node::Sub(..) | Node::Neg(_) if uses[*c] <= 1 => parenthesized(t),
+                Node::Mul(_) | Node::Div(..) if uses[*c] <= 1 => parenthesized(t),
+                Node::Const(bits) if f64::from_bits(bits) < 0.0 => parenthesized(t),
                 _ => t,
             }
         };
         let expr = match node {
             Node::Add(v) => {
                 ops.adds += v.len() - 1;
-                let parts: Vec<TokenStream> = v.iter().map(b).collect();
-                quote!(#(#parts)+*)
+                let parts: Vec<TokenStream> = v.iter().map(&mut b).collect();
+                joined(parts, &plus)
             }
             Node::Sub(a, c) => {
                 ops.adds += 1;
-                let (x, y) = (b(a), paren(c, dag));
-                quote!(#x - #y)
+                let x = b(a);
+                let y = paren(c, b(c));
+                joined([x, y], &minus)
             }
             Node::Mul(v) => {
                 ops.muls += v.len() - 1;
-                let mut parts = v.iter().map(|c| paren(c, dag));
-                let first = parts.next().expect("a product has factors");
-                parts.fold(first, |acc, f| quote!(#acc * #f))
+                let parts: Vec<TokenStream> = v.iter().map(|c| paren(c, b(c))).collect();
+                joined(parts, &times)
             }
             Node::Div(a, c) => {
                 ops.divs += 1;
-                let (x, y) = (paren(a, dag), paren(c, dag));
-                quote!(#x / #y)
+                let x = paren(a, b(a));
+                let y = paren(c, b(c));
+                joined([x, y], &over)
             }
             Node::Neg(a) => {
-                let x = paren(a, dag);
-                quote!(-#x)
+                let x = paren(a, b(a));
+                joined([minus.clone(), x], &TokenStream::new())
             }
             Node::Sqrt(a) => {
                 ops.sqrts += 1;
                 let x = b(a);
-                quote!(m::sqrt(#x))
+                call(quote!(m::sqrt), x)
             }
             Node::Fun(f, a) => {
                 ops.trig += 1;
                 let x = b(a);
                 let name = ident(f.name());
-                quote!(m::#name(#x))
+                call(quote!(m::#name), x)
             }
             Node::Var(_) | Node::Const(_) => unreachable!(),
         };
         if uses[id] > 1 {
             let t = ident(&format!("t{counter}"));
             counter += 1;
-            stmts.push(quote!(let #t = #expr;));
-            bound.insert(id, quote!(#t));
+            let mut stmt = quote!(let #t =);
+            stmt.extend([expr, quote!(;)]);
+            stmts.push(stmt);
+            bound[id] = Some(quote!(#t));
         } else {
-            bound.insert(id, expr);
+            bound[id] = Some(expr);
         }
     }
     vars.sort();
     vars.dedup();
-    let outputs = roots.iter().map(|r| bound[r].clone()).collect();
+    let outputs = roots.iter().map(|r| bound[*r].clone().expect("every root is emitted")).collect();
     Emitted { stmts, outputs, ops, vars }
+}
+
+/// The tokens of an emitted child: moved out when the child is used once,
+/// cloned (one identifier or literal) when it is bound or a leaf.
+fn take(bound: &mut [Option<TokenStream>], uses: &[usize], c: Id) -> TokenStream {
+    let t = if uses[c] > 1 { bound[c].clone() } else { bound[c].take() };
+    t.expect("a child is emitted before its user, and a single-use child once")
+}
+
+/// `parts` separated by `sep`, by moving the streams.
+fn joined(parts: impl IntoIterator<Item = TokenStream>, sep: &TokenStream) -> TokenStream {
+    let mut out = TokenStream::new();
+    for (i, p) in parts.into_iter().enumerate() {
+        if i > 0 {
+            out.extend(sep.clone());
+        }
+        out.extend(p);
+    }
+    out
+}
+
+/// `( t )`.
+fn parenthesized(t: TokenStream) -> TokenStream {
+    TokenStream::from(TokenTree::Group(Group::new(Delimiter::Parenthesis, t)))
+}
+
+/// `path ( arg )`.
+fn call(mut path: TokenStream, arg: TokenStream) -> TokenStream {
+    path.extend(parenthesized(arg));
+    path
 }
 
 fn children(n: &Node) -> Vec<Id> {

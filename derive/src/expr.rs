@@ -22,15 +22,35 @@ pub struct Rational {
 }
 
 /// The greatest common divisor of |a| and |b| (0 for two zeros).
-pub fn gcd(mut a: i128, mut b: i128) -> i128 {
-    a = a.abs();
-    b = b.abs();
+pub fn gcd(a: i128, b: i128) -> i128 {
+    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
     while b != 0 {
+        if a <= u128::from(u64::MAX) && b <= u128::from(u64::MAX) {
+            // Both fit in 64 bits: finish with hardware division instead
+            // of the software 128-bit one. The numbers of a derivation
+            // almost always take this path.
+            let (mut x, mut y) = (a as u64, b as u64);
+            while y != 0 {
+                let t = x % y;
+                x = y;
+                y = t;
+            }
+            return x as i128;
+        }
         let t = a % b;
         a = b;
         b = t;
     }
-    a
+    a as i128
+}
+
+/// `a / b` for an exact division, in 64-bit arithmetic when both fit.
+#[inline]
+fn div(a: i128, b: i128) -> i128 {
+    match (i64::try_from(a), i64::try_from(b)) {
+        (Ok(x), Ok(y)) if y != -1 => i128::from(x / y),
+        _ => a / b,
+    }
 }
 
 impl Rational {
@@ -45,7 +65,7 @@ impl Rational {
         }
         let g = gcd(num, den).max(1);
         let s = if den < 0 { -1 } else { 1 };
-        Rational { num: s * num / g, den: s * den / g }
+        Rational { num: s * div(num, g), den: s * div(den, g) }
     }
     pub fn int(n: i128) -> Rational {
         Rational { num: n, den: 1 }
@@ -68,8 +88,8 @@ impl Rational {
         }
         let g1 = gcd(self.num, o.den).max(1);
         let g2 = gcd(o.num, self.den).max(1);
-        let num = (self.num / g1).checked_mul(o.num / g2)?;
-        let den = (self.den / g2).checked_mul(o.den / g1)?;
+        let num = div(self.num, g1).checked_mul(div(o.num, g2))?;
+        let den = div(self.den, g2).checked_mul(div(o.den, g1))?;
         Some(Rational::new(num, den))
     }
     pub fn checked_add(self, o: Rational) -> Option<Rational> {
@@ -77,11 +97,11 @@ impl Rational {
             return Some(Rational::int(self.num.checked_add(o.num)?));
         }
         let g = gcd(self.den, o.den).max(1);
-        let l = (self.den / g).checked_mul(o.den)?;
+        let l = div(self.den, g).checked_mul(o.den)?;
         let num = self
             .num
-            .checked_mul(l / self.den)?
-            .checked_add(o.num.checked_mul(l / o.den)?)?;
+            .checked_mul(div(l, self.den))?
+            .checked_add(o.num.checked_mul(div(l, o.den))?)?;
         Some(Rational::new(num, l))
     }
     pub fn neg(self) -> Rational {
@@ -591,6 +611,57 @@ mod tests {
         let b = Expr::add(vec![Expr::sym("a"), Expr::sym("b")]);
         assert_eq!(a, b);
         assert_eq!(a.to_string(), "a + b");
+    }
+
+    /// Euclid in 128-bit arithmetic throughout: the reference for the
+    /// 64-bit fast path of [`gcd`].
+    fn gcd_reference(a: i128, b: i128) -> i128 {
+        let (mut a, mut b) = (a.abs(), b.abs());
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    }
+
+    /// Values across the magnitudes where the fast paths switch: small,
+    /// near 2⁶³ and 2⁶⁴, and beyond; both signs.
+    fn samples() -> Vec<i128> {
+        let mut v = vec![0, 1, -1, 2, 6, -35, 1 << 40, i128::from(i64::MAX), i128::from(i64::MIN), i128::from(u64::MAX), 1 << 64, (1 << 64) + 1, 3 << 70, -(5 << 90)];
+        let mut x: u64 = 0x2545f4914f6cdd1d;
+        for k in 0..200 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let shift = (k * 7) % 100;
+            let m = i128::from(x % 1_000_003) * (1i128 << shift) * if k % 3 == 0 { -1 } else { 1 };
+            v.push(m);
+        }
+        v
+    }
+
+    #[test]
+    fn gcd_agrees_with_128_bit_euclid() {
+        let v = samples();
+        for &a in &v {
+            for &b in &v {
+                assert_eq!(gcd(a, b), gcd_reference(a, b), "gcd({a}, {b})");
+            }
+        }
+    }
+
+    #[test]
+    fn rational_arithmetic_is_exact_and_canonical() {
+        // Checked by cross-multiplication: a/b · c/d = p/q ⇔ a·c·q = p·b·d,
+        // on values small enough that the check itself cannot overflow.
+        let v: Vec<i128> = samples().into_iter().map(|x| x % 100_003).collect();
+        for w in v.windows(4) {
+            let (a, b, c, d) = (w[0], w[1].abs().max(1), w[2], w[3].abs().max(1));
+            let (x, y) = (Rational::new(a, b), Rational::new(c, d));
+            for (r, n, m) in [(x.checked_mul(y).unwrap(), a * c, b * d), (x.checked_add(y).unwrap(), a * d + c * b, b * d)] {
+                assert!(r.den > 0 && gcd_reference(r.num, r.den) == 1, "{r} is not in lowest terms");
+                assert_eq!(r.num * m, n * r.den, "{a}/{b}, {c}/{d} gave {r}");
+            }
+        }
     }
 
     #[test]

@@ -15,6 +15,7 @@ pub mod dims;
 pub mod error;
 pub mod expr;
 pub mod family;
+pub mod hash;
 pub mod ident;
 pub mod lagrange;
 pub mod linearize;

@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::expr::{Expr, Func, Rational};
+use crate::hash::FnvMap;
 use crate::lagrange::{Ctx, lookup};
 use crate::sym;
 
@@ -136,7 +137,7 @@ pub fn pythagorean(e: &Expr) -> Expr {
     let mut changed = false;
     loop {
         // (x, rest) → index, for the sin² and the cos² terms.
-        let mut sin2: std::collections::HashMap<(Expr, Expr), usize> = std::collections::HashMap::new();
+        let mut sin2: FnvMap<(Expr, Expr), usize> = FnvMap::default();
         let mut found: Vec<(usize, usize, Expr)> = Vec::new();
         for (i, t) in terms.iter().enumerate() {
             let Some(t) = t else { continue };
