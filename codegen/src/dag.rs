@@ -445,15 +445,15 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
     for &r in roots {
         uses[r] += 1; // roots are always bound
     }
-    // sin/cos pairs on the same argument.
-    let mut trig_pairs: FnvMap<Id, (Option<Id>, Option<Id>)> = FnvMap::default();
+    // sin/cos pairs on the same argument, by argument.
+    let mut trig_pairs: Vec<(Option<Id>, Option<Id>)> = vec![(None, None); n];
     for id in 0..n {
         if !live[id] {
             continue;
         }
         match dag.nodes[id] {
-            Node::Fun(Func::Sin, a) => trig_pairs.entry(a).or_default().0 = Some(id),
-            Node::Fun(Func::Cos, a) => trig_pairs.entry(a).or_default().1 = Some(id),
+            Node::Fun(Func::Sin, a) => trig_pairs[a].0 = Some(id),
+            Node::Fun(Func::Cos, a) => trig_pairs[a].1 = Some(id),
             _ => {}
         }
     }
@@ -486,8 +486,8 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
                 bound[id] = Some(lit(f64::from_bits(*b)));
                 continue;
             }
-            Node::Fun(f @ (Func::Sin | Func::Cos), a) => {
-                if let Some((Some(s), Some(c))) = trig_pairs.get(a) {
+            Node::Fun(Func::Sin | Func::Cos, a) => {
+                if let (Some(s), Some(c)) = trig_pairs[*a] {
                     if !done_pairs[*a] {
                         done_pairs[*a] = true;
                         let arg = take(&mut bound, &uses, *a);
@@ -495,10 +495,9 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
                         counter += 1;
                         stmts.push(quote!(let (#si, #ci) = m::sin_cos(#arg);));
                         ops.trig += 1;
-                        bound[*s] = Some(quote!(#si));
-                        bound[*c] = Some(quote!(#ci));
+                        bound[s] = Some(quote!(#si));
+                        bound[c] = Some(quote!(#ci));
                     }
-                    let _ = f;
                     continue;
                 }
             }
@@ -537,8 +536,9 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
                 joined([x, y], &over)
             }
             Node::Neg(a) => {
-                let x = paren(a, b(a));
-                joined([minus.clone(), x], &TokenStream::new())
+                let mut t = minus.clone();
+                t.extend(paren(a, b(a)));
+                t
             }
             Node::Sqrt(a) => {
                 ops.sqrts += 1;

@@ -292,11 +292,15 @@ impl Ctx<'_> {
 
     /// [`Ctx::simplify`] of an expression that is already expanded.
     fn finish(&self, e: Expr) -> Result<Expr> {
-        self.timed(|| {
-            let b = crate::simplify::recognize_definitions(self, &e)?;
-            let c = if b == e { e } else { sym::expand(&b).map_err(|m| unsupported(self.model, "", m))? };
-            self.pythagorean(c)
-        })
+        self.timed(|| self.finish_untimed(e))
+    }
+
+    /// Definitions recognized under radicals (and the result expanded
+    /// again if that changed it), then sin² + cos² = 1.
+    fn finish_untimed(&self, e: Expr) -> Result<Expr> {
+        let b = crate::simplify::recognize_definitions(self, &e)?;
+        let c = if b == e { e } else { sym::expand(&b).map_err(|m| unsupported(self.model, "", m))? };
+        self.pythagorean(c)
     }
 
     /// Expands, recognizes definitions under radicals, folds exact
@@ -306,14 +310,11 @@ impl Ctx<'_> {
     }
 
     fn simplify_untimed(&self, e: &Expr) -> Result<Expr> {
-        let err = |m: String| unsupported(self.model, "", m);
         let a = match crate::poly::expand(e) {
             Some(a) => a,
-            None => sym::expand(e).map_err(err)?,
+            None => sym::expand(e).map_err(|m| unsupported(self.model, "", m))?,
         };
-        let b = crate::simplify::recognize_definitions(self, &a)?;
-        let c = if b == a { a } else { sym::expand(&b).map_err(err)? };
-        self.pythagorean(c)
+        self.finish_untimed(a)
     }
 
     /// [`crate::simplify::pythagorean`], then like terms combined.

@@ -74,6 +74,16 @@ fn handled(m: &BTreeMap<Expr, Rational>) -> bool {
         })
 }
 
+/// A term of an expanded sum taken apart, or None when it is a sum itself
+/// or a monomial this module does not handle.
+fn handled_monomial(t: &Expr) -> Option<Mono> {
+    if matches!(t, Expr::Add(_)) {
+        return None;
+    }
+    let m = monomial(t);
+    handled(&m.1).then_some(m)
+}
+
 /// Whether `e` is an expanded sum of monomials that this module handles
 /// ([`handled`], checked on the factors without building the monomials).
 pub fn is_expanded(e: &Expr) -> bool {
@@ -116,13 +126,7 @@ pub fn collect(terms: impl IntoIterator<Item = Expr>) -> Option<Expr> {
     let mut acc: BTreeMap<BTreeMap<Expr, Rational>, Rational> = BTreeMap::new();
     for t in terms {
         for t in terms_of(&t) {
-            if matches!(t, Expr::Add(_)) {
-                return None;
-            }
-            let (c, m) = monomial(t);
-            if !handled(&m) {
-                return None;
-            }
+            let (c, m) = handled_monomial(t)?;
             let m: BTreeMap<Expr, Rational> = m.into_iter().filter(|(_, e)| !e.is_zero()).collect();
             let slot = acc.entry(m).or_insert(Rational::ZERO);
             *slot = slot.checked_add(c)?;
@@ -141,13 +145,7 @@ pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
     terms_of(sum)
         .into_iter()
         .map(|t| {
-            if matches!(t, Expr::Add(_)) {
-                return None;
-            }
-            let (c, mut m) = monomial(t);
-            if !handled(&m) {
-                return None;
-            }
+            let (c, mut m) = handled_monomial(t)?;
             for (b, e) in &m2 {
                 merge(&mut m, b.clone(), *e);
             }
@@ -172,13 +170,7 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
         .collect();
     let mut out: Vec<Vec<Expr>> = vec![Vec::new(); xs.len()];
     for t in terms_of(e) {
-        if matches!(t, Expr::Add(_)) {
-            return None;
-        }
-        let (c, m) = monomial(t);
-        if !handled(&m) {
-            return None;
-        }
+        let (c, m) = handled_monomial(t)?;
         for (b, k) in &m {
             for (v, x) in xs.iter().enumerate() {
                 if !contains(b, x) {

@@ -176,31 +176,41 @@ pub fn pythagorean(e: &Expr) -> Expr {
     Expr::add(terms.into_iter().flatten().collect())
 }
 
-fn has_square(t: &Expr, f: Func) -> bool {
-    let is_sq = |fac: &Expr| matches!(fac, Expr::Pow(b, p) if p.is_integer() && p.num >= 2 && matches!(&**b, Expr::Fun(g, _) if *g == f));
+/// The factors of a product (a lone factor for anything else).
+fn factors(t: &Expr) -> &[Expr] {
     match t {
-        Expr::Mul(v) => v.iter().any(is_sq),
-        other => is_sq(other),
+        Expr::Mul(v) => v,
+        other => std::slice::from_ref(other),
     }
+}
+
+/// For a factor f(x)^k with k ≥ 2: f(x), x and k.
+fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i128)> {
+    if let Expr::Pow(b, p) = fac
+        && let Expr::Fun(g, x) = &**b
+        && *g == f
+        && p.is_integer()
+        && p.num >= 2
+    {
+        Some((b, x, p.num))
+    } else {
+        None
+    }
+}
+
+fn has_square(t: &Expr, f: Func) -> bool {
+    factors(t).iter().any(|fac| square_of(fac, f).is_some())
 }
 
 /// For each factor f(x)^k, k ≥ 2, of a product: (x, the product with f(x)² divided out).
 fn squares_of(t: &Expr, f: Func) -> Vec<(Expr, Expr)> {
-    let factors: Vec<&Expr> = match t {
-        Expr::Mul(v) => v.iter().collect(),
-        other => vec![other],
-    };
+    let factors = factors(t);
     let mut out = Vec::new();
     for (k, fac) in factors.iter().enumerate() {
-        if let Expr::Pow(b, p) = fac
-            && let Expr::Fun(g, x) = &**b
-            && *g == f
-            && p.is_integer()
-            && p.num >= 2
-        {
-            let mut rest: Vec<Expr> = factors.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, e)| (*e).clone()).collect();
-            rest.push(Expr::pow((**b).clone(), Rational::int(p.num - 2)));
-            out.push(((**x).clone(), Expr::mul(rest)));
+        if let Some((b, x, p)) = square_of(fac, f) {
+            let mut rest: Vec<Expr> = factors.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, e)| e.clone()).collect();
+            rest.push(Expr::pow(b.clone(), Rational::int(p - 2)));
+            out.push((x.clone(), Expr::mul(rest)));
         }
     }
     out

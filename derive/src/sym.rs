@@ -261,7 +261,7 @@ fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
     }
 }
 
-/// ∂e/∂x by symbolica, expanded.
+/// ∂e/∂x by symbolica, as it returns it (not expanded).
 pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
     let a = to_atom(e);
     let d = a.derivative(symbol(x));
