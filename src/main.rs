@@ -69,14 +69,33 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
-    /// Regenerate `generated/src/` from every mechanism file in `models/`.
+    /// Generate Rust code from mechanism files: by default `generated/src/`
+    /// from every file in `models/`; with `--crate DIR`, a standalone crate.
     Gen {
-        /// The folder of mechanism files.
-        #[arg(long, default_value = "models")]
-        models: PathBuf,
-        /// The output folder.
-        #[arg(long, default_value = "generated/src")]
-        out: PathBuf,
+        /// Mechanism files (TOML), in addition to those of `--models`.
+        files: Vec<PathBuf>,
+        /// A folder of mechanism files (every `*.toml`); default `models`
+        /// when no FILE is given.
+        #[arg(long)]
+        models: Option<PathBuf>,
+        /// The source folder to write: `lib.rs`, `_lagrangen.rs` and
+        /// `models/<name>.rs` (default `generated/src`).
+        #[arg(long, conflicts_with = "crate_dir")]
+        out: Option<PathBuf>,
+        /// Write a whole crate into DIR (`Cargo.toml` and `src/`) that builds
+        /// on its own, with std or with `--no-default-features --features libm`.
+        #[arg(long = "crate", value_name = "DIR")]
+        crate_dir: Option<PathBuf>,
+        /// The package name of `--crate` (default: the folder's name).
+        #[arg(long, requires = "crate_dir")]
+        crate_name: Option<String>,
+        /// Write nothing; exit 1 and show which files are stale (with a
+        /// short diff) when the output is not what the models produce.
+        #[arg(long)]
+        check: bool,
+        /// Overwrite files in the output that lagrangen did not write.
+        #[arg(long)]
+        force: bool,
     },
     /// Derive the equations of motion of a mechanism file and print or write them.
     Derive {
@@ -146,6 +165,94 @@ fn write_output(path: &Path, text: &str, force: bool) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
     }
     std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// A path as typed, for the command recorded in headers (`./x` → `x`).
+fn typed(p: &Path) -> String {
+    let s = p.to_string_lossy().replace('\\', "/");
+    let s = s.trim_start_matches("./");
+    let s = s.trim_end_matches('/');
+    if s.contains(char::is_whitespace) { format!("'{s}'") } else { s.to_string() }
+}
+
+/// A valid package name from a folder name: `[a-z0-9_-]`, starting with a letter.
+fn package_name(dir: &Path) -> Result<String, String> {
+    let base = std::fs::canonicalize(dir).ok().and_then(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()))
+        .or_else(|| dir.file_name().map(|f| f.to_string_lossy().into_owned()))
+        .unwrap_or_default();
+    let name: String = base.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c.to_ascii_lowercase() } else { '-' }).collect();
+    if name.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) {
+        Ok(name)
+    } else {
+        Err(format!("--crate {}: cannot make a package name from the folder's name; pass --crate-name NAME", dir.display()))
+    }
+}
+
+/// `lagrangen gen`: write, or with `--check` compare, the generated code.
+fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathBuf>, crate_dir: Option<PathBuf>, crate_name: Option<String>, check: bool, force: bool) -> Result<(), String> {
+    let models = if files.is_empty() && models.is_none() { Some(PathBuf::from("models")) } else { models };
+    // The command recorded in headers: what was run, with the defaults
+    // spelled out, so that `gen` and `gen --check` agree however they were typed.
+    let mut cmd = String::from("lagrangen gen");
+    for f in &files {
+        cmd.push_str(&format!(" {}", typed(f)));
+    }
+    if let Some(m) = &models {
+        cmd.push_str(&format!(" --models {}", typed(m)));
+    }
+    let mut builder = lagrangen_codegen::Builder::new();
+    for f in &files {
+        builder = builder.model(f);
+    }
+    if let Some(m) = &models {
+        builder = builder.models_in(m).map_err(|e| e.to_string())?;
+    }
+    builder = match &crate_dir {
+        Some(dir) => {
+            let name = match crate_name {
+                Some(n) => {
+                    if !(n.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')) {
+                        return Err(format!("--crate-name {n}: a package name is letters, digits, `-` and `_`, starting with a letter"));
+                    }
+                    cmd.push_str(&format!(" --crate {} --crate-name {n}", typed(dir)));
+                    n
+                }
+                None => {
+                    cmd.push_str(&format!(" --crate {}", typed(dir)));
+                    package_name(dir)?
+                }
+            };
+            builder.layout(lagrangen_codegen::Layout::Crate { name }).out_dir(dir)
+        }
+        None => {
+            let out = out.unwrap_or_else(|| PathBuf::from("generated/src"));
+            cmd.push_str(&format!(" --out {}", typed(&out)));
+            builder.layout(lagrangen_codegen::Layout::CrateSrc).out_dir(out)
+        }
+    };
+    let builder = builder.command(cmd.clone()).force(force).skip_unchanged(false).cargo_directives(false);
+    if check {
+        let stale = builder.check().map_err(|e| e.to_string())?;
+        if stale.is_empty() {
+            eprintln!("generated code is up to date");
+            return Ok(());
+        }
+        for s in &stale {
+            eprintln!("stale: {}\n{}", s.path.display(), s.diff);
+        }
+        return Err(format!("{} generated file(s) are stale; run `{cmd}` and commit the result", stale.len()));
+    }
+    let report = builder.generate().map_err(|e| e.to_string())?;
+    for f in &report.files {
+        eprintln!("generated {}", f.path.display());
+    }
+    for k in &report.kept {
+        eprintln!("kept {} (not written by lagrangen)", k.display());
+    }
+    for l in &report.leftovers {
+        eprintln!("warning: {} was generated earlier but no model produces it any more; delete it", l.display());
+    }
+    Ok(())
 }
 
 /// Runs the paper job; Ok(false) when it finished but a check failed.
@@ -251,18 +358,7 @@ fn run(cli: Cli) -> Result<(), String> {
             eprintln!("wrote {}", out.display());
             Ok(())
         }
-        Command::Gen { models, out } => {
-            let files = lagrangen_codegen::Builder::new()
-                .models_in(&models)
-                .map_err(|e| e.to_string())?
-                .out_dir(&out)
-                .generate()
-                .map_err(|e| e.to_string())?;
-            for f in files {
-                eprintln!("generated {}", f.path.display());
-            }
-            Ok(())
-        }
+        Command::Gen { files, models, out, crate_dir, crate_name, check, force } => generate_code(files, models, out, crate_dir, crate_name, check, force),
         Command::Derive { model, format, out, force } => {
             let m = load(model.as_deref())?;
             let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;

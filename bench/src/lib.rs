@@ -309,10 +309,12 @@ pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, sampl
     let write = |p: PathBuf, s: &str| std::fs::write(&p, s).map_err(|e| format!("{}: {e}", p.display()));
     write(
         root.join("Cargo.toml"),
-        "[package]\nname = \"scratch\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n[workspace]\n\n[features]\ndefault = [\"std\"]\nstd = []\n\n[profile.release]\ncodegen-units = 16\n",
+        "[package]\nname = \"scratch\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n[workspace]\n\n[features]\ndefault = [\"std\"]\nstd = []\n# Declared for the math shim's cfg; never enabled here (no dependencies).\nlibm = []\n\n[profile.release]\ncodegen-units = 16\n",
     )?;
-    write(src.join("lib.rs"), "#![allow(clippy::all)]\npub mod m;\npub mod model;\n")?;
-    write(src.join("m.rs"), lagrangen_codegen::MATH_SHIM)?;
+    // The generated module (`model`) and the run-time support it uses, as
+    // a generated crate root includes them.
+    write(src.join("lib.rs"), "mod _lagrangen {\n    include!(\"_lagrangen.rs\");\n}\npub mod model {\n    include!(\"model.rs\");\n}\n")?;
+    write(src.join("_lagrangen.rs"), lagrangen_codegen::RUNTIME)?;
     write(src.join("model.rs"), source)?;
     write(src.join("main.rs"), HARNESS)?;
     let target = root.join("target");

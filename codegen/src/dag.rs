@@ -5,6 +5,13 @@
 //! computed once. Integer powers become multiplications (by repeated
 //! squaring, sharing x², x⁴, …), half-integer powers use one `sqrt`, and
 //! `sin`/`cos` of the same argument come from one `sin_cos` call.
+//!
+//! Hygiene: every name the emitter introduces starts with an underscore
+//! (`_t3`, `_s1`/`_c1`, and in [`crate::module`] `_m0_0`, `_l0_0`, `_z0_0`,
+//! the arguments rebound as `_x`, `_u`, `_p`, `_q`, the math shim `_m`),
+//! and model names match `[a-z][a-z0-9_]*`, so no model name can shadow
+//! one of ours or be shadowed by it: by construction, not by a list of
+//! reserved words.
 
 use std::collections::BTreeMap;
 
@@ -401,7 +408,29 @@ pub fn ident(s: &str) -> Ident {
     Ident::new(s, Span::call_site())
 }
 
-fn lit(v: f64) -> TokenStream {
+/// The constants of `core::f64::consts` that a folded literal may equal
+/// (π and its simple multiples come from `pi` in model files): emitted by
+/// name, which is exact and what clippy's `approx_constant` asks for.
+const NAMED_CONSTANTS: &[(f64, &str)] = &[
+    (std::f64::consts::PI, "PI"),
+    (std::f64::consts::TAU, "TAU"),
+    (std::f64::consts::FRAC_PI_2, "FRAC_PI_2"),
+    (std::f64::consts::FRAC_PI_3, "FRAC_PI_3"),
+    (std::f64::consts::FRAC_PI_4, "FRAC_PI_4"),
+    (std::f64::consts::FRAC_PI_6, "FRAC_PI_6"),
+    (std::f64::consts::FRAC_PI_8, "FRAC_PI_8"),
+    (std::f64::consts::FRAC_1_PI, "FRAC_1_PI"),
+    (std::f64::consts::FRAC_2_PI, "FRAC_2_PI"),
+];
+
+/// An `f64` literal: the shortest decimal that round-trips (`2.0`, not
+/// `2f64`), or a named constant of `core::f64::consts` when `v` is one
+/// exactly (`::core` is the extern crate, which no model name can shadow).
+pub fn lit(v: f64) -> TokenStream {
+    if let Some((_, name)) = NAMED_CONSTANTS.iter().find(|(c, _)| *c == v.abs()) {
+        let name = ident(name);
+        return if v < 0.0 { quote!(-::core::f64::consts::#name) } else { quote!(::core::f64::consts::#name) };
+    }
     let l = proc_macro2::Literal::f64_suffixed(v);
     let s = l.to_string();
     // Prefer `2.0` over `2f64`.
@@ -426,8 +455,20 @@ pub struct Emitted {
 }
 
 /// Emits the nodes reachable from `roots`: a node used more than once gets a
-/// `let`; single-use nodes are inlined into their user.
+/// `let`, and so does every root (its output is then one identifier);
+/// single-use nodes are inlined into their user.
 pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
+    emit_with(dag, roots, true)
+}
+
+/// Like [`emit`], but a root that nothing else uses is returned as an
+/// expression instead of being bound (for a function that returns it
+/// directly: no `let x = …; x`).
+pub fn emit_inline(dag: &Dag, roots: &[Id]) -> Emitted {
+    emit_with(dag, roots, false)
+}
+
+fn emit_with(dag: &Dag, roots: &[Id], bind_roots: bool) -> Emitted {
     let n = dag.nodes.len();
     let mut uses = vec![0usize; n];
     let mut live = vec![false; n];
@@ -442,8 +483,10 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
             stack.push(c);
         }
     }
-    for &r in roots {
-        uses[r] += 1; // roots are always bound
+    if bind_roots {
+        for &r in roots {
+            uses[r] += 1;
+        }
     }
     // sin/cos pairs on the same argument, by argument.
     let mut trig_pairs: Vec<(Option<Id>, Option<Id>)> = vec![(None, None); n];
@@ -491,9 +534,9 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
                     if !done_pairs[*a] {
                         done_pairs[*a] = true;
                         let arg = take(&mut bound, &uses, *a);
-                        let (si, ci) = (ident(&format!("s{counter}")), ident(&format!("c{counter}")));
+                        let (si, ci) = (ident(&format!("_s{counter}")), ident(&format!("_c{counter}")));
                         counter += 1;
-                        stmts.push(quote!(let (#si, #ci) = m::sin_cos(#arg);));
+                        stmts.push(quote!(let (#si, #ci) = _m::sin_cos(#arg);));
                         ops.trig += 1;
                         bound[s] = Some(quote!(#si));
                         bound[c] = Some(quote!(#ci));
@@ -543,18 +586,18 @@ pub fn emit(dag: &Dag, roots: &[Id]) -> Emitted {
             Node::Sqrt(a) => {
                 ops.sqrts += 1;
                 let x = b(a);
-                call(quote!(m::sqrt), x)
+                call(quote!(_m::sqrt), x)
             }
             Node::Fun(f, a) => {
                 ops.trig += 1;
                 let x = b(a);
                 let name = ident(f.name());
-                call(quote!(m::#name), x)
+                call(quote!(_m::#name), x)
             }
             Node::Var(_) | Node::Const(_) => unreachable!(),
         };
         if uses[id] > 1 {
-            let t = ident(&format!("t{counter}"));
+            let t = ident(&format!("_t{counter}"));
             counter += 1;
             let mut stmt = quote!(let #t =);
             stmt.extend([expr, quote!(;)]);

@@ -15,23 +15,27 @@ const RUST_KEYWORDS: &[&str] = &[
     "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "union",
 ];
 
-/// Names with a meaning in the expression language or in generated code.
+/// Names with a meaning in the expression language: its functions and
+/// constants (`i` and `e` are symbolica's imaginary unit and Euler's number).
 const RESERVED: &[&str] = &[
     "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "ln", "sqrt", "abs", "pi", "e",
-    "i", "f64", "core", "std", "libm", "sec", "der",
+    "i", "sec", "der",
 ];
 
-/// Names of the arguments of generated functions, which symbols (coordinates,
-/// parameters, definitions, inputs) must not shadow.
-const RESERVED_SYMBOLS: &[&str] = &["t", "x", "u", "p", "q", "params", "out", "tmp"];
+/// Symbols with a meaning of their own: `t` is time (the variable of input
+/// signals).
+///
+/// Nothing is reserved for generated code: every name the code generator
+/// introduces starts with an underscore and model names cannot, so any
+/// plain identifier (`x`, `p`, `t0`, `c1`, `f64`, `core`, …) is safe there
+/// by construction.
+const RESERVED_SYMBOLS: &[&str] = &["t"];
 
 /// Like [`check_identifier`], for names that become variables in
 /// expressions (coordinates, parameters, definitions, inputs).
 pub fn check_symbol(name: &str) -> Option<String> {
     if RESERVED_SYMBOLS.contains(&name) {
-        return Some(format!(
-            "`{name}` is reserved for the arguments of generated functions; choose another name"
-        ));
+        return Some(format!("`{name}` is reserved for time; choose another name"));
     }
     check_identifier(name)
 }
@@ -88,6 +92,7 @@ mod tests {
         assert!(check_identifier("theta_dot").is_some());
         assert!(check_identifier("").is_some());
         assert!(check_identifier("p").is_none());
-        assert!(check_symbol("p").is_some());
+        assert!(check_symbol("p").is_none());
+        assert!(check_symbol("t").is_some());
     }
 }

@@ -338,6 +338,20 @@ impl Model {
         Model::from_str(&text, path)
     }
 
+    /// The model's name as the file declares it (`name = "…"`, else the
+    /// file stem), read without validating the file or starting the
+    /// symbolic engine; `None` when the text is not TOML or the name is not
+    /// a valid model name (then [`Model::from_str`] gives the error).
+    /// Code generation uses it to name output files before deriving.
+    pub fn declared_name(text: &str, path: &Path) -> Option<String> {
+        let table: toml::Table = text.parse().ok()?;
+        let name = match table.get("name") {
+            Some(v) => v.as_str()?.to_string(),
+            None => path.file_stem()?.to_str()?.to_string(),
+        };
+        crate::ident::check_identifier(&name).is_none().then_some(name)
+    }
+
     /// Parses and validates a mechanism given as text; `path` names it in errors.
     ///
     /// Runs on the symbolic engine thread as one job, so that its many

@@ -1,0 +1,451 @@
+// The run-time support of the generated modules: the `Mechanism` trait that
+// every generated model implements, the `Parameters` trait of its `Params`,
+// their error types, the domain check behind `Params::validate`, and the
+// math functions the generated code calls (std's, or libm's with the `libm`
+// feature for `no_std`). No dependencies, no allocation, no `unsafe`.
+//
+// Names: every item here is CamelCase or starts with an underscore where it
+// meets the model modules, and model names are `[a-z][a-z0-9_]*`, so no
+// model can collide with it.
+
+use core::fmt;
+
+/// What a name refers to in a [`Mechanism`]: the kinds of
+/// [`Mechanism::variable`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kind {
+    /// A generalized coordinate qᵢ (unit `rad` or `m`).
+    Coordinate,
+    /// An entry of the state x = [q, q̇]: the coordinates, then their
+    /// velocities `<name>_dot` (unit `<unit>/s`).
+    State,
+    /// An input uⱼ (a generalized force or a force on a point).
+    Input,
+    /// A parameter: a field of the model's `Params`.
+    Parameter,
+    /// A named output, a function of the state.
+    Output,
+    /// A named equilibrium (q̇ = 0, u = 0) that [`Mechanism::linearize`]
+    /// linearizes at.
+    Equilibrium,
+}
+
+impl Kind {
+    /// The kind in words, for messages.
+    pub const fn noun(self) -> &'static str {
+        match self {
+            Kind::Coordinate => "coordinate",
+            Kind::State => "state",
+            Kind::Input => "input",
+            Kind::Parameter => "parameter",
+            Kind::Output => "output",
+            Kind::Equilibrium => "equilibrium",
+        }
+    }
+}
+
+/// The name, unit and description of a coordinate, state, input,
+/// parameter, output or equilibrium, as the model file declares them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Variable<'a> {
+    /// The name in the model file (a plain identifier).
+    pub name: &'a str,
+    /// The unit, unprefixed SI as in the model file (`rad`, `m/s`, `N*m`);
+    /// empty for an equilibrium, `1` for a dimensionless quantity.
+    pub unit: &'a str,
+    /// The model file's description (may be empty).
+    pub description: &'a str,
+}
+
+/// A name that the model does not have, with the kind that was looked up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnknownName {
+    /// What was looked up.
+    pub kind: Kind,
+}
+
+impl fmt::Display for UnknownName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "the model has no {} of that name", self.kind.noun())
+    }
+}
+
+/// What went wrong where the equations left their real domain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DomainProblem {
+    /// The mass matrix M(q) is not symmetric positive definite (or not
+    /// finite): the mechanism has no valid configuration there.
+    MassMatrix,
+    /// The right-hand side is not finite at rest (q̇ = 0.7, u = 0): a square
+    /// root of a negative, a division by zero or an `asin` outside [−1, 1].
+    Equations,
+}
+
+/// Why a set of parameter values was refused by `Params::set` or
+/// `Params::validate`. `NQ` is the model's number of coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamError<const NQ: usize> {
+    /// A name that is not a parameter of the model; `valid` lists those that are.
+    Unknown {
+        /// The model's parameters.
+        valid: &'static [&'static str],
+    },
+    /// A value that is NaN or infinite.
+    NotFinite {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A `[[requirement]]` of the model file does not hold: `expr > 0` is false.
+    Requirement {
+        /// The requirement's expression, as written in the model file.
+        expr: &'static str,
+        /// Its value at the parameters.
+        value: f64,
+        /// The model file's message.
+        message: &'static str,
+    },
+    /// Somewhere in the coordinates' ranges (the ones declared in the model
+    /// file; a full turn for angles), the equations leave their domain:
+    /// the geometry is impossible for these values.
+    Domain {
+        /// What failed.
+        problem: DomainProblem,
+        /// The names of the coordinates (the order of `q`).
+        coordinates: &'static [&'static str],
+        /// The sampled configuration where it failed, in SI units.
+        q: [f64; NQ],
+    },
+}
+
+impl<const NQ: usize> fmt::Display for ParamError<NQ> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamError::Unknown { valid } => {
+                f.write_str("no parameter of that name; the parameters are ")?;
+                for (i, v) in valid.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    f.write_str(v)?;
+                }
+                Ok(())
+            }
+            ParamError::NotFinite { name, value } => write!(f, "parameter `{name}` is {value}, not a finite number"),
+            ParamError::Requirement { expr, value, message } => {
+                write!(f, "{message} (the requirement `{expr} > 0` gives {value})")
+            }
+            ParamError::Domain { problem, coordinates, q } => {
+                match problem {
+                    DomainProblem::MassMatrix => f.write_str("the mass matrix is not positive definite")?,
+                    DomainProblem::Equations => f.write_str("the equations of motion are not finite")?,
+                }
+                f.write_str(" at ")?;
+                for (i, (c, v)) in coordinates.iter().zip(q.iter()).enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{c} = {v}")?;
+                }
+                f.write_str(": the geometry is impossible for these parameter values")
+            }
+        }
+    }
+}
+
+/// The parameters of a model: a value type with by-name access and a check.
+pub trait Parameters: Clone + fmt::Debug {
+    /// Why values are refused.
+    type Error: fmt::Display + fmt::Debug;
+    /// The value of parameter `name`, in its SI unit; `None` when the model
+    /// has no such parameter.
+    fn get(&self, name: &str) -> Option<f64>;
+    /// Sets parameter `name` to `value` (SI units). Refuses an unknown name
+    /// and a value that is not finite; it does not check the values
+    /// together (that is [`Parameters::validate`]).
+    fn set(&mut self, name: &str, value: f64) -> Result<(), Self::Error>;
+    /// Checks the values together: each finite, the model file's
+    /// requirements, and the real domain of the equations over the
+    /// coordinates' ranges (a positive definite, finite mass matrix and a
+    /// finite right-hand side at every sample). Call it after changing
+    /// parameters; the dynamics functions themselves never check (outside
+    /// the domain they return NaN).
+    fn validate(&self) -> Result<(), Self::Error>;
+}
+
+/// A planar mechanism's equations of motion M(q)·q̈ + h(q, q̇) = Q(q, u) in
+/// state-space form ẋ = f(x, u), x = [q, q̇]: the interface that simulators
+/// and controllers program against, implemented by every generated model
+/// (a unit type `Model` in its module).
+///
+/// Sizes are methods rather than associated constants so that a model known
+/// only at run time can implement the trait too; each generated module also
+/// has the constants `NQ`, `NX` and `NU` (and `Model::NQ`, …) and free
+/// functions on fixed-size arrays, which the trait methods call.
+///
+/// All slices are in SI units and in the order of [`Mechanism::variable`]:
+/// `x` = [q, q̇] of length `nx()`, `u` of length `nu()`, `q` of length `nq()`.
+/// Matrices are row-major: entry (i, j) of an r×c matrix is at `i·c + j`.
+///
+/// # Panics
+///
+/// The methods panic when a slice does not have the length stated; they
+/// never allocate.
+pub trait Mechanism {
+    /// The parameter values (SI units).
+    type Params: Parameters;
+    /// The model's name (its module's name).
+    fn name(&self) -> &str;
+    /// How many names of a kind there are (`Kind::State`: `2·nq()`).
+    fn count(&self, kind: Kind) -> usize;
+    /// The name, unit and description of entry `i` of a kind; `None` past the end.
+    fn variable(&self, kind: Kind, i: usize) -> Option<Variable<'_>>;
+    /// The index of a name of a kind, if the model has it.
+    fn index_of(&self, kind: Kind, name: &str) -> Option<usize> {
+        (0..self.count(kind)).find(|&i| self.variable(kind, i).is_some_and(|v| v.name == name))
+    }
+    /// The number of generalized coordinates N.
+    fn nq(&self) -> usize {
+        self.count(Kind::Coordinate)
+    }
+    /// The number of states, 2·N.
+    fn nx(&self) -> usize {
+        2 * self.nq()
+    }
+    /// The number of inputs.
+    fn nu(&self) -> usize {
+        self.count(Kind::Input)
+    }
+    /// The model file's parameter values.
+    fn default_params(&self) -> Self::Params;
+    /// f(x, u) = [q̇, q̈] into `f` (length `nx()`), in SI units per second.
+    fn rhs(&self, x: &[f64], u: &[f64], p: &Self::Params, f: &mut [f64]);
+    /// ∂f/∂x into `jx` (`nx()`×`nx()`, row-major), exact.
+    fn jacobian_x(&self, x: &[f64], u: &[f64], p: &Self::Params, jx: &mut [f64]);
+    /// ∂f/∂u into `ju` (`nx()`×`nu()`, row-major), exact.
+    fn jacobian_u(&self, x: &[f64], u: &[f64], p: &Self::Params, ju: &mut [f64]);
+    /// f, ∂f/∂x and ∂f/∂u at once, sharing their common work.
+    fn rhs_and_jacobians(&self, x: &[f64], u: &[f64], p: &Self::Params, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]);
+    /// The mass matrix M(q) into `m` (`nq()`×`nq()`, row-major): kg·m² between
+    /// angles, kg between lengths, kg·m between an angle and a length.
+    fn mass_matrix(&self, q: &[f64], p: &Self::Params, m: &mut [f64]);
+    /// The total energy E = T + V at x, J.
+    fn energy(&self, x: &[f64], p: &Self::Params) -> f64;
+    /// Output `i` (in the order of `Kind::Output`) at x, in its unit; `None` past the end.
+    fn output(&self, i: usize, x: &[f64], p: &Self::Params) -> Option<f64>;
+    /// The coordinates q* of the named equilibrium into `q` (length `nq()`).
+    fn equilibrium(&self, name: &str, p: &Self::Params, q: &mut [f64]) -> Result<(), UnknownName>;
+    /// The linearization ẋ ≈ A·(x − x*) + B·u at the named equilibrium
+    /// (x* = [q*, 0], u = 0): A into `a` (`nx()`×`nx()`), B into `b`
+    /// (`nx()`×`nu()`), both row-major.
+    fn linearize(&self, name: &str, p: &Self::Params, a: &mut [f64], b: &mut [f64]) -> Result<(), UnknownName>;
+}
+
+/// `s` as an array of length N; panics with `what` and both lengths otherwise.
+#[inline(always)]
+pub(crate) fn array<'a, const N: usize>(s: &'a [f64], what: &str) -> &'a [f64; N] {
+    match s.try_into() {
+        Ok(a) => a,
+        Err(_) => panic!("`{what}` has length {}, the model needs {N}", s.len()),
+    }
+}
+
+/// Copies a scalar, vector or matrix result into a slice of the same size
+/// (row-major); panics with `what` and both lengths otherwise.
+#[inline(always)]
+pub(crate) fn store(src: &[f64], dst: &mut [f64], what: &str) {
+    if src.len() != dst.len() {
+        panic!("`{what}` has length {}, the model needs {}", dst.len(), src.len());
+    }
+    dst.copy_from_slice(src);
+}
+
+/// The coordinate samples of the domain check: a sweep of each coordinate
+/// over its range (721 points for one coordinate, 121 each for more) with
+/// the others at mid-range, then (for more than one coordinate) 300
+/// pseudo-random points. The same points as the derivation's own check
+/// (`lagrangen_derive::checks::coordinate_samples`), so that `validate`
+/// agrees with it at the model file's values.
+pub(crate) struct DomainSamples<const NQ: usize> {
+    ranges: [[f64; 2]; NQ],
+    k: usize,
+    lcg: u64,
+}
+
+impl<const NQ: usize> DomainSamples<NQ> {
+    pub(crate) fn new(ranges: [[f64; 2]; NQ]) -> Self {
+        DomainSamples { ranges, k: 0, lcg: 0x5eed }
+    }
+
+    fn dense() -> usize {
+        if NQ == 1 { 720 } else { 120 }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.lcg = self.lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.lcg >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+impl<const NQ: usize> Iterator for DomainSamples<NQ> {
+    type Item = [f64; NQ];
+
+    fn next(&mut self) -> Option<[f64; NQ]> {
+        let dense = Self::dense();
+        let sweep = NQ * (dense + 1);
+        let random = if NQ == 1 { 0 } else { 300 };
+        let k = self.k;
+        if k >= sweep + random {
+            return None;
+        }
+        self.k += 1;
+        let mut q = [0.0; NQ];
+        if k < sweep {
+            let (c, s) = (k / (dense + 1), k % (dense + 1));
+            for (i, qi) in q.iter_mut().enumerate() {
+                let [lo, hi] = self.ranges[i];
+                *qi = if i == c { lo + (hi - lo) * s as f64 / dense as f64 } else { (lo + hi) / 2.0 };
+            }
+        } else {
+            for (qi, [lo, hi]) in q.iter_mut().zip(self.ranges) {
+                *qi = lo + (hi - lo) * self.uniform();
+            }
+        }
+        Some(q)
+    }
+}
+
+/// True when the symmetric matrix `m` is positive definite, by a Cholesky
+/// factorization (false for any NaN).
+pub(crate) fn positive_definite<const N: usize>(m: &[[f64; N]; N]) -> bool {
+    let mut l = [[0.0f64; N]; N];
+    for j in 0..N {
+        let d = m[j][j] - l[j][..j].iter().map(|v| v * v).sum::<f64>();
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
+            return false;
+        }
+        let d = math::sqrt(d);
+        l[j][j] = d;
+        for i in j + 1..N {
+            let s = m[i][j] - l[i][..j].iter().zip(&l[j][..j]).map(|(a, b)| a * b).sum::<f64>();
+            if !s.is_finite() {
+                return false;
+            }
+            l[i][j] = s / d;
+        }
+    }
+    true
+}
+
+/// The domain check of `Params::validate`: at every sample of
+/// [`DomainSamples`], M(q) must be positive definite and f([q, 0.7…], 0)
+/// finite.
+pub(crate) fn check_domain<const NQ: usize, const NX: usize>(
+    ranges: [[f64; 2]; NQ],
+    coordinates: &'static [&'static str],
+    mass_matrix: impl Fn(&[f64; NQ]) -> [[f64; NQ]; NQ],
+    rhs: impl Fn(&[f64; NX]) -> [f64; NX],
+) -> Result<(), ParamError<NQ>> {
+    for q in DomainSamples::new(ranges) {
+        if !positive_definite(&mass_matrix(&q)) {
+            return Err(ParamError::Domain { problem: DomainProblem::MassMatrix, coordinates, q });
+        }
+        let mut x = [0.7; NX];
+        x[..NQ].copy_from_slice(&q);
+        if !rhs(&x).iter().all(|v| v.is_finite()) {
+            return Err(ParamError::Domain { problem: DomainProblem::Equations, coordinates, q });
+        }
+    }
+    Ok(())
+}
+
+/// The math functions the generated modules call: std's by default, libm's
+/// with the `libm` feature (for `no_std`).
+#[allow(dead_code)]
+pub(crate) mod math {
+    #[cfg(not(feature = "libm"))]
+    mod imp {
+        #[inline(always)]
+        pub fn sqrt(x: f64) -> f64 { x.sqrt() }
+        #[inline(always)]
+        pub fn sin(x: f64) -> f64 { x.sin() }
+        #[inline(always)]
+        pub fn cos(x: f64) -> f64 { x.cos() }
+        #[inline(always)]
+        pub fn sin_cos(x: f64) -> (f64, f64) { x.sin_cos() }
+        #[inline(always)]
+        pub fn tan(x: f64) -> f64 { x.tan() }
+        #[inline(always)]
+        pub fn asin(x: f64) -> f64 { x.asin() }
+        #[inline(always)]
+        pub fn acos(x: f64) -> f64 { x.acos() }
+        #[inline(always)]
+        pub fn atan(x: f64) -> f64 { x.atan() }
+        #[inline(always)]
+        pub fn exp(x: f64) -> f64 { x.exp() }
+        #[inline(always)]
+        pub fn log(x: f64) -> f64 { x.ln() }
+    }
+
+    #[cfg(feature = "libm")]
+    mod imp {
+        #[inline(always)]
+        pub fn sqrt(x: f64) -> f64 { libm::sqrt(x) }
+        #[inline(always)]
+        pub fn sin(x: f64) -> f64 { libm::sin(x) }
+        #[inline(always)]
+        pub fn cos(x: f64) -> f64 { libm::cos(x) }
+        #[inline(always)]
+        pub fn sin_cos(x: f64) -> (f64, f64) { libm::sincos(x) }
+        #[inline(always)]
+        pub fn tan(x: f64) -> f64 { libm::tan(x) }
+        #[inline(always)]
+        pub fn asin(x: f64) -> f64 { libm::asin(x) }
+        #[inline(always)]
+        pub fn acos(x: f64) -> f64 { libm::acos(x) }
+        #[inline(always)]
+        pub fn atan(x: f64) -> f64 { libm::atan(x) }
+        #[inline(always)]
+        pub fn exp(x: f64) -> f64 { libm::exp(x) }
+        #[inline(always)]
+        pub fn log(x: f64) -> f64 { libm::log(x) }
+    }
+
+    pub use imp::*;
+
+    /// Solves L·Lᵀ·Z = B in place (B becomes Z) for C right-hand sides at
+    /// once, with L the lower Cholesky factor of a symmetric positive
+    /// definite matrix (row-major, upper part unused); row i of `b` holds
+    /// entry i of every right-hand side, so the inner loops run across
+    /// independent columns.
+    #[allow(clippy::needless_range_loop)]
+    pub fn cholesky_solve_rows<const N: usize, const C: usize>(l: &[[f64; N]; N], b: &mut [[f64; C]; N]) {
+        for i in 0..N {
+            let (done, rest) = b.split_at_mut(i);
+            let bi = &mut rest[0];
+            for k in 0..i {
+                let lik = l[i][k];
+                for c in 0..C {
+                    bi[c] -= lik * done[k][c];
+                }
+            }
+            for c in 0..C {
+                bi[c] /= l[i][i];
+            }
+        }
+        for i in (0..N).rev() {
+            let (upto, after) = b.split_at_mut(i + 1);
+            let bi = &mut upto[i];
+            for k in i + 1..N {
+                let lki = l[k][i];
+                for c in 0..C {
+                    bi[c] -= lki * after[k - i - 1][c];
+                }
+            }
+            for c in 0..C {
+                bi[c] /= l[i][i];
+            }
+        }
+    }
+}

@@ -1,0 +1,381 @@
+//! The dynamics functions: `rhs`, `jacobian_x`, `jacobian_u` and
+//! `rhs_and_jacobians`, emitted from one lowered DAG of M(q), r = Q − h and
+//! their derivatives, with q̈ = M⁻¹·r by an unrolled Cholesky solve; and the
+//! Cholesky code that the linearizations share.
+
+use lagrangen_derive::{Derivation, Expr};
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+
+use crate::body::{Args, bindings, body_block, param_names};
+use crate::dag::{Dag, Emitted, Id, OpCount, emit};
+
+/// From this many coordinates on, the Jacobian's columns are solved in a
+/// loop (see `dynamics_body`).
+pub const LOOP_SOLVE_MIN_NQ: usize = 6;
+
+/// From this many coordinates on, `jacobian_x` calls `rhs_and_jacobians`
+/// instead of repeating its code (see `crate::module`).
+pub const SHARED_JACOBIAN_MIN_NQ: usize = 6;
+
+
+/// `t` as an operand: parenthesized unless it is one token (an
+/// identifier, a literal or a group).
+fn operand(t: &TokenStream) -> TokenStream {
+    if t.clone().into_iter().count() == 1 { t.clone() } else { quote!((#t)) }
+}
+
+/// `(a − t₁ − t₂ …)` as the numerator of a division (`terms` are `- x * y`
+/// pieces); just `a` as an operand when there are no terms.
+fn numerator(a: &TokenStream, terms: &[TokenStream]) -> TokenStream {
+    if terms.is_empty() {
+        operand(a)
+    } else {
+        quote!((#a #(#terms)*))
+    }
+}
+
+/// Code that factors the symmetric positive definite matrix `m` (locals
+/// named by `m(i, j)`, i ≥ j) with an unrolled Cholesky decomposition and
+/// returns a closure-like generator of solves.
+pub struct Chol {
+    n: usize,
+    /// The factorization and the solves, in order.
+    pub stmts: Vec<TokenStream>,
+    solves: usize,
+}
+
+impl Chol {
+    pub fn l(i: usize, j: usize) -> proc_macro2::Ident {
+        format_ident!("_l{}_{}", i, j)
+    }
+
+    pub fn new(n: usize, m: &dyn Fn(usize, usize) -> TokenStream, ops: &mut OpCount) -> Chol {
+        let mut stmts = Vec::new();
+        if n == 1 {
+            let m00 = m(0, 0);
+            stmts.push(quote!(let _l0_0 = #m00;));
+            return Chol { n, stmts, solves: 0 };
+        }
+        for j in 0..n {
+            for i in j..n {
+                let mij = m(i, j);
+                let terms: Vec<TokenStream> = (0..j)
+                    .map(|k| {
+                        let (a, b) = (Chol::l(i, k), Chol::l(j, k));
+                        ops.muls += 1;
+                        ops.adds += 1;
+                        quote!(- #a * #b)
+                    })
+                    .collect();
+                let lij = Chol::l(i, j);
+                if i == j {
+                    ops.sqrts += 1;
+                    stmts.push(quote!(let #lij = _m::sqrt(#mij #(#terms)*);));
+                } else {
+                    let ljj = Chol::l(j, j);
+                    ops.divs += 1;
+                    let num = numerator(&mij, &terms);
+                    stmts.push(quote!(let #lij = #num / #ljj;));
+                }
+            }
+        }
+        Chol { n, stmts, solves: 0 }
+    }
+
+    /// Emits the solve of M z = b; returns the names of z.
+    pub fn solve(&mut self, b: &[TokenStream], ops: &mut OpCount) -> Vec<proc_macro2::Ident> {
+        let s = self.solves;
+        self.solves += 1;
+        let n = self.n;
+        if n == 1 {
+            let z = format_ident!("_z{}_0", s);
+            let b0 = &b[0];
+            ops.divs += 1;
+            let num = operand(b0);
+            self.stmts.push(quote!(let #z = #num / _l0_0;));
+            return vec![z];
+        }
+        let y: Vec<_> = (0..n).map(|i| format_ident!("_y{}_{}", s, i)).collect();
+        let z: Vec<_> = (0..n).map(|i| format_ident!("_z{}_{}", s, i)).collect();
+        for i in 0..n {
+            let bi = &b[i];
+            let terms: Vec<TokenStream> = (0..i)
+                .map(|k| {
+                    let (l, yk) = (Chol::l(i, k), &y[k]);
+                    ops.muls += 1;
+                    ops.adds += 1;
+                    quote!(- #l * #yk)
+                })
+                .collect();
+            let (yi, lii) = (&y[i], Chol::l(i, i));
+            ops.divs += 1;
+            let num = numerator(bi, &terms);
+            self.stmts.push(quote!(let #yi = #num / #lii;));
+        }
+        for i in (0..n).rev() {
+            let terms: Vec<TokenStream> = (i + 1..n)
+                .map(|k| {
+                    let (l, zk) = (Chol::l(k, i), &z[k]);
+                    ops.muls += 1;
+                    ops.adds += 1;
+                    quote!(- #l * #zk)
+                })
+                .collect();
+            let (yi, zi, lii) = (&y[i], &z[i], Chol::l(i, i));
+            ops.divs += 1;
+            let num = numerator(&quote!(#yi), &terms);
+            self.stmts.push(quote!(let #zi = #num / #lii;));
+        }
+        z
+    }
+}
+
+/// The 2N×2N state matrix [[0, I], [c]] whose lower rows come from solved
+/// columns: `cols[j][i]` is entry (N + i, j).
+pub fn state_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
+    let rows: Vec<TokenStream> = (0..2 * n)
+        .map(|i| {
+            let cells: Vec<TokenStream> = (0..2 * n)
+                .map(|j| match i.checked_sub(n) {
+                    None if j == i + n => quote!(1.0),
+                    None => quote!(0.0),
+                    Some(r) => { let c = &cols[j][r]; quote!(#c) }
+                })
+                .collect();
+            quote!([#(#cells),*])
+        })
+        .collect();
+    quote!([#(#rows),*])
+}
+
+/// The 2N×NU input matrix [[0], [c]] from solved columns `cols[j][i]`.
+pub fn input_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
+    let rows: Vec<TokenStream> = (0..2 * n)
+        .map(|i| {
+            let cells: Vec<TokenStream> = cols
+                .iter()
+                .map(|col| match i.checked_sub(n) {
+                    None => quote!(0.0),
+                    Some(r) => { let c = &col[r]; quote!(#c) }
+                })
+                .collect();
+            quote!([#(#cells),*])
+        })
+        .collect();
+    quote!([#(#rows),*])
+}
+
+/// The roots that the dynamics functions need, lowered into one DAG.
+struct Roots {
+    m: Vec<Vec<Id>>,
+    r: Vec<Id>,
+    dm: Vec<Vec<Vec<Id>>>,
+    dr_dq: Vec<Vec<Id>>,
+    dr_dqd: Vec<Vec<Id>>,
+    bq: Vec<Vec<Id>>,
+}
+
+fn lower_roots(d: &Derivation, dag: &mut Dag) -> Roots {
+    let n = d.nq();
+    let m = (0..n).map(|i| (0..n).map(|j| dag.lower(&d.mass_matrix[i.max(j)][i.min(j)])).collect()).collect();
+    let diff = |dag: &mut Dag, a: &Expr, b: &Expr| {
+        let (x, y) = (dag.lower(a), dag.lower(b));
+        dag.sub(x, y)
+    };
+    let r = (0..n).map(|i| diff(dag, &d.gen_forces[i], &d.bias[i])).collect();
+    let dm = (0..n).map(|k| (0..n).map(|i| (0..n).map(|j| dag.lower(&d.dmass_dq[k][i][j])).collect()).collect()).collect();
+    let dr_dq = (0..n).map(|i| (0..n).map(|k| diff(dag, &d.dforce_dq[i][k], &d.dbias_dq[i][k])).collect()).collect();
+    let dr_dqd = (0..n).map(|i| (0..n).map(|k| { let h = dag.lower(&d.dbias_dqd[i][k]); dag.neg(h) }).collect()).collect();
+    let bq = (0..n).map(|i| (0..d.nu()).map(|j| dag.lower(&d.input_matrix[i][j])).collect()).collect();
+    Roots { m, r, dm, dr_dq, dr_dqd, bq }
+}
+
+/// What a dynamics function returns.
+#[derive(Clone, Copy, PartialEq)]
+pub enum Want {
+    Rhs,
+    JacX,
+    JacU,
+    All,
+}
+
+/// Everything the dynamics functions need, lowered once into one DAG; each
+/// function emits only the nodes its outputs use.
+pub struct Lowered {
+    dag: Dag,
+    roots: Roots,
+}
+
+pub fn lower_dynamics(d: &Derivation) -> Lowered {
+    let mut dag = Dag::new(&d.definitions, &param_names(d));
+    let roots = lower_roots(d, &mut dag);
+    Lowered { dag, roots }
+}
+
+pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
+    let n = d.nq();
+    let nu = d.nu();
+    let need_jx = matches!(want, Want::JacX | Want::All);
+    let need_ju = matches!(want, Want::JacU | Want::All);
+    let (dag, roots) = (&lowered.dag, &lowered.roots);
+    // The outputs this function uses, in the order they are taken back below.
+    let mut all: Vec<Id> = Vec::new();
+    for i in 0..n {
+        for j in 0..=i {
+            all.push(roots.m[i][j]);
+        }
+    }
+    all.extend(&roots.r);
+    if need_jx {
+        for row in roots.dm.iter().flatten().chain(&roots.dr_dq).chain(&roots.dr_dqd) {
+            all.extend(row);
+        }
+    }
+    if need_ju {
+        for row in &roots.bq {
+            all.extend(row);
+        }
+    }
+    let Emitted { stmts, outputs, mut ops, vars } = emit(dag, &all);
+    let mut it = outputs.into_iter();
+    let mut mtok = vec![vec![quote!(); n]; n];
+    for (i, row) in mtok.iter_mut().enumerate() {
+        for cell in row.iter_mut().take(i + 1) {
+            *cell = it.next().unwrap();
+        }
+    }
+    let rtok: Vec<TokenStream> = (0..n).map(|_| it.next().unwrap()).collect();
+    let mut dmtok = vec![vec![vec![quote!(); n]; n]; if need_jx { n } else { 0 }];
+    for k in dmtok.iter_mut() {
+        for row in k.iter_mut() {
+            for cell in row.iter_mut() {
+                *cell = it.next().unwrap();
+            }
+        }
+    }
+    let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> {
+        (0..rows).map(|_| (0..cols).map(|_| it.next().unwrap()).collect()).collect()
+    };
+    let drq = if need_jx { take(n, n) } else { vec![] };
+    let drqd = if need_jx { take(n, n) } else { vec![] };
+    let bqt = if need_ju { take(n, nu) } else { vec![] };
+    // Bind M's lower triangle and r to locals.
+    let mut body = bindings(d, &vars, Args::XU);
+    body.extend(stmts);
+    for (i, row) in mtok.iter().enumerate() {
+        for (j, t) in row.iter().enumerate().take(i + 1) {
+            let name = format_ident!("_m{}_{}", i, j);
+            body.push(quote!(let #name = #t;));
+        }
+    }
+    let mref = |i: usize, j: usize| {
+        let name = format_ident!("_m{}_{}", i.max(j), i.min(j));
+        quote!(#name)
+    };
+    let mut chol = Chol::new(n, &mref, &mut ops);
+    let qdd = chol.solve(&rtok, &mut ops);
+    let mut jx_cols: Vec<Vec<proc_macro2::Ident>> = Vec::new();
+    // From LOOP_SOLVE_MIN_NQ coordinates on, the 2N right-hand sides of the
+    // Jacobian are solved by loops over all columns at once
+    // (`_m::cholesky_solve_rows`, vectorized across the columns)
+    // rather than unrolled: 2N·N² straight-line statements would dominate
+    // the code and its compile time, and a loop is as fast there.
+    let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
+    // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
+    let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {
+        let base = &drq[i][k];
+        let terms: Vec<TokenStream> = (0..n)
+            .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
+            .map(|j| {
+                let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
+                ops.muls += 1;
+                ops.adds += 1;
+                let dmij = operand(dmij);
+                quote!(- #dmij * #qj)
+            })
+            .collect();
+        quote!(#base #(#terms)*)
+    };
+    let mut jx_loop = quote!();
+    let mut row_lets = Vec::new();
+    if looped {
+        // rows[i][c]: entry i of right-hand side c (c < N: ∂/∂q_c, else ∂/∂q̇_(c−N)).
+        let mut rows: Vec<Vec<TokenStream>> = vec![Vec::new(); n];
+        for (i, row) in rows.iter_mut().enumerate() {
+            for k in 0..n {
+                row.push(dq_rhs(i, k, &mut ops));
+            }
+            for k in 0..n {
+                row.push(drqd[i][k].clone());
+            }
+        }
+        // Entries that are expressions get a `let` of their own (after the
+        // solve for q̈, which they use), so that the array holds names and
+        // literals only: a long expression broken across lines inside an
+        // array literal reads like a missing comma (clippy denies it).
+        for (i, row) in rows.iter_mut().enumerate() {
+            for (c, cell) in row.iter_mut().enumerate() {
+                if cell.clone().into_iter().count() > 1 {
+                    let name = format_ident!("_r{}_{}", i, c);
+                    let e = std::mem::replace(cell, quote!(#name));
+                    row_lets.push(quote!(let #name = #e;));
+                }
+            }
+        }
+        let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
+        // Per solve: n(n − 1) multiply-adds and 2n divisions.
+        ops.muls += 2 * n * n * (n - 1);
+        ops.adds += 2 * n * n * (n - 1);
+        ops.divs += 2 * n * 2 * n;
+        let lrows: Vec<TokenStream> = (0..n)
+            .map(|i| {
+                let cells: Vec<TokenStream> = (0..n).map(|j| if j <= i { let l = Chol::l(i, j); quote!(#l) } else { quote!(0.0) }).collect();
+                quote!([#(#cells),*])
+            })
+            .collect();
+        jx_loop = quote! {
+            let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];
+            let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
+            _m::cholesky_solve_rows(&_chol_l, &mut _rows);
+            let mut _jx = [[0.0f64; NX]; NX];
+            for (_i, _row) in _rows.iter().enumerate() {
+                _jx[_i][NQ + _i] = 1.0;
+                _jx[NQ + _i] = *_row;
+            }
+        };
+    }
+    if need_jx && !looped {
+        // ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈).
+        for k in 0..n {
+            let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, &mut ops)).collect();
+            jx_cols.push(chol.solve(&b, &mut ops));
+        }
+        for k in 0..n {
+            let b: Vec<TokenStream> = (0..n).map(|i| drqd[i][k].clone()).collect();
+            jx_cols.push(chol.solve(&b, &mut ops));
+        }
+    }
+    let mut ju_cols = Vec::new();
+    if need_ju {
+        for j in 0..nu {
+            let b: Vec<TokenStream> = (0..n).map(|i| bqt[i][j].clone()).collect();
+            ju_cols.push(chol.solve(&b, &mut ops));
+        }
+    }
+    body.extend(chol.stmts);
+    body.extend(row_lets);
+    let nx = 2 * n;
+    let qd_idx: Vec<proc_macro2::Literal> = (n..nx).map(proc_macro2::Literal::usize_unsuffixed).collect();
+    let rhs_out = quote!([#(_x[#qd_idx],)* #(#qdd),*]);
+    let jx_out = if looped { quote!(_jx) } else if need_jx { state_matrix(n, &jx_cols) } else { quote!() };
+    let ju_out = if need_ju { input_matrix(n, &ju_cols) } else { quote!() };
+    let ret = match want {
+        Want::Rhs => rhs_out,
+        Want::JacX => jx_out,
+        Want::JacU => ju_out,
+        Want::All => quote!((#rhs_out, #jx_out, #ju_out)),
+    };
+    (body_block(Args::XU, body, quote!(#jx_loop #ret)), ops)
+}
+

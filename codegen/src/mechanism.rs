@@ -1,0 +1,154 @@
+//! `Model`, the unit type of a generated module, and its implementation of
+//! the `Mechanism` trait (codegen/runtime/lagrangen.rs): the trait methods
+//! take slices, check their lengths and call the free functions on
+//! fixed-size arrays, so they allocate nothing and cost a copy of the
+//! result.
+
+use lagrangen_derive::Derivation;
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+
+use crate::dag::ident;
+
+/// The tokens of `Model` and `impl Mechanism for Model`.
+pub fn model_impl(d: &Derivation) -> TokenStream {
+    let name = d.model.name.as_str();
+    let output = if d.outputs.is_empty() {
+        quote! {
+            fn output(&self, _i: usize, x: &[f64], _p: &Params) -> Option<f64> {
+                let _: &[f64; NX] = _rt::array(x, "x");
+                None
+            }
+        }
+    } else {
+        let arms: Vec<TokenStream> = d
+            .outputs
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let (i, f) = (proc_macro2::Literal::usize_unsuffixed(i), ident(&o.name));
+                quote!(#i => Some(outputs::#f(x, p)),)
+            })
+            .collect();
+        quote! {
+            fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {
+                let x = _rt::array(x, "x");
+                match i { #(#arms)* _ => None }
+            }
+        }
+    };
+    let unknown = quote!(Err(_rt::UnknownName { kind: _rt::Kind::Equilibrium }));
+    let (equilibrium, linearize) = if d.linearizations.is_empty() {
+        (
+            quote! {
+                fn equilibrium(&self, _name: &str, _p: &Params, _q: &mut [f64]) -> Result<(), _rt::UnknownName> { #unknown }
+            },
+            quote! {
+                fn linearize(&self, _name: &str, _p: &Params, _a: &mut [f64], _b: &mut [f64]) -> Result<(), _rt::UnknownName> { #unknown }
+            },
+        )
+    } else {
+        let names: Vec<&str> = d.linearizations.iter().map(|l| l.name.as_str()).collect();
+        let eq: Vec<proc_macro2::Ident> = names.iter().map(|n| format_ident!("equilibrium_{}", n)).collect();
+        let lin: Vec<proc_macro2::Ident> = names.iter().map(|n| format_ident!("linearize_{}", n)).collect();
+        (
+            quote! {
+                fn equilibrium(&self, name: &str, p: &Params, q: &mut [f64]) -> Result<(), _rt::UnknownName> {
+                    match name {
+                        #(#names => { _rt::store(&#eq(p), q, "q"); Ok(()) })*
+                        _ => #unknown,
+                    }
+                }
+            },
+            quote! {
+                fn linearize(&self, name: &str, p: &Params, a: &mut [f64], b: &mut [f64]) -> Result<(), _rt::UnknownName> {
+                    let (am, bm) = match name {
+                        #(#names => #lin(p),)*
+                        _ => return #unknown,
+                    };
+                    _rt::store(am.as_flattened(), a, "a");
+                    _rt::store(bm.as_flattened(), b, "b");
+                    Ok(())
+                }
+            },
+        )
+    };
+    let doc = format!(" The model `{name}` as a value, for code generic over [`Mechanism`](_rt::Mechanism).");
+    quote! {
+        #[doc = #doc]
+        ///
+        /// Its methods take slices (checked against the sizes, see the trait)
+        /// and call this module's free functions, which take fixed-size arrays.
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+        pub struct Model;
+
+        impl Model {
+            /// Number of generalized coordinates.
+            pub const NQ: usize = NQ;
+            /// Number of states.
+            pub const NX: usize = NX;
+            /// Number of inputs.
+            pub const NU: usize = NU;
+        }
+
+        impl _rt::Mechanism for Model {
+            type Params = Params;
+
+            fn name(&self) -> &str { #name }
+
+            fn count(&self, kind: _rt::Kind) -> usize {
+                match kind {
+                    _rt::Kind::Coordinate => NQ,
+                    _rt::Kind::State => NX,
+                    _rt::Kind::Input => NU,
+                    _rt::Kind::Parameter => PARAMETERS.len(),
+                    _rt::Kind::Output => OUTPUTS.len(),
+                    _rt::Kind::Equilibrium => EQUILIBRIA.len(),
+                }
+            }
+
+            fn variable(&self, kind: _rt::Kind, i: usize) -> Option<_rt::Variable<'_>> {
+                match kind {
+                    _rt::Kind::Coordinate => COORDINATES.get(i),
+                    _rt::Kind::State => STATES.get(i),
+                    _rt::Kind::Input => INPUTS.get(i),
+                    _rt::Kind::Parameter => PARAMETERS.get(i),
+                    _rt::Kind::Output => OUTPUTS.get(i),
+                    _rt::Kind::Equilibrium => EQUILIBRIA.get(i),
+                }
+                .copied()
+            }
+
+            fn default_params(&self) -> Params { Params::default() }
+
+            fn rhs(&self, x: &[f64], u: &[f64], p: &Params, f: &mut [f64]) {
+                _rt::store(&rhs(_rt::array(x, "x"), _rt::array(u, "u"), p), f, "f");
+            }
+
+            fn jacobian_x(&self, x: &[f64], u: &[f64], p: &Params, jx: &mut [f64]) {
+                _rt::store(jacobian_x(_rt::array(x, "x"), _rt::array(u, "u"), p).as_flattened(), jx, "jx");
+            }
+
+            fn jacobian_u(&self, x: &[f64], u: &[f64], p: &Params, ju: &mut [f64]) {
+                _rt::store(jacobian_u(_rt::array(x, "x"), _rt::array(u, "u"), p).as_flattened(), ju, "ju");
+            }
+
+            fn rhs_and_jacobians(&self, x: &[f64], u: &[f64], p: &Params, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
+                let (fv, jxm, jum) = rhs_and_jacobians(_rt::array(x, "x"), _rt::array(u, "u"), p);
+                _rt::store(&fv, f, "f");
+                _rt::store(jxm.as_flattened(), jx, "jx");
+                _rt::store(jum.as_flattened(), ju, "ju");
+            }
+
+            fn mass_matrix(&self, q: &[f64], p: &Params, m: &mut [f64]) {
+                _rt::store(mass_matrix(_rt::array(q, "q"), p).as_flattened(), m, "m");
+            }
+
+            fn energy(&self, x: &[f64], p: &Params) -> f64 { energy(_rt::array(x, "x"), p) }
+
+            #output
+            #equilibrium
+            #linearize
+        }
+    }
+}
