@@ -193,3 +193,35 @@ fn a_large_model_builds_in_debug_and_release_and_agrees() {
         assert!((f[n + i] - w).abs() <= 1e-9 * w.abs().max(1.0), "q̈[{i}]: generated {} vs derivation {w}", f[n + i]);
     }
 }
+
+/// The `Builder` of a build script derives a model once: a second run over
+/// the same model text (and the same generator) keeps the files as they are
+/// and does not derive; a change of the model derives again.
+#[test]
+fn builder_does_not_derive_an_unchanged_model_again() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("builder-twice");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("slider_crank.toml");
+    let text = std::fs::read_to_string(root().join("models/slider_crank.toml")).unwrap();
+    std::fs::write(&model, &text).unwrap();
+    let out = dir.join("out");
+    let run = || lagrangen_codegen::Builder::new().model(&model).out_dir(&out).cargo_directives(false).generate().unwrap();
+    let first = run();
+    let module = out.join("models/slider_crank.rs");
+    assert!(first.files.iter().any(|f| f.path == module && f.derived));
+    for f in ["mechanisms.rs", "_lagrangen.rs", "models/slider_crank.rs"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let stamp = std::fs::metadata(&module).unwrap().modified().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let second = run();
+    let f = second.files.iter().find(|f| f.path == module).unwrap();
+    assert!(!f.derived, "the unchanged model was derived again");
+    assert_eq!(std::fs::metadata(&module).unwrap().modified().unwrap(), stamp, "the up-to-date file was rewritten");
+    assert_eq!(f.source, std::fs::read_to_string(&module).unwrap());
+    // Any change of the model text derives again (here only a comment).
+    std::fs::write(&model, format!("{text}\n# a comment\n")).unwrap();
+    let third = run();
+    assert!(third.files.iter().any(|f| f.path == module && f.derived));
+}

@@ -242,12 +242,20 @@ pub trait Mechanism {
     fn linearize(&self, name: &str, p: &Self::Params, a: &mut [f64], b: &mut [f64]) -> Result<(), UnknownName>;
 }
 
+/// The panic of a slice of the wrong length (out of line: the calls that
+/// check lengths stay small and inlinable).
+#[cold]
+#[inline(never)]
+fn wrong_length(what: &str, got: usize, want: usize) -> ! {
+    panic!("`{what}` has length {got}, the model needs {want}")
+}
+
 /// `s` as an array of length N; panics with `what` and both lengths otherwise.
 #[inline(always)]
 pub(crate) fn array<'a, const N: usize>(s: &'a [f64], what: &str) -> &'a [f64; N] {
     match s.try_into() {
         Ok(a) => a,
-        Err(_) => panic!("`{what}` has length {}, the model needs {N}", s.len()),
+        Err(_) => wrong_length(what, s.len(), N),
     }
 }
 
@@ -256,7 +264,7 @@ pub(crate) fn array<'a, const N: usize>(s: &'a [f64], what: &str) -> &'a [f64; N
 #[inline(always)]
 pub(crate) fn store(src: &[f64], dst: &mut [f64], what: &str) {
     if src.len() != dst.len() {
-        panic!("`{what}` has length {}, the model needs {}", dst.len(), src.len());
+        wrong_length(what, dst.len(), src.len());
     }
     dst.copy_from_slice(src);
 }

@@ -15,6 +15,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
     let name = d.model.name.as_str();
     let output = if d.outputs.is_empty() {
         quote! {
+            #[inline]
             fn output(&self, _i: usize, x: &[f64], _p: &Params) -> Option<f64> {
                 let _: &[f64; NX] = _rt::array(x, "x");
                 None
@@ -31,6 +32,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
             })
             .collect();
         quote! {
+            #[inline]
             fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {
                 let x = _rt::array(x, "x");
                 match i { #(#arms)* _ => None }
@@ -41,9 +43,11 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
     let (equilibrium, linearize) = if d.linearizations.is_empty() {
         (
             quote! {
+                #[inline]
                 fn equilibrium(&self, _name: &str, _p: &Params, _q: &mut [f64]) -> Result<(), _rt::UnknownName> { #unknown }
             },
             quote! {
+                #[inline]
                 fn linearize(&self, _name: &str, _p: &Params, _a: &mut [f64], _b: &mut [f64]) -> Result<(), _rt::UnknownName> { #unknown }
             },
         )
@@ -53,6 +57,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
         let lin: Vec<proc_macro2::Ident> = names.iter().map(|n| format_ident!("linearize_{}", n)).collect();
         (
             quote! {
+                #[inline]
                 fn equilibrium(&self, name: &str, p: &Params, q: &mut [f64]) -> Result<(), _rt::UnknownName> {
                     match name {
                         #(#names => { _rt::store(&#eq(p), q, "q"); Ok(()) })*
@@ -61,6 +66,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
                 }
             },
             quote! {
+                #[inline]
                 fn linearize(&self, name: &str, p: &Params, a: &mut [f64], b: &mut [f64]) -> Result<(), _rt::UnknownName> {
                     let (am, bm) = match name {
                         #(#names => #lin(p),)*
@@ -94,8 +100,10 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
         impl _rt::Mechanism for Model {
             type Params = Params;
 
+            #[inline]
             fn name(&self) -> &str { #name }
 
+            #[inline]
             fn count(&self, kind: _rt::Kind) -> usize {
                 match kind {
                     _rt::Kind::Coordinate => NQ,
@@ -107,6 +115,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
                 }
             }
 
+            #[inline]
             fn variable(&self, kind: _rt::Kind, i: usize) -> Option<_rt::Variable<'_>> {
                 match kind {
                     _rt::Kind::Coordinate => COORDINATES.get(i),
@@ -119,20 +128,25 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
                 .copied()
             }
 
+            #[inline]
             fn default_params(&self) -> Params { Params::default() }
 
+            #[inline]
             fn rhs(&self, x: &[f64], u: &[f64], p: &Params, f: &mut [f64]) {
                 _rt::store(&rhs(_rt::array(x, "x"), _rt::array(u, "u"), p), f, "f");
             }
 
+            #[inline]
             fn jacobian_x(&self, x: &[f64], u: &[f64], p: &Params, jx: &mut [f64]) {
                 _rt::store(jacobian_x(_rt::array(x, "x"), _rt::array(u, "u"), p).as_flattened(), jx, "jx");
             }
 
+            #[inline]
             fn jacobian_u(&self, x: &[f64], u: &[f64], p: &Params, ju: &mut [f64]) {
                 _rt::store(jacobian_u(_rt::array(x, "x"), _rt::array(u, "u"), p).as_flattened(), ju, "ju");
             }
 
+            #[inline]
             fn rhs_and_jacobians(&self, x: &[f64], u: &[f64], p: &Params, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
                 let (fv, jxm, jum) = rhs_and_jacobians(_rt::array(x, "x"), _rt::array(u, "u"), p);
                 _rt::store(&fv, f, "f");
@@ -140,10 +154,12 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
                 _rt::store(jum.as_flattened(), ju, "ju");
             }
 
+            #[inline]
             fn mass_matrix(&self, q: &[f64], p: &Params, m: &mut [f64]) {
                 _rt::store(mass_matrix(_rt::array(q, "q"), p).as_flattened(), m, "m");
             }
 
+            #[inline]
             fn energy(&self, x: &[f64], p: &Params) -> f64 { energy(_rt::array(x, "x"), p) }
 
             #output

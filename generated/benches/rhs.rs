@@ -1,5 +1,7 @@
 //! `cargo bench -p lagrangen-generated`: ns per call of the generated `rhs`,
-//! `jacobian_x` and `rhs_and_jacobians` of every model, and the generated
+//! `jacobian_x` and `rhs_and_jacobians` of every model through the
+//! `Mechanism` trait, the slider-crank `rhs` through the trait against the
+//! free function, and the generated
 //! slider-crank `rhs` against a hand-written one measured in the same run.
 //!
 //! A small self-contained harness (std only, `harness = false`): each
@@ -11,6 +13,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use lagrangen_generated as g;
+use lagrangen_generated::Mechanism;
 
 
 /// The slider-crank right-hand side written by hand from the geometry
@@ -87,29 +90,24 @@ fn row(name: &str, (lo, med, hi): (f64, f64, f64)) {
     println!("| {name:<40} | {lo:>9.1} | {med:>9.1} | {hi:>9.1} |");
 }
 
-macro_rules! bench_model {
-    ($m:ident) => {{
-        use g::$m as md;
-        let p = md::Params::default();
-        let mut rng = Lcg(1);
-        let xs: Vec<([f64; md::NX], [f64; md::NU])> = (0..STATES)
-            .map(|_| {
-                let mut x = [0.0; md::NX];
-                for (i, v) in x.iter_mut().enumerate() {
-                    *v = if i < md::NQ { -3.0 + 6.0 * rng.next() } else { -2.0 + 4.0 * rng.next() };
-                }
-                let mut u = [0.0; md::NU];
-                for v in u.iter_mut() {
-                    *v = rng.next();
-                }
-                (x, u)
-            })
-            .collect();
-        let name = stringify!($m);
-        row(&format!("{name}::rhs"), measure(&xs, |(x, u)| md::rhs(x, u, &p)));
-        row(&format!("{name}::jacobian_x"), measure(&xs, |(x, u)| md::jacobian_x(x, u, &p)));
-        row(&format!("{name}::rhs_and_jacobians"), measure(&xs, |(x, u)| md::rhs_and_jacobians(x, u, &p)));
-    }};
+/// ns per call of one model's dynamics through the `Mechanism` trait
+/// (slices, as any simulator generic over the trait calls them).
+fn bench_model<M: Mechanism>(m: M) {
+    let p = m.default_params();
+    let (nq, nx, nu) = (m.nq(), m.nx(), m.nu());
+    let mut rng = Lcg(1);
+    let xs: Vec<(Vec<f64>, Vec<f64>)> = (0..STATES)
+        .map(|_| {
+            let x = (0..nx).map(|i| if i < nq { -3.0 + 6.0 * rng.next() } else { -2.0 + 4.0 * rng.next() }).collect();
+            let u = (0..nu).map(|_| rng.next()).collect();
+            (x, u)
+        })
+        .collect();
+    let (mut f, mut jx, mut ju) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    let name = m.name().to_string();
+    row(&format!("{name}::rhs"), measure(&xs, |(x, u)| { m.rhs(x, u, &p, &mut f); f[nx - 1] }));
+    row(&format!("{name}::jacobian_x"), measure(&xs, |(x, u)| { m.jacobian_x(x, u, &p, &mut jx); jx[nx * nx - 1] }));
+    row(&format!("{name}::rhs_and_jacobians"), measure(&xs, |(x, u)| { m.rhs_and_jacobians(x, u, &p, &mut f, &mut jx, &mut ju); f[nx - 1] }));
 }
 
 fn main() {
@@ -130,13 +128,21 @@ fn main() {
     }
     let hand = measure(&xs, |(x, u)| hand_rhs(x, u, &p));
     let gen_ = measure(&xs, |(x, u)| g::slider_crank::rhs(x, u, &p));
+    let m = g::slider_crank::Model;
+    let mut f = [0.0; 2];
+    let via_trait = measure(&xs, |(x, u)| {
+        m.rhs(x, u, &p, &mut f);
+        f[1]
+    });
     row("slider_crank rhs, hand-written", hand);
     row("slider_crank rhs, generated", gen_);
-    bench_model!(slider_crank);
-    bench_model!(prbm);
-    bench_model!(double_pendulum);
-    bench_model!(triple_pendulum);
-    bench_model!(pendulum_cart_6);
+    row("slider_crank rhs, via Mechanism", via_trait);
+    bench_model(g::slider_crank::Model);
+    bench_model(g::prbm::Model);
+    bench_model(g::double_pendulum::Model);
+    bench_model(g::triple_pendulum::Model);
+    bench_model(g::pendulum_cart_6::Model);
     println!();
     println!("ratio generated/hand-written slider_crank rhs (medians, same run): {:.3}", gen_.1 / hand.1);
+    println!("ratio via Mechanism/free function slider_crank rhs (medians, same run): {:.3}", via_trait.1 / gen_.1);
 }

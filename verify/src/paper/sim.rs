@@ -11,7 +11,19 @@ use std::f64::consts::PI;
 use std::fmt;
 use std::time::{Duration, Instant};
 
+use lagrangen_generated::Mechanism;
 use lagrangen_generated::slider_crank::{self, Params};
+
+/// The generated slider-crank model, called through the [`Mechanism`] trait
+/// like any other model.
+const ENGINE: slider_crank::Model = slider_crank::Model;
+
+/// M(θ) of the engine at `p`, kg·m².
+fn mass(theta: f64, p: &Params) -> f64 {
+    let mut m = [0.0];
+    ENGINE.mass_matrix(&[theta], p, &mut m);
+    m[0]
+}
 use nalgebra::DMatrix;
 
 use crate::ode::{self, AdaptiveOptions, OdeError, OdeSolution, OdeStats, Segment};
@@ -139,13 +151,18 @@ impl Loop {
         if *plant == self.nominal {
             1.0
         } else {
-            slider_crank::mass_matrix(&[theta], &self.nominal)[0][0] / slider_crank::mass_matrix(&[theta], plant)[0][0]
+            mass(theta, &self.nominal) / mass(theta, plant)
         }
     }
 
     /// ẋ for the air force `fg` (N) and the control `u` held.
     pub fn deriv_with(&self, fg: f64, x: &[f64], u: f64) -> [f64; 2] {
         let xs = [x[0], x[1]];
+        let rhs = |u: [f64; 2], p: &Params| {
+            let mut f = [0.0; 2];
+            ENGINE.rhs(&xs, &u, p, &mut f);
+            f
+        };
         let (tau_gas, f_gas) = self.gas_inputs(fg);
         match self.plant {
             Plant::PrintedLinear => {
@@ -160,11 +177,11 @@ impl Loop {
             }
             Plant::Nonlinear { plant } => match self.u_mode {
                 UMode::Acceleration => {
-                    let mut f = slider_crank::rhs(&xs, &[tau_gas, f_gas], &plant);
+                    let mut f = rhs([tau_gas, f_gas], &plant);
                     f[1] += self.accel_scale(&plant, x[0]) * u;
                     f
                 }
-                UMode::Torque => slider_crank::rhs(&xs, &[u + tau_gas, f_gas], &plant),
+                UMode::Torque => rhs([u + tau_gas, f_gas], &plant),
             },
         }
     }
@@ -190,6 +207,12 @@ impl Loop {
     pub fn jacobian(&self, fg: f64, t: f64, x: &[f64]) -> [[f64; 2]; 2] {
         let xs = [x[0], x[1]];
         let k = self.k.unwrap_or([0.0, 0.0]);
+        let jac = |u: [f64; 2], p: &Params| {
+            let (mut jx, mut ju) = ([0.0; 4], [0.0; 4]);
+            ENGINE.jacobian_x(&xs, &u, p, &mut jx);
+            ENGINE.jacobian_u(&xs, &u, p, &mut ju);
+            ([[jx[0], jx[1]], [jx[2], jx[3]]], [[ju[0], ju[1]], [ju[2], ju[3]]])
+        };
         let (tau_gas, f_gas) = self.gas_inputs(fg);
         match self.plant {
             Plant::PrintedLinear => {
@@ -199,7 +222,7 @@ impl Loop {
             Plant::LinearDeviation { a } => [[a[0][0], a[0][1]], [a[1][0] - k[0], a[1][1] - k[1]]],
             Plant::Nonlinear { plant } => match self.u_mode {
                 UMode::Acceleration => {
-                    let mut j = slider_crank::jacobian_x(&xs, &[tau_gas, f_gas], &plant);
+                    let (mut j, _) = jac([tau_gas, f_gas], &plant);
                     let s = self.accel_scale(&plant, x[0]);
                     j[1][0] -= s * k[0];
                     j[1][1] -= s * k[1];
@@ -207,8 +230,7 @@ impl Loop {
                 }
                 UMode::Torque => {
                     let u = [self.control(t, x) + tau_gas, f_gas];
-                    let mut j = slider_crank::jacobian_x(&xs, &u, &plant);
-                    let ju = slider_crank::jacobian_u(&xs, &u, &plant);
+                    let (mut j, ju) = jac(u, &plant);
                     for c in 0..2 {
                         for r in 0..2 {
                             j[r][c] -= ju[r][0] * k[c];
