@@ -12,7 +12,9 @@ fn root() -> &'static Path {
 
 fn generate(name: &str) -> String {
     let m = Model::load(root().join(format!("models/{name}.toml"))).unwrap();
-    lagrangen_codegen::generate_source(&derive(&m).unwrap()).unwrap()
+    // As `lagrangen gen` writes it (its header names that command).
+    let regen = lagrangen_codegen::Regenerate::Command("lagrangen gen --models models --out generated/src".into());
+    lagrangen_codegen::generate_module(&derive(&m).unwrap(), &regen).unwrap()
 }
 
 #[test]
@@ -28,7 +30,7 @@ fn output_is_byte_identical_whatever_the_symbol_creation_order() {
     }
     let second = generate("slider_crank");
     assert!(first == second, "generated code differs between runs in one process");
-    let committed = std::fs::read_to_string(root().join("generated/src/slider_crank.rs")).unwrap();
+    let committed = std::fs::read_to_string(root().join("generated/src/models/slider_crank.rs")).unwrap();
     assert!(first == committed, "differs from the committed file (run `cargo run -- gen`)");
 }
 
