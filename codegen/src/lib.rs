@@ -509,15 +509,27 @@ impl Builder {
     /// Generates every model in memory, without writing: the model modules
     /// (in the order given) and the support files.
     pub fn build(&self) -> Result<Vec<GeneratedFile>, CodegenError> {
+        self.assemble(false)
+    }
+
+    /// The model modules and the support files; with `skip`, a module that
+    /// is up to date on disk is taken as it is, without deriving.
+    fn assemble(&self, skip: bool) -> Result<Vec<GeneratedFile>, CodegenError> {
         let sources = self.sources()?;
-        let mut entries = Vec::new();
+        let mut entries: Vec<RootEntry> = Vec::new();
         let mut files = Vec::new();
         for s in &sources {
-            let (entry, source) = self.derive_one(s)?;
-            if let Some(first) = entries.iter().find(|e: &&RootEntry| e.name == entry.name) {
+            let (entry, source, derived) = match skip.then(|| self.up_to_date(s)).flatten() {
+                Some((e, src)) => (e, src, false),
+                None => {
+                    let (e, src) = self.derive_one(s)?;
+                    (e, src, true)
+                }
+            };
+            if let Some(first) = entries.iter().find(|e| e.name == entry.name) {
                 return Err(CodegenError::DuplicateName { name: entry.name.clone(), first: first.path.clone(), second: s.path.clone() });
             }
-            files.push(GeneratedFile { model: entry.name.clone(), path: self.module_path(&entry.name), source, derived: true });
+            files.push(GeneratedFile { model: entry.name.clone(), path: self.module_path(&entry.name), source, derived });
             entries.push(entry);
         }
         files.extend(self.support_files(&entries));
@@ -552,24 +564,7 @@ impl Builder {
                 println!("cargo:rerun-if-changed={}", m.display());
             }
         }
-        let sources = self.sources()?;
-        let mut entries = Vec::new();
-        let mut files = Vec::new();
-        for s in &sources {
-            let (entry, source, derived) = match self.skip_unchanged.then(|| self.up_to_date(s)).flatten() {
-                Some((e, src)) => (e, src, false),
-                None => {
-                    let (e, src) = self.derive_one(s)?;
-                    (e, src, true)
-                }
-            };
-            if let Some(first) = entries.iter().find(|e: &&RootEntry| e.name == entry.name) {
-                return Err(CodegenError::DuplicateName { name: entry.name.clone(), first: first.path.clone(), second: s.path.clone() });
-            }
-            files.push(GeneratedFile { model: entry.name.clone(), path: self.module_path(&entry.name), source, derived });
-            entries.push(entry);
-        }
-        files.extend(self.support_files(&entries));
+        let files = self.assemble(self.skip_unchanged)?;
         // Nothing is written until every target is known to be ours.
         let mut report = Report::default();
         let mut write = Vec::new();
@@ -664,20 +659,4 @@ pub fn short_diff(old: &str, new: &str) -> String {
         s.push_str("+…\n");
     }
     s
-}
-
-/// The files of a standalone crate named `name` with the given
-/// derivations (for scratch builds): paths relative to the crate folder.
-pub fn crate_files(name: &str, derivations: &[&Derivation]) -> Result<Vec<(PathBuf, String)>, CodegenError> {
-    let regen = Regenerate::Command("lagrangen gen".into());
-    let mut out = Vec::new();
-    let mut entries = Vec::new();
-    for d in derivations {
-        out.push((PathBuf::from(format!("src/models/{}.rs", d.model.name)), generate_module(d, &regen)?));
-        entries.push(RootEntry { name: d.model.name.clone(), description: d.model.description.clone(), path: d.model.file.clone() });
-    }
-    out.push((PathBuf::from("Cargo.toml"), cargo_toml(name, &regen)));
-    out.push((PathBuf::from("src/lib.rs"), lib_rs(&entries, &regen)));
-    out.push((PathBuf::from("src/_lagrangen.rs"), format!("{}{RUNTIME}", plain_header("//", &regen))));
-    Ok(out)
 }

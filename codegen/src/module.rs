@@ -192,7 +192,7 @@ fn params(d: &Derivation, it: &mut Items) {
         .coordinates
         .iter()
         .map(|c| {
-            let (lo, hi) = if c.range_declared || c.dim == lagrangen_derive::units::Dim::ONE { c.range } else { (0.0, 0.0) };
+            let (lo, hi) = c.sample_range();
             let (lo, hi) = (lit(lo), lit(hi));
             quote!([#lo, #hi])
         })
@@ -254,7 +254,7 @@ fn ranges_doc(d: &Derivation) -> String {
         .coordinates
         .iter()
         .map(|c| {
-            let (lo, hi) = if c.range_declared || c.dim == lagrangen_derive::units::Dim::ONE { c.range } else { (0.0, 0.0) };
+            let (lo, hi) = c.sample_range();
             format!("`{}` ∈ [{lo:.6}, {hi:.6}] {}", c.name, c.unit)
         })
         .collect::<Vec<_>>()

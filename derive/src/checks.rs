@@ -40,7 +40,7 @@ pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
     let cs = &d.model.coordinates;
     let ranges: Vec<(f64, f64)> = cs
         .iter()
-        .map(|c| if c.range_declared || c.dim == Dim::ONE { c.range } else { (0.0, 0.0) })
+        .map(|c| c.sample_range())
         .collect();
     let mid: Vec<f64> = ranges.iter().map(|(a, b)| (a + b) / 2.0).collect();
     let mut out = Vec::new();

@@ -221,6 +221,12 @@ impl Coordinate {
     pub fn velocity(&self) -> String {
         format!("{}_dot", self.name)
     }
+    /// The range that domain checks sample, SI units: the declared range, a
+    /// full turn for an angle without one, and [0, 0] for a length without
+    /// one (the derivation's check and the generated `Params::validate`).
+    pub fn sample_range(&self) -> (f64, f64) {
+        if self.range_declared || self.dim == Dim::ONE { self.range } else { (0.0, 0.0) }
+    }
     /// The symbol of the acceleration, `theta_ddot`.
     pub fn acceleration(&self) -> String {
         format!("{}_ddot", self.name)
