@@ -148,8 +148,11 @@ struct Header<'a> {
 
 /// Free text for a `//` comment line: line breaks (which would end the
 /// comment and let text become code) are folded into spaces.
+/// `s` on one line for a `//` comment, with control characters and
+/// bidirectional overrides (from a path, say) escaped.
 fn one_line(s: &str) -> String {
-    s.split(['\n', '\r']).map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ")
+    let joined = s.split(['\n', '\r']).map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ");
+    lagrangen_derive::text::escape(&joined)
 }
 
 fn sha256_hex(text: &str) -> String {

@@ -60,7 +60,7 @@ pub fn dim_of(e: &Expr, dims: &BTreeMap<String, Dim>) -> Result<Dim, String> {
         Expr::Mul(v) => v.iter().try_fold(Dim::ONE, |acc, t| Ok(acc * dim_of(t, dims)?)),
         Expr::Pow(b, p) => {
             let d = dim_of(b, dims)?;
-            d.pow_rational(p.num as i64, p.den as i64)
+            d.pow_rational(p.num, p.den)
                 .ok_or_else(|| format!("`{b}` with unit {d} cannot be raised to the power {p}"))
         }
         Expr::Fun(f, a) => {

@@ -37,6 +37,11 @@ pub enum ErrorKind {
     Requirement,
     /// The symbolic engine produced something this tool cannot handle.
     Unsupported,
+    /// A bound of [`crate::limits`] was reached.
+    Limit,
+    /// The symbolic engine could not run: the per-user queue gave up
+    /// waiting, or the engine failed ([`crate::sym::Unavailable`]).
+    Engine,
 }
 
 /// An error in a model file or in its derivation.
@@ -71,15 +76,34 @@ impl ModelError {
     }
 }
 
+/// The longest expression quoted in full in an error; longer ones are cut
+/// in the middle.
+const MAX_QUOTED: usize = 240;
+
+/// `s` for a terminal: escaped ([`crate::text::escape`]) and, when long,
+/// cut to its first and last characters with the length in between.
+fn quoted(s: &str) -> String {
+    let s = crate::text::escape(s);
+    let n = s.chars().count();
+    if n <= MAX_QUOTED {
+        return s;
+    }
+    let head: String = s.chars().take(MAX_QUOTED * 2 / 3).collect();
+    let tail: String = s.chars().skip(n - MAX_QUOTED / 3).collect();
+    format!("{head} … ({n} characters in all) … {tail}")
+}
+
 impl fmt::Display for ModelError {
+    /// Everything that came from the file is escaped, so that control
+    /// characters and bidirectional overrides never reach the terminal raw.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
+        write!(f, "{}", crate::text::escape(&self.file.display().to_string()))?;
         if !self.key.is_empty() {
-            write!(f, ": key `{}`", self.key)?;
+            write!(f, ": key `{}`", crate::text::escape(&self.key))?;
         }
-        write!(f, ": {}", self.message)?;
+        write!(f, ": {}", crate::text::escape(&self.message))?;
         if let Some(e) = &self.expr {
-            write!(f, "\n  expression: {e}")?;
+            write!(f, "\n  expression: {}", quoted(e))?;
         }
         Ok(())
     }

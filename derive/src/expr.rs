@@ -14,6 +14,24 @@
 use std::collections::BTreeSet;
 use std::fmt;
 
+thread_local! {
+    static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Records that exact arithmetic overflowed 128 bits on this thread. The
+/// constructors that cannot fail ([`Expr::add`], [`Expr::mul`]) then leave
+/// the two numbers unfolded, which is still the same value, and the
+/// derivation turns the flag into an error that names the key
+/// ([`take_overflow`]), like IEEE's sticky exception flags.
+pub fn note_overflow() {
+    OVERFLOW.with(|c| c.set(true));
+}
+
+/// True, once, if exact arithmetic overflowed on this thread since the last call.
+pub fn take_overflow() -> bool {
+    OVERFLOW.with(|c| c.replace(false))
+}
+
 /// An exact rational `num/den`, `den > 0`, in lowest terms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Rational {
@@ -105,7 +123,13 @@ impl Rational {
         Some(Rational::new(num, l))
     }
     pub fn neg(self) -> Rational {
-        Rational { num: -self.num, den: self.den }
+        match self.num.checked_neg() {
+            Some(num) => Rational { num, den: self.den },
+            None => {
+                note_overflow();
+                self
+            }
+        }
     }
 }
 
@@ -224,7 +248,13 @@ impl Expr {
         while let Some(t) = stack.pop() {
             match t {
                 Expr::Add(inner) => stack.extend(inner),
-                Expr::Num(r) => c = c.checked_add(r).expect("rational overflow in sum"),
+                Expr::Num(r) => match c.checked_add(r) {
+                    Some(s) => c = s,
+                    None => {
+                        note_overflow();
+                        flat.push(Expr::Num(r));
+                    }
+                },
                 t => flat.push(t),
             }
         }
@@ -247,7 +277,13 @@ impl Expr {
         while let Some(t) = stack.pop() {
             match t {
                 Expr::Mul(inner) => stack.extend(inner),
-                Expr::Num(r) => c = c.checked_mul(r).expect("rational overflow in product"),
+                Expr::Num(r) => match c.checked_mul(r) {
+                    Some(s) => c = s,
+                    None => {
+                        note_overflow();
+                        flat.push(Expr::Num(r));
+                    }
+                },
                 t => flat.push(t),
             }
         }

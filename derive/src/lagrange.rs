@@ -118,6 +118,11 @@ pub struct Timings {
     pub checks: f64,
     /// Linearization at the declared equilibria, s.
     pub linearize: f64,
+    /// The largest bound on expanded terms met in the derivation
+    /// ([`crate::poly::expanded_terms`]), against
+    /// [`crate::limits::MAX_EXPANDED_TERMS`]: how close the model came to
+    /// the limit.
+    pub peak_expanded_terms: f64,
 }
 
 impl Derivation {
@@ -190,12 +195,59 @@ pub(crate) struct Ctx<'a> {
     /// Radicands already matched against the definitions (see
     /// `simplify::recognize_definitions`), valid for `defs.len()` definitions.
     pub def_matches: std::cell::RefCell<(usize, BTreeMap<Expr, Expr>)>,
+    /// What is being derived, for errors: a TOML key (`body[1]`) or the
+    /// name of a derived quantity (`mass matrix M[0][1]`).
+    pub stage: std::cell::RefCell<String>,
+    /// The largest [`crate::poly::expanded_terms`] met so far.
+    pub peak_terms: std::cell::Cell<f64>,
 }
 
 impl Ctx<'_> {
+    /// Sets what is being derived, for the errors that follow.
+    pub fn at(&self, stage: impl Into<String>) {
+        *self.stage.borrow_mut() = stage.into();
+    }
+
+    /// An error of the symbolic work at the current stage.
+    fn fail(&self, m: String) -> ModelError {
+        unsupported(self.model, &self.stage.borrow(), m)
+    }
+
+    /// Fails when exact arithmetic overflowed ([`crate::expr::take_overflow`])
+    /// or when expanding `e` could produce more than
+    /// [`crate::limits::MAX_EXPANDED_TERMS`] terms.
+    fn within_limits(&self, e: &Expr) -> Result<()> {
+        if crate::expr::take_overflow() {
+            return Err(ModelError::new(
+                ErrorKind::Limit,
+                &self.model.file,
+                self.stage.borrow().clone(),
+                None,
+                "exact arithmetic overflowed the 128-bit rationals of lagrangen's expressions: the numbers of this \
+                 model multiply out beyond about 1.7e38; write large or small constants as parameters, or use other units",
+            ));
+        }
+        let terms = crate::poly::expanded_terms(e);
+        self.peak_terms.set(self.peak_terms.get().max(terms));
+        if terms > crate::limits::MAX_EXPANDED_TERMS {
+            return Err(ModelError::new(
+                ErrorKind::Limit,
+                &self.model.file,
+                self.stage.borrow().clone(),
+                None,
+                format!(
+                    "expanding this quantity could produce about {terms:.1e} terms, more than the limit of {:.0e} \
+                     (MAX_EXPANDED_TERMS): simplify the expressions it depends on, or name parts as [[definition]]s",
+                    crate::limits::MAX_EXPANDED_TERMS
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The total derivative ∂e/∂q_k through definitions: ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k.
     pub fn dq(&self, e: &Expr, k: usize) -> Result<Expr> {
-        let err = |m: String| unsupported(self.model, "", m);
+        let err = |m: String| self.fail(m);
         let syms = e.symbols();
         let mut terms = Vec::new();
         if syms.contains(&self.q[k]) {
@@ -269,12 +321,13 @@ impl Ctx<'_> {
         if xs.is_empty() {
             return Ok(vec![]);
         }
+        self.within_limits(e)?;
         if crate::poly::is_expanded(e)
             && let Some(v) = crate::poly::gradient(e, xs)
         {
             return Ok(v);
         }
-        let (v, expand_secs) = sym::derivatives_expanded(e, xs).map_err(|m| unsupported(self.model, "", m))?;
+        let (v, expand_secs) = sym::derivatives_expanded(e, xs).map_err(|m| self.fail(m))?;
         self.simplify_time.set(self.simplify_time.get() + expand_secs);
         Ok(v)
     }
@@ -298,8 +351,9 @@ impl Ctx<'_> {
     /// Definitions recognized under radicals (and the result expanded
     /// again if that changed it), then sin² + cos² = 1.
     fn finish_untimed(&self, e: Expr) -> Result<Expr> {
+        self.within_limits(&e)?;
         let b = crate::simplify::recognize_definitions(self, &e)?;
-        let c = if b == e { e } else { sym::expand(&b).map_err(|m| unsupported(self.model, "", m))? };
+        let c = if b == e { e } else { sym::expand(&b).map_err(|m| self.fail(m))? };
         self.pythagorean(c)
     }
 
@@ -310,9 +364,10 @@ impl Ctx<'_> {
     }
 
     fn simplify_untimed(&self, e: &Expr) -> Result<Expr> {
+        self.within_limits(e)?;
         let a = match crate::poly::expand(e) {
             Some(a) => a,
-            None => sym::expand(e).map_err(|m| unsupported(self.model, "", m))?,
+            None => sym::expand(e).map_err(|m| self.fail(m))?,
         };
         self.finish_untimed(a)
     }
@@ -328,14 +383,15 @@ impl Ctx<'_> {
         {
             return Ok(c);
         }
-        sym::expand(&p).map_err(|m| unsupported(self.model, "", m))
+        sym::expand(&p).map_err(|m| self.fail(m))
     }
 }
 
 /// Derives the equations of motion of a validated model.
 pub fn derive(model: &Model) -> Result<Derivation> {
     let model = model.clone();
-    sym::run(move || derive_on_engine(model))
+    let file = model.file.clone();
+    sym::run(move || derive_on_engine(model)).map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
 }
 
 fn derive_on_engine(model: Model) -> Result<Derivation> {
@@ -345,8 +401,9 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let qdd: Vec<String> = model.coordinates.iter().map(|c| c.acceleration()).collect();
     let u: Vec<String> = model.inputs.iter().map(|c| c.name.clone()).collect();
     let t0 = std::time::Instant::now();
-    let mut ctx = Ctx { model: &model, simplify_time: Default::default(), q: q.clone(), defs: vec![], def_grad: vec![], def_matches: Default::default() };
-    for d in &model.definitions {
+    let mut ctx = Ctx { model: &model, simplify_time: Default::default(), q: q.clone(), defs: vec![], def_grad: vec![], def_matches: Default::default(), stage: Default::default(), peak_terms: Default::default() };
+    for (di, d) in model.definitions.iter().enumerate() {
+        ctx.at(format!("definition[{di}] (`{}`, its gradient)", d.name));
         let grad = (0..n).map(|k| ctx.dq(&d.src.expr, k).and_then(|g| ctx.simplify(&g))).collect::<Result<Vec<_>>>()?;
         ctx.defs.push((d.name.clone(), d.src.expr.clone()));
         ctx.def_grad.push(grad);
@@ -358,7 +415,11 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     let mut mass = vec![vec![Expr::zero(); n]; n];
     let mut potential_terms = Vec::new();
     let mut body_jac = Vec::new();
-    for b in &model.bodies {
+    // Each body's terms of M, kept to say which body is at fault when
+    // simplifying M fails (the error path only).
+    let mut body_mass: Vec<Vec<Vec<Expr>>> = Vec::new();
+    for (bi, b) in model.bodies.iter().enumerate() {
+        ctx.at(format!("body[{bi}] (`{}`, its velocity Jacobian)", b.name));
         let jx = (0..n).map(|k| ctx.dq(&b.position[0].expr, k)).collect::<Result<Vec<_>>>()?;
         let jy = (0..n).map(|k| ctx.dq(&b.position[1].expr, k)).collect::<Result<Vec<_>>>()?;
         let jw = (0..n).map(|k| ctx.dq(&b.angle.expr, k)).collect::<Result<Vec<_>>>()?;
@@ -369,7 +430,11 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
                     Expr::mul(vec![b.mass.expr.clone(), jy[i].clone(), jy[j].clone()]),
                     Expr::mul(vec![b.inertia.expr.clone(), jw[i].clone(), jw[j].clone()]),
                 ]);
-                mass[i][j] = Expr::add(vec![mass[i][j].clone(), t]);
+                mass[i][j] = Expr::add(vec![mass[i][j].clone(), t.clone()]);
+                if body_mass.len() <= bi {
+                    body_mass.push(vec![vec![Expr::zero(); n]; n]);
+                }
+                body_mass[bi][i][j] = t;
             }
         }
         let vg = match &model.gravity {
@@ -393,7 +458,17 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     }
     for i in 0..n {
         for j in i..n {
-            mass[i][j] = ctx.simplify(&mass[i][j])?;
+            ctx.at(format!("body (the mass matrix M[{i}][{j}])"));
+            mass[i][j] = match ctx.simplify(&mass[i][j]) {
+                Ok(m) => m,
+                Err(e) => {
+                    for (bi, b) in model.bodies.iter().enumerate() {
+                        ctx.at(format!("body[{bi}] (`{}`, its terms of the mass matrix M[{i}][{j}])", b.name));
+                        ctx.simplify(&body_mass[bi][i][j])?;
+                    }
+                    return Err(e);
+                }
+            };
             if j != i {
                 mass[j][i] = mass[i][j].clone();
             }
@@ -402,10 +477,12 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     for (_, p) in &model.potentials {
         potential_terms.push(p.expr.clone());
     }
+    ctx.at("body and potential (the potential energy V)");
     let potential = ctx.simplify(&Expr::add(potential_terms))?;
     let rayleigh = model.rayleigh.as_ref().map(|r| r.expr.clone()).unwrap_or_else(Expr::zero);
 
     // ∂M/∂q_k.
+    ctx.at("body (∂M/∂q and the velocity terms)");
     let mut dmass = vec![vec![vec![Expr::zero(); n]; n]; n];
     for i in 0..n {
         for j in i..n {
@@ -440,6 +517,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     // Generalized forces by virtual work.
     let mut input_matrix = vec![vec![Expr::zero(); model.nu()]; n];
     for (j, inp) in model.inputs.iter().enumerate() {
+        ctx.at(format!("input[{j}] (`{}`, its generalized force)", inp.name));
         match &inp.kind {
             InputKind::Generalized { coordinate } => input_matrix[*coordinate][j] = Expr::num(1),
             InputKind::PointForce { point, direction } => {
@@ -459,6 +537,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         .collect();
     let equations = t0.elapsed().as_secs_f64();
     // Kinetic energy of each body, for display: ½ m |v|² + ½ J ω².
+    ctx.at("body (the kinetic energy of each body)");
     let mut body_energies = Vec::new();
     for ((name, jx, jy, jw, vg), b) in body_jac.iter().zip(&model.bodies) {
         let vel = |jac: &Vec<Expr>| {
@@ -472,6 +551,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         body_energies.push((name.clone(), ctx.simplify(&t)?, ctx.simplify(vg)?));
     }
 
+    ctx.at("body (the Jacobians of h and Q)");
     let dbias_dq = bias.iter().map(|h| ctx.grad_q(h)).collect::<Result<Vec<_>>>()?;
     let dbias_dqd = bias.iter().map(|h| ctx.grad(h, &qd)).collect::<Result<Vec<_>>>()?;
     let dforce_dq = gen_forces.iter().map(|f| ctx.grad_q(f)).collect::<Result<Vec<_>>>()?;
@@ -488,7 +568,8 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
 
     // Outputs.
     let mut outputs = Vec::new();
-    for o in &model.outputs {
+    for (oi, o) in model.outputs.iter().enumerate() {
+        ctx.at(format!("output[{oi}] (`{}`)", o.name));
         let expr = if o.is_derivative {
             let mut t = Vec::new();
             for k in 0..n {
@@ -552,6 +633,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         linearizations: vec![],
         timings: Timings::default(),
     };
+    ctx.within_limits(&Expr::zero())?;
     let simplify = ctx.simplify_time.get();
     let t1 = std::time::Instant::now();
     crate::checks::check_dimensions(&d)?;
@@ -564,6 +646,7 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         simplify,
         checks: (t2 - t1).as_secs_f64(),
         linearize: t2.elapsed().as_secs_f64(),
+        peak_expanded_terms: ctx.peak_terms.get(),
     };
     Ok(d)
 }

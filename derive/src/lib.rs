@@ -18,13 +18,16 @@ pub mod family;
 pub mod hash;
 pub mod ident;
 pub mod lagrange;
+pub mod limits;
 pub mod linearize;
 pub mod model;
 pub mod poly;
+pub mod queue;
 pub mod report;
 mod simplify;
 pub mod tape;
 pub mod sym;
+pub mod text;
 pub mod units;
 
 pub use error::{ErrorKind, ModelError};

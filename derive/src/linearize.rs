@@ -105,11 +105,24 @@ pub(crate) fn linearize_all(d: &Derivation) -> Result<Vec<Linearization>> {
                 Expr::Add(v) => v.iter().map(|t| t.eval(&|s| lookup(&env, s)).abs()).sum(),
                 t => t.eval(&|s| lookup(&env, s)).abs(),
             };
-            // Not an equilibrium: the residual is large relative to its own
-            // terms (1e-9) and above an absolute floor of 1e-12 per coordinate.
-            let abs_floor = 1e-12 * n as f64;
-            if !(val.abs() <= 1e-9 * scale.max(1e-300)) && val.abs() > abs_floor {
+            // The rounding of the residual: 1e-9 of its own terms, plus what
+            // the rounding of the coordinates themselves moves it by,
+            // Σ_k |∂r/∂q_k|·|q_k|·4ε (a coordinate written as −π/2 − 2π·10¹²
+            // is known to about 10⁻³ rad in floating point), plus an
+            // absolute floor of 1e-12 per coordinate.
+            let slope: f64 = (0..n)
+                .map(|k| {
+                    let drdq = Expr::add(vec![d.dbias_dq[i][k].clone(), Expr::mul(vec![Expr::num(-1), d.dforce_dq[i][k].clone()])]);
+                    drdq.eval(&|s| lookup(&env, s)).abs() * q_values[k].abs() * 4.0 * f64::EPSILON
+                })
+                .sum();
+            let tol = 1e-9 * scale + slope + 1e-12 * n as f64;
+            if !(val.abs() <= tol) {
+                // The exact residual decides where floating point cannot.
                 let closed = at_point(d, &r, &point)?;
+                if closed.is_zero() {
+                    continue;
+                }
                 return Err(err(
                     d,
                     format!("{key}.q"),

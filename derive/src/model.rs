@@ -26,7 +26,7 @@ pub struct RawCoordinate {
     pub description: String,
     /// `[lo, hi]` as expressions, for domain checks. Angles default to a full turn.
     #[serde(default)]
-    pub range: Option<[String; 2]>,
+    pub range: Option<Vec<String>>,
 }
 
 /// `[[parameter]]`: a named constant with a value.
@@ -58,11 +58,11 @@ pub struct RawGravity {
     pub parameter: String,
     /// A unit vector `[x, y]`; default `[0, -1]` (y up).
     #[serde(default = "default_down")]
-    pub direction: [f64; 2],
+    pub direction: Vec<f64>,
 }
 
-fn default_down() -> [f64; 2] {
-    [0.0, -1.0]
+fn default_down() -> Vec<f64> {
+    vec![0.0, -1.0]
 }
 
 /// `[[body]]`: a rigid body in the plane.
@@ -76,7 +76,7 @@ pub struct RawBody {
     #[serde(default = "zero_string")]
     pub inertia: String,
     /// Position of the centre of gravity `[x, y]`, m.
-    pub position: [String; 2],
+    pub position: Vec<String>,
     /// Orientation angle, rad. Default 0 (translating body).
     #[serde(default = "zero_string")]
     pub angle: String,
@@ -121,9 +121,11 @@ pub struct RawInput {
     #[serde(default)]
     pub coordinate: Option<String>,
     #[serde(default)]
-    pub point: Option<[String; 2]>,
+    pub point: Option<Vec<String>>,
+    /// A unit vector `[x, y]` (expressions; they may depend on the
+    /// coordinates). The force's magnitude is the input.
     #[serde(default)]
-    pub direction: Option<[String; 2]>,
+    pub direction: Option<Vec<String>>,
 }
 
 /// `[[output]]`: a named quantity computed from the state.
@@ -195,6 +197,24 @@ pub struct RawModel {
     pub equilibrium: Vec<RawEquilibrium>,
     #[serde(default)]
     pub requirement: Vec<RawRequirement>,
+}
+
+/// The model with every free text (descriptions and messages) made inert
+/// for terminals, reports and generated code ([`crate::text::escape`]).
+fn sanitized(mut raw: RawModel) -> RawModel {
+    use crate::text::escape;
+    let fix = |s: &mut String| *s = escape(s);
+    fix(&mut raw.description);
+    raw.coordinate.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.parameter.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.definition.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.body.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.potential.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.input.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.output.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.equilibrium.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.requirement.iter_mut().for_each(|x| fix(&mut x.message));
+    raw
 }
 
 /// A parsed expression with the text it came from and where.
@@ -364,7 +384,9 @@ impl Model {
     /// expression parses do not each cross threads.
     pub fn from_str(text: &str, path: &Path) -> Result<Model> {
         let (text, path) = (text.to_string(), path.to_path_buf());
+        let file = path.clone();
         crate::sym::run(move || Model::from_str_on_engine(&text, &path))
+            .map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
     }
 
     fn from_str_on_engine(text: &str, path: &Path) -> Result<Model> {
@@ -384,7 +406,7 @@ impl Model {
                 format!("invalid TOML{at}: {}", e.message()),
             )
         })?;
-        Builder::new(path, text).build(raw)
+        Builder::new(path, text).build(sanitized(raw))
     }
 
     pub fn nq(&self) -> usize {
@@ -417,6 +439,59 @@ struct Builder<'a> {
 impl<'a> Builder<'a> {
     fn new(path: &'a Path, text: &'a str) -> Self {
         Builder { path, text, names: BTreeMap::new(), coords: vec![], params: vec![], defs: vec![] }
+    }
+
+    /// Checks that a point force's direction is a unit vector: its length
+    /// within 1e-9 of 1 at nine points across the coordinates' sample
+    /// ranges, at the parameter values. A zero direction would silently
+    /// drop the force, and a longer one silently scale it; the magnitude of
+    /// a point force is its input.
+    fn unit_direction(&self, d: &[Src; 2], key: &str) -> Result<()> {
+        const SAMPLES: usize = 9;
+        for k in 0..SAMPLES {
+            let mut env: BTreeMap<String, f64> = self.params.iter().map(|p| (p.name.clone(), p.value)).collect();
+            for (ci, c) in self.coords.iter().enumerate() {
+                let (lo, hi) = c.sample_range();
+                // A different phase per coordinate, so that the samples are not all on a diagonal.
+                let s = ((k * (2 * ci + 3)) % SAMPLES) as f64 / (SAMPLES - 1) as f64;
+                env.insert(c.name.clone(), lo + (hi - lo) * s);
+            }
+            for def in &self.defs {
+                let v = def.src.expr.eval(&|s| env.get(s).copied().unwrap_or(f64::NAN));
+                env.insert(def.name.clone(), v);
+            }
+            let at = |e: &Expr| e.eval(&|s| env.get(s).copied().unwrap_or(f64::NAN));
+            let (x, y) = (at(&d[0].expr), at(&d[1].expr));
+            let n = x.hypot(y);
+            if !((n - 1.0).abs() <= 1e-9) {
+                let point: Vec<String> = self.coords.iter().map(|c| format!("{} = {:.4}", c.name, env[&c.name])).collect();
+                return Err(self.err(
+                    ErrorKind::Structure,
+                    key,
+                    Some(&format!("[{}, {}]", d[0].text, d[1].text)),
+                    format!(
+                        "a force direction must be a unit vector (the input is the force's magnitude), but its length is {n} at {}; \
+                         divide it by its length, or scale the input",
+                        point.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The two entries of an `[x, y]` array, or an error that names the key
+    /// when it has another length.
+    fn pair<'v, T: std::fmt::Debug>(&self, v: &'v [T], key: &str) -> Result<[&'v T; 2]> {
+        match v {
+            [x, y] => Ok([x, y]),
+            _ => Err(self.err(
+                ErrorKind::Structure,
+                key,
+                Some(&format!("{v:?}")),
+                format!("expected exactly two entries [x, y] (the model is planar), found {}", v.len()),
+            )),
+        }
     }
 
     fn err(&self, kind: ErrorKind, key: &str, expr: Option<&str>, msg: impl Into<String>) -> ModelError {
@@ -544,11 +619,20 @@ impl<'a> Builder<'a> {
             e.eval(&|s| b.params.iter().find(|p| p.name == s).map(|p| p.value).unwrap_or(f64::NAN))
         };
         for (i, c) in raw.coordinate.iter().enumerate() {
-            if let Some([lo, hi]) = &c.range {
+            if let Some(range) = &c.range {
                 let key = format!("coordinate[{i}].range");
+                let [lo, hi] = self.pair(range, &key)?;
                 let lo_e = self.expr(lo, &key, Scope::Params)?;
                 let hi_e = self.expr(hi, &key, Scope::Params)?;
                 let (l, h) = (values(&self, &lo_e.expr), values(&self, &hi_e.expr));
+                if !(l.is_finite() && h.is_finite()) {
+                    return Err(self.err(
+                        ErrorKind::Structure,
+                        &key,
+                        Some(&format!("[{lo}, {hi}]")),
+                        format!("the range must be finite; it evaluates to [{l}, {h}]"),
+                    ));
+                }
                 if !(l < h) {
                     return Err(self.err(
                         ErrorKind::Structure,
@@ -577,16 +661,18 @@ impl<'a> Builder<'a> {
                         format!("gravity names `{}`, which is not a parameter", g.parameter),
                     ));
                 }
-                let n = (g.direction[0].powi(2) + g.direction[1].powi(2)).sqrt();
-                if (n - 1.0).abs() > 1e-9 {
+                let [&dx, &dy] = self.pair(&g.direction, "gravity.direction")?;
+                let n = dx.hypot(dy);
+                // NaN fails every comparison: written so that it fails this one.
+                if !(dx.is_finite() && dy.is_finite() && (n - 1.0).abs() <= 1e-9) {
                     return Err(self.err(
                         ErrorKind::Structure,
                         "gravity.direction",
                         Some(&format!("{:?}", g.direction)),
-                        "the gravity direction must be a unit vector",
+                        format!("the gravity direction must be a unit vector of finite numbers; its length is {n}"),
                     ));
                 }
-                Some((g.parameter.clone(), g.direction))
+                Some((g.parameter.clone(), [dx, dy]))
             }
         };
         let mut bodies = Vec::new();
@@ -598,8 +684,8 @@ impl<'a> Builder<'a> {
                 mass: self.expr(&b.mass, &k("mass"), Scope::Params)?,
                 inertia: self.expr(&b.inertia, &k("inertia"), Scope::Params)?,
                 position: [
-                    self.expr(&b.position[0], &k("position[0]"), Scope::Config)?,
-                    self.expr(&b.position[1], &k("position[1]"), Scope::Config)?,
+                    self.expr(self.pair(&b.position, &k("position"))?[0], &k("position[0]"), Scope::Config)?,
+                    self.expr(self.pair(&b.position, &k("position"))?[1], &k("position[1]"), Scope::Config)?,
                 ],
                 angle: self.expr(&b.angle, &k("angle"), Scope::Config)?,
                 description: b.description.clone(),
@@ -668,16 +754,19 @@ impl<'a> Builder<'a> {
                     };
                     InputKind::Generalized { coordinate: idx }
                 }
-                (None, Some(p), Some(d)) => InputKind::PointForce {
-                    point: [
-                        self.expr(&p[0], &key("point[0]"), Scope::Config)?,
-                        self.expr(&p[1], &key("point[1]"), Scope::Config)?,
-                    ],
-                    direction: [
-                        self.expr(&d[0], &key("direction[0]"), Scope::Config)?,
-                        self.expr(&d[1], &key("direction[1]"), Scope::Config)?,
-                    ],
-                },
+                (None, Some(p), Some(d)) => {
+                    let [p0, p1] = self.pair(p, &key("point"))?;
+                    let [d0, d1] = self.pair(d, &key("direction"))?;
+                    let direction = [
+                        self.expr(d0, &key("direction[0]"), Scope::Config)?,
+                        self.expr(d1, &key("direction[1]"), Scope::Config)?,
+                    ];
+                    self.unit_direction(&direction, &key("direction"))?;
+                    InputKind::PointForce {
+                        point: [self.expr(p0, &key("point[0]"), Scope::Config)?, self.expr(p1, &key("point[1]"), Scope::Config)?],
+                        direction,
+                    }
+                }
                 _ => {
                     return Err(self.err(
                         ErrorKind::Structure,

@@ -29,7 +29,10 @@ pub fn monomial(t: &Expr) -> Mono {
     let mut m: BTreeMap<Expr, Rational> = BTreeMap::new();
     for f in factors {
         match f {
-            Expr::Num(r) => c = c.checked_mul(*r).expect("rational overflow in a monomial"),
+            Expr::Num(r) => match c.checked_mul(*r) {
+                Some(x) => c = x,
+                None => crate::expr::note_overflow(),
+            },
             Expr::Pow(b, p) => merge(&mut m, (**b).clone(), *p),
             other => merge(&mut m, other.clone(), Rational::ONE),
         }
@@ -39,7 +42,10 @@ pub fn monomial(t: &Expr) -> Mono {
 
 fn merge(m: &mut BTreeMap<Expr, Rational>, base: Expr, e: Rational) {
     let slot = m.entry(base).or_insert(Rational::ZERO);
-    *slot = slot.checked_add(e).expect("rational overflow in an exponent");
+    match slot.checked_add(e) {
+        Some(x) => *slot = x,
+        None => crate::expr::note_overflow(),
+    }
 }
 
 fn rebuild(c: Rational, m: BTreeMap<Expr, Rational>) -> Expr {
@@ -51,6 +57,18 @@ fn rebuild(c: Rational, m: BTreeMap<Expr, Rational>) -> Expr {
         }
     }
     Expr::mul(f)
+}
+
+/// An upper bound on the number of terms of `e` multiplied out, before
+/// like terms combine: sums add, products multiply, a positive integer
+/// power of a sum multiplies it with itself. Saturates at infinity.
+pub fn expanded_terms(e: &Expr) -> f64 {
+    match e {
+        Expr::Add(v) => v.iter().map(expanded_terms).sum(),
+        Expr::Mul(v) => v.iter().map(expanded_terms).product(),
+        Expr::Pow(b, p) if p.is_integer() && p.num > 0 => expanded_terms(b).powf(p.to_f64()),
+        _ => 1.0,
+    }
 }
 
 fn terms_of(e: &Expr) -> Vec<&Expr> {
@@ -278,7 +296,7 @@ mod tests {
     }
 
     fn cas(f: impl FnOnce() -> Result<Expr, String> + Send + 'static) -> Expr {
-        sym::run(f).unwrap()
+        sym::run(f).unwrap().unwrap()
     }
 
     #[test]

@@ -24,31 +24,56 @@ const NAMESPACE: &str = "lagrangen";
 
 type Job = Box<dyn FnOnce() + Send>;
 
-fn engine() -> &'static Mutex<mpsc::Sender<Job>> {
-    static ENGINE: OnceLock<Mutex<mpsc::Sender<Job>>> = OnceLock::new();
-    ENGINE.get_or_init(|| {
-        let (tx, rx) = mpsc::channel::<Job>();
-        std::thread::Builder::new()
-            .name("symbolica-engine".into())
-            .spawn(move || {
-                for job in rx {
-                    job();
-                }
-            })
-            .expect("cannot start the symbolic engine thread");
-        Mutex::new(tx)
-    })
+/// Why symbolic work could not run: the queue gave up or could not be
+/// used, the engine thread could not start, or the work panicked (a bug in
+/// lagrangen, reported with its message instead of a crash).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Unavailable(pub String);
+
+impl std::fmt::Display for Unavailable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Unavailable {}
+
+/// The engine thread, started on first use after this process has taken
+/// the per-user symbolica queue ([`crate::queue`]). Its stack is
+/// [`crate::limits::ENGINE_STACK_BYTES`]; the input bounds of
+/// [`crate::limits`] keep every recursion far inside it.
+fn engine() -> Result<&'static Mutex<mpsc::Sender<Job>>, Unavailable> {
+    static ENGINE: OnceLock<Result<Mutex<mpsc::Sender<Job>>, Unavailable>> = OnceLock::new();
+    ENGINE
+        .get_or_init(|| {
+            crate::queue::acquire().map_err(Unavailable)?;
+            let (tx, rx) = mpsc::channel::<Job>();
+            std::thread::Builder::new()
+                .name("symbolica-engine".into())
+                .stack_size(crate::limits::ENGINE_STACK_BYTES)
+                .spawn(move || {
+                    for job in rx {
+                        job();
+                    }
+                })
+                .map_err(|e| Unavailable(format!("cannot start the symbolic engine thread: {e}")))?;
+            Ok(Mutex::new(tx))
+        })
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 thread_local! {
     static ON_ENGINE: RefCell<bool> = const { RefCell::new(false) };
 }
 
-/// Runs `f` on the symbolic engine thread and returns its result.
-/// Re-entrant: a call from the engine thread itself runs directly.
-pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> R {
+/// Runs `f` on the symbolic engine thread and returns its result, after
+/// waiting in the per-user queue on first use. Re-entrant: a call from the
+/// engine thread itself runs directly. A panic in `f` comes back as
+/// [`Unavailable`] with its message.
+pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, Unavailable> {
     if ON_ENGINE.with(|b| *b.borrow()) {
-        return f();
+        return Ok(f());
     }
     let (tx, rx) = mpsc::channel();
     let job: Job = Box::new(move || {
@@ -56,10 +81,14 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> R {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
         let _ = tx.send(r);
     });
-    engine().lock().unwrap_or_else(|e| e.into_inner()).send(job).expect("symbolic engine stopped");
-    match rx.recv().expect("symbolic engine stopped") {
-        Ok(r) => r,
-        Err(p) => std::panic::resume_unwind(p),
+    let stopped = || Unavailable("the symbolic engine thread stopped".into());
+    engine()?.lock().unwrap_or_else(|e| e.into_inner()).send(job).map_err(|_| stopped())?;
+    match rx.recv().map_err(|_| stopped())? {
+        Ok(r) => Ok(r),
+        Err(p) => {
+            let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
+            Err(Unavailable(format!("internal error in the derivation (a bug in lagrangen; please report it with the model file): {msg}")))
+        }
     }
 }
 
@@ -108,8 +137,9 @@ fn euler() -> Atom {
     }
 }
 
-/// Rewrites decimal literals (`0.04`) as exact rationals (`(4/100)`), so that
-/// the algebra stays exact.
+/// Rewrites decimal literals (`0.04`, `1e13`, `2.5e-3`) as exact rationals
+/// (`(4/100)`, `(10000000000000)`, `(25/10000)`), so that the algebra stays
+/// exact. [`crate::limits::check_text`] has bounded their digits first.
 fn exact_decimals(text: &str) -> String {
     let b = text.as_bytes();
     let mut out = String::with_capacity(text.len() + 8);
@@ -122,17 +152,39 @@ fn exact_decimals(text: &str) -> String {
             while i < b.len() && b[i].is_ascii_digit() {
                 i += 1;
             }
+            let int = &text[start..i];
+            let mut frac = "";
             if i + 1 < b.len() && b[i] == b'.' && b[i + 1].is_ascii_digit() {
-                let int = &text[start..i];
                 i += 1;
                 let fs = i;
                 while i < b.len() && b[i].is_ascii_digit() {
                     i += 1;
                 }
-                let frac = &text[fs..i];
-                out.push_str(&format!("({int}{frac}/1{})", "0".repeat(frac.len())));
+                frac = &text[fs..i];
+            }
+            let mut exp: i64 = 0;
+            if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+                let mut j = i + 1;
+                if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+                    j += 1;
+                }
+                if j < b.len() && b[j].is_ascii_digit() {
+                    while j < b.len() && b[j].is_ascii_digit() {
+                        j += 1;
+                    }
+                    exp = text[i + 1..j].parse().unwrap_or(0);
+                    i = j;
+                }
+            }
+            let scale = exp.saturating_sub(frac.len() as i64).clamp(-64, 64);
+            let digits = format!("{int}{frac}");
+            let zeros = "0".repeat(scale.unsigned_abs() as usize);
+            if scale > 0 {
+                out.push_str(&format!("({digits}{zeros})"));
+            } else if scale < 0 {
+                out.push_str(&format!("({digits}/1{zeros})"));
             } else {
-                out.push_str(&text[start..i]);
+                out.push_str(&digits);
             }
             continue;
         }
@@ -147,29 +199,63 @@ pub fn parse_expr(text: &str) -> Result<Expr, String> {
     if text.trim().is_empty() {
         return Err("empty expression".into());
     }
-    if let Some(c) = text.chars().find(|c| !(c.is_ascii_alphanumeric() || " \t+-*/^()._,".contains(*c))) {
-        return Err(format!("unexpected character `{c}` (expressions use + - * / ^, parentheses, numbers, names and functions)"));
-    }
     if text.contains("**") {
         return Err("use `^` for powers, not `**`".into());
     }
+    crate::limits::check_text(text)?;
     let prepared = exact_decimals(text);
     run(move || {
         let atom = Atom::parse(&prepared, NAMESPACE, ParseSettings::default())
             .map_err(|e| format!("cannot parse: {}", e.lines().next().unwrap_or("")))?;
-        to_expr(atom.as_view())
+        crate::expr::take_overflow();
+        let e = to_expr(atom.as_view())?;
+        if crate::expr::take_overflow() {
+            return Err("its numbers multiply out beyond the 128-bit rationals of lagrangen's expressions (about 1.7e38); \
+                        write large or small constants as parameters, or use other units"
+                .to_string());
+        }
+        Ok(e)
     })
+    .map_err(|e| e.0)?
 }
 
-fn rational_of(n: CoefficientView<'_>) -> Result<Rational, String> {
+/// An exact rational from symbolica's number, checked: numbers beyond
+/// 128 bits and non-finite results are errors that say what they are.
+fn rational_of(n: CoefficientView<'_>, atom: AtomView<'_>) -> Result<Rational, String> {
     match n {
         CoefficientView::Natural(num, den, inum, _) => {
             if inum != 0 {
                 return Err("complex numbers are not supported".into());
             }
-            Ok(Rational::new(num as i128, den as i128))
+            Ok(Rational::new(i128::from(num), i128::from(den)))
         }
-        other => Err(format!("unsupported number {other:?} (use exact rationals, not floats)")),
+        CoefficientView::Large(..) => {
+            // Beyond 64 bits in symbolica; it may still fit in 128.
+            let text = atom.to_string();
+            let (num, den) = text.split_once('/').unwrap_or((&text, "1"));
+            match (num.trim().parse::<i128>(), den.trim().parse::<i128>()) {
+                (Ok(a), Ok(b)) if b != 0 => Ok(Rational::new(a, b)),
+                _ => Err(format!(
+                    "exact arithmetic reached a number of about {} digits, beyond the 128-bit rationals of lagrangen's expressions; \
+                     the numbers of this model multiply out too far: use fewer digits in decimals, write large or small constants \
+                     as parameters, or use other units",
+                    text.len()
+                )),
+            }
+        }
+        other => {
+            // Symbolica's non-finite results, named for what they are.
+            let dbg = format!("{other:?}");
+            Err(if dbg.starts_with("Infinity") {
+                "the expression is infinite: it divides by zero once simplified (for example `1/(l2 - l2)`)".to_string()
+            } else if dbg.starts_with("Indeterminate") {
+                "the expression is undefined: it simplifies to 0/0 or an equivalent".to_string()
+            } else if dbg.starts_with("Float") {
+                "floating-point numbers are not supported here; write exact decimals such as 0.04 or 4e-2".to_string()
+            } else {
+                "unsupported kind of number (expressions use exact rationals)".to_string()
+            })
+        }
     }
 }
 
@@ -177,18 +263,7 @@ fn rational_of(n: CoefficientView<'_>) -> Result<Rational, String> {
 /// the supported constructs.
 pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
     Ok(match a {
-        AtomView::Num(n) => Expr::rat(rational_of(n.get_coeff_view()).map_err(|e| {
-            if matches!(n.get_coeff_view(), CoefficientView::Large(..)) {
-                let digits = a.to_string().len();
-                format!(
-                    "exact arithmetic reached a number of about {digits} digits, beyond the 128-bit rationals of lagrangen's expressions: \
-                     a decimal literal with many digits (such as 0.000123456789123) multiplies out in products and powers; \
-                     use fewer digits, or make the number a named parameter"
-                )
-            } else {
-                e
-            }
-        })?),
+        AtomView::Num(n) => Expr::rat(rational_of(n.get_coeff_view(), a)?),
         AtomView::Var(v) => {
             let s = v.get_symbol();
             let name = s.get_stripped_name();
@@ -227,7 +302,15 @@ pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
             let AtomView::Num(n) = e else {
                 return Err(format!("only numeric exponents are supported, found `{e}`"));
             };
-            Expr::pow(to_expr(b)?, rational_of(n.get_coeff_view())?)
+            let p = rational_of(n.get_coeff_view(), e)?;
+            if p.num.abs() > crate::limits::MAX_EXPONENT || p.den > crate::limits::MAX_EXPONENT {
+                return Err(format!(
+                    "the exponent {p} in `{a}` is out of range: lagrangen accepts exponents p with |p| ≤ {} and a denominator ≤ {}",
+                    crate::limits::MAX_EXPONENT,
+                    crate::limits::MAX_EXPONENT
+                ));
+            }
+            Expr::pow(to_expr(b)?, p)
         }
         AtomView::Mul(m) => Expr::mul(m.iter().map(to_expr).collect::<Result<_, _>>()?),
         AtomView::Add(s) => Expr::add(s.iter().map(to_expr).collect::<Result<_, _>>()?),
@@ -237,17 +320,37 @@ pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
 /// Converts an [`Expr`] into a symbolica atom (engine thread only).
 pub fn to_atom(e: &Expr) -> Atom {
     match e {
-        Expr::Num(r) => Atom::num((r.num as i64, r.den as i64)),
+        Expr::Num(r) => number(*r),
         Expr::Sym(s) if s == "pi" => Atom::parse("pi", NAMESPACE, ParseSettings::default()).expect("pi"),
         Expr::Sym(s) => Atom::var(symbol(s)),
         // Balanced: each `+` or `*` normalizes its result, so folding left
         // would cost O(n²) for an n-term sum; halving costs O(n log n).
         Expr::Add(v) => balanced(v, &|a, b| a + b),
         Expr::Mul(v) => balanced(v, &|a, b| a * b),
-        Expr::Pow(b, p) => to_atom(b).pow(&Atom::num((p.num as i64, p.den as i64))),
+        Expr::Pow(b, p) => to_atom(b).pow(&number(*p)),
         Expr::Fun(Func::Exp, a) => euler().pow(&to_atom(a)),
         Expr::Fun(f, a) => FunctionBuilder::new(builtin(*f)).add_arg(&to_atom(a)).finish(),
     }
+}
+
+/// A rational as a symbolica number, exactly: as 64-bit integers when both
+/// parts fit, else assembled from 32-bit limbs (no truncating casts).
+fn number(r: Rational) -> Atom {
+    match (i64::try_from(r.num), i64::try_from(r.den)) {
+        (Ok(n), Ok(d)) => Atom::num((n, d)),
+        _ => integer(r.num) * integer(r.den).pow(&Atom::num(-1)),
+    }
+}
+
+/// An i128 as a symbolica integer: Σ limb_k·2^(32k), each limb < 2^32.
+fn integer(v: i128) -> Atom {
+    let u = v.unsigned_abs();
+    let mut acc = Atom::num(0);
+    for shift in [96u32, 64, 32, 0] {
+        let limb = u32::try_from((u >> shift) & 0xffff_ffff).unwrap_or(u32::MAX);
+        acc = acc * Atom::num(1i64 << 32) + Atom::num(i64::from(limb));
+    }
+    if v < 0 { -acc } else { acc }
 }
 
 fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
@@ -310,6 +413,27 @@ mod tests {
     fn decimals_become_rationals() {
         assert_eq!(exact_decimals("0.04*x + 12.5"), "(004/100)*x + (125/10)");
         assert_eq!(exact_decimals("m2.5"), "m2.5");
+        assert_eq!(exact_decimals("1e13*m + 2.5e-3 + 7E+2"), "(10000000000000)*m + (25/10000) + (700)");
+        assert_eq!(exact_decimals("x1e5 + 2exp(y)"), "x1e5 + 2exp(y)");
+    }
+
+    #[test]
+    fn rationals_beyond_64_bits_cross_the_seam_exactly() {
+        // Numerators and denominators beyond i64, both signs: through the
+        // limbs into symbolica, and back through its decimal text.
+        for (n, d) in [(10i128.pow(30) + 7, 3 * 10i128.pow(20)), (-(i128::MAX / 5), 1), (i128::MAX, i128::MAX - 2), (-1, 10i128.pow(37))] {
+            let r = Rational::new(n, d);
+            let e = Expr::mul(vec![Expr::rat(r), Expr::sym("x")]);
+            let back = run({
+                let e = e.clone();
+                move || to_expr(to_atom(&e).as_view()).unwrap()
+            })
+            .unwrap();
+            assert_eq!(back, e, "{n}/{d}");
+        }
+        // Beyond 128 bits: an error that says so.
+        let err = parse_expr("100000000000000000000*100000000000000000000*x").unwrap_err();
+        assert!(err.contains("128-bit"), "{err}");
     }
 
     #[test]
@@ -319,7 +443,8 @@ mod tests {
         let back = run({
             let e = e.clone();
             move || to_expr(to_atom(&e).as_view()).unwrap()
-        });
+        })
+        .unwrap();
         assert_eq!(e, back);
         assert!(parse_expr("x + (").is_err());
         assert!(parse_expr("foo(x)").is_err());
@@ -363,4 +488,5 @@ pub fn evaluate_batch(
         }
         Ok(out)
     })
+    .map_err(|e| e.0)?
 }

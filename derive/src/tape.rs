@@ -179,6 +179,7 @@ mod tests {
             move || parse_expr(&s)
         })
         .unwrap()
+        .unwrap()
     }
 
     #[test]

@@ -34,15 +34,16 @@ impl Dim {
         Dim([self.0[0] * n, self.0[1] * n, self.0[2] * n])
     }
 
-    /// `self^(num/den)`, if the result has integer exponents.
-    pub fn pow_rational(self, num: i64, den: i64) -> Option<Dim> {
+    /// `self^(num/den)`, if the result has integer exponents that fit
+    /// (checked arithmetic: no exponent wraps).
+    pub fn pow_rational(self, num: i128, den: i128) -> Option<Dim> {
         let mut out = [0i32; 3];
         for (o, &e) in out.iter_mut().zip(self.0.iter()) {
-            let p = e as i64 * num;
-            if p % den != 0 {
+            let p = i128::from(e).checked_mul(num)?;
+            if den == 0 || p % den != 0 {
                 return None;
             }
-            *o = (p / den) as i32;
+            *o = i32::try_from(p / den).ok()?;
         }
         Some(Dim(out))
     }
@@ -125,6 +126,9 @@ pub fn parse_unit(s: &str) -> Result<Dim, String> {
                 let p: i32 = b
                     .parse()
                     .map_err(|_| format!("unit `{s}`: `{b}` is not an integer power"))?;
+                if p.abs() > 64 {
+                    return Err(format!("unit `{s}`: the power {p} is out of range (|power| ≤ 64)"));
+                }
                 (a.trim(), p)
             }
             None => (t, 1),

@@ -112,6 +112,7 @@ fn check_power_balance(d: &Derivation, with_damping: bool) {
                 qd.iter().map(|s| sym::derivative(&e, s).unwrap()).collect(),
             )
         })
+        .unwrap()
     };
     let mut rng = Lcg(99);
     for _ in 0..40 {
@@ -213,7 +214,7 @@ fn exact_at_table_values(d: &Derivation, e: &Expr) -> Expr {
         .map(|p| (p.name.clone(), lagrangen_derive::lagrange::float_to_rational(p.value)))
         .collect();
     let e = e.substitute(&|s| vals.get(s).map(|r| Expr::rat(*r)));
-    sym::run(move || sym::cancel(&e).unwrap())
+    sym::run(move || sym::cancel(&e).unwrap()).unwrap()
 }
 
 #[test]

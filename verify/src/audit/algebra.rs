@@ -526,7 +526,8 @@ mod tests {
             let nonzero = sp.zero(&parse("cos(t)^2 - sin(t)^2")).unwrap();
             let fit = sp.fit_monomial(&parse("-2*k*cos(t)/b"), &parse("k*cos(t)^2/b^(1/2)"));
             (zero, nonzero, fit)
-        });
+        })
+        .unwrap();
         assert!(zero.iter().all(|z| *z), "{zero:?}");
         assert!(!nonzero);
         // −2 b^(-1/2) cos(t)^(-1)

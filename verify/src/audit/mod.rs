@@ -214,7 +214,7 @@ pub fn audit(file: &PaperFile, root: &Path, name: &str) -> Result<Audit, AuditEr
     let file = file.clone();
     let root = root.to_path_buf();
     let name = name.to_string();
-    lagrangen_derive::sym::run(move || checks::audit_on_engine(&file, &root, &name)).map_err(AuditError)
+    lagrangen_derive::sym::run(move || checks::audit_on_engine(&file, &root, &name)).map_err(|e| AuditError(e.0))?.map_err(AuditError)
 }
 
 /// Audits a transcription given as TOML text.

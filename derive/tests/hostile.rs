@@ -1,0 +1,347 @@
+//! Hostile and mistaken input: every class of defect found by running a
+//! few hundred malformed mechanism files through the pipeline has a test
+//! here, and a seeded mutation fuzzer runs a bounded number of new cases.
+//! Each case must end in a clear error that names the file and the key (or
+//! in a valid derivation), never in a panic, a crash or a hang.
+//!
+//! Hangs are excluded by bounds on size and work ([`lagrangen_derive::limits`]),
+//! tested as bounds, not as wall-clock times.
+
+use std::path::{Path, PathBuf};
+
+use lagrangen_derive::{ErrorKind, Model, ModelError, derive, limits};
+
+fn models_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+}
+
+fn slider_crank() -> String {
+    std::fs::read_to_string(models_dir().join("slider_crank.toml")).unwrap()
+}
+
+/// `slider_crank.toml` with `old` replaced by `new` (which must occur).
+fn with(old: &str, new: &str) -> String {
+    let base = slider_crank();
+    assert!(base.contains(old), "the test's anchor `{old}` is not in slider_crank.toml");
+    base.replacen(old, new, 1)
+}
+
+const PISTON: &str = "mass = \"m4\"\nposition = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]";
+
+/// Loads and derives `text`: the derivation or the first error.
+fn run(text: &str) -> Result<lagrangen_derive::Derivation, ModelError> {
+    let path = Path::new("hostile.toml");
+    let m = Model::from_str(text, path)?;
+    derive(&m)
+}
+
+/// The error of `text`, checked to name the file, `key` and `message`.
+#[track_caller]
+fn fails(text: &str, key: &str, message: &str) -> ModelError {
+    let e = match run(text) {
+        Ok(_) => panic!("accepted; expected an error at `{key}` saying `{message}`"),
+        Err(e) => e,
+    };
+    let shown = e.to_string();
+    assert!(shown.starts_with("hostile.toml"), "the error does not name the file: {shown}");
+    assert!(e.key.contains(key), "error at key `{}`, expected `{key}`: {shown}", e.key);
+    assert!(shown.contains(message), "expected `{message}` in: {shown}");
+    assert_ne!(e.kind, ErrorKind::Engine, "an internal error: {shown}");
+    e
+}
+
+#[test]
+fn rational_overflow_is_an_error_with_the_key() {
+    // 1e13·m4 at 1e13·l2·cos θ: the kinetic energy's coefficient is 1e39 > 2^127.
+    let text = with(PISTON, "mass = \"1e13*m4\"\nposition = [\"1e13*l2*cos(theta) + sqrt(beta)\", \"0\"]");
+    let e = fails(&text, "body[2]", "128-bit");
+    assert_eq!(e.kind, ErrorKind::Unsupported);
+    // And exact integers in the file are read exactly: 10^13 is not a float.
+    run(&with(PISTON, "mass = \"1e13*m4/10000000000000\"\nposition = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]")).unwrap();
+}
+
+#[test]
+fn overflow_inside_exact_arithmetic_never_panics() {
+    use lagrangen_derive::{Expr, Rational, expr};
+    let big = Expr::rat(Rational::int(i128::MAX / 2 + 1));
+    expr::take_overflow();
+    let p = Expr::mul(vec![big.clone(), big.clone(), Expr::sym("x")]);
+    assert!(expr::take_overflow(), "the overflow was not recorded");
+    // The unfolded product keeps its value: both numbers are still there.
+    assert!(matches!(&p, Expr::Mul(v) if v.len() == 3), "{p}");
+    let s = Expr::add(vec![big.clone(), big.clone(), big]);
+    assert!(expr::take_overflow());
+    assert!(matches!(&s, Expr::Add(v) if v.len() >= 2), "{s}");
+}
+
+#[test]
+fn deep_nesting_of_each_kind_is_bounded() {
+    let calls = format!("{}theta{}", "sin(".repeat(300), ")".repeat(300));
+    fails(&with(PISTON, &format!("mass = \"m4\"\nposition = [\"l2*{calls}\", \"0\"]")), "body[2].position[0]", "nested more than 32 levels");
+    let sums = format!("{}m4{}", "m4*(1/2 + ".repeat(200), ")".repeat(200));
+    fails(&with("mass = \"m4\"", &format!("mass = \"{sums}\"")), "body[2].mass", "nested more than 32 levels");
+    let hundred = format!("{}sin(theta){}", "(1/2 + ".repeat(100), ")".repeat(100));
+    fails(&with(PISTON, &format!("mass = \"m4\"\nposition = [\"l2*{hundred}\", \"0\"]")), "body[2].position[0]", "nested");
+    let powers = vec!["l2"; 100].join("^");
+    fails(&with("expr = \"l3 - l2\"", &format!("expr = \"l3 - {powers}\"")), "requirement[0].expr", "nested");
+    let signs = format!("{}l2", "-".repeat(100));
+    fails(&with("expr = \"l3 - l2\"", &format!("expr = \"l3 + {signs}\"")), "requirement[0].expr", "nested");
+}
+
+#[test]
+fn large_expressions_are_bounded_by_size_not_time() {
+    // A thousand distinct terms: refused by the node bound before any algebra.
+    let wide = (1..=1000).map(|k| format!("cos({k}*theta)")).collect::<Vec<_>>().join("+");
+    assert!(wide.len() <= limits::MAX_EXPR_CHARS, "this case must reach the node bound, not the text bound");
+    fails(&with("position = [\"0\", \"0\"]", &format!("position = [\"l2*({wide})\", \"0\"]")), "body[0].position[0]", "too large");
+    // 200 000 terms: refused by the text bound, without parsing.
+    let huge = (1..=200_000).map(|k| format!("cos({k}*theta)/{k}")).collect::<Vec<_>>().join(" + ");
+    let e = fails(&with("position = [\"0\", \"0\"]", &format!("position = [\"l2*({huge})\", \"0\"]")), "body[0].position[0]", "characters long");
+    assert!(e.to_string().len() < 2_000, "the error quotes the whole expression");
+    // An expansion that would explode: refused by the bound on expanded terms.
+    let sum = (1..=12).map(|k| format!("l2*cos({k}*theta)/{k}")).collect::<Vec<_>>().join(" + ");
+    let e = fails(&with(PISTON, &format!("mass = \"m4\"\nposition = [\"({sum})^6/l2^5\", \"0\"]")), "body[2]", "terms");
+    assert_eq!(e.kind, ErrorKind::Limit);
+}
+
+#[test]
+fn huge_exponents_and_the_exponent_wrap_are_refused() {
+    fails(&with(PISTON, "mass = \"m4\"\nposition = [\"l2*(2 + cos(theta))^-1000000\", \"0\"]"), "body[2].position[0]", "exponent `-1000000`");
+    // 2^32 + 1 once wrapped to 1 in the unit check.
+    fails(&with("expr = \"l3 - l2\"", "expr = \"l3 - l2^4294967297\""), "requirement[0].expr", "exponent `4294967297`");
+    // In units too: powers are bounded before any arithmetic on them.
+    fails(&with("unit = \"kg\"\ndescription = \"crank mass\"", "unit = \"kg^2147483647*kg\"\ndescription = \"crank mass\""), "parameter[0].unit", "out of range");
+    fails(&with("unit = \"kg\"\ndescription = \"crank mass\"", "unit = \"kg^4294967297\"\ndescription = \"crank mass\""), "parameter[0].unit", "not an integer power");
+    // A product of powers within the bound that symbolica combines beyond it.
+    fails(&with("expr = \"l3 - l2\"", "expr = \"l3 - ((l2^60)^60)^(1/3600)\""), "requirement[0].expr", "exponent");
+}
+
+#[test]
+fn directions_must_be_finite_unit_vectors() {
+    fails(&with("direction = [0.0, -1.0]", "direction = [nan, nan]"), "gravity.direction", "unit vector");
+    fails(&with("direction = [0.0, -1.0]", "direction = [inf, 0.0]"), "gravity.direction", "unit vector");
+    fails(&with("direction = [0.0, -1.0]", "direction = [0.0, -1.0, 0.0]"), "gravity.direction", "exactly two entries");
+    fails(&with("direction = [\"-1\", \"0\"]", "direction = [\"0\", \"0\"]"), "input[1].direction", "its length is 0");
+    fails(&with("direction = [\"-1\", \"0\"]", "direction = [\"-2\", \"0\"]"), "input[1].direction", "its length is 2");
+    // A direction that turns with the mechanism is fine when it is a unit vector…
+    run(&with("direction = [\"-1\", \"0\"]", "direction = [\"-cos(theta)\", \"sin(theta)\"]")).unwrap();
+    // …and refused where it is not.
+    fails(&with("direction = [\"-1\", \"0\"]", "direction = [\"cos(theta)\", \"cos(theta)\"]"), "input[1].direction", "unit vector");
+}
+
+#[test]
+fn arrays_have_exactly_their_length() {
+    fails(&with("position = [\"0\", \"0\"]", "position = [\"0\", \"0\", \"l2\"]"), "body[0].position", "found 3");
+    fails(&with("position = [\"0\", \"0\"]", "position = [\"0\"]"), "body[0].position", "found 1");
+    fails(&with("point = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]", "point = [\"l2\", \"0\", \"0\"]"), "input[1].point", "found 3");
+    fails(&with("q = [\"-pi/2\"]", "q = [\"-pi/2\", \"0\"]"), "equilibrium[0].q", "");
+}
+
+#[test]
+fn each_non_finite_literal_is_reported_as_what_it_is() {
+    for (lit, message) in [
+        ("1/0", "division by zero in `1/0`"),
+        ("0^-1", "division by zero in `0^-1`"),
+        ("0/0", "`0/0` is undefined"),
+        ("tan(pi/2)", "`tan(pi/2)` is infinite"),
+        ("log(0)", "`log(0)` is -infinity"),
+        ("1e400", "the number `1e400` is out of range"),
+        ("sqrt(-1)", "`sqrt(-1)` is not real"),
+    ] {
+        let text = with("inertia = \"m3*l3^2/12\"", &format!("inertia = \"m3*l3^2/12 + {lit}*m3*l3^2\""));
+        let e = fails(&text, "body[1].inertia", message);
+        let shown = e.to_string();
+        for dump in ["Infinity", "Float(", "Serialized", "Indeterminate", "use exact rationals"] {
+            assert!(!shown.contains(dump), "{lit}: an internal dump in the message: {shown}");
+        }
+    }
+    // Division by zero that only appears once simplified.
+    fails(&with("inertia = \"m3*l3^2/12\"", "inertia = \"m3*l3^2/(l3 - l3)\""), "body[1].inertia", "divides by zero");
+    // Non-finite values in TOML numbers.
+    fails(&with("value = 1.0", "value = inf"), "parameter[0].value", "non-finite");
+    fails(&with("value = 1.0", "value = nan"), "parameter[0].value", "non-finite");
+    // An infinite range.
+    let ranged = with("unit = \"rad\"\ndescription = \"crank angle", "unit = \"rad\"\nrange = [\"0\", \"1e400\"]\ndescription = \"crank angle");
+    fails(&ranged, "coordinate[0].range", "out of range");
+}
+
+#[test]
+fn equilibria_are_judged_relative_to_their_magnitudes() {
+    // −π/2 − 2π·10¹² is P: accepted, at any angle offset.
+    let d = run(&with("q = [\"-pi/2\"]", "q = [\"-pi/2 - 2*pi*10^12\"]")).unwrap();
+    let a = &d.linearizations[0].a_values;
+    // The same A as at −π/2 (independently: at −π/2 alone).
+    let d0 = run(&slider_crank()).unwrap();
+    for (r, r0) in a.iter().zip(&d0.linearizations[0].a_values) {
+        for (x, x0) in r.iter().zip(r0) {
+            assert!((x - x0).abs() <= 1e-9 * x0.abs().max(1.0), "A at the far offset: {x} vs {x0}");
+        }
+    }
+    // 0.1 rad away from it is not an equilibrium, at the same offset.
+    fails(&with("q = [\"-pi/2\"]", "q = [\"-pi/2 + 1/10 - 2*pi*10^12\"]"), "equilibrium[0].q", "is not an equilibrium");
+    // Nor 1e-6 rad away, near the origin.
+    fails(&with("q = [\"-pi/2\"]", "q = [\"-pi/2 + 1/1000000\"]"), "equilibrium[0].q", "is not an equilibrium");
+}
+
+#[test]
+fn control_characters_and_bidi_overrides_are_rejected_in_names_and_escaped_in_text() {
+    fails(&with("name = \"m2\"", "name = \"m2\\u202e\""), "parameter[0].name", "");
+    fails(&with("name = \"m2\"", "name = \"m\\u001b2\""), "parameter[0].name", "");
+    // In descriptions: kept, escaped.
+    let m = Model::from_str(&with("description = \"crank mass\"", "description = \"crank \\u202emass\\u001b[31m\""), Path::new("x.toml")).unwrap();
+    let p = m.parameters.iter().find(|p| p.name == "m2").unwrap();
+    assert_eq!(p.description, "crank \\u{202e}mass\\u{001b}[31m");
+    assert!(!p.description.chars().any(lagrangen_derive::text::is_unsafe));
+    // In a requirement's message, which reaches the terminal.
+    let text = with("expr = \"l3 - l2\"", "expr = \"l2 - l3\"").replace("message = \"the rod", "message = \"\\u001b[31mRED\\u001b[0m the rod");
+    let e = fails(&text, "requirement[0]", "RED");
+    assert!(!e.to_string().contains('\u{1b}'), "a raw escape reaches the terminal: {e}");
+}
+
+#[test]
+fn real_mechanisms_stay_far_inside_the_limits() {
+    // The 20-link pendulum on a cart: every input expression and every
+    // expansion of its derivation within a small fraction of the bounds.
+    let text = lagrangen_derive::family::n_link_pendulum(20, true).unwrap();
+    let raw: toml::Value = toml::from_str(&text).unwrap();
+    let mut exprs = Vec::new();
+    collect_strings(&raw, &mut exprs);
+    let (mut nodes, mut depth) = (0, 0);
+    for s in &exprs {
+        if let Ok((n, d)) = limits::text_size(s) {
+            nodes = nodes.max(n);
+            depth = depth.max(d);
+        }
+    }
+    assert!(nodes > 0 && nodes * 4 <= limits::MAX_EXPR_NODES, "largest expression: {nodes} nodes");
+    assert!(depth * 4 <= limits::MAX_NESTING, "deepest expression: {depth} levels");
+    let d = run(&text).unwrap();
+    let peak = d.timings.peak_expanded_terms;
+    assert!(peak > 100.0 && peak * 20.0 <= limits::MAX_EXPANDED_TERMS, "peak expansion bound {peak}");
+}
+
+fn collect_strings(v: &toml::Value, out: &mut Vec<String>) {
+    match v {
+        toml::Value::String(s) => out.push(s.clone()),
+        toml::Value::Array(a) => a.iter().for_each(|x| collect_strings(x, out)),
+        toml::Value::Table(t) => t.values().for_each(|x| collect_strings(x, out)),
+        _ => {}
+    }
+}
+
+/// A tiny deterministic generator (SplitMix64), so that every failure is
+/// reproducible from its seed.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+/// Fragments that have broken parsers and algebra before.
+const HOSTILE: &[&str] = &[
+    "1/0", "0/0", "0^-1", "tan(pi/2)", "log(0)", "1e400", "1e-400", "1e13", "sqrt(-1)", "asin(2)", "nan", "inf",
+    "^4294967297", "^-1000000", "^(1/3)", "((((", "))))", "sin(sin(sin(sin(theta))))", "*", "--", "**", ",", "",
+    "theta_dot", "x", "pi", "e", "exp(1000)", "l2^64", "(l3-l3)", "\u{202e}", "\u{1b}[2J", "\"", "\\", "\n",
+    "[", "]", "=", "99999999999999999999999999999999999999999", "0.000000000000000000000000000000000001",
+];
+
+fn mutate(text: &str, rng: &mut Rng) -> String {
+    let mut s = text.to_string();
+    for _ in 0..1 + rng.below(3) {
+        match rng.below(5) {
+            // Replace the content of a quoted string with a hostile fragment.
+            0 | 1 => {
+                let quotes: Vec<usize> = s.match_indices('"').map(|(i, _)| i).collect();
+                if quotes.len() >= 2 {
+                    let k = rng.below(quotes.len() / 2) * 2;
+                    let (a, b) = (quotes[k] + 1, quotes[k + 1]);
+                    let frag = HOSTILE[rng.below(HOSTILE.len())];
+                    let keep = if rng.below(2) == 0 { s[a..b].to_string() } else { String::new() };
+                    s.replace_range(a..b, &format!("{keep}{frag}"));
+                }
+            }
+            // Insert a fragment at a random character boundary.
+            2 => {
+                let mut at = rng.below(s.len() + 1);
+                while !s.is_char_boundary(at) {
+                    at -= 1;
+                }
+                s.insert_str(at, HOSTILE[rng.below(HOSTILE.len())]);
+            }
+            // Delete or duplicate a line.
+            3 => {
+                let mut lines: Vec<&str> = s.lines().collect();
+                if !lines.is_empty() {
+                    let k = rng.below(lines.len());
+                    if rng.below(2) == 0 {
+                        lines.remove(k);
+                    } else {
+                        lines.insert(k, lines[k]);
+                    }
+                }
+                s = lines.join("\n");
+            }
+            // Change a number.
+            _ => {
+                let digits: Vec<usize> = s.char_indices().filter(|(_, c)| c.is_ascii_digit()).map(|(i, _)| i).collect();
+                if !digits.is_empty() {
+                    let at = digits[rng.below(digits.len())];
+                    let rep = ["0", "9", "-1", "1e30", "nan"][rng.below(5)];
+                    s.replace_range(at..at + 1, rep);
+                }
+            }
+        }
+    }
+    s
+}
+
+/// Seeded mutations of every committed model through parse and derive:
+/// each must give a derivation or a clear error, never a panic (which
+/// [`lagrangen_derive::sym::run`] would turn into an internal error). A
+/// crash it finds becomes a case in the tests above.
+#[test]
+fn seeded_mutation_fuzz() {
+    let cases: usize = std::env::var("LAGRANGEN_FUZZ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(240);
+    let seed: u64 = std::env::var("LAGRANGEN_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0x5EED);
+    let mut files: Vec<(String, String)> = std::fs::read_dir(models_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read_to_string(&p).unwrap()))
+        .collect();
+    files.sort();
+    let mut rng = Rng(seed);
+    let (mut ok, mut errors) = (0, 0);
+    for case in 0..cases {
+        let (name, text) = &files[rng.below(files.len())];
+        let mutated = mutate(text, &mut rng);
+        match run(&mutated) {
+            Ok(_) => ok += 1,
+            Err(e) => {
+                errors += 1;
+                let shown = e.to_string();
+                assert!(
+                    e.kind != ErrorKind::Engine,
+                    "case {case} (seed {seed}, from {name}): an internal error:\n{shown}\n--- input ---\n{mutated}"
+                );
+                assert!(shown.starts_with("hostile.toml"), "case {case}: the error does not name the file: {shown}");
+                assert!(!shown.contains('\u{1b}') && !shown.contains('\u{202e}'), "case {case}: raw control text: {shown}");
+                assert!(
+                    !e.key.is_empty() || matches!(e.kind, ErrorKind::Toml | ErrorKind::Structure),
+                    "case {case} (from {name}): no key in: {shown}\n--- input ---\n{mutated}"
+                );
+            }
+        }
+    }
+    // Both outcomes occur: the mutations are neither all fatal nor all harmless.
+    assert!(ok > cases / 20 && errors > cases / 2, "{ok} derived, {errors} refused");
+}
