@@ -133,6 +133,17 @@ enum Command {
         #[arg(long, default_value = "bench/out")]
         out: PathBuf,
     },
+    /// The paper job's symbolic part, run by `lagrangen paper` in a child
+    /// process so that the job holds symbolica (one instance per user,
+    /// unlicensed) for its first second only: derives the built-in model,
+    /// audits the paper, and writes both to FILE as JSON.
+    #[command(name = "__paper-symbolic", hide = true)]
+    PaperSymbolic {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
     /// Audit a paper's printed equations against the derivation: numbered
     /// findings on stdout, audit.md and audit.json in the output folder.
     Audit {
@@ -274,8 +285,10 @@ fn paper_audit(quiet: bool) -> Result<Vec<lagrangen_verify::paper::AuditFinding>
     Ok(audit.report_findings())
 }
 
-fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> Result<bool, String> {
-    lagrangen_verify::claim_out_dir(&out)?;
+/// The symbolic part of the paper job (`lagrangen __paper-symbolic`): the
+/// derivation of the built-in model for the report, and the audit, written
+/// to `out` as JSON for the parent `lagrangen paper`.
+fn paper_symbolic(out: &Path, quiet: bool) -> Result<(), String> {
     if !quiet {
         eprintln!("deriving the built-in model (symbolica) for the report's equations");
     }
@@ -286,17 +299,66 @@ fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> R
         (l.a_values.len() == 2 && l.a_values.iter().all(|r| r.len() == 2))
             .then(|| [[l.a_values[0][0], l.a_values[0][1]], [l.a_values[1][0], l.a_values[1][1]]])
     });
+    let wall = t0.elapsed();
+    let audit = paper_audit(quiet)?;
+    let json = serde_json::json!({
+        "model": d.model.name,
+        "latex": lagrangen_derive::report::latex(&d),
+        "a": a,
+        "wall_s": wall.as_secs_f64(),
+        "audit": audit.iter().map(|f| serde_json::json!({"severity": f.severity, "title": f.title, "detail": f.detail})).collect::<Vec<_>>(),
+    });
+    write_output(out, &(serde_json::to_string(&json).map_err(|e| e.to_string())? + "\n"), true)
+}
+
+/// Runs the symbolic part in a child process and reads what it wrote. The
+/// child takes symbolica's per-user queue and ends before the simulations
+/// start, so another lagrangen can derive while this job simulates.
+fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_verify::paper::DerivationInfo, Vec<lagrangen_verify::paper::AuditFinding>), String> {
+    let file = out.join(".symbolic.json");
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to run its symbolic part: {e}"))?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.arg("__paper-symbolic").arg("--out").arg(&file);
+    if quiet {
+        cmd.arg("--quiet");
+    }
+    let status = cmd.status().map_err(|e| format!("cannot start the symbolic part of the paper job: {e}"))?;
+    if !status.success() {
+        return Err(format!("the symbolic part of the paper job failed ({status}); see the messages above"));
+    }
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: cannot read the symbolic results: {e}", file.display()))?;
+    let _ = std::fs::remove_file(&file);
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    let s = |v: &serde_json::Value| v.as_str().unwrap_or_default().to_string();
+    let a = v["a"].as_array().and_then(|rows| {
+        let f = |i: usize, j: usize| rows.get(i)?.get(j)?.as_f64();
+        Some([[f(0, 0)?, f(0, 1)?], [f(1, 0)?, f(1, 1)?]])
+    });
     let derivation = lagrangen_verify::paper::DerivationInfo {
-        model: d.model.name.clone(),
-        latex: lagrangen_derive::report::latex(&d),
+        model: s(&v["model"]),
+        latex: s(&v["latex"]),
         a,
-        wall: t0.elapsed(),
+        wall: std::time::Duration::from_secs_f64(v["wall_s"].as_f64().unwrap_or(0.0).max(0.0)),
     };
+    let audit = v["audit"]
+        .as_array()
+        .map(|list| {
+            list.iter()
+                .map(|f| lagrangen_verify::paper::AuditFinding { severity: s(&f["severity"]), title: s(&f["title"]), detail: s(&f["detail"]) })
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok((derivation, audit))
+}
+
+fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> Result<bool, String> {
+    lagrangen_verify::claim_out_dir(&out)?;
+    let (derivation, audit) = paper_symbolic_in_child(&out, quiet)?;
     let opts = lagrangen_verify::paper::Options {
         out,
         force_as_torque,
         derivation: Some(derivation),
-        audit: Some(paper_audit(quiet)?),
+        audit: Some(audit),
         sweep_grid: usize::from(sweep_grid),
         progress: !quiet,
         ..Default::default()
@@ -382,6 +444,7 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Bench { links, repeat, build_repeat, models, out } => bench(&links, usize::from(repeat), build_repeat, &models, &out),
+        Command::PaperSymbolic { out, quiet } => paper_symbolic(&out, quiet),
         Command::Audit { paper, out, report_only } => lagrangen_verify::audit::cli(paper, &out, report_only),
     }
 }

@@ -5,22 +5,10 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// Unlicensed symbolica allows one running instance per user: the runs of
-/// this file go one at a time, and a run that another user's symbolica
-/// process aborted (exit 134) is retried after a pause.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
+/// Runs the binary. Concurrent runs queue themselves for symbolica
+/// (derive/src/queue.rs), so the tests of this file run in parallel.
 fn lagrangen(args: &[&str]) -> Output {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    for attempt in 0..4 {
-        let o = Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
-        let aborted = o.status.code() == Some(134) || o.status.code().is_none();
-        if !aborted || attempt == 3 {
-            return o;
-        }
-        std::thread::sleep(std::time::Duration::from_secs(60));
-    }
-    unreachable!()
+    Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {

@@ -5,11 +5,6 @@
 use std::path::Path;
 use std::process::Command;
 
-/// Unlicensed, symbolica allows one running instance per user: a second
-/// concurrent process aborts. The tests of this file therefore run the
-/// binary one at a time.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 struct Cmd(Command);
 
 impl Cmd {
@@ -26,7 +21,7 @@ impl Cmd {
         self
     }
     fn output(mut self) -> std::io::Result<std::process::Output> {
-        let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        // Concurrent runs queue themselves for symbolica (derive/src/queue.rs).
         self.0.output()
     }
 }

@@ -5,8 +5,8 @@
 //! output file exists and parses, and that report.html renders in headless
 //! Chromium.
 //!
-//! The job runs once per test binary (symbolica allows one instance per user
-//! at a time; the tests share the run through a `OnceLock`).
+//! The job runs once per test binary (the tests share the run through a
+//! `OnceLock`), with a `lagrangen derive` beside it during its simulations.
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -21,30 +21,56 @@ struct Job {
     dir: PathBuf,
     output: Output,
     results: Value,
+    /// `lagrangen derive`, started while the paper job simulated.
+    beside: Output,
+    /// Whether the paper job was still running when that derive ended.
+    paper_still_running: bool,
 }
 
-/// Runs `lagrangen paper --out DIR` once. Retries when symbolica aborts
-/// because another instance of it runs on this machine (SIGABRT).
+/// Runs `lagrangen paper --out DIR` once, and a `lagrangen derive` while
+/// it simulates: the paper job holds symbolica only in the child process
+/// of its symbolic part, so the derive neither waits nor aborts.
 fn job() -> &'static Job {
     static JOB: OnceLock<Job> = OnceLock::new();
     JOB.get_or_init(|| {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-e2e");
         let _ = std::fs::remove_dir_all(&dir);
-        let mut tries = 0;
-        let output = loop {
-            let o = Command::new(env!("CARGO_BIN_EXE_lagrangen")).arg("paper").arg("--out").arg(&dir).arg("--quiet").output().expect("runs the binary");
-            tries += 1;
-            let aborted = o.status.code().is_none() || o.status.code() == Some(134);
-            if aborted && tries < 4 {
-                eprintln!("lagrangen paper aborted (another symbolica instance running?); retrying in 60 s");
-                std::thread::sleep(std::time::Duration::from_secs(60));
-                continue;
-            }
-            break o;
-        };
+        let logs = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-e2e-logs");
+        std::fs::create_dir_all(&logs).unwrap();
+        let (out_log, err_log) = (logs.join("stdout"), logs.join("stderr"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_lagrangen"))
+            .arg("paper")
+            .arg("--out")
+            .arg(&dir)
+            .stdout(std::fs::File::create(&out_log).unwrap())
+            .stderr(std::fs::File::create(&err_log).unwrap())
+            .spawn()
+            .expect("runs the binary");
+        // Wait for the simulations to start (the first progress line after the symbolic part).
+        let t0 = std::time::Instant::now();
+        while !std::fs::read_to_string(&err_log).unwrap_or_default().contains("Fig. 4:") {
+            assert!(child.try_wait().unwrap().is_none(), "the paper job ended before its simulations:\n{}", std::fs::read_to_string(&err_log).unwrap_or_default());
+            assert!(t0.elapsed().as_secs() < 900, "the paper job never reached its simulations");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let beside = Command::new(env!("CARGO_BIN_EXE_lagrangen")).arg("derive").output().expect("runs the binary");
+        let paper_still_running = child.try_wait().unwrap().is_none();
+        let status = child.wait().unwrap();
+        let output = Output { status, stdout: std::fs::read(&out_log).unwrap(), stderr: std::fs::read(&err_log).unwrap() };
         let results = std::fs::read_to_string(dir.join("results.json")).map(|s| serde_json::from_str(&s).expect("results.json is JSON")).unwrap_or(Value::Null);
-        Job { dir, output, results }
+        Job { dir, output, results, beside, paper_still_running }
     })
+}
+
+#[test]
+fn a_derive_during_the_simulations_neither_waits_nor_aborts() {
+    let j = job();
+    let err = String::from_utf8_lossy(&j.beside.stderr);
+    assert!(j.beside.status.success(), "derive beside the paper job: exit {:?}\n{err}", j.beside.status.code());
+    assert!(String::from_utf8_lossy(&j.beside.stdout).contains("M[0][0]"), "derive printed no equations");
+    assert!(!err.contains("waiting for another lagrangen"), "derive waited for the paper job: {err}");
+    assert!(j.paper_still_running, "the paper job ended before the derive did; the overlap was not tested");
+    assert!(j.output.status.success(), "the paper job: {}", String::from_utf8_lossy(&j.output.stderr));
 }
 
 fn num(v: &Value) -> f64 {
