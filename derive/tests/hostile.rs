@@ -217,6 +217,13 @@ fn real_mechanisms_stay_far_inside_the_limits() {
     assert!(depth * 4 <= limits::MAX_NESTING, "deepest expression: {depth} levels");
     let d = run(&text).unwrap();
     let peak = d.timings.peak_expanded_terms;
+    eprintln!(
+        "20-link pendulum on a cart: largest expression {nodes} nodes (limit {}), nesting {depth} (limit {}), \
+         peak expansion bound {peak:.0} terms (limit {:.0})",
+        limits::MAX_EXPR_NODES,
+        limits::MAX_NESTING,
+        limits::MAX_EXPANDED_TERMS
+    );
     assert!(peak > 100.0 && peak * 20.0 <= limits::MAX_EXPANDED_TERMS, "peak expansion bound {peak}");
 }
 
