@@ -14,7 +14,7 @@
 //! | [`MAX_NESTING`] | 32 | `sin(sin(…))` or `m*(1/2 + m*(…))` hundreds deep (stack overflow) |
 //! | [`MAX_EXPONENT`] | 64 | `(2 + cos θ)^-1000000` (never ends), `l2^4294967297` (wraps) |
 //! | [`MAX_LITERAL_DIGITS`] | 36 | `1e400`, numbers beyond 128-bit rationals |
-//! | [`MAX_EXPANDED_TERMS`] | 2 000 000 | an expansion whose result would not fit in memory or time |
+//! | [`MAX_EXPANDED_TERMS`] | 100 000 | an expansion whose result would not fit in memory or time |
 //! | [`ENGINE_STACK_BYTES`] | 256 MiB | the symbolic engine thread's stack (reserved, not committed) |
 //!
 //! The text check ([`check_text`]) is a small recursive-descent parser of
@@ -38,8 +38,12 @@ pub const MAX_EXPONENT: i128 = 64;
 /// rationals hold 38).
 pub const MAX_LITERAL_DIGITS: usize = 36;
 /// An upper bound on the number of terms that one expansion may produce
-/// (products of sums multiplied out, before like terms combine).
-pub const MAX_EXPANDED_TERMS: f64 = 2.0e6;
+/// (products of sums multiplied out, before like terms combine). The
+/// derivation's cost follows the largest such bound it meets: measured
+/// (release build, 2 cores), the 20-link pendulum on a cart meets 3 101
+/// and derives in 0.5 s, the 50-link one 44 251 in 13 s; at this bound
+/// the cost is that of a pendulum of about 75 links, tens of seconds.
+pub const MAX_EXPANDED_TERMS: f64 = 1.0e5;
 /// The stack of the symbolic engine thread, bytes. Virtual memory: only the
 /// pages used are committed.
 pub const ENGINE_STACK_BYTES: usize = 256 << 20;
