@@ -166,17 +166,24 @@ pub fn input_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
     quote!([#(#rows),*])
 }
 
-/// The roots that the dynamics functions need, lowered into one DAG.
-struct Roots {
-    m: Vec<Vec<Id>>,
-    r: Vec<Id>,
-    dm: Vec<Vec<Vec<Id>>>,
-    dr_dq: Vec<Vec<Id>>,
-    dr_dqd: Vec<Vec<Id>>,
-    bq: Vec<Vec<Id>>,
+/// The roots that the dynamics functions need, lowered into one DAG:
+/// M q̈ = r(q, q̇, u) with r = Q − h, and the partial derivatives of both.
+pub(crate) struct Roots {
+    /// M[i][j].
+    pub m: Vec<Vec<Id>>,
+    /// r[i] = Q_i − h_i.
+    pub r: Vec<Id>,
+    /// dm[k][i][j] = ∂M_ij/∂q_k.
+    pub dm: Vec<Vec<Vec<Id>>>,
+    /// dr_dq[i][k] = ∂r_i/∂q_k.
+    pub dr_dq: Vec<Vec<Id>>,
+    /// dr_dqd[i][k] = ∂r_i/∂q̇_k.
+    pub dr_dqd: Vec<Vec<Id>>,
+    /// bq[i][j] = ∂Q_i/∂u_j.
+    pub bq: Vec<Vec<Id>>,
 }
 
-fn lower_roots(d: &Derivation, dag: &mut Dag) -> Roots {
+pub(crate) fn lower_roots(d: &Derivation, dag: &mut Dag) -> Roots {
     let n = d.nq();
     let m = (0..n).map(|i| (0..n).map(|j| dag.lower(&d.mass_matrix[i.max(j)][i.min(j)])).collect()).collect();
     let diff = |dag: &mut Dag, a: &Expr, b: &Expr| {

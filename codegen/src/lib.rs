@@ -40,6 +40,7 @@ mod dynamics;
 mod mechanism;
 mod module;
 mod print;
+pub mod program;
 
 pub use dynamics::{LOOP_SOLVE_MIN_NQ, SHARED_JACOBIAN_MIN_NQ};
 

@@ -1,0 +1,562 @@
+//! # lagrangen-interp: the run-time model
+//!
+//! Any mechanism file, evaluated at run time with nothing to compile. A
+//! [`RuntimeModel`] is built from a [`Derivation`]: it lowers the same
+//! common-subexpression DAG that the code generator emits as Rust
+//! ([`lagrangen_codegen::program`]) into a flat register tape
+//! ([`tape`]), and implements the generated [`Mechanism`] trait, so every
+//! simulation, linearization and control routine written against the trait
+//! accepts either a generated module or a run-time model.
+//!
+//! The equations are M(q)·q̈ = r(q, q̇, u) with r = Q − h, in SI units:
+//! - `rhs`: f = [q̇, M⁻¹r], by a Cholesky factorization of M;
+//! - `jacobian_x`: ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − ∂M/∂q_k·q̈), ∂q̈/∂q̇_k = M⁻¹·∂r/∂q̇_k;
+//! - `jacobian_u`: ∂q̈/∂u_j = M⁻¹·B_j;
+//! - `linearize`: the Jacobians at the equilibrium (q*, 0), u = 0.
+//!
+//! After the derivation, nothing here touches symbolica: a model can be
+//! shared across threads (`Send + Sync`) for sweeps and Monte Carlo runs.
+//! Registers are per thread: `rhs` and `rhs_and_jacobians` never allocate
+//! after the first call on a thread, and the parameter-only part of the
+//! tape runs only when the parameter values change.
+
+use std::cell::RefCell;
+use std::fmt;
+use std::sync::Arc;
+
+use lagrangen_codegen::program::{Program, program};
+use lagrangen_derive::Derivation;
+pub use lagrangen_generated::{Kind, Mechanism, Parameters, UnknownName, Variable};
+
+pub mod tape;
+
+use tape::{Load, Plan, Tape};
+
+/// A name, unit and description, owned.
+#[derive(Clone, Debug)]
+struct Var {
+    name: String,
+    unit: String,
+    description: String,
+}
+
+impl Var {
+    fn new(name: &str, unit: &str, description: &str) -> Var {
+        Var { name: name.into(), unit: unit.into(), description: description.into() }
+    }
+    fn view(&self) -> Variable<'_> {
+        Variable { name: &self.name, unit: &self.unit, description: &self.description }
+    }
+}
+
+/// Everything a run-time model evaluates, shared by the model and its
+/// parameter values (which validate themselves against it).
+struct Inner {
+    name: String,
+    nq: usize,
+    nu: usize,
+    vars: [Vec<Var>; 6],
+    defaults: Vec<f64>,
+    tape: Tape,
+    /// Every node that depends only on the parameters.
+    constants: Plan,
+    /// M (lower triangle, row by row) and r.
+    rhs: Plan,
+    /// M, r, ∂M/∂q, ∂r/∂q, ∂r/∂q̇, B.
+    all: Plan,
+    mass: Plan,
+    energy: Plan,
+    outputs: Vec<Plan>,
+    requirement_text: Vec<(String, String)>,
+    program: Program,
+    /// Coordinate sample ranges for the domain check (SI units).
+    ranges: Vec<(f64, f64)>,
+}
+
+fn kind_index(k: Kind) -> usize {
+    match k {
+        Kind::Coordinate => 0,
+        Kind::State => 1,
+        Kind::Input => 2,
+        Kind::Parameter => 3,
+        Kind::Output => 4,
+        Kind::Equilibrium => 5,
+    }
+}
+
+/// A mechanism evaluated at run time; see the crate documentation.
+#[derive(Clone)]
+pub struct RuntimeModel {
+    inner: Arc<Inner>,
+}
+
+impl fmt::Debug for RuntimeModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "RuntimeModel({}: {} coordinates, {} inputs)", self.inner.name, self.inner.nq, self.inner.nu)
+    }
+}
+
+impl RuntimeModel {
+    /// Compiles the derivation's equations into a tape.
+    pub fn new(d: &Derivation) -> Result<RuntimeModel, String> {
+        let m = &d.model;
+        let nq = d.nq();
+        let nu = d.nu();
+        let prog = program(d);
+        let x_names: Vec<String> = d.q.iter().chain(&d.qd).cloned().collect();
+        let u_names = d.u.clone();
+        let p_names: Vec<String> = m.parameters.iter().map(|p| p.name.clone()).collect();
+        let slot = move |s: &str| -> Option<Load> {
+            let idx = |v: &[String]| v.iter().position(|n| n == s).and_then(|i| u32::try_from(i).ok());
+            idx(&x_names).map(Load::X).or_else(|| idx(&u_names).map(Load::U)).or_else(|| idx(&p_names).map(Load::P))
+        };
+        let mut tape = Tape::new(&prog, slot);
+        let tri: Vec<usize> = (0..nq).flat_map(|i| (0..=i).map(move |j| (i, j))).map(|(i, j)| prog.mass_matrix[i][j]).collect();
+        let mut rhs_roots = tri.clone();
+        rhs_roots.extend(&prog.r);
+        let mut all_roots = rhs_roots.clone();
+        for v in prog.dmass_dq.iter().flatten().chain(&prog.dr_dq).chain(&prog.dr_dqd).chain(&prog.input_matrix) {
+            all_roots.extend(v);
+        }
+        let bad = |n: String| format!("`{n}` in a derived expression is not a state, input or parameter");
+        let constants = tape.constant_plan().map_err(bad)?;
+        let rhs = tape.plan(&prog, &rhs_roots).map_err(bad)?;
+        let all = tape.plan(&prog, &all_roots).map_err(bad)?;
+        let mass = tape.plan(&prog, &tri).map_err(bad)?;
+        let energy = tape.plan(&prog, &[prog.energy]).map_err(bad)?;
+        let outputs = prog.outputs.iter().map(|&o| tape.plan(&prog, &[o])).collect::<Result<_, _>>().map_err(bad)?;
+        let vars = [
+            m.coordinates.iter().map(|c| Var::new(&c.name, &c.unit, &c.description)).collect(),
+            m.coordinates
+                .iter()
+                .map(|c| Var::new(&c.name, &c.unit, &c.description))
+                .chain(m.coordinates.iter().map(|c| Var::new(&c.velocity(), &format!("{}/s", c.unit), &format!("velocity of {}", c.name))))
+                .collect(),
+            m.inputs.iter().map(|u| Var::new(&u.name, &u.unit, &u.description)).collect(),
+            m.parameters.iter().map(|p| Var::new(&p.name, &p.unit, &p.description)).collect(),
+            d.outputs.iter().map(|o| Var::new(&o.name, o.unit.as_deref().unwrap_or(""), &o.description)).collect(),
+            m.equilibria.iter().map(|e| Var::new(&e.name, "", &e.description)).collect(),
+        ];
+        let inner = Inner {
+            name: m.name.clone(),
+            nq,
+            nu,
+            vars,
+            defaults: m.parameters.iter().map(|p| p.value).collect(),
+            tape,
+            constants,
+            rhs,
+            all,
+            mass,
+            energy,
+            outputs,
+            requirement_text: m.requirements.iter().map(|r| (r.src.text.clone(), r.message.clone())).collect(),
+            ranges: m.coordinates.iter().map(|c| c.sample_range()).collect(),
+            program: prog,
+        };
+        Ok(RuntimeModel { inner: Arc::new(inner) })
+    }
+}
+
+/// A fresh stamp for a set of parameter values (see [`Inner::prepare`]).
+fn new_stamp() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+thread_local! {
+    /// The registers of the tape, per thread.
+    static REGS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    /// Whose parameter-only registers `REGS` holds: (model, parameter stamp).
+    static LOADED: std::cell::Cell<(usize, u64)> = const { std::cell::Cell::new((0, 0)) };
+    /// M, its Cholesky factor and right-hand sides, per thread.
+    static WORK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
+
+fn with_buffers<R>(regs: usize, work: usize, f: impl FnOnce(&mut [f64], &mut [f64]) -> R) -> R {
+    REGS.with(|r| {
+        WORK.with(|w| {
+            let (mut r, mut w) = (r.borrow_mut(), w.borrow_mut());
+            if r.len() < regs {
+                r.resize(regs, 0.0);
+            }
+            if w.len() < work {
+                w.resize(work, 0.0);
+            }
+            f(&mut r, &mut w)
+        })
+    })
+}
+
+/// The Cholesky factor L (lower, row-major n×n) of M read from the
+/// registers; entries of M that are not positive definite give NaN.
+fn cholesky(inner: &Inner, regs: &[f64], l: &mut [f64]) {
+    let n = inner.nq;
+    let m = &inner.program.mass_matrix;
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = regs[m[i][j]];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            l[i * n + j] = if i == j { s.sqrt() } else { s / l[j * n + j] };
+        }
+    }
+}
+
+/// Solves L·Lᵀ·y = b in place.
+fn solve(n: usize, l: &[f64], b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn wrong_length(what: &str, got: usize, want: usize) -> ! {
+    panic!("{what} has length {got}, expected {want}")
+}
+
+#[inline]
+fn check(what: &str, got: usize, want: usize) {
+    if got != want {
+        wrong_length(what, got, want);
+    }
+}
+
+impl Inner {
+    /// Fills the parameter-only registers for `p`, unless this thread's
+    /// registers already hold them (the same model and parameter values).
+    fn prepare(&self, regs: &mut [f64], p: &RuntimeParams) {
+        let key = (std::ptr::from_ref(self) as usize, p.stamp);
+        if LOADED.with(|l| l.get()) != key {
+            self.tape.run(&self.constants, &[], &[], &p.values, regs);
+            LOADED.with(|l| l.set(key));
+        }
+    }
+
+    /// q̈ into `acc` (length n) with the registers of `plan` (which must
+    /// include M and r) filled; `l` receives the Cholesky factor.
+    fn accelerations(&self, regs: &[f64], l: &mut [f64], acc: &mut [f64]) {
+        cholesky(self, regs, l);
+        for (a, &r) in acc.iter_mut().zip(&self.program.r) {
+            *a = regs[r];
+        }
+        solve(self.nq, l, acc);
+    }
+
+    fn jacobians(&self, x: &[f64], u: &[f64], p: &RuntimeParams, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
+        let n = self.nq;
+        let nx = 2 * n;
+        with_buffers(self.tape.registers, n * n + 2 * n, |regs, work| {
+            self.prepare(regs, p);
+            self.tape.run(&self.all, x, u, &p.values, regs);
+            let (l, rest) = work.split_at_mut(n * n);
+            let (acc, col) = rest.split_at_mut(n);
+            self.accelerations(regs, l, acc);
+            f[..n].copy_from_slice(&x[n..]);
+            f[n..].copy_from_slice(acc);
+            jx.fill(0.0);
+            for i in 0..n {
+                jx[i * nx + n + i] = 1.0;
+            }
+            let pr = &self.program;
+            for k in 0..n {
+                // ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − ∂M/∂q_k·q̈)
+                for i in 0..n {
+                    let mut s = regs[pr.dr_dq[i][k]];
+                    for j in 0..n {
+                        s -= regs[pr.dmass_dq[k][i][j]] * acc[j];
+                    }
+                    col[i] = s;
+                }
+                solve(n, l, col);
+                for i in 0..n {
+                    jx[(n + i) * nx + k] = col[i];
+                }
+                // ∂q̈/∂q̇_k = M⁻¹·∂r/∂q̇_k
+                for i in 0..n {
+                    col[i] = regs[pr.dr_dqd[i][k]];
+                }
+                solve(n, l, col);
+                for i in 0..n {
+                    jx[(n + i) * nx + n + k] = col[i];
+                }
+            }
+            let nu = self.nu;
+            ju.fill(0.0);
+            for j in 0..nu {
+                for i in 0..n {
+                    col[i] = regs[pr.input_matrix[i][j]];
+                }
+                solve(n, l, col);
+                for i in 0..n {
+                    ju[(n + i) * nu + j] = col[i];
+                }
+            }
+        });
+    }
+}
+
+/// Why parameter values were refused.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamError {
+    /// No parameter of that name; the model's parameters are listed.
+    Unknown { name: String, valid: Vec<String> },
+    /// NaN or infinite.
+    NotFinite { name: String, value: f64 },
+    /// A `[[requirement]]` of the model file does not hold.
+    Requirement { expr: String, value: f64, message: String },
+    /// The mass matrix is not positive definite, or the equations are not
+    /// finite, at a sampled configuration `q` (SI units).
+    Domain { what: &'static str, q: Vec<(String, f64)> },
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamError::Unknown { name, valid } => write!(f, "`{name}` is not a parameter; the parameters are {}", valid.join(", ")),
+            ParamError::NotFinite { name, value } => write!(f, "parameter `{name}` is {value}, not a finite number"),
+            ParamError::Requirement { expr, value, message } => write!(f, "{message} (the requirement `{expr} > 0` gives {value})"),
+            ParamError::Domain { what, q } => {
+                let at: Vec<String> = q.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+                write!(f, "{what} at {}: the geometry is impossible for these parameter values", at.join(", "))
+            }
+        }
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+/// The parameter values of a [`RuntimeModel`], in the model file's order
+/// (SI units).
+#[derive(Clone)]
+pub struct RuntimeParams {
+    values: Vec<f64>,
+    /// Unique to these values: a new one on every `set`.
+    stamp: u64,
+    model: Arc<Inner>,
+}
+
+impl fmt::Debug for RuntimeParams {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut m = f.debug_map();
+        for (v, x) in self.model.vars[3].iter().zip(&self.values) {
+            m.entry(&v.name, x);
+        }
+        m.finish()
+    }
+}
+
+impl RuntimeParams {
+    /// The values, in the order of `Mechanism::variable(Kind::Parameter, i)`.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+}
+
+/// Configurations sampled for the domain check: nine per coordinate across
+/// its sample range, with a different phase per coordinate.
+const DOMAIN_SAMPLES: usize = 9;
+
+impl Parameters for RuntimeParams {
+    type Error = ParamError;
+
+    fn get(&self, name: &str) -> Option<f64> {
+        self.model.vars[3].iter().position(|v| v.name == name).map(|i| self.values[i])
+    }
+
+    fn set(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        let Some(i) = self.model.vars[3].iter().position(|v| v.name == name) else {
+            return Err(ParamError::Unknown { name: name.into(), valid: self.model.vars[3].iter().map(|v| v.name.clone()).collect() });
+        };
+        if !value.is_finite() {
+            return Err(ParamError::NotFinite { name: name.into(), value });
+        }
+        self.values[i] = value;
+        self.stamp = new_stamp();
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        let inner = &*self.model;
+        for (v, &x) in inner.vars[3].iter().zip(&self.values) {
+            if !x.is_finite() {
+                return Err(ParamError::NotFinite { name: v.name.clone(), value: x });
+            }
+        }
+        let n = inner.nq;
+        with_buffers(inner.tape.registers, n * n + n, |regs, work| {
+            inner.prepare(regs, self);
+            for (&r, (expr, message)) in inner.program.requirements.iter().zip(&inner.requirement_text) {
+                let value = regs[r];
+                if !(value > 0.0) {
+                    return Err(ParamError::Requirement { expr: expr.clone(), value, message: message.clone() });
+                }
+            }
+            let mut x = vec![0.0; 2 * n];
+            let u = vec![0.0; inner.nu];
+            for k in 0..DOMAIN_SAMPLES {
+                for (ci, &(lo, hi)) in inner.ranges.iter().enumerate() {
+                    let s = ((k * (2 * ci + 3)) % DOMAIN_SAMPLES) as f64 / (DOMAIN_SAMPLES - 1) as f64;
+                    x[ci] = lo + (hi - lo) * s;
+                    x[n + ci] = 0.7;
+                }
+                inner.tape.run(&inner.rhs, &x, &u, &self.values, regs);
+                let (l, acc) = work.split_at_mut(n * n);
+                inner.accelerations(regs, l, acc);
+                let at = || inner.vars[0].iter().zip(&x).map(|(v, &q)| (v.name.clone(), q)).collect();
+                if !(0..n).all(|i| l[i * n + i] > 0.0 && l[i * n + i].is_finite()) {
+                    return Err(ParamError::Domain { what: "the mass matrix is not positive definite", q: at() });
+                }
+                if !acc.iter().all(|a| a.is_finite()) {
+                    return Err(ParamError::Domain { what: "the equations of motion are not finite", q: at() });
+                }
+            }
+            Ok(())
+        })
+    }
+}
+
+impl Mechanism for RuntimeModel {
+    type Params = RuntimeParams;
+
+    fn name(&self) -> &str {
+        &self.inner.name
+    }
+
+    fn count(&self, kind: Kind) -> usize {
+        self.inner.vars[kind_index(kind)].len()
+    }
+
+    fn variable(&self, kind: Kind, i: usize) -> Option<Variable<'_>> {
+        self.inner.vars[kind_index(kind)].get(i).map(Var::view)
+    }
+
+    fn default_params(&self) -> RuntimeParams {
+        RuntimeParams { values: self.inner.defaults.clone(), stamp: new_stamp(), model: self.inner.clone() }
+    }
+
+    fn rhs(&self, x: &[f64], u: &[f64], p: &RuntimeParams, f: &mut [f64]) {
+        let inner = &*self.inner;
+        let n = inner.nq;
+        check("x", x.len(), 2 * n);
+        check("u", u.len(), inner.nu);
+        check("f", f.len(), 2 * n);
+        with_buffers(inner.tape.registers, n * n, |regs, l| {
+            inner.prepare(regs, p);
+            inner.tape.run(&inner.rhs, x, u, &p.values, regs);
+            f[..n].copy_from_slice(&x[n..]);
+            inner.accelerations(regs, l, &mut f[n..]);
+        });
+    }
+
+    fn jacobian_x(&self, x: &[f64], u: &[f64], p: &RuntimeParams, jx: &mut [f64]) {
+        let n = self.inner.nq;
+        check("x", x.len(), 2 * n);
+        check("u", u.len(), self.inner.nu);
+        check("jx", jx.len(), 4 * n * n);
+        let mut f = vec![0.0; 2 * n];
+        let mut ju = vec![0.0; 2 * n * self.inner.nu];
+        self.inner.jacobians(x, u, p, &mut f, jx, &mut ju);
+    }
+
+    fn jacobian_u(&self, x: &[f64], u: &[f64], p: &RuntimeParams, ju: &mut [f64]) {
+        let n = self.inner.nq;
+        check("x", x.len(), 2 * n);
+        check("u", u.len(), self.inner.nu);
+        check("ju", ju.len(), 2 * n * self.inner.nu);
+        let mut f = vec![0.0; 2 * n];
+        let mut jx = vec![0.0; 4 * n * n];
+        self.inner.jacobians(x, u, p, &mut f, &mut jx, ju);
+    }
+
+    fn rhs_and_jacobians(&self, x: &[f64], u: &[f64], p: &RuntimeParams, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
+        let n = self.inner.nq;
+        check("x", x.len(), 2 * n);
+        check("u", u.len(), self.inner.nu);
+        check("f", f.len(), 2 * n);
+        check("jx", jx.len(), 4 * n * n);
+        check("ju", ju.len(), 2 * n * self.inner.nu);
+        self.inner.jacobians(x, u, p, f, jx, ju);
+    }
+
+    fn mass_matrix(&self, q: &[f64], p: &RuntimeParams, m: &mut [f64]) {
+        let inner = &*self.inner;
+        let n = inner.nq;
+        check("q", q.len(), n);
+        check("m", m.len(), n * n);
+        with_buffers(inner.tape.registers, 0, |regs, _| {
+            // The mass matrix depends on q only: the state's velocities are not read.
+            let mut x = vec![0.0; 2 * n];
+            x[..n].copy_from_slice(q);
+            inner.prepare(regs, p);
+            inner.tape.run(&inner.mass, &x, &[], &p.values, regs);
+            for i in 0..n {
+                for j in 0..n {
+                    m[i * n + j] = regs[inner.program.mass_matrix[i][j]];
+                }
+            }
+        });
+    }
+
+    fn energy(&self, x: &[f64], p: &RuntimeParams) -> f64 {
+        let inner = &*self.inner;
+        check("x", x.len(), 2 * inner.nq);
+        with_buffers(inner.tape.registers, 0, |regs, _| {
+            inner.prepare(regs, p);
+            inner.tape.run(&inner.energy, x, &[], &p.values, regs);
+            regs[inner.program.energy]
+        })
+    }
+
+    fn output(&self, i: usize, x: &[f64], p: &RuntimeParams) -> Option<f64> {
+        let inner = &*self.inner;
+        check("x", x.len(), 2 * inner.nq);
+        let plan = inner.outputs.get(i)?;
+        Some(with_buffers(inner.tape.registers, 0, |regs, _| {
+            inner.prepare(regs, p);
+            inner.tape.run(plan, x, &[], &p.values, regs);
+            regs[inner.program.outputs[i]]
+        }))
+    }
+
+    fn equilibrium(&self, name: &str, p: &RuntimeParams, q: &mut [f64]) -> Result<(), UnknownName> {
+        let inner = &*self.inner;
+        check("q", q.len(), inner.nq);
+        // Equilibria depend on the parameters only: the constant plan has them.
+        let e = inner.vars[5].iter().position(|v| v.name == name).ok_or(UnknownName { kind: Kind::Equilibrium })?;
+        with_buffers(inner.tape.registers, 0, |regs, _| {
+            inner.prepare(regs, p);
+            for (qi, &id) in q.iter_mut().zip(&inner.program.equilibria[e]) {
+                *qi = regs[id];
+            }
+        });
+        Ok(())
+    }
+
+    fn linearize(&self, name: &str, p: &RuntimeParams, a: &mut [f64], b: &mut [f64]) -> Result<(), UnknownName> {
+        let n = self.inner.nq;
+        let nu = self.inner.nu;
+        check("a", a.len(), 4 * n * n);
+        check("b", b.len(), 2 * n * nu);
+        let mut q = vec![0.0; n];
+        self.equilibrium(name, p, &mut q)?;
+        let mut x = vec![0.0; 2 * n];
+        x[..n].copy_from_slice(&q);
+        let mut f = vec![0.0; 2 * n];
+        self.inner.jacobians(&x, &vec![0.0; nu], p, &mut f, a, b);
+        Ok(())
+    }
+}
