@@ -25,6 +25,13 @@ struct Cli {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum SimMethod {
+    Radau,
+    Dopri5,
+    Dop853,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum Format {
     Text,
     Latex,
@@ -131,6 +138,43 @@ enum Command {
         models: PathBuf,
         /// The output folder (scratch crates go to its `scratch/`).
         #[arg(long, default_value = "bench/out")]
+        out: PathBuf,
+    },
+    /// Simulate any mechanism file on the run-time model (nothing to compile):
+    /// the trajectory, outputs, energy and power balance as CSV with units,
+    /// SVG and PNG plots, and report.md/report.html in the output folder.
+    Simulate {
+        /// The mechanism file (TOML).
+        model: PathBuf,
+        /// A parameter value, SI units (repeatable): `--set l2=0.05`.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Initial state entries (repeatable, or comma-separated), SI units;
+        /// the others start at 0: `--x0 theta=-pi/2,theta_dot=1`.
+        #[arg(long = "x0", value_name = "NAME=VALUE", value_delimiter = ',')]
+        x0: Vec<String>,
+        /// An input as a function of time t in seconds (repeatable), in the
+        /// model file's syntax plus `square(x)` and `step(x)`:
+        /// `--input f_g=-39.6*square(2*t)`. Inputs not given are 0.
+        #[arg(long = "input", value_name = "NAME=EXPR")]
+        input: Vec<String>,
+        /// End time, s.
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+        t_end: f64,
+        /// The integrator.
+        #[arg(long, value_enum, default_value = "radau")]
+        method: SimMethod,
+        /// Relative tolerance.
+        #[arg(long, default_value_t = 1e-9, allow_negative_numbers = true)]
+        rtol: f64,
+        /// Absolute tolerance (state units).
+        #[arg(long, default_value_t = 1e-12, allow_negative_numbers = true)]
+        atol: f64,
+        /// Samples on the output grid.
+        #[arg(long, default_value_t = 1001, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
+        samples: u32,
+        /// The output folder.
+        #[arg(long, default_value = "out/simulate")]
         out: PathBuf,
     },
     /// The paper job's symbolic part, run by `lagrangen paper` in a child
@@ -368,6 +412,91 @@ fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> R
     Ok(outcome.all_passed())
 }
 
+/// `NAME=VALUE` of a flag, split; the error names the flag and the value.
+fn name_value<'a>(flag: &str, s: &'a str) -> Result<(&'a str, &'a str), String> {
+    match s.split_once('=') {
+        Some((n, v)) if !n.trim().is_empty() && !v.trim().is_empty() => Ok((n.trim(), v.trim())),
+        _ => Err(format!("{flag} {s}: expected NAME=VALUE")),
+    }
+}
+
+/// A number given on the command line: a constant expression (`-pi/2`,
+/// `0.05`, `1e-3`); the error names the flag.
+fn number(flag: &str, s: &str, text: &str) -> Result<f64, String> {
+    let f = lagrangen_verify::timefn::TimeFn::parse(text).map_err(|e| format!("{flag} {s}: {e}"))?;
+    let v = f.at(0.0);
+    if f.at(1.0) != v || !v.is_finite() {
+        return Err(format!("{flag} {s}: `{text}` is not a finite constant"));
+    }
+    Ok(v)
+}
+
+/// Applies `--set NAME=VALUE` through `Params::set`, then `validate`.
+fn apply_sets<P: lagrangen_generated::Parameters>(p: &mut P, sets: &[String]) -> Result<(), String> {
+    for s in sets {
+        let (name, value) = name_value("--set", s)?;
+        let v = number("--set", s, value)?;
+        p.set(name, v).map_err(|e| format!("--set {s}: {e}"))?;
+    }
+    p.validate().map_err(|e| if sets.is_empty() { e.to_string() } else { format!("--set {}: {e}", sets.join(" --set ")) })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, out: &Path) -> Result<(), String> {
+    use lagrangen_generated::{Kind, Mechanism};
+    let m = lagrangen_derive::Model::load(model).map_err(|e| e.to_string())?;
+    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+    let rt = lagrangen_interp::RuntimeModel::new(&d)?;
+    let mut p = rt.default_params();
+    apply_sets(&mut p, sets)?;
+    let mut x = vec![0.0; rt.nx()];
+    for s in x0 {
+        let (name, value) = name_value("--x0", s)?;
+        let i = rt.index_of(Kind::State, name).ok_or_else(|| {
+            let states: Vec<&str> = (0..rt.nx()).filter_map(|i| rt.variable(Kind::State, i)).map(|v| v.name).collect();
+            format!("--x0 {s}: `{name}` is not a state of `{}`; the states are {}", rt.name(), states.join(", "))
+        })?;
+        x[i] = number("--x0", s, value)?;
+    }
+    let mut signals: Vec<lagrangen_verify::timefn::TimeFn> = (0..rt.nu()).map(|_| lagrangen_verify::timefn::TimeFn::parse("0").expect("0 parses")).collect();
+    for s in inputs {
+        let (name, text) = name_value("--input", s)?;
+        let j = rt.index_of(Kind::Input, name).ok_or_else(|| {
+            let names: Vec<&str> = (0..rt.nu()).filter_map(|i| rt.variable(Kind::Input, i)).map(|v| v.name).collect();
+            let list = if names.is_empty() { "it has none".to_string() } else { format!("its inputs are {}", names.join(", ")) };
+            format!("--input {s}: `{name}` is not an input of `{}`; {list}", rt.name())
+        })?;
+        signals[j] = lagrangen_verify::timefn::TimeFn::parse(text).map_err(|e| format!("--input {s}: {e}"))?;
+    }
+    if !(t_end > 0.0 && t_end.is_finite()) {
+        return Err(format!("--t-end {t_end}: the end time must be positive and finite"));
+    }
+    for (flag, v) in [("--rtol", rtol), ("--atol", atol)] {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(format!("{flag} {v}: a tolerance must be positive and finite"));
+        }
+    }
+    use lagrangen_verify::simulate as sim;
+    let method = match method {
+        SimMethod::Radau => sim::Method::Radau,
+        SimMethod::Dopri5 => sim::Method::Dopri5,
+        SimMethod::Dop853 => sim::Method::Dop853,
+    };
+    let opts = sim::SimOptions { t_end, method, rtol, atol, samples: samples as usize };
+    lagrangen_verify::claim_out_dir(out)?;
+    eprintln!("simulating `{}` over {t_end} s ({}) on the run-time model", rt.name(), method.name());
+    let traj = sim::simulate(&rt, &p, &x, &signals, &opts)?;
+    let mut setup: Vec<String> = sets.iter().map(|s| format!("--set {s}")).collect();
+    setup.extend(x0.iter().map(|s| format!("--x0 {s}")));
+    setup.extend(inputs.iter().map(|s| format!("--input {s}")));
+    let written = sim::write(&rt, &traj, &opts, &setup, out)?;
+    println!("model {}: {} samples, {} right-hand sides; energy {:.9e} J to {:.9e} J, relative drift {:.3e}", rt.name(), traj.t.len(), traj.stats.rhs_evals, traj.energy[0], traj.energy[traj.energy.len() - 1], traj.energy_drift());
+    for f in &written.files {
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
 fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out: &Path) -> Result<(), String> {
     use lagrangen_bench as b;
     lagrangen_verify::claim_out_dir(out)?;
@@ -445,6 +574,7 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Bench { links, repeat, build_repeat, models, out } => bench(&links, usize::from(repeat), build_repeat, &models, &out),
         Command::PaperSymbolic { out, quiet } => paper_symbolic(&out, quiet),
+        Command::Simulate { model, set, x0, input, t_end, method, rtol, atol, samples, out } => simulate(&model, &set, &x0, &input, t_end, method, rtol, atol, samples, &out),
         Command::Audit { paper, out, report_only } => lagrangen_verify::audit::cli(paper, &out, report_only),
     }
 }

@@ -4,6 +4,8 @@
 pub mod ode;
 pub mod riccati;
 pub mod signal;
+pub mod simulate;
+pub mod timefn;
 pub mod plot;
 pub mod paper;
 pub mod audit;

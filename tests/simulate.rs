@@ -1,0 +1,133 @@
+//! `lagrangen simulate` end to end: any mechanism file on the run-time
+//! model, checked against ground truth computed here: the energy of the
+//! written states evaluated by the generated code (an independent
+//! evaluator of E), the CSV header against the model file read as TOML,
+//! and clear errors for bad flags.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lagrangen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("simulate").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// The header and rows of a CSV file written by `simulate`.
+fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect::<Vec<_>>();
+    let rows = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("not a number: {c}"))).collect::<Vec<_>>()).collect::<Vec<_>>();
+    assert!(rows.iter().all(|r| r.len() == header.len()), "ragged CSV {}", path.display());
+    (header, rows)
+}
+
+#[test]
+fn double_pendulum_without_damping_conserves_energy() {
+    use lagrangen_generated::double_pendulum as dp;
+    let out = tmp("double");
+    let o = lagrangen(&[
+        "simulate", "models/double_pendulum.toml", "--set", "b1=0", "--x0", "theta1=1.0,theta2=-0.5,theta2_dot=0.3",
+        "--method", "dop853", "--t-end", "10", "--out", out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (header, rows) = csv(&out.join("trajectory.csv"));
+    // The header, with units, from the model file read independently.
+    let raw: toml::Value = toml::from_str(&std::fs::read_to_string("models/double_pendulum.toml").unwrap()).unwrap();
+    let mut want = vec!["t [s]".to_string()];
+    let coords: Vec<(String, String)> = raw["coordinate"].as_array().unwrap().iter().map(|c| (c["name"].as_str().unwrap().to_string(), c["unit"].as_str().unwrap().to_string())).collect();
+    want.extend(coords.iter().map(|(n, u)| format!("{n} [{u}]")));
+    want.extend(coords.iter().map(|(n, u)| format!("{n}_dot [{u}/s]")));
+    want.extend(raw["input"].as_array().unwrap().iter().map(|i| format!("{} [{}]", i["name"].as_str().unwrap(), i["unit"].as_str().unwrap())));
+    assert_eq!(header, want);
+    assert_eq!(rows.len(), 1001);
+    assert!((rows.last().unwrap()[0] - 10.0).abs() < 1e-12);
+    assert_eq!(rows[0][1..5], [1.0, -0.5, 0.0, 0.3]);
+    // E along the written states, by the generated code (b does not enter E).
+    let mut p = dp::Params::default();
+    p.b1 = 0.0;
+    let e: Vec<f64> = rows.iter().map(|r| dp::energy(&[r[1], r[2], r[3], r[4]], &p)).collect();
+    let drift = e.iter().fold(0.0f64, |m, v| m.max((v - e[0]).abs())) / e[0].abs();
+    assert!(drift <= 1e-8, "relative energy drift {drift:e} over 10 s");
+    assert!(e[0].abs() > 1.0, "a state with energy well away from zero: {}", e[0]);
+    // The reported drift agrees.
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let reported: f64 = stdout.split("relative drift ").nth(1).and_then(|s| s.trim().parse().ok()).unwrap_or_else(|| panic!("{stdout}"));
+    assert!((reported - drift).abs() <= 1e-3 * drift.max(1e-15) + 1e-15, "reported {reported:e}, computed {drift:e}");
+    for f in ["outputs.csv", "energy.csv", "simulation.svg", "simulation.png", "report.md", "report.html"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    roxmltree::Document::parse(&std::fs::read_to_string(out.join("simulation.svg")).unwrap()).expect("the SVG parses");
+}
+
+#[test]
+fn every_committed_model_and_a_generated_family_file_simulate() {
+    let fam = tmp("family");
+    std::fs::create_dir_all(&fam).unwrap();
+    let file = fam.join("pendulum_4.toml");
+    let o = lagrangen(&["model", "pendulum", "--links", "4", "-o", file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut models: Vec<PathBuf> = std::fs::read_dir("models").unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+    models.sort();
+    models.push(file);
+    for m in &models {
+        let out = tmp(&format!("all-{}", m.file_stem().unwrap().to_string_lossy()));
+        let o = lagrangen(&["simulate", m.to_str().unwrap(), "--t-end", "0.5", "--samples", "51", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}: {}", m.display(), String::from_utf8_lossy(&o.stderr));
+        let (_, rows) = csv(&out.join("trajectory.csv"));
+        assert_eq!(rows.len(), 51, "{}", m.display());
+        assert!(rows.iter().flatten().all(|v| v.is_finite()), "{}: non-finite samples", m.display());
+    }
+}
+
+#[test]
+fn the_power_balance_holds_without_damping() {
+    // With b = 0, dE/dt = q̇ᵀQ_u: the slider crank under Fig. 4's square-wave F_g.
+    let out = tmp("power");
+    let o = lagrangen(&[
+        "simulate", "models/slider_crank.toml", "--set", "b=0", "--x0", "theta=-pi/2", "--input", "f_g=-39.6*square(2*t)",
+        "--t-end", "1", "--samples", "20001", "--out", out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (h, rows) = csv(&out.join("energy.csv"));
+    assert_eq!(h, ["t [s]", "energy [J]", "input power [W]", "dE/dt [W]", "dissipated power [W]"]);
+    let scale = rows.iter().fold(0.0f64, |m, r| m.max(r[2].abs()));
+    // Central differences on a 50 µs grid; the samples next to a switch of F_g are left out.
+    let worst = rows[1..rows.len() - 1]
+        .iter()
+        .filter(|r| (r[0] - std::f64::consts::FRAC_PI_2).abs() > 1e-3)
+        .fold(0.0f64, |m, r| m.max((r[3] - r[2]).abs()));
+    assert!(scale > 1.0 && worst <= 1e-3 * scale, "dE/dt − P_in up to {worst} W against {scale} W");
+}
+
+#[test]
+fn bad_flags_name_the_flag_and_the_value() {
+    let out = tmp("bad");
+    let o_str = out.to_str().unwrap();
+    for (args, want) in [
+        (vec!["--set", "l9=1"], "--set l9=1"),
+        (vec!["--set", "l2=abc"], "--set l2=abc"),
+        (vec!["--set", "l2=0.3"], "the rod cannot reach"),
+        (vec!["--set", "l2"], "--set l2: expected NAME=VALUE"),
+        (vec!["--input", "f_x=1"], "--input f_x=1: `f_x` is not an input"),
+        (vec!["--input", "f_g=sin(x)"], "--input f_g=sin(x): unknown name `x`"),
+        (vec!["--input", "f_g=foo(t)"], "unknown function `foo`"),
+        (vec!["--x0", "phi=1"], "--x0 phi=1: `phi` is not a state"),
+        (vec!["--x0", "theta=t"], "not a finite constant"),
+        (vec!["--t-end", "-1"], "--t-end -1"),
+        (vec!["--rtol", "0"], "--rtol 0"),
+    ] {
+        let mut a = vec!["simulate", "models/slider_crank.toml", "--out", o_str];
+        a.extend(args.iter());
+        let o = lagrangen(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected `{want}` in: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

@@ -1,0 +1,301 @@
+//! Simulation of any mechanism behind the [`Mechanism`] trait: a generated
+//! module or a run-time model, with inputs given as functions of time.
+//!
+//! The state is x = [q, q̇] (SI units); the integrators are those of
+//! [`crate::ode`] (Radau IIA with the model's Jacobian, DOPRI5, DOP853),
+//! with breakpoints at the switches of `square` and `step` inputs, and
+//! output on a uniform grid.
+//!
+//! Along the trajectory it records the outputs, the total energy E = T + V
+//! (J), the input power P_in = q̇ᵀ·Q_u (W), where Q_u = B_q(q)·u is the
+//! generalized force of the inputs, recovered as M·∂q̈/∂u·u (the model's
+//! inputs enter linearly), and dE/dt by central differences of E on the
+//! grid. Without inputs and damping, E is constant, and its drift measures
+//! the integration error.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use lagrangen_generated::{Kind, Mechanism};
+use nalgebra::DMatrix;
+
+use crate::ode::{self, AdaptiveOptions};
+use crate::plot::{Figure, Panel, Series};
+use crate::timefn::TimeFn;
+
+/// The integration method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Radau IIA of order 5 with the model's Jacobian (stiff problems).
+    Radau,
+    /// Dormand–Prince 5(4).
+    Dopri5,
+    /// Dormand–Prince 8(5,3).
+    Dop853,
+}
+
+impl Method {
+    /// The method's name as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Radau => "radau",
+            Method::Dopri5 => "dopri5",
+            Method::Dop853 => "dop853",
+        }
+    }
+}
+
+/// What to simulate and how.
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    /// End time, s (start at 0).
+    pub t_end: f64,
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Samples on the output grid, including both ends.
+    pub samples: usize,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions { t_end: 10.0, method: Method::Radau, rtol: 1e-9, atol: 1e-12, samples: 1001 }
+    }
+}
+
+/// A simulated trajectory on a uniform time grid.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// States x = [q, q̇] at each time.
+    pub x: Vec<Vec<f64>>,
+    /// Inputs at each time.
+    pub u: Vec<Vec<f64>>,
+    /// Named outputs at each time.
+    pub outputs: Vec<Vec<f64>>,
+    /// Total energy, J.
+    pub energy: Vec<f64>,
+    /// Input power q̇ᵀ·Q_u, W.
+    pub input_power: Vec<f64>,
+    /// dE/dt by central differences on the grid (one-sided at the ends), W.
+    pub energy_rate: Vec<f64>,
+    /// Right-hand side evaluations, Jacobians, steps.
+    pub stats: ode::OdeStats,
+}
+
+impl Trajectory {
+    /// max |E(t) − E(0)| / |E(0)|: the relative energy drift (meaningful
+    /// without inputs and damping, and E(0) away from zero).
+    pub fn energy_drift(&self) -> f64 {
+        let e0 = self.energy[0];
+        self.energy.iter().fold(0.0f64, |m, e| m.max((e - e0).abs())) / e0.abs().max(f64::MIN_POSITIVE)
+    }
+}
+
+/// Integrates `model` from `x0` over [0, t_end] with inputs `inputs` (one
+/// per model input, in the model's order).
+pub fn simulate<M: Mechanism + Sync>(
+    model: &M,
+    p: &M::Params,
+    x0: &[f64],
+    inputs: &[TimeFn],
+    opts: &SimOptions,
+) -> Result<Trajectory, String> {
+    let (n, nx, nu) = (model.nq(), model.nx(), model.nu());
+    if x0.len() != nx {
+        return Err(format!("the initial state has {} entries, the model has {nx} states", x0.len()));
+    }
+    if inputs.len() != nu {
+        return Err(format!("{} input signals for a model with {nu} inputs", inputs.len()));
+    }
+    if !(opts.t_end > 0.0 && opts.t_end.is_finite()) {
+        return Err(format!("the end time must be positive and finite, not {}", opts.t_end));
+    }
+    let samples = opts.samples.max(2);
+    let grid: Vec<f64> = (0..samples).map(|k| opts.t_end * k as f64 / (samples - 1) as f64).collect();
+    let mut breaks: Vec<f64> = inputs.iter().flat_map(|f| f.breakpoints(0.0, opts.t_end)).collect();
+    breaks.sort_by(f64::total_cmp);
+    breaks.dedup();
+    let aopts = AdaptiveOptions::default().tolerances(opts.rtol, opts.atol).breakpoints(breaks).grid(grid);
+    // On a segment between breakpoints, a switching input is evaluated at
+    // the segment's midpoint, so that the integrators see it constant there.
+    let switching: Vec<bool> = inputs.iter().map(|f| !f.breakpoints(0.0, opts.t_end).is_empty()).collect();
+    let u_seg = |seg: &ode::Segment, t: f64| -> Vec<f64> {
+        inputs.iter().zip(&switching).map(|(f, &s)| if s { f.at(seg.midpoint()) } else { f.at(t) }).collect()
+    };
+    let rhs = |seg: &ode::Segment, t: f64, x: &[f64], dx: &mut [f64]| model.rhs(x, &u_seg(seg, t), p, dx);
+    let sol = match opts.method {
+        Method::Dopri5 => ode::dopri5_segmented(rhs, 0.0, x0, opts.t_end, &aopts),
+        Method::Dop853 => ode::dop853_segmented(rhs, 0.0, x0, opts.t_end, &aopts),
+        Method::Radau => {
+            let mut jx = vec![0.0; nx * nx];
+            let jac = move |seg: &ode::Segment, t: f64, x: &[f64], jm: &mut DMatrix<f64>| {
+                model.jacobian_x(x, &u_seg(seg, t), p, &mut jx);
+                for i in 0..nx {
+                    for j in 0..nx {
+                        jm[(i, j)] = jx[i * nx + j];
+                    }
+                }
+            };
+            ode::radau5_segmented(rhs, jac, 0.0, x0, opts.t_end, &aopts)
+        }
+    }
+    .map_err(|e| e.to_string())?;
+    // The signals on the grid (at a switching time, the value after it).
+    let u: Vec<Vec<f64>> = sol.t.iter().map(|&t| inputs.iter().map(|f| f.at(t)).collect()).collect();
+    let no = model.count(Kind::Output);
+    let outputs: Vec<Vec<f64>> = sol.x.iter().map(|x| (0..no).map(|i| model.output(i, x, p).unwrap_or(f64::NAN)).collect()).collect();
+    let energy: Vec<f64> = sol.x.iter().map(|x| model.energy(x, p)).collect();
+    let mut m = vec![0.0; n * n];
+    let mut ju = vec![0.0; nx * nu];
+    let input_power: Vec<f64> = sol
+        .x
+        .iter()
+        .zip(&u)
+        .map(|(x, uk)| {
+            if nu == 0 {
+                return 0.0;
+            }
+            model.mass_matrix(&x[..n], p, &mut m);
+            model.jacobian_u(x, uk, p, &mut ju);
+            // Q_u = M·(∂q̈/∂u)·u; P = q̇ᵀ·Q_u.
+            let acc: Vec<f64> = (0..n).map(|i| (0..nu).map(|j| ju[(n + i) * nu + j] * uk[j]).sum()).collect();
+            (0..n).map(|i| x[n + i] * (0..n).map(|j| m[i * n + j] * acc[j]).sum::<f64>()).sum()
+        })
+        .collect();
+    let k = sol.t.len();
+    let energy_rate: Vec<f64> = (0..k)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(k - 1));
+            (energy[b] - energy[a]) / (sol.t[b] - sol.t[a])
+        })
+        .collect();
+    Ok(Trajectory { t: sol.t, x: sol.x, u, outputs, energy, input_power, energy_rate, stats: sol.stats })
+}
+
+fn header<M: Mechanism>(model: &M, kind: Kind) -> Vec<String> {
+    (0..model.count(kind))
+        .filter_map(|i| model.variable(kind, i))
+        .map(|v| if v.unit.is_empty() { v.name.to_string() } else { format!("{} [{}]", v.name, v.unit) })
+        .collect()
+}
+
+fn csv(header: &[String], rows: impl Iterator<Item = Vec<f64>>) -> String {
+    let mut s = header.join(",");
+    s.push('\n');
+    for r in rows {
+        let cells: Vec<String> = r.iter().map(|v| format!("{v:.17e}")).collect();
+        s.push_str(&cells.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+/// What [`write`] wrote.
+pub struct Written {
+    pub files: Vec<PathBuf>,
+}
+
+/// Writes the trajectory (CSV with units), the outputs, the energy and the
+/// power balance, figures (SVG and PNG) and a short report (md and html)
+/// into `out`.
+pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setup: &[String], out: &Path) -> Result<Written, String> {
+    let mut files = Vec::new();
+    let mut put = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        let path = out.join(name);
+        std::fs::write(&path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        files.push(path);
+        Ok(())
+    };
+    let mut h = vec!["t [s]".to_string()];
+    h.extend(header(model, Kind::State));
+    h.extend(header(model, Kind::Input));
+    let rows = (0..traj.t.len()).map(|k| {
+        let mut r = vec![traj.t[k]];
+        r.extend(&traj.x[k]);
+        r.extend(&traj.u[k]);
+        r
+    });
+    put("trajectory.csv", csv(&h, rows).as_bytes())?;
+    let mut ho = vec!["t [s]".to_string()];
+    ho.extend(header(model, Kind::Output));
+    put("outputs.csv", csv(&ho, (0..traj.t.len()).map(|k| std::iter::once(traj.t[k]).chain(traj.outputs[k].iter().copied()).collect())).as_bytes())?;
+    let he = ["t [s]", "energy [J]", "input power [W]", "dE/dt [W]", "dissipated power [W]"].map(String::from);
+    put(
+        "energy.csv",
+        csv(&he, (0..traj.t.len()).map(|k| vec![traj.t[k], traj.energy[k], traj.input_power[k], traj.energy_rate[k], traj.input_power[k] - traj.energy_rate[k]]))
+            .as_bytes(),
+    )?;
+    // Figures.
+    let n = model.nq();
+    let series = |kind: Kind, col: &dyn Fn(usize, usize) -> f64, count: usize, offset: usize| -> Vec<Series> {
+        (0..count)
+            .map(|i| {
+                let v = model.variable(kind, offset + i).unwrap();
+                Series::new(format!("{} [{}]", v.name, v.unit), traj.t.clone(), (0..traj.t.len()).map(|k| col(k, offset + i)).collect())
+            })
+            .collect()
+    };
+    let mut panels = Vec::new();
+    let mut coords = Panel::new("coordinates", "time t [s]", "q");
+    coords.series = series(Kind::State, &|k, i| traj.x[k][i], n, 0);
+    panels.push(coords);
+    let mut vels = Panel::new("velocities", "time t [s]", "q̇");
+    vels.series = series(Kind::State, &|k, i| traj.x[k][i], n, n);
+    panels.push(vels);
+    if model.nu() > 0 {
+        let mut p = Panel::new("inputs", "time t [s]", "u");
+        p.series = series(Kind::Input, &|k, i| traj.u[k][i], model.nu(), 0);
+        panels.push(p);
+    }
+    if model.count(Kind::Output) > 0 {
+        let mut p = Panel::new("outputs", "time t [s]", "y");
+        p.series = series(Kind::Output, &|k, i| traj.outputs[k][i], model.count(Kind::Output), 0);
+        panels.push(p);
+    }
+    panels.push(Panel::new("energy", "time t [s]", "E [J]").with(Series::new("total energy E = T + V", traj.t.clone(), traj.energy.clone())));
+    panels.push(
+        Panel::new("power balance", "time t [s]", "power [W]")
+            .with(Series::new("input power q̇ᵀQ_u", traj.t.clone(), traj.input_power.clone()))
+            .with(Series::new("dE/dt", traj.t.clone(), traj.energy_rate.clone()).dashed()),
+    );
+    let fig = Figure::new(format!("{}: simulation over {} s ({})", model.name(), opts.t_end, opts.method.name()), panels);
+    let svg = crate::plot::render_svg(&fig).map_err(|e| e.to_string())?;
+    let png = crate::plot::render_png(&fig).map_err(|e| e.to_string())?;
+    put("simulation.svg", svg.as_bytes())?;
+    put("simulation.png", &png)?;
+    // Report.
+    let drift = traj.energy_drift();
+    let mut md = format!("# Simulation of `{}`\n\n", model.name());
+    let _ = writeln!(md, "| | |\n|---|---|");
+    let _ = writeln!(md, "| method | {} (rtol {:e}, atol {:e}) |", opts.method.name(), opts.rtol, opts.atol);
+    let _ = writeln!(md, "| time | 0 to {} s, {} samples |", opts.t_end, traj.t.len());
+    for s in setup {
+        let _ = writeln!(md, "| setting | `{s}` |");
+    }
+    let _ = writeln!(md, "| right-hand sides | {} |", traj.stats.rhs_evals);
+    let _ = writeln!(md, "| energy E(0), E(end) | {:.9e} J, {:.9e} J |", traj.energy[0], traj.energy[traj.energy.len() - 1]);
+    let _ = writeln!(md, "| relative energy drift max\\|E − E(0)\\|/\\|E(0)\\| | {drift:.3e} |");
+    let _ = writeln!(md, "\nThe drift measures the integration error only without inputs and damping (b = 0, u = 0).\n");
+    let _ = writeln!(md, "![simulation](simulation.svg)\n\nFiles: `trajectory.csv` (t, x = [q, q̇], u), `outputs.csv`, `energy.csv` (E, input power, dE/dt, dissipated power), `simulation.svg`, `simulation.png`.");
+    put("report.md", md.as_bytes())?;
+    let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+    let rows: String = md
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| |"))
+        .map(|l| {
+            let c: Vec<&str> = l.trim_matches('|').split(" | ").collect();
+            format!("<tr><th>{}</th><td>{}</td></tr>", esc(c[0].trim()), esc(c.get(1).unwrap_or(&"").trim().trim_matches('`')))
+        })
+        .collect();
+    let html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Simulation of {name}</title>\
+         <style>body{{font-family:sans-serif;max-width:1040px;margin:auto}}td,th{{text-align:left;padding:2px 8px}}img,svg{{max-width:100%;height:auto}}</style></head>\
+         <body><h1>Simulation of <code>{name}</code></h1><table>{rows}</table><p>The drift measures the integration error only without inputs and damping.</p>{svg}</body></html>\n",
+        name = esc(model.name()),
+        svg = svg.trim_start_matches(|c| c != '<').trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>")
+    );
+    put("report.html", html.as_bytes())?;
+    Ok(Written { files })
+}
