@@ -9,6 +9,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod lqr;
+
 /// mimalloc: the pipeline allocates many small expression nodes and token
 /// trees, and glibc's malloc cost about a quarter of its instructions.
 #[global_allocator]
@@ -175,6 +177,53 @@ enum Command {
         samples: u32,
         /// The output folder.
         #[arg(long, default_value = "out/simulate")]
+        out: PathBuf,
+    },
+    /// LQR at an equilibrium of any mechanism file: A, B, controllability,
+    /// the Riccati solution P, the gain K, the closed-loop poles and the
+    /// residual; the nonlinear closed loop on the run-time model from a
+    /// perturbed state or tracking a reference; and, with --monte-carlo, the
+    /// robustness of the nominal controller on perturbed plants.
+    Lqr {
+        /// The mechanism file (TOML).
+        model: PathBuf,
+        /// The equilibrium to stabilize (a `[[equilibrium]]` name).
+        #[arg(long)]
+        at: String,
+        /// The inputs the controller drives (default: all).
+        #[arg(long, value_delimiter = ',')]
+        inputs: Vec<String>,
+        /// The diagonal of Q, one weight per state (default: identity).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        q: Vec<f64>,
+        /// The diagonal of R, one weight per controlled input (default: identity).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        r: Vec<f64>,
+        /// A reference for a coordinate, a function of t (repeatable):
+        /// `--track theta=-pi/2+0.1*sin(t)`.
+        #[arg(long, value_name = "NAME=EXPR")]
+        track: Vec<String>,
+        /// A parameter value, SI units (repeatable).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// The perturbation of the initial state from the equilibrium
+        /// (default: +0.05 on the first coordinate).
+        #[arg(long = "x0", value_name = "NAME=VALUE", value_delimiter = ',')]
+        x0: Vec<String>,
+        /// End time of the closed loops, s.
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+        t_end: f64,
+        /// Plants of the Monte Carlo study (0: none).
+        #[arg(long, default_value_t = 0)]
+        monte_carlo: usize,
+        /// Their parameters drawn uniformly within ±PCT % of nominal.
+        #[arg(long, default_value_t = 10.0, value_name = "PCT", allow_negative_numbers = true)]
+        spread: f64,
+        /// The seed of the draws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The output folder.
+        #[arg(long, default_value = "out/lqr")]
         out: PathBuf,
     },
     /// The paper job's symbolic part, run by `lagrangen paper` in a child
@@ -574,6 +623,21 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Bench { links, repeat, build_repeat, models, out } => bench(&links, usize::from(repeat), build_repeat, &models, &out),
         Command::PaperSymbolic { out, quiet } => paper_symbolic(&out, quiet),
+        Command::Lqr { model, at, inputs, q, r, track, set, x0, t_end, monte_carlo, spread, seed, out } => lqr::run(&lqr::Options {
+            model: &model,
+            at: &at,
+            inputs: &inputs,
+            q: &q,
+            r: &r,
+            track: &track,
+            sets: &set,
+            x0: &x0,
+            t_end,
+            monte_carlo,
+            spread,
+            seed,
+            out: &out,
+        }),
         Command::Simulate { model, set, x0, input, t_end, method, rtol, atol, samples, out } => simulate(&model, &set, &x0, &input, t_end, method, rtol, atol, samples, &out),
         Command::Audit { paper, out, report_only } => lagrangen_verify::audit::cli(paper, &out, report_only),
     }

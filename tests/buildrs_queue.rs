@@ -5,8 +5,10 @@
 //!
 //! The scratch workspace shares this workspace's target folder, so that
 //! symbolica and the codegen crate are not built again. To make the two
-//! build scripts meet for certain, the test holds the (private) queue until
-//! both are running, then lets them go: both wait, and both succeed.
+//! build scripts meet for certain, the test holds the user's queue until
+//! both are running, then lets them go: both wait, and both succeed. (The
+//! real queue: symbolica's allowance is per user, so a private queue could
+//! not keep out another lagrangen of the same user.)
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -67,16 +69,13 @@ fn two_build_scripts_with_builder_build_in_one_cargo_build() {
     std::fs::copy(root().join("Cargo.lock"), ws.join("Cargo.lock")).unwrap();
     scratch_crate(&ws.join("queue-demo-a"), "queue-demo-a", "slider_crank.toml");
     scratch_crate(&ws.join("queue-demo-b"), "queue-demo-b", "double_pendulum.toml");
-    let queue = ws.join("queue");
-    std::fs::create_dir_all(&queue).unwrap();
     // Hold the queue, as a running lagrangen would.
-    let lock_file = queue.join(lagrangen_derive::queue::lock_path().file_name().unwrap());
-    let lock = lagrangen_derive::queue::wait_for_lock(&lock_file, Duration::from_secs(5)).unwrap();
+    let lock = lagrangen_derive::queue::wait_for_lock(&lagrangen_derive::queue::lock_path(), Duration::from_secs(1800)).unwrap();
     let mut cargo = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args(["build", "-j", "2", "--offline", "--target-dir"])
         .arg(root().join("target"))
         .current_dir(&ws)
-        .env("LAGRANGEN_QUEUE_DIR", &queue)
+        .env_remove("LAGRANGEN_QUEUE_DIR")
         .env_remove("SYMBOLICA_LICENSE")
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

@@ -1,9 +1,11 @@
 //! The per-user queue in front of symbolica (derive/src/queue.rs): two
 //! lagrangen processes that meet wait for each other instead of crashing.
 //!
-//! Each test uses a private queue folder (`LAGRANGEN_QUEUE_DIR`), so that
-//! it can hold the lock itself without stopping other symbolica users on
-//! the machine; this test binary never runs symbolica itself.
+//! The tests use the real per-user queue: symbolica's allowance is per user,
+//! so a private queue could not keep out another lagrangen of the same
+//! user. Holding the queue, a test stops the user's other lagrangen runs
+//! for a moment, as any lagrangen would; this test binary never runs
+//! symbolica itself, and its tests take turns (`ONE_HOLDER`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -11,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use lagrangen_derive::queue;
 
+/// A folder for one test's logs.
 fn queue_dir(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("queue").join(name);
     let _ = std::fs::remove_dir_all(&d);
@@ -18,10 +21,19 @@ fn queue_dir(name: &str) -> PathBuf {
     d
 }
 
+/// The tests of this file run one at a time: each expects to be the only
+/// holder or waiter it sees.
+static ONE_HOLDER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Holds the user's queue, as another lagrangen would (waiting, if one runs).
+fn hold() -> std::fs::File {
+    queue::wait_for_lock(&queue::lock_path(), Duration::from_secs(1800)).unwrap()
+}
+
 /// `lagrangen derive [model]` with the queue in `dir`, stderr to `dir/<tag>.err`.
 fn derive(dir: &Path, tag: &str, model: Option<&str>) -> Child {
     let mut c = Command::new(env!("CARGO_BIN_EXE_lagrangen"));
-    c.arg("derive").current_dir(env!("CARGO_MANIFEST_DIR")).env("LAGRANGEN_QUEUE_DIR", dir).env_remove("SYMBOLICA_LICENSE");
+    c.arg("derive").current_dir(env!("CARGO_MANIFEST_DIR")).env_remove("LAGRANGEN_QUEUE_DIR").env_remove("SYMBOLICA_LICENSE");
     if let Some(m) = model {
         c.arg(m);
     }
@@ -48,6 +60,7 @@ const WAITING: &str = "waiting for another lagrangen";
 
 #[test]
 fn two_derives_started_together_both_succeed_one_after_the_other() {
+    let _one = ONE_HOLDER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = queue_dir("together");
     // A model that takes long enough to derive that the two overlap.
     let model = "models/pendulum_cart_6.toml";
@@ -59,20 +72,23 @@ fn two_derives_started_together_both_succeed_one_after_the_other() {
     for tag in ["a", "b"] {
         assert!(read(&dir, &format!("{tag}.out")).contains("M[0][0]"), "{tag} printed no equations");
     }
-    // Exactly one of them waited for the other, and named it.
+    // One of them waited for the other and named it (both wait when another
+    // lagrangen of this user held the queue when they started).
     let waited: Vec<(&str, u32)> = [(ea.as_str(), b.id()), (eb.as_str(), a.id())].into_iter().filter(|(e, _)| e.contains(WAITING)).collect();
-    assert_eq!(waited.len(), 1, "expected exactly one to wait:\nA: {ea}\nB: {eb}");
-    let (msg, other) = waited[0];
-    assert!(msg.contains(&format!("pid {other}")), "the waiting message does not name the other process ({other}): {msg}");
-    assert_eq!(msg.matches(WAITING).count(), 1, "the waiting message is printed once: {msg}");
-    assert!(msg.contains("SYMBOLICA_LICENSE"), "the message says how a licensed user skips the wait: {msg}");
+    assert!(!waited.is_empty(), "neither waited: they did not meet\nA: {ea}\nB: {eb}");
+    assert!(waited.iter().any(|(msg, other)| msg.contains(&format!("pid {other}"))) || waited.len() == 2, "the waiting message does not name the other process:\nA: {ea}\nB: {eb}");
+    for (msg, _) in &waited {
+        assert_eq!(msg.matches(WAITING).count(), 1, "the waiting message is printed once: {msg}");
+        assert!(msg.contains("SYMBOLICA_LICENSE"), "the message says how a licensed user skips the wait: {msg}");
+    }
 }
 
 #[test]
 fn a_held_queue_is_waited_for_and_then_taken() {
+    let _one = ONE_HOLDER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = queue_dir("held");
     // This test holds the queue, as another lagrangen would.
-    let lock = queue::wait_for_lock(&dir.join(queue::lock_path().file_name().unwrap()), Duration::from_secs(5)).unwrap();
+    let lock = hold();
     let mut a = derive(&dir, "a", None);
     let mut b = derive(&dir, "b", None);
     wait_for(&dir, "a.err", WAITING, &mut a);
@@ -86,11 +102,11 @@ fn a_held_queue_is_waited_for_and_then_taken() {
 
 #[test]
 fn the_wait_ends_in_a_clear_error_at_the_timeout() {
-    let dir = queue_dir("timeout");
-    let _lock = queue::wait_for_lock(&dir.join(queue::lock_path().file_name().unwrap()), Duration::from_secs(5)).unwrap();
+    let _one = ONE_HOLDER.lock().unwrap_or_else(|e| e.into_inner());
+    let _lock = hold();
     let o = Command::new(env!("CARGO_BIN_EXE_lagrangen"))
         .arg("derive")
-        .env("LAGRANGEN_QUEUE_DIR", &dir)
+        .env_remove("LAGRANGEN_QUEUE_DIR")
         .env("LAGRANGEN_QUEUE_TIMEOUT", "1")
         .env_remove("SYMBOLICA_LICENSE")
         .output()
@@ -103,7 +119,7 @@ fn the_wait_ends_in_a_clear_error_at_the_timeout() {
     assert!(!String::from_utf8_lossy(&o.stdout).contains("Symbolica"), "symbolica started: {}", String::from_utf8_lossy(&o.stdout));
     let bad = Command::new(env!("CARGO_BIN_EXE_lagrangen"))
         .arg("derive")
-        .env("LAGRANGEN_QUEUE_DIR", &dir)
+        .env_remove("LAGRANGEN_QUEUE_DIR")
         .env("LAGRANGEN_QUEUE_TIMEOUT", "soon")
         .env_remove("SYMBOLICA_LICENSE")
         .output()

@@ -104,7 +104,16 @@ pub fn wait_for_lock(path: &std::path::Path, limit: Duration) -> Result<File, St
             Err(TryLockError::WouldBlock) => {
                 if !told {
                     told = true;
-                    let holder = holder_pid(&mut file).map_or_else(|| "pid unknown".to_string(), |p| format!("pid {p}"));
+                    // The holder writes its pid just after taking the lock: give it a moment.
+                    let mut pid = holder_pid(&mut file);
+                    for _ in 0..20 {
+                        if pid.is_some() {
+                            break;
+                        }
+                        std::thread::sleep(Duration::from_millis(10));
+                        pid = holder_pid(&mut file);
+                    }
+                    let holder = pid.map_or_else(|| "pid unknown".to_string(), |p| format!("pid {p}"));
                     eprintln!(
                         "lagrangen: waiting for another lagrangen ({holder}) to finish: unlicensed symbolica runs one \
                          instance at a time per user. A licensed user sets SYMBOLICA_LICENSE to skip this wait. \

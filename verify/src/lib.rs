@@ -4,6 +4,7 @@
 pub mod ode;
 pub mod riccati;
 pub mod signal;
+pub mod lqr;
 pub mod simulate;
 pub mod timefn;
 pub mod plot;

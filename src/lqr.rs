@@ -1,0 +1,246 @@
+//! `lagrangen lqr`: the LQR design at an equilibrium of any mechanism file,
+//! its nonlinear closed loop on the run-time model, and a Monte Carlo
+//! robustness study with the controller fixed at the nominal design.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use lagrangen_generated::{Kind, Mechanism, Parameters};
+use lagrangen_interp::RuntimeModel;
+use lagrangen_verify::lqr::{self, Design, Reference, Run};
+use lagrangen_verify::plot::{Figure, Panel, Series};
+use lagrangen_verify::timefn::TimeFn;
+use nalgebra::DMatrix;
+
+/// The command's options, as parsed by clap in main.rs.
+pub struct Options<'a> {
+    pub model: &'a Path,
+    pub at: &'a str,
+    pub inputs: &'a [String],
+    pub q: &'a [f64],
+    pub r: &'a [f64],
+    pub track: &'a [String],
+    pub sets: &'a [String],
+    pub x0: &'a [String],
+    pub t_end: f64,
+    pub monte_carlo: usize,
+    pub spread: f64,
+    pub seed: u64,
+    pub out: &'a Path,
+}
+
+fn diag(flag: &str, v: &[f64], n: usize, what: &str) -> Result<DMatrix<f64>, String> {
+    if v.is_empty() {
+        return Ok(DMatrix::identity(n, n));
+    }
+    if v.len() != n {
+        return Err(format!("{flag} {}: expected {n} diagonal entries ({what}), found {}", join(v), v.len()));
+    }
+    if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        return Err(format!("{flag} {}: the weights must be finite and non-negative, found {x}", join(v)));
+    }
+    Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(v)))
+}
+
+fn join(v: &[f64]) -> String {
+    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")
+}
+
+fn matrix(m: &DMatrix<f64>) -> String {
+    let mut s = String::new();
+    for i in 0..m.nrows() {
+        let row: Vec<String> = (0..m.ncols()).map(|j| format!("{:>13.6e}", m[(i, j)])).collect();
+        let _ = writeln!(s, "  [{}]", row.join(" "));
+    }
+    s
+}
+
+fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
+    serde_json::Value::Array((0..m.nrows()).map(|i| serde_json::json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>())).collect())
+}
+
+pub fn run(o: &Options) -> Result<(), String> {
+    let m = lagrangen_derive::Model::load(o.model).map_err(|e| e.to_string())?;
+    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+    let rt = RuntimeModel::new(&d)?;
+    let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
+    let mut p = rt.default_params();
+    crate::apply_sets(&mut p, o.sets)?;
+    let names = |k: Kind| (0..rt.count(k)).filter_map(|i| rt.variable(k, i)).map(|v| v.name.to_string()).collect::<Vec<_>>();
+    let inputs: Vec<usize> = if o.inputs.is_empty() {
+        (0..nu).collect()
+    } else {
+        o.inputs
+            .iter()
+            .map(|s| rt.index_of(Kind::Input, s).ok_or_else(|| format!("--inputs {s}: not an input of `{}`; its inputs are {}", rt.name(), names(Kind::Input).join(", "))))
+            .collect::<Result<_, _>>()?
+    };
+    if inputs.is_empty() {
+        return Err(format!("`{}` has no inputs: there is nothing to control", rt.name()));
+    }
+    let q = diag("--q", o.q, nx, "one per state")?;
+    let r = diag("--r", o.r, inputs.len(), "one per controlled input")?;
+    if r.diagonal().iter().any(|x| *x <= 0.0) {
+        return Err(format!("--r {}: the input weights must be positive", join(o.r)));
+    }
+    let design = lqr::design(&rt, &p, o.at, &inputs, q, r).map_err(|e| format!("--at {}: {e}", o.at))?;
+    // The initial state: the equilibrium plus the perturbation (default +0.05 on the first coordinate).
+    let mut x0 = design.x_eq.clone();
+    if o.x0.is_empty() {
+        x0[0] += 0.05;
+    }
+    for s in o.x0 {
+        let (name, value) = crate::name_value("--x0", s)?;
+        let i = rt.index_of(Kind::State, name).ok_or_else(|| format!("--x0 {s}: `{name}` is not a state; the states are {}", names(Kind::State).join(", ")))?;
+        x0[i] += crate::number("--x0", s, value)?;
+    }
+    let mut tracks = Vec::new();
+    for s in o.track {
+        let (name, text) = crate::name_value("--track", s)?;
+        let i = rt.index_of(Kind::Coordinate, name).ok_or_else(|| format!("--track {s}: `{name}` is not a coordinate; the coordinates are {}", names(Kind::Coordinate).join(", ")))?;
+        tracks.push((i, TimeFn::parse(text).map_err(|e| format!("--track {s}: {e}"))?));
+    }
+    let tracking = !tracks.is_empty();
+    let reference = Reference::new(design.x_eq.clone(), tracks);
+    if !(o.t_end > 0.0 && o.t_end.is_finite()) {
+        return Err(format!("--t-end {}: the end time must be positive and finite", o.t_end));
+    }
+    lagrangen_verify::claim_out_dir(o.out)?;
+    let x0_error = x0.iter().zip(&reference.at(0.0)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let nominal = lqr::closed_loop(&rt, &p, &design, &x0, &reference, o.t_end, 2001)?;
+    let stable = if tracking { nominal.x.iter().flatten().all(|v| v.is_finite()) } else { lqr::is_stable(&nominal, x0_error) };
+    // The report.
+    let mut s = format!("LQR of `{}` at `{}` (inputs {})\n", rt.name(), o.at, inputs.iter().map(|&j| names(Kind::Input)[j].clone()).collect::<Vec<_>>().join(", "));
+    let _ = write!(s, "A =\n{}B =\n{}", matrix(&design.a), matrix(&design.b));
+    let _ = writeln!(s, "controllability: rank {} of {}{}", design.controllability_rank, nx, if design.controllability_rank == nx { " (controllable)" } else { " (not controllable)" });
+    let _ = write!(s, "P =\n{}K =\n{}", matrix(&design.lqr.p), matrix(&design.lqr.k));
+    let poles: Vec<String> = design.lqr.closed_loop_poles.iter().map(|c| format!("{:.6}{:+.6}i", c.re, c.im)).collect();
+    let _ = writeln!(s, "closed-loop poles: {}", poles.join(", "));
+    let _ = writeln!(s, "CARE relative residual: {:.3e}", design.lqr.relative_residual);
+    let effort = nominal.u.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let _ = writeln!(
+        s,
+        "nonlinear closed loop over {} s: final error {:.3e} (initial {:.3e}), steady error {:.3e}, peak effort {:.4e}, {}",
+        o.t_end,
+        nominal.final_error(),
+        x0_error,
+        nominal.steady_error(n),
+        effort,
+        if stable { "converges" } else { "does not converge" }
+    );
+    let mut json = serde_json::json!({
+        "model": rt.name(), "at": o.at, "inputs": inputs.iter().map(|&j| names(Kind::Input)[j].clone()).collect::<Vec<_>>(),
+        "a": json_matrix(&design.a), "b": json_matrix(&design.b), "q": json_matrix(&design.q), "r": json_matrix(&design.r),
+        "controllability_rank": design.controllability_rank, "p": json_matrix(&design.lqr.p), "k": json_matrix(&design.lqr.k),
+        "poles": design.lqr.closed_loop_poles.iter().map(|c| [c.re, c.im]).collect::<Vec<_>>(),
+        "care_relative_residual": design.lqr.relative_residual,
+        "closed_loop": {"final_error": nominal.final_error(), "initial_error": x0_error, "steady_error": nominal.steady_error(n), "peak_effort": effort, "converges": stable},
+    });
+    write_run(&rt, &nominal, o.out)?;
+    if o.monte_carlo > 0 {
+        let mc = monte_carlo(&rt, &p, &design, &x0, &reference, o, x0_error, nominal.steady_error(n), tracking)?;
+        let stable_n = mc.iter().filter(|s| s.stable).count();
+        let mut errs: Vec<f64> = mc.iter().filter(|s| s.stable).map(|s| s.steady_error).collect();
+        errs.sort_by(f64::total_cmp);
+        let pct = |q: f64| if errs.is_empty() { f64::NAN } else { errs[((errs.len() - 1) as f64 * q).round() as usize] };
+        let _ = writeln!(
+            s,
+            "Monte Carlo: {} plants within ±{}% (seed {}): {} stable ({:.1} %); steady error p5 {:.3e}, p50 {:.3e}, p95 {:.3e}",
+            mc.len(),
+            o.spread,
+            o.seed,
+            stable_n,
+            100.0 * stable_n as f64 / mc.len() as f64,
+            pct(0.05),
+            pct(0.5),
+            pct(0.95)
+        );
+        json["monte_carlo"] = serde_json::json!({"plants": mc.len(), "spread_percent": o.spread, "seed": o.seed, "stable": stable_n,
+            "steady_error_p5": pct(0.05), "steady_error_p50": pct(0.5), "steady_error_p95": pct(0.95)});
+        let mut csv = names(Kind::Parameter).join(",") + ",stable,steady_error\n";
+        for smp in &mc {
+            let _ = writeln!(csv, "{},{},{:e}", join(&smp.params), u8::from(smp.stable), smp.steady_error);
+        }
+        std::fs::write(o.out.join("montecarlo.csv"), csv).map_err(|e| format!("{}: {e}", o.out.display()))?;
+    }
+    std::fs::write(o.out.join("lqr.json"), serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n").map_err(|e| format!("{}: {e}", o.out.display()))?;
+    std::fs::write(o.out.join("report.md"), format!("# LQR of `{}`\n\n```text\n{s}```\n\n![closed loop](closed_loop.svg)\n", rt.name())).map_err(|e| format!("{}: {e}", o.out.display()))?;
+    print!("{s}");
+    eprintln!("wrote lqr.json, closed_loop.csv, closed_loop.svg/png, report.md{} in {}", if o.monte_carlo > 0 { ", montecarlo.csv" } else { "" }, o.out.display());
+    Ok(())
+}
+
+fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), String> {
+    let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
+    let var = |k: Kind, i: usize| rt.variable(k, i).expect("in range");
+    let mut csv = String::from("t [s]");
+    for i in 0..nx {
+        let v = var(Kind::State, i);
+        let _ = write!(csv, ",{} [{}]", v.name, v.unit);
+    }
+    for i in 0..nx {
+        let v = var(Kind::State, i);
+        let _ = write!(csv, ",{}_ref [{}]", v.name, v.unit);
+    }
+    for j in 0..nu {
+        let v = var(Kind::Input, j);
+        let _ = write!(csv, ",{} [{}]", v.name, v.unit);
+    }
+    csv.push('\n');
+    for k in 0..run.t.len() {
+        let row: Vec<String> = std::iter::once(run.t[k]).chain(run.x[k].iter().copied()).chain(run.x_ref[k].iter().copied()).chain(run.u[k].iter().copied()).map(|v| format!("{v:e}")).collect();
+        csv.push_str(&row.join(","));
+        csv.push('\n');
+    }
+    std::fs::write(out.join("closed_loop.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut states = Panel::new("states", "time t [s]", "x");
+    let mut errors = Panel::new("errors x − x_ref", "time t [s]", "error");
+    for i in 0..nx {
+        let v = var(Kind::State, i);
+        states.series.push(Series::new(format!("{} [{}]", v.name, v.unit), run.t.clone(), run.x.iter().map(|x| x[i]).collect()));
+        if i < n || nx <= 4 {
+            errors.series.push(Series::new(format!("{} error [{}]", v.name, v.unit), run.t.clone(), run.x.iter().zip(&run.x_ref).map(|(x, r)| x[i] - r[i]).collect()));
+        }
+    }
+    let mut effort = Panel::new("control effort (the actuators' torques or forces)", "time t [s]", "u");
+    for j in 0..nu {
+        let v = var(Kind::Input, j);
+        effort.series.push(Series::new(format!("{} [{}]", v.name, v.unit), run.t.clone(), run.u.iter().map(|u| u[j]).collect()));
+    }
+    let fig = Figure::new(format!("{}: LQR closed loop", rt.name()), vec![states, errors, effort]);
+    lagrangen_verify::plot::write_svg_and_png(&fig, &out.join("closed_loop.svg"), &out.join("closed_loop.png")).map_err(|e| e.to_string())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn monte_carlo(rt: &RuntimeModel, nominal: &lagrangen_interp::RuntimeParams, design: &Design, x0: &[f64], reference: &Reference, o: &Options, x0_error: f64, nominal_steady: f64, tracking: bool) -> Result<Vec<lqr::Sample>, String> {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    use rayon::prelude::*;
+    if !(o.spread >= 0.0 && o.spread < 100.0) {
+        return Err(format!("--spread {}: a percentage in [0, 100)", o.spread));
+    }
+    let names: Vec<String> = (0..rt.count(Kind::Parameter)).filter_map(|i| rt.variable(Kind::Parameter, i)).map(|v| v.name.to_string()).collect();
+    let draws = lqr::draw(nominal, &names, o.monte_carlo, o.spread / 100.0, o.seed);
+    let pb = ProgressBar::with_draw_target(Some(draws.len() as u64), ProgressDrawTarget::stderr());
+    pb.set_style(ProgressStyle::with_template("  monte carlo [{bar:40}] {pos}/{len} plants, {elapsed}, eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "));
+    let out: Vec<lqr::Sample> = draws
+        .par_iter()
+        .map(|values| {
+            let mut p = nominal.clone();
+            for (name, v) in names.iter().zip(values) {
+                let _ = p.set(name, *v);
+            }
+            let run = lqr::closed_loop(rt, &p, design, x0, reference, o.t_end, 401);
+            pb.inc(1);
+            match run {
+                Ok(run) => {
+                    let steady = run.steady_error(rt.nq());
+                    let stable = if tracking { run.x.iter().flatten().all(|v| v.is_finite()) && steady <= 10.0 * nominal_steady.max(1e-12) } else { lqr::is_stable(&run, x0_error) };
+                    lqr::Sample { params: values.clone(), stable, steady_error: steady }
+                }
+                Err(_) => lqr::Sample { params: values.clone(), stable: false, steady_error: f64::INFINITY },
+            }
+        })
+        .collect();
+    pb.finish_and_clear();
+    Ok(out)
+}

@@ -1,0 +1,132 @@
+//! `lagrangen lqr` end to end on the triple pendulum at its upright
+//! (unstable) equilibrium, checked against ground truth computed here: A
+//! against the generated closed-form linearization, the closed-loop poles
+//! of A − BK by nalgebra, and the Monte Carlo count of stable plants by an
+//! independent closed loop (the generated code, fixed-step RK4).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use lagrangen_generated::triple_pendulum as tp;
+use nalgebra::DMatrix;
+use serde_json::Value;
+
+fn lagrangen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("lqr").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn mat(v: &Value) -> DMatrix<f64> {
+    let rows = v.as_array().unwrap();
+    let c = rows[0].as_array().unwrap().len();
+    DMatrix::from_fn(rows.len(), c, |i, j| rows[i][j].as_f64().unwrap())
+}
+
+/// The generated model's closed loop under u = −K(x − x*), RK4 with h = 1 ms:
+/// true when the final error is at most 1 % of the initial one.
+fn stable_by_rk4(p: &tp::Params, k: &DMatrix<f64>, x_eq: &[f64; 6], x0: [f64; 6], t_end: f64) -> bool {
+    let f = |x: &[f64; 6]| {
+        let u: f64 = -(0..6).map(|c| k[(0, c)] * (x[c] - x_eq[c])).sum::<f64>();
+        tp::rhs(x, &[u], p)
+    };
+    let h = 1e-3;
+    let mut x = x0;
+    for _ in 0..(t_end / h).round() as usize {
+        let k1 = f(&x);
+        let k2 = f(&std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]));
+        let k3 = f(&std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]));
+        let k4 = f(&std::array::from_fn(|i| x[i] + h * k3[i]));
+        x = std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        if !x.iter().all(|v| v.is_finite() && v.abs() < 1e6) {
+            return false;
+        }
+    }
+    let e0 = (0..6).map(|i| (x0[i] - x_eq[i]).abs()).fold(0.0, f64::max);
+    (0..6).map(|i| (x[i] - x_eq[i]).abs()).fold(0.0, f64::max) <= 1e-2 * e0
+}
+
+#[test]
+fn triple_pendulum_upright_is_stabilized_and_robust() {
+    let out = tmp("up");
+    let o = lagrangen(&["lqr", "models/triple_pendulum.toml", "--at", "up", "--monte-carlo", "24", "--spread", "10", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: Value = serde_json::from_str(&std::fs::read_to_string(out.join("lqr.json")).unwrap()).unwrap();
+    // A and B against the generated closed form at the upright point.
+    let p = tp::Params::default();
+    let (a_cf, b_cf) = tp::linearize_up(&p);
+    let (a, b, k) = (mat(&j["a"]), mat(&j["b"]), mat(&j["k"]));
+    for r in 0..6 {
+        for c in 0..6 {
+            assert!((a[(r, c)] - a_cf[r][c]).abs() <= 1e-10 * a_cf[r][c].abs().max(1.0), "A[{r}][{c}]: {} vs {}", a[(r, c)], a_cf[r][c]);
+        }
+        assert!((b[(r, 0)] - b_cf[r][0]).abs() <= 1e-10 * b_cf[r][0].abs().max(1.0), "B[{r}]");
+    }
+    // The upright point is unstable open loop, stable closed loop.
+    let open = a.clone().complex_eigenvalues();
+    assert!(open.iter().any(|z| z.re > 0.1), "the upright point should be unstable: {open:?}");
+    let closed = (&a - &b * &k).complex_eigenvalues();
+    assert!(closed.iter().all(|z| z.re < -1e-3), "A − BK not Hurwitz: {closed:?}");
+    assert_eq!(j["controllability_rank"], 6);
+    assert!(j["care_relative_residual"].as_f64().unwrap() < 1e-10);
+    // The nonlinear loop from +0.05 rad on theta1 converges.
+    assert_eq!(j["closed_loop"]["converges"], true, "{j}");
+    let csv = std::fs::read_to_string(out.join("closed_loop.csv")).unwrap();
+    let last: Vec<f64> = csv.lines().last().unwrap().split(',').map(|c| c.parse().unwrap()).collect();
+    let pi = std::f64::consts::PI;
+    let x_eq = [pi, pi, pi, 0.0, 0.0, 0.0];
+    for i in 0..6 {
+        assert!((last[1 + i] - x_eq[i]).abs() < 1e-4, "state {i} at the end: {}", last[1 + i]);
+    }
+    // The Monte Carlo count, independently: each drawn plant's closed loop
+    // with the generated code and RK4, under the same fixed gain.
+    let mc = std::fs::read_to_string(out.join("montecarlo.csv")).unwrap();
+    let mut lines = mc.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut mine = 0;
+    let mut plants = 0;
+    for l in lines {
+        let cells: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+        let mut pp = tp::Params::default();
+        for (name, v) in header.iter().zip(&cells) {
+            if let Ok(()) = lagrangen_generated::Parameters::set(&mut pp, name, *v) {}
+        }
+        for name in ["m1", "l1", "g"] {
+            let i = header.iter().position(|h| *h == name).unwrap();
+            assert!((cells[i] / lagrangen_generated::Parameters::get(&p, name).unwrap() - 1.0).abs() <= 0.1 + 1e-12, "{name} outside ±10 %");
+        }
+        let x0 = [pi + 0.05, pi, pi, 0.0, 0.0, 0.0];
+        if stable_by_rk4(&pp, &k, &x_eq, x0, 10.0) {
+            mine += 1;
+        }
+        plants += 1;
+    }
+    assert_eq!(plants, 24);
+    assert_eq!(j["monte_carlo"]["stable"].as_u64().unwrap(), mine, "stable plants: lagrangen {} vs independent {mine}", j["monte_carlo"]["stable"]);
+    assert!(out.join("closed_loop.svg").is_file() && out.join("closed_loop.png").is_file() && out.join("report.md").is_file());
+}
+
+#[test]
+fn bad_flags_name_the_flag_and_the_value() {
+    let out = tmp("bad");
+    let o_str = out.to_str().unwrap();
+    for (args, want) in [
+        (vec!["--at", "sideways"], "--at sideways: `sideways` is not an equilibrium"),
+        (vec!["--at", "up", "--inputs", "tau9"], "--inputs tau9"),
+        (vec!["--at", "up", "--q", "1,2"], "--q 1,2: expected 6 diagonal entries"),
+        (vec!["--at", "up", "--r", "0"], "--r 0"),
+        (vec!["--at", "up", "--set", "m1=-nan"], "--set m1=-nan"),
+        (vec!["--at", "up", "--track", "theta9=t"], "--track theta9=t"),
+    ] {
+        let mut a = vec!["lqr", "models/triple_pendulum.toml", "--out", o_str];
+        a.extend(args.iter());
+        let o = lagrangen(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected `{want}` in: {err}");
+    }
+}
