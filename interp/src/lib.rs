@@ -164,28 +164,16 @@ fn new_stamp() -> u64 {
     NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
-thread_local! {
-    /// The registers of the tape, per thread.
-    static REGS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
-    /// Whose parameter-only registers `REGS` holds: (model, parameter stamp).
-    static LOADED: std::cell::Cell<(usize, u64)> = const { std::cell::Cell::new((0, 0)) };
-    /// M, its Cholesky factor and right-hand sides, per thread.
-    static WORK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+/// A thread's scratch: the tape's registers, the linear algebra's work
+/// space, and whose parameter-only registers `regs` holds (model, stamp).
+struct Scratch {
+    regs: Vec<f64>,
+    work: Vec<f64>,
+    loaded: (usize, u64),
 }
 
-fn with_buffers<R>(regs: usize, work: usize, f: impl FnOnce(&mut [f64], &mut [f64]) -> R) -> R {
-    REGS.with(|r| {
-        WORK.with(|w| {
-            let (mut r, mut w) = (r.borrow_mut(), w.borrow_mut());
-            if r.len() < regs {
-                r.resize(regs, 0.0);
-            }
-            if w.len() < work {
-                w.resize(work, 0.0);
-            }
-            f(&mut r, &mut w)
-        })
-    })
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = const { RefCell::new(Scratch { regs: Vec::new(), work: Vec::new(), loaded: (0, 0) }) };
 }
 
 /// The Cholesky factor L (lower, row-major n×n) of M read from the
@@ -236,14 +224,28 @@ fn check(what: &str, got: usize, want: usize) {
 }
 
 impl Inner {
-    /// Fills the parameter-only registers for `p`, unless this thread's
-    /// registers already hold them (the same model and parameter values).
-    fn prepare(&self, regs: &mut [f64], p: &RuntimeParams) {
-        let key = (std::ptr::from_ref(self) as usize, p.stamp);
-        if LOADED.with(|l| l.get()) != key {
-            self.tape.run(&self.constants, &[], &[], &p.values, regs);
-            LOADED.with(|l| l.set(key));
-        }
+    /// Runs `f` with this thread's registers, whose parameter-only part
+    /// holds the values for `p` (computed only when the model or the
+    /// parameter values changed since the thread's last call), and `work`
+    /// scratch entries.
+    fn with_prepared<R>(&self, p: &RuntimeParams, work: usize, f: impl FnOnce(&mut [f64], &mut [f64]) -> R) -> R {
+        SCRATCH.with(|cell| {
+            let mut guard = cell.borrow_mut();
+            let s = &mut *guard;
+            if s.regs.len() < self.tape.registers {
+                s.regs.resize(self.tape.registers, 0.0);
+                s.loaded = (0, 0);
+            }
+            if s.work.len() < work {
+                s.work.resize(work, 0.0);
+            }
+            let key = (std::ptr::from_ref(self) as usize, p.stamp);
+            if s.loaded != key {
+                self.tape.run(&self.constants, &[], &[], &p.values, &mut s.regs);
+                s.loaded = key;
+            }
+            f(&mut s.regs, &mut s.work)
+        })
     }
 
     /// q̈ into `acc` (length n) with the registers of `plan` (which must
@@ -259,8 +261,7 @@ impl Inner {
     fn jacobians(&self, x: &[f64], u: &[f64], p: &RuntimeParams, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
         let n = self.nq;
         let nx = 2 * n;
-        with_buffers(self.tape.registers, n * n + 2 * n, |regs, work| {
-            self.prepare(regs, p);
+        self.with_prepared(p, n * n + 2 * n, |regs, work| {
             self.tape.run(&self.all, x, u, &p.values, regs);
             let (l, rest) = work.split_at_mut(n * n);
             let (acc, col) = rest.split_at_mut(n);
@@ -397,8 +398,7 @@ impl Parameters for RuntimeParams {
             }
         }
         let n = inner.nq;
-        with_buffers(inner.tape.registers, n * n + n, |regs, work| {
-            inner.prepare(regs, self);
+        inner.with_prepared(self, n * n + n, |regs, work| {
             for (&r, (expr, message)) in inner.program.requirements.iter().zip(&inner.requirement_text) {
                 let value = regs[r];
                 if !(value > 0.0) {
@@ -454,8 +454,7 @@ impl Mechanism for RuntimeModel {
         check("x", x.len(), 2 * n);
         check("u", u.len(), inner.nu);
         check("f", f.len(), 2 * n);
-        with_buffers(inner.tape.registers, n * n, |regs, l| {
-            inner.prepare(regs, p);
+        inner.with_prepared(p, n * n, |regs, l| {
             inner.tape.run(&inner.rhs, x, u, &p.values, regs);
             f[..n].copy_from_slice(&x[n..]);
             inner.accelerations(regs, l, &mut f[n..]);
@@ -497,11 +496,10 @@ impl Mechanism for RuntimeModel {
         let n = inner.nq;
         check("q", q.len(), n);
         check("m", m.len(), n * n);
-        with_buffers(inner.tape.registers, 0, |regs, _| {
-            // The mass matrix depends on q only: the state's velocities are not read.
-            let mut x = vec![0.0; 2 * n];
-            x[..n].copy_from_slice(q);
-            inner.prepare(regs, p);
+        // The mass matrix depends on q only: the state's velocities are not read.
+        let mut x = vec![0.0; 2 * n];
+        x[..n].copy_from_slice(q);
+        inner.with_prepared(p, 0, |regs, _| {
             inner.tape.run(&inner.mass, &x, &[], &p.values, regs);
             for i in 0..n {
                 for j in 0..n {
@@ -514,8 +512,7 @@ impl Mechanism for RuntimeModel {
     fn energy(&self, x: &[f64], p: &RuntimeParams) -> f64 {
         let inner = &*self.inner;
         check("x", x.len(), 2 * inner.nq);
-        with_buffers(inner.tape.registers, 0, |regs, _| {
-            inner.prepare(regs, p);
+        inner.with_prepared(p, 0, |regs, _| {
             inner.tape.run(&inner.energy, x, &[], &p.values, regs);
             regs[inner.program.energy]
         })
@@ -525,8 +522,7 @@ impl Mechanism for RuntimeModel {
         let inner = &*self.inner;
         check("x", x.len(), 2 * inner.nq);
         let plan = inner.outputs.get(i)?;
-        Some(with_buffers(inner.tape.registers, 0, |regs, _| {
-            inner.prepare(regs, p);
+        Some(inner.with_prepared(p, 0, |regs, _| {
             inner.tape.run(plan, x, &[], &p.values, regs);
             regs[inner.program.outputs[i]]
         }))
@@ -537,8 +533,7 @@ impl Mechanism for RuntimeModel {
         check("q", q.len(), inner.nq);
         // Equilibria depend on the parameters only: the constant plan has them.
         let e = inner.vars[5].iter().position(|v| v.name == name).ok_or(UnknownName { kind: Kind::Equilibrium })?;
-        with_buffers(inner.tape.registers, 0, |regs, _| {
-            inner.prepare(regs, p);
+        inner.with_prepared(p, 0, |regs, _| {
             for (qi, &id) in q.iter_mut().zip(&inner.program.equilibria[e]) {
                 *qi = regs[id];
             }

@@ -38,6 +38,8 @@ pub(crate) enum Op {
     Div { dst: u32, a: u32, b: u32 },
     Neg { dst: u32, a: u32 },
     Sqrt { dst: u32, a: u32 },
+    Sin { dst: u32, a: u32 },
+    Cos { dst: u32, a: u32 },
     Fun { dst: u32, f: Func, a: u32 },
 }
 
@@ -118,6 +120,8 @@ impl Tape {
                 Node::Div(a, b) => plan.ops.push(Op::Div { dst, a: reg(*a), b: reg(*b) }),
                 Node::Neg(a) => plan.ops.push(Op::Neg { dst, a: reg(*a) }),
                 Node::Sqrt(a) => plan.ops.push(Op::Sqrt { dst, a: reg(*a) }),
+                Node::Fun(Func::Sin, a) => plan.ops.push(Op::Sin { dst, a: reg(*a) }),
+                Node::Fun(Func::Cos, a) => plan.ops.push(Op::Cos { dst, a: reg(*a) }),
                 Node::Fun(f, a) => plan.ops.push(Op::Fun { dst, f: *f, a: reg(*a) }),
             }
         }
@@ -160,6 +164,8 @@ impl Tape {
                 Op::Div { dst, a, b } => regs[dst as usize] = regs[a as usize] / regs[b as usize],
                 Op::Neg { dst, a } => regs[dst as usize] = -regs[a as usize],
                 Op::Sqrt { dst, a } => regs[dst as usize] = regs[a as usize].sqrt(),
+                Op::Sin { dst, a } => regs[dst as usize] = regs[a as usize].sin(),
+                Op::Cos { dst, a } => regs[dst as usize] = regs[a as usize].cos(),
                 Op::Fun { dst, f, a } => {
                     let v = regs[a as usize];
                     regs[dst as usize] = match f {
