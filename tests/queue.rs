@@ -5,7 +5,8 @@
 //! so a private queue could not keep out another lagrangen of the same
 //! user. Holding the queue, a test stops the user's other lagrangen runs
 //! for a moment, as any lagrangen would; this test binary never runs
-//! symbolica itself, and its tests take turns (`ONE_HOLDER`).
+//! symbolica itself, and its scenarios run in order, in one test, so that
+//! each sees only its own holders and waiters.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -20,10 +21,6 @@ fn queue_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
-
-/// The tests of this file run one at a time: each expects to be the only
-/// holder or waiter it sees.
-static ONE_HOLDER: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Holds the user's queue, as another lagrangen would (waiting, if one runs).
 fn hold() -> std::fs::File {
@@ -59,8 +56,13 @@ fn wait_for(dir: &Path, file: &str, text: &str, child: &mut Child) {
 const WAITING: &str = "waiting for another lagrangen";
 
 #[test]
+fn the_queue_makes_lagrangen_runs_wait_for_each_other() {
+    two_derives_started_together_both_succeed_one_after_the_other();
+    a_held_queue_is_waited_for_and_then_taken();
+    the_wait_ends_in_a_clear_error_at_the_timeout();
+}
+
 fn two_derives_started_together_both_succeed_one_after_the_other() {
-    let _one = ONE_HOLDER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = queue_dir("together");
     // A model that takes long enough to derive that the two overlap.
     let model = "models/pendulum_cart_6.toml";
@@ -83,9 +85,7 @@ fn two_derives_started_together_both_succeed_one_after_the_other() {
     }
 }
 
-#[test]
 fn a_held_queue_is_waited_for_and_then_taken() {
-    let _one = ONE_HOLDER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = queue_dir("held");
     // This test holds the queue, as another lagrangen would.
     let lock = hold();
@@ -100,9 +100,7 @@ fn a_held_queue_is_waited_for_and_then_taken() {
     assert!(sa.success() && sb.success(), "A: {}\nB: {}", read(&dir, "a.err"), read(&dir, "b.err"));
 }
 
-#[test]
 fn the_wait_ends_in_a_clear_error_at_the_timeout() {
-    let _one = ONE_HOLDER.lock().unwrap_or_else(|e| e.into_inner());
     let _lock = hold();
     let o = Command::new(env!("CARGO_BIN_EXE_lagrangen"))
         .arg("derive")
