@@ -106,6 +106,30 @@ fn the_power_balance_holds_without_damping() {
 }
 
 #[test]
+fn an_input_with_a_switch_and_a_smooth_factor_is_followed() {
+    // A pendulum driven by tau1 = step(t − 0.5)·sin(5t): the written input
+    // and the motion follow the smooth factor after the switch (the double
+    // pendulum with its one input; b1 = 0 so that the energy balance is exact).
+    let out = tmp("mixed");
+    let o = lagrangen(&[
+        "simulate", "models/double_pendulum.toml", "--set", "b1=0", "--input", "tau1=step(t - 0.5)*sin(5*t)", "--t-end", "2", "--samples", "2001",
+        "--out", out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, rows) = csv(&out.join("trajectory.csv"));
+    for r in &rows {
+        let want = if r[0] >= 0.5 { (5.0 * r[0]).sin() } else { 0.0 };
+        assert!((r[5] - want).abs() < 1e-12, "u at t = {}: {} vs {want}", r[0], r[5]);
+    }
+    // The energy gained equals the work of the input, ∫ q̇ᵀQ_u dt (trapezoids
+    // on a 1 ms grid): wrong if the integrator saw the input frozen per segment.
+    let (_, e) = csv(&out.join("energy.csv"));
+    let work: f64 = e.windows(2).map(|w| 0.5 * (w[0][2] + w[1][2]) * (w[1][0] - w[0][0])).sum();
+    let gained = e.last().unwrap()[1] - e[0][1];
+    assert!(gained.abs() > 1e-3 && (gained - work).abs() <= 1e-3 * gained.abs(), "energy gained {gained} vs work {work}");
+}
+
+#[test]
 fn bad_flags_name_the_flag_and_the_value() {
     let out = tmp("bad");
     let o_str = out.to_str().unwrap();

@@ -120,7 +120,7 @@ impl Reference {
 pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: &[f64], reference: &Reference, t_end: f64, samples: usize) -> Result<Run, String> {
     let (nx, nu) = (model.nx(), model.nu());
     let k = &design.lqr.k;
-    let control = |t: f64, x: &[f64]| -> Vec<f64> {
+    let control = move |t: f64, x: &[f64]| -> Vec<f64> {
         let xr = reference.at(t);
         let mut u = vec![0.0; nu];
         for (j, &input) in design.inputs.iter().enumerate() {
@@ -136,10 +136,13 @@ pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: 
     let mut jx = vec![0.0; nx * nx];
     let mut ju = vec![0.0; nx * nu];
     let mut f = vec![0.0; nx];
-    let sol = ode::radau5(
-        |t, x, dx| model.rhs(x, &control(t, x), p, dx),
-        |t, x, jm: &mut DMatrix<f64>| {
-            let u = control(t, x);
+    // The reference is evaluated just inside the current segment (see
+    // `ode::Segment::inside`), so that a switching reference takes each
+    // segment's value up to its ends.
+    let sol = ode::radau5_segmented(
+        |seg: &ode::Segment, t, x: &[f64], dx: &mut [f64]| model.rhs(x, &control(seg.inside(t), x), p, dx),
+        |seg: &ode::Segment, t, x: &[f64], jm: &mut DMatrix<f64>| {
+            let u = control(seg.inside(t), x);
             model.rhs_and_jacobians(x, &u, p, &mut f, &mut jx, &mut ju);
             // d/dx f(x, −K(x − x_ref)) = J_x − J_u·K
             for i in 0..nx {
@@ -168,9 +171,9 @@ pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: 
 pub struct Sample {
     /// The parameter values drawn, in the model's order.
     pub params: Vec<f64>,
-    /// The closed loop stayed finite and its final error is below 1 % of
-    /// the initial one (regulation) or its steady error below that of
-    /// … the nominal plant's tenfold (tracking).
+    /// The closed loop stayed finite and its final error is at most 1 % of
+    /// the initial one (regulation), or its steady error at most ten times
+    /// the nominal plant's (tracking).
     pub stable: bool,
     /// max |q − q_ref| over the second half of the run.
     pub steady_error: f64,
@@ -200,8 +203,8 @@ pub fn draw<P: Parameters>(nominal: &P, names: &[String], n: usize, spread: f64,
         .collect()
 }
 
-/// Whether a run counts as stable: finite, and its final error at most
-/// 1 % of its initial one (or of `scale` when tracking).
+/// Whether a regulation run counts as stable: finite, and its final error
+/// at most 1 % of its initial one `x0_error`.
 pub fn is_stable(run: &Run, x0_error: f64) -> bool {
     run.x.iter().flatten().all(|v| v.is_finite()) && run.final_error() <= 1e-2 * x0_error.max(f64::MIN_POSITIVE)
 }

@@ -80,6 +80,16 @@ impl Segment {
     pub fn midpoint(&self) -> f64 {
         0.5 * (self.t_start + self.t_end)
     }
+
+    /// `t` moved just inside the segment (by a few ulps from either end):
+    /// the time at which to evaluate forcing that switches at the
+    /// segment's ends, so that at an end it takes this segment's value
+    /// while a smooth part of it is still followed.
+    pub fn inside(&self, t: f64) -> f64 {
+        let ulps = |end: f64| 8.0 * f64::EPSILON * end.abs().max(1.0);
+        let (lo, hi) = (self.t_start + ulps(self.t_start), self.t_end - ulps(self.t_end));
+        if lo < hi { t.clamp(lo, hi) } else { self.midpoint() }
+    }
 }
 
 /// Work statistics of one integration.

@@ -118,11 +118,12 @@ pub fn simulate<M: Mechanism + Sync>(
     breaks.sort_by(f64::total_cmp);
     breaks.dedup();
     let aopts = AdaptiveOptions::default().tolerances(opts.rtol, opts.atol).breakpoints(breaks).grid(grid);
-    // On a segment between breakpoints, a switching input is evaluated at
-    // the segment's midpoint, so that the integrators see it constant there.
-    let switching: Vec<bool> = inputs.iter().map(|f| !f.breakpoints(0.0, opts.t_end).is_empty()).collect();
+    // Between two breakpoints every input is smooth; at a segment's ends a
+    // switching signal takes that segment's value, and a smooth factor of
+    // the same input (`step(t - 1)*sin(5*t)`) is still followed.
     let u_seg = |seg: &ode::Segment, t: f64| -> Vec<f64> {
-        inputs.iter().zip(&switching).map(|(f, &s)| if s { f.at(seg.midpoint()) } else { f.at(t) }).collect()
+        let t = seg.inside(t);
+        inputs.iter().map(|f| f.at(t)).collect()
     };
     let rhs = |seg: &ode::Segment, t: f64, x: &[f64], dx: &mut [f64]| model.rhs(x, &u_seg(seg, t), p, dx);
     let sol = match opts.method {
