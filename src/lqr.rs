@@ -7,9 +7,9 @@ use std::path::Path;
 
 use lagrangen_generated::{Kind, Mechanism, Parameters};
 use lagrangen_interp::RuntimeModel;
-use lagrangen_verify::lqr::{self, Design, Reference, Run};
-use lagrangen_verify::plot::{Figure, Panel, Series};
-use lagrangen_verify::timefn::TimeFn;
+use lagrangen_study::lqr::{self, Design, Reference, Run};
+use lagrangen_plot::{Figure, Panel, Series};
+use lagrangen_numerics::timefn::TimeFn;
 use nalgebra::DMatrix;
 
 /// The command's options, as parsed by clap in main.rs.
@@ -105,7 +105,7 @@ pub fn run(o: &Options) -> Result<(), String> {
     if !(o.t_end > 0.0 && o.t_end.is_finite()) {
         return Err(format!("--t-end {}: the end time must be positive and finite", o.t_end));
     }
-    lagrangen_verify::claim_out_dir(o.out)?;
+    crate::out_dir::claim(o.out)?;
     let x0_error = x0.iter().zip(&reference.at(0.0)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     let nominal = lqr::closed_loop(&rt, &p, &design, &x0, &reference, o.t_end, 2001)?;
     let stable = if tracking { nominal.x.iter().flatten().all(|v| v.is_finite()) } else { lqr::is_stable(&nominal, x0_error) };
@@ -208,7 +208,7 @@ fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), String> {
         effort.series.push(Series::new(format!("{} [{}]", v.name, v.unit), run.t.clone(), run.u.iter().map(|u| u[j]).collect()));
     }
     let fig = Figure::new(format!("{}: LQR closed loop", rt.name()), vec![states, errors, effort]);
-    lagrangen_verify::plot::write_svg_and_png(&fig, &out.join("closed_loop.svg"), &out.join("closed_loop.png")).map_err(|e| e.to_string())
+    lagrangen_plot::write_svg_and_png(&fig, &out.join("closed_loop.svg"), &out.join("closed_loop.png")).map_err(|e| e.to_string())
 }
 
 #[allow(clippy::too_many_arguments)]

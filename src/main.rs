@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 mod lqr;
+mod out_dir;
 
 /// mimalloc: the pipeline allocates many small expression nodes and token
 /// trees, and glibc's malloc cost about a quarter of its instructions.
@@ -240,7 +241,7 @@ enum Command {
     /// Audit a paper's printed equations against the derivation: numbered
     /// findings on stdout, audit.md and audit.json in the output folder.
     Audit {
-        /// The transcription (default: verify/paper/slider_crank_engine.toml).
+        /// The transcription (default: verify/audit/papers/slider_crank_engine.toml).
         #[arg(long)]
         paper: Option<PathBuf>,
         /// The output folder.
@@ -364,8 +365,8 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
 /// The audit of the paper's printed equations, for the report. The
 /// transcription and models are read from the workspace (the current folder
 /// when run from it, else the source tree this binary was built from).
-fn paper_audit(quiet: bool) -> Result<Vec<lagrangen_verify::paper::AuditFinding>, String> {
-    let mut opts = lagrangen_verify::audit::AuditOptions::default();
+fn paper_audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, String> {
+    let mut opts = lagrangen_audit::AuditOptions::default();
     if !opts.paper.exists() {
         let src = Path::new(env!("CARGO_MANIFEST_DIR"));
         opts.paper = src.join(&opts.paper);
@@ -374,8 +375,12 @@ fn paper_audit(quiet: bool) -> Result<Vec<lagrangen_verify::paper::AuditFinding>
     if !quiet {
         eprintln!("auditing the paper's printed equations ({})", opts.paper.display());
     }
-    let audit = lagrangen_verify::audit::run(&opts).map_err(|e| e.to_string())?;
-    Ok(audit.report_findings())
+    let audit = lagrangen_audit::run(&opts).map_err(|e| e.to_string())?;
+    Ok(audit
+        .report_findings()
+        .into_iter()
+        .map(|f| lagrangen_paper::AuditFinding { severity: f.severity, title: f.title, detail: f.detail })
+        .collect())
 }
 
 /// The symbolic part of the paper job (`lagrangen __paper-symbolic`): the
@@ -407,7 +412,7 @@ fn paper_symbolic(out: &Path, quiet: bool) -> Result<(), String> {
 /// Runs the symbolic part in a child process and reads what it wrote. The
 /// child takes symbolica's per-user queue and ends before the simulations
 /// start, so another lagrangen can derive while this job simulates.
-fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_verify::paper::DerivationInfo, Vec<lagrangen_verify::paper::AuditFinding>), String> {
+fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_paper::DerivationInfo, Vec<lagrangen_paper::AuditFinding>), String> {
     let file = out.join(".symbolic.json");
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to run its symbolic part: {e}"))?;
     let mut cmd = std::process::Command::new(exe);
@@ -427,7 +432,7 @@ fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_verify:
         let f = |i: usize, j: usize| rows.get(i)?.get(j)?.as_f64();
         Some([[f(0, 0)?, f(0, 1)?], [f(1, 0)?, f(1, 1)?]])
     });
-    let derivation = lagrangen_verify::paper::DerivationInfo {
+    let derivation = lagrangen_paper::DerivationInfo {
         model: s(&v["model"]),
         latex: s(&v["latex"]),
         a,
@@ -437,7 +442,7 @@ fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_verify:
         .as_array()
         .map(|list| {
             list.iter()
-                .map(|f| lagrangen_verify::paper::AuditFinding { severity: s(&f["severity"]), title: s(&f["title"]), detail: s(&f["detail"]) })
+                .map(|f| lagrangen_paper::AuditFinding { severity: s(&f["severity"]), title: s(&f["title"]), detail: s(&f["detail"]) })
                 .collect()
         })
         .unwrap_or_default();
@@ -445,9 +450,9 @@ fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_verify:
 }
 
 fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> Result<bool, String> {
-    lagrangen_verify::claim_out_dir(&out)?;
+    out_dir::claim(&out)?;
     let (derivation, audit) = paper_symbolic_in_child(&out, quiet)?;
-    let opts = lagrangen_verify::paper::Options {
+    let opts = lagrangen_paper::Options {
         out,
         force_as_torque,
         derivation: Some(derivation),
@@ -456,7 +461,7 @@ fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> R
         progress: !quiet,
         ..Default::default()
     };
-    let outcome = lagrangen_verify::paper::run(&opts).map_err(|e| e.to_string())?;
+    let outcome = lagrangen_paper::run(&opts).map_err(|e| e.to_string())?;
     print!("{}", outcome.summary);
     Ok(outcome.all_passed())
 }
@@ -472,7 +477,7 @@ fn name_value<'a>(flag: &str, s: &'a str) -> Result<(&'a str, &'a str), String> 
 /// A number given on the command line: a constant expression (`-pi/2`,
 /// `0.05`, `1e-3`); the error names the flag.
 fn number(flag: &str, s: &str, text: &str) -> Result<f64, String> {
-    let f = lagrangen_verify::timefn::TimeFn::parse(text).map_err(|e| format!("{flag} {s}: {e}"))?;
+    let f = lagrangen_numerics::timefn::TimeFn::parse(text).map_err(|e| format!("{flag} {s}: {e}"))?;
     let v = f.at(0.0);
     if f.at(1.0) != v || !v.is_finite() {
         return Err(format!("{flag} {s}: `{text}` is not a finite constant"));
@@ -507,7 +512,7 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
         })?;
         x[i] = number("--x0", s, value)?;
     }
-    let mut signals: Vec<lagrangen_verify::timefn::TimeFn> = (0..rt.nu()).map(|_| lagrangen_verify::timefn::TimeFn::parse("0").expect("0 parses")).collect();
+    let mut signals: Vec<lagrangen_numerics::timefn::TimeFn> = (0..rt.nu()).map(|_| lagrangen_numerics::timefn::TimeFn::parse("0").expect("0 parses")).collect();
     for s in inputs {
         let (name, text) = name_value("--input", s)?;
         let j = rt.index_of(Kind::Input, name).ok_or_else(|| {
@@ -515,7 +520,7 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
             let list = if names.is_empty() { "it has none".to_string() } else { format!("its inputs are {}", names.join(", ")) };
             format!("--input {s}: `{name}` is not an input of `{}`; {list}", rt.name())
         })?;
-        signals[j] = lagrangen_verify::timefn::TimeFn::parse(text).map_err(|e| format!("--input {s}: {e}"))?;
+        signals[j] = lagrangen_numerics::timefn::TimeFn::parse(text).map_err(|e| format!("--input {s}: {e}"))?;
     }
     if !(t_end > 0.0 && t_end.is_finite()) {
         return Err(format!("--t-end {t_end}: the end time must be positive and finite"));
@@ -525,14 +530,14 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
             return Err(format!("{flag} {v}: a tolerance must be positive and finite"));
         }
     }
-    use lagrangen_verify::simulate as sim;
+    use lagrangen_study::simulate as sim;
     let method = match method {
         SimMethod::Radau => sim::Method::Radau,
         SimMethod::Dopri5 => sim::Method::Dopri5,
         SimMethod::Dop853 => sim::Method::Dop853,
     };
     let opts = sim::SimOptions { t_end, method, rtol, atol, samples: samples as usize };
-    lagrangen_verify::claim_out_dir(out)?;
+    out_dir::claim(out)?;
     eprintln!("simulating `{}` over {t_end} s ({}) on the run-time model", rt.name(), method.name());
     let traj = sim::simulate(&rt, &p, &x, &signals, &opts)?;
     let mut setup: Vec<String> = sets.iter().map(|s| format!("--set {s}")).collect();
@@ -548,7 +553,7 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
 
 fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out: &Path) -> Result<(), String> {
     use lagrangen_bench as b;
-    lagrangen_verify::claim_out_dir(out)?;
+    out_dir::claim(out)?;
     let cases = b::cases(models, links, &out.join("scratch").join("models"))?;
     let mut pipeline = Vec::new();
     for c in &cases {
@@ -639,7 +644,10 @@ fn run(cli: Cli) -> Result<(), String> {
             out: &out,
         }),
         Command::Simulate { model, set, x0, input, t_end, method, rtol, atol, samples, out } => simulate(&model, &set, &x0, &input, t_end, method, rtol, atol, samples, &out),
-        Command::Audit { paper, out, report_only } => lagrangen_verify::audit::cli(paper, &out, report_only),
+        Command::Audit { paper, out, report_only } => {
+            out_dir::claim(&out)?;
+            lagrangen_audit::cli(paper, &out, report_only)
+        }
     }
 }
 

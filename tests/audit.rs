@@ -1,6 +1,6 @@
 //! `lagrangen audit` end to end: the numbered list on stdout, audit.md and
 //! audit.json in --out, the exit code with and without --report-only.
-//! (The findings themselves are tested in verify/tests/audit.rs.)
+//! (The findings themselves are tested in verify/audit/tests/audit.rs.)
 
 use std::path::Path;
 use std::process::{Command, Output};

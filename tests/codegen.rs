@@ -128,7 +128,7 @@ fn energy_drift<const NX: usize, const NU: usize>(
     energy: impl Fn(&[f64; NX]) -> f64,
     x0: [f64; NX],
 ) -> f64 {
-    use lagrangen_verify::ode::{AdaptiveOptions, dop853};
+    use lagrangen_numerics::ode::{AdaptiveOptions, dop853};
     let f = |_t: f64, x: &[f64], dx: &mut [f64]| {
         let xa: [f64; NX] = x.try_into().unwrap();
         dx.copy_from_slice(&rhs(&xa, &[0.0; NU]));

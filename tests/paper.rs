@@ -413,3 +413,97 @@ fn the_report_renders_in_headless_chromium() {
     // The green "all checks passed" banner (#e6f4ea) is on the first screen.
     assert!(px.contains(&[0xe6, 0xf4, 0xea]), "the pass banner is not rendered");
 }
+
+/// Relative difference with a floor of 1e-300 (so two zeros agree).
+fn same(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300)
+}
+
+/// Walks `want` (the reference) and checks every number in it against the
+/// same place in `got`. Objects may gain keys; lists of objects with a
+/// `name` or `key` are matched by it, so new rows may be added; other lists
+/// must keep their length. Strings and booleans must be equal, except the
+/// `detail` texts of checks (their wording may change; the numbers behind
+/// them are compared where they are results). Wall times are not compared.
+fn compare(path: &str, want: &Value, got: &Value, diffs: &mut Vec<String>) {
+    match (want, got) {
+        (Value::Number(w), Value::Number(g)) => {
+            let (w, g) = (w.as_f64().unwrap(), g.as_f64().unwrap());
+            if !same(w, g) {
+                diffs.push(format!("{path}: {w:e} before, {g:e} now"));
+            }
+        }
+        (Value::Object(w), Value::Object(g)) => {
+            for (k, wv) in w {
+                if k == "wall_s" || k == "timings_s" || k == "detail" {
+                    continue;
+                }
+                match g.get(k) {
+                    Some(gv) => compare(&format!("{path}.{k}"), wv, gv, diffs),
+                    None => diffs.push(format!("{path}.{k}: missing now")),
+                }
+            }
+        }
+        (Value::Array(w), Value::Array(g)) => {
+            let id = |v: &Value| v.get("name").or_else(|| v.get("key")).and_then(Value::as_str).map(str::to_string);
+            if w.iter().all(|v| id(v).is_some()) && !w.is_empty() {
+                for wv in w {
+                    let k = id(wv).unwrap();
+                    match g.iter().find(|gv| id(gv).as_deref() == Some(&k)) {
+                        Some(gv) => compare(&format!("{path}[{k}]"), wv, gv, diffs),
+                        None => diffs.push(format!("{path}[{k}]: missing now")),
+                    }
+                }
+            } else if w.len() != g.len() {
+                diffs.push(format!("{path}: {} entries before, {} now", w.len(), g.len()));
+            } else {
+                for (i, (wv, gv)) in w.iter().zip(g).enumerate() {
+                    compare(&format!("{path}[{i}]"), wv, gv, diffs);
+                }
+            }
+        }
+        (w, g) if w == g => {}
+        (w, g) => diffs.push(format!("{path}: {w} before, {g} now")),
+    }
+}
+
+/// The paper job's numbers and figures' data are those it gave before
+/// verify/ was split into crates (tests/reference/paper/README.md).
+#[test]
+fn the_output_equals_the_output_from_before_the_split() {
+    let j = job();
+    assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
+    let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/paper");
+    let want: Value = serde_json::from_str(&std::fs::read_to_string(reference.join("results.json")).unwrap()).unwrap();
+    let mut diffs = Vec::new();
+    compare("results", &want, &j.results, &mut diffs);
+    let samples: Value = serde_json::from_str(&std::fs::read_to_string(reference.join("csv_sample.json")).unwrap()).unwrap();
+    let mut rows_compared = 0;
+    for (file, s) in samples.as_object().unwrap() {
+        let text = std::fs::read_to_string(j.dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let lines: Vec<&str> = text.lines().collect();
+        let header = s["header"].as_str().unwrap();
+        if lines[0] != header {
+            diffs.push(format!("{file}: header `{}` now, `{header}` before", lines[0]));
+            continue;
+        }
+        let n = s["rows"].as_u64().unwrap() as usize;
+        if lines.len() - 1 != n {
+            diffs.push(format!("{file}: {} rows now, {n} before", lines.len() - 1));
+            continue;
+        }
+        let wall: Vec<bool> = header.split(',').map(|h| h.contains("wall")).collect();
+        for (i, row) in s["sample"].as_object().unwrap() {
+            let i: usize = i.parse().unwrap();
+            for (c, (w, g)) in row.as_str().unwrap().split(',').zip(lines[i + 1].split(',')).enumerate() {
+                let ok = wall[c] || w == g || matches!((w.parse::<f64>(), g.parse::<f64>()), (Ok(a), Ok(b)) if same(a, b));
+                if !ok {
+                    diffs.push(format!("{file} row {} column {c}: `{w}` before, `{g}` now", i + 2));
+                }
+            }
+            rows_compared += 1;
+        }
+    }
+    assert!(rows_compared > 800, "only {rows_compared} rows compared");
+    assert!(diffs.is_empty(), "{} differences from the output before the split:\n{}", diffs.len(), diffs.iter().take(40).cloned().collect::<Vec<_>>().join("\n"));
+}

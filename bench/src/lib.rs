@@ -377,7 +377,7 @@ pub struct LoopResult {
 /// A, U as the paper's angular acceleration, no air force) over 10 s at
 /// rtol 1e-9 / atol 1e-12, with Radau IIA and DOPRI5, `repeat` times each.
 pub fn closed_loop(repeat: usize) -> Result<Vec<LoopResult>, String> {
-    use lagrangen_verify::paper::{control, sim};
+    use lagrangen_paper::{control, sim};
     let nominal = lagrangen_generated::slider_crank::Params::default();
     let design = control::design(&nominal).map_err(|e| format!("LQR design: {e:?}"))?;
     let lp = sim::Loop::closed(sim::Plant::Nonlinear { plant: nominal }, design.k, sim::UMode::Acceleration, sim::GasMode::Off, nominal);

@@ -1,6 +1,6 @@
-//! The transcription format of a paper's printed equations (`verify/paper/*.toml`).
+//! The transcription format of a paper's printed equations (`verify/audit/papers/*.toml`).
 //!
-//! See the comment at the top of `verify/paper/slider_crank_engine.toml` and the
+//! See the comment at the top of `verify/audit/papers/slider_crank_engine.toml` and the
 //! README section "Auditing a paper". Everything is kept as printed: terms as
 //! expression strings in the paper's symbol names, matrix entries and table
 //! values as the printed digit strings.

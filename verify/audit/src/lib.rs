@@ -2,7 +2,7 @@
 //! lagrangen derives and reports every disagreement with its evidence
 //! (issue 5).
 //!
-//! The printed equations are data (`verify/paper/*.toml`, [`format`]),
+//! The printed equations are data (`verify/audit/papers/*.toml`, [`format`]),
 //! transcribed exactly as printed. For each entry the audit derives the
 //! counterpart with lagrangen itself (the mechanism files named in the
 //! transcription) and runs, where they apply:
@@ -27,18 +27,17 @@
 //! (`lagrangen_derive::sym::run`).
 //!
 //! ```no_run
-//! let audit = lagrangen_verify::audit::run(&lagrangen_verify::audit::AuditOptions::default())?;
+//! let audit = lagrangen_audit::run(&lagrangen_audit::AuditOptions::default())?;
 //! for f in &audit.findings {
 //!     println!("{}", f.one_line());
 //! }
-//! # Ok::<(), lagrangen_verify::audit::AuditError>(())
+//! # Ok::<(), lagrangen_audit::AuditError>(())
 //! ```
 
 pub mod algebra;
 mod checks;
 pub mod format;
 
-use crate::claim_out_dir;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -47,7 +46,18 @@ use serde::Serialize;
 pub use format::PaperFile;
 
 /// The transcription of the paper this repository reproduces.
-pub const DEFAULT_PAPER: &str = "verify/paper/slider_crank_engine.toml";
+pub const DEFAULT_PAPER: &str = "verify/audit/papers/slider_crank_engine.toml";
+
+/// A finding in plain text, as a report shows it.
+#[derive(Debug, Clone)]
+pub struct ReportFinding {
+    /// The severity, e.g. `wrong result`.
+    pub severity: String,
+    /// `N. location: kind`.
+    pub title: String,
+    /// Printed and derived forms, the evidence and the consequence.
+    pub detail: String,
+}
 
 /// How bad a finding is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -279,11 +289,12 @@ impl Audit {
         std::fs::write(&js, text).map_err(|e| AuditError(format!("{}: {e}", js.display())))
     }
 
-    /// The findings in the form the paper report shows (`paper::Options::audit`).
-    pub fn report_findings(&self) -> Vec<crate::paper::AuditFinding> {
+    /// The findings as the paper report shows them (`lagrangen_paper::AuditFinding`):
+    /// severity, a one-line title and the details, as plain text.
+    pub fn report_findings(&self) -> Vec<ReportFinding> {
         self.findings
             .iter()
-            .map(|f| crate::paper::AuditFinding {
+            .map(|f| ReportFinding {
                 severity: f.severity.to_string(),
                 title: format!("{}. {}: {}", f.number, f.location(), f.kind),
                 detail: {
@@ -306,15 +317,14 @@ impl Audit {
 }
 
 /// `lagrangen audit`: runs the audit, prints the numbered findings on stdout,
-/// writes `audit.md` and `audit.json` into `out`; an error when there are
-/// findings, unless `report_only`.
+/// writes `audit.md` and `audit.json` into `out` (which the caller has
+/// claimed); an error when there are findings, unless `report_only`.
 pub fn cli(paper: Option<PathBuf>, out: &Path, report_only: bool) -> Result<(), String> {
     let opts = AuditOptions {
         paper: paper.unwrap_or_else(|| PathBuf::from(DEFAULT_PAPER)),
         out: Some(out.to_path_buf()),
         ..Default::default()
     };
-    claim_out_dir(out)?;
     eprintln!("auditing {} (deriving its models with symbolica)", opts.paper.display());
     let audit = run(&opts).map_err(|e| e.to_string())?;
     print!("{}", audit.text());

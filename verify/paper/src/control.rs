@@ -13,7 +13,7 @@
 use lagrangen_generated::slider_crank::{self, Params};
 use nalgebra::{Complex, DMatrix};
 
-use crate::riccati::{Lqr, RiccatiError, care, care_relative_residual, controllability_rank};
+use lagrangen_numerics::riccati::{Lqr, RiccatiError, care, care_relative_residual, controllability_rank};
 
 /// The paper's numbers, as printed (strings, so that every digit can be checked).
 pub mod printed {

@@ -4,7 +4,7 @@
 //! tested end to end in the workspace's tests/paper.rs.
 
 use lagrangen_generated::slider_crank::Params;
-use lagrangen_verify::paper::{self, Options};
+use lagrangen_paper::{self as paper, Options};
 
 #[test]
 fn leaving_the_domain_stops_with_time_and_state_and_keeps_the_files() {

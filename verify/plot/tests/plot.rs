@@ -1,11 +1,11 @@
-//! Tests of `lagrangen_verify::plot`: the SVG is well-formed XML with the
+//! Tests of `lagrangen_plot`: the SVG is well-formed XML with the
 //! texts and one line per series, the PNG decodes to the right size and is
 //! not blank, and bad data is an error rather than a panic.
 
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 
-use lagrangen_verify::plot::{
+use lagrangen_plot::{
     Figure, Heatmap, LineStyle, Panel, PlotError, Series, render_heatmap_png, render_heatmap_svg,
     render_png, render_svg, series_colour, viridis, write_heatmap_svg_and_png, write_svg_and_png,
 };

@@ -2,7 +2,7 @@
 //! module or a run-time model, with inputs given as functions of time.
 //!
 //! The state is x = [q, q̇] (SI units); the integrators are those of
-//! [`crate::ode`] (Radau IIA with the model's Jacobian, DOPRI5, DOP853),
+//! [`lagrangen_numerics::ode`] (Radau IIA with the model's Jacobian, DOPRI5, DOP853),
 //! with breakpoints at the switches of `square` and `step` inputs, and
 //! output on a uniform grid.
 //!
@@ -19,9 +19,9 @@ use std::path::{Path, PathBuf};
 use lagrangen_generated::{Kind, Mechanism};
 use nalgebra::DMatrix;
 
-use crate::ode::{self, AdaptiveOptions};
-use crate::plot::{Figure, Panel, Series};
-use crate::timefn::TimeFn;
+use lagrangen_numerics::ode::{self, AdaptiveOptions};
+use lagrangen_plot::{Figure, Panel, Series};
+use lagrangen_numerics::timefn::TimeFn;
 
 /// The integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -262,8 +262,8 @@ pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setu
             .with(Series::new("dE/dt", traj.t.clone(), traj.energy_rate.clone()).dashed()),
     );
     let fig = Figure::new(format!("{}: simulation over {} s ({})", model.name(), opts.t_end, opts.method.name()), panels);
-    let svg = crate::plot::render_svg(&fig).map_err(|e| e.to_string())?;
-    let png = crate::plot::render_png(&fig).map_err(|e| e.to_string())?;
+    let svg = lagrangen_plot::render_svg(&fig).map_err(|e| e.to_string())?;
+    let png = lagrangen_plot::render_png(&fig).map_err(|e| e.to_string())?;
     put("simulation.svg", svg.as_bytes())?;
     put("simulation.png", &png)?;
     // Report.

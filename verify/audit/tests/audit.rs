@@ -11,10 +11,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use lagrangen_verify::audit::{self, Audit, CheckKind, Finding, Severity};
+use lagrangen_audit::{self as audit, Audit, CheckKind, Finding, Severity};
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 const HEADER: &str = r#"

@@ -1366,12 +1366,12 @@ impl<'a> Auditor<'a> {
                 Ok(DMatrix::from_fn(m.len(), m[0].len(), |i, j| m[i][j]))
             };
             let (a, b, q, r) = (get("a")?, get("b")?, get("q")?, get("r")?);
-            let lqr = crate::riccati::care(&a, &b, &q, &r).map_err(|x| format!("{x:?}"))?;
+            let lqr = lagrangen_numerics::riccati::care(&a, &b, &q, &r).map_err(|x| format!("{x:?}"))?;
             reference = (0..lqr.p.nrows()).map(|i| (0..lqr.p.ncols()).map(|j| lqr.p[(i, j)]).collect()).collect();
             what = format!("the stabilizing solution of eq. 16 with the printed A, B, Q, R (eqs. {})", ["a", "b", "q", "r"].iter().filter_map(|k| e.matrices.get(*k).cloned()).collect::<Vec<_>>().join(", "));
             // The same with the unrounded A of the derivation, if the printed A has one.
             if let Some(ad) = self.derived_a(&e.matrices["a"])
-                && let Ok(l2) = crate::riccati::care(&ad, &b, &q, &r)
+                && let Ok(l2) = lagrangen_numerics::riccati::care(&ad, &b, &q, &r)
             {
                 alternative = Some((0..l2.p.nrows()).map(|i| (0..l2.p.ncols()).map(|j| l2.p[(i, j)]).collect()).collect());
             }
@@ -1466,10 +1466,10 @@ impl<'a> Auditor<'a> {
     ) -> R<()> {
         let n = pv.len();
         let p = DMatrix::from_fn(n, n, |i, j| pv[i][j]);
-        let res_p = crate::riccati::care_relative_residual(a, b, q, r, &p);
+        let res_p = lagrangen_numerics::riccati::care_relative_residual(a, b, q, r, &p);
         // What rounding alone would give: the true P rounded to the printed decimals.
         let rounded = DMatrix::from_fn(n, n, |i, j| round_to(p_true[i][j], dec[i][j]));
-        let res_r = crate::riccati::care_relative_residual(a, b, q, r, &rounded);
+        let res_r = lagrangen_numerics::riccati::care_relative_residual(a, b, q, r, &rounded);
         let rinv = r.clone().try_inverse().ok_or("R is singular")?;
         let full = a.transpose() * &p + &p * a - &p * b * &rinv * b.transpose() * &p + q;
         let pd = p.clone().symmetric_eigen().eigenvalues.iter().all(|x| *x > 0.0);
@@ -1612,8 +1612,8 @@ impl<'a> Auditor<'a> {
         let printed: Vec<(f64, u32)> = e.gains.iter().map(|g| printed_number(g).ok_or_else(|| format!("`{g}` is not a number"))).collect::<R<_>>()?;
         let rinv = r.clone().try_inverse().ok_or("R is singular")?;
         let k_from_p = &rinv * b.transpose() * &p;
-        let lqr = crate::riccati::care(&a, &b, &q, &r).map_err(|x| format!("{x:?}"))?;
-        let alt = self.derived_a(&e.matrices["a"]).and_then(|ad| crate::riccati::care(&ad, &b, &q, &r).ok());
+        let lqr = lagrangen_numerics::riccati::care(&a, &b, &q, &r).map_err(|x| format!("{x:?}"))?;
+        let alt = self.derived_a(&e.matrices["a"]).and_then(|ad| lagrangen_numerics::riccati::care(&ad, &b, &q, &r).ok());
         let pid = &e.matrices["p"];
         let (_, pdec) = self.printed_matrix(pid)?;
         let g = &rinv * b.transpose();

@@ -6,11 +6,11 @@
 
 use std::f64::consts::PI;
 
-use lagrangen_verify::ode::{
+use lagrangen_numerics::ode::{
     self, AdaptiveOptions, NonFiniteQuantity, OdeErrorKind, Output, Segment,
 };
-use lagrangen_verify::riccati::{self, RiccatiError};
-use lagrangen_verify::signal;
+use lagrangen_numerics::riccati::{self, RiccatiError};
+use lagrangen_numerics::signal;
 use nalgebra::{Complex, DMatrix, DVector};
 
 // ---------------------------------------------------------------------------------

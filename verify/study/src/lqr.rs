@@ -4,7 +4,7 @@
 //! At a named equilibrium x* = [q*, 0] (u = 0), the model's linearization
 //! ẋ ≈ A(x − x*) + B·u, restricted to the chosen inputs, gives the gain
 //! K = R⁻¹BᵀP of the continuous algebraic Riccati equation
-//! AᵀP + PA − PBR⁻¹BᵀP + Q = 0 ([`crate::riccati::care`]). The control law
+//! AᵀP + PA − PBR⁻¹BᵀP + Q = 0 ([`lagrangen_numerics::riccati::care`]). The control law
 //! is u = −K·(x − x_ref(t)), with x_ref = x* unless a coordinate tracks a
 //! reference q_ref(t) (its velocity reference is dq_ref/dt, by central
 //! differences). The closed loop is integrated on the nonlinear model with
@@ -16,9 +16,9 @@
 use lagrangen_generated::{Kind, Mechanism, Parameters};
 use nalgebra::DMatrix;
 
-use crate::ode::{self, AdaptiveOptions};
-use crate::riccati::{self, Lqr};
-use crate::timefn::TimeFn;
+use lagrangen_numerics::ode::{self, AdaptiveOptions};
+use lagrangen_numerics::riccati::{self, Lqr};
+use lagrangen_numerics::timefn::TimeFn;
 
 /// An LQR design at an equilibrium.
 #[derive(Clone, Debug)]

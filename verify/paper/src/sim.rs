@@ -26,8 +26,8 @@ fn mass(theta: f64, p: &Params) -> f64 {
 }
 use nalgebra::DMatrix;
 
-use crate::ode::{self, AdaptiveOptions, OdeError, OdeSolution, OdeStats, Segment};
-use crate::signal;
+use lagrangen_numerics::ode::{self, AdaptiveOptions, OdeError, OdeSolution, OdeStats, Segment};
+use lagrangen_numerics::signal;
 
 use super::control::paper_a;
 

@@ -1,7 +1,7 @@
 //! Output of the paper job: CSV files (a header naming each column and its
 //! unit), SVG and PNG figures, `results.json`, `report.md` and a
 //! self-contained `report.html` (SVGs inline, no scripts, no network), both
-//! rendered with askama from `verify/templates/`.
+//! rendered with askama from `verify/paper/templates/`.
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -11,7 +11,7 @@ use std::time::Instant;
 use askama::Template;
 use serde_json::json;
 
-use crate::plot::{self, Figure, Heatmap, Panel, Series};
+use lagrangen_plot::{Figure, Heatmap, Panel, Series};
 
 use super::control::{self, DigitCheck};
 use super::metrics::{self};
@@ -85,7 +85,7 @@ impl Out {
     /// When the data are invalid or a file cannot be written.
     pub fn figure(&mut self, key: &str, fig: &Figure) -> Result<String, String> {
         let (svg, png) = (self.dir.join(format!("{key}.svg")), self.dir.join(format!("{key}.png")));
-        plot::write_svg_and_png(fig, &svg, &png).map_err(|e| format!("figure {key}: {e}"))?;
+        lagrangen_plot::write_svg_and_png(fig, &svg, &png).map_err(|e| format!("figure {key}: {e}"))?;
         self.record(svg.clone());
         self.record(png);
         std::fs::read_to_string(&svg).map_err(|e| format!("{}: {e}", svg.display()))
@@ -97,7 +97,7 @@ impl Out {
     /// When the data are invalid or a file cannot be written.
     pub fn heatmap(&mut self, key: &str, map: &Heatmap) -> Result<String, String> {
         let (svg, png) = (self.dir.join(format!("{key}.svg")), self.dir.join(format!("{key}.png")));
-        plot::write_heatmap_svg_and_png(map, &svg, &png).map_err(|e| format!("figure {key}: {e}"))?;
+        lagrangen_plot::write_heatmap_svg_and_png(map, &svg, &png).map_err(|e| format!("figure {key}: {e}"))?;
         self.record(svg.clone());
         self.record(png);
         std::fs::read_to_string(&svg).map_err(|e| format!("{}: {e}", svg.display()))
@@ -514,10 +514,10 @@ fn build_view(r: &Results, figures: Vec<FigView>, out: &Out) -> View {
     ];
     let numerics = vec![
         "All simulations run on the generated code (lagrangen_generated::slider_crank: rhs, jacobian_x, jacobian_u, mass_matrix, linearize_p), not on symbolic evaluation.".to_string(),
-        "Integrators: this crate's own DOPRI5, DOP853 and Radau IIA (order 5) with dense output, breakpoints and step statistics (verify/src/ode.rs); rtol 1e-9, atol 1e-12. Radau is fed the generated jacobian_x plus the feedback term −B·K, never finite differences. The square-wave switching times are breakpoints: the integrator steps exactly onto each, and the force is evaluated per segment.".to_string(),
+        "Integrators: this crate's own DOPRI5, DOP853 and Radau IIA (order 5) with dense output, breakpoints and step statistics (lagrangen-numerics, verify/numerics/src/ode/); rtol 1e-9, atol 1e-12. Radau is fed the generated jacobian_x plus the feedback term −B·K, never finite differences. The square-wave switching times are breakpoints: the integrator steps exactly onto each, and the force is evaluated per segment.".to_string(),
         "The crate differential-equations 0.7 was tried first and fails our tests: its DOPRI5 dense output reads the wrong tableau row (only the cubic Hermite part; grid error 3.3e-7 at rtol 1e-9), its DOP853 interpolant swaps the s/(1−s) factors (grid error 2.4e-6), its Radau5 panics for dynamically sized states, and it cannot step exactly onto a breakpoint. Only its DOP853 tableau is used.".to_string(),
         format!("The parametric sweep runs on its own rayon pool of {} threads (rayon's global pool is limited to one thread in this process once symbolica has run; no symbolica code runs in the sweep).", super::sweep::threads()),
-        "Riccati: verify/src/riccati.rs (matrix sign function of the Hamiltonian, then Newton–Kleinman, checked residual); no Rust crate was used.".to_string(),
+        "Riccati: verify/numerics/src/riccati.rs (matrix sign function of the Hamiltonian, then Newton–Kleinman, checked residual); no Rust crate was used.".to_string(),
         "The HTML report is self-contained: the SVG figures are inline, there are no scripts and no external resources; the LaTeX is shown as source (no math renderer is loaded).".to_string(),
     ];
     let cplx = |c: &nalgebra::Complex<f64>| if c.im.abs() < 1e-12 { format!("{:.6}", c.re) } else { format!("{:.6} {:+.6}i", c.re, c.im) };

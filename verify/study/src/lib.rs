@@ -1,0 +1,14 @@
+//! lagrangen-study: simulation and LQR control of any mechanism behind the
+//! generated `Mechanism` trait, a generated module or a run-time model alike.
+//!
+//! - [`simulate`]: a trajectory under inputs that are functions of time,
+//!   its outputs, energy and power balance, written as CSV with units,
+//!   SVG/PNG figures and a report (`lagrangen simulate`).
+//! - [`lqr`]: the LQR design at a named equilibrium, the nonlinear closed
+//!   loop from a perturbed state or tracking a reference, and Monte Carlo
+//!   robustness over perturbed plants (`lagrangen lqr`).
+//!
+//! The numerics are `lagrangen-numerics`, the figures `lagrangen-plot`.
+
+pub mod lqr;
+pub mod simulate;
