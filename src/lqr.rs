@@ -60,12 +60,10 @@ fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
 }
 
 pub fn run(o: &Options) -> Result<(), String> {
-    let m = lagrangen_derive::Model::load(o.model).map_err(|e| e.to_string())?;
-    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
-    let rt = RuntimeModel::new(&d)?;
+    let rt = crate::child::runtime_model(o.model)?;
     let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
     let mut p = rt.default_params();
-    crate::apply_sets(&mut p, o.sets)?;
+    crate::flags::apply_sets(&mut p, o.sets)?;
     let names = |k: Kind| (0..rt.count(k)).filter_map(|i| rt.variable(k, i)).map(|v| v.name.to_string()).collect::<Vec<_>>();
     let inputs: Vec<usize> = if o.inputs.is_empty() {
         (0..nu).collect()
@@ -90,13 +88,13 @@ pub fn run(o: &Options) -> Result<(), String> {
         x0[0] += 0.05;
     }
     for s in o.x0 {
-        let (name, value) = crate::name_value("--x0", s)?;
+        let (name, value) = crate::flags::name_value("--x0", s)?;
         let i = rt.index_of(Kind::State, name).ok_or_else(|| format!("--x0 {s}: `{name}` is not a state; the states are {}", names(Kind::State).join(", ")))?;
-        x0[i] += crate::number("--x0", s, value)?;
+        x0[i] += crate::flags::number("--x0", s, value)?;
     }
     let mut tracks = Vec::new();
     for s in o.track {
-        let (name, text) = crate::name_value("--track", s)?;
+        let (name, text) = crate::flags::name_value("--track", s)?;
         let i = rt.index_of(Kind::Coordinate, name).ok_or_else(|| format!("--track {s}: `{name}` is not a coordinate; the coordinates are {}", names(Kind::Coordinate).join(", ")))?;
         tracks.push((i, TimeFn::parse(text).map_err(|e| format!("--track {s}: {e}"))?));
     }

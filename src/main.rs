@@ -9,8 +9,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod child;
+mod flags;
 mod lqr;
 mod out_dir;
+mod paper;
 
 /// mimalloc: the pipeline allocates many small expression nodes and token
 /// trees, and glibc's malloc cost about a quarter of its instructions.
@@ -50,6 +53,16 @@ enum Command {
         /// The output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Another slider-crank mechanism file: one coordinate, the inputs
+        /// tau_u and f_g, the equilibrium p at -pi/2 (default: the built-in
+        /// models/slider_crank.toml, on its generated code).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Set a parameter, e.g. `--set l2=0.05` (SI units, checked by the
+        /// model's requirements). Away from Table 1 the paper's printed A, P
+        /// and K become side-by-side rows instead of checks.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
         /// Fig. 4: apply the air force F_g as a raw crank torque instead of the
         /// piston force (virtual work).
         #[arg(long)]
@@ -235,8 +248,20 @@ enum Command {
     PaperSymbolic {
         #[arg(long)]
         out: PathBuf,
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[arg(long = "set")]
+        set: Vec<String>,
         #[arg(long, short = 'q')]
         quiet: bool,
+    },
+    /// Internal: derives MODEL and writes its run-time model to FILE as
+    /// JSON, for `simulate` and `lqr`, which then never hold symbolica.
+    #[command(name = "__derive", hide = true)]
+    DeriveChild {
+        model: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Audit a paper's printed equations against the derivation: numbered
     /// findings on stdout, audit.md and audit.json in the output folder.
@@ -253,7 +278,7 @@ enum Command {
     },
 }
 
-fn load(model: Option<&Path>) -> Result<lagrangen_derive::Model, String> {
+pub(crate) fn load(model: Option<&Path>) -> Result<lagrangen_derive::Model, String> {
     match model {
         Some(p) => lagrangen_derive::Model::load(p).map_err(|e| e.to_string()),
         None => lagrangen_derive::Model::from_str(DEFAULT_MODEL, Path::new("models/slider_crank.toml (built in)"))
@@ -360,161 +385,24 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
     Ok(())
 }
 
-/// Runs the paper job; Ok(false) when it finished but a check failed.
-
-/// The audit of the paper's printed equations, for the report. The
-/// transcription and models are read from the workspace (the current folder
-/// when run from it, else the source tree this binary was built from).
-fn paper_audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, String> {
-    let mut opts = lagrangen_audit::AuditOptions::default();
-    if !opts.paper.exists() {
-        let src = Path::new(env!("CARGO_MANIFEST_DIR"));
-        opts.paper = src.join(&opts.paper);
-        opts.root = src.to_path_buf();
-    }
-    if !quiet {
-        eprintln!("auditing the paper's printed equations ({})", opts.paper.display());
-    }
-    let audit = lagrangen_audit::run(&opts).map_err(|e| e.to_string())?;
-    Ok(audit
-        .report_findings()
-        .into_iter()
-        .map(|f| lagrangen_paper::AuditFinding { severity: f.severity, title: f.title, detail: f.detail })
-        .collect())
-}
-
-/// The symbolic part of the paper job (`lagrangen __paper-symbolic`): the
-/// derivation of the built-in model for the report, and the audit, written
-/// to `out` as JSON for the parent `lagrangen paper`.
-fn paper_symbolic(out: &Path, quiet: bool) -> Result<(), String> {
-    if !quiet {
-        eprintln!("deriving the built-in model (symbolica) for the report's equations");
-    }
-    let t0 = std::time::Instant::now();
-    let m = load(None)?;
-    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
-    let a = d.linearizations.iter().find(|l| l.name == "p").and_then(|l| {
-        (l.a_values.len() == 2 && l.a_values.iter().all(|r| r.len() == 2))
-            .then(|| [[l.a_values[0][0], l.a_values[0][1]], [l.a_values[1][0], l.a_values[1][1]]])
-    });
-    let wall = t0.elapsed();
-    let audit = paper_audit(quiet)?;
-    let json = serde_json::json!({
-        "model": d.model.name,
-        "latex": lagrangen_derive::report::latex(&d),
-        "a": a,
-        "wall_s": wall.as_secs_f64(),
-        "audit": audit.iter().map(|f| serde_json::json!({"severity": f.severity, "title": f.title, "detail": f.detail})).collect::<Vec<_>>(),
-    });
-    write_output(out, &(serde_json::to_string(&json).map_err(|e| e.to_string())? + "\n"), true)
-}
-
-/// Runs the symbolic part in a child process and reads what it wrote. The
-/// child takes symbolica's per-user queue and ends before the simulations
-/// start, so another lagrangen can derive while this job simulates.
-fn paper_symbolic_in_child(out: &Path, quiet: bool) -> Result<(lagrangen_paper::DerivationInfo, Vec<lagrangen_paper::AuditFinding>), String> {
-    let file = out.join(".symbolic.json");
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to run its symbolic part: {e}"))?;
-    let mut cmd = std::process::Command::new(exe);
-    cmd.arg("__paper-symbolic").arg("--out").arg(&file);
-    if quiet {
-        cmd.arg("--quiet");
-    }
-    let status = cmd.status().map_err(|e| format!("cannot start the symbolic part of the paper job: {e}"))?;
-    if !status.success() {
-        return Err(format!("the symbolic part of the paper job failed ({status}); see the messages above"));
-    }
-    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: cannot read the symbolic results: {e}", file.display()))?;
-    let _ = std::fs::remove_file(&file);
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
-    let s = |v: &serde_json::Value| v.as_str().unwrap_or_default().to_string();
-    let a = v["a"].as_array().and_then(|rows| {
-        let f = |i: usize, j: usize| rows.get(i)?.get(j)?.as_f64();
-        Some([[f(0, 0)?, f(0, 1)?], [f(1, 0)?, f(1, 1)?]])
-    });
-    let derivation = lagrangen_paper::DerivationInfo {
-        model: s(&v["model"]),
-        latex: s(&v["latex"]),
-        a,
-        wall: std::time::Duration::from_secs_f64(v["wall_s"].as_f64().unwrap_or(0.0).max(0.0)),
-    };
-    let audit = v["audit"]
-        .as_array()
-        .map(|list| {
-            list.iter()
-                .map(|f| lagrangen_paper::AuditFinding { severity: s(&f["severity"]), title: s(&f["title"]), detail: s(&f["detail"]) })
-                .collect()
-        })
-        .unwrap_or_default();
-    Ok((derivation, audit))
-}
-
-fn paper(out: PathBuf, force_as_torque: bool, sweep_grid: u16, quiet: bool) -> Result<bool, String> {
-    out_dir::claim(&out)?;
-    let (derivation, audit) = paper_symbolic_in_child(&out, quiet)?;
-    let opts = lagrangen_paper::Options {
-        out,
-        force_as_torque,
-        derivation: Some(derivation),
-        audit: Some(audit),
-        sweep_grid: usize::from(sweep_grid),
-        progress: !quiet,
-        ..Default::default()
-    };
-    let outcome = lagrangen_paper::run(&opts).map_err(|e| e.to_string())?;
-    print!("{}", outcome.summary);
-    Ok(outcome.all_passed())
-}
-
-/// `NAME=VALUE` of a flag, split; the error names the flag and the value.
-fn name_value<'a>(flag: &str, s: &'a str) -> Result<(&'a str, &'a str), String> {
-    match s.split_once('=') {
-        Some((n, v)) if !n.trim().is_empty() && !v.trim().is_empty() => Ok((n.trim(), v.trim())),
-        _ => Err(format!("{flag} {s}: expected NAME=VALUE")),
-    }
-}
-
-/// A number given on the command line: a constant expression (`-pi/2`,
-/// `0.05`, `1e-3`); the error names the flag.
-fn number(flag: &str, s: &str, text: &str) -> Result<f64, String> {
-    let f = lagrangen_numerics::timefn::TimeFn::parse(text).map_err(|e| format!("{flag} {s}: {e}"))?;
-    let v = f.at(0.0);
-    if f.at(1.0) != v || !v.is_finite() {
-        return Err(format!("{flag} {s}: `{text}` is not a finite constant"));
-    }
-    Ok(v)
-}
-
-/// Applies `--set NAME=VALUE` through `Params::set`, then `validate`.
-fn apply_sets<P: lagrangen_generated::Parameters>(p: &mut P, sets: &[String]) -> Result<(), String> {
-    for s in sets {
-        let (name, value) = name_value("--set", s)?;
-        let v = number("--set", s, value)?;
-        p.set(name, v).map_err(|e| format!("--set {s}: {e}"))?;
-    }
-    p.validate().map_err(|e| if sets.is_empty() { e.to_string() } else { format!("--set {}: {e}", sets.join(" --set ")) })
-}
-
 #[allow(clippy::too_many_arguments)]
 fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, out: &Path) -> Result<(), String> {
     use lagrangen_generated::{Kind, Mechanism};
-    let m = lagrangen_derive::Model::load(model).map_err(|e| e.to_string())?;
-    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
-    let rt = lagrangen_interp::RuntimeModel::new(&d)?;
+    let rt = child::runtime_model(model)?;
     let mut p = rt.default_params();
-    apply_sets(&mut p, sets)?;
+    flags::apply_sets(&mut p, sets)?;
     let mut x = vec![0.0; rt.nx()];
     for s in x0 {
-        let (name, value) = name_value("--x0", s)?;
+        let (name, value) = flags::name_value("--x0", s)?;
         let i = rt.index_of(Kind::State, name).ok_or_else(|| {
             let states: Vec<&str> = (0..rt.nx()).filter_map(|i| rt.variable(Kind::State, i)).map(|v| v.name).collect();
             format!("--x0 {s}: `{name}` is not a state of `{}`; the states are {}", rt.name(), states.join(", "))
         })?;
-        x[i] = number("--x0", s, value)?;
+        x[i] = flags::number("--x0", s, value)?;
     }
     let mut signals: Vec<lagrangen_numerics::timefn::TimeFn> = (0..rt.nu()).map(|_| lagrangen_numerics::timefn::TimeFn::parse("0").expect("0 parses")).collect();
     for s in inputs {
-        let (name, text) = name_value("--input", s)?;
+        let (name, text) = flags::name_value("--input", s)?;
         let j = rt.index_of(Kind::Input, name).ok_or_else(|| {
             let names: Vec<&str> = (0..rt.nu()).filter_map(|i| rt.variable(Kind::Input, i)).map(|v| v.name).collect();
             let list = if names.is_empty() { "it has none".to_string() } else { format!("its inputs are {}", names.join(", ")) };
@@ -588,10 +476,10 @@ fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out
 }
 
 fn run(cli: Cli) -> Result<(), String> {
-    let command = cli.command.unwrap_or(Command::Paper { out: PathBuf::from("out"), force_as_torque: false, sweep_grid: 9, quiet: false });
+    let command = cli.command.unwrap_or(Command::Paper { out: PathBuf::from("out"), model: None, set: Vec::new(), force_as_torque: false, sweep_grid: 9, quiet: false });
     match command {
-        Command::Paper { out, force_as_torque, sweep_grid, quiet } => {
-            if paper(out, force_as_torque, sweep_grid, quiet)? {
+        Command::Paper { out, model, set, force_as_torque, sweep_grid, quiet } => {
+            if paper::run(&paper::Options { out, model: model.as_deref(), sets: &set, force_as_torque, sweep_grid, quiet })? {
                 Ok(())
             } else {
                 Err("the paper job finished, but some checks failed (see the summary above and report.html)".into())
@@ -627,7 +515,8 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Bench { links, repeat, build_repeat, models, out } => bench(&links, usize::from(repeat), build_repeat, &models, &out),
-        Command::PaperSymbolic { out, quiet } => paper_symbolic(&out, quiet),
+        Command::PaperSymbolic { out, model, set, quiet } => paper::symbolic(model.as_deref(), &set, &out, quiet),
+        Command::DeriveChild { model, out } => child::answer(&out, child::derive_runtime_model(&model)),
         Command::Lqr { model, at, inputs, q, r, track, set, x0, t_end, monte_carlo, spread, seed, out } => lqr::run(&lqr::Options {
             model: &model,
             at: &at,

@@ -90,7 +90,11 @@ fn rel(a: f64, b: f64) -> f64 {
 /// with the crank pin horizontally), the gravity stiffness is g·l2·m3/2 (the
 /// rod's CG at half the pin's height) and the damping is b.
 fn a_by_hand() -> (f64, f64) {
-    let (m2, m3, m4, l2, g, b) = (1.0, 0.5, 0.5, 0.04, 9.8, 0.001);
+    a_by_hand_at(1.0, 0.5, 0.5, 0.04, 9.8, 0.001)
+}
+
+/// The same at any geometry (kg, kg, kg, m, m/s², N·m·s).
+fn a_by_hand_at(m2: f64, m3: f64, m4: f64, l2: f64, g: f64, b: f64) -> (f64, f64) {
     let m = l2 * l2 * (m2 / 2.0 + m3 + m4);
     (-(g * l2 * m3 / 2.0) / m, -b / m)
 }
@@ -297,6 +301,9 @@ fn every_output_file_exists_and_parses() {
         "fig6_nonlinear_gas.csv",
         "stiffness.csv",
         "sweep_one_at_a_time.csv",
+        "sweep_one_at_a_time_true_mass.csv",
+        "fig5_deviation_gas.csv",
+        "fig6_torque.csv",
         "sweep_l2_m3.csv",
         "fig4.svg",
         "fig5.svg",
@@ -345,7 +352,7 @@ fn every_output_file_exists_and_parses() {
     for bad in ["<script", "<link", "src=\"http", "href=\"http", "@import", "url(http", "<img"] {
         assert!(!html.contains(bad), "report.html references `{bad}`");
     }
-    for needle in ["10003.938", "3121.70", "3162.84", "−3π/4", "Audit of the paper", "Stiffness", "Parametric error", "angular acceleration", "differential-equations"] {
+    for needle in ["10003.938", "3121.70", "3162.84", "−3π/4", "Audit of the paper", "Stiffness", "Parametric error", "angular acceleration", "dop853.f", "steady peak", "τ_u = M_true(θ)·U", "fig5_deviation_gas", "fig6_torque", "are Table 1's"] {
         assert!(html.contains(needle), "report.html lacks `{needle}`");
     }
     let md = std::fs::read_to_string(j.dir.join("report.md")).unwrap();
@@ -482,23 +489,26 @@ fn the_output_equals_the_output_from_before_the_split() {
     for (file, s) in samples.as_object().unwrap() {
         let text = std::fs::read_to_string(j.dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         let lines: Vec<&str> = text.lines().collect();
-        let header = s["header"].as_str().unwrap();
-        if lines[0] != header {
-            diffs.push(format!("{file}: header `{}` now, `{header}` before", lines[0]));
+        // Columns are matched by name: new columns may be added.
+        let want_cols: Vec<&str> = s["header"].as_str().unwrap().split(',').collect();
+        let got_cols: Vec<&str> = lines[0].split(',').collect();
+        let Some(at) = want_cols.iter().map(|c| got_cols.iter().position(|g| g == c)).collect::<Option<Vec<usize>>>() else {
+            diffs.push(format!("{file}: header `{}` now lacks a column of `{}`", lines[0], want_cols.join(",")));
             continue;
-        }
+        };
         let n = s["rows"].as_u64().unwrap() as usize;
         if lines.len() - 1 != n {
             diffs.push(format!("{file}: {} rows now, {n} before", lines.len() - 1));
             continue;
         }
-        let wall: Vec<bool> = header.split(',').map(|h| h.contains("wall")).collect();
         for (i, row) in s["sample"].as_object().unwrap() {
             let i: usize = i.parse().unwrap();
-            for (c, (w, g)) in row.as_str().unwrap().split(',').zip(lines[i + 1].split(',')).enumerate() {
-                let ok = wall[c] || w == g || matches!((w.parse::<f64>(), g.parse::<f64>()), (Ok(a), Ok(b)) if same(a, b));
+            let got: Vec<&str> = lines[i + 1].split(',').collect();
+            for ((w, &c), name) in row.as_str().unwrap().split(',').zip(&at).zip(&want_cols) {
+                let g = got[c];
+                let ok = name.contains("wall") || w == g || matches!((w.parse::<f64>(), g.parse::<f64>()), (Ok(a), Ok(b)) if same(a, b));
                 if !ok {
-                    diffs.push(format!("{file} row {} column {c}: `{w}` before, `{g}` now", i + 2));
+                    diffs.push(format!("{file} row {} column `{name}`: `{w}` before, `{g}` now", i + 2));
                 }
             }
             rows_compared += 1;
@@ -506,4 +516,121 @@ fn the_output_equals_the_output_from_before_the_split() {
     }
     assert!(rows_compared > 800, "only {rows_compared} rows compared");
     assert!(diffs.is_empty(), "{} differences from the output before the split:\n{}", diffs.len(), diffs.iter().take(40).cloned().collect::<Vec<_>>().join("\n"));
+}
+
+/// `lagrangen paper --set l2=0.05 --set m4=1`: the whole study runs at the
+/// new geometry; its A is the hand-derived one at that geometry, the
+/// paper's printed A, P and K become side-by-side rows instead of failed
+/// checks, and the report names the geometry. Bad values are refused
+/// before anything is written.
+#[test]
+fn the_paper_study_runs_at_another_geometry() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-geometry");
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = Command::new(env!("CARGO_BIN_EXE_lagrangen"))
+        .args(["paper", "--quiet", "--sweep-grid", "2", "--set", "l2=0.05", "--set", "m4=1", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    let (a21, a22) = a_by_hand_at(1.0, 0.5, 1.0, 0.05, 9.8, 0.001);
+    let a = mat2(&r["a"]);
+    assert!(rel(a[(1, 0)], a21) < 1e-12 && rel(a[(1, 1)], a22) < 1e-12, "A = {a}, by hand [{a21}, {a22}]");
+    assert!((a[(0, 0)], a[(0, 1)]) == (0.0, 1.0), "{a}");
+    // The LQR on that A, in closed form.
+    let (p, k) = lqr_closed_form(a21, a22, 1e4, 1e-3);
+    let pk = mat2(&r["p"]);
+    assert!((pk - p).abs().max() <= 1e-9 * p.abs().max(), "P = {pk}, closed form {p}");
+    assert!(rel(num(&r["k"][0]), k[0]) < 1e-9 && rel(num(&r["k"][1]), k[1]) < 1e-9);
+    // The geometry is named, and the paper's numbers are rows, not checks.
+    assert_eq!(r["geometry"]["table1"], Value::Bool(false));
+    let l2 = r["geometry"]["parameters"].as_array().unwrap().iter().find(|p| p["name"] == "l2").unwrap();
+    assert_eq!((num(&l2["value"]), num(&l2["table1"])), (0.05, 0.04));
+    let rows = r["paper_vs_this_geometry"].as_array().unwrap();
+    let row = |name: &str| rows.iter().find(|x| x["name"].as_str().unwrap().starts_with(name)).unwrap_or_else(|| panic!("no row {name}"));
+    assert_eq!(num(&row("A21")["paper"]), -40.8333);
+    assert!(rel(num(&row("A21")["computed"]), a21) < 1e-12);
+    assert!(rel(num(&row("K1")["computed"]), k[0]) < 1e-9);
+    let checks = r["checks"].as_array().unwrap();
+    assert!(checks.iter().all(|c| c["passed"] == Value::Bool(true)), "{checks:?}");
+    assert!(!checks.iter().any(|c| c["name"].as_str().unwrap().contains("eq. 17")), "A against eq. 17 must not be a check here");
+    assert!(checks.iter().any(|c| c["name"].as_str().unwrap().contains("symbolic derivation equals")), "the derivation ran at the new geometry");
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("l2 = 0.05 m (Table 1: 0.04)") && md.contains("m4 = 1 kg (Table 1: 0.5)") && md.contains("**not** Table 1's"), "the report names the geometry");
+    assert!(stdout.contains("not Table 1"), "{stdout}");
+    // Every figure of the study was drawn.
+    for f in ["fig4.svg", "fig5.svg", "fig6.svg", "steady_error.svg", "sweep_one_at_a_time.svg", "sweep_l2_m3.svg", "report.html"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    // Bad values name the flag and the value, and nothing is written.
+    for (args, want) in [
+        (vec!["--set", "l2=0.3"], "--set l2=0.3"),
+        (vec!["--set", "nope=1"], "--set nope=1"),
+        (vec!["--set", "l2"], "expected NAME=VALUE"),
+        (vec!["--set", "m3=abc"], "--set m3=abc"),
+        (vec!["--model", "models/double_pendulum.toml"], "2 coordinates"),
+    ] {
+        let bad = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-bad-set");
+        let _ = std::fs::remove_dir_all(&bad);
+        let o = Command::new(env!("CARGO_BIN_EXE_lagrangen")).current_dir(env!("CARGO_MANIFEST_DIR")).arg("paper").arg("--quiet").args(&args).arg("--out").arg(&bad).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(want), "{args:?}: {err}");
+        if !args.contains(&"--model") {
+            assert!(!bad.exists(), "{args:?}: wrote {}", bad.display());
+        }
+    }
+}
+
+/// The steady peak is the true max |e1| over the steady window, read here
+/// from the trajectory file, and it differs from |mean| + amplitude for the
+/// asymmetric nonlinear error; the parametric study's ranking under both
+/// torque conventions is recomputed from its CSV files.
+#[test]
+fn the_steady_peak_and_the_ranking_of_the_parameters_follow_from_the_data() {
+    let j = job();
+    assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
+    let loops = j.results["closed_loops"].as_array().unwrap();
+    for key in ["fig6_nonlinear", "fig5_deviation", "fig6_torque"] {
+        let v = loops.iter().find(|v| v["key"] == key).unwrap();
+        let (h, rows) = read_csv(&j.dir.join(format!("{key}.csv")));
+        let (t, e1) = (h.iter().position(|c| c == "t [s]").unwrap(), h.iter().position(|c| c == "e1 [rad]").unwrap());
+        let from = 30.0 - 3.0 * PI;
+        let peak = rows.iter().filter(|r| r[t] >= from).map(|r| r[e1].abs()).fold(0.0, f64::max);
+        let got = num(&v["steady_peak_abs_e1_rad"]);
+        assert!(rel(got, peak) < 1e-9, "{key}: peak {got} vs {peak} from the CSV");
+        if key == "fig6_nonlinear" {
+            let quoted = num(&v["steady_mean_e1_rad"]).abs() + num(&v["steady_amplitude_e1_rad"]);
+            assert!(peak > 1.01 * quoted, "the nonlinear error is asymmetric: peak {peak} vs |mean| + amplitude {quoted}");
+        }
+    }
+    for (file, key) in [("sweep_one_at_a_time.csv", "sweep"), ("sweep_one_at_a_time_true_mass.csv", "sweep_true_mass")] {
+        let text = std::fs::read_to_string(j.dir.join(file)).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let amp = header.iter().position(|c| c.starts_with("steady amplitude e1")).unwrap();
+        let mut spread: Vec<(String, f64, f64)> = Vec::new();
+        for l in lines {
+            let cells: Vec<&str> = l.split(',').collect();
+            let a: f64 = cells[amp].parse().unwrap();
+            match spread.iter_mut().find(|s| s.0 == cells[0]) {
+                Some(s) => (s.1, s.2) = (s.1.min(a), s.2.max(a)),
+                None => spread.push((cells[0].to_string(), a, a)),
+            }
+        }
+        let mut by_hand: Vec<(String, f64)> = spread.into_iter().map(|(n, lo, hi)| (n, hi - lo)).collect();
+        by_hand.sort_by(|x, y| y.1.total_cmp(&x.1));
+        let ranking = j.results[key]["ranking"].as_array().unwrap();
+        assert_eq!(ranking.len(), 6, "{key}");
+        for (r, (name, s)) in ranking.iter().zip(&by_hand) {
+            assert_eq!(r[0].as_str().unwrap(), name, "{key}: {ranking:?} vs {by_hand:?}");
+            assert!((num(&r[1]) - *s).abs() < 1e-14, "{key}: {name}: {} vs {s} from the CSV (printed to 13 digits)", num(&r[1]));
+        }
+    }
+    // The nominal plant is the same under both conventions; a changed
+    // mass is not.
+    let row = |key: &str, p: &str| j.results[key]["one_at_a_time"].as_array().unwrap().iter().find(|o| o["parameter"] == p).unwrap()["steady_amplitude_e1_rad"].clone();
+    assert_eq!(row("sweep", "m3")[2], row("sweep_true_mass", "m3")[2]);
+    assert!(rel(num(&row("sweep", "m3")[4]), num(&row("sweep_true_mass", "m3")[4])) > 1e-3);
 }

@@ -378,16 +378,17 @@ pub struct LoopResult {
 /// rtol 1e-9 / atol 1e-12, with Radau IIA and DOPRI5, `repeat` times each.
 pub fn closed_loop(repeat: usize) -> Result<Vec<LoopResult>, String> {
     use lagrangen_paper::{control, sim};
+    let engine = lagrangen_generated::slider_crank::Model;
     let nominal = lagrangen_generated::slider_crank::Params::default();
-    let design = control::design(&nominal).map_err(|e| format!("LQR design: {e:?}"))?;
-    let lp = sim::Loop::closed(sim::Plant::Nonlinear { plant: nominal }, design.k, sim::UMode::Acceleration, sim::GasMode::Off, nominal);
+    let design = control::design(&engine, &nominal).map_err(|e| format!("LQR design: {e:?}"))?;
+    let lp = sim::Loop::closed(&engine, sim::Plant::Nonlinear { plant: nominal }, design.k, sim::UMode::Acceleration, sim::GasMode::Off, nominal);
     let mut out = Vec::new();
     for m in [sim::Method::Radau5, sim::Method::Dopri5] {
-        let spec = sim::RunSpec::new("bench", lp, [0.0, 0.0], 10.0, m, 0.01);
+        let spec = sim::RunSpec::new("bench", lp.clone(), [0.0, 0.0], 10.0, m, 0.01);
         let mut walls = Vec::new();
         let mut last = None;
         for _ in 0..repeat.max(1) {
-            let r = sim::simulate(&spec).map_err(|e| format!("{e:?}"))?;
+            let r = sim::simulate(&engine, &spec).map_err(|e| format!("{e:?}"))?;
             walls.push(r.wall.as_secs_f64());
             last = Some(r);
         }

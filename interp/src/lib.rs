@@ -28,20 +28,21 @@ use lagrangen_codegen::program::{Program, program};
 use lagrangen_derive::Derivation;
 pub use lagrangen_generated::{Kind, Mechanism, Parameters, UnknownName, Variable};
 
+pub mod file;
 pub mod tape;
 
 use tape::{Load, Plan, Tape};
 
 /// A name, unit and description, owned.
 #[derive(Clone, Debug)]
-struct Var {
-    name: String,
-    unit: String,
-    description: String,
+pub(crate) struct Var {
+    pub(crate) name: String,
+    pub(crate) unit: String,
+    pub(crate) description: String,
 }
 
 impl Var {
-    fn new(name: &str, unit: &str, description: &str) -> Var {
+    pub(crate) fn new(name: &str, unit: &str, description: &str) -> Var {
         Var { name: name.into(), unit: unit.into(), description: description.into() }
     }
     fn view(&self) -> Variable<'_> {
@@ -52,11 +53,6 @@ impl Var {
 /// Everything a run-time model evaluates, shared by the model and its
 /// parameter values (which validate themselves against it).
 struct Inner {
-    name: String,
-    nq: usize,
-    nu: usize,
-    vars: [Vec<Var>; 6],
-    defaults: Vec<f64>,
     tape: Tape,
     /// Every node that depends only on the parameters.
     constants: Plan,
@@ -67,10 +63,15 @@ struct Inner {
     mass: Plan,
     energy: Plan,
     outputs: Vec<Plan>,
-    requirement_text: Vec<(String, String)>,
-    program: Program,
-    /// Coordinate sample ranges for the domain check (SI units).
-    ranges: Vec<(f64, f64)>,
+    /// What the model was built from (names, units, defaults, the DAG).
+    description: Description,
+}
+
+impl std::ops::Deref for Inner {
+    type Target = Description;
+    fn deref(&self) -> &Description {
+        &self.description
+    }
 }
 
 fn kind_index(k: Kind) -> usize {
@@ -96,35 +97,28 @@ impl fmt::Debug for RuntimeModel {
     }
 }
 
-impl RuntimeModel {
-    /// Compiles the derivation's equations into a tape.
-    pub fn new(d: &Derivation) -> Result<RuntimeModel, String> {
+/// Everything a run-time model is built from, without the derivation: the
+/// DAG, the names, units and descriptions, the default parameter values
+/// (SI) and the checks. [`file`] writes and reads it as JSON, so that a
+/// process can build a model that another process derived.
+pub(crate) struct Description {
+    pub(crate) name: String,
+    pub(crate) nq: usize,
+    pub(crate) nu: usize,
+    /// Coordinates, states, inputs, parameters, outputs, equilibria.
+    pub(crate) vars: [Vec<Var>; 6],
+    pub(crate) defaults: Vec<f64>,
+    /// Each requirement's text and message.
+    pub(crate) requirement_text: Vec<(String, String)>,
+    /// Coordinate sample ranges for the domain check (SI units).
+    pub(crate) ranges: Vec<(f64, f64)>,
+    pub(crate) program: Program,
+}
+
+impl Description {
+    /// The description of a derivation.
+    fn of(d: &Derivation) -> Description {
         let m = &d.model;
-        let nq = d.nq();
-        let nu = d.nu();
-        let prog = program(d);
-        let x_names: Vec<String> = d.q.iter().chain(&d.qd).cloned().collect();
-        let u_names = d.u.clone();
-        let p_names: Vec<String> = m.parameters.iter().map(|p| p.name.clone()).collect();
-        let slot = move |s: &str| -> Option<Load> {
-            let idx = |v: &[String]| v.iter().position(|n| n == s).and_then(|i| u32::try_from(i).ok());
-            idx(&x_names).map(Load::X).or_else(|| idx(&u_names).map(Load::U)).or_else(|| idx(&p_names).map(Load::P))
-        };
-        let mut tape = Tape::new(&prog, slot);
-        let tri: Vec<usize> = (0..nq).flat_map(|i| (0..=i).map(move |j| (i, j))).map(|(i, j)| prog.mass_matrix[i][j]).collect();
-        let mut rhs_roots = tri.clone();
-        rhs_roots.extend(&prog.r);
-        let mut all_roots = rhs_roots.clone();
-        for v in prog.dmass_dq.iter().flatten().chain(&prog.dr_dq).chain(&prog.dr_dqd).chain(&prog.input_matrix) {
-            all_roots.extend(v);
-        }
-        let bad = |n: String| format!("`{n}` in a derived expression is not a state, input or parameter");
-        let constants = tape.constant_plan().map_err(bad)?;
-        let rhs = tape.plan(&prog, &rhs_roots).map_err(bad)?;
-        let all = tape.plan(&prog, &all_roots).map_err(bad)?;
-        let mass = tape.plan(&prog, &tri).map_err(bad)?;
-        let energy = tape.plan(&prog, &[prog.energy]).map_err(bad)?;
-        let outputs = prog.outputs.iter().map(|&o| tape.plan(&prog, &[o])).collect::<Result<_, _>>().map_err(bad)?;
         let vars = [
             m.coordinates.iter().map(|c| Var::new(&c.name, &c.unit, &c.description)).collect(),
             m.coordinates
@@ -137,23 +131,72 @@ impl RuntimeModel {
             d.outputs.iter().map(|o| Var::new(&o.name, o.unit.as_deref().unwrap_or(""), &o.description)).collect(),
             m.equilibria.iter().map(|e| Var::new(&e.name, "", &e.description)).collect(),
         ];
-        let inner = Inner {
+        Description {
             name: m.name.clone(),
-            nq,
-            nu,
+            nq: d.nq(),
+            nu: d.nu(),
             vars,
             defaults: m.parameters.iter().map(|p| p.value).collect(),
-            tape,
-            constants,
-            rhs,
-            all,
-            mass,
-            energy,
-            outputs,
             requirement_text: m.requirements.iter().map(|r| (r.src.text.clone(), r.message.clone())).collect(),
             ranges: m.coordinates.iter().map(|c| c.sample_range()).collect(),
-            program: prog,
+            program: program(d),
+        }
+    }
+}
+
+impl RuntimeModel {
+    /// Compiles the derivation's equations into a tape.
+    ///
+    /// # Errors
+    /// When a derived expression names something that is not a state,
+    /// input or parameter (an internal inconsistency).
+    pub fn new(d: &Derivation) -> Result<RuntimeModel, String> {
+        Self::build(Description::of(d))
+    }
+
+    /// The model as a JSON document that [`RuntimeModel::from_json`] reads
+    /// back into an identical model (bit for bit), in a process that never
+    /// derives; see [`file`].
+    pub fn to_json(&self) -> String {
+        file::write(&self.inner.description)
+    }
+
+    /// Reads a model written by [`RuntimeModel::to_json`].
+    ///
+    /// # Errors
+    /// A message naming what is missing or malformed.
+    pub fn from_json(text: &str) -> Result<RuntimeModel, String> {
+        Self::build(file::read(text)?)
+    }
+
+    fn build(desc: Description) -> Result<RuntimeModel, String> {
+        let (nq, nu) = (desc.nq, desc.nu);
+        let prog = &desc.program;
+        let names = |k: usize| -> Vec<String> { desc.vars[k].iter().map(|v| v.name.clone()).collect() };
+        let (x_names, u_names, p_names) = (names(1), names(2), names(3));
+        if x_names.len() != 2 * nq || u_names.len() != nu || p_names.len() != desc.defaults.len() || prog.mass_matrix.len() != nq || prog.r.len() != nq || prog.input_matrix.len() != nq {
+            return Err(format!("model `{}`: the sizes of its states, inputs, parameters and equations disagree", desc.name));
+        }
+        let slot = move |s: &str| -> Option<Load> {
+            let idx = |v: &[String]| v.iter().position(|n| n == s).and_then(|i| u32::try_from(i).ok());
+            idx(&x_names).map(Load::X).or_else(|| idx(&u_names).map(Load::U)).or_else(|| idx(&p_names).map(Load::P))
         };
+        let mut tape = Tape::new(prog, slot);
+        let tri: Vec<usize> = (0..nq).flat_map(|i| (0..=i).map(move |j| (i, j))).map(|(i, j)| prog.mass_matrix[i][j]).collect();
+        let mut rhs_roots = tri.clone();
+        rhs_roots.extend(&prog.r);
+        let mut all_roots = rhs_roots.clone();
+        for v in prog.dmass_dq.iter().flatten().chain(&prog.dr_dq).chain(&prog.dr_dqd).chain(&prog.input_matrix) {
+            all_roots.extend(v);
+        }
+        let bad = |n: String| format!("`{n}` in a derived expression is not a state, input or parameter");
+        let constants = tape.constant_plan().map_err(bad)?;
+        let rhs = tape.plan(prog, &rhs_roots).map_err(bad)?;
+        let all = tape.plan(prog, &all_roots).map_err(bad)?;
+        let mass = tape.plan(prog, &tri).map_err(bad)?;
+        let energy = tape.plan(prog, &[prog.energy]).map_err(bad)?;
+        let outputs = prog.outputs.iter().map(|&o| tape.plan(prog, &[o])).collect::<Result<_, _>>().map_err(bad)?;
+        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, description: desc };
         Ok(RuntimeModel { inner: Arc::new(inner) })
     }
 }

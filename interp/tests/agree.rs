@@ -241,3 +241,65 @@ fn one_model_serves_many_threads() {
         .collect();
     assert!(all.iter().all(|f| *f == want));
 }
+
+/// A model written to JSON and read back evaluates bit for bit like the
+/// one that was written, on every committed model; and damaged files are
+/// refused with a message, never a panic.
+#[test]
+fn the_model_file_reads_back_bit_for_bit_and_damage_is_refused() {
+    let files = ["slider_crank.toml", "double_pendulum.toml", "triple_pendulum.toml", "pendulum_cart_6.toml", "prbm.toml", "hygiene.toml"];
+    let mut rng = Rng(7);
+    let mut compared = 0usize;
+    for file in files {
+        let rt = RuntimeModel::new(&derivation(file)).unwrap();
+        let text = rt.to_json();
+        let back = RuntimeModel::from_json(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
+        for kind in [Kind::Coordinate, Kind::State, Kind::Input, Kind::Parameter, Kind::Output, Kind::Equilibrium] {
+            assert_eq!(rt.count(kind), back.count(kind), "{file}: {kind:?}");
+            for i in 0..rt.count(kind) {
+                assert_eq!(rt.variable(kind, i), back.variable(kind, i), "{file}: {kind:?} {i}");
+            }
+        }
+        let (p, pb) = (rt.default_params(), back.default_params());
+        let (n, nu) = (rt.nq(), rt.nu());
+        for _ in 0..200 {
+            let x: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-1.5, 1.5)).collect();
+            let u: Vec<f64> = (0..nu).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let (mut f, mut jx, mut ju) = (vec![0.0; 2 * n], vec![0.0; 4 * n * n], vec![0.0; 2 * n * nu]);
+            let (mut fb, mut jxb, mut jub) = (f.clone(), jx.clone(), ju.clone());
+            rt.rhs_and_jacobians(&x, &u, &p, &mut f, &mut jx, &mut ju);
+            back.rhs_and_jacobians(&x, &u, &pb, &mut fb, &mut jxb, &mut jub);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!((bits(&f), bits(&jx), bits(&ju)), (bits(&fb), bits(&jxb), bits(&jub)), "{file} at {x:?}");
+            assert_eq!(rt.energy(&x, &p).to_bits(), back.energy(&x, &pb).to_bits(), "{file}: energy");
+            for i in 0..rt.count(Kind::Output) {
+                assert_eq!(rt.output(i, &x, &p).map(f64::to_bits), back.output(i, &x, &pb).map(f64::to_bits), "{file}: output {i}");
+            }
+            compared += 1;
+        }
+        // Damage: each edit must give an error that says what is wrong.
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut damaged = Vec::new();
+        let mut d = v.clone();
+        d["format"] = "lagrangen-runtime-model/0".into();
+        damaged.push((d, "format"));
+        let mut d = v.clone();
+        d["nodes"][0] = serde_json::json!(["+", [0]]);
+        damaged.push((d, "nodes[0]"));
+        let mut d = v.clone();
+        d["energy"] = serde_json::json!(1_000_000_000);
+        damaged.push((d, "energy"));
+        let mut d = v.clone();
+        d["r"] = serde_json::json!([]);
+        damaged.push((d, "r"));
+        let mut d = v.clone();
+        d.as_object_mut().unwrap().remove("vars");
+        damaged.push((d, "vars"));
+        for (d, key) in damaged {
+            let e = RuntimeModel::from_json(&d.to_string()).expect_err(key);
+            assert!(e.contains(key), "{file}: damaging `{key}` gave `{e}`");
+        }
+        assert!(RuntimeModel::from_json(&text[..text.len() / 2]).unwrap_err().contains("not JSON"));
+    }
+    assert_eq!(compared, 200 * files.len());
+}

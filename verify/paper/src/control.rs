@@ -10,10 +10,12 @@
 //! paper, on B = [0, 1]ᵀ. [`Design::b_torque`] keeps B_τ for the variant
 //! where U is applied as a raw torque.
 
-use lagrangen_generated::slider_crank::{self, Params};
+use lagrangen_generated::{Mechanism, Parameters};
 use nalgebra::{Complex, DMatrix};
 
 use lagrangen_numerics::riccati::{Lqr, RiccatiError, care, care_relative_residual, controllability_rank};
+
+use crate::engine;
 
 /// The paper's numbers, as printed (strings, so that every digit can be checked).
 pub mod printed {
@@ -27,6 +29,15 @@ pub mod printed {
     pub const Q: f64 = 1e4;
     /// Eq. 21, R = 10⁻³.
     pub const R: f64 = 1e-3;
+    /// Table 1: the parameters (SI units: kg, m, m/s², N·m·s) of every
+    /// simulation the paper prints.
+    pub const TABLE1: [(&str, f64); 7] = [("m2", 1.0), ("m3", 0.5), ("m4", 0.5), ("l2", 0.04), ("l3", 0.2), ("g", 9.8), ("b", 0.001)];
+}
+
+/// Whether `p` holds Table 1's values (each within a relative 1e-12), so
+/// that the paper's printed A, P and K are the numbers to reproduce.
+pub fn is_table1<P: Parameters>(p: &P) -> bool {
+    printed::TABLE1.iter().all(|&(name, v)| p.get(name).is_some_and(|x| (x - v).abs() <= 1e-12 * v.abs()))
 }
 
 /// The printed value of eq. 17 as numbers.
@@ -50,14 +61,15 @@ fn parse2(m: &[[&str; 2]; 2]) -> [[f64; 2]; 2] {
 
 /// The result of the control design.
 #[derive(Debug, Clone)]
-pub struct Design {
+pub struct Design<P> {
     /// Model parameters the design is made at.
-    pub params: Params,
-    /// A at P from the generated closed form `linearize_p` (1/s², 1/s).
+    pub params: P,
+    /// A at P from the engine's linearization (1/s², 1/s): for a generated
+    /// module its closed form `linearize_p`.
     pub a: [[f64; 2]; 2],
-    /// The generated B column of the torque input τ_u: [0, 1/M(P)] (1/(kg·m²)).
+    /// The B column of the torque input τ_u: [0, 1/M(P)] (1/(kg·m²)).
     pub b_torque: [f64; 2],
-    /// The generated B column of the piston force f_g (1/(kg·m)).
+    /// The B column of the piston force f_g (1/(kg·m)).
     pub b_force: [f64; 2],
     /// Rank of [B, AB] with the paper's B = [0, 1]ᵀ.
     pub controllability_rank: usize,
@@ -85,8 +97,8 @@ fn dm(a: &[[f64; 2]; 2]) -> DMatrix<f64> {
 ///
 /// # Errors
 /// When the Riccati solver fails.
-pub fn design(params: &Params) -> Result<Design, RiccatiError> {
-    design_on(params, slider_crank::linearize_p(params).0)
+pub fn design<M: Mechanism>(m: &M, params: &M::Params) -> Result<Design<M::Params>, RiccatiError> {
+    design_on(m, params, engine::linearize_p(m, params).0)
 }
 
 /// The same design on a given A (e.g. the paper's printed, rounded A of
@@ -94,8 +106,8 @@ pub fn design(params: &Params) -> Result<Design, RiccatiError> {
 ///
 /// # Errors
 /// When the Riccati solver fails.
-pub fn design_on(params: &Params, a: [[f64; 2]; 2]) -> Result<Design, RiccatiError> {
-    let (_, b) = slider_crank::linearize_p(params);
+pub fn design_on<M: Mechanism>(m: &M, params: &M::Params, a: [[f64; 2]; 2]) -> Result<Design<M::Params>, RiccatiError> {
+    let (_, b) = engine::linearize_p(m, params);
     let b_torque = [b[0][0], b[1][0]];
     let b_force = [b[0][1], b[1][1]];
     let am = dm(&a);
@@ -117,7 +129,7 @@ pub fn design_on(params: &Params, a: [[f64; 2]; 2]) -> Result<Design, RiccatiErr
     let mut torque_poles: Vec<Complex<f64>> = acl_t.complex_eigenvalues().iter().copied().collect();
     torque_poles.sort_by(|x, y| x.re.total_cmp(&y.re));
     Ok(Design {
-        params: *params,
+        params: params.clone(),
         a,
         b_torque,
         b_force,
@@ -279,7 +291,7 @@ fn one_dropped(long: &str, short: &str) -> bool {
 }
 
 /// Every printed number of eqs. 17, 22 and 23 against the design.
-pub fn compare_with_paper(d: &Design) -> Vec<DigitCheck> {
+pub fn compare_with_paper<P>(d: &Design<P>) -> Vec<DigitCheck> {
     let mut out = Vec::new();
     for i in 0..2 {
         for j in 0..2 {

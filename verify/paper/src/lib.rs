@@ -1,5 +1,7 @@
 //! The paper job: reproduces the whole paper on the built-in slider-crank
-//! model (`lagrangen paper`, the README's main command).
+//! model (`lagrangen paper`, the README's main command), or runs the same
+//! study on another slider-crank geometry or model file
+//! (`lagrangen paper --model FILE --set NAME=VALUE`).
 //!
 //! [`run`] designs the LQR ([`control`]), runs the simulations of Figs. 4–6
 //! and the stiffness comparison ([`sim`]), measures the tracking errors
@@ -9,11 +11,19 @@
 //! prints [`Outcome::summary`] on stdout and exits with 0 only when
 //! [`Outcome::all_passed`].
 //!
-//! Everything runs on the generated code (`lagrangen_generated::slider_crank`);
-//! the symbolic derivation only contributes its LaTeX and its A, passed in
-//! through [`Options::derivation`] (so this crate does not run symbolica).
+//! Everything runs on an [`Engine`]: any slider-crank behind the generated
+//! `Mechanism` trait, the generated `lagrangen_generated::slider_crank` for
+//! the built-in model or a run-time model of another file. The symbolic
+//! derivation only contributes its LaTeX and its A, passed in through
+//! [`Options::derivation`] (so this crate does not run symbolica).
+//!
+//! Where the parameters are Table 1's, the design is checked against the
+//! paper's printed A, P and K. At another geometry those comparisons become
+//! side-by-side rows ([`Results::comparisons`]), not checks, and the report
+//! names the geometry.
 
 pub mod control;
+pub mod engine;
 pub mod metrics;
 pub mod report;
 pub mod sim;
@@ -24,9 +34,10 @@ use std::fmt;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use lagrangen_generated::slider_crank::{self, Params};
+use lagrangen_generated::{Kind, Mechanism, Parameters};
 
 use control::{Design, DigitCheck};
+pub use engine::Engine;
 use metrics::{ErrorMetrics, LinearSteadyState};
 use sim::{GasMode, Loop, Method, Plant, Run, RunSpec, SimError, UMode, X_EQ};
 
@@ -55,9 +66,9 @@ pub struct AuditFinding {
     pub detail: String,
 }
 
-/// Options of the paper job.
+/// Options of the paper job, for an engine with parameters `P`.
 #[derive(Debug, Clone)]
-pub struct Options {
+pub struct Options<P> {
     /// Output folder (created if missing).
     pub out: PathBuf,
     /// Fig. 4: apply F_g as a raw crank torque instead of the piston force.
@@ -70,13 +81,87 @@ pub struct Options {
     pub sweep_grid: usize,
     /// Show progress (stage lines and the sweep's bar) on stderr.
     pub progress: bool,
-    /// The model's parameters (default: Table 1, the model file's values).
-    pub params: Params,
+    /// The model's parameters (default: the model file's values; Table 1
+    /// for the built-in model).
+    pub params: P,
 }
 
-impl Default for Options {
+impl<P: Default> Default for Options<P> {
     fn default() -> Self {
-        Options { out: PathBuf::from("out"), force_as_torque: false, derivation: None, audit: None, sweep_grid: 9, progress: true, params: Params::default() }
+        Options::new(PathBuf::from("out"), P::default())
+    }
+}
+
+impl<P> Options<P> {
+    /// The defaults (9 × 9 sweep grid, progress on) with these parameters.
+    pub fn new(out: PathBuf, params: P) -> Self {
+        Options { out, force_as_torque: false, derivation: None, audit: None, sweep_grid: 9, progress: true, params }
+    }
+}
+
+/// A number of the paper set beside the one computed at another geometry:
+/// shown in the report, never a check.
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    /// What is compared, e.g. `A21 (eq. 17), 1/s²`.
+    pub name: String,
+    /// The paper's value (at Table 1).
+    pub paper: f64,
+    /// The value at this geometry.
+    pub computed: f64,
+}
+
+/// A parameter of the geometry the study ran at.
+#[derive(Debug, Clone)]
+pub struct GeometryParam {
+    /// Name.
+    pub name: String,
+    /// Value, SI.
+    pub value: f64,
+    /// Unit.
+    pub unit: String,
+    /// Table 1's value, if Table 1 has this parameter.
+    pub table1: Option<f64>,
+}
+
+/// The geometry the study ran at.
+#[derive(Debug, Clone)]
+pub struct Geometry {
+    /// The model's name.
+    pub model: String,
+    /// Whether every parameter is Table 1's (then the printed numbers are checks).
+    pub table1: bool,
+    /// Every parameter of the model.
+    pub params: Vec<GeometryParam>,
+}
+
+impl Geometry {
+    /// The geometry of `m` at `p`.
+    pub fn of<M: Mechanism>(m: &M, p: &M::Params) -> Geometry {
+        let params = (0..m.count(Kind::Parameter))
+            .filter_map(|i| m.variable(Kind::Parameter, i))
+            .map(|v| GeometryParam {
+                name: v.name.to_string(),
+                value: p.get(v.name).unwrap_or(f64::NAN),
+                unit: v.unit.to_string(),
+                table1: control::printed::TABLE1.iter().find(|(n, _)| *n == v.name).map(|&(_, x)| x),
+            })
+            .collect();
+        Geometry { model: m.name().to_string(), table1: control::is_table1(p), params }
+    }
+
+    /// One line: `model slider_crank, l2 = 0.05 m (Table 1: 0.04), …`.
+    pub fn describe(&self) -> String {
+        let ps: Vec<String> = self
+            .params
+            .iter()
+            .map(|g| match g.table1 {
+                Some(t) if t != g.value => format!("{} = {} {} (Table 1: {t})", g.name, g.value, g.unit),
+                _ => format!("{} = {} {}", g.name, g.value, g.unit),
+            })
+            .collect();
+        let which = if self.table1 { "Table 1" } else { "not Table 1" };
+        format!("model `{}`, {which}: {}", self.model, ps.join(", "))
     }
 }
 
@@ -93,26 +178,26 @@ pub struct Check {
 
 /// One row of the stiffness comparison.
 #[derive(Debug, Clone)]
-pub struct StiffRow {
+pub struct StiffRow<P> {
     /// How U enters.
     pub convention: String,
     /// The integrator.
     pub method: String,
     /// The run (grid samples, statistics, wall time).
-    pub run: Run,
+    pub run: Run<P>,
     /// max |Δθ| against the Radau run of the same convention on the grid, rad.
     pub max_dtheta: f64,
 }
 
 /// A closed-loop variant of Figs. 5 and 6, run for 30 s.
 #[derive(Debug, Clone)]
-pub struct Variant {
+pub struct Variant<P> {
     /// Short key, used in file names.
     pub key: &'static str,
     /// Description.
     pub label: String,
     /// The run.
-    pub run: Run,
+    pub run: Run<P>,
     /// Its error metrics.
     pub metrics: ErrorMetrics,
     /// For the linear variants: the exact periodic steady state of the error.
@@ -123,11 +208,11 @@ pub struct Variant {
 
 /// Fig. 4 (the uncontrolled engine) in one way of applying F_g.
 #[derive(Debug, Clone)]
-pub struct Fig4 {
+pub struct Fig4<P> {
     /// How F_g enters.
     pub gas: GasMode,
     /// The run over [0, 10] s.
-    pub run: Run,
+    pub run: Run<P>,
     /// min θ, rad.
     pub theta_min: f64,
     /// max θ, rad.
@@ -136,29 +221,34 @@ pub struct Fig4 {
 
 /// Everything the job computed.
 #[derive(Debug, Clone)]
-pub struct Results {
+pub struct Results<P> {
+    /// The geometry the study ran at.
+    pub geometry: Geometry,
+    /// The paper's printed numbers beside this geometry's, when it is not
+    /// Table 1 (empty at Table 1, where they are checks).
+    pub comparisons: Vec<Comparison>,
     /// The LQR design.
-    pub design: Design,
+    pub design: Design<P>,
     /// The printed numbers checked digit by digit.
     pub digits: Vec<DigitCheck>,
     /// The same design on the paper's printed (rounded) A of eq. 17.
-    pub design_printed_a: Design,
+    pub design_printed_a: Design<P>,
     /// The printed numbers against the design on the printed A.
     pub digits_printed_a: Vec<DigitCheck>,
     /// Fig. 4: the selected variant first, then the other.
-    pub fig4: Vec<Fig4>,
+    pub fig4: Vec<Fig4<P>>,
     /// Figs. 5–6 and the extra variant, 30 s each.
-    pub variants: Vec<Variant>,
+    pub variants: Vec<Variant<P>>,
     /// The stiffness comparison.
-    pub stiff: Vec<StiffRow>,
+    pub stiff: Vec<StiffRow<P>>,
     /// The parametric study.
-    pub sweep: sweep::Sweep,
+    pub sweep: sweep::Sweep<P>,
     /// The checks.
     pub checks: Vec<Check>,
     /// Wall time per stage.
     pub timings: Vec<(String, Duration)>,
     /// The options.
-    pub options: Options,
+    pub options: Options<P>,
 }
 
 /// What [`run`] returns.
@@ -220,16 +310,18 @@ impl Progress {
     }
 }
 
-/// Runs the whole paper job into `opts.out`.
+/// Runs the whole paper job on `engine` into `opts.out`.
 ///
 /// # Errors
-/// [`PaperError`] when the control design fails, a simulation blows up or
+/// [`PaperError`] when the engine is not a slider-crank as the study needs
+/// ([`engine::check`]), the control design fails, a simulation blows up or
 /// leaves the model's domain (the message names the run, the time and the
 /// state), or a file cannot be written. Files already written are kept.
-pub fn run(opts: &Options) -> Result<Outcome, PaperError> {
+pub fn run<M: Engine>(engine: &M, opts: &Options<M::Params>) -> Result<Outcome, PaperError> {
+    engine::check(engine).map_err(|message| PaperError { message, files: Vec::new() })?;
     let mut out = report::Out::new(&opts.out).map_err(|e| PaperError { message: e, files: Vec::new() })?;
     let progress = Progress { on: opts.progress, start: Instant::now() };
-    match compute(opts, &mut out, &progress) {
+    match compute(engine, opts, &mut out, &progress) {
         Ok(results) => {
             progress.say("writing figures, CSV files and the report");
             let t = Instant::now();
@@ -244,8 +336,8 @@ pub fn run(opts: &Options) -> Result<Outcome, PaperError> {
 
 /// Runs a simulation; on failure writes the partial trajectory and returns
 /// the error message.
-fn sim_or_save(out: &mut report::Out, spec: &RunSpec) -> Result<Run, String> {
-    sim::simulate(spec).map_err(|e| save_partial(out, &e))
+fn sim_or_save<M: Mechanism>(m: &M, out: &mut report::Out, spec: &RunSpec<M::Params>) -> Result<Run<M::Params>, String> {
+    sim::simulate(m, spec).map_err(|e| save_partial(out, &e))
 }
 
 fn save_partial(out: &mut report::Out, e: &SimError) -> String {
@@ -259,8 +351,9 @@ fn save_partial(out: &mut report::Out, e: &SimError) -> String {
     format!("{e}{note}")
 }
 
-fn compute(opts: &Options, out: &mut report::Out, progress: &Progress) -> Result<Results, String> {
-    let nominal = opts.params;
+fn compute<M: Engine>(m: &M, opts: &Options<M::Params>, out: &mut report::Out, progress: &Progress) -> Result<Results<M::Params>, String> {
+    let nominal = &opts.params;
+    let geometry = Geometry::of(m, nominal);
     let mut timings = Vec::new();
     if let Some(d) = &opts.derivation {
         timings.push(("symbolic derivation (symbolica)".to_string(), d.wall));
@@ -270,12 +363,13 @@ fn compute(opts: &Options, out: &mut report::Out, progress: &Progress) -> Result
     // --- control design -------------------------------------------------------
     progress.say("control design: linearization at P, controllability, Riccati (CARE)");
     let t0 = Instant::now();
-    let design = control::design(&nominal).map_err(|e| format!("control design failed: {e}"))?;
+    let design = control::design(m, nominal).map_err(|e| format!("control design failed: {e}"))?;
     let digits = control::compare_with_paper(&design);
-    let design_printed_a = control::design_on(&nominal, control::paper_a()).map_err(|e| format!("control design on the printed A failed: {e}"))?;
+    let design_printed_a = control::design_on(m, nominal, control::paper_a()).map_err(|e| format!("control design on the printed A failed: {e}"))?;
     let digits_printed_a = control::compare_with_paper(&design_printed_a);
     timings.push(("control design".into(), t0.elapsed()));
-    design_checks(&design, opts, &mut checks);
+    let mut comparisons = Vec::new();
+    design_checks(&design, opts, geometry.table1, &mut checks, &mut comparisons);
 
     // --- Fig. 4 --------------------------------------------------------------
     progress.say("Fig. 4: the uncontrolled engine under F_g (eq. 13)");
@@ -284,8 +378,8 @@ fn compute(opts: &Options, out: &mut report::Out, progress: &Progress) -> Result
     let mut fig4 = Vec::new();
     for gas in order {
         let key = if gas == GasMode::Torque { "fig4 force as torque" } else { "fig4 piston force" };
-        let spec = RunSpec::new(key, Loop::uncontrolled(nominal, gas), [-PI / 2.0, 0.0], T_FIG, Method::Dopri5, 0.001);
-        let run = sim_or_save(out, &spec)?;
+        let spec = RunSpec::new(key, Loop::uncontrolled(m, nominal.clone(), gas), [-PI / 2.0, 0.0], T_FIG, Method::Dopri5, 0.001);
+        let run = sim_or_save(m, out, &spec)?;
         let theta_min = run.x.iter().map(|x| x[0]).fold(f64::INFINITY, f64::min);
         let theta_max = run.x.iter().map(|x| x[0]).fold(f64::NEG_INFINITY, f64::max);
         checks.push(Check {
@@ -300,42 +394,96 @@ fn compute(opts: &Options, out: &mut report::Out, progress: &Progress) -> Result
     // --- Figs. 5 and 6, 30 s -------------------------------------------------
     progress.say("Figs. 5 and 6: the closed loops, 30 s each (Radau IIA)");
     let t0 = Instant::now();
+    let variants = closed_loops(m, &design, nominal, out, &mut checks)?;
     let k = design.k;
-    let specs: Vec<(&'static str, String, Loop, Option<[f64; 2]>)> = vec![
-        (
+    timings.push(("Figs. 5–6 (6 closed loops, 30 s)".into(), t0.elapsed()));
+    let nl = &variants[2];
+    if geometry.table1 {
+        checks.push(Check {
+            name: "nonlinear closed loop (Fig. 6): steady error amplitude of θ below 0.01 rad".into(),
+            passed: nl.metrics.steady_amp_e1 < 0.01,
+            detail: format!("half peak-to-peak of e1 over the last 3 periods = {:.3e} rad", nl.metrics.steady_amp_e1),
+        });
+    } else {
+        comparisons.push(Comparison { name: "Fig. 6: steady amplitude (half peak-to-peak) of e1, rad; the paper's figure stays below".into(), paper: 0.01, computed: nl.metrics.steady_amp_e1 });
+    }
+    checks.push(convention_check(m, nominal));
+
+    // --- stiffness comparison ------------------------------------------------
+    progress.say("stiffness comparison: explicit DOPRI5/DOP853 vs Radau IIA (U as torque takes tens of millions of RHS)");
+    let t0 = Instant::now();
+    let stiff = stiffness(m, out, nominal, k, &mut checks, progress)?;
+    timings.push(("stiffness comparison".into(), t0.elapsed()));
+
+    // --- sweep ---------------------------------------------------------------
+    let n_runs = 2 * sweep::PARAMETERS.len() * sweep::CHANGES.len() + opts.sweep_grid * opts.sweep_grid;
+    progress.say(&format!("parametric sweep: {n_runs} nonlinear closed loops of 30 s on {} threads", sweep::threads()));
+    let t0 = Instant::now();
+    let sw = sweep::run(m, nominal, k, opts.sweep_grid, T_LONG, opts.progress).map_err(|e| save_partial(out, &e))?;
+    timings.push((format!("parametric sweep ({} runs, parallel)", sw.runs), t0.elapsed()));
+    let finite = sw.one_at_a_time.iter().flat_map(|r| &r.results).chain(sw.grid.iter().flatten()).all(|c| c.metrics.steady_amp_e1.is_finite());
+    checks.push(Check { name: "parametric sweep: every case ran and has a finite steady error".into(), passed: finite, detail: format!("{} runs", sw.runs) });
+
+    Ok(Results { geometry, comparisons, design, digits, design_printed_a, digits_printed_a, fig4, variants, stiff, sweep: sw, checks, timings, options: opts.clone() })
+}
+
+/// A closed loop of Figs. 5–6: key, label, the loop, and for a linear loop
+/// the equilibrium its exact periodic steady state is about.
+struct LoopSpec<P>(&'static str, String, Loop<P>, Option<[f64; 2]>);
+
+/// Figs. 5 and 6 and their variants, 30 s each, with the checks of the
+/// linear loops against their exact periodic steady state.
+fn closed_loops<M: Mechanism>(m: &M, design: &Design<M::Params>, nominal: &M::Params, out: &mut report::Out, checks: &mut Vec<Check>) -> Result<Vec<Variant<M::Params>>, String> {
+    let k = design.k;
+    let closed = |plant, k, gas| Loop::closed(m, plant, k, UMode::Acceleration, gas, nominal.clone());
+    let nonlinear = || Plant::Nonlinear { plant: nominal.clone() };
+    let specs: Vec<LoopSpec<M::Params>> = vec![
+        LoopSpec(
             "fig5_printed",
             "Fig. 5, eq. 18 as printed (absolute coordinates, printed A and K)".into(),
-            Loop::closed(Plant::PrintedLinear, control::paper_k(), UMode::Acceleration, GasMode::Off, nominal),
+            closed(Plant::PrintedLinear, control::paper_k(), GasMode::Off),
             Some([0.0, 0.0]),
         ),
-        (
+        LoopSpec(
             "fig5_deviation",
             "Fig. 5, the linearization about P in deviation coordinates".into(),
-            Loop::closed(Plant::LinearDeviation { a: design.a }, k, UMode::Acceleration, GasMode::Off, nominal),
+            closed(Plant::LinearDeviation { a: design.a }, k, GasMode::Off),
             Some(X_EQ),
         ),
-        (
+        LoopSpec(
             "fig6_nonlinear",
             "Fig. 6, the nonlinear model (generated rhs), U as angular acceleration".into(),
-            Loop::closed(Plant::Nonlinear { plant: nominal }, k, UMode::Acceleration, GasMode::Off, nominal),
+            closed(nonlinear(), k, GasMode::Off),
             None,
         ),
-        (
+        LoopSpec(
             "fig6_nonlinear_gas",
             "Fig. 6 variant: nonlinear, with F_g (eq. 13) on the piston as well".into(),
-            Loop::closed(Plant::Nonlinear { plant: nominal }, k, UMode::Acceleration, GasMode::PistonForce, nominal),
+            closed(nonlinear(), k, GasMode::PistonForce),
+            None,
+        ),
+        LoopSpec(
+            "fig5_deviation_gas",
+            "Fig. 5 variant: the linearization about P, with F_g (eq. 13) on the piston (B_f·F_g), as the paper's caption says".into(),
+            closed(Plant::LinearDeviation { a: design.a }, k, GasMode::PistonForce),
+            None,
+        ),
+        LoopSpec(
+            "fig6_torque",
+            "Fig. 6 variant: nonlinear, U applied as a raw crank torque τ_u = U (N·m)".into(),
+            Loop::closed(m, nonlinear(), k, UMode::Torque, GasMode::Off, nominal.clone()),
             None,
         ),
     ];
     let mut variants = Vec::new();
-    for (key, label, lp, eq) in specs {
+    for LoopSpec(key, label, lp, eq) in specs {
+        let kk = lp.k.unwrap_or([0.0, 0.0]);
         let spec = RunSpec::new(key, lp, [0.0, 0.0], T_LONG, Method::Radau5, DT);
-        let run = sim_or_save(out, &spec)?;
+        let run = sim_or_save(m, out, &spec)?;
         let m = metrics::metrics(&run);
         let (exact, exact_deviation) = match eq {
             Some(x_eq) => {
                 let a = if key == "fig5_printed" { control::paper_a() } else { design.a };
-                let kk = lp.k.unwrap_or([0.0, 0.0]);
                 let ss = metrics::linear_steady_state(a, kk, x_eq);
                 let e = metrics::errors(&run);
                 let dev = run
@@ -361,31 +509,7 @@ fn compute(opts: &Options, out: &mut report::Out, progress: &Progress) -> Result
         }
         variants.push(Variant { key, label, run, metrics: m, exact, exact_deviation });
     }
-    timings.push(("Figs. 5–6 (4 closed loops, 30 s)".into(), t0.elapsed()));
-    let nl = &variants[2];
-    checks.push(Check {
-        name: "nonlinear closed loop (Fig. 6): steady error amplitude of θ below 0.01 rad".into(),
-        passed: nl.metrics.steady_amp_e1 < 0.01,
-        detail: format!("half peak-to-peak of e1 over the last 3 periods = {:.3e} rad", nl.metrics.steady_amp_e1),
-    });
-    checks.push(convention_check(&nominal));
-
-    // --- stiffness comparison ------------------------------------------------
-    progress.say("stiffness comparison: explicit DOPRI5/DOP853 vs Radau IIA (U as torque takes tens of millions of RHS)");
-    let t0 = Instant::now();
-    let stiff = stiffness(out, &nominal, k, &mut checks, progress)?;
-    timings.push(("stiffness comparison".into(), t0.elapsed()));
-
-    // --- sweep ---------------------------------------------------------------
-    let n_runs = sweep::PARAMETERS.len() * sweep::CHANGES.len() + opts.sweep_grid * opts.sweep_grid;
-    progress.say(&format!("parametric sweep: {n_runs} nonlinear closed loops of 30 s on {} threads", sweep::threads()));
-    let t0 = Instant::now();
-    let sw = sweep::run(nominal, k, opts.sweep_grid, T_LONG, opts.progress).map_err(|e| save_partial(out, &e))?;
-    timings.push((format!("parametric sweep ({} runs, parallel)", sw.runs), t0.elapsed()));
-    let finite = sw.one_at_a_time.iter().flat_map(|r| &r.results).chain(sw.grid.iter().flatten()).all(|c| c.metrics.steady_amp_e1.is_finite());
-    checks.push(Check { name: "parametric sweep: every case ran and has a finite steady error".into(), passed: finite, detail: format!("{} runs", sw.runs) });
-
-    Ok(Results { design, digits, design_printed_a, digits_printed_a, fig4, variants, stiff, sweep: sw, checks, timings, options: opts.clone() })
+    Ok(variants)
 }
 
 fn gas_name(g: GasMode) -> &'static str {
@@ -396,7 +520,9 @@ fn gas_name(g: GasMode) -> &'static str {
     }
 }
 
-fn design_checks(d: &Design, opts: &Options, checks: &mut Vec<Check>) {
+/// The design's checks; the comparisons with eqs. 17 and 23 are checks at
+/// Table 1 and side-by-side rows at another geometry.
+fn design_checks<P>(d: &Design<P>, opts: &Options<P>, table1: bool, checks: &mut Vec<Check>, comparisons: &mut Vec<Comparison>) {
     let pa = control::paper_a();
     let pk = control::paper_k();
     let da = (0..2).flat_map(|i| (0..2).map(move |j| (i, j))).map(|(i, j)| (d.a[i][j] - pa[i][j]).abs()).fold(0.0, f64::max);
@@ -412,8 +538,23 @@ fn design_checks(d: &Design, opts: &Options, checks: &mut Vec<Check>) {
         passed: d.lqr.closed_loop_poles.iter().all(|p| p.re < 0.0),
         detail: d.lqr.closed_loop_poles.iter().map(|p| format!("{:.6}", p.re)).collect::<Vec<_>>().join(", "),
     });
-    checks.push(Check { name: "A within 1e-4 of eq. 17".into(), passed: da <= 1e-4, detail: format!("max |ΔA| = {da:.2e}") });
-    checks.push(Check { name: "K within a relative 1e-4 of eq. 23".into(), passed: dk <= 1e-4, detail: format!("max |ΔK/K| = {dk:.2e}") });
+    if table1 {
+        checks.push(Check { name: "A within 1e-4 of eq. 17".into(), passed: da <= 1e-4, detail: format!("max |ΔA| = {da:.2e}") });
+        checks.push(Check { name: "K within a relative 1e-4 of eq. 23".into(), passed: dk <= 1e-4, detail: format!("max |ΔK/K| = {dk:.2e}") });
+    } else {
+        let pp = control::paper_p();
+        for (name, paper, computed) in [
+            ("A21 (eq. 17), 1/s²", pa[1][0], d.a[1][0]),
+            ("A22 (eq. 17), 1/s", pa[1][1], d.a[1][1]),
+            ("P11 (eq. 22, as printed)", pp[0][0], d.p[0][0]),
+            ("P12 (eq. 22)", pp[0][1], d.p[0][1]),
+            ("P22 (eq. 22)", pp[1][1], d.p[1][1]),
+            ("K1 (eq. 23), 1/s²", pk[0], d.k[0]),
+            ("K2 (eq. 23), 1/s", pk[1], d.k[1]),
+        ] {
+            comparisons.push(Comparison { name: name.into(), paper, computed });
+        }
+    }
     if let Some(a) = opts.derivation.as_ref().and_then(|d| d.a) {
         let dd = (0..2).flat_map(|i| (0..2).map(move |j| (i, j))).map(|(i, j)| (d.a[i][j] - a[i][j]).abs()).fold(0.0, f64::max);
         checks.push(Check {
@@ -425,15 +566,15 @@ fn design_checks(d: &Design, opts: &Options, checks: &mut Vec<Check>) {
 }
 
 /// The paper's convention: θ̈ = f + U is the torque τ_u = M(θ)·U.
-fn convention_check(p: &Params) -> Check {
+fn convention_check<M: Mechanism>(m: &M, p: &M::Params) -> Check {
     let mut worst: f64 = 0.0;
     for i in 0..64 {
         let th = -PI + 2.0 * PI * i as f64 / 64.0;
         let om = (i as f64 * 0.37).sin() * 3.0;
         let u = 100.0 * (i as f64 * 0.71).cos();
-        let m = slider_crank::mass_matrix(&[th], p)[0][0];
-        let a = slider_crank::rhs(&[th, om], &[m * u, 0.0], p)[1];
-        let b = slider_crank::rhs(&[th, om], &[0.0, 0.0], p)[1] + u;
+        let mass = engine::mass(m, th, p);
+        let a = engine::rhs(m, &[th, om], [mass * u, 0.0], p)[1];
+        let b = engine::rhs(m, &[th, om], [0.0, 0.0], p)[1] + u;
         worst = worst.max((a - b).abs() / b.abs().max(1.0));
     }
     Check {
@@ -443,29 +584,29 @@ fn convention_check(p: &Params) -> Check {
     }
 }
 
-fn stiffness(out: &mut report::Out, nominal: &Params, k: [f64; 2], checks: &mut Vec<Check>, progress: &Progress) -> Result<Vec<StiffRow>, String> {
+fn stiffness<M: Mechanism>(m: &M, out: &mut report::Out, nominal: &M::Params, k: [f64; 2], checks: &mut Vec<Check>, progress: &Progress) -> Result<Vec<StiffRow<M::Params>>, String> {
     let mut rows = Vec::new();
     for (conv, u_mode) in [("U as angular acceleration (paper)", UMode::Acceleration), ("U as raw torque τ_u = U", UMode::Torque)] {
-        let lp = Loop::closed(Plant::Nonlinear { plant: *nominal }, k, u_mode, GasMode::Off, *nominal);
+        let lp = Loop::closed(m, Plant::Nonlinear { plant: nominal.clone() }, k, u_mode, GasMode::Off, nominal.clone());
         let methods: &[Method] = if u_mode == UMode::Acceleration { &[Method::Radau5, Method::Dopri5, Method::Dop853] } else { &[Method::Radau5, Method::Dopri5] };
-        let mut reference: Option<Run> = None;
-        for &m in methods {
-            progress.say(&format!("  {conv}: {}", m.name()));
-            let name = format!("stiff {} {}", if u_mode == UMode::Torque { "torque" } else { "accel" }, m.name().split(' ').next().unwrap_or(""));
-            let spec = RunSpec::new(&name, lp, [0.0, 0.0], T_FIG, m, 0.01);
-            let run = sim_or_save(out, &spec)?;
+        let mut reference: Option<Run<M::Params>> = None;
+        for &method in methods {
+            progress.say(&format!("  {conv}: {}", method.name()));
+            let name = format!("stiff {} {}", if u_mode == UMode::Torque { "torque" } else { "accel" }, method.name().split(' ').next().unwrap_or(""));
+            let spec = RunSpec::new(&name, lp.clone(), [0.0, 0.0], T_FIG, method, 0.01);
+            let run = sim_or_save(m, out, &spec)?;
             let max_dtheta = match &reference {
                 None => 0.0,
                 Some(r) => r.x.iter().zip(&run.x).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0, f64::max),
             };
             if reference.is_some() {
                 checks.push(Check {
-                    name: format!("{conv}: {} agrees with Radau IIA", m.name()),
+                    name: format!("{conv}: {} agrees with Radau IIA", method.name()),
                     passed: max_dtheta <= 1e-6,
                     detail: format!("max |Δθ| on a 0.01 s grid over [0, 10] s = {max_dtheta:.2e} rad (limit 1e-6)"),
                 });
             }
-            rows.push(StiffRow { convention: conv.to_string(), method: m.name().to_string(), run: run.clone(), max_dtheta });
+            rows.push(StiffRow { convention: conv.to_string(), method: method.name().to_string(), run: run.clone(), max_dtheta });
             if reference.is_none() {
                 reference = Some(run);
             }
@@ -474,7 +615,7 @@ fn stiffness(out: &mut report::Out, nominal: &Params, k: [f64; 2], checks: &mut 
             // The controller sampled at 10 kHz (zero-order hold), fixed-step RK4.
             let h = 1e-4;
             progress.say(&format!("  {conv}: RK4, controller sampled at {:.0} kHz", 1e-3 / h));
-            let run = sim::simulate_sampled("stiff accel rk4 sampled", lp, [0.0, 0.0], T_FIG, h).map_err(|e| save_partial(out, &e))?;
+            let run = sim::simulate_sampled(m, "stiff accel rk4 sampled", lp, [0.0, 0.0], T_FIG, h).map_err(|e| save_partial(out, &e))?;
             let r = reference.as_ref().expect("Radau ran first");
             // Compare at the reference grid (every 100th sample).
             let max_dtheta = r

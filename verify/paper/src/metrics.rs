@@ -10,7 +10,7 @@ use nalgebra::{Complex, Matrix2, Vector2};
 use super::sim::{REF_OMEGA, REF_PERIOD, Run, X_EQ, reference};
 
 /// The tracking error e = x − x*(t) of a run on its grid.
-pub fn errors(run: &Run) -> Vec<[f64; 2]> {
+pub fn errors<P>(run: &Run<P>) -> Vec<[f64; 2]> {
     run.t
         .iter()
         .zip(&run.x)
@@ -49,8 +49,12 @@ pub struct ErrorMetrics {
     pub max_e1_5_10: f64,
     /// Mean of e₁ over the last 3 reference periods, rad.
     pub steady_mean_e1: f64,
-    /// Half peak-to-peak of e₁ over the last 3 reference periods, rad.
+    /// Half peak-to-peak of e₁ over the last 3 reference periods, rad (an
+    /// amplitude: for an error that is not symmetric about its mean, the
+    /// peak is not |mean| + amplitude, see `steady_peak_e1`).
     pub steady_amp_e1: f64,
+    /// The true peak: max |e₁| over the last 3 reference periods, rad.
+    pub steady_peak_e1: f64,
     /// Mean of e₂ over the last 3 reference periods, rad/s.
     pub steady_mean_e2: f64,
     /// Half peak-to-peak of e₂ over the last 3 reference periods, rad/s.
@@ -65,7 +69,7 @@ pub struct ErrorMetrics {
 pub const STEADY_PERIODS: f64 = 3.0;
 
 /// The metrics of a run that ends at `t_end` ≥ 10 s.
-pub fn metrics(run: &Run) -> ErrorMetrics {
+pub fn metrics<P>(run: &Run<P>) -> ErrorMetrics {
     let e = errors(run);
     steady_metrics(&run.t, &e)
 }
@@ -81,6 +85,7 @@ pub fn steady_metrics(t: &[f64], e: &[[f64; 2]]) -> ErrorMetrics {
         max_e1_5_10: max_abs(t, e, 0, 5.0, 10.0),
         steady_mean_e1: m1,
         steady_amp_e1: a1,
+        steady_peak_e1: max_abs(t, e, 0, from, t_end),
         steady_mean_e2: m2,
         steady_amp_e2: a2,
         steady_from: from,

@@ -1,5 +1,5 @@
-//! The simulation runs of Figs. 4–6, on the generated code
-//! (`lagrangen_generated::slider_crank`), never on symbolic evaluation.
+//! The simulation runs of Figs. 4–6, on the engine's compiled or run-time
+//! equations ([`crate::engine`]), never on symbolic evaluation.
 //!
 //! A [`Loop`] is a plant ([`Plant`]), an optional LQR gain applied as
 //! U = −K·(x − x*(t)), the way U enters the plant ([`UMode`]) and the air
@@ -12,19 +12,9 @@ use std::fmt;
 use std::time::{Duration, Instant};
 
 use lagrangen_generated::Mechanism;
-use lagrangen_generated::slider_crank::{self, Params};
-
-/// The generated slider-crank model, called through the [`Mechanism`] trait
-/// like any other model.
-const ENGINE: slider_crank::Model = slider_crank::Model;
-
-/// M(θ) of the engine at `p`, kg·m².
-fn mass(theta: f64, p: &Params) -> f64 {
-    let mut m = [0.0];
-    ENGINE.mass_matrix(&[theta], p, &mut m);
-    m[0]
-}
 use nalgebra::DMatrix;
+
+use crate::engine;
 
 use lagrangen_numerics::ode::{self, AdaptiveOptions, OdeError, OdeSolution, OdeStats, Segment};
 use lagrangen_numerics::signal;
@@ -45,21 +35,21 @@ pub fn reference(t: f64) -> [f64; 2] {
 }
 
 /// The model a [`Loop`] integrates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Plant {
+#[derive(Debug, Clone, PartialEq)]
+pub enum Plant<P> {
     /// Eq. 18 exactly as printed: ẋ₁ = x₂, ẋ₂ = −40.8333·x₁ − 0.4167·x₂ + U,
     /// in absolute coordinates (its equilibrium is x₁ = 0, not P).
     PrintedLinear,
     /// The linearization of the derived model about P in deviation
     /// coordinates: d(x − P)/dt = A·(x − P) + B·U with B = [0, 1]ᵀ.
     LinearDeviation {
-        /// A at P (from the generated `linearize_p`).
+        /// A at P (from the engine's linearization).
         a: [[f64; 2]; 2],
     },
-    /// The generated nonlinear model (`rhs`) with these parameters.
+    /// The engine's nonlinear model (`rhs`) with these parameters.
     Nonlinear {
         /// The plant's parameters (may differ from the controller's nominal ones).
-        plant: Params,
+        plant: P,
     },
 }
 
@@ -68,8 +58,14 @@ pub enum Plant {
 pub enum UMode {
     /// The paper's convention (B = [0, 1]ᵀ): U is an angular acceleration,
     /// θ̈ = f(θ, θ̇) + U, i.e. the torque τ_u = M(θ)·U. The controller
-    /// converts with the mass matrix at its nominal parameters.
+    /// converts with the mass matrix at its nominal parameters,
+    /// τ_u = M_nominal(θ)·U: on a plant with other parameters the
+    /// acceleration is M_nominal/M_plant·U.
     Acceleration,
+    /// U is an angular acceleration of the true plant, τ_u = M_true(θ)·U
+    /// (the paper's own reading of B = [0, 1]ᵀ, as if the controller knew
+    /// the plant's mass matrix): θ̈ = f_plant(θ, θ̇) + U on every plant.
+    TrueAcceleration,
     /// U applied as a raw crank torque τ_u = U (N·m); the fast pole moves
     /// to about −1.3·10⁶ 1/s.
     Torque,
@@ -87,11 +83,11 @@ pub enum GasMode {
     Torque,
 }
 
-/// A closed (or open) loop.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Loop {
+/// A closed (or open) loop on an engine with parameters `P`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Loop<P> {
     /// The plant.
-    pub plant: Plant,
+    pub plant: Plant<P>,
     /// The gain; `None` for the uncontrolled engine.
     pub k: Option<[f64; 2]>,
     /// How U enters.
@@ -99,32 +95,40 @@ pub struct Loop {
     /// How F_g enters.
     pub gas: GasMode,
     /// The controller's nominal parameters (its M(θ) for [`UMode::Acceleration`]).
-    pub nominal: Params,
-    /// B column of the piston force for the linear plants (from `linearize_p`).
+    pub nominal: P,
+    /// B column of the piston force for the linear plants (from the linearization at P).
     pub b_force: [f64; 2],
-    /// B column of the crank torque for the linear plants (from `linearize_p`).
+    /// B column of the crank torque for the linear plants (from the linearization at P).
     pub b_torque: [f64; 2],
+    /// Whether a nonlinear plant has exactly the nominal parameters (then
+    /// M_nominal/M_plant = 1 is not evaluated).
+    pub plant_is_nominal: bool,
 }
 
-impl Loop {
+impl<P: Clone> Loop<P> {
     /// The uncontrolled engine (Fig. 4) at `params`.
-    pub fn uncontrolled(params: Params, gas: GasMode) -> Loop {
-        let (_, b) = slider_crank::linearize_p(&params);
+    pub fn uncontrolled<M: Mechanism<Params = P>>(m: &M, params: P, gas: GasMode) -> Loop<P> {
+        let (_, b) = engine::linearize_p(m, &params);
         Loop {
-            plant: Plant::Nonlinear { plant: params },
+            plant: Plant::Nonlinear { plant: params.clone() },
             k: None,
             u_mode: UMode::Acceleration,
             gas,
             nominal: params,
             b_force: [b[0][1], b[1][1]],
             b_torque: [b[0][0], b[1][0]],
+            plant_is_nominal: true,
         }
     }
 
     /// A closed loop with gain `k` on `plant`, the controller at `nominal`.
-    pub fn closed(plant: Plant, k: [f64; 2], u_mode: UMode, gas: GasMode, nominal: Params) -> Loop {
-        let (_, b) = slider_crank::linearize_p(&nominal);
-        Loop { plant, k: Some(k), u_mode, gas, nominal, b_force: [b[0][1], b[1][1]], b_torque: [b[0][0], b[1][0]] }
+    pub fn closed<M: Mechanism<Params = P>>(m: &M, plant: Plant<P>, k: [f64; 2], u_mode: UMode, gas: GasMode, nominal: P) -> Loop<P> {
+        let (_, b) = engine::linearize_p(m, &nominal);
+        let plant_is_nominal = match &plant {
+            Plant::Nonlinear { plant } => engine::same_params(m, plant, &nominal),
+            _ => true,
+        };
+        Loop { plant, k: Some(k), u_mode, gas, nominal, b_force: [b[0][1], b[1][1]], b_torque: [b[0][0], b[1][0]], plant_is_nominal }
     }
 
     /// The control U(t, x) = −K·(x − x*(t)) (0 without a gain).
@@ -147,41 +151,37 @@ impl Loop {
     }
 
     /// M_nominal(θ)/M_plant(θ): the acceleration a torque M_nominal(θ)·U gives.
-    fn accel_scale(&self, plant: &Params, theta: f64) -> f64 {
-        if *plant == self.nominal {
+    fn accel_scale<M: Mechanism<Params = P>>(&self, m: &M, plant: &P, theta: f64) -> f64 {
+        if self.plant_is_nominal || self.u_mode == UMode::TrueAcceleration {
             1.0
         } else {
-            mass(theta, &self.nominal) / mass(theta, plant)
+            engine::mass(m, theta, &self.nominal) / engine::mass(m, theta, plant)
         }
     }
 
     /// ẋ for the air force `fg` (N) and the control `u` held.
-    pub fn deriv_with(&self, fg: f64, x: &[f64], u: f64) -> [f64; 2] {
+    pub fn deriv_with<M: Mechanism<Params = P>>(&self, m: &M, fg: f64, x: &[f64], u: f64) -> [f64; 2] {
         let xs = [x[0], x[1]];
-        let rhs = |u: [f64; 2], p: &Params| {
-            let mut f = [0.0; 2];
-            ENGINE.rhs(&xs, &u, p, &mut f);
-            f
-        };
+        let rhs = |u: [f64; 2], p: &P| engine::rhs(m, &xs, u, p);
         let (tau_gas, f_gas) = self.gas_inputs(fg);
-        match self.plant {
+        match &self.plant {
             Plant::PrintedLinear => {
                 let a = paper_a();
                 let g = self.linear_gas(fg);
                 [x[1] + g[0], a[1][0] * x[0] + a[1][1] * x[1] + u + g[1]]
             }
-            Plant::LinearDeviation { a } => {
+            &Plant::LinearDeviation { a } => {
                 let z = [x[0] - X_EQ[0], x[1] - X_EQ[1]];
                 let g = self.linear_gas(fg);
                 [a[0][0] * z[0] + a[0][1] * z[1] + g[0], a[1][0] * z[0] + a[1][1] * z[1] + u + g[1]]
             }
             Plant::Nonlinear { plant } => match self.u_mode {
-                UMode::Acceleration => {
-                    let mut f = rhs([tau_gas, f_gas], &plant);
-                    f[1] += self.accel_scale(&plant, x[0]) * u;
+                UMode::Acceleration | UMode::TrueAcceleration => {
+                    let mut f = rhs([tau_gas, f_gas], plant);
+                    f[1] += self.accel_scale(m, plant, x[0]) * u;
                     f
                 }
-                UMode::Torque => rhs([u + tau_gas, f_gas], &plant),
+                UMode::Torque => rhs([u + tau_gas, f_gas], plant),
             },
         }
     }
@@ -195,42 +195,37 @@ impl Loop {
     }
 
     /// ẋ = f(t, x) of the loop for the air force `fg`.
-    pub fn deriv(&self, fg: f64, t: f64, x: &[f64]) -> [f64; 2] {
-        self.deriv_with(fg, x, self.control(t, x))
+    pub fn deriv<M: Mechanism<Params = P>>(&self, m: &M, fg: f64, t: f64, x: &[f64]) -> [f64; 2] {
+        self.deriv_with(m, fg, x, self.control(t, x))
     }
 
-    /// ∂ẋ/∂x of the loop: the generated `jacobian_x` (and `jacobian_u`) plus
+    /// ∂ẋ/∂x of the loop: the engine's `jacobian_x` (and `jacobian_u`) plus
     /// the feedback −B·K. Exact, except for [`UMode::Acceleration`] with plant
     /// parameters different from the nominal ones, where the derivative of
     /// M_nom(θ)/M_plant(θ) times U is left out (an approximation only the
     /// Newton iteration sees).
-    pub fn jacobian(&self, fg: f64, t: f64, x: &[f64]) -> [[f64; 2]; 2] {
+    pub fn jacobian<M: Mechanism<Params = P>>(&self, m: &M, fg: f64, t: f64, x: &[f64]) -> [[f64; 2]; 2] {
         let xs = [x[0], x[1]];
         let k = self.k.unwrap_or([0.0, 0.0]);
-        let jac = |u: [f64; 2], p: &Params| {
-            let (mut jx, mut ju) = ([0.0; 4], [0.0; 4]);
-            ENGINE.jacobian_x(&xs, &u, p, &mut jx);
-            ENGINE.jacobian_u(&xs, &u, p, &mut ju);
-            ([[jx[0], jx[1]], [jx[2], jx[3]]], [[ju[0], ju[1]], [ju[2], ju[3]]])
-        };
+        let jac = |u: [f64; 2], p: &P| engine::jacobians(m, &xs, u, p);
         let (tau_gas, f_gas) = self.gas_inputs(fg);
-        match self.plant {
+        match &self.plant {
             Plant::PrintedLinear => {
                 let a = paper_a();
                 [[0.0, 1.0], [a[1][0] - k[0], a[1][1] - k[1]]]
             }
-            Plant::LinearDeviation { a } => [[a[0][0], a[0][1]], [a[1][0] - k[0], a[1][1] - k[1]]],
+            &Plant::LinearDeviation { a } => [[a[0][0], a[0][1]], [a[1][0] - k[0], a[1][1] - k[1]]],
             Plant::Nonlinear { plant } => match self.u_mode {
-                UMode::Acceleration => {
-                    let (mut j, _) = jac([tau_gas, f_gas], &plant);
-                    let s = self.accel_scale(&plant, x[0]);
+                UMode::Acceleration | UMode::TrueAcceleration => {
+                    let (mut j, _) = jac([tau_gas, f_gas], plant);
+                    let s = self.accel_scale(m, plant, x[0]);
                     j[1][0] -= s * k[0];
                     j[1][1] -= s * k[1];
                     j
                 }
                 UMode::Torque => {
                     let u = [self.control(t, x) + tau_gas, f_gas];
-                    let (mut j, ju) = jac(u, &plant);
+                    let (mut j, ju) = jac(u, plant);
                     for c in 0..2 {
                         for r in 0..2 {
                             j[r][c] -= ju[r][0] * k[c];
@@ -250,7 +245,7 @@ pub enum Method {
     Dopri5,
     /// Dormand–Prince 8(5,3), explicit.
     Dop853,
-    /// Radau IIA order 5, implicit, with the generated Jacobian.
+    /// Radau IIA order 5, implicit, with the engine's Jacobian.
     Radau5,
 }
 
@@ -267,11 +262,11 @@ impl Method {
 
 /// What to integrate.
 #[derive(Debug, Clone)]
-pub struct RunSpec {
+pub struct RunSpec<P> {
     /// Name (used in file names and errors).
     pub name: String,
     /// The loop.
-    pub lp: Loop,
+    pub lp: Loop<P>,
     /// x(0) = [θ (rad), θ̇ (rad/s)].
     pub x0: [f64; 2],
     /// End time, s (start at 0).
@@ -288,16 +283,16 @@ pub struct RunSpec {
     pub atol: f64,
 }
 
-impl RunSpec {
+impl<P> RunSpec<P> {
     /// A run with the default tolerances (rtol 1e-9, atol 1e-12) and grid from 0.
-    pub fn new(name: &str, lp: Loop, x0: [f64; 2], t_end: f64, method: Method, dt: f64) -> RunSpec {
+    pub fn new(name: &str, lp: Loop<P>, x0: [f64; 2], t_end: f64, method: Method, dt: f64) -> RunSpec<P> {
         RunSpec { name: name.to_string(), lp, x0, t_end, method, dt, grid_from: 0.0, rtol: 1e-9, atol: 1e-12 }
     }
 }
 
 /// A finished run: samples on the grid and the work it took.
 #[derive(Debug, Clone)]
-pub struct Run {
+pub struct Run<P> {
     /// Name.
     pub name: String,
     /// Grid times, s.
@@ -313,10 +308,10 @@ pub struct Run {
     /// Wall time of the integration.
     pub wall: Duration,
     /// The spec.
-    pub spec: RunSpec,
+    pub spec: RunSpec<P>,
 }
 
-impl Run {
+impl<P: Clone> Run<P> {
     /// Whether every switching time is (bit-exactly) an accepted step end.
     pub fn hits_every_switch(&self) -> bool {
         self.switching_times.iter().all(|s| self.step_times.contains(s))
@@ -368,9 +363,10 @@ pub fn grid(from: f64, t_end: f64, dt: f64) -> Vec<f64> {
 /// [`SimError`] naming the time and the state when the state or a
 /// derivative becomes non-finite (e.g. the model's square root of a negative
 /// number), with the samples computed so far.
-pub fn simulate(spec: &RunSpec) -> Result<Run, SimError> {
-    let lp = spec.lp;
-    let switching = if lp.gas == GasMode::Off {
+pub fn simulate<M: Mechanism>(m: &M, spec: &RunSpec<M::Params>) -> Result<Run<M::Params>, SimError> {
+    let lp = &spec.lp;
+    let gas_on = lp.gas != GasMode::Off;
+    let switching = if !gas_on {
         Vec::new()
     } else {
         signal::square_switching_times(signal::PAPER_GAS_FORCE_OMEGA, 0.0, spec.t_end)
@@ -382,13 +378,13 @@ pub fn simulate(spec: &RunSpec) -> Result<Run, SimError> {
         .tolerances(spec.rtol, spec.atol)
         .breakpoints(switching.clone())
         .grid(grid(spec.grid_from, spec.t_end, spec.dt));
-    let gas = move |seg: &Segment| if lp.gas == GasMode::Off { 0.0 } else { signal::paper_gas_force_on_segment(seg.t_start, seg.t_end) };
-    let f = move |seg: &Segment, t: f64, x: &[f64], dx: &mut [f64]| {
-        let d = lp.deriv(gas(seg), t, x);
+    let gas = move |seg: &Segment| if gas_on { signal::paper_gas_force_on_segment(seg.t_start, seg.t_end) } else { 0.0 };
+    let f = |seg: &Segment, t: f64, x: &[f64], dx: &mut [f64]| {
+        let d = lp.deriv(m, gas(seg), t, x);
         dx.copy_from_slice(&d);
     };
-    let jac = move |seg: &Segment, t: f64, x: &[f64], jm: &mut DMatrix<f64>| {
-        let j = lp.jacobian(gas(seg), t, x);
+    let jac = |seg: &Segment, t: f64, x: &[f64], jm: &mut DMatrix<f64>| {
+        let j = lp.jacobian(m, gas(seg), t, x);
         for r in 0..2 {
             for c in 0..2 {
                 jm[(r, c)] = j[r][c];
@@ -408,7 +404,7 @@ pub fn simulate(spec: &RunSpec) -> Result<Run, SimError> {
     }
 }
 
-fn to_run(spec: &RunSpec, sol: OdeSolution, switching_times: Vec<f64>, wall: Duration) -> Run {
+fn to_run<P: Clone>(spec: &RunSpec<P>, sol: OdeSolution, switching_times: Vec<f64>, wall: Duration) -> Run<P> {
     Run {
         name: spec.name.clone(),
         x: sol.x.iter().map(|v| [v[0], v[1]]).collect(),
@@ -426,11 +422,11 @@ fn to_run(spec: &RunSpec, sol: OdeSolution, switching_times: Vec<f64>, wall: Dur
 ///
 /// # Errors
 /// As [`simulate`].
-pub fn simulate_sampled(name: &str, lp: Loop, x0: [f64; 2], t_end: f64, h: f64) -> Result<Run, SimError> {
+pub fn simulate_sampled<M: Mechanism>(m: &M, name: &str, lp: Loop<M::Params>, x0: [f64; 2], t_end: f64, h: f64) -> Result<Run<M::Params>, SimError> {
     let n = (t_end / h).round() as usize;
     let start = Instant::now();
     let res = ode::rk4_sampled(
-        |_t, x, u: &[f64], dx| dx.copy_from_slice(&lp.deriv_with(0.0, x, u[0])),
+        |_t, x, u: &[f64], dx| dx.copy_from_slice(&lp.deriv_with(m, 0.0, x, u[0])),
         |t, x, u: &mut [f64]| u[0] = lp.control(t, x),
         1,
         0.0,
@@ -449,6 +445,7 @@ pub fn simulate_sampled(name: &str, lp: Loop, x0: [f64; 2], t_end: f64, h: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lagrangen_generated::slider_crank::{self, Model, Params};
 
     #[test]
     fn acceleration_convention_is_the_mass_matrix_times_u() {
@@ -474,9 +471,9 @@ mod tests {
     fn leaving_the_domain_names_time_and_state() {
         // l2 > l3: the rod cannot reach; β = l3² − l2² sin²θ < 0 away from θ = 0.
         let p = Params { l2: 0.3, l3: 0.2, ..Params::default() };
-        let lp = Loop::uncontrolled(p, GasMode::Off);
+        let lp = Loop::uncontrolled(&Model, p, GasMode::Off);
         let spec = RunSpec::new("bad", lp, [0.2, 5.0], 2.0, Method::Dopri5, 0.01);
-        let e = simulate(&spec).unwrap_err();
+        let e = simulate(&Model, &spec).unwrap_err();
         let s = e.to_string();
         assert!(s.contains("`bad`") && s.contains("non-finite") && s.contains("t = ") && s.contains("x = "), "{s}");
     }

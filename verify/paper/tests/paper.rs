@@ -13,7 +13,7 @@ fn leaving_the_domain_stops_with_time_and_state_and_keeps_the_files() {
     // A crank longer than the rod: at θ = −π/2, β = l3² − l2² < 0, so the
     // square root of the model is NaN from the first evaluation of Fig. 4.
     let opts = Options { out: out.clone(), progress: false, sweep_grid: 2, params: Params { l2: 0.3, l3: 0.2, ..Params::default() }, ..Options::default() };
-    let e = paper::run(&opts).unwrap_err();
+    let e = paper::run(&lagrangen_generated::slider_crank::Model, &opts).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("`fig4 piston force`"), "{msg}");
     assert!(msg.contains("non-finite") && msg.contains("t = 0e0") && msg.contains("x = [-1.57"), "{msg}");
@@ -30,7 +30,7 @@ fn a_run_without_the_derivation_shows_the_audit_findings_in_the_report() {
     let _ = std::fs::remove_dir_all(&out);
     let audit = vec![paper::AuditFinding { severity: "error".into(), title: "P11 misprint <test>".into(), detail: "10003.9381, not 1000.9381".into() }];
     let opts = Options { out: out.clone(), progress: false, sweep_grid: 2, audit: Some(audit), ..Options::default() };
-    let o = paper::run(&opts).unwrap_or_else(|e| panic!("{e}"));
+    let o = paper::run(&lagrangen_generated::slider_crank::Model, &opts).unwrap_or_else(|e| panic!("{e}"));
     assert!(o.all_passed(), "{}", o.summary);
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     // The audit's findings appear, escaped; the derivation section says it did not run.

@@ -1,0 +1,123 @@
+//! The symbolic work of a command, done in a child process.
+//!
+//! Unlicensed symbolica allows one instance per user, and a process that
+//! has used it counts as one until it exits. So `lagrangen simulate`,
+//! `lqr` and `paper` derive in a child (`lagrangen __derive` or
+//! `__paper-symbolic`), which takes the per-user queue, writes what it
+//! computed as JSON into a file and exits; the parent simulates for as
+//! long as it likes without holding symbolica, and another lagrangen can
+//! derive meanwhile.
+//!
+//! The child writes `{"error": message}` when it fails, so the parent
+//! reports the child's own message (naming the file, the key and the
+//! expression) as its error.
+
+use std::path::{Path, PathBuf};
+
+use lagrangen_interp::RuntimeModel;
+use serde_json::{Value, json};
+
+/// A scratch file for a child's answer, unique to this process and call.
+fn answer_file(what: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static N: AtomicU32 = AtomicU32::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    std::env::temp_dir().join(format!("lagrangen-{what}-{}-{n}.json", std::process::id()))
+}
+
+/// Runs `lagrangen ARGS --out FILE` and returns what it wrote.
+fn run(args: &[&std::ffi::OsStr], what: &str) -> Result<Value, String> {
+    let file = answer_file(what);
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to run its symbolic part: {e}"))?;
+    let status = std::process::Command::new(exe)
+        .args(args)
+        .arg("--out")
+        .arg(&file)
+        .status()
+        .map_err(|e| format!("cannot start the symbolic part ({what}): {e}"))?;
+    let text = std::fs::read_to_string(&file);
+    let _ = std::fs::remove_file(&file);
+    let v: Option<Value> = text.ok().and_then(|t| serde_json::from_str(&t).ok());
+    match v {
+        Some(v) if v.get("error").is_some() => Err(v["error"].as_str().unwrap_or("the symbolic part failed").to_string()),
+        Some(v) if status.success() => Ok(v),
+        _ => Err(format!("the symbolic part ({what}) failed ({status}); see the messages above")),
+    }
+}
+
+/// Writes the child's answer: `result`'s value, or `{"error": …}`.
+pub fn answer(out: &Path, result: Result<Value, String>) -> Result<(), String> {
+    let (v, outcome) = match result {
+        Ok(v) => (v, Ok(())),
+        Err(e) => (json!({ "error": e }), Err(e)),
+    };
+    std::fs::write(out, v.to_string() + "\n").map_err(|e| format!("{}: cannot write: {e}", out.display()))?;
+    outcome
+}
+
+/// The child of [`runtime_model`]: derives `model` and returns the
+/// run-time model as JSON (`lagrangen_interp::file`).
+pub fn derive_runtime_model(model: &Path) -> Result<Value, String> {
+    let m = lagrangen_derive::Model::load(model).map_err(|e| e.to_string())?;
+    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+    let rt = RuntimeModel::new(&d)?;
+    serde_json::from_str(&rt.to_json()).map_err(|e| e.to_string())
+}
+
+/// The run-time model of the mechanism file `model`, derived in a child.
+///
+/// # Errors
+/// The child's error (a bad model file names the file, the key and the
+/// expression), or a failure to start it.
+pub fn runtime_model(model: &Path) -> Result<RuntimeModel, String> {
+    let v = run(&[std::ffi::OsStr::new("__derive"), model.as_os_str()], "derive")?;
+    RuntimeModel::from_json(&v.to_string())
+}
+
+/// What the paper job's symbolic part returns.
+pub struct PaperSymbolic {
+    /// The derivation's contribution to the report.
+    pub derivation: lagrangen_paper::DerivationInfo,
+    /// The audit's findings.
+    pub audit: Vec<lagrangen_paper::AuditFinding>,
+    /// The run-time model of `--model FILE`, when one was given.
+    pub model: Option<RuntimeModel>,
+}
+
+/// Runs `__paper-symbolic` for the model file `model` (the built-in model
+/// when `None`) with the parameter values `sets` (`NAME=VALUE`, already
+/// validated by the parent).
+pub fn paper_symbolic(model: Option<&Path>, sets: &[String], quiet: bool) -> Result<PaperSymbolic, String> {
+    use std::ffi::OsStr;
+    let mut args: Vec<&OsStr> = vec![OsStr::new("__paper-symbolic")];
+    if let Some(m) = model {
+        args.extend([OsStr::new("--model"), m.as_os_str()]);
+    }
+    for s in sets {
+        args.extend([OsStr::new("--set"), OsStr::new(s)]);
+    }
+    if quiet {
+        args.push(OsStr::new("--quiet"));
+    }
+    let v = run(&args, "paper")?;
+    let s = |v: &Value| v.as_str().unwrap_or_default().to_string();
+    let a = v["a"].as_array().and_then(|rows| {
+        let f = |i: usize, j: usize| rows.get(i)?.get(j)?.as_f64();
+        Some([[f(0, 0)?, f(0, 1)?], [f(1, 0)?, f(1, 1)?]])
+    });
+    let derivation = lagrangen_paper::DerivationInfo {
+        model: s(&v["model"]),
+        latex: s(&v["latex"]),
+        a,
+        wall: std::time::Duration::from_secs_f64(v["wall_s"].as_f64().unwrap_or(0.0).max(0.0)),
+    };
+    let audit = v["audit"]
+        .as_array()
+        .map(|list| list.iter().map(|f| lagrangen_paper::AuditFinding { severity: s(&f["severity"]), title: s(&f["title"]), detail: s(&f["detail"]) }).collect())
+        .unwrap_or_default();
+    let model = match v.get("runtime_model") {
+        Some(m) if !m.is_null() => Some(RuntimeModel::from_json(&m.to_string())?),
+        _ => None,
+    };
+    Ok(PaperSymbolic { derivation, audit, model })
+}

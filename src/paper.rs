@@ -1,0 +1,130 @@
+//! `lagrangen paper [--model FILE] [--set NAME=VALUE]...`: the paper study
+//! on the built-in slider-crank (the generated module) or on another file
+//! with the same coordinate and inputs (a run-time model), and its symbolic
+//! part, `lagrangen __paper-symbolic`, which runs in a child process.
+
+use std::path::{Path, PathBuf};
+
+use lagrangen_generated::Mechanism;
+use lagrangen_paper::Engine;
+use serde_json::{Value, json};
+
+use crate::child;
+use crate::flags::{apply_sets, name_value, number};
+
+/// The flags of `lagrangen paper`.
+pub struct Options<'a> {
+    /// The output folder.
+    pub out: PathBuf,
+    /// Another mechanism file (default: the built-in slider-crank).
+    pub model: Option<&'a Path>,
+    /// `--set NAME=VALUE`, in order.
+    pub sets: &'a [String],
+    /// Fig. 4 with F_g as a raw torque.
+    pub force_as_torque: bool,
+    /// Points per axis of the sweep's grid.
+    pub sweep_grid: u16,
+    /// No progress on stderr.
+    pub quiet: bool,
+}
+
+/// Runs the paper job; `Ok(false)` when it finished but a check failed.
+pub fn run(o: &Options) -> Result<bool, String> {
+    // The built-in model's parameters are checked before anything is
+    // written or derived; another file's once its model exists.
+    let mut builtin = lagrangen_generated::slider_crank::Model.default_params();
+    if o.model.is_none() {
+        apply_sets(&mut builtin, o.sets)?;
+    }
+    crate::out_dir::claim(&o.out)?;
+    let sym = child::paper_symbolic(o.model, o.sets, o.quiet)?;
+    match sym.model {
+        Some(rt) => {
+            let mut p = rt.default_params();
+            apply_sets(&mut p, o.sets)?;
+            study(&rt, p, sym.derivation, sym.audit, o)
+        }
+        None => study(&lagrangen_generated::slider_crank::Model, builtin, sym.derivation, sym.audit, o),
+    }
+}
+
+fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::DerivationInfo, audit: Vec<lagrangen_paper::AuditFinding>, o: &Options) -> Result<bool, String> {
+    let opts = lagrangen_paper::Options {
+        force_as_torque: o.force_as_torque,
+        derivation: Some(derivation),
+        audit: Some(audit),
+        sweep_grid: usize::from(o.sweep_grid),
+        progress: !o.quiet,
+        ..lagrangen_paper::Options::new(o.out.clone(), params)
+    };
+    let outcome = lagrangen_paper::run(engine, &opts).map_err(|e| e.to_string())?;
+    print!("{}", outcome.summary);
+    Ok(outcome.all_passed())
+}
+
+/// The audit of the paper's printed equations, for the report. The
+/// transcription and models are read from the workspace (the current folder
+/// when run from it, else the source tree this binary was built from).
+fn audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, String> {
+    let mut opts = lagrangen_audit::AuditOptions::default();
+    if !opts.paper.exists() {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR"));
+        opts.paper = src.join(&opts.paper);
+        opts.root = src.to_path_buf();
+    }
+    if !quiet {
+        eprintln!("auditing the paper's printed equations ({})", opts.paper.display());
+    }
+    let audit = lagrangen_audit::run(&opts).map_err(|e| e.to_string())?;
+    Ok(audit
+        .report_findings()
+        .into_iter()
+        .map(|f| lagrangen_paper::AuditFinding { severity: f.severity, title: f.title, detail: f.detail })
+        .collect())
+}
+
+/// Sets the model's parameter values (`NAME=VALUE`) before the derivation,
+/// so that its numerical A is at the study's geometry.
+fn set_values(m: &mut lagrangen_derive::Model, sets: &[String]) -> Result<(), String> {
+    for s in sets {
+        let (name, value) = name_value("--set", s)?;
+        let v = number("--set", s, value)?;
+        let names: Vec<String> = m.parameters.iter().map(|p| p.name.clone()).collect();
+        let p = m.parameters.iter_mut().find(|p| p.name == name).ok_or_else(|| format!("--set {s}: `{name}` is not a parameter of `{}`; its parameters are {}", m.name, names.join(", ")))?;
+        p.value = v;
+    }
+    Ok(())
+}
+
+/// The symbolic part (`lagrangen __paper-symbolic`): the derivation for the
+/// report's equations and its A at P, the audit, and for `--model FILE` the
+/// run-time model; written to `out` as JSON for the parent.
+pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) -> Result<(), String> {
+    let result = (|| -> Result<Value, String> {
+        if !quiet {
+            eprintln!("deriving {} (symbolica) for the report's equations", model.map_or("the built-in model".into(), |p| p.display().to_string()));
+        }
+        let t0 = std::time::Instant::now();
+        let mut m = crate::load(model)?;
+        set_values(&mut m, sets)?;
+        let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+        let a = d.linearizations.iter().find(|l| l.name == lagrangen_paper::engine::EQUILIBRIUM).and_then(|l| {
+            (l.a_values.len() == 2 && l.a_values.iter().all(|r| r.len() == 2)).then(|| [[l.a_values[0][0], l.a_values[0][1]], [l.a_values[1][0], l.a_values[1][1]]])
+        });
+        let runtime_model = match model {
+            Some(_) => serde_json::from_str::<Value>(&lagrangen_interp::RuntimeModel::new(&d)?.to_json()).map_err(|e| e.to_string())?,
+            None => Value::Null,
+        };
+        let wall = t0.elapsed();
+        let audit = audit(quiet)?;
+        Ok(json!({
+            "model": d.model.name,
+            "latex": lagrangen_derive::report::latex(&d),
+            "a": a,
+            "wall_s": wall.as_secs_f64(),
+            "audit": audit.iter().map(|f| json!({"severity": f.severity, "title": f.title, "detail": f.detail})).collect::<Vec<_>>(),
+            "runtime_model": runtime_model,
+        }))
+    })();
+    child::answer(out, result)
+}

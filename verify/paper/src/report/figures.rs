@@ -1,0 +1,242 @@
+//! The trajectories as CSV files and the figures (SVG and PNG) of the
+//! report, with the data files of the parametric study and the stiffness
+//! comparison. Units: s, rad, rad/s, N; U in rad/s² (an angular
+//! acceleration) or N·m (a torque), as the column header says.
+
+use std::f64::consts::PI;
+
+use lagrangen_generated::Parameters;
+use lagrangen_plot::{Figure, Heatmap, Panel, Series};
+
+use super::view::FigView;
+use super::{Out, file_key, gas_label};
+use crate::sim::{GasMode, Run, UMode, reference};
+use crate::sweep::OneAtATime;
+use crate::{Results, T_FIG, T_LONG, Variant, engine};
+
+/// Grid samples of a run within [from, to].
+fn window<P>(run: &Run<P>, from: f64, to: f64) -> (Vec<f64>, Vec<[f64; 2]>) {
+    let idx: Vec<usize> = (0..run.t.len()).filter(|&i| run.t[i] >= from - 1e-12 && run.t[i] <= to + 1e-12).collect();
+    (idx.iter().map(|&i| run.t[i]).collect(), idx.iter().map(|&i| run.x[i]).collect())
+}
+
+/// The unit of U in a run: rad/s² when it is an acceleration, N·m when a torque.
+fn u_unit<P>(run: &Run<P>) -> &'static str {
+    if run.spec.lp.u_mode == UMode::Torque { "N*m" } else { "rad/s^2" }
+}
+
+/// Writes `<run>.csv`: t, θ, θ̇, and for a closed loop the reference, the
+/// errors and U; then F_g. Every `every`-th grid sample.
+fn trajectory_csv<P: Parameters>(out: &mut Out, run: &Run<P>, every: usize, u_unit: &str) -> Result<String, String> {
+    let name = format!("{}.csv", file_key(&run.name));
+    let u = run.control();
+    let fg = run.gas_force();
+    let controlled = run.spec.lp.k.is_some();
+    let mut rows = Vec::new();
+    for i in (0..run.t.len()).step_by(every.max(1)) {
+        let t = run.t[i];
+        let x = run.x[i];
+        let mut r = vec![t, x[0], x[1]];
+        if controlled {
+            let xr = reference(t);
+            r.extend([xr[0], xr[1], x[0] - xr[0], x[1] - xr[1], u[i]]);
+        }
+        r.push(fg[i]);
+        rows.push(r);
+    }
+    let u_col = format!("U [{u_unit}]");
+    let mut header = vec!["t [s]", "theta [rad]", "theta_dot [rad/s]"];
+    if controlled {
+        header.extend(["theta_ref [rad]", "theta_dot_ref [rad/s]", "e1 [rad]", "e2 [rad/s]", u_col.as_str()]);
+    }
+    let fg_col = match run.spec.lp.gas {
+        GasMode::Torque => "F_g as torque [N*m]",
+        _ => "F_g [N]",
+    };
+    header.push(fg_col);
+    out.csv(&name, &header, &rows)?;
+    Ok(name)
+}
+
+/// Every run's trajectory as CSV (the long explicit stiffness runs thinned).
+pub fn trajectories<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<(), String> {
+    for f4 in &r.fig4 {
+        trajectory_csv(out, &f4.run, 1, "-")?;
+    }
+    for v in &r.variants {
+        trajectory_csv(out, &v.run, 1, u_unit(&v.run))?;
+    }
+    for s in &r.stiff {
+        let every = if s.run.t.len() > 20_000 { 100 } else { 1 };
+        trajectory_csv(out, &s.run, every, u_unit(&s.run))?;
+    }
+    Ok(())
+}
+
+fn fig_view(key: &str, title: &str, caption: String, svg: String) -> FigView {
+    FigView { title: title.into(), caption, svg_file: format!("{key}.svg"), png_file: format!("{key}.png"), svg }
+}
+
+/// Fig. 4: the uncontrolled engine, in both ways of applying F_g.
+pub fn fig4<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<FigView, String> {
+    let lim = |label: &str, v: f64| Series::new(label, vec![0.0, T_FIG], vec![v, v]).dashed();
+    let p = &r.fig4[0];
+    let o = &r.fig4[1];
+    let th = |run: &Run<P>| run.x.iter().map(|x| x[0]).collect::<Vec<f64>>();
+    let fig = Figure::new(
+        "Fig. 4: uncontrolled, F_g = 0.028·square(2t) + 0.028 N, θ(0) = −π/2",
+        vec![
+            Panel::new(format!("(a) {}: θ against the course −π/4 … −3π/4", gas_label(p.run.spec.lp.gas)), "time t [s]", "crank angle θ [rad]")
+                .with(Series::new("θ", p.run.t.clone(), th(&p.run)))
+                .with(lim("−π/4", -PI / 4.0))
+                .with(lim("−3π/4", -3.0 * PI / 4.0)),
+            Panel::new(format!("(b) {}: θ, zoomed", gas_label(p.run.spec.lp.gas)), "time t [s]", "crank angle θ [rad]").with(Series::new("θ", p.run.t.clone(), th(&p.run))),
+            Panel::new(format!("(c) {}: θ against the course", gas_label(o.run.spec.lp.gas)), "time t [s]", "crank angle θ [rad]")
+                .with(Series::new("θ", o.run.t.clone(), th(&o.run)))
+                .with(lim("−π/4", -PI / 4.0))
+                .with(lim("−3π/4", -3.0 * PI / 4.0)),
+            Panel::new("(d) the air force of eq. 13", "time t [s]", "F_g [N]").with(Series::new("F_g", p.run.t.clone(), p.run.gas_force())),
+        ],
+    );
+    let svg = out.figure("fig4", &fig)?;
+    let caption = format!(
+        "θ(0) = −π/2, θ̇(0) = 0, 10 s, DOPRI5 (rtol 1e-9, atol 1e-12) stepping onto the 6 switching times. (a, b) {}; (c) {}. Dashed: the course −π/4 … −3π/4 of Fig. 3.",
+        gas_label(p.run.spec.lp.gas),
+        gas_label(o.run.spec.lp.gas)
+    );
+    Ok(fig_view("fig4", "Fig. 4 — the uncontrolled engine", caption, svg))
+}
+
+/// A figure of closed loops: θ and θ̇ with the reference, e₁ over 0–10 s,
+/// e₁ and e₂ over 5–10 s.
+fn closed_fig<P>(title: &str, vs: &[&Variant<P>]) -> Figure {
+    let mut pa = Panel::new("(a) crank angle and reference", "time t [s]", "θ [rad]");
+    let mut pb = Panel::new("(a) crank speed and reference", "time t [s]", "dθ/dt [rad/s]");
+    let mut pc = Panel::new("(b) error e1 = θ − θ*, 0–10 s", "time t [s]", "e1 [rad]");
+    let mut pd = Panel::new("(c) error e1 in continuous operation, 5–10 s", "time t [s]", "e1 [rad]");
+    let mut pe = Panel::new("(c) error e2 = dθ/dt − x2*, 5–10 s", "time t [s]", "e2 [rad/s]");
+    for v in vs {
+        let (t, x) = window(&v.run, 0.0, T_FIG);
+        let (t5, x5) = window(&v.run, 5.0, T_FIG);
+        let er = |t: &[f64], x: &[[f64; 2]], i: usize| t.iter().zip(x).map(|(t, x)| x[i] - reference(*t)[i]).collect::<Vec<f64>>();
+        pa = pa.with(Series::new(v.key, t.clone(), x.iter().map(|x| x[0]).collect()));
+        pb = pb.with(Series::new(v.key, t.clone(), x.iter().map(|x| x[1]).collect()));
+        pc = pc.with(Series::new(v.key, t.clone(), er(&t, &x, 0)));
+        pd = pd.with(Series::new(v.key, t5.clone(), er(&t5, &x5, 0)));
+        pe = pe.with(Series::new(v.key, t5.clone(), er(&t5, &x5, 1)));
+    }
+    let tr: Vec<f64> = (0..=2000).map(|i| i as f64 * T_FIG / 2000.0).collect();
+    pa = pa.with(Series::new("reference x1*", tr.clone(), tr.iter().map(|t| reference(*t)[0]).collect()).dashed());
+    pb = pb.with(Series::new("reference x2*", tr.clone(), tr.iter().map(|t| reference(*t)[1]).collect()).dashed());
+    Figure::new(title, vec![pa, pb, pc, pd, pe])
+}
+
+/// The variant with key `key`.
+fn variant<'a, P>(r: &'a Results<P>, key: &str) -> &'a Variant<P> {
+    r.variants.iter().find(|v| v.key == key).unwrap_or_else(|| panic!("the closed loop `{key}` ran"))
+}
+
+/// Figs. 5 and 6, and the steady error of every closed loop.
+pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, String> {
+    let mut figures = Vec::new();
+    let fig5 = [variant(r, "fig5_printed"), variant(r, "fig5_deviation"), variant(r, "fig5_deviation_gas")];
+    let svg = out.figure("fig5", &closed_fig("Fig. 5: linear closed loop, U of eq. 23, x(0) = (0, 0)", &fig5))?;
+    figures.push(fig_view(
+        "fig5",
+        "Fig. 5 — the linear closed loop",
+        "fig5_printed: eq. 18 exactly as printed (absolute coordinates); fig5_deviation: the derived model linearized about P in deviation coordinates; fig5_deviation_gas: the same with F_g of eq. 13 on the piston, entering through the linearization's B column of f_g (the caption's \"for the excitation (13)\"). Radau IIA, rtol 1e-9.".into(),
+        svg,
+    ));
+    let fig6 = [variant(r, "fig6_nonlinear"), variant(r, "fig6_nonlinear_gas"), variant(r, "fig6_torque")];
+    let svg = out.figure("fig6", &closed_fig("Fig. 6: nonlinear closed loop, U of eq. 23, x(0) = (0, 0)", &fig6))?;
+    figures.push(fig_view(
+        "fig6",
+        "Fig. 6 — the nonlinear closed loop",
+        "fig6_nonlinear: the model's rhs with θ̈ = f(θ, θ̇) + U; fig6_nonlinear_gas: the same with F_g of eq. 13 on the piston; fig6_torque: U applied as a raw crank torque τ_u = U (N·m).".into(),
+        svg,
+    ));
+    let from = r.variants[0].metrics.steady_from;
+    let mut p1 = Panel::new("e1 over the last 3 reference periods of a 30 s run", "time t [s]", "e1 [rad]");
+    for var in &r.variants {
+        let (t, x) = window(&var.run, from, T_LONG);
+        p1 = p1.with(Series::new(var.key, t.clone(), t.iter().zip(&x).map(|(t, x)| x[0] - reference(*t)[0]).collect()));
+    }
+    let svg = out.figure("steady_error", &Figure::new("Steady tracking error, all closed loops", vec![p1]))?;
+    figures.push(fig_view("steady_error", "Steady error of every closed loop", format!("e1 over t ∈ [{from:.3}, 30] s (3 periods of the reference)."), svg));
+    Ok(figures)
+}
+
+/// The rows of a one-at-a-time CSV file: parameter, change (%), value (SI),
+/// steady mean, amplitude, max |e₁| over 5–10 s and steady peak (rad).
+fn one_at_a_time_rows<P: Parameters>(study: &[OneAtATime<P>]) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
+    for row_ in study {
+        for c in &row_.results {
+            let val = engine::param(&c.case.params, row_.parameter);
+            let mut cells = vec![row_.parameter.to_string()];
+            cells.extend([c.case.change_a * 100.0, val, c.metrics.steady_mean_e1, c.metrics.steady_amp_e1, c.metrics.max_e1_5_10, c.metrics.steady_peak_e1].map(|v| format!("{v:.12e}")));
+            rows.push(cells);
+        }
+    }
+    rows
+}
+
+/// The one-at-a-time study (both conventions of τ_u) and the l2 × m3 grid:
+/// CSV files and figures.
+pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, String> {
+    let sw = &r.sweep;
+    let mut figures = Vec::new();
+    let mut pa = Panel::new("(a) steady amplitude of e1 (half peak-to-peak), τ = M_nominal·U", "parameter change [%]", "amplitude of e1 [mrad]");
+    let mut pb = Panel::new("(b) steady mean of e1, τ = M_nominal·U", "parameter change [%]", "mean of e1 [mrad]");
+    let mut pc = Panel::new("(c) steady amplitude of e1, τ = M_true·U", "parameter change [%]", "amplitude of e1 [mrad]");
+    for row_ in &sw.one_at_a_time {
+        let xs: Vec<f64> = row_.results.iter().map(|c| c.case.change_a * 100.0).collect();
+        pa = pa.with(Series::new(row_.parameter, xs.clone(), row_.results.iter().map(|c| c.metrics.steady_amp_e1 * 1e3).collect()));
+        pb = pb.with(Series::new(row_.parameter, xs, row_.results.iter().map(|c| c.metrics.steady_mean_e1 * 1e3).collect()));
+    }
+    for row_ in &sw.one_at_a_time_true_mass {
+        let xs: Vec<f64> = row_.results.iter().map(|c| c.case.change_a * 100.0).collect();
+        pc = pc.with(Series::new(row_.parameter, xs, row_.results.iter().map(|c| c.metrics.steady_amp_e1 * 1e3).collect()));
+    }
+    let header = ["parameter [name]", "change [%]", "value [kg or m or N*m*s]", "steady mean e1 [rad]", "steady amplitude e1 [rad]", "max |e1| over 5-10 s [rad]", "steady peak |e1| [rad]"];
+    out.csv_text("sweep_one_at_a_time.csv", &header, &one_at_a_time_rows(&sw.one_at_a_time))?;
+    out.csv_text("sweep_one_at_a_time_true_mass.csv", &header, &one_at_a_time_rows(&sw.one_at_a_time_true_mass))?;
+    let svg = out.figure("sweep_one_at_a_time", &Figure::new("Parametric error: one parameter at a time, gains fixed at the nominal design", vec![pa, pb, pc]))?;
+    figures.push(fig_view(
+        "sweep_one_at_a_time",
+        "Parametric error, one parameter at a time",
+        "The nonlinear closed loop of Fig. 6 with each of m2, m3, m4, l2, l3, b changed by −20, −10, 0, +10, +20 %, gains at the nominal values. (a, b) the controller converts U into torque with the nominal mass matrix, τ_u = M_nominal(θ)·U; (c) with the plant's own, τ_u = M_true(θ)·U (U an acceleration of the true plant).".into(),
+        svg,
+    ));
+    let z: Vec<Vec<f64>> = sw.grid.iter().map(|r| r.iter().map(|c| c.metrics.steady_amp_e1 * 1e3).collect()).collect();
+    let mut grows = Vec::new();
+    for (i, r_) in sw.grid.iter().enumerate() {
+        for (j, c) in r_.iter().enumerate() {
+            grows.push(vec![sw.grid_l2[i], sw.grid_m3[j], c.metrics.steady_mean_e1, c.metrics.steady_amp_e1]);
+        }
+    }
+    out.csv("sweep_l2_m3.csv", &["l2 [m]", "m3 [kg]", "steady mean e1 [rad]", "steady amplitude e1 [rad]"], &grows)?;
+    let map = Heatmap::new("Steady error amplitude over l2 × m3 (±20 %)", "crank length l2 [m]", "rod mass m3 [kg]", "amplitude of e1 [mrad]", sw.grid_l2.clone(), sw.grid_m3.clone(), z);
+    let svg = out.heatmap("sweep_l2_m3", &map)?;
+    let caption = format!("{}×{} grid over ±20 % of l2 and m3, the other parameters nominal; τ_u = M_nominal(θ)·U.", sw.grid_l2.len(), sw.grid_m3.len());
+    figures.push(fig_view("sweep_l2_m3", "Parametric error over l2 × m3", caption, svg));
+    Ok(figures)
+}
+
+/// `stiffness.csv`: the work of every run of the stiffness comparison.
+pub fn stiffness_csv<P>(out: &mut Out, r: &Results<P>) -> Result<(), String> {
+    let rows: Vec<Vec<f64>> = r
+        .stiff
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let st = s.run.stats;
+            vec![i as f64, st.accepted_steps as f64, st.rejected_steps as f64, st.rhs_evals as f64, st.jacobian_evals as f64, st.lu_decompositions as f64, s.run.wall.as_secs_f64() * 1e3, s.max_dtheta]
+        })
+        .collect();
+    out.csv(
+        "stiffness.csv",
+        &["row (see report) [-]", "accepted steps [-]", "rejected steps [-]", "RHS evaluations [-]", "Jacobian evaluations [-]", "LU decompositions [-]", "wall time [ms]", "max |dtheta| vs Radau [rad]"],
+        &rows,
+    )
+}

@@ -1,0 +1,124 @@
+//! `results.json` and the summary printed on stdout.
+
+use std::fmt::Write as _;
+
+use serde_json::json;
+
+use super::e;
+use crate::control;
+use crate::sim::GasMode;
+use crate::sweep::{self, OneAtATime, Sweep};
+use crate::{Results, Variant};
+
+fn one_at_a_time<P>(rows: &[OneAtATime<P>]) -> Vec<serde_json::Value> {
+    rows.iter()
+        .map(|o| {
+            json!({
+                "parameter": o.parameter, "nominal": o.nominal, "changes": sweep::CHANGES,
+                "steady_mean_e1_rad": o.results.iter().map(|c| c.metrics.steady_mean_e1).collect::<Vec<_>>(),
+                "steady_amplitude_e1_rad": o.results.iter().map(|c| c.metrics.steady_amp_e1).collect::<Vec<_>>(),
+                "steady_peak_abs_e1_rad": o.results.iter().map(|c| c.metrics.steady_peak_e1).collect::<Vec<_>>(),
+            })
+        })
+        .collect()
+}
+
+/// `results.json`: every number of the study, SI units in the key names.
+pub fn results_json<P: Clone>(r: &Results<P>) -> serde_json::Value {
+    let d = &r.design;
+    let m = |v: &Variant<P>| {
+        json!({
+            "key": v.key, "label": v.label,
+            "max_abs_e1_0_10_rad": v.metrics.max_e1_0_10, "max_abs_e1_5_10_rad": v.metrics.max_e1_5_10,
+            "steady_mean_e1_rad": v.metrics.steady_mean_e1, "steady_amplitude_e1_rad": v.metrics.steady_amp_e1,
+            "steady_peak_abs_e1_rad": v.metrics.steady_peak_e1,
+            "steady_mean_e2_rad_per_s": v.metrics.steady_mean_e2, "steady_amplitude_e2_rad_per_s": v.metrics.steady_amp_e2,
+            "steady_window_s": [v.metrics.steady_from, v.metrics.steady_to],
+            "exact_steady_state_deviation_rad": v.exact_deviation,
+        })
+    };
+    json!({
+        "model": r.geometry.model,
+        "geometry": {
+            "table1": r.geometry.table1,
+            "parameters": r.geometry.params.iter().map(|g| json!({"name": g.name, "value": g.value, "unit": g.unit, "table1": g.table1})).collect::<Vec<_>>(),
+        },
+        "paper_vs_this_geometry": r.comparisons.iter().map(|c| json!({"name": c.name, "paper": c.paper, "computed": c.computed})).collect::<Vec<_>>(),
+        "a": d.a, "b_paper": [0.0, 1.0], "b_torque": d.b_torque, "b_force": d.b_force,
+        "q": control::printed::Q, "r": control::printed::R,
+        "controllability_rank": d.controllability_rank,
+        "p": d.p, "k": d.k,
+        "riccati_relative_residual": d.lqr.relative_residual,
+        "printed_p_relative_residual": d.printed_p_residual,
+        "corrected_p_relative_residual": d.corrected_p_residual,
+        "closed_loop_poles": d.lqr.closed_loop_poles.iter().map(|c| [c.re, c.im]).collect::<Vec<_>>(),
+        "torque_closed_loop_poles": d.torque_poles.iter().map(|c| [c.re, c.im]).collect::<Vec<_>>(),
+        "p_on_printed_a": r.design_printed_a.p, "k_on_printed_a": r.design_printed_a.k,
+        "printed_digits_vs_printed_a": r.digits_printed_a.iter().map(|x| json!({"name": x.name, "printed": x.printed, "computed": x.computed, "rounded": x.rounded, "verdict": format!("{:?}", x.verdict), "marked": x.marked()})).collect::<Vec<_>>(),
+        "printed_digits": r.digits.iter().map(|x| json!({"name": x.name, "printed": x.printed, "computed": x.computed, "rounded": x.rounded, "verdict": format!("{:?}", x.verdict), "marked": x.marked()})).collect::<Vec<_>>(),
+        "fig4": r.fig4.iter().map(|x| json!({"gas": format!("{:?}", x.gas), "theta_min_rad": x.theta_min, "theta_max_rad": x.theta_max, "switching_times_hit": x.run.hits_every_switch(), "switching_times": x.run.switching_times})).collect::<Vec<_>>(),
+        "closed_loops": r.variants.iter().map(m).collect::<Vec<_>>(),
+        "stiffness": r.stiff.iter().map(|s| json!({"convention": s.convention, "method": s.method, "accepted_steps": s.run.stats.accepted_steps, "rejected_steps": s.run.stats.rejected_steps, "rhs_evals": s.run.stats.rhs_evals, "jacobian_evals": s.run.stats.jacobian_evals, "lu_decompositions": s.run.stats.lu_decompositions, "wall_s": s.run.wall.as_secs_f64(), "max_abs_dtheta_vs_radau_rad": s.max_dtheta})).collect::<Vec<_>>(),
+        "sweep": {
+            "runs": r.sweep.runs,
+            "one_at_a_time": one_at_a_time(&r.sweep.one_at_a_time),
+            "grid_l2_m": r.sweep.grid_l2, "grid_m3_kg": r.sweep.grid_m3,
+            "grid_steady_amplitude_e1_rad": r.sweep.grid.iter().map(|row| row.iter().map(|c| c.metrics.steady_amp_e1).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "torque_conversion": "tau_u = M_nominal(theta)*U",
+            "ranking": Sweep::ranking(&r.sweep.one_at_a_time),
+        },
+        "sweep_true_mass": {
+            "torque_conversion": "tau_u = M_true(theta)*U",
+            "one_at_a_time": one_at_a_time(&r.sweep.one_at_a_time_true_mass),
+            "ranking": Sweep::ranking(&r.sweep.one_at_a_time_true_mass),
+        },
+        "checks": r.checks.iter().map(|c| json!({"name": c.name, "passed": c.passed, "detail": c.detail})).collect::<Vec<_>>(),
+        "all_passed": r.checks.iter().all(|c| c.passed),
+        "timings_s": r.timings.iter().map(|(n, d)| json!([n, d.as_secs_f64()])).collect::<Vec<_>>(),
+    })
+}
+
+/// The summary table printed on stdout.
+pub fn summary<P>(r: &Results<P>) -> String {
+    let d = &r.design;
+    let mut s = String::new();
+    let _ = writeln!(s, "lagrangen paper: reproduction of the slider-crank paper (output in {})", r.options.out.display());
+    let _ = writeln!(s, "geometry: {}", r.geometry.describe());
+    for c in &r.comparisons {
+        let _ = writeln!(s, "{:<44} {:>30.7} {:>22.7}  (another geometry: a comparison, not a check)", c.name, c.computed, c.paper);
+    }
+    let _ = writeln!(s, "{:<44} {:>30} {:>22}  verdict (derived A | printed A)", "quantity", "computed", "paper");
+    for (dc, d2) in r.digits.iter().zip(&r.digits_printed_a) {
+        let _ = writeln!(s, "{:<44} {:>30.7} {:>22}  {} | {:.7}: {}", dc.name, dc.computed, dc.printed, dc.verdict.describe(), d2.computed, d2.verdict.describe());
+    }
+    let poles = d.lqr.closed_loop_poles.iter().map(|c| format!("{:.5}", c.re)).collect::<Vec<_>>().join(", ");
+    let _ = writeln!(s, "{:<44} {:>30} {:>22}", "closed-loop poles [1/s]", poles, "—");
+    let _ = writeln!(s, "{:<44} {:>30} {:>22}", "Riccati relative residual", e(d.lqr.relative_residual), "—");
+    for x in &r.fig4 {
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("Fig. 4 θ range [rad] ({})", match x.gas { GasMode::Torque => "F_g as torque", _ => "F_g on piston" }), format!("[{:.4}, {:.4}]", x.theta_min, x.theta_max), "inside (-2.3562, -0.7854)");
+    }
+    for v in &r.variants {
+        let m = v.metrics;
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{}: max|e1| 0-10 s / 5-10 s [rad]", v.key), format!("{:.4} / {:.3e}", m.max_e1_0_10, m.max_e1_5_10), "—");
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{}: steady e1 mean ± amp [rad]", v.key), format!("{:.3e} ± {:.3e}", m.steady_mean_e1, m.steady_amp_e1), "—");
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{}: steady peak |e1| [rad]", v.key), format!("{:.3e}", m.steady_peak_e1), "—");
+    }
+    for st in &r.stiff {
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{} | {}", short(&st.convention), short(&st.method)), format!("{} RHS, {} Jac, {:.1} ms", st.run.stats.rhs_evals, st.run.stats.jacobian_evals, st.run.wall.as_secs_f64() * 1e3), "—");
+    }
+    let _ = writeln!(s, "{:<44} {:>30}", "parametric sweep runs", r.sweep.runs);
+    let passed = r.checks.iter().filter(|c| c.passed).count();
+    let _ = writeln!(s, "checks: {passed}/{} passed", r.checks.len());
+    for c in &r.checks {
+        let _ = writeln!(s, "  [{}] {} — {}", if c.passed { "PASS" } else { "FAIL" }, c.name, c.detail);
+    }
+    let total: f64 = r.timings.iter().map(|(_, d)| d.as_secs_f64()).sum();
+    let _ = writeln!(s, "total time {total:.1} s; report: {}", r.options.out.join("report.html").display());
+    s
+}
+
+fn short(s: &str) -> String {
+    let s: String = s.chars().take(21).collect();
+    s
+}
+
