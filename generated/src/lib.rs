@@ -37,6 +37,13 @@ pub mod hygiene_twin {
     include!("models/hygiene_twin.rs");
 }
 
+/// Equations of motion of `pendulum_8`: 8-link pendulum.
+///
+/// Generated from `models/pendulum_8.toml`.
+pub mod pendulum_8 {
+    include!("models/pendulum_8.rs");
+}
+
 /// Equations of motion of `pendulum_cart_6`: 6-link pendulum on a cart.
 ///
 /// Generated from `models/pendulum_cart_6.toml`.

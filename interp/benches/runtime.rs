@@ -49,9 +49,12 @@ fn compare<G: Mechanism>(generated: G, file: &str) {
         all_g.push(ga);
         all_r.push(ra);
     }
+    let ops = rt.operations();
     println!(
-        "| {} | {:.1} | {:.1} | {:.2} | {:.0} | {:.0} | {:.2} |",
+        "| {} | {} / {} | {:.1} | {:.1} | {:.2} | {:.0} | {:.0} | {:.2} |",
         d.model.name,
+        ops[0],
+        ops[1],
         median(rhs_g),
         median(rhs_r),
         median(ratio_rhs),
@@ -63,10 +66,11 @@ fn compare<G: Mechanism>(generated: G, file: &str) {
 
 fn main() {
     use lagrangen_generated as g;
-    println!("| model | rhs generated, ns | rhs run-time, ns | ratio | rhs+jacobians generated, ns | run-time, ns | ratio |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| model | tape operations, rhs / all | rhs generated, ns | rhs run-time, ns | ratio | rhs+jacobians generated, ns | run-time, ns | ratio |");
+    println!("|---|---|---|---|---|---|---|---|");
     compare(g::slider_crank::Model, "slider_crank.toml");
     compare(g::double_pendulum::Model, "double_pendulum.toml");
     compare(g::triple_pendulum::Model, "triple_pendulum.toml");
     compare(g::pendulum_cart_6::Model, "pendulum_cart_6.toml");
+    compare(g::pendulum_8::Model, "pendulum_8.toml");
 }

@@ -63,6 +63,8 @@ struct Inner {
     mass: Plan,
     energy: Plan,
     outputs: Vec<Plan>,
+    /// The registers of M's lower triangle, row by row.
+    mass_tri: Vec<usize>,
     /// What the model was built from (names, units, defaults, the DAG).
     description: Description,
 }
@@ -169,6 +171,13 @@ impl RuntimeModel {
         Self::build(file::read(text)?)
     }
 
+    /// The number of tape operations (and loads) a call of `rhs` and of
+    /// `rhs_and_jacobians` runs, after the parameter-only part is hoisted
+    /// out; for the benchmark's context.
+    pub fn operations(&self) -> [usize; 2] {
+        [self.inner.rhs.len(), self.inner.all.len()]
+    }
+
     fn build(desc: Description) -> Result<RuntimeModel, String> {
         let (nq, nu) = (desc.nq, desc.nu);
         let prog = &desc.program;
@@ -190,13 +199,14 @@ impl RuntimeModel {
             all_roots.extend(v);
         }
         let bad = |n: String| format!("`{n}` in a derived expression is not a state, input or parameter");
-        let constants = tape.constant_plan().map_err(bad)?;
         let rhs = tape.plan(prog, &rhs_roots).map_err(bad)?;
         let all = tape.plan(prog, &all_roots).map_err(bad)?;
         let mass = tape.plan(prog, &tri).map_err(bad)?;
         let energy = tape.plan(prog, &[prog.energy]).map_err(bad)?;
         let outputs = prog.outputs.iter().map(|&o| tape.plan(prog, &[o])).collect::<Result<_, _>>().map_err(bad)?;
-        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, description: desc };
+        // Last: it also computes the products hoisted out of the plans above.
+        let constants = tape.constant_plan().map_err(bad)?;
+        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, mass_tri: tri, description: desc };
         Ok(RuntimeModel { inner: Arc::new(inner) })
     }
 }
@@ -223,10 +233,10 @@ thread_local! {
 /// registers; entries of M that are not positive definite give NaN.
 fn cholesky(inner: &Inner, regs: &[f64], l: &mut [f64]) {
     let n = inner.nq;
-    let m = &inner.program.mass_matrix;
+    let mut m = inner.mass_tri.iter();
     for i in 0..n {
         for j in 0..=i {
-            let mut s = regs[m[i][j]];
+            let mut s = regs[*m.next().expect("the lower triangle has n(n+1)/2 entries")];
             for k in 0..j {
                 s -= l[i * n + k] * l[j * n + k];
             }
@@ -293,7 +303,18 @@ impl Inner {
 
     /// q̈ into `acc` (length n) with the registers of `plan` (which must
     /// include M and r) filled; `l` receives the Cholesky factor.
-    fn accelerations(&self, regs: &[f64], l: &mut [f64], acc: &mut [f64]) {
+    /// With `factor`, `l` holds the Cholesky factor afterwards (for the
+    /// Jacobians' solves); without it, only when n > 1.
+    fn accelerations(&self, regs: &[f64], l: &mut [f64], acc: &mut [f64], factor: bool) {
+        if self.nq == 1 {
+            // M·q̈ = r with M 1×1: one division, as the generated code does.
+            let m = regs[self.mass_tri[0]];
+            acc[0] = regs[self.program.r[0]] / m;
+            if factor {
+                l[0] = m.sqrt();
+            }
+            return;
+        }
         cholesky(self, regs, l);
         for (a, &r) in acc.iter_mut().zip(&self.program.r) {
             *a = regs[r];
@@ -308,7 +329,7 @@ impl Inner {
             self.tape.run(&self.all, x, u, &p.values, regs);
             let (l, rest) = work.split_at_mut(n * n);
             let (acc, col) = rest.split_at_mut(n);
-            self.accelerations(regs, l, acc);
+            self.accelerations(regs, l, acc, true);
             f[..n].copy_from_slice(&x[n..]);
             f[n..].copy_from_slice(acc);
             jx.fill(0.0);
@@ -458,7 +479,7 @@ impl Parameters for RuntimeParams {
                 }
                 inner.tape.run(&inner.rhs, &x, &u, &self.values, regs);
                 let (l, acc) = work.split_at_mut(n * n);
-                inner.accelerations(regs, l, acc);
+                inner.accelerations(regs, l, acc, true);
                 let at = || inner.vars[0].iter().zip(&x).map(|(v, &q)| (v.name.clone(), q)).collect();
                 if !(0..n).all(|i| l[i * n + i] > 0.0 && l[i * n + i].is_finite()) {
                     return Err(ParamError::Domain { what: "the mass matrix is not positive definite", q: at() });
@@ -500,7 +521,7 @@ impl Mechanism for RuntimeModel {
         inner.with_prepared(p, n * n, |regs, l| {
             inner.tape.run(&inner.rhs, x, u, &p.values, regs);
             f[..n].copy_from_slice(&x[n..]);
-            inner.accelerations(regs, l, &mut f[n..]);
+            inner.accelerations(regs, l, &mut f[n..], false);
         });
     }
 

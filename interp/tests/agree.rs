@@ -85,12 +85,18 @@ fn against_generated<G: Mechanism>(generated: G, file: &str) {
         generated.mass_matrix(&x[..n], &gp, &mut m1);
         rt.mass_matrix(&x[..n], &rp, &mut m2);
         let (e1, e2) = (generated.energy(&x, &gp), rt.energy(&x, &rp));
+        // T + V cancels where the pendulum's potential energy is negative:
+        // the energy is compared relative to |T| + |V|, its terms' size.
+        let mut at_rest = x.clone();
+        at_rest[n..].fill(0.0);
+        let v = generated.energy(&at_rest, &gp);
+        let energy_scale = (e1 - v).abs() + v.abs();
         for (what, r) in [
             ("rhs", rel(&f2, &f1)),
             ("jacobian_x", rel(&jx2, &jx1)),
             ("jacobian_u", rel(&ju2, &ju1)),
             ("mass_matrix", rel(&m2, &m1)),
-            ("energy", rel(&[e2], &[e1])),
+            ("energy", (e2 - e1).abs() / energy_scale.max(1e-300)),
         ] {
             assert!(r <= TOL, "{file}: {what} differs by {r:e} at x = {x:?}, u = {u:?}");
             worst = worst.max(r);
@@ -129,6 +135,7 @@ fn every_committed_model_agrees_with_its_generated_code() {
     against_generated(g::double_pendulum::Model, "double_pendulum.toml");
     against_generated(g::triple_pendulum::Model, "triple_pendulum.toml");
     against_generated(g::pendulum_cart_6::Model, "pendulum_cart_6.toml");
+    against_generated(g::pendulum_8::Model, "pendulum_8.toml");
     against_generated(g::hygiene::Model, "hygiene.toml");
     against_generated(g::hygiene_twin::Model, "hygiene_twin.toml");
 }
