@@ -112,7 +112,12 @@ pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) 
             (l.a_values.len() == 2 && l.a_values.iter().all(|r| r.len() == 2)).then(|| [[l.a_values[0][0], l.a_values[0][1]], [l.a_values[1][0], l.a_values[1][1]]])
         });
         let runtime_model = match model {
-            Some(_) => serde_json::from_str::<Value>(&lagrangen_interp::RuntimeModel::new(&d)?.to_json()).map_err(|e| e.to_string())?,
+            Some(_) => {
+                let rt = lagrangen_interp::RuntimeModel::new(&d)?;
+                // A file that is not a slider-crank is refused before the audit runs.
+                lagrangen_paper::engine::check(&rt)?;
+                serde_json::from_str::<Value>(&rt.to_json()).map_err(|e| e.to_string())?
+            }
             None => Value::Null,
         };
         let wall = t0.elapsed();
