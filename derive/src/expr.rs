@@ -1,10 +1,14 @@
 //! A small, owned expression tree: the interchange format between the
 //! symbolic engine and the code generator.
 //!
-//! Symbolica does the algebra (differentiation, expansion, collection); its
-//! results are converted into [`Expr`] and put in a canonical order that
-//! depends only on names and structure, never on the order in which symbols
-//! were created. That makes everything downstream (printing, code
+//! Symbolica parses the model's expressions, differentiates and expands
+//! what is not an expanded sum of monomials, and cancels rational
+//! functions; the polynomial bulk (products, like terms, partial
+//! derivatives of expanded sums) is done natively in [`crate::poly`], with
+//! exactly the forms symbolica's `expand` gives. Symbolica's results are
+//! converted into [`Expr`] and put in a canonical order that depends only
+//! on names and structure, never on the order in which symbols were
+//! created. That makes everything downstream (printing, code
 //! generation, hashing) deterministic.
 //!
 //! The language is deliberately small: rational numbers, named symbols,

@@ -104,7 +104,7 @@ pub struct Derivation {
     pub timings: Timings,
 }
 
-/// Wall time of the phases of [`derive`], for benchmarks (`lagrangen bench`).
+/// Wall time of the phases of [`derive()`], for benchmarks (`lagrangen bench`).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timings {
     /// From the start to the equations of motion M, h and Q (their share of

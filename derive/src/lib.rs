@@ -3,11 +3,14 @@
 //! Reads a planar mechanism file, forms T, V and L for every body, and
 //! derives the Euler–Lagrange equations M(q)·q̈ + h(q, q̇) = Q(q, u), the
 //! state-space right-hand side f(x, u) with x = [q, q̇], its Jacobians, and
-//! the linearization at named equilibria. The algebra is done by
-//! [symbolica](https://symbolica.io) on a single engine thread ([`sym::run`]).
+//! the linearization at named equilibria. [symbolica](https://symbolica.io),
+//! on a single engine thread ([`sym::run`]), parses, differentiates what is
+//! not polynomial and cancels rational functions; [`poly`] does the
+//! polynomial bulk natively with symbolica's forms, and `simplify` applies
+//! sin² + cos² = 1.
 //!
 //! The pipeline is a straight line: [`Model::load`] (parse and validate) →
-//! [`derive`] (derive and simplify) → [`Derivation`] (the result, in the
+//! [`derive()`] (derive and simplify) → [`Derivation`] (the result, in the
 //! owned [`Expr`] form that the code generator consumes).
 
 pub mod checks;

@@ -9,7 +9,7 @@
 //! gives: the distributive law and like-term combination only, no
 //! identities such as sin² + cos² = 1 (see `simplify::pythagorean`).
 //! Anything else (other functions of a coordinate, powers of sums, …) is
-//! left to symbolica: [`derivative`] returns `None` for it.
+//! left to symbolica: [`gradient`] returns `None` for it.
 
 use std::collections::BTreeMap;
 
@@ -103,7 +103,9 @@ fn handled_monomial(t: &Expr) -> Option<Mono> {
 }
 
 /// Whether `e` is an expanded sum of monomials that this module handles
-/// ([`handled`], checked on the factors without building the monomials).
+/// (at most one numeric factor per term, no product as a base, a sum as a
+/// base only under a non-integer power), checked on the factors without
+/// building the monomials.
 pub fn is_expanded(e: &Expr) -> bool {
     terms_of(e).into_iter().all(|t| {
         let factors: &[Expr] = match t {
@@ -179,7 +181,9 @@ pub fn derivative(e: &Expr, x: &str) -> Option<Expr> {
     gradient(e, &[x]).map(|mut v| v.pop().expect("one variable"))
 }
 
-/// [`derivative`] for each of `xs` at once: each term is taken apart once.
+/// ∂e/∂x for each x of `xs`, expanded, of an expanded sum of monomials, or
+/// None when some factor that contains an x is not `x^k`, `sin(x)^k` or
+/// `cos(x)^k`; each term is taken apart once.
 pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
     // Per variable: the symbol, sin and cos of it.
     let vars: Vec<(Expr, Expr, Expr)> = xs
@@ -228,8 +232,9 @@ fn atom(e: &Expr) -> bool {
     }
 }
 
-/// The expansion of sums of products of sums of atoms (see [`atom`]),
-/// as symbolica's `expand` would give it, or None for any other shape
+/// The expansion of sums of products of sums of atoms (numbers, symbols,
+/// and `sin`/`cos` of symbols, to any power), as symbolica's `expand`
+/// would give it, or None for any other shape
 /// (powers of sums, other functions, functions of non-symbols).
 pub fn expand(e: &Expr) -> Option<Expr> {
     let mut out: Vec<Expr> = Vec::new();
