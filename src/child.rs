@@ -17,17 +17,26 @@ use std::path::{Path, PathBuf};
 use lagrangen_interp::RuntimeModel;
 use serde_json::{Value, json};
 
-/// A scratch file for a child's answer, unique to this process and call.
-fn answer_file(what: &str) -> PathBuf {
+/// A new, empty scratch file for a child's answer, created here (never an
+/// existing file or link that someone else put in the temporary folder).
+fn answer_file(what: &str) -> Result<PathBuf, String> {
     use std::sync::atomic::{AtomicU32, Ordering};
     static N: AtomicU32 = AtomicU32::new(0);
-    let n = N.fetch_add(1, Ordering::Relaxed);
-    std::env::temp_dir().join(format!("lagrangen-{what}-{}-{n}.json", std::process::id()))
+    let dir = std::env::temp_dir();
+    loop {
+        let n = N.fetch_add(1, Ordering::Relaxed);
+        let path = dir.join(format!("lagrangen-{what}-{}-{n}.json", std::process::id()));
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+            Ok(_) => return Ok(path),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => continue,
+            Err(e) => return Err(format!("{}: cannot create a scratch file for the symbolic part: {e}", path.display())),
+        }
+    }
 }
 
 /// Runs `lagrangen ARGS --out FILE` and returns what it wrote.
 fn run(args: &[&std::ffi::OsStr], what: &str) -> Result<Value, String> {
-    let file = answer_file(what);
+    let file = answer_file(what)?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to run its symbolic part: {e}"))?;
     let status = std::process::Command::new(exe)
         .args(args)
