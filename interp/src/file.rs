@@ -6,7 +6,11 @@
 //! bits of their f64 (hexadecimal), so a model read back evaluates bit for
 //! bit like the one written. Every node's children must have smaller ids
 //! (the DAG is topological), which [`read`] checks, so a damaged file is an
-//! error, never an out-of-bounds access or a cycle.
+//! error, never an out-of-bounds access or a cycle. Names must be plain
+//! identifiers, as in a mechanism file, and free text (units, descriptions,
+//! requirement messages) is made inert as on reading a model file
+//! ([`lagrangen_derive::text::escape`]), so a file from elsewhere cannot
+//! bring control characters to a terminal, a report or a CSV header.
 //!
 //! ```text
 //! { "format": "lagrangen-runtime-model/1", "name": "...", "nq": 1, "nu": 2,
@@ -20,6 +24,8 @@
 use lagrangen_codegen::dag::{Id, Node};
 use lagrangen_codegen::program::Program;
 use lagrangen_derive::Func;
+use lagrangen_derive::ident::check_identifier;
+use lagrangen_derive::text::escape;
 use serde_json::{Value, json};
 
 use crate::{Description, Var};
@@ -156,14 +162,29 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
     }
     for (k, list) in var_lists.iter().enumerate() {
         for (i, e) in array(list, "vars")?.iter().enumerate() {
-            let s = |j: usize| e.get(j).and_then(Value::as_str).map(str::to_string).ok_or_else(|| format!("`vars[{k}][{i}]` is not [name, unit, description]"));
-            vars[k].push(Var { name: s(0)?, unit: s(1)?, description: s(2)? });
+            let s = |j: usize| e.get(j).and_then(Value::as_str).ok_or_else(|| format!("`vars[{k}][{i}]` is not [name, unit, description]"));
+            let name = s(0)?;
+            // States are checked below: the coordinates, then `<coordinate>_dot`.
+            if k != 1
+                && let Some(why) = check_identifier(name)
+            {
+                return Err(format!("`vars[{k}][{i}]`: {why}"));
+            }
+            vars[k].push(Var { name: name.to_string(), unit: escape(s(1)?), description: escape(s(2)?) });
         }
     }
+    let states = vars[0].iter().map(|c| c.name.clone()).chain(vars[0].iter().map(|c| format!("{}_dot", c.name)));
+    if !vars[1].iter().map(|v| v.name.clone()).eq(states) {
+        return Err("`vars[1]`: the states must be the coordinates, then their velocities `<coordinate>_dot`".into());
+    }
     let pair = |x: &Value, what: &str| -> Result<(String, String), String> {
-        let s = |j: usize| x.get(j).and_then(Value::as_str).map(str::to_string).ok_or_else(|| format!("`{what}` is not [text, message]"));
+        let s = |j: usize| x.get(j).and_then(Value::as_str).map(escape).ok_or_else(|| format!("`{what}` is not [text, message]"));
         Ok((s(0)?, s(1)?))
     };
+    let name = d.string("name")?;
+    if let Some(why) = check_identifier(&name) {
+        return Err(format!("`name`: {why}"));
+    }
     let range = |x: &Value| -> Result<(f64, f64), String> {
         let f = |j: usize| x.get(j).and_then(Value::as_f64).ok_or_else(|| format!("`ranges`: `{x}` is not [low, high]"));
         Ok((f(0)?, f(1)?))
@@ -182,7 +203,7 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
         nodes,
     };
     let desc = Description {
-        name: d.string("name")?,
+        name,
         nq: d.usize("nq")?,
         nu: d.usize("nu")?,
         vars,

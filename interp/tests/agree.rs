@@ -302,11 +302,23 @@ fn the_model_file_reads_back_bit_for_bit_and_damage_is_refused() {
         let mut d = v.clone();
         d.as_object_mut().unwrap().remove("vars");
         damaged.push((d, "vars"));
+        // Hostile names are refused, hostile text is made inert.
+        let mut d = v.clone();
+        d["vars"][3][0][0] = "m2; rm -rf /\u{1b}[2J".into();
+        damaged.push((d, "vars[3][0]"));
+        let mut d = v.clone();
+        d["name"] = "../evil".into();
+        damaged.push((d, "name"));
         for (d, key) in damaged {
             let e = RuntimeModel::from_json(&d.to_string()).expect_err(key);
             assert!(e.contains(key), "{file}: damaging `{key}` gave `{e}`");
         }
         assert!(RuntimeModel::from_json(&text[..text.len() / 2]).unwrap_err().contains("not JSON"));
+        let mut d = v.clone();
+        d["vars"][0][0][2] = "crank\u{1b}[31m angle \u{202e}".into();
+        let inert = RuntimeModel::from_json(&d.to_string()).unwrap();
+        let desc = inert.variable(Kind::Coordinate, 0).unwrap().description;
+        assert!(!desc.chars().any(|c| c == '\u{1b}' || c == '\u{202e}') && desc.contains("\\u{001b}") && desc.contains("\\u{202e}"), "{file}: {desc}");
     }
     assert_eq!(compared, 200 * files.len());
 }
