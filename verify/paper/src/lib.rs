@@ -251,6 +251,16 @@ pub struct Results<P> {
     pub options: Options<P>,
 }
 
+impl<P> Results<P> {
+    /// The closed loop with this key (`fig5_printed`, `fig6_nonlinear`, …).
+    ///
+    /// # Panics
+    /// When no loop has that key: every key the report asks for is run.
+    pub fn variant(&self, key: &str) -> &Variant<P> {
+        self.variants.iter().find(|v| v.key == key).unwrap_or_else(|| panic!("the closed loop `{key}` ran"))
+    }
+}
+
 /// What [`run`] returns.
 #[derive(Debug, Clone)]
 pub struct Outcome {

@@ -131,15 +131,10 @@ fn closed_fig<P>(title: &str, vs: &[&Variant<P>]) -> Figure {
     Figure::new(title, vec![pa, pb, pc, pd, pe])
 }
 
-/// The variant with key `key`.
-fn variant<'a, P>(r: &'a Results<P>, key: &str) -> &'a Variant<P> {
-    r.variants.iter().find(|v| v.key == key).unwrap_or_else(|| panic!("the closed loop `{key}` ran"))
-}
-
 /// Figs. 5 and 6, and the steady error of every closed loop.
 pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, String> {
     let mut figures = Vec::new();
-    let fig5 = [variant(r, "fig5_printed"), variant(r, "fig5_deviation"), variant(r, "fig5_deviation_gas")];
+    let fig5 = [r.variant("fig5_printed"), r.variant("fig5_deviation"), r.variant("fig5_deviation_gas")];
     let svg = out.figure("fig5", &closed_fig("Fig. 5: linear closed loop, U of eq. 23, x(0) = (0, 0)", &fig5))?;
     figures.push(fig_view(
         "fig5",
@@ -147,7 +142,7 @@ pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, St
         "fig5_printed: eq. 18 exactly as printed (absolute coordinates); fig5_deviation: the derived model linearized about P in deviation coordinates; fig5_deviation_gas: the same with F_g of eq. 13 on the piston, entering through the linearization's B column of f_g (the caption's \"for the excitation (13)\"). Radau IIA, rtol 1e-9.".into(),
         svg,
     ));
-    let fig6 = [variant(r, "fig6_nonlinear"), variant(r, "fig6_nonlinear_gas"), variant(r, "fig6_torque")];
+    let fig6 = [r.variant("fig6_nonlinear"), r.variant("fig6_nonlinear_gas"), r.variant("fig6_torque")];
     let svg = out.figure("fig6", &closed_fig("Fig. 6: nonlinear closed loop, U of eq. 23, x(0) = (0, 0)", &fig6))?;
     figures.push(fig_view(
         "fig6",

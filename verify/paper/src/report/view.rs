@@ -8,9 +8,8 @@ use lagrangen_generated::Parameters;
 
 use super::{e, f, gas_label, row};
 use crate::control::{self, DigitCheck};
-use crate::metrics::ErrorMetrics;
 use crate::sweep::{self, CaseResult, OneAtATime, Sweep};
-use crate::{AuditFinding, Results, Variant};
+use crate::{AuditFinding, Results};
 
 /// A figure in the report.
 pub struct FigView {
@@ -275,19 +274,15 @@ fn error_rows<P>(r: &Results<P>) -> Vec<RowView> {
         .collect()
 }
 
-fn metrics_of<'a, P>(r: &'a Results<P>, key: &str) -> &'a ErrorMetrics {
-    &r.variants.iter().find(|v| v.key == key).unwrap_or_else(|| panic!("the closed loop `{key}` ran")).metrics
-}
-
 /// Does the paper's conclusion hold? Compared by the true peak of |e₁|.
 fn conclusion<P>(r: &Results<P>) -> Vec<String> {
-    let vp = metrics_of(r, "fig5_printed");
-    let vd = metrics_of(r, "fig5_deviation");
-    let vn = metrics_of(r, "fig6_nonlinear");
-    let vg = metrics_of(r, "fig6_nonlinear_gas");
-    let vt = metrics_of(r, "fig6_torque");
+    let vp = r.variant("fig5_printed").metrics;
+    let vd = r.variant("fig5_deviation").metrics;
+    let vn = r.variant("fig6_nonlinear").metrics;
+    let vg = r.variant("fig6_nonlinear_gas").metrics;
+    let vt = r.variant("fig6_torque").metrics;
     let a21 = control::paper_a()[1][0];
-    let exact: Option<&Variant<P>> = r.variants.iter().find(|v| v.key == "fig5_deviation");
+    let exact = r.variant("fig5_deviation").exact;
     vec![
         format!(
             "Steady error of θ over the last 3 periods, as mean, amplitude (half peak-to-peak) and peak (max |e₁|): eq. 18 as printed {:.4e}, {:.4e}, {:.4e} rad; linearization about P {:.4e}, {:.4e}, {:.4e} rad; nonlinear {:.4e}, {:.4e}, {:.4e} rad; nonlinear with F_g {:.4e}, {:.4e}, {:.4e} rad; nonlinear with U as a raw torque {:.4e}, {:.4e}, {:.4e} rad.",
@@ -313,7 +308,7 @@ fn conclusion<P>(r: &Results<P>) -> Vec<String> {
             -a21 * PI / 2.0,
             -a21,
             -a21 * PI / 2.0 / (control::paper_k()[0] - a21),
-            exact.and_then(|v| v.exact).map_or(f64::NAN, |s| s.amplitude[0].norm())
+            exact.map_or(f64::NAN, |s| s.amplitude[0].norm())
         ),
         format!(
             "With U applied as a raw torque (fig6_torque, τ_u = U in N·m instead of M(θ)·U), the same gains act 1/M(P) = {:.1} times more strongly at P and the loop is stiff (poles {}): its steady error has the peak {:.4e} rad against {:.4e} rad with the paper's convention.",
@@ -387,7 +382,7 @@ fn ranking_rows<P>(sw: &Sweep<P>) -> Vec<RowView> {
 /// What the parametric study shows, under both conventions.
 fn sweep_findings<P>(r: &Results<P>) -> Vec<String> {
     let sw = &r.sweep;
-    let vn = metrics_of(r, "fig6_nonlinear");
+    let vn = r.variant("fig6_nonlinear").metrics;
     let mut out = Vec::new();
     let all: Vec<&CaseResult<P>> = sw.one_at_a_time.iter().flat_map(|o| &o.results).collect();
     if let (Some(lo), Some(hi)) = (
