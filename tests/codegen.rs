@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use lagrangen_derive::{Model, derive, sym};
+use lagrangen_derive::{Model, algebra::sym, derive};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use lagrangen_derive::checks::Lcg;
+use lagrangen_derive::numeric::Lcg;
 use lagrangen_derive::{Derivation, Model, derive};
 use lagrangen_generated as gen_;
 use lagrangen_generated::{Kind, Mechanism, Parameters};
@@ -45,7 +45,7 @@ struct Reference {
 }
 
 fn reference(d: &Derivation, xs: &[Vec<f64>], us: &[Vec<f64>]) -> Reference {
-    use lagrangen_derive::{Expr, sym};
+    use lagrangen_derive::{Expr, algebra::sym};
     let n = d.nq();
     let nu = d.nu();
     let mut points: Vec<BTreeMap<String, f64>> = xs
@@ -354,7 +354,7 @@ fn check_names_outputs_linearizations<M: Mechanism>(m: M, name: &str) {
     let mut exprs: Vec<lagrangen_derive::Expr> = d.outputs.iter().map(|o| o.expr.clone()).collect();
     exprs.push(d.energy.clone());
     exprs.extend(d.mass_matrix.iter().flatten().cloned());
-    let vals = lagrangen_derive::sym::evaluate_batch(&exprs, &points).unwrap();
+    let vals = lagrangen_derive::algebra::sym::evaluate_batch(&exprs, &points).unwrap();
     let (n, no) = (m.nq(), d.outputs.len());
     let mut mm = vec![0.0; n * n];
     for (x, v) in xs.iter().zip(&vals) {
@@ -406,7 +406,7 @@ fn point(d: &Derivation, x: &[f64], u: &[f64]) -> BTreeMap<String, f64> {
         v.insert(s.clone(), u[j]);
     }
     for (name, e) in &d.definitions {
-        let val = lagrangen_derive::sym::evaluate(e, &v).unwrap();
+        let val = lagrangen_derive::algebra::sym::evaluate(e, &v).unwrap();
         v.insert(name.clone(), val);
     }
     v

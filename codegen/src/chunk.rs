@@ -16,7 +16,7 @@
 //! In release builds the arrays are scalarized away; the emitted values and
 //! their order of evaluation are unchanged.
 
-use lagrangen_derive::hash::FnvMap;
+use lagrangen_derive::algebra::hash::FnvMap;
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use quote::quote;
 

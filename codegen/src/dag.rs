@@ -15,7 +15,7 @@
 
 use std::collections::BTreeMap;
 
-use lagrangen_derive::hash::FnvMap;
+use lagrangen_derive::algebra::hash::FnvMap;
 use lagrangen_derive::{Expr, Func, Rational};
 use proc_macro2::{Delimiter, Group, Ident, Span, TokenStream, TokenTree};
 use quote::quote;
@@ -201,7 +201,7 @@ impl Dag {
                 // becomes (Σ aᵢ)/d: one division per denominator.
                 let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
                 for t in v {
-                    let (c, num, den) = lagrangen_derive::expr::split_fraction(t);
+                    let (c, num, den) = lagrangen_derive::algebra::expr::split_fraction(t);
                     let mut n = num;
                     n.push(Expr::rat(c));
                     groups.entry(Expr::mul(den)).or_default().push(Expr::mul(n));
@@ -221,7 +221,7 @@ impl Dag {
                 id
             }
             Expr::Mul(_) => {
-                let (c, num, den) = lagrangen_derive::expr::split_fraction(e);
+                let (c, num, den) = lagrangen_derive::algebra::expr::split_fraction(e);
                 let mut nums: Vec<Id> = num.iter().map(|f| self.lower(f)).collect();
                 let neg = c.num < 0;
                 let c = if neg { c.neg() } else { c };
@@ -332,7 +332,7 @@ fn factor_content(terms: &[Expr]) -> Option<Expr> {
         return None;
     }
     // Each term as (rational, base → exponent).
-    let split: Vec<lagrangen_derive::poly::Mono> = terms.iter().map(lagrangen_derive::poly::monomial).collect();
+    let split: Vec<lagrangen_derive::algebra::poly::Mono> = terms.iter().map(lagrangen_derive::algebra::poly::monomial).collect();
     let mut common: BTreeMap<Expr, Rational> = BTreeMap::new();
     for (base, e) in &split[0].1 {
         let mut min = *e;
@@ -351,7 +351,7 @@ fn factor_content(terms: &[Expr]) -> Option<Expr> {
             common.insert(base.clone(), min);
         }
     }
-    let gcd = lagrangen_derive::expr::gcd;
+    let gcd = lagrangen_derive::algebra::expr::gcd;
     let mut num = 0i128;
     let mut den = 1i128;
     for (c, _) in &split {

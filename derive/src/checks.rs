@@ -5,9 +5,11 @@ use std::collections::BTreeMap;
 
 use crate::dims::{expect_dim, symbol_dims};
 use crate::error::{ErrorKind, ModelError, Result};
-use crate::expr::Expr;
-use crate::lagrange::{Derivation, lookup};
-use crate::tape::{Tape, UnknownSymbol};
+use crate::algebra::expr::Expr;
+use crate::algebra::expr::lookup;
+use crate::lagrange::Derivation;
+use crate::algebra::tape::{Tape, UnknownSymbol};
+use crate::numeric::{Lcg, cholesky};
 use crate::units::Dim;
 
 /// Each term of each Euler–Lagrange residual M q̈ + h − Q must have the unit
@@ -23,15 +25,6 @@ pub fn check_dimensions(d: &Derivation) -> Result<()> {
             &format!("each term of the equation of `{}`", c.name))?;
     }
     Ok(())
-}
-
-/// A deterministic generator of sample points (no external crates).
-pub struct Lcg(pub u64);
-impl Lcg {
-    pub fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 /// Coordinate samples over the declared (or default) ranges: a dense sweep of
@@ -206,36 +199,7 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
 fn is_risky(e: &Expr) -> bool {
     match e {
         Expr::Pow(_, p) => p.den % 2 == 0 || p.num < 0,
-        Expr::Fun(f, _) => matches!(f, crate::expr::Func::Asin | crate::expr::Func::Acos | crate::expr::Func::Log),
+        Expr::Fun(f, _) => matches!(f, crate::algebra::expr::Func::Asin | crate::algebra::expr::Func::Acos | crate::algebra::expr::Func::Log),
         _ => false,
     }
-}
-
-/// Cholesky factor L (lower) of a symmetric matrix, or None when it is not
-/// positive definite (relative pivot tolerance 1e-12).
-pub fn cholesky(m: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let n = m.len();
-    let scale = (0..n).map(|i| m[i][i].abs()).fold(0.0, f64::max);
-    if !(scale > 0.0) || !scale.is_finite() {
-        return None;
-    }
-    let mut l = vec![vec![0.0; n]; n];
-    for j in 0..n {
-        let mut s = m[j][j];
-        for k in 0..j {
-            s -= l[j][k] * l[j][k];
-        }
-        if !(s > 1e-12 * scale) {
-            return None;
-        }
-        l[j][j] = s.sqrt();
-        for i in j + 1..n {
-            let mut s = m[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            l[i][j] = s / l[j][j];
-        }
-    }
-    Some(l)
 }

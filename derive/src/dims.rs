@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 
 use crate::error::{ErrorKind, ModelError, Result};
-use crate::expr::Expr;
+use crate::algebra::expr::Expr;
 use crate::model::{InputKind, Model};
 use crate::units::Dim;
 

@@ -40,7 +40,7 @@ pub enum ErrorKind {
     /// A bound of [`crate::limits`] was reached.
     Limit,
     /// The symbolic engine could not run: the per-user queue gave up
-    /// waiting, or the engine failed ([`crate::sym::Unavailable`]).
+    /// waiting, or the engine failed ([`crate::algebra::sym::Unavailable`]).
     Engine,
 }
 

@@ -25,9 +25,9 @@
 use std::collections::BTreeMap;
 
 use crate::error::{ErrorKind, ModelError, Result};
-use crate::expr::{Expr, Rational};
+use crate::algebra::expr::{Expr, Rational, float_to_rational, lookup};
 use crate::model::{InputKind, Model};
-use crate::sym;
+use crate::algebra::sym;
 
 /// A named output of the state.
 #[derive(Debug, Clone)]
@@ -119,7 +119,7 @@ pub struct Timings {
     /// Linearization at the declared equilibria, s.
     pub linearize: f64,
     /// The largest bound on expanded terms met in the derivation
-    /// ([`crate::poly::expanded_terms`]), against
+    /// ([`crate::algebra::poly::expanded_terms`]), against
     /// [`crate::limits::MAX_EXPANDED_TERMS`]: how close the model came to
     /// the limit.
     pub peak_expanded_terms: f64,
@@ -171,14 +171,6 @@ impl Derivation {
     }
 }
 
-/// Looks a symbol up; `pi` is π; unknown names are NaN.
-pub fn lookup(env: &BTreeMap<String, f64>, s: &str) -> f64 {
-    if s == "pi" {
-        return std::f64::consts::PI;
-    }
-    env.get(s).copied().unwrap_or(f64::NAN)
-}
-
 fn unsupported(model: &Model, key: &str, msg: String) -> ModelError {
     ModelError::new(ErrorKind::Unsupported, &model.file, key, None, msg)
 }
@@ -198,7 +190,7 @@ pub(crate) struct Ctx<'a> {
     /// What is being derived, for errors: a TOML key (`body[1]`) or the
     /// name of a derived quantity (`mass matrix M[0][1]`).
     pub stage: std::cell::RefCell<String>,
-    /// The largest [`crate::poly::expanded_terms`] met so far.
+    /// The largest [`crate::algebra::poly::expanded_terms`] met so far.
     pub peak_terms: std::cell::Cell<f64>,
 }
 
@@ -213,11 +205,11 @@ impl Ctx<'_> {
         unsupported(self.model, &self.stage.borrow(), m)
     }
 
-    /// Fails when exact arithmetic overflowed ([`crate::expr::take_overflow`])
+    /// Fails when exact arithmetic overflowed ([`crate::algebra::expr::take_overflow`])
     /// or when expanding `e` could produce more than
     /// [`crate::limits::MAX_EXPANDED_TERMS`] terms.
     fn within_limits(&self, e: &Expr) -> Result<()> {
-        if crate::expr::take_overflow() {
+        if crate::algebra::expr::take_overflow() {
             return Err(ModelError::new(
                 ErrorKind::Limit,
                 &self.model.file,
@@ -227,7 +219,7 @@ impl Ctx<'_> {
                  model multiply out beyond about 1.7e38; write large or small constants as parameters, or use other units",
             ));
         }
-        let terms = crate::poly::expanded_terms(e);
+        let terms = crate::algebra::poly::expanded_terms(e);
         self.peak_terms.set(self.peak_terms.get().max(terms));
         if terms > crate::limits::MAX_EXPANDED_TERMS {
             return Err(ModelError::new(
@@ -322,8 +314,8 @@ impl Ctx<'_> {
             return Ok(vec![]);
         }
         self.within_limits(e)?;
-        if crate::poly::is_expanded(e)
-            && let Some(v) = crate::poly::gradient(e, xs)
+        if crate::algebra::poly::is_expanded(e)
+            && let Some(v) = crate::algebra::poly::gradient(e, xs)
         {
             return Ok(v);
         }
@@ -333,10 +325,10 @@ impl Ctx<'_> {
     }
 
     /// [`Ctx::simplify`] of the sum of `terms`, each a sum of monomials:
-    /// combined natively when possible ([`crate::poly::collect`]), else by
+    /// combined natively when possible ([`crate::algebra::poly::collect`]), else by
     /// the CAS.
     fn simplify_sum(&self, terms: Vec<Expr>) -> Result<Expr> {
-        let native = self.timed(|| if terms.iter().all(crate::poly::is_expanded) { crate::poly::collect(terms.iter().cloned()) } else { None });
+        let native = self.timed(|| if terms.iter().all(crate::algebra::poly::is_expanded) { crate::algebra::poly::collect(terms.iter().cloned()) } else { None });
         match native {
             Some(e) => self.finish(e),
             None => self.simplify(&Expr::add(terms)),
@@ -365,21 +357,21 @@ impl Ctx<'_> {
 
     fn simplify_untimed(&self, e: &Expr) -> Result<Expr> {
         self.within_limits(e)?;
-        let a = match crate::poly::expand(e) {
+        let a = match crate::algebra::poly::expand(e) {
             Some(a) => a,
             None => sym::expand(e).map_err(|m| self.fail(m))?,
         };
         self.finish_untimed(a)
     }
 
-    /// [`crate::simplify::pythagorean`], then like terms combined.
+    /// [`crate::algebra::trig::pythagorean`], then like terms combined.
     fn pythagorean(&self, e: Expr) -> Result<Expr> {
-        let p = crate::simplify::pythagorean(&e);
+        let p = crate::algebra::trig::pythagorean(&e);
         if p == e {
             return Ok(e);
         }
-        if crate::poly::is_expanded(&p)
-            && let Some(c) = crate::poly::collect([p.clone()])
+        if crate::algebra::poly::is_expanded(&p)
+            && let Some(c) = crate::algebra::poly::collect([p.clone()])
         {
             return Ok(c);
         }
@@ -653,26 +645,15 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
 
 /// `e·c·a·b` for velocity symbols a and b (a² when they are one), with the
 /// product distributed over the terms of `e` where it can be
-/// ([`crate::poly::times_monomial`]).
+/// ([`crate::algebra::poly::times_monomial`]).
 fn times_velocities(e: &Expr, c: Rational, a: &str, b: &str) -> Expr {
     let mono = if a == b {
         Expr::mul(vec![Expr::rat(c), Expr::pow(Expr::sym(a), Rational::int(2))])
     } else {
         Expr::mul(vec![Expr::rat(c), Expr::sym(a), Expr::sym(b)])
     };
-    match crate::poly::times_monomial(e, &mono) {
+    match crate::algebra::poly::times_monomial(e, &mono) {
         Some(v) => Expr::add(v),
         None => Expr::mul(vec![e.clone(), mono]),
     }
-}
-
-/// The exact rational of a short decimal such as a gravity direction component.
-pub fn float_to_rational(v: f64) -> Rational {
-    for den in [1i128, 2, 4, 5, 8, 10, 16, 20, 100, 1000, 10_000, 100_000, 1_000_000] {
-        let num = (v * den as f64).round();
-        if (num / den as f64 - v).abs() < 1e-15 {
-            return Rational::new(num as i128, den);
-        }
-    }
-    Rational::new((v * 1e12).round() as i128, 1_000_000_000_000)
 }

@@ -4,8 +4,8 @@
 //! derives the Euler–Lagrange equations M(q)·q̈ + h(q, q̇) = Q(q, u), the
 //! state-space right-hand side f(x, u) with x = [q, q̇], its Jacobians, and
 //! the linearization at named equilibria. [symbolica](https://symbolica.io),
-//! on a single engine thread ([`sym::run`]), parses, differentiates what is
-//! not polynomial and cancels rational functions; [`poly`] does the
+//! on a single engine thread ([`algebra::sym::run`]), parses, differentiates what is
+//! not polynomial and cancels rational functions; [`algebra::poly`] does the
 //! polynomial bulk natively with symbolica's forms, and `simplify` applies
 //! sin² + cos² = 1.
 //!
@@ -13,28 +13,25 @@
 //! [`derive()`] (derive and simplify) → [`Derivation`] (the result, in the
 //! owned [`Expr`] form that the code generator consumes).
 
+pub mod algebra;
 pub mod checks;
 pub mod dims;
 pub mod error;
-pub mod expr;
 pub mod family;
-pub mod hash;
 pub mod ident;
 pub mod lagrange;
 pub mod limits;
 pub mod linearize;
 pub mod model;
-pub mod poly;
+pub mod numeric;
 pub mod queue;
 pub mod report;
 mod simplify;
-pub mod tape;
-pub mod sym;
 pub mod text;
 pub mod units;
 
 pub use error::{ErrorKind, ModelError};
-pub use expr::{Expr, Func, Rational};
+pub use algebra::expr::{Expr, Func, Rational};
 pub use lagrange::{Derivation, derive};
 pub use linearize::{Linearization, Stability};
 pub use model::Model;

@@ -16,12 +16,13 @@ use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
 
-use crate::checks::cholesky;
+use crate::numeric::cholesky;
 use crate::error::{ErrorKind, ModelError, Result};
-use crate::expr::{Expr, Rational};
-use crate::lagrange::{Derivation, lookup};
-use crate::simplify::fold_trig;
-use crate::sym;
+use crate::algebra::expr::{Expr, Rational};
+use crate::algebra::expr::lookup;
+use crate::lagrange::Derivation;
+use crate::algebra::trig::fold_trig;
+use crate::algebra::sym;
 
 /// Stability of an equilibrium from the eigenvalues of A.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::error::{ErrorKind, ModelError, Result};
-use crate::expr::Expr;
+use crate::algebra::expr::Expr;
 use crate::ident::{check_identifier, check_symbol};
 use crate::units::{Dim, parse_unit};
 
@@ -385,7 +385,7 @@ impl Model {
     pub fn from_str(text: &str, path: &Path) -> Result<Model> {
         let (text, path) = (text.to_string(), path.to_path_buf());
         let file = path.clone();
-        crate::sym::run(move || Model::from_str_on_engine(&text, &path))
+        crate::algebra::sym::run(move || Model::from_str_on_engine(&text, &path))
             .map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
     }
 
@@ -530,7 +530,7 @@ impl<'a> Builder<'a> {
     }
 
     fn expr(&self, text: &str, key: &str, scope: Scope) -> Result<Src> {
-        let expr = crate::sym::parse_expr(text)
+        let expr = crate::algebra::sym::parse_expr(text)
             .map_err(|m| self.err(ErrorKind::Parse, key, Some(text), m))?;
         for s in expr.symbols() {
             let ok = s == "pi" || self.params.iter().any(|p| p.name == s)
@@ -722,9 +722,9 @@ impl<'a> Builder<'a> {
             let coef = self.expr(&d.coefficient, &format!("{key}.coefficient"), Scope::Config)?;
             ray_text.push(format!("({})*{v}^2/2", d.coefficient));
             ray_terms.push(Expr::mul(vec![
-                Expr::rat(crate::expr::Rational::HALF),
+                Expr::rat(crate::algebra::expr::Rational::HALF),
                 coef.expr,
-                Expr::pow(Expr::sym(&v), crate::expr::Rational::int(2)),
+                Expr::pow(Expr::sym(&v), crate::algebra::expr::Rational::int(2)),
             ]));
         }
         if let Some(r) = &raw.rayleigh {

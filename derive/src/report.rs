@@ -10,7 +10,7 @@ use std::fmt::Write;
 
 use serde_json::{Value, json};
 
-use crate::expr::Expr;
+use crate::algebra::expr::Expr;
 use crate::lagrange::Derivation;
 use crate::units::Dim;
 

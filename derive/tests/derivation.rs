@@ -4,10 +4,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use lagrangen_derive::checks::Lcg;
+use lagrangen_derive::numeric::Lcg;
 use lagrangen_derive::dims::{dim_of, symbol_dims};
 use lagrangen_derive::units::Dim;
-use lagrangen_derive::{Derivation, Expr, Model, Rational, derive, sym};
+use lagrangen_derive::{Derivation, Expr, Model, Rational, algebra::sym, derive};
 
 fn models_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
@@ -127,7 +127,7 @@ fn check_power_balance(d: &Derivation, with_damping: bool) {
             }
         }
         let env = d.env(&vars);
-        let ev = |e: &Expr| e.eval(&|s| lagrangen_derive::lagrange::lookup(&env, s));
+        let ev = |e: &Expr| e.eval(&|s| lagrangen_derive::algebra::expr::lookup(&env, s));
         let m = nalgebra::DMatrix::from_fn(n, n, |i, j| ev(&d.mass_matrix[i][j]));
         let rhs = nalgebra::DVector::from_fn(n, |i, _| ev(&d.gen_forces[i]) - ev(&d.bias[i]));
         let qdd = m.cholesky().unwrap().solve(&rhs);
@@ -211,7 +211,7 @@ fn exact_at_table_values(d: &Derivation, e: &Expr) -> Expr {
         .model
         .parameters
         .iter()
-        .map(|p| (p.name.clone(), lagrangen_derive::lagrange::float_to_rational(p.value)))
+        .map(|p| (p.name.clone(), lagrangen_derive::algebra::expr::float_to_rational(p.value)))
         .collect();
     let e = e.substitute(&|s| vals.get(s).map(|r| Expr::rat(*r)));
     sym::run(move || sym::cancel(&e).unwrap()).unwrap()

@@ -62,7 +62,7 @@ fn rational_overflow_is_an_error_with_the_key() {
 
 #[test]
 fn overflow_inside_exact_arithmetic_never_panics() {
-    use lagrangen_derive::{Expr, Rational, expr};
+    use lagrangen_derive::{Expr, Rational, algebra::expr};
     let big = Expr::rat(Rational::int(i128::MAX / 2 + 1));
     expr::take_overflow();
     let p = Expr::mul(vec![big.clone(), big.clone(), Expr::sym("x")]);
@@ -313,7 +313,7 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
 
 /// Seeded mutations of every committed model through parse and derive:
 /// each must give a derivation or a clear error, never a panic (which
-/// [`lagrangen_derive::sym::run`] would turn into an internal error). A
+/// [`lagrangen_derive::algebra::sym::run`] would turn into an internal error). A
 /// crash it finds becomes a case in the tests above.
 #[test]
 fn seeded_mutation_fuzz() {

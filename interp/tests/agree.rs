@@ -161,7 +161,7 @@ fn the_20_link_pendulum_agrees_with_the_tree_evaluator() {
             vars.insert(s.clone(), u[j]);
         }
         let env = d.env(&vars);
-        let ev = |e: &lagrangen_derive::Expr| e.eval(&|s| lagrangen_derive::lagrange::lookup(&env, s));
+        let ev = |e: &lagrangen_derive::Expr| e.eval(&|s| lagrangen_derive::algebra::expr::lookup(&env, s));
         let m = DMatrix::from_fn(n, n, |i, j| ev(&d.mass_matrix[i][j]));
         let r = DVector::from_fn(n, |i, _| ev(&d.gen_forces[i]) - ev(&d.bias[i]));
         let lu = m.clone().lu();

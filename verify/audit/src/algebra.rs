@@ -9,7 +9,7 @@
 //! cos² → 1 − sin² and w² → β(θ) until no power ≥ 2 of cos or w is left. The
 //! two rules have coprime leading terms, so they form a Gröbner basis and the
 //! reduced form is unique: an expression is identically zero iff its reduced
-//! numerator is 0. Every symbolic call goes through `lagrangen_derive::sym`
+//! numerator is 0. Every symbolic call goes through `lagrangen_derive::algebra::sym`
 //! and must run on the engine thread ([`sym::run`]).
 //!
 //! Parameters and definitions are taken as positive (lengths, masses, β > 0
@@ -23,9 +23,9 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use lagrangen_derive::checks::Lcg;
-use lagrangen_derive::expr::{Expr, Func, Rational};
-use lagrangen_derive::sym;
+use lagrangen_derive::numeric::Lcg;
+use lagrangen_derive::algebra::expr::{Expr, Func, Rational};
+use lagrangen_derive::algebra::sym;
 use nalgebra::{DMatrix, DVector};
 
 /// The variables of one model for the audit.

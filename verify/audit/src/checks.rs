@@ -6,9 +6,9 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use lagrangen_derive::dims::{dim_of, symbol_dims};
-use lagrangen_derive::expr::{Expr, Rational};
+use lagrangen_derive::algebra::expr::{Expr, Rational};
 use lagrangen_derive::units::{Dim, parse_unit};
-use lagrangen_derive::{Derivation, Model, sym};
+use lagrangen_derive::{Derivation, Model, algebra::sym};
 use nalgebra::DMatrix;
 
 use super::algebra::{Key, Space, key_expr, key_of, key_ratio, lookup, neg, replace, sub, terms_of};

@@ -24,7 +24,7 @@
 //!
 //! Every finding is produced by these comparisons; none is written in the
 //! code. All symbolic work runs on symbolica's engine thread
-//! (`lagrangen_derive::sym::run`).
+//! (`lagrangen_derive::algebra::sym::run`).
 //!
 //! ```no_run
 //! let audit = lagrangen_audit::run(&lagrangen_audit::AuditOptions::default())?;
@@ -224,7 +224,7 @@ pub fn audit(file: &PaperFile, root: &Path, name: &str) -> Result<Audit, AuditEr
     let file = file.clone();
     let root = root.to_path_buf();
     let name = name.to_string();
-    lagrangen_derive::sym::run(move || checks::audit_on_engine(&file, &root, &name)).map_err(|e| AuditError(e.0))?.map_err(AuditError)
+    lagrangen_derive::algebra::sym::run(move || checks::audit_on_engine(&file, &root, &name)).map_err(|e| AuditError(e.0))?.map_err(AuditError)
 }
 
 /// Audits a transcription given as TOML text.

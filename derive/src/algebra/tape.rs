@@ -12,9 +12,9 @@
 //! says *that* one happened; callers re-run the tree evaluator on the failing
 //! expression for the message, which keeps the fast path free of strings.
 
-use crate::hash::FnvMap;
+use crate::algebra::hash::FnvMap;
 
-use crate::expr::{Expr, Func, Rational};
+use crate::algebra::expr::{Expr, Func, Rational};
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 enum Op {
@@ -106,7 +106,7 @@ impl Tape {
                     if checked && ((e.den % 2 == 0 && x < 0.0) || (e.num < 0 && x.abs() <= f64::MIN_POSITIVE)) {
                         return Err(DomainLeft);
                     }
-                    crate::expr::pow_f64(x, *e)
+                    crate::algebra::expr::pow_f64(x, *e)
                 }
                 Op::Fun(f, a) => {
                     let x = v[*a];
@@ -171,10 +171,10 @@ impl TapeBuilder<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sym::parse_expr;
+    use crate::algebra::sym::parse_expr;
 
     fn p(s: &str) -> Expr {
-        crate::sym::run({
+        crate::algebra::sym::run({
             let s = s.to_string();
             move || parse_expr(&s)
         })

@@ -18,7 +18,7 @@ use symbolica::atom::{Atom, AtomCore, AtomView, FunctionBuilder, Symbol};
 use symbolica::coefficient::CoefficientView;
 use symbolica::parser::ParseSettings;
 
-use crate::expr::{Expr, Func, Rational};
+use crate::algebra::expr::{Expr, Func, Rational};
 
 const NAMESPACE: &str = "lagrangen";
 
@@ -207,9 +207,9 @@ pub fn parse_expr(text: &str) -> Result<Expr, String> {
     run(move || {
         let atom = Atom::parse(&prepared, NAMESPACE, ParseSettings::default())
             .map_err(|e| format!("cannot parse: {}", e.lines().next().unwrap_or("")))?;
-        crate::expr::take_overflow();
+        crate::algebra::expr::take_overflow();
         let e = to_expr(atom.as_view())?;
-        if crate::expr::take_overflow() {
+        if crate::algebra::expr::take_overflow() {
             return Err("its numbers multiply out beyond the 128-bit rationals of lagrangen's expressions (about 1.7e38); \
                         write large or small constants as parameters, or use other units"
                 .to_string());

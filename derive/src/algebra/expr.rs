@@ -4,7 +4,7 @@
 //! Symbolica parses the model's expressions, differentiates and expands
 //! what is not an expanded sum of monomials, and cancels rational
 //! functions; the polynomial bulk (products, like terms, partial
-//! derivatives of expanded sums) is done natively in [`crate::poly`], with
+//! derivatives of expanded sums) is done natively in [`crate::algebra::poly`], with
 //! exactly the forms symbolica's `expand` gives. Symbolica's results are
 //! converted into [`Expr`] and put in a canonical order that depends only
 //! on names and structure, never on the order in which symbols were
@@ -15,7 +15,7 @@
 //! sums, products, powers with rational exponents, and the unary functions of
 //! [`Func`]. A square root is `Pow(x, 1/2)`.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
 thread_local! {
@@ -639,6 +639,25 @@ fn arg_latex(a: &Expr, names: &dyn Fn(&str) -> String) -> String {
 
 fn paren_if_latex(s: String, cond: bool) -> String {
     if cond { format!("\\left({s}\\right)") } else { s }
+}
+
+/// Looks a symbol up; `pi` is π; unknown names are NaN.
+pub fn lookup(env: &BTreeMap<String, f64>, s: &str) -> f64 {
+    if s == "pi" {
+        return std::f64::consts::PI;
+    }
+    env.get(s).copied().unwrap_or(f64::NAN)
+}
+
+/// The exact rational of a short decimal such as a gravity direction component.
+pub fn float_to_rational(v: f64) -> Rational {
+    for den in [1i128, 2, 4, 5, 8, 10, 16, 20, 100, 1000, 10_000, 100_000, 1_000_000] {
+        let num = (v * den as f64).round();
+        if (num / den as f64 - v).abs() < 1e-15 {
+            return Rational::new(num as i128, den);
+        }
+    }
+    Rational::new((v * 1e12).round() as i128, 1_000_000_000_000)
 }
 
 #[cfg(test)]

@@ -7,13 +7,13 @@
 //! through the CAS (which converts the whole expression each way). The
 //! results are the same canonical expanded forms symbolica's `expand`
 //! gives: the distributive law and like-term combination only, no
-//! identities such as sin² + cos² = 1 (see `simplify::pythagorean`).
+//! identities such as sin² + cos² = 1 (see [`super::trig::pythagorean`]).
 //! Anything else (other functions of a coordinate, powers of sums, …) is
 //! left to symbolica: [`gradient`] returns `None` for it.
 
 use std::collections::BTreeMap;
 
-use crate::expr::{Expr, Func, Rational};
+use crate::algebra::expr::{Expr, Func, Rational};
 
 /// A monomial: its rational coefficient and its bases with exponents.
 pub type Mono = (Rational, BTreeMap<Expr, Rational>);
@@ -31,7 +31,7 @@ pub fn monomial(t: &Expr) -> Mono {
         match f {
             Expr::Num(r) => match c.checked_mul(*r) {
                 Some(x) => c = x,
-                None => crate::expr::note_overflow(),
+                None => crate::algebra::expr::note_overflow(),
             },
             Expr::Pow(b, p) => merge(&mut m, (**b).clone(), *p),
             other => merge(&mut m, other.clone(), Rational::ONE),
@@ -44,7 +44,7 @@ fn merge(m: &mut BTreeMap<Expr, Rational>, base: Expr, e: Rational) {
     let slot = m.entry(base).or_insert(Rational::ZERO);
     match slot.checked_add(e) {
         Some(x) => *slot = x,
-        None => crate::expr::note_overflow(),
+        None => crate::algebra::expr::note_overflow(),
     }
 }
 
@@ -294,7 +294,7 @@ fn contains(e: &Expr, x: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sym;
+    use crate::algebra::sym;
 
     fn p(s: &str) -> Expr {
         sym::parse_expr(s).unwrap()

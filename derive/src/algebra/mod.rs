@@ -1,0 +1,38 @@
+//! The algebra of lagrangen: one expression type and what is done with it.
+//!
+//! # Contract
+//!
+//! * [`expr::Expr`] is the only expression type outside this module. It is
+//!   owned, `Send`, and canonical: sums and products are flattened, like
+//!   terms and factors combined, and ordered by names and structure only,
+//!   so two equal expressions built in any order compare and hash equal,
+//!   and everything printed or generated from them is deterministic.
+//!   Numbers are exact [`expr::Rational`]s over 128 bits; an overflow is a
+//!   sticky flag ([`expr::take_overflow`]), never a wrong number.
+//! * **The home-made algebra does the polynomial bulk** of a derivation:
+//!   [`poly`] multiplies, collects like terms and differentiates expanded
+//!   sums of monomials whose bases are symbols and sin/cos of symbols;
+//!   [`trig`] applies sin² + cos² = 1 and folds sin and cos at rational
+//!   multiples of π. Their results are exactly the forms symbolica's
+//!   `expand` gives (the `poly` tests compare them on random expressions).
+//!   Anything they do not cover, they decline (`None`) instead of guessing.
+//! * **Symbolica** ([`sym`], the only module that names it) parses the
+//!   model's expressions, differentiates and expands what is not an
+//!   expanded sum of monomials, cancels rational functions, and serves as
+//!   the oracle in tests. It runs on one engine thread behind a per-user
+//!   queue ([`sym::run`]); its atoms never leave that thread.
+//! * **Numbers:** [`expr::Expr::eval`] walks a tree with a symbol lookup
+//!   ([`expr::lookup`]: `pi` is π, unknown names NaN); [`tape::Tape`]
+//!   compiles many expressions once for many points, for the checks.
+//! * [`hash`] is the hasher of the pipeline's own maps; no map is iterated
+//!   to produce output, so it never decides an order.
+//!
+//! Nothing in here knows about mechanisms: the modules above it (model,
+//! calculus, Lagrange) give the symbols their meaning.
+
+pub mod expr;
+pub mod hash;
+pub mod poly;
+pub mod sym;
+pub mod tape;
+pub mod trig;
