@@ -3,11 +3,11 @@
 
 use std::collections::BTreeMap;
 
-use crate::dims::{expect_dim, symbol_dims};
+use crate::model::dims::{expect_dim, symbol_dims};
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::algebra::expr::Expr;
 use crate::algebra::expr::lookup;
-use crate::lagrange::Derivation;
+use crate::derivation::Derivation;
 use crate::algebra::tape::{Tape, UnknownSymbol};
 use crate::numeric::{Lcg, cholesky};
 use crate::units::Dim;

@@ -14,8 +14,9 @@
 //! owned [`Expr`] form that the code generator consumes).
 
 pub mod algebra;
+pub mod calculus;
 pub mod checks;
-pub mod dims;
+pub mod derivation;
 pub mod error;
 pub mod family;
 pub mod ident;
@@ -23,17 +24,17 @@ pub mod lagrange;
 pub mod limits;
 pub mod linearize;
 pub mod model;
+pub mod pipeline;
 pub mod numeric;
 pub mod queue;
 pub mod report;
-mod simplify;
 pub mod text;
 pub mod units;
 
 pub use error::{ErrorKind, ModelError};
 pub use algebra::expr::{Expr, Func, Rational};
-pub use lagrange::{Derivation, derive};
-pub use linearize::{Linearization, Stability};
+pub use derivation::{Derivation, Linearization, Stability};
+pub use pipeline::derive;
 pub use model::Model;
 
 /// Loads a mechanism file and derives its equations of motion.

@@ -20,46 +20,9 @@ use crate::numeric::cholesky;
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::algebra::expr::{Expr, Rational};
 use crate::algebra::expr::lookup;
-use crate::lagrange::Derivation;
+use crate::derivation::{Derivation, Linearization, Stability};
 use crate::algebra::trig::fold_trig;
 use crate::algebra::sym;
-
-/// Stability of an equilibrium from the eigenvalues of A.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stability {
-    /// All eigenvalues have negative real parts.
-    AsymptoticallyStable,
-    /// Some eigenvalues on the imaginary axis, none to the right.
-    Marginal,
-    /// Some eigenvalue has a positive real part.
-    Unstable,
-}
-
-#[derive(Debug, Clone)]
-pub struct Linearization {
-    pub name: String,
-    /// q*, closed form in the parameters.
-    pub q: Vec<Expr>,
-    /// q* at the parameter values.
-    pub q_values: Vec<f64>,
-    /// M(q*).
-    pub mass: Vec<Vec<Expr>>,
-    /// K = ∂(Q − h)/∂q at the equilibrium.
-    pub stiffness: Vec<Vec<Expr>>,
-    /// C = ∂(Q − h)/∂q̇ at the equilibrium.
-    pub damping: Vec<Vec<Expr>>,
-    /// B_q(q*) = ∂Q/∂u.
-    pub input: Vec<Vec<Expr>>,
-    /// A and B in closed form (for up to three coordinates).
-    pub a: Option<Vec<Vec<Expr>>>,
-    pub b: Option<Vec<Vec<Expr>>>,
-    /// A and B at the parameter values.
-    pub a_values: Vec<Vec<f64>>,
-    pub b_values: Vec<Vec<f64>>,
-    /// Eigenvalues of A, (re, im), sorted by real part then imaginary part.
-    pub eigenvalues: Vec<(f64, f64)>,
-    pub stability: Stability,
-}
 
 fn err(d: &Derivation, key: String, expr: Option<&str>, kind: ErrorKind, m: String) -> ModelError {
     ModelError::new(kind, &d.model.file, key, expr, m)

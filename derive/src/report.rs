@@ -11,7 +11,7 @@ use std::fmt::Write;
 use serde_json::{Value, json};
 
 use crate::algebra::expr::Expr;
-use crate::lagrange::Derivation;
+use crate::derivation::Derivation;
 use crate::units::Dim;
 
 /// Splits a sum into groups by the factors that are `keys` symbols (or powers

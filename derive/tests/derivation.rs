@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use lagrangen_derive::numeric::Lcg;
-use lagrangen_derive::dims::{dim_of, symbol_dims};
+use lagrangen_derive::model::dims::{dim_of, symbol_dims};
 use lagrangen_derive::units::Dim;
 use lagrangen_derive::{Derivation, Expr, Model, Rational, algebra::sym, derive};
 

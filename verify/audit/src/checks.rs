@@ -5,7 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::f64::consts::PI;
 use std::path::Path;
 
-use lagrangen_derive::dims::{dim_of, symbol_dims};
+use lagrangen_derive::model::dims::{dim_of, symbol_dims};
 use lagrangen_derive::algebra::expr::{Expr, Rational};
 use lagrangen_derive::units::{Dim, parse_unit};
 use lagrangen_derive::{Derivation, Model, algebra::sym};

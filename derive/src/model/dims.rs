@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::algebra::expr::Expr;
-use crate::model::{InputKind, Model};
+use crate::model::types::{InputKind, Model, Src};
 use crate::units::Dim;
 
 /// Dimensions of every name a model's expressions can use.
@@ -111,7 +111,7 @@ pub fn check_model(model: &Model) -> Result<()> {
             ModelError::new(ErrorKind::Dimension, &model.file, &d.src.key, Some(&d.src.text), m)
         })?;
     }
-    let chk = |s: &crate::model::Src, want: Dim, what: &str| {
+    let chk = |s: &Src, want: Dim, what: &str| {
         expect_dim(model, &dims, &s.key, &s.text, &s.expr, want, what)
     };
     if let Some((g, _)) = &model.gravity {

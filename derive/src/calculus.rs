@@ -1,0 +1,356 @@
+//! The calculus of a derivation: total derivatives through definitions,
+//! simplification to canonical expanded forms, and the recognition of
+//! definitions under radicals, all within the limits of [`crate::limits`].
+//!
+//! [`Ctx`] holds the coordinates and the definitions with their gradients.
+//! A definition d (such as β) stays a symbol; ∂e/∂q_k goes through it by
+//! the chain rule, ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k. Polynomial work is native
+//! ([`crate::algebra::poly`]); the rest goes to symbolica
+//! ([`crate::algebra::sym`]).
+//!
+//! # Definitions under radicals
+//!
+//! A power `(base)^e` whose base is a constant multiple of a definition's
+//! expression, `base = c·d(q)` with `c > 0` free of the coordinates, is
+//! rewritten `c^e · d^e` ([`recognize_definitions`]). This turns the
+//! `(1 − l2²·sin²θ/l3²)^(−1/2)` of an `asin` derivative into
+//! `l3·β^(−1/2)`. The candidate is found numerically and then proved by
+//! symbolica's `cancel`. Exact values of sin and cos at rational multiples
+//! of π ([`crate::algebra::trig::fold_trig`]) are folded in the result.
+
+use std::collections::BTreeMap;
+
+use crate::algebra::expr::{Expr, Rational, lookup};
+use crate::algebra::sym;
+use crate::algebra::trig::fold_trig;
+use crate::error::{ErrorKind, ModelError, Result};
+use crate::model::Model;
+
+fn unsupported(model: &Model, key: &str, msg: String) -> ModelError {
+    ModelError::new(ErrorKind::Unsupported, &model.file, key, None, msg)
+}
+
+/// The symbolic context: coordinates and definition gradients.
+pub(crate) struct Ctx<'a> {
+    pub model: &'a Model,
+    /// Seconds spent in [`Ctx::simplify`] (the rest of the derivation is `derive`).
+    pub simplify_time: std::cell::Cell<f64>,
+    pub q: Vec<String>,
+    pub defs: Vec<(String, Expr)>,
+    /// `[def][k]`.
+    pub def_grad: Vec<Vec<Expr>>,
+    /// Radicands already matched against the definitions (see
+    /// [`recognize_definitions`]), valid for `defs.len()` definitions.
+    pub def_matches: std::cell::RefCell<(usize, BTreeMap<Expr, Expr>)>,
+    /// What is being derived, for errors: a TOML key (`body[1]`) or the
+    /// name of a derived quantity (`mass matrix M[0][1]`).
+    pub stage: std::cell::RefCell<String>,
+    /// The largest [`crate::algebra::poly::expanded_terms`] met so far.
+    pub peak_terms: std::cell::Cell<f64>,
+}
+
+impl<'a> Ctx<'a> {
+    /// A context with the model's coordinates and no definitions yet
+    /// ([`crate::lagrange::definitions`] adds them).
+    pub fn new(model: &'a Model) -> Self {
+        Ctx {
+            model,
+            simplify_time: Default::default(),
+            q: model.coordinates.iter().map(|c| c.name.clone()).collect(),
+            defs: vec![],
+            def_grad: vec![],
+            def_matches: Default::default(),
+            stage: Default::default(),
+            peak_terms: Default::default(),
+        }
+    }
+
+    /// Sets what is being derived, for the errors that follow.
+    pub fn at(&self, stage: impl Into<String>) {
+        *self.stage.borrow_mut() = stage.into();
+    }
+
+    /// An error of the symbolic work at the current stage.
+    fn fail(&self, m: String) -> ModelError {
+        unsupported(self.model, &self.stage.borrow(), m)
+    }
+
+    /// Fails when exact arithmetic overflowed ([`crate::algebra::expr::take_overflow`])
+    /// or when expanding `e` could produce more than
+    /// [`crate::limits::MAX_EXPANDED_TERMS`] terms.
+    pub fn within_limits(&self, e: &Expr) -> Result<()> {
+        if crate::algebra::expr::take_overflow() {
+            return Err(ModelError::new(
+                ErrorKind::Limit,
+                &self.model.file,
+                self.stage.borrow().clone(),
+                None,
+                "exact arithmetic overflowed the 128-bit rationals of lagrangen's expressions: the numbers of this \
+                 model multiply out beyond about 1.7e38; write large or small constants as parameters, or use other units",
+            ));
+        }
+        let terms = crate::algebra::poly::expanded_terms(e);
+        self.peak_terms.set(self.peak_terms.get().max(terms));
+        if terms > crate::limits::MAX_EXPANDED_TERMS {
+            return Err(ModelError::new(
+                ErrorKind::Limit,
+                &self.model.file,
+                self.stage.borrow().clone(),
+                None,
+                format!(
+                    "expanding this quantity could produce about {terms:.1e} terms, more than the limit of {:.0e} \
+                     (MAX_EXPANDED_TERMS): simplify the expressions it depends on, or name parts as [[definition]]s",
+                    crate::limits::MAX_EXPANDED_TERMS
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The total derivative ∂e/∂q_k through definitions: ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k.
+    pub fn dq(&self, e: &Expr, k: usize) -> Result<Expr> {
+        let err = |m: String| self.fail(m);
+        let syms = e.symbols();
+        let mut terms = Vec::new();
+        if syms.contains(&self.q[k]) {
+            terms.push(sym::derivative(e, &self.q[k]).map_err(err)?);
+        }
+        for (i, (name, _)) in self.defs.iter().enumerate() {
+            if syms.contains(name) && !self.def_grad[i][k].is_zero() {
+                let de = sym::derivative(e, name).map_err(err)?;
+                terms.push(Expr::mul(vec![de, self.def_grad[i][k].clone()]));
+            }
+        }
+        Ok(Expr::add(terms))
+    }
+
+    /// The simplified total derivatives ∂e/∂q_k for every k, through
+    /// definitions: one conversion of `e` and no symbolic work for a q_k or
+    /// definition that `e` does not contain.
+    pub fn grad_q(&self, e: &Expr) -> Result<Vec<Expr>> {
+        let syms = e.symbols();
+        let n = self.q.len();
+        let mut names: Vec<&str> = self.q.iter().filter(|s| syms.contains(*s)).map(String::as_str).collect();
+        let nq_in = names.len();
+        let defs: Vec<usize> = (0..self.defs.len()).filter(|&d| syms.contains(&self.defs[d].0)).collect();
+        names.extend(defs.iter().map(|&d| self.defs[d].0.as_str()));
+        let partials = self.partials(e, &names)?;
+        let mut out = Vec::with_capacity(n);
+        let mut next_q = 0;
+        for k in 0..n {
+            let direct = if next_q < nq_in && names[next_q] == self.q[k] {
+                next_q += 1;
+                Some(partials[next_q - 1].clone())
+            } else {
+                None
+            };
+            let chain: Vec<Expr> = defs
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| !self.def_grad[**d][k].is_zero())
+                .map(|(i, d)| Expr::mul(vec![partials[nq_in + i].clone(), self.def_grad[*d][k].clone()]))
+                .collect();
+            out.push(match (direct, chain.is_empty()) {
+                (None, true) => Expr::zero(),
+                (Some(d), true) => self.finish(d)?,
+                (d, false) => self.simplify(&Expr::add(d.into_iter().chain(chain).collect()))?,
+            });
+        }
+        Ok(out)
+    }
+
+    /// The simplified partial derivatives ∂e/∂x for each x in `xs` (no chain
+    /// rule: for velocities and inputs).
+    pub fn grad(&self, e: &Expr, xs: &[String]) -> Result<Vec<Expr>> {
+        let syms = e.symbols();
+        let present: Vec<&str> = xs.iter().filter(|s| syms.contains(*s)).map(String::as_str).collect();
+        let mut partials = self.partials(e, &present)?.into_iter();
+        xs.iter()
+            .map(|x| if syms.contains(x) { self.finish(partials.next().expect("one per present symbol")) } else { Ok(Expr::zero()) })
+            .collect()
+    }
+
+    /// Runs `f`, adding its wall time to `simplify_time`.
+    fn timed<R>(&self, f: impl FnOnce() -> R) -> R {
+        let t0 = std::time::Instant::now();
+        let r = f();
+        self.simplify_time.set(self.simplify_time.get() + t0.elapsed().as_secs_f64());
+        r
+    }
+
+    /// Expanded partial derivatives by symbolica, timed.
+    fn partials(&self, e: &Expr, xs: &[&str]) -> Result<Vec<Expr>> {
+        if xs.is_empty() {
+            return Ok(vec![]);
+        }
+        self.within_limits(e)?;
+        if crate::algebra::poly::is_expanded(e)
+            && let Some(v) = crate::algebra::poly::gradient(e, xs)
+        {
+            return Ok(v);
+        }
+        let (v, expand_secs) = sym::derivatives_expanded(e, xs).map_err(|m| self.fail(m))?;
+        self.simplify_time.set(self.simplify_time.get() + expand_secs);
+        Ok(v)
+    }
+
+    /// [`Ctx::simplify`] of the sum of `terms`, each a sum of monomials:
+    /// combined natively when possible ([`crate::algebra::poly::collect`]), else by
+    /// the CAS.
+    pub fn simplify_sum(&self, terms: Vec<Expr>) -> Result<Expr> {
+        let native = self.timed(|| if terms.iter().all(crate::algebra::poly::is_expanded) { crate::algebra::poly::collect(terms.iter().cloned()) } else { None });
+        match native {
+            Some(e) => self.finish(e),
+            None => self.simplify(&Expr::add(terms)),
+        }
+    }
+
+    /// [`Ctx::simplify`] of an expression that is already expanded.
+    fn finish(&self, e: Expr) -> Result<Expr> {
+        self.timed(|| self.finish_untimed(e))
+    }
+
+    /// Definitions recognized under radicals (and the result expanded
+    /// again if that changed it), then sin² + cos² = 1.
+    fn finish_untimed(&self, e: Expr) -> Result<Expr> {
+        self.within_limits(&e)?;
+        let b = recognize_definitions(self, &e)?;
+        let c = if b == e { e } else { sym::expand(&b).map_err(|m| self.fail(m))? };
+        self.pythagorean(c)
+    }
+
+    /// Expands, recognizes definitions under radicals, folds exact
+    /// trigonometric values, and expands again.
+    pub fn simplify(&self, e: &Expr) -> Result<Expr> {
+        self.timed(|| self.simplify_untimed(e))
+    }
+
+    fn simplify_untimed(&self, e: &Expr) -> Result<Expr> {
+        self.within_limits(e)?;
+        let a = match crate::algebra::poly::expand(e) {
+            Some(a) => a,
+            None => sym::expand(e).map_err(|m| self.fail(m))?,
+        };
+        self.finish_untimed(a)
+    }
+
+    /// [`crate::algebra::trig::pythagorean`], then like terms combined.
+    fn pythagorean(&self, e: Expr) -> Result<Expr> {
+        let p = crate::algebra::trig::pythagorean(&e);
+        if p == e {
+            return Ok(e);
+        }
+        if crate::algebra::poly::is_expanded(&p)
+            && let Some(c) = crate::algebra::poly::collect([p.clone()])
+        {
+            return Ok(c);
+        }
+        sym::expand(&p).map_err(|m| self.fail(m))
+    }
+}
+
+fn inline(ctx: &Ctx<'_>, e: &Expr) -> Expr {
+    let mut out = e.clone();
+    for (name, d) in ctx.defs.iter().rev() {
+        out = out.substitute(&|s| (s == name).then(|| d.clone()));
+    }
+    out
+}
+
+fn sample_envs(ctx: &Ctx<'_>) -> Vec<BTreeMap<String, f64>> {
+    let base = ctx.model.param_values();
+    let mut envs = Vec::new();
+    let ts = [0.3141, 0.7712, 1.2345, -0.4321, 2.1111];
+    for (s, t) in ts.iter().enumerate() {
+        let mut env = base.clone();
+        for (k, c) in ctx.model.coordinates.iter().enumerate() {
+            let (lo, hi) = c.range;
+            let frac = ((t * (k as f64 + 1.0) * 1.618 + s as f64 * 0.37).sin() + 1.0) / 2.0;
+            env.insert(c.name.clone(), lo + (hi - lo) * (0.05 + 0.9 * frac));
+        }
+        envs.push(env);
+    }
+    envs
+}
+
+/// Definitions recognized under radicals; see the module documentation.
+pub(crate) fn recognize_definitions(ctx: &Ctx<'_>, e: &Expr) -> Result<Expr> {
+    if ctx.defs.is_empty() {
+        return Ok(fold_trig(e));
+    }
+    let envs = sample_envs(ctx);
+    let full: Vec<Expr> = ctx.defs.iter().map(|(_, d)| inline(ctx, d)).collect();
+    let mut guard = ctx.def_matches.borrow_mut();
+    if guard.0 != ctx.defs.len() {
+        *guard = (ctx.defs.len(), BTreeMap::new());
+    }
+    let out = rewrite(ctx, e, &envs, &full, &mut guard.1)?;
+    drop(guard);
+    Ok(fold_trig(&out))
+}
+
+fn rewrite(
+    ctx: &Ctx<'_>,
+    e: &Expr,
+    envs: &[BTreeMap<String, f64>],
+    full: &[Expr],
+    cache: &mut BTreeMap<Expr, Expr>,
+) -> Result<Expr> {
+    Ok(match e {
+        Expr::Add(v) => Expr::add(v.iter().map(|t| rewrite(ctx, t, envs, full, cache)).collect::<Result<_>>()?),
+        Expr::Mul(v) => Expr::mul(v.iter().map(|t| rewrite(ctx, t, envs, full, cache)).collect::<Result<_>>()?),
+        Expr::Fun(f, a) => Expr::fun(*f, rewrite(ctx, a, envs, full, cache)?),
+        Expr::Pow(b, p) => {
+            let b2 = rewrite(ctx, b, envs, full, cache)?;
+            if !matches!(b2, Expr::Add(_)) {
+                return Ok(Expr::pow(b2, *p));
+            }
+            if let Some(r) = cache.get(&b2) {
+                return Ok(Expr::pow(r.clone(), *p));
+            }
+            let replaced = match_definition(ctx, &b2, envs, full)?;
+            let r = replaced.unwrap_or_else(|| b2.clone());
+            cache.insert(b2, r.clone());
+            Expr::pow(r, *p)
+        }
+        other => other.clone(),
+    })
+}
+
+fn match_definition(
+    ctx: &Ctx<'_>,
+    base: &Expr,
+    envs: &[BTreeMap<String, f64>],
+    full: &[Expr],
+) -> Result<Option<Expr>> {
+    let base_full = inline(ctx, base);
+    let qs: Vec<&String> = ctx.q.iter().collect();
+    if !base_full.symbols().iter().any(|s| qs.contains(&s)) {
+        return Ok(None);
+    }
+    'defs: for (i, (name, _)) in ctx.defs.iter().enumerate() {
+        let mut ratio0: Option<f64> = None;
+        for env in envs {
+            let b = base_full.eval(&|s| lookup(env, s));
+            let d = full[i].eval(&|s| lookup(env, s));
+            let r = b / d;
+            if !r.is_finite() || r <= 0.0 {
+                continue 'defs;
+            }
+            match ratio0 {
+                None => ratio0 = Some(r),
+                Some(r0) if ((r - r0) / r0).abs() > 1e-9 => continue 'defs,
+                _ => {}
+            }
+        }
+        // Prove it: cancel(base / d) must be free of the coordinates.
+        let quotient = Expr::mul(vec![base_full.clone(), Expr::pow(full[i].clone(), Rational::int(-1))]);
+        let c = sym::cancel(&quotient)
+            .map_err(|m| ModelError::new(ErrorKind::Unsupported, &ctx.model.file, "", None, m))?;
+        if c.symbols().iter().any(|s| qs.contains(&s)) {
+            continue;
+        }
+        return Ok(Some(Expr::mul(vec![c, Expr::sym(name)])));
+    }
+    Ok(None)
+}

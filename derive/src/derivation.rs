@@ -1,0 +1,188 @@
+//! The result of a derivation: the equations of motion and everything
+//! derived from them, as plain data in [`Expr`] form. Nothing here does
+//! symbolic work; [`crate::lagrange`] fills it and [`crate::pipeline`]
+//! assembles it.
+
+use std::collections::BTreeMap;
+
+use crate::algebra::expr::{Expr, lookup};
+use crate::model::Model;
+
+/// A named output of the state.
+#[derive(Debug, Clone)]
+pub struct DerivedOutput {
+    pub name: String,
+    pub unit: Option<String>,
+    pub description: String,
+    /// In q, q̇, parameters and definitions.
+    pub expr: Expr,
+}
+
+/// q̈ in closed form and the exact Jacobians, for one coordinate.
+#[derive(Debug, Clone)]
+pub struct ClosedForm {
+    /// q̈ = (Q − h)/M.
+    pub qdd: Expr,
+    /// ∂q̈/∂x_j for x = [q, q̇].
+    pub jac_x: Vec<Expr>,
+    /// ∂q̈/∂u_j.
+    pub jac_u: Vec<Expr>,
+}
+
+/// The equations of motion M(q) q̈ + h(q, q̇) = Q(q, u) and everything
+/// derived from them.
+#[derive(Debug, Clone)]
+pub struct Derivation {
+    pub model: Model,
+    /// Coordinate, velocity, acceleration and input symbols.
+    pub q: Vec<String>,
+    pub qd: Vec<String>,
+    pub qdd: Vec<String>,
+    pub u: Vec<String>,
+    /// Definitions in dependency order; each may use the ones before it.
+    pub definitions: Vec<(String, Expr)>,
+    /// ∂d/∂q_k of each definition (may use definitions), `[def][k]`.
+    pub definition_gradients: Vec<Vec<Expr>>,
+    /// Per body: (name, kinetic energy T_b, potential energy V_b from gravity).
+    pub body_energies: Vec<(String, Expr, Expr)>,
+    /// Kinetic energy T = ½ q̇ᵀ M q̇, J.
+    pub kinetic: Expr,
+    /// Potential energy V (gravity and springs), J.
+    pub potential: Expr,
+    /// Rayleigh dissipation function D, W.
+    pub rayleigh: Expr,
+    /// M(q), symmetric, `[i][j]`.
+    pub mass_matrix: Vec<Vec<Expr>>,
+    /// Velocity-product terms Σ_jk (∂M_ij/∂q_k − ½ ∂M_jk/∂q_i) q̇_j q̇_k.
+    pub coriolis: Vec<Expr>,
+    /// ∂V/∂q_i.
+    pub potential_forces: Vec<Expr>,
+    /// ∂D/∂q̇_i.
+    pub dissipative_forces: Vec<Expr>,
+    /// h = coriolis + potential_forces + dissipative_forces.
+    pub bias: Vec<Expr>,
+    /// Q = B_q(q) u: `[i][j]` = ∂Q_i/∂u_j.
+    pub input_matrix: Vec<Vec<Expr>>,
+    /// Q_i(q, u).
+    pub gen_forces: Vec<Expr>,
+    /// `[k][i][j]` = ∂M_ij/∂q_k.
+    pub dmass_dq: Vec<Vec<Vec<Expr>>>,
+    /// `[i][k]` = ∂h_i/∂q_k.
+    pub dbias_dq: Vec<Vec<Expr>>,
+    /// `[i][k]` = ∂h_i/∂q̇_k.
+    pub dbias_dqd: Vec<Vec<Expr>>,
+    /// `[i][k]` = ∂Q_i/∂q_k.
+    pub dforce_dq: Vec<Vec<Expr>>,
+    /// E = T + V, J.
+    pub energy: Expr,
+    pub outputs: Vec<DerivedOutput>,
+    /// For one coordinate: q̈ and its Jacobians in closed form.
+    pub closed_form: Option<ClosedForm>,
+    pub linearizations: Vec<Linearization>,
+    /// Where the derivation spent its time.
+    pub timings: Timings,
+}
+
+/// Wall time of the phases of [`crate::derive()`], for benchmarks (`lagrangen bench`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// From the start to the equations of motion M, h and Q (their share of
+    /// derive and simplify), s.
+    pub equations: f64,
+    /// Forming M, the body Jacobians and every partial derivative, s.
+    pub derive: f64,
+    /// Expansion and rewriting (definitions, exact trigonometric values), s.
+    pub simplify: f64,
+    /// Units and domain checks, s.
+    pub checks: f64,
+    /// Linearization at the declared equilibria, s.
+    pub linearize: f64,
+    /// The largest bound on expanded terms met in the derivation
+    /// ([`crate::algebra::poly::expanded_terms`]), against
+    /// [`crate::limits::MAX_EXPANDED_TERMS`]: how close the model came to
+    /// the limit.
+    pub peak_expanded_terms: f64,
+}
+
+impl Derivation {
+    pub fn nq(&self) -> usize {
+        self.q.len()
+    }
+    pub fn nu(&self) -> usize {
+        self.u.len()
+    }
+    /// The EL residual M q̈ + h − Q of coordinate i, with q̈ as symbols.
+    pub fn residual(&self, i: usize) -> Expr {
+        let mut t: Vec<Expr> = (0..self.nq())
+            .map(|k| Expr::mul(vec![self.mass_matrix[i][k].clone(), Expr::sym(&self.qdd[k])]))
+            .collect();
+        t.push(self.bias[i].clone());
+        t.push(Expr::mul(vec![Expr::num(-1), self.gen_forces[i].clone()]));
+        Expr::add(t)
+    }
+
+    /// Replaces every definition by its expression (recursively), giving an
+    /// expression in coordinates, velocities, inputs and parameters only.
+    pub fn inline_definitions(&self, e: &Expr) -> Expr {
+        let mut out = e.clone();
+        for (name, d) in self.definitions.iter().rev() {
+            out = out.substitute(&|s| (s == name).then(|| d.clone()));
+        }
+        out
+    }
+
+    /// Evaluates an expression at a state with the parameter values of the
+    /// model (or the ones given), computing definitions first.
+    pub fn eval(&self, e: &Expr, vars: &BTreeMap<String, f64>) -> f64 {
+        let env = self.env(vars);
+        e.eval(&|s| lookup(&env, s))
+    }
+
+    /// The numeric environment: `vars`, then parameter defaults, then definitions.
+    pub fn env(&self, vars: &BTreeMap<String, f64>) -> BTreeMap<String, f64> {
+        let mut env: BTreeMap<String, f64> = self.model.param_values();
+        env.extend(vars.iter().map(|(k, v)| (k.clone(), *v)));
+        for (name, d) in &self.definitions {
+            let v = d.eval(&|s| lookup(&env, s));
+            env.insert(name.clone(), v);
+        }
+        env
+    }
+}
+
+/// Stability of an equilibrium from the eigenvalues of A.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stability {
+    /// All eigenvalues have negative real parts.
+    AsymptoticallyStable,
+    /// Some eigenvalues on the imaginary axis, none to the right.
+    Marginal,
+    /// Some eigenvalue has a positive real part.
+    Unstable,
+}
+
+#[derive(Debug, Clone)]
+pub struct Linearization {
+    pub name: String,
+    /// q*, closed form in the parameters.
+    pub q: Vec<Expr>,
+    /// q* at the parameter values.
+    pub q_values: Vec<f64>,
+    /// M(q*).
+    pub mass: Vec<Vec<Expr>>,
+    /// K = ∂(Q − h)/∂q at the equilibrium.
+    pub stiffness: Vec<Vec<Expr>>,
+    /// C = ∂(Q − h)/∂q̇ at the equilibrium.
+    pub damping: Vec<Vec<Expr>>,
+    /// B_q(q*) = ∂Q/∂u.
+    pub input: Vec<Vec<Expr>>,
+    /// A and B in closed form (for up to three coordinates).
+    pub a: Option<Vec<Vec<Expr>>>,
+    pub b: Option<Vec<Vec<Expr>>>,
+    /// A and B at the parameter values.
+    pub a_values: Vec<Vec<f64>>,
+    pub b_values: Vec<Vec<f64>>,
+    /// Eigenvalues of A, (re, im), sorted by real part then imaginary part.
+    pub eigenvalues: Vec<(f64, f64)>,
+    pub stability: Stability,
+}

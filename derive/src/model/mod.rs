@@ -1,0 +1,77 @@
+//! Mechanism files: the TOML format, its validation, and the validated
+//! [`Model`].
+//!
+//! The format is documented for users in README.md ("Mechanism files"); this
+//! module is its reference implementation. Loading goes: TOML → raw serde
+//! structs → names checked → expressions parsed (symbolica's parser) →
+//! symbols resolved → units checked → requirements checked.
+
+use std::path::Path;
+
+use crate::error::{ErrorKind, ModelError, Result};
+
+mod build;
+pub mod dims;
+mod raw;
+mod types;
+
+pub use raw::*;
+pub use types::*;
+
+impl Model {
+    /// Reads and validates a mechanism file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Model> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ModelError::new(ErrorKind::Io, path, "", None, format!("cannot read the file: {e}"))
+        })?;
+        Model::from_str(&text, path)
+    }
+
+    /// The model's name as the file declares it (`name = "…"`, else the
+    /// file stem), read without validating the file or starting the
+    /// symbolic engine; `None` when the text is not TOML or the name is not
+    /// a valid model name (then [`Model::from_str`] gives the error).
+    /// Code generation uses it to name output files before deriving.
+    pub fn declared_name(text: &str, path: &Path) -> Option<String> {
+        let table: toml::Table = text.parse().ok()?;
+        let name = match table.get("name") {
+            Some(v) => v.as_str()?.to_string(),
+            None => path.file_stem()?.to_str()?.to_string(),
+        };
+        crate::ident::check_identifier(&name).is_none().then_some(name)
+    }
+
+    /// Parses and validates a mechanism given as text; `path` names it in errors.
+    ///
+    /// Runs on the symbolic engine thread as one job, so that its many
+    /// expression parses do not each cross threads.
+    pub fn from_str(text: &str, path: &Path) -> Result<Model> {
+        let (text, path) = (text.to_string(), path.to_path_buf());
+        let file = path.clone();
+        crate::algebra::sym::run(move || Model::from_str_on_engine(&text, &path))
+            .map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
+    }
+
+    fn from_str_on_engine(text: &str, path: &Path) -> Result<Model> {
+        let raw: raw::RawModel = toml::from_str(text).map_err(|e| {
+            let at = e
+                .span()
+                .map(|s| {
+                    let line = text[..s.start].matches('\n').count() + 1;
+                    format!(" (line {line})")
+                })
+                .unwrap_or_default();
+            ModelError::new(
+                ErrorKind::Toml,
+                path,
+                "",
+                None,
+                format!("invalid TOML{at}: {}", e.message()),
+            )
+        })?;
+        let model = build::Builder::new(path, text).build(raw::sanitized(raw))?;
+        dims::check_model(&model)?;
+        Ok(model)
+    }
+}

@@ -1,0 +1,118 @@
+//! The derivation as one straight line: definitions → body Jacobians →
+//! M(q), V → ∂M/∂q, Coriolis terms, ∂V/∂q, ∂D/∂q̇ → h, B_q, Q → energies,
+//! Jacobians, outputs, the N = 1 closed form → checks → linearization, with
+//! the wall time of each phase ([`Timings`]).
+//!
+//! All of it runs as one job on the symbolic engine thread
+//! ([`crate::algebra::sym::run`]).
+
+use crate::algebra::expr::Expr;
+use crate::algebra::sym;
+use crate::calculus::Ctx;
+use crate::derivation::{Derivation, Timings};
+use crate::error::{ErrorKind, ModelError, Result};
+use crate::lagrange::{self, OneCoordinate};
+use crate::model::Model;
+
+/// Derives the equations of motion of a validated model.
+pub fn derive(model: &Model) -> Result<Derivation> {
+    let model = model.clone();
+    let file = model.file.clone();
+    sym::run(move || derive_on_engine(model)).map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
+}
+
+fn derive_on_engine(model: Model) -> Result<Derivation> {
+    let n = model.nq();
+    let q: Vec<String> = model.coordinates.iter().map(|c| c.name.clone()).collect();
+    let qd: Vec<String> = model.coordinates.iter().map(|c| c.velocity()).collect();
+    let qdd: Vec<String> = model.coordinates.iter().map(|c| c.acceleration()).collect();
+    let u: Vec<String> = model.inputs.iter().map(|c| c.name.clone()).collect();
+    let t0 = std::time::Instant::now();
+    let mut ctx = Ctx::new(&model);
+    lagrange::definitions(&mut ctx)?;
+    let ctx = ctx;
+
+    // The equations of motion M q̈ + h = Q.
+    let jacobians = lagrange::body_jacobians(&ctx)?;
+    let mass = lagrange::mass_matrix(&ctx, &jacobians)?;
+    let potential = lagrange::potential_energy(&ctx, &jacobians)?;
+    let rayleigh = model.rayleigh.as_ref().map(|r| r.expr.clone()).unwrap_or_else(Expr::zero);
+    let dmass = lagrange::mass_derivatives(&ctx, &mass)?;
+    let coriolis = lagrange::coriolis(&ctx, &dmass, &qd)?;
+    let potential_forces = ctx.grad_q(&potential)?;
+    let dissipative_forces = ctx.grad(&rayleigh, &qd)?;
+    let bias = (0..n)
+        .map(|i| ctx.simplify_sum(vec![coriolis[i].clone(), potential_forces[i].clone(), dissipative_forces[i].clone()]))
+        .collect::<Result<Vec<_>>>()?;
+    let input_matrix = lagrange::input_matrix(&ctx)?;
+    let gen_forces = lagrange::generalized_forces(&input_matrix, &u);
+    let equations = t0.elapsed().as_secs_f64();
+
+    // What is derived from them.
+    let body_energies = lagrange::body_energies(&ctx, &jacobians, &qd)?;
+    ctx.at("body (the Jacobians of h and Q)");
+    let dbias_dq = bias.iter().map(|h| ctx.grad_q(h)).collect::<Result<Vec<_>>>()?;
+    let dbias_dqd = bias.iter().map(|h| ctx.grad(h, &qd)).collect::<Result<Vec<_>>>()?;
+    let dforce_dq = gen_forces.iter().map(|f| ctx.grad_q(f)).collect::<Result<Vec<_>>>()?;
+    let kinetic = lagrange::kinetic_energy(&ctx, &mass, &qd)?;
+    let energy = Expr::add(vec![kinetic.clone(), potential.clone()]);
+    let outputs = lagrange::outputs(&ctx, &qd)?;
+    let closed_form = (n == 1).then(|| {
+        lagrange::closed_form(OneCoordinate {
+            mass: &mass[0][0],
+            dmass_dq: &dmass[0][0][0],
+            bias: &bias[0],
+            dbias_dq: &dbias_dq[0][0],
+            dbias_dqd: &dbias_dqd[0][0],
+            force: &gen_forces[0],
+            dforce_dq: &dforce_dq[0][0],
+            input_row: &input_matrix[0],
+        })
+    });
+
+    let mut d = Derivation {
+        model: model.clone(),
+        q,
+        qd,
+        qdd,
+        u,
+        definitions: ctx.defs.clone(),
+        definition_gradients: ctx.def_grad.clone(),
+        body_energies,
+        kinetic,
+        potential,
+        rayleigh,
+        mass_matrix: mass,
+        coriolis,
+        potential_forces,
+        dissipative_forces,
+        bias,
+        input_matrix,
+        gen_forces,
+        dmass_dq: dmass,
+        dbias_dq,
+        dbias_dqd,
+        dforce_dq,
+        energy,
+        outputs,
+        closed_form,
+        linearizations: vec![],
+        timings: Timings::default(),
+    };
+    ctx.within_limits(&Expr::zero())?;
+    let simplify = ctx.simplify_time.get();
+    let t1 = std::time::Instant::now();
+    crate::checks::check_dimensions(&d)?;
+    crate::checks::check_domain(&d)?;
+    let t2 = std::time::Instant::now();
+    d.linearizations = crate::linearize::linearize_all(&d)?;
+    d.timings = Timings {
+        equations,
+        derive: (t1 - t0).as_secs_f64() - simplify,
+        simplify,
+        checks: (t2 - t1).as_secs_f64(),
+        linearize: t2.elapsed().as_secs_f64(),
+        peak_expanded_terms: ctx.peak_terms.get(),
+    };
+    Ok(d)
+}
