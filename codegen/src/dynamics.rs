@@ -220,18 +220,13 @@ pub fn lower_dynamics(d: &Derivation) -> Lowered {
     Lowered { dag, roots }
 }
 
-pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
-    let n = d.nq();
-    let nu = d.nu();
-    let need_jx = matches!(want, Want::JacX | Want::All);
-    let need_ju = matches!(want, Want::JacU | Want::All);
-    let (dag, roots) = (&lowered.dag, &lowered.roots);
-    // The outputs this function uses, in the order they are taken back below.
+/// The roots a function with these outputs uses, in the order
+/// [`Taken::new`] takes their tokens back: M's lower triangle, r, then
+/// ∂M/∂q, ∂r/∂q and ∂r/∂q̇ for the state Jacobian, B_q for the input one.
+fn wanted_roots(roots: &Roots, need_jx: bool, need_ju: bool) -> Vec<Id> {
     let mut all: Vec<Id> = Vec::new();
-    for i in 0..n {
-        for j in 0..=i {
-            all.push(roots.m[i][j]);
-        }
+    for (i, row) in roots.m.iter().enumerate() {
+        all.extend(&row[..=i]);
     }
     all.extend(&roots.r);
     if need_jx {
@@ -244,36 +239,117 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
             all.extend(row);
         }
     }
-    let Emitted { stmts, outputs, mut ops, vars } = emit(dag, &all);
-    let mut it = outputs.into_iter();
-    let mut mtok = vec![vec![quote!(); n]; n];
-    for (i, row) in mtok.iter_mut().enumerate() {
-        for cell in row.iter_mut().take(i + 1) {
-            *cell = it.next().unwrap();
+    all
+}
+
+/// The emitted tokens of [`wanted_roots`], by quantity.
+struct Taken {
+    /// M's lower triangle, `[i][j]` for j ≤ i.
+    m: Vec<Vec<TokenStream>>,
+    r: Vec<TokenStream>,
+    /// `[k][i][j]` = ∂M_ij/∂q_k (empty without the state Jacobian).
+    dm: Vec<Vec<Vec<TokenStream>>>,
+    dr_dq: Vec<Vec<TokenStream>>,
+    dr_dqd: Vec<Vec<TokenStream>>,
+    bq: Vec<Vec<TokenStream>>,
+}
+
+impl Taken {
+    fn new(outputs: Vec<TokenStream>, n: usize, nu: usize, need_jx: bool, need_ju: bool) -> Taken {
+        let mut it = outputs.into_iter();
+        let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> {
+            (0..rows).map(|_| (0..cols).map(|_| it.next().expect("one token per root")).collect()).collect()
+        };
+        let m = (0..n).map(|i| take(1, i + 1).remove(0)).collect();
+        let r = take(1, n).remove(0);
+        let dm = if need_jx { (0..n).map(|_| take(n, n)).collect() } else { vec![] };
+        let dr_dq = if need_jx { take(n, n) } else { vec![] };
+        let dr_dqd = if need_jx { take(n, n) } else { vec![] };
+        let bq = if need_ju { take(n, nu) } else { vec![] };
+        Taken { m, r, dm, dr_dq, dr_dqd, bq }
+    }
+}
+
+/// The state Jacobian's 2N right-hand sides solved by loops over all
+/// columns at once (`_m::cholesky_solve_rows`, vectorized across the
+/// columns) rather than unrolled, from [`LOOP_SOLVE_MIN_NQ`] coordinates
+/// on: 2N·N² straight-line statements would dominate the code and its
+/// compile time, and a loop is as fast there. Returns the `let`s of the
+/// entries that are expressions (after the solve for q̈, which they use)
+/// and the loop, which leaves the Jacobian in `_jx`.
+fn looped_state_jacobian(
+    n: usize,
+    t: &Taken,
+    dq_rhs: &dyn Fn(usize, usize, &mut OpCount) -> TokenStream,
+    ops: &mut OpCount,
+) -> (Vec<TokenStream>, TokenStream) {
+    // rows[i][c]: entry i of right-hand side c (c < N: ∂/∂q_c, else ∂/∂q̇_(c−N)).
+    let mut rows: Vec<Vec<TokenStream>> = vec![Vec::new(); n];
+    for (i, row) in rows.iter_mut().enumerate() {
+        for k in 0..n {
+            row.push(dq_rhs(i, k, ops));
+        }
+        for k in 0..n {
+            row.push(t.dr_dqd[i][k].clone());
         }
     }
-    let rtok: Vec<TokenStream> = (0..n).map(|_| it.next().unwrap()).collect();
-    let mut dmtok = vec![vec![vec![quote!(); n]; n]; if need_jx { n } else { 0 }];
-    for k in dmtok.iter_mut() {
-        for row in k.iter_mut() {
-            for cell in row.iter_mut() {
-                *cell = it.next().unwrap();
+    // Entries that are expressions get a `let` of their own, so that the
+    // array holds names and literals only: a long expression broken across
+    // lines inside an array literal reads like a missing comma (clippy
+    // denies it).
+    let mut row_lets = Vec::new();
+    for (i, row) in rows.iter_mut().enumerate() {
+        for (c, cell) in row.iter_mut().enumerate() {
+            if cell.clone().into_iter().count() > 1 {
+                let name = format_ident!("_r{}_{}", i, c);
+                let e = std::mem::replace(cell, quote!(#name));
+                row_lets.push(quote!(let #name = #e;));
             }
         }
     }
-    let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> {
-        (0..rows).map(|_| (0..cols).map(|_| it.next().unwrap()).collect()).collect()
+    let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
+    // Per solve: n(n − 1) multiply-adds and 2n divisions.
+    ops.muls += 2 * n * n * (n - 1);
+    ops.adds += 2 * n * n * (n - 1);
+    ops.divs += 2 * n * 2 * n;
+    let lrows: Vec<TokenStream> = (0..n)
+        .map(|i| {
+            let cells: Vec<TokenStream> = (0..n).map(|j| if j <= i { let l = Chol::l(i, j); quote!(#l) } else { quote!(0.0) }).collect();
+            quote!([#(#cells),*])
+        })
+        .collect();
+    let jx_loop = quote! {
+        let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];
+        let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
+        _m::cholesky_solve_rows(&_chol_l, &mut _rows);
+        let mut _jx = [[0.0f64; NX]; NX];
+        for (_i, _row) in _rows.iter().enumerate() {
+            _jx[_i][NQ + _i] = 1.0;
+            _jx[NQ + _i] = *_row;
+        }
     };
-    let drq = if need_jx { take(n, n) } else { vec![] };
-    let drqd = if need_jx { take(n, n) } else { vec![] };
-    let bqt = if need_ju { take(n, nu) } else { vec![] };
+    (row_lets, jx_loop)
+}
+
+/// The body of `rhs`, `jacobian_x`, `jacobian_u` or `rhs_and_jacobians`:
+/// M and r = Q − h from the DAG, the Cholesky factor of M, q̈ = M⁻¹r, and
+/// for the Jacobians ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈),
+/// ∂q̈/∂q̇_k = M⁻¹ ∂r/∂q̇_k and ∂q̈/∂u_j = M⁻¹ B_j, with the operations
+/// counted.
+pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
+    let n = d.nq();
+    let nu = d.nu();
+    let need_jx = matches!(want, Want::JacX | Want::All);
+    let need_ju = matches!(want, Want::JacU | Want::All);
+    let Emitted { stmts, outputs, mut ops, vars } = emit(&lowered.dag, &wanted_roots(&lowered.roots, need_jx, need_ju));
+    let t = Taken::new(outputs, n, nu, need_jx, need_ju);
     // Bind M's lower triangle and r to locals.
     let mut body = bindings(d, &vars, Args::XU);
     body.extend(stmts);
-    for (i, row) in mtok.iter().enumerate() {
-        for (j, t) in row.iter().enumerate().take(i + 1) {
+    for (i, row) in t.m.iter().enumerate() {
+        for (j, tok) in row.iter().enumerate() {
             let name = format_ident!("_m{}_{}", i, j);
-            body.push(quote!(let #name = #t;));
+            body.push(quote!(let #name = #tok;));
         }
     }
     let mref = |i: usize, j: usize| {
@@ -281,21 +357,14 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
         quote!(#name)
     };
     let mut chol = Chol::new(n, &mref, &mut ops);
-    let qdd = chol.solve(&rtok, &mut ops);
-    let mut jx_cols: Vec<Vec<proc_macro2::Ident>> = Vec::new();
-    // From LOOP_SOLVE_MIN_NQ coordinates on, the 2N right-hand sides of the
-    // Jacobian are solved by loops over all columns at once
-    // (`_m::cholesky_solve_rows`, vectorized across the columns)
-    // rather than unrolled: 2N·N² straight-line statements would dominate
-    // the code and its compile time, and a loop is as fast there.
-    let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
+    let qdd = chol.solve(&t.r, &mut ops);
     // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
     let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {
-        let base = &drq[i][k];
+        let base = &t.dr_dq[i][k];
         let terms: Vec<TokenStream> = (0..n)
             .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
             .map(|j| {
-                let (dmij, qj) = (&dmtok[k][i][j], &qdd[j]);
+                let (dmij, qj) = (&t.dm[k][i][j], &qdd[j]);
                 ops.muls += 1;
                 ops.adds += 1;
                 let dmij = operand(dmij);
@@ -304,69 +373,23 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
             .collect();
         quote!(#base #(#terms)*)
     };
-    let mut jx_loop = quote!();
-    let mut row_lets = Vec::new();
-    if looped {
-        // rows[i][c]: entry i of right-hand side c (c < N: ∂/∂q_c, else ∂/∂q̇_(c−N)).
-        let mut rows: Vec<Vec<TokenStream>> = vec![Vec::new(); n];
-        for (i, row) in rows.iter_mut().enumerate() {
-            for k in 0..n {
-                row.push(dq_rhs(i, k, &mut ops));
-            }
-            for k in 0..n {
-                row.push(drqd[i][k].clone());
-            }
-        }
-        // Entries that are expressions get a `let` of their own (after the
-        // solve for q̈, which they use), so that the array holds names and
-        // literals only: a long expression broken across lines inside an
-        // array literal reads like a missing comma (clippy denies it).
-        for (i, row) in rows.iter_mut().enumerate() {
-            for (c, cell) in row.iter_mut().enumerate() {
-                if cell.clone().into_iter().count() > 1 {
-                    let name = format_ident!("_r{}_{}", i, c);
-                    let e = std::mem::replace(cell, quote!(#name));
-                    row_lets.push(quote!(let #name = #e;));
-                }
-            }
-        }
-        let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
-        // Per solve: n(n − 1) multiply-adds and 2n divisions.
-        ops.muls += 2 * n * n * (n - 1);
-        ops.adds += 2 * n * n * (n - 1);
-        ops.divs += 2 * n * 2 * n;
-        let lrows: Vec<TokenStream> = (0..n)
-            .map(|i| {
-                let cells: Vec<TokenStream> = (0..n).map(|j| if j <= i { let l = Chol::l(i, j); quote!(#l) } else { quote!(0.0) }).collect();
-                quote!([#(#cells),*])
-            })
-            .collect();
-        jx_loop = quote! {
-            let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];
-            let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
-            _m::cholesky_solve_rows(&_chol_l, &mut _rows);
-            let mut _jx = [[0.0f64; NX]; NX];
-            for (_i, _row) in _rows.iter().enumerate() {
-                _jx[_i][NQ + _i] = 1.0;
-                _jx[NQ + _i] = *_row;
-            }
-        };
-    }
+    let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
+    let (row_lets, jx_loop) = if looped { looped_state_jacobian(n, &t, &dq_rhs, &mut ops) } else { (vec![], quote!()) };
+    let mut jx_cols: Vec<Vec<proc_macro2::Ident>> = Vec::new();
     if need_jx && !looped {
-        // ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈).
         for k in 0..n {
             let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, &mut ops)).collect();
             jx_cols.push(chol.solve(&b, &mut ops));
         }
         for k in 0..n {
-            let b: Vec<TokenStream> = (0..n).map(|i| drqd[i][k].clone()).collect();
+            let b: Vec<TokenStream> = (0..n).map(|i| t.dr_dqd[i][k].clone()).collect();
             jx_cols.push(chol.solve(&b, &mut ops));
         }
     }
     let mut ju_cols = Vec::new();
     if need_ju {
         for j in 0..nu {
-            let b: Vec<TokenStream> = (0..n).map(|i| bqt[i][j].clone()).collect();
+            let b: Vec<TokenStream> = (0..n).map(|i| t.bq[i][j].clone()).collect();
             ju_cols.push(chol.solve(&b, &mut ops));
         }
     }

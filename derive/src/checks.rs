@@ -56,83 +56,134 @@ pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
 /// No square root of a negative, no division by zero, no asin/acos outside
 /// [−1, 1] anywhere in the coordinates' ranges, at the parameter values; and
 /// a positive definite mass matrix there.
+///
+/// Each sample point of [`coordinate_samples`] (velocities 0.7, inputs 0)
+/// goes through the compiled fast path ([`DomainCheck::mass_at`]); one
+/// that leaves the domain is re-evaluated by the tree evaluator, which says
+/// where ([`DomainCheck::explain`]).
 pub fn check_domain(d: &Derivation) -> Result<()> {
-    let model = &d.model;
-    let mut sources: Vec<(&str, &str, &Expr)> = Vec::new();
-    for def in &model.definitions {
-        sources.push((&def.src.key, &def.src.text, &def.src.expr));
-    }
-    for b in &model.bodies {
-        for s in [&b.position[0], &b.position[1], &b.angle] {
-            sources.push((&s.key, &s.text, &s.expr));
+    let mut check = DomainCheck::new(d)?;
+    for p in coordinate_samples(d) {
+        let m = check.mass_at(&p)?;
+        if cholesky(&m).is_none() {
+            return Err(ModelError::new(ErrorKind::MassMatrix, &d.model.file, "body", None,
+                format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", point_text(d, &p))));
         }
     }
-    let mut derived: Vec<(String, &Expr)> = Vec::new();
-    for (i, row) in d.mass_matrix.iter().enumerate() {
-        for (j, m) in row.iter().enumerate() {
-            derived.push((format!("mass matrix M[{i}][{j}]"), m));
+    Ok(())
+}
+
+/// `q1 = 0.100000, q2 = …`: a sample point for messages.
+fn point_text(d: &Derivation, p: &[f64]) -> String {
+    let at: Vec<String> = d.model.coordinates.iter().zip(p).map(|(c, v)| format!("{} = {v:.6}", c.name)).collect();
+    at.join(", ")
+}
+
+/// The compiled domain check of one derivation.
+struct DomainCheck<'d> {
+    d: &'d Derivation,
+    /// The model's own expressions: (key, text, expression).
+    sources: Vec<(&'d str, &'d str, &'d Expr)>,
+    /// The derived ones: (what, expression).
+    derived: Vec<(String, &'d Expr)>,
+    /// Slot values at the parameter values, velocities 0.7 and inputs 0.
+    base: Vec<f64>,
+    coord_slots: Vec<usize>,
+    def_slots: Vec<usize>,
+    /// The sources, M and every operation of `derived` that can leave the domain.
+    tape: Tape,
+    scratch: Vec<f64>,
+    out: Vec<f64>,
+    /// Each definition compiled on its own, evaluated in order into its slot.
+    def_tapes: Vec<Tape>,
+    def_scratch: Vec<Vec<f64>>,
+}
+
+impl<'d> DomainCheck<'d> {
+    fn new(d: &'d Derivation) -> Result<Self> {
+        let model = &d.model;
+        let mut sources: Vec<(&str, &str, &Expr)> = Vec::new();
+        for def in &model.definitions {
+            sources.push((&def.src.key, &def.src.text, &def.src.expr));
         }
-    }
-    for (i, h) in d.bias.iter().enumerate() {
-        derived.push((format!("bias h[{i}]"), h));
-    }
-    for (i, row) in d.input_matrix.iter().enumerate() {
-        for (j, b) in row.iter().enumerate() {
-            derived.push((format!("input matrix B[{i}][{j}]"), b));
-        }
-    }
-    // Everything but the definitions (which are few, and evaluated in order)
-    // is compiled once; a sample that leaves the domain is re-evaluated by
-    // the tree evaluator, which says where.
-    let params = model.param_values();
-    let mut names: Vec<String> = params.keys().cloned().collect();
-    for c in &model.coordinates {
-        names.push(c.name.clone());
-        names.push(c.velocity());
-    }
-    names.extend(model.inputs.iter().map(|u| u.name.clone()));
-    names.extend(model.definitions.iter().map(|def| def.name.clone()));
-    // The fast path evaluates the mass matrix (for the Cholesky test) and
-    // only the operations that can leave the domain, with their arguments.
-    let mut risky = std::collections::BTreeSet::new();
-    for (_, e) in &derived {
-        e.visit(&mut |x| {
-            if is_risky(x) {
-                risky.insert(x);
+        for b in &model.bodies {
+            for s in [&b.position[0], &b.position[1], &b.angle] {
+                sources.push((&s.key, &s.text, &s.expr));
             }
-        });
+        }
+        let mut derived: Vec<(String, &Expr)> = Vec::new();
+        for (i, row) in d.mass_matrix.iter().enumerate() {
+            for (j, m) in row.iter().enumerate() {
+                derived.push((format!("mass matrix M[{i}][{j}]"), m));
+            }
+        }
+        for (i, h) in d.bias.iter().enumerate() {
+            derived.push((format!("bias h[{i}]"), h));
+        }
+        for (i, row) in d.input_matrix.iter().enumerate() {
+            for (j, b) in row.iter().enumerate() {
+                derived.push((format!("input matrix B[{i}][{j}]"), b));
+            }
+        }
+        let params = model.param_values();
+        let mut names: Vec<String> = params.keys().cloned().collect();
+        for c in &model.coordinates {
+            names.push(c.name.clone());
+            names.push(c.velocity());
+        }
+        names.extend(model.inputs.iter().map(|u| u.name.clone()));
+        names.extend(model.definitions.iter().map(|def| def.name.clone()));
+        // The fast path evaluates the mass matrix (for the Cholesky test) and
+        // only the operations that can leave the domain, with their arguments.
+        let mut risky = std::collections::BTreeSet::new();
+        for (_, e) in &derived {
+            e.visit(&mut |x| {
+                if is_risky(x) {
+                    risky.insert(x);
+                }
+            });
+        }
+        let mut exprs: Vec<&Expr> = sources.iter().map(|s| s.2).collect();
+        exprs.extend(d.mass_matrix.iter().flatten());
+        exprs.extend(risky);
+        let unknown = |what: &'static str| {
+            move |UnknownSymbol(s)| {
+                ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in {what}"))
+            }
+        };
+        let tape = Tape::new(&names, &exprs).map_err(unknown("a derived expression"))?;
+        let def_tapes: Vec<Tape> = model
+            .definitions
+            .iter()
+            .map(|def| Tape::new(&names, &[&def.src.expr]))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(unknown("a definition"))?;
+        let slot = |s: &str| names.iter().position(|x| x == s).expect("a named slot");
+        let mut base: Vec<f64> = names.iter().map(|s| params.get(s).copied().unwrap_or(0.0)).collect();
+        for c in &model.coordinates {
+            base[slot(&c.velocity())] = 0.7;
+        }
+        Ok(DomainCheck {
+            d,
+            coord_slots: model.coordinates.iter().map(|c| slot(&c.name)).collect(),
+            def_slots: model.definitions.iter().map(|def| slot(&def.name)).collect(),
+            base,
+            scratch: tape.scratch(),
+            out: vec![0.0; exprs.len()],
+            def_scratch: def_tapes.iter().map(Tape::scratch).collect(),
+            tape,
+            def_tapes,
+            sources,
+            derived,
+        })
     }
-    let mut exprs: Vec<&Expr> = sources.iter().map(|s| s.2).collect();
-    exprs.extend(d.mass_matrix.iter().flatten());
-    exprs.extend(risky);
-    let tape = Tape::new(&names, &exprs).map_err(|UnknownSymbol(s)| {
-        ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in a derived expression"))
-    })?;
-    let (mut scratch, mut out) = (tape.scratch(), vec![0.0; exprs.len()]);
-    let mass_at = sources.len();
-    let n = d.nq();
-    // Inputs by slot: parameters fixed, velocities 0.7, inputs 0.
-    let slot = |s: &str| names.iter().position(|x| x == s).expect("a named slot");
-    let mut base: Vec<f64> = names.iter().map(|s| params.get(s).copied().unwrap_or(0.0)).collect();
-    let coord_slots: Vec<usize> = model.coordinates.iter().map(|c| slot(&c.name)).collect();
-    for c in &model.coordinates {
-        base[slot(&c.velocity())] = 0.7;
-    }
-    let def_slots: Vec<usize> = model.definitions.iter().map(|def| slot(&def.name)).collect();
-    // Each definition compiled on its own, evaluated in order into its slot.
-    let def_tapes: Vec<Tape> = model
-        .definitions
-        .iter()
-        .map(|def| Tape::new(&names, &[&def.src.expr]))
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|UnknownSymbol(s)| {
-            ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in a definition"))
-        })?;
-    let mut def_scratch: Vec<Vec<f64>> = def_tapes.iter().map(Tape::scratch).collect();
-    // The environment of the tree evaluator at sample `p`, with the first
-    // `defs` definitions' values (for messages, on the slow path only).
-    let env_at = |p: &[f64], inputs: &[f64], defs: usize| {
-        let mut env: BTreeMap<String, f64> = params.clone();
+
+    /// The tree evaluator's environment at sample `p`, with the first
+    /// `defs` definitions' values from `inputs` (for messages, on the slow
+    /// path only).
+    fn env_at(&self, p: &[f64], inputs: &[f64], defs: usize) -> BTreeMap<String, f64> {
+        let model = &self.d.model;
+        let mut env: BTreeMap<String, f64> = model.param_values();
         for (c, v) in model.coordinates.iter().zip(p) {
             env.insert(c.name.clone(), *v);
             env.insert(c.velocity(), 0.7);
@@ -140,58 +191,61 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
         for u in &model.inputs {
             env.insert(u.name.clone(), 0.0);
         }
-        for (def, &k) in model.definitions.iter().zip(&def_slots).take(defs) {
+        for (def, &k) in model.definitions.iter().zip(&self.def_slots).take(defs) {
             env.insert(def.name.clone(), inputs[k]);
         }
         env
-    };
-    for p in coordinate_samples(d) {
-        let at = || {
-            let at: Vec<String> = model.coordinates.iter().zip(&p).map(|(c, v)| format!("{} = {v:.6}", c.name)).collect();
-            at.join(", ")
-        };
-        let mut inputs = base.clone();
-        for (&k, v) in coord_slots.iter().zip(&p) {
+    }
+
+    /// M at sample `p`, after checking the definitions in order and every
+    /// risky operation; an error names the key or derived quantity that
+    /// leaves its domain.
+    fn mass_at(&mut self, p: &[f64]) -> Result<Vec<Vec<f64>>> {
+        let model = &self.d.model;
+        let mut inputs = self.base.clone();
+        for (&k, v) in self.coord_slots.iter().zip(p) {
             inputs[k] = *v;
         }
-        // Definitions in order, each checked; the tree evaluator says where
-        // one leaves its domain.
-        for (i, (def, &k)) in model.definitions.iter().zip(&def_slots).enumerate() {
+        for i in 0..model.definitions.len() {
             let mut v = [0.0];
-            if def_tapes[i].eval_checked(&inputs, &mut def_scratch[i], &mut v).is_err() {
-                let env = env_at(&p, &inputs, i);
+            if self.def_tapes[i].eval_checked(&inputs, &mut self.def_scratch[i], &mut v).is_err() {
+                let def = &model.definitions[i];
+                let env = self.env_at(p, &inputs, i);
                 v[0] = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
                     ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
-                        format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
+                        format!("impossible geometry at {}: {} in `{}`", point_text(self.d, p), v.what, v.subexpr))
                 })?;
             }
-            inputs[k] = v[0];
+            inputs[self.def_slots[i]] = v[0];
         }
-        let m: Vec<Vec<f64>> = if tape.eval_checked(&inputs, &mut scratch, &mut out).is_ok() {
-            (0..n).map(|i| out[mass_at + i * n..mass_at + (i + 1) * n].to_vec()).collect()
-        } else {
-            let env = env_at(&p, &inputs, model.definitions.len());
-            for (key, text, e) in &sources {
-                e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
-                    ModelError::new(ErrorKind::Domain, &model.file, *key, Some(text),
-                        format!("impossible geometry at {}: {} in `{}`", at(), v.what, v.subexpr))
-                })?;
-            }
-            for (what, e) in &derived {
-                e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
-                    ModelError::new(ErrorKind::Domain, &model.file, "equations of motion", Some(&e.to_string()),
-                        format!("{what} leaves its domain at {}: {} in `{}`", at(), v.what, v.subexpr))
-                })?;
-            }
-            // The tape's verdict was not confirmed: M by the tree evaluator.
-            d.mass_matrix.iter().map(|r| r.iter().map(|e| e.eval(&|s| lookup(&env, s))).collect()).collect()
-        };
-        if cholesky(&m).is_none() {
-            return Err(ModelError::new(ErrorKind::MassMatrix, &model.file, "body", None,
-                format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", at())));
+        if self.tape.eval_checked(&inputs, &mut self.scratch, &mut self.out).is_ok() {
+            let (n, at) = (self.d.nq(), self.sources.len());
+            return Ok((0..n).map(|i| self.out[at + i * n..at + (i + 1) * n].to_vec()).collect());
         }
+        self.explain(p, &inputs)
     }
-    Ok(())
+
+    /// The slow path: the tree evaluator finds the expression that leaves
+    /// its domain; if none does (the tape's verdict is not confirmed), M by
+    /// the tree evaluator.
+    fn explain(&self, p: &[f64], inputs: &[f64]) -> Result<Vec<Vec<f64>>> {
+        let model = &self.d.model;
+        let env = self.env_at(p, inputs, model.definitions.len());
+        let at = point_text(self.d, p);
+        for (key, text, e) in &self.sources {
+            e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
+                ModelError::new(ErrorKind::Domain, &model.file, *key, Some(text),
+                    format!("impossible geometry at {at}: {} in `{}`", v.what, v.subexpr))
+            })?;
+        }
+        for (what, e) in &self.derived {
+            e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
+                ModelError::new(ErrorKind::Domain, &model.file, "equations of motion", Some(&e.to_string()),
+                    format!("{what} leaves its domain at {at}: {} in `{}`", v.what, v.subexpr))
+            })?;
+        }
+        Ok(self.d.mass_matrix.iter().map(|r| r.iter().map(|e| e.eval(&|s| lookup(&env, s))).collect()).collect())
+    }
 }
 
 /// An operation that can leave the real domain: an even root, a negative

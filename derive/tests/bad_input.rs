@@ -198,3 +198,17 @@ fn long_decimal_literals_that_outgrow_exact_arithmetic() {
     );
     Model::from_str(&text, &file()).and_then(|m| derive(&m)).unwrap();
 }
+
+#[test]
+fn a_derived_quantity_that_leaves_its_domain_is_named() {
+    // Every expression of the file is real over the range of theta, but
+    // the potential k·(theta + 2)^(3/2) has the force ∂V/∂θ = (3/2)·k·(theta + 2)^(1/2),
+    // which is not real for theta < −2 (the default range is [−π, π]). The
+    // potential itself is not sampled; its derivative in h is.
+    let t = base().replacen("[[body]]", "[[potential]]\nname = \"spring\"\nexpr = \"l2*m2*g*(theta + 2)^(3/2)\"\n\n[[body]]", 1);
+    let e = fails(&t);
+    assert_eq!(e.kind, ErrorKind::Domain, "{e}");
+    assert_eq!(e.key, "equations of motion", "{e}");
+    assert!(e.message.contains("bias h[0] leaves its domain"), "{e}");
+    assert!(e.message.contains("theta = -"), "at a sample below −2: {e}");
+}
