@@ -16,7 +16,7 @@
 //! In release builds the arrays are scalarized away; the emitted values and
 //! their order of evaluation are unchanged.
 
-use lagrangen_derive::algebra::hash::FnvMap;
+use rustc_hash::FxHashMap;
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use quote::quote;
 
@@ -65,7 +65,7 @@ pub fn chunk_lets(stmts: Vec<TokenStream>, tails: &[&TokenStream]) -> Vec<TokenS
     }
     let parsed: Vec<(Vec<Ident>, TokenStream)> = stmts.iter().map(split_let).collect();
     // Index of the last statement that reads each name (usize::MAX: the tail).
-    let mut last_use: FnvMap<String, usize> = FnvMap::default();
+    let mut last_use: FxHashMap<String, usize> = FxHashMap::default();
     for (i, (_, rhs)) in parsed.iter().enumerate() {
         let mut used = Vec::new();
         idents(rhs, &mut used);

@@ -15,7 +15,7 @@
 
 use std::collections::BTreeMap;
 
-use lagrangen_derive::algebra::hash::FnvMap;
+use rustc_hash::FxHashMap;
 use lagrangen_derive::{Expr, Func, Rational};
 use proc_macro2::{Delimiter, Group, Ident, Span, TokenStream, TokenTree};
 use quote::quote;
@@ -59,15 +59,15 @@ impl OpCount {
 #[derive(Default)]
 pub struct Dag {
     pub nodes: Vec<Node>,
-    index: FnvMap<Node, Id>,
+    index: FxHashMap<Node, Id>,
     /// Lowered definitions (named intermediates), by name.
     defs: BTreeMap<String, Expr>,
-    def_ids: FnvMap<String, Id>,
+    def_ids: FxHashMap<String, Id>,
     /// Names of the model's parameters (constant within a call).
     params: std::collections::BTreeSet<String>,
     /// Sums already lowered (the same sum recurs across entries of M, h
     /// and their derivatives; lowering one with its collection is costly).
-    sums: FnvMap<Expr, Id>,
+    sums: FxHashMap<Expr, Id>,
 }
 
 impl Dag {

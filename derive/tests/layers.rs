@@ -19,7 +19,6 @@ const LAYERS: &[&str] = &[
     "queue",
     "numeric",
     // The algebra.
-    "algebra::hash",
     "algebra::expr",
     "algebra::poly",
     "algebra::trig",
@@ -263,7 +262,7 @@ fn the_check_catches_an_upward_import_in_every_form() {
     // An algebra module that reaches up into the pipeline, five ways.
     let cases = [
         "use crate::pipeline::derive;",
-        "use crate::{algebra::hash::FnvMap, pipeline::derive};",
+        "use crate::{algebra::expr::Expr, pipeline::derive};",
         "use crate::{\n    model::{Model, types::Src},\n};",
         "fn f() { let _ = crate::lagrange::coriolis; }",
         "use super::sym;",
@@ -273,7 +272,7 @@ fn the_check_catches_an_upward_import_in_every_form() {
         assert!(!v.is_empty(), "not caught: {src}");
     }
     // A downward import, a comment, a string and test code are fine.
-    let fine = "use crate::algebra::hash::FnvMap;\n// crate::pipeline::derive\n/* crate::pipeline */ const S: &str = \"crate::pipeline \\\" crate::lagrange\";\nconst Q: char = '\"'; const R: &str = r#\"crate::pipeline\"#;\n#[cfg(test)]\nmod tests { use crate::pipeline::derive; }";
+    let fine = "use crate::algebra::expr::Expr;\n// crate::pipeline::derive\n/* crate::pipeline */ const S: &str = \"crate::pipeline \\\" crate::lagrange\";\nconst Q: char = '\"'; const R: &str = r#\"crate::pipeline\"#;\n#[cfg(test)]\nmod tests { use crate::pipeline::derive; }";
     assert_eq!(violations("algebra::poly", fine), vec![]);
     // `super` in a mod.rs file is the parent of its directory's module.
     assert!(!violations("model", "use super::pipeline::derive;").is_empty());

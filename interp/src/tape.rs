@@ -76,7 +76,7 @@ pub(crate) struct Tape {
     /// Products of the parameter-only factors of state-dependent products,
     /// computed with the constants (registers past the nodes'), by their
     /// factor lists.
-    hoisted: lagrangen_derive::algebra::hash::FnvMap<Vec<u32>, u32>,
+    hoisted: rustc_hash::FxHashMap<Vec<u32>, u32>,
     /// Their operations, run at the end of the constant plan.
     hoisted_ops: Vec<Op>,
 }
@@ -179,7 +179,7 @@ impl Tape {
         let mut plan = Plan::default();
         let fused = self.fusable(&ids, roots);
         // sin(a) and cos(a) both in the plan: one SinCos at the first of them.
-        let mut trig: lagrangen_derive::algebra::hash::FnvMap<Id, (Option<Id>, Option<Id>)> = Default::default();
+        let mut trig: rustc_hash::FxHashMap<Id, (Option<Id>, Option<Id>)> = Default::default();
         for &i in &ids {
             match self.nodes[i] {
                 Node::Fun(Func::Sin, a) => trig.entry(a).or_default().0 = Some(i),

@@ -24,14 +24,14 @@
 //! * **Numbers:** [`expr::Expr::eval`] walks a tree with a symbol lookup
 //!   ([`expr::lookup`]: `pi` is π, unknown names NaN); [`tape::Tape`]
 //!   compiles many expressions once for many points, for the checks.
-//! * [`hash`] is the hasher of the pipeline's own maps; no map is iterated
-//!   to produce output, so it never decides an order.
+//! * Lookup-only maps (hash-consing in [`tape`], pairs in [`trig`], and
+//!   codegen's DAG) use `rustc_hash::FxHashMap`; none is iterated to
+//!   produce output, so the hasher never decides an order.
 //!
 //! Nothing in here knows about mechanisms: the modules above it (model,
 //! calculus, Lagrange) give the symbols their meaning.
 
 pub mod expr;
-pub mod hash;
 pub mod poly;
 pub mod sym;
 pub mod tape;

@@ -12,7 +12,7 @@
 //! says *that* one happened; callers re-run the tree evaluator on the failing
 //! expression for the message, which keeps the fast path free of strings.
 
-use crate::algebra::hash::FnvMap;
+use rustc_hash::FxHashMap;
 
 use crate::algebra::expr::{Expr, Func, Rational};
 
@@ -47,7 +47,7 @@ impl Tape {
     pub fn new(inputs: &[String], exprs: &[&Expr]) -> Result<Tape, UnknownSymbol> {
         let mut b = TapeBuilder {
             ops: Vec::new(),
-            memo: FnvMap::default(),
+            memo: FxHashMap::default(),
             index: inputs.iter().enumerate().map(|(i, s)| (s.as_str(), i)).collect(),
         };
         for i in 0..inputs.len() {
@@ -124,8 +124,8 @@ impl Tape {
 
 struct TapeBuilder<'a> {
     ops: Vec<Op>,
-    memo: FnvMap<Op, usize>,
-    index: FnvMap<&'a str, usize>,
+    memo: FxHashMap<Op, usize>,
+    index: FxHashMap<&'a str, usize>,
 }
 
 impl TapeBuilder<'_> {

@@ -9,7 +9,7 @@
 //! stay recognizable.
 
 use crate::algebra::expr::{Expr, Func, Rational};
-use crate::algebra::hash::FnvMap;
+use rustc_hash::FxHashMap;
 
 /// sin²x + cos²x = 1 in an expanded sum: a pair of terms `c·sin(x)²·R` and
 /// `c·cos(x)²·R` (the same c and R) becomes `c·R`, repeatedly. This is
@@ -26,7 +26,7 @@ pub fn pythagorean(e: &Expr) -> Expr {
     let mut changed = false;
     loop {
         // (x, rest) → index, for the sin² and the cos² terms.
-        let mut sin2: FnvMap<(Expr, Expr), usize> = FnvMap::default();
+        let mut sin2: FxHashMap<(Expr, Expr), usize> = FxHashMap::default();
         let mut found: Vec<(usize, usize, Expr)> = Vec::new();
         for (i, t) in terms.iter().enumerate() {
             let Some(t) = t else { continue };
