@@ -20,7 +20,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::algebra::expr::{Expr, Rational, lookup};
+use crate::algebra::expr::{Expr, Rational, inline_definitions, lookup};
 use crate::algebra::sym;
 use crate::algebra::trig::fold_trig;
 use crate::error::{ErrorKind, ModelError, Result};
@@ -107,21 +107,11 @@ impl<'a> Ctx<'a> {
         Ok(())
     }
 
-    /// The total derivative ∂e/∂q_k through definitions: ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k.
+    /// The total derivative ∂e/∂q_k through definitions:
+    /// ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k, with the definitions' gradients
+    /// computed once ([`chain_rule`]).
     pub fn dq(&self, e: &Expr, k: usize) -> Result<Expr> {
-        let err = |m: String| self.fail(m);
-        let syms = e.symbols();
-        let mut terms = Vec::new();
-        if syms.contains(&self.q[k]) {
-            terms.push(sym::derivative(e, &self.q[k]).map_err(err)?);
-        }
-        for (i, (name, _)) in self.defs.iter().enumerate() {
-            if syms.contains(name) && !self.def_grad[i][k].is_zero() {
-                let de = sym::derivative(e, name).map_err(err)?;
-                terms.push(Expr::mul(vec![de, self.def_grad[i][k].clone()]));
-            }
-        }
-        Ok(Expr::add(terms))
+        chain_rule(e, &self.q[k], &self.defs, &mut |i| Ok(self.def_grad[i][k].clone())).map_err(|m| self.fail(m))
     }
 
     /// The simplified total derivatives ∂e/∂q_k for every k, through
@@ -250,11 +240,7 @@ impl<'a> Ctx<'a> {
 }
 
 fn inline(ctx: &Ctx<'_>, e: &Expr) -> Expr {
-    let mut out = e.clone();
-    for (name, d) in ctx.defs.iter().rev() {
-        out = out.substitute(&|s| (s == name).then(|| d.clone()));
-    }
-    out
+    inline_definitions(e, &ctx.defs)
 }
 
 fn sample_envs(ctx: &Ctx<'_>) -> Vec<BTreeMap<String, f64>> {
@@ -271,6 +257,41 @@ fn sample_envs(ctx: &Ctx<'_>) -> Vec<BTreeMap<String, f64>> {
         envs.push(env);
     }
     envs
+}
+
+/// The chain rule through definitions: ∂e/∂x + Σ_d ∂e/∂d · g_d, where
+/// `grad(i)` gives g_d = dd_i/dx, the total derivative of definition i.
+/// The terms of a definition that `e` does not contain, or whose total
+/// derivative is 0, are left out; nothing is expanded. Engine thread only.
+pub fn chain_rule(
+    e: &Expr,
+    x: &str,
+    defs: &[(String, Expr)],
+    grad: &mut dyn FnMut(usize) -> std::result::Result<Expr, String>,
+) -> std::result::Result<Expr, String> {
+    let syms = e.symbols();
+    let mut terms = Vec::new();
+    if syms.contains(x) {
+        terms.push(sym::derivative(e, x)?);
+    }
+    for (i, (name, _)) in defs.iter().enumerate() {
+        if !syms.contains(name) {
+            continue;
+        }
+        let g = grad(i)?;
+        if !g.is_zero() {
+            terms.push(Expr::mul(vec![sym::derivative(e, name)?, g]));
+        }
+    }
+    Ok(Expr::add(terms))
+}
+
+/// The total derivative de/dx through definitions, each definition's own
+/// total derivative found recursively (definition i may use only the ones
+/// before it): the audit's derivative of printed expressions, where no
+/// gradients are cached. Unexpanded. Engine thread only.
+pub fn total_derivative(e: &Expr, x: &str, defs: &[(String, Expr)]) -> std::result::Result<Expr, String> {
+    chain_rule(e, x, defs, &mut |i| total_derivative(&defs[i].1, x, &defs[..i]))
 }
 
 /// Definitions recognized under radicals; see the module documentation.

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::algebra::expr::{Expr, lookup};
+use crate::algebra::expr::{Expr, inline_definitions, lookup};
 use crate::model::Model;
 
 /// A named output of the state.
@@ -124,11 +124,7 @@ impl Derivation {
     /// Replaces every definition by its expression (recursively), giving an
     /// expression in coordinates, velocities, inputs and parameters only.
     pub fn inline_definitions(&self, e: &Expr) -> Expr {
-        let mut out = e.clone();
-        for (name, d) in self.definitions.iter().rev() {
-            out = out.substitute(&|s| (s == name).then(|| d.clone()));
-        }
-        out
+        inline_definitions(e, &self.definitions)
     }
 
     /// Evaluates an expression at a state with the parameter values of the

@@ -344,6 +344,38 @@ impl Expr {
     pub fn fun(f: Func, arg: Expr) -> Expr {
         Expr::Fun(f, Box::new(arg))
     }
+    /// The top-level terms of a sum: the summands of `Add`, nothing for 0,
+    /// else the expression itself.
+    pub fn terms(&self) -> &[Expr] {
+        match self {
+            Expr::Add(v) => v,
+            e if e.is_zero() => &[],
+            other => std::slice::from_ref(other),
+        }
+    }
+
+    /// The factors of a product: the factors of `Mul`, else the expression itself.
+    pub fn factors(&self) -> &[Expr] {
+        match self {
+            Expr::Mul(v) => v,
+            other => std::slice::from_ref(other),
+        }
+    }
+
+    /// Every occurrence of the subexpression `from` replaced by `to`
+    /// (structurally, on the canonical form).
+    pub fn replace(&self, from: &Expr, to: &Expr) -> Expr {
+        if self == from {
+            return to.clone();
+        }
+        match self {
+            Expr::Add(v) => Expr::add(v.iter().map(|t| t.replace(from, to)).collect()),
+            Expr::Mul(v) => Expr::mul(v.iter().map(|t| t.replace(from, to)).collect()),
+            Expr::Pow(b, p) => Expr::pow(b.replace(from, to), *p),
+            Expr::Fun(f, a) => Expr::fun(*f, a.replace(from, to)),
+            other => other.clone(),
+        }
+    }
 
     /// All symbol names that occur.
     pub fn symbols(&self) -> BTreeSet<String> {
@@ -639,6 +671,18 @@ fn arg_latex(a: &Expr, names: &dyn Fn(&str) -> String) -> String {
 
 fn paren_if_latex(s: String, cond: bool) -> String {
     if cond { format!("\\left({s}\\right)") } else { s }
+}
+
+/// Replaces every definition by its expression, last first, so that a
+/// definition that uses earlier ones is expanded down to coordinates,
+/// velocities, inputs and parameters. `defs` is in dependency order (each
+/// may use the ones before it).
+pub fn inline_definitions(e: &Expr, defs: &[(String, Expr)]) -> Expr {
+    let mut out = e.clone();
+    for (name, d) in defs.iter().rev() {
+        out = out.substitute(&|s| (s == name).then(|| d.clone()));
+    }
+    out
 }
 
 /// Looks a symbol up; `pi` is π; unknown names are NaN.

@@ -71,13 +71,6 @@ pub fn expanded_terms(e: &Expr) -> f64 {
     }
 }
 
-fn terms_of(e: &Expr) -> Vec<&Expr> {
-    match e {
-        Expr::Add(v) => v.iter().collect(),
-        e if e.is_zero() => vec![],
-        other => vec![other],
-    }
-}
 
 /// Whether a monomial is in the expanded form the CAS gives, so that the
 /// algebra here agrees with it exactly: at most one numeric base (√2·√3
@@ -107,7 +100,7 @@ fn handled_monomial(t: &Expr) -> Option<Mono> {
 /// base only under a non-integer power), checked on the factors without
 /// building the monomials.
 pub fn is_expanded(e: &Expr) -> bool {
-    terms_of(e).into_iter().all(|t| {
+    e.terms().iter().all(|t| {
         let factors: &[Expr] = match t {
             Expr::Mul(v) => v,
             Expr::Add(_) => return false,
@@ -145,7 +138,7 @@ fn base_of(f: &Expr) -> &Expr {
 pub fn collect(terms: impl IntoIterator<Item = Expr>) -> Option<Expr> {
     let mut acc: BTreeMap<BTreeMap<Expr, Rational>, Rational> = BTreeMap::new();
     for t in terms {
-        for t in terms_of(&t) {
+        for t in t.terms() {
             let (c, m) = handled_monomial(t)?;
             let m: BTreeMap<Expr, Rational> = m.into_iter().filter(|(_, e)| !e.is_zero()).collect();
             let slot = acc.entry(m).or_insert(Rational::ZERO);
@@ -162,7 +155,7 @@ pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
     if !handled(&m2) {
         return None;
     }
-    terms_of(sum)
+    sum.terms()
         .into_iter()
         .map(|t| {
             let (c, mut m) = handled_monomial(t)?;
@@ -191,7 +184,7 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
         .map(|x| (Expr::sym(x), Expr::fun(Func::Sin, Expr::sym(x)), Expr::fun(Func::Cos, Expr::sym(x))))
         .collect();
     let mut out: Vec<Vec<Expr>> = vec![Vec::new(); xs.len()];
-    for t in terms_of(e) {
+    for t in e.terms() {
         let (c, m) = handled_monomial(t)?;
         for (b, k) in &m {
             for (v, x) in xs.iter().enumerate() {
@@ -238,7 +231,7 @@ fn atom(e: &Expr) -> bool {
 /// (powers of sums, other functions, functions of non-symbols).
 pub fn expand(e: &Expr) -> Option<Expr> {
     let mut out: Vec<Expr> = Vec::new();
-    for t in terms_of(e) {
+    for t in e.terms() {
         let factors: Vec<&Expr> = match t {
             Expr::Mul(v) => v.iter().collect(),
             other => vec![other],

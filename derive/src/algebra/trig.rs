@@ -65,13 +65,6 @@ pub fn pythagorean(e: &Expr) -> Expr {
     Expr::add(terms.into_iter().flatten().collect())
 }
 
-/// The factors of a product (a lone factor for anything else).
-fn factors(t: &Expr) -> &[Expr] {
-    match t {
-        Expr::Mul(v) => v,
-        other => std::slice::from_ref(other),
-    }
-}
 
 /// For a factor f(x)^k with k ≥ 2: f(x), x and k.
 fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i128)> {
@@ -88,12 +81,12 @@ fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i128)> {
 }
 
 fn has_square(t: &Expr, f: Func) -> bool {
-    factors(t).iter().any(|fac| square_of(fac, f).is_some())
+    t.factors().iter().any(|fac| square_of(fac, f).is_some())
 }
 
 /// For each factor f(x)^k, k ≥ 2, of a product: (x, the product with f(x)² divided out).
 fn squares_of(t: &Expr, f: Func) -> Vec<(Expr, Expr)> {
-    let factors = factors(t);
+    let factors = t.factors();
     let mut out = Vec::new();
     for (k, fac) in factors.iter().enumerate() {
         if let Some((b, x, p)) = square_of(fac, f) {

@@ -24,7 +24,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use lagrangen_derive::numeric::Lcg;
-use lagrangen_derive::algebra::expr::{Expr, Func, Rational};
+use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};
+use lagrangen_derive::calculus::total_derivative;
 use lagrangen_derive::algebra::sym;
 use nalgebra::{DMatrix, DVector};
 
@@ -123,13 +124,8 @@ impl Space {
 
     /// Inlines the non-root definitions and writes root definitions as powers of their root symbol.
     pub fn prepare(&self, e: &Expr) -> Expr {
-        let mut out = e.clone();
-        for (name, d) in self.defs.iter().rev() {
-            if !self.roots.contains(name) {
-                out = out.substitute(&|s| (s == name).then(|| d.clone()));
-            }
-        }
-        self.rootify(&out)
+        let inlined: Vec<(String, Expr)> = self.defs.iter().filter(|(n, _)| !self.roots.contains(n)).cloned().collect();
+        self.rootify(&inline_definitions(e, &inlined))
     }
 
     fn rootify(&self, e: &Expr) -> Expr {
@@ -167,11 +163,11 @@ impl Space {
     /// The reduced numerator (see the module documentation). Engine thread only.
     pub fn normal(&self, e: &Expr) -> Result<Expr, String> {
         let x = sym::expand(&self.prepare(e))?;
-        let terms = terms_of(&x);
+        let terms = x.terms().to_vec();
         // Clear the monomial denominators.
         let mut worst: BTreeMap<Expr, Rational> = BTreeMap::new();
         for t in &terms {
-            for f in factors_of(t) {
+            for f in t.factors().to_vec() {
                 if let Expr::Pow(b, p) = f
                     && p.num < 0
                 {
@@ -200,10 +196,10 @@ impl Space {
 
     fn reduce_once(&self, x: &Expr) -> (Expr, bool) {
         let mut changed = false;
-        let new_terms: Vec<Expr> = terms_of(x)
+        let new_terms: Vec<Expr> = x.terms().to_vec()
             .into_iter()
             .map(|t| {
-                let fs: Vec<Expr> = factors_of(&t)
+                let fs: Vec<Expr> = t.factors().to_vec()
                     .into_iter()
                     .map(|f| {
                         if let Expr::Pow(b, p) = &f
@@ -250,7 +246,7 @@ impl Space {
 
     /// A quick numerical test: false when `e` is clearly not zero at the sample points.
     pub fn numerically_zero(&self, e: &Expr) -> bool {
-        let terms = terms_of(e);
+        let terms = e.terms().to_vec();
         self.points.iter().all(|env| {
             let vals: Vec<f64> = terms.iter().map(|t| self.eval(t, env)).collect();
             let scale: f64 = vals.iter().map(|v| v.abs()).sum();
@@ -274,17 +270,10 @@ impl Space {
         e.eval(&|s| lookup(env, s))
     }
 
-    /// The total derivative ∂e/∂q through the definitions. Engine thread only.
+    /// The total derivative ∂e/∂q through the definitions
+    /// ([`total_derivative`]), expanded. Engine thread only.
     pub fn dq(&self, e: &Expr, q: &str) -> Result<Expr, String> {
-        let mut terms = vec![sym::derivative(e, q)?];
-        for (name, d) in &self.defs {
-            if e.symbols().contains(name) {
-                let de = sym::derivative(e, name)?;
-                let dd = self.dq(d, q)?;
-                terms.push(Expr::mul(vec![de, dd]));
-            }
-        }
-        sym::expand(&Expr::add(terms))
+        sym::expand(&total_derivative(e, q, &self.defs)?)
     }
 
     /// The atoms for a relation fit between expressions using `syms`.
@@ -412,38 +401,13 @@ pub fn rationalize(x: f64) -> Option<Rational> {
     None
 }
 
-/// Looks a symbol up (π built in; unknown names are NaN).
-pub fn lookup(env: &BTreeMap<String, f64>, s: &str) -> f64 {
-    if s == "pi" {
-        return std::f64::consts::PI;
-    }
-    env.get(s).copied().unwrap_or(f64::NAN)
-}
-
-/// The top-level terms of a sum.
-pub fn terms_of(e: &Expr) -> Vec<Expr> {
-    match e {
-        Expr::Add(v) => v.clone(),
-        other if other.is_zero() => vec![],
-        other => vec![other.clone()],
-    }
-}
-
-/// The factors of a product.
-pub fn factors_of(e: &Expr) -> Vec<Expr> {
-    match e {
-        Expr::Mul(v) => v.clone(),
-        other => vec![other.clone()],
-    }
-}
-
 /// Exponents of the key symbols in a monomial (a term of an expanded sum).
 pub type Key = BTreeMap<String, i128>;
 
 /// Splits an expanded monomial into its key (the powers of `keys` symbols).
 pub fn key_of(t: &Expr, keys: &BTreeSet<String>) -> Key {
     let mut k = Key::new();
-    for f in factors_of(t) {
+    for f in t.factors().to_vec() {
         match &f {
             Expr::Sym(s) if keys.contains(s) => *k.entry(s.clone()).or_insert(0) += 1,
             Expr::Pow(b, p) if p.is_integer() => {
@@ -473,20 +437,6 @@ pub fn key_ratio(a: &Key, b: &Key) -> Key {
     }
     k.retain(|_, e| *e != 0);
     k
-}
-
-/// Replaces every occurrence of the sub-expression `from` by `to`.
-pub fn replace(e: &Expr, from: &Expr, to: &Expr) -> Expr {
-    if e == from {
-        return to.clone();
-    }
-    match e {
-        Expr::Add(v) => Expr::add(v.iter().map(|t| replace(t, from, to)).collect()),
-        Expr::Mul(v) => Expr::mul(v.iter().map(|t| replace(t, from, to)).collect()),
-        Expr::Pow(b, p) => Expr::pow(replace(b, from, to), *p),
-        Expr::Fun(f, a) => Expr::fun(*f, replace(a, from, to)),
-        other => other.clone(),
-    }
 }
 
 /// `-e`.

@@ -11,7 +11,9 @@ use lagrangen_derive::units::{Dim, parse_unit};
 use lagrangen_derive::{Derivation, Model, algebra::sym};
 use nalgebra::DMatrix;
 
-use super::algebra::{Key, Space, key_expr, key_of, key_ratio, lookup, neg, replace, sub, terms_of};
+use lagrangen_derive::algebra::expr::lookup;
+
+use super::algebra::{Key, Space, key_expr, key_of, key_ratio, neg, sub};
 use super::format::{Equation, Kind, PaperFile, printed_number};
 use super::{Audit, CheckKind, EquationStatus, Finding, Severity};
 
@@ -229,20 +231,20 @@ fn analyze(sp: &Space, printed: &[Expr], derived: &Expr) -> R<Outcome> {
 
 /// A relation `should = r·printed` where r = (b/a)^k and printed[a → b] = should is a swap.
 fn classify_swap(sp: &Space, printed: &Expr, r: &Expr, should: &Expr) -> R<Fault> {
-    let fs = super::algebra::factors_of(r);
+    let fs = r.factors();
     let non_num: Vec<&Expr> = fs.iter().filter(|f| !matches!(f, Expr::Num(_))).collect();
     let num_ok = fs.iter().all(|f| !matches!(f, Expr::Num(_)));
     if num_ok && non_num.len() == 2 {
         let (base_exp, other) = (split_pow(non_num[0]), split_pow(non_num[1]));
         if base_exp.1.to_f64() * other.1.to_f64() < 0.0 {
             let (from, to) = if base_exp.1.num < 0 { (base_exp.0, other.0) } else { (other.0, base_exp.0) };
-            let swapped = replace(printed, &from, &to);
+            let swapped = printed.replace(&from, &to);
             if sp.zero(&sub(should, &swapped))? {
                 return Ok(Fault::Swapped { from, to, should: should.clone() });
             }
             // Both present: exchanged.
             let tmp = Expr::sym("swap__tmp");
-            let exchanged = replace(&replace(&replace(printed, &from, &tmp), &to, &from), &tmp, &to);
+            let exchanged = printed.replace(&from, &tmp).replace(&to, &from).replace(&tmp, &to);
             if sp.zero(&sub(should, &exchanged))? {
                 return Ok(Fault::Swapped { from, to, should: should.clone() });
             }
@@ -262,7 +264,7 @@ fn split_pow(e: &Expr) -> (Expr, Rational) {
 fn power_in(t: &Expr, atom: &Expr) -> Rational {
     let (base, unit) = split_pow(atom);
     let mut p = Rational::ZERO;
-    for f in super::algebra::factors_of(t) {
+    for f in t.factors() {
         let (b, e) = split_pow(&f);
         if b == base {
             p = p.checked_add(e).unwrap_or(p);
@@ -274,10 +276,9 @@ fn power_in(t: &Expr, atom: &Expr) -> Rational {
 
 /// A readable description of `should = ratio × printed`.
 fn describe_ratio(ratio: &Expr, printed: &Expr, names: &dyn Fn(&Expr) -> String) -> String {
-    let fs = super::algebra::factors_of(ratio);
     let mut c = Rational::ONE;
     let mut atoms = Vec::new();
-    for f in &fs {
+    for f in ratio.factors() {
         match f {
             Expr::Num(r) => c = *r,
             other => atoms.push(split_pow(other)),
@@ -421,7 +422,7 @@ fn printed_groups(mc: &ModelCtx, e: &Equation, skip_atoms: bool, only_atom: Opti
             }
             let mut counts: BTreeMap<Key, usize> = BTreeMap::new();
             for v in &values {
-                if let Some(t) = terms_of(v).first() {
+                if let Some(t) = v.terms().first() {
                     *counts.entry(key_of(t, &mc.keys)).or_insert(0) += 1;
                 }
             }
@@ -453,7 +454,7 @@ impl<'a> Auditor<'a> {
         for env in &mc.space.points {
             let p = mc.space.eval(printed, env);
             let d = mc.space.eval(derived, env);
-            let scale: f64 = terms_of(derived).iter().chain(terms_of(printed).iter()).map(|t| mc.space.eval(t, env).abs()).sum();
+            let scale: f64 = derived.terms().iter().chain(printed.terms()).map(|t| mc.space.eval(t, env).abs()).sum();
             worst = worst.max((p - d).abs() / scale.max(1e-300));
         }
         self.status.push(EquationStatus {
@@ -471,7 +472,7 @@ impl<'a> Auditor<'a> {
     fn derived_groups(mc: &ModelCtx, e: &Expr) -> R<BTreeMap<Key, Expr>> {
         let x = sym::expand(e)?;
         let mut g: BTreeMap<Key, Vec<Expr>> = BTreeMap::new();
-        for t in terms_of(&x) {
+        for t in x.terms().to_vec() {
             g.entry(key_of(&t, &mc.keys)).or_default().push(t);
         }
         Ok(g.into_iter().map(|(k, v)| (k, Expr::add(v))).collect())
@@ -517,7 +518,7 @@ impl<'a> Auditor<'a> {
                 let score = match &o {
                     Outcome::Match => 0,
                     Outcome::Term { .. } | Outcome::Dropped { .. } => 100,
-                    Outcome::Scaled(r) => 200 + 10 * super::algebra::factors_of(r).iter().filter(|f| !matches!(f, Expr::Num(_))).count(),
+                    Outcome::Scaled(r) => 200 + 10 * r.factors().iter().filter(|f| !matches!(f, Expr::Num(_))).count(),
                     Outcome::Unexplained(_) => continue,
                 } + kr.values().map(|e| e.unsigned_abs() as usize).sum::<usize>();
                 if best.as_ref().is_none_or(|b| score < b.0) {
@@ -672,7 +673,7 @@ impl<'a> Auditor<'a> {
                     g.texts.join(" + "),
                     show(&sym::expand(d)?),
                     vec![
-                        format!("printed − derived ≠ 0: its reduced numerator has {} terms", terms_of(&n).len()),
+                        format!("printed − derived ≠ 0: its reduced numerator has {} terms", n.terms().len()),
                         format!("numerically at the sample point ({}): printed {}, derived {}", point_text(mc, point, diff), fmt_num(at(&sum(&g.values))), fmt_num(at(d))),
                     ],
                 )
@@ -1118,7 +1119,7 @@ impl<'a> Auditor<'a> {
     fn approximation(&mut self, e: &Equation, mc: &ModelCtx, g: &PGroup, derived: &Expr, diff: &Expr, against: &str) -> R<()> {
         let x = sym::expand(diff)?;
         let no_value: BTreeSet<String> = mc.paper_units.keys().filter(|k| !table_values(self.file, e.model.as_deref().unwrap_or("")).contains_key(*k)).cloned().collect();
-        let (free, rest): (Vec<Expr>, Vec<Expr>) = terms_of(&x).into_iter().partition(|t| t.symbols().iter().any(|s| no_value.contains(s)));
+        let (free, rest): (Vec<Expr>, Vec<Expr>) = x.terms().to_vec().into_iter().partition(|t| t.symbols().iter().any(|s| no_value.contains(s)));
         let rest = Expr::add(rest);
         let d = &mc.d;
         let c = &d.model.coordinates[0];

@@ -1,0 +1,172 @@
+//! The home-made algebra against symbolica on random expressions.
+//!
+//! `algebra::poly` must give exactly the forms symbolica's `expand` gives
+//! (structural equality of the canonical `Expr`), `algebra::trig` must keep
+//! the value, and the helpers the audit shares with the derivation
+//! (`calculus::total_derivative`, `expr::inline_definitions`,
+//! `Expr::replace`, `expr::lookup`) must agree with symbolica differentiating
+//! the fully inlined expression, at random points.
+
+use std::collections::BTreeMap;
+
+use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};
+use lagrangen_derive::algebra::{poly, sym, trig};
+use lagrangen_derive::calculus::total_derivative;
+use lagrangen_derive::numeric::Lcg;
+
+const SYMS: [&str; 5] = ["x", "y", "a", "b", "qd"];
+
+/// A random atom: a small rational, a symbol, or sin/cos of a symbol.
+fn atom(r: &mut Lcg) -> Expr {
+    let s = |r: &mut Lcg| Expr::sym(SYMS[(r.next_f64() * SYMS.len() as f64) as usize]);
+    match (r.next_f64() * 5.0) as u32 {
+        0 => Expr::rat(Rational::new((r.next_f64() * 9.0) as i128 - 4, 1 + (r.next_f64() * 3.0) as i128)),
+        1 | 2 => s(r),
+        3 => Expr::fun(Func::Sin, s(r)),
+        _ => Expr::fun(Func::Cos, s(r)),
+    }
+}
+
+/// A random monomial of up to four atoms, each to a power 1–3.
+fn monomial(r: &mut Lcg) -> Expr {
+    let k = 1 + (r.next_f64() * 4.0) as usize;
+    Expr::mul((0..k).map(|_| Expr::pow(atom(r), Rational::int(1 + (r.next_f64() * 3.0) as i128))).collect())
+}
+
+/// A random sum of up to five monomials.
+fn sum(r: &mut Lcg) -> Expr {
+    let k = 1 + (r.next_f64() * 5.0) as usize;
+    Expr::add((0..k).map(|_| monomial(r)).collect())
+}
+
+/// A random product of sums (and an integer power of one), which
+/// `poly::expand` handles.
+fn polynomial(r: &mut Lcg) -> Expr {
+    let k = 1 + (r.next_f64() * 3.0) as usize;
+    let mut f: Vec<Expr> = (0..k).map(|_| sum(r)).collect();
+    if r.next_f64() < 0.3 {
+        f.push(Expr::pow(sum(r), Rational::int(2)));
+    }
+    Expr::add(vec![Expr::mul(f), monomial(r)])
+}
+
+/// A random point: every symbol in (0.3, 2.0) with a random sign.
+fn point(r: &mut Lcg) -> BTreeMap<String, f64> {
+    SYMS.iter()
+        .chain(&["l", "k", "w"])
+        .map(|s| {
+            let sign = if r.next_f64() < 0.5 { -1.0 } else { 1.0 };
+            (s.to_string(), sign * (0.3 + 1.7 * r.next_f64()))
+        })
+        .collect()
+}
+
+/// |u − v| within `tol` of the scale of u and v.
+fn close(u: f64, v: f64, tol: f64) -> bool {
+    (u - v).abs() <= tol * (1.0 + u.abs().max(v.abs()))
+}
+
+#[test]
+fn native_polynomial_algebra_gives_symbolicas_forms_exactly() {
+    let report = sym::run(|| {
+        let mut r = Lcg(0x0a1e_b7a5);
+        let mut checked = [0usize; 4];
+        for case in 0..150 {
+            let e = polynomial(&mut r);
+            let want = sym::expand(&e).unwrap();
+            // Expansion; a power of a product is a shape it declines.
+            if let Some(native) = poly::expand(&e) {
+                assert_eq!(native, want, "case {case}: expand {e}");
+                checked[0] += 1;
+            }
+            // Partial derivatives of the expanded form.
+            let xs = ["x", "y", "qd"];
+            let grad = poly::gradient(&want, &xs).unwrap_or_else(|| panic!("case {case}: gradient declined {want}"));
+            for (x, g) in xs.iter().zip(&grad) {
+                let d = sym::expand(&sym::derivative(&want, x).unwrap()).unwrap();
+                assert_eq!(*g, d, "case {case}: d/d{x} of {want}");
+                checked[1] += 1;
+            }
+            // Like terms of two expanded sums, and a product with a monomial.
+            let other = sym::expand(&polynomial(&mut r)).unwrap();
+            let both = poly::collect([want.clone(), other.clone()]).expect("expanded sums");
+            assert_eq!(both, sym::expand(&Expr::add(vec![want.clone(), other])).unwrap(), "case {case}: collect");
+            let mono = monomial(&mut r);
+            if let Some(v) = poly::times_monomial(&want, &mono) {
+                let prod = poly::collect(v).expect("expanded terms");
+                assert_eq!(prod, sym::expand(&Expr::mul(vec![want.clone(), mono.clone()])).unwrap(), "case {case}: times {mono}");
+                checked[2] += 1;
+            }
+            // sin² + cos² = 1 keeps the value and never adds terms.
+            let p = trig::pythagorean(&want);
+            assert!(p.terms().len() <= want.terms().len());
+            for _ in 0..3 {
+                let env = point(&mut r);
+                let (u, v) = (want.eval(&|s| lookup(&env, s)), p.eval(&|s| lookup(&env, s)));
+                assert!(close(u, v, 1e-9), "case {case}: pythagorean changed the value, {u} vs {v}: {want} -> {p}");
+            }
+            checked[3] += 1;
+        }
+        checked
+    })
+    .unwrap();
+    assert!(report[0] >= 120, "poly::expand handled only {} of 150 cases", report[0]);
+    assert_eq!(report[1], 450);
+    assert!(report[2] >= 100, "times_monomial handled only {} cases", report[2]);
+    // The identity is actually applied on a sum built to contain it.
+    let e = Expr::add(vec![
+        Expr::mul(vec![Expr::sym("a"), Expr::pow(Expr::fun(Func::Sin, Expr::sym("x")), Rational::int(2))]),
+        Expr::mul(vec![Expr::sym("a"), Expr::pow(Expr::fun(Func::Cos, Expr::sym("x")), Rational::int(2))]),
+    ]);
+    assert_eq!(trig::pythagorean(&e), Expr::sym("a"));
+}
+
+#[test]
+fn derivatives_through_definitions_agree_with_symbolica_on_the_inlined_form() {
+    // What the audit and the derivation share: definitions that use the
+    // ones before them, the chain rule through them, inlining, lookup.
+    let failures = sym::run(|| {
+        let mut r = Lcg(0xdef5);
+        let mut failures = Vec::new();
+        for case in 0..60 {
+            // β = l² − k²·sin(x)² (under a root), γ = β·cos(y) + a, δ = asin(k·sin(x)/l).
+            let defs = vec![
+                ("w".to_string(), sym::parse_expr("l^2 - k^2*sin(x)^2").unwrap()),
+                ("gam".to_string(), Expr::add(vec![Expr::mul(vec![Expr::sym("w"), Expr::fun(Func::Cos, Expr::sym("y"))]), Expr::sym("a")])),
+                ("del".to_string(), sym::parse_expr("asin(k*sin(x)/l)").unwrap()),
+            ];
+            let e = Expr::add(vec![
+                Expr::mul(vec![sum(&mut r), Expr::pow(Expr::sym("w"), Rational::new(1 + 2 * (case % 3) as i128, 2))]),
+                Expr::mul(vec![monomial(&mut r), Expr::sym("gam")]),
+                Expr::mul(vec![monomial(&mut r), Expr::fun(Func::Sin, Expr::sym("del"))]),
+            ]);
+            for x in ["x", "y", "a"] {
+                let through = total_derivative(&e, x, &defs).unwrap();
+                let inlined = sym::derivative(&inline_definitions(&e, &defs), x).unwrap();
+                let mut env = point(&mut r);
+                // A point in the domain: |k·sin x| < l.
+                env.insert("l".into(), 2.0 + env["l"].abs());
+                env.insert("k".into(), env["k"].abs());
+                for (name, d) in &defs {
+                    let v = d.eval(&|s| lookup(&env, s));
+                    env.insert(name.clone(), v);
+                }
+                let u = inline_definitions(&through, &defs).eval(&|s| lookup(&env, s));
+                let v = inlined.eval(&|s| lookup(&env, s));
+                let w = through.eval(&|s| lookup(&env, s));
+                if !(u.is_finite() && close(u, v, 1e-10) && close(w, v, 1e-10)) {
+                    failures.push(format!("case {case}, d/d{x}: {u} and {w} (through definitions) vs {v} (inlined) for {e}"));
+                }
+            }
+            // Replacing a subexpression and substituting it back is the identity.
+            let sx = Expr::fun(Func::Sin, Expr::sym("x"));
+            let back = e.replace(&sx, &Expr::sym("s_x")).substitute(&|s| (s == "s_x").then(|| sx.clone()));
+            if back != e {
+                failures.push(format!("case {case}: replace then substitute gave {back} for {e}"));
+            }
+        }
+        failures
+    })
+    .unwrap();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
