@@ -125,7 +125,7 @@ mod tests {
         let first_export = text[0].split('=').next().unwrap().to_string();
         let prev = format!("t{}", CHUNK - 1);
         assert!(first_export.contains("t3") && first_export.contains(&prev), "{first_export}");
-        assert!(text[0].contains(&format!("[f64 ; 2]")), "{}", &text[0][..80]);
+        assert!(text[0].contains("[f64 ; 2]"), "{}", &text[0][..80]);
         assert!(text[2].starts_with(&format!("let [{last}] : [f64 ; 1]")), "{}", &text[2][..60]);
         // It is valid Rust.
         let body = quote!(fn f(x: f64) -> f64 { #(#out)* #tail });

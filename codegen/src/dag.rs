@@ -14,6 +14,7 @@
 //! reserved words.
 
 use std::collections::BTreeMap;
+use std::ops::Neg;
 
 use rustc_hash::FxHashMap;
 use lagrangen_derive::{Expr, Func, Rational};
@@ -490,10 +491,7 @@ fn emit_with(dag: &Dag, roots: &[Id], bind_roots: bool) -> Emitted {
     }
     // sin/cos pairs on the same argument, by argument.
     let mut trig_pairs: Vec<(Option<Id>, Option<Id>)> = vec![(None, None); n];
-    for id in 0..n {
-        if !live[id] {
-            continue;
-        }
+    for (id, _) in live.iter().enumerate().filter(|(_, l)| **l) {
         match dag.nodes[id] {
             Node::Fun(Func::Sin, a) => trig_pairs[a].0 = Some(id),
             Node::Fun(Func::Cos, a) => trig_pairs[a].1 = Some(id),

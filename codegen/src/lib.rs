@@ -32,6 +32,8 @@
 //! `cargo:rerun-if-changed` for each model file, and when the files in
 //! `OUT_DIR` were made from the same model text by the same generator, it
 //! does not derive again (and so does not start symbolica).
+// The example in the crate doc is a build.rs, whose `main` is the point.
+#![allow(clippy::needless_doctest_main)]
 
 pub mod dag;
 mod body;

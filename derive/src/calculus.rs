@@ -2,7 +2,7 @@
 //! simplification to canonical expanded forms, and the recognition of
 //! definitions under radicals, all within the limits of [`crate::limits`].
 //!
-//! [`Ctx`] holds the coordinates and the definitions with their gradients.
+//! `Ctx` holds the coordinates and the definitions with their gradients.
 //! A definition d (such as β) stays a symbol; ∂e/∂q_k goes through it by
 //! the chain rule, ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k. Polynomial work is native
 //! ([`crate::algebra::poly`]); the rest goes to symbolica
@@ -12,7 +12,7 @@
 //!
 //! A power `(base)^e` whose base is a constant multiple of a definition's
 //! expression, `base = c·d(q)` with `c > 0` free of the coordinates, is
-//! rewritten `c^e · d^e` ([`recognize_definitions`]). This turns the
+//! rewritten `c^e · d^e` (`recognize_definitions`). This turns the
 //! `(1 − l2²·sin²θ/l3²)^(−1/2)` of an `asin` derivative into
 //! `l3·β^(−1/2)`. The candidate is found numerically and then proved by
 //! symbolica's `cancel`. Exact values of sin and cos at rational multiples

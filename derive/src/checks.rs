@@ -58,9 +58,9 @@ pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
 /// a positive definite mass matrix there.
 ///
 /// Each sample point of [`coordinate_samples`] (velocities 0.7, inputs 0)
-/// goes through the compiled fast path ([`DomainCheck::mass_at`]); one
+/// goes through the compiled fast path (`DomainCheck::mass_at`); one
 /// that leaves the domain is re-evaluated by the tree evaluator, which says
-/// where ([`DomainCheck::explain`]).
+/// where (`DomainCheck::explain`).
 pub fn check_domain(d: &Derivation) -> Result<()> {
     let mut check = DomainCheck::new(d)?;
     for p in coordinate_samples(d) {

@@ -13,6 +13,12 @@
 //! [`derive()`] (derive and simplify) → [`Derivation`] (the result, in the
 //! owned [`Expr`] form that the code generator consumes).
 
+// `!(x > 0.0)` is how a check is written so that NaN fails it; the
+// partial_cmp form the lint suggests hides that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Matrix code indexes as its formulas do (M[i][j], ∂M_ij/∂q_k).
+#![allow(clippy::needless_range_loop)]
+
 pub mod algebra;
 pub mod calculus;
 pub mod checks;

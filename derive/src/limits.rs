@@ -233,7 +233,7 @@ impl Parser<'_> {
                     (Some(a), Some(b)) if b == 0.0 && a == 0.0 => {
                         return Err(format!("`{}` is undefined (zero divided by zero)", &self.text[acc.start..r.end].trim()));
                     }
-                    (_, Some(b)) if b == 0.0 => {
+                    (_, Some(0.0)) => {
                         return Err(format!("division by zero in `{}`", &self.text[acc.start..r.end].trim()));
                     }
                     _ => {}

@@ -24,6 +24,9 @@ use crate::derivation::{Derivation, Linearization, Stability};
 use crate::algebra::trig::fold_trig;
 use crate::algebra::sym;
 
+/// A matrix of expressions, `[row][column]`.
+type Matrix = Vec<Vec<Expr>>;
+
 fn err(d: &Derivation, key: String, expr: Option<&str>, kind: ErrorKind, m: String) -> ModelError {
     ModelError::new(kind, &d.model.file, key, expr, m)
 }
@@ -170,7 +173,7 @@ fn closed_ab(
     k: &[Vec<Expr>],
     c: &[Vec<Expr>],
     b: &[Vec<Expr>],
-) -> Result<(Vec<Vec<Expr>>, Vec<Vec<Expr>>)> {
+) -> Result<(Matrix, Matrix)> {
     let n = m.len();
     let e = |x: String| err(d, String::new(), None, ErrorKind::Unsupported, x);
     let minor = |skip_r: usize, skip_c: usize| -> Vec<Vec<Expr>> {
@@ -182,7 +185,7 @@ fn closed_ab(
         if n == 1 {
             return Expr::num(1);
         }
-        let s = if (i + j) % 2 == 0 { 1 } else { -1 };
+        let s = if (i + j).is_multiple_of(2) { 1 } else { -1 };
         Expr::mul(vec![Expr::num(s), det(&minor(j, i))])
     };
     let prod = |x: &[Vec<Expr>], i: usize, j: usize| -> Result<Expr> {

@@ -179,10 +179,10 @@ fn double_pendulum_matches_textbook_equations() {
             m2 * l1 * l2 / 2.0 * delta.sin() * qd[1] * qd[1] + (m1 / 2.0 + m2) * g * l1 * q[0].sin() + b1 * qd[0],
             -m2 * l1 * l2 / 2.0 * delta.sin() * qd[0] * qd[0] + m2 * g * l2 / 2.0 * q[1].sin(),
         ];
-        for i in 0..2 {
-            for j in 0..2 {
+        for (i, row) in want_m.iter().enumerate() {
+            for (j, want) in row.iter().enumerate() {
                 let got = d.eval(&d.mass_matrix[i][j], &v);
-                assert!((got - want_m[i][j]).abs() <= 1e-12 * want_m[i][j].abs().max(1.0), "M[{i}][{j}]");
+                assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "M[{i}][{j}]");
             }
             let got = d.eval(&d.bias[i], &v);
             assert!((got - want_h[i]).abs() <= 1e-12 * want_h[i].abs().max(1.0), "h[{i}]: {got} vs {}", want_h[i]);

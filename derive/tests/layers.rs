@@ -188,11 +188,7 @@ fn referenced_paths(module: &str, code: &str) -> Vec<String> {
         .filter_map(|p| {
             if let Some(r) = p.strip_prefix("crate::") {
                 Some(r.to_string())
-            } else if let Some(r) = p.strip_prefix("super::") {
-                Some(if parent.is_empty() { r.to_string() } else { format!("{}::{r}", parent.join("::")) })
-            } else {
-                None
-            }
+            } else { p.strip_prefix("super::").map(|r| if parent.is_empty() { r.to_string() } else { format!("{}::{r}", parent.join("::")) }) }
         })
         .collect()
 }

@@ -465,6 +465,8 @@ impl Parameters for RuntimeParams {
         inner.with_prepared(self, n * n + n, |regs, work| {
             for (&r, (expr, message)) in inner.program.requirements.iter().zip(&inner.requirement_text) {
                 let value = regs[r];
+                // Written so that NaN fails it.
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
                 if !(value > 0.0) {
                     return Err(ParamError::Requirement { expr: expr.clone(), value, message: message.clone() });
                 }

@@ -65,12 +65,15 @@ impl Plan {
     }
 }
 
+/// Where a symbol of the program is loaded from, by name (`None`: unknown).
+type SlotOf = dyn Fn(&str) -> Option<Load> + Send + Sync;
+
 /// The registers' count, the argument arena, and how each name is loaded.
 pub(crate) struct Tape {
     pub registers: usize,
     args: Vec<u32>,
     nodes: Vec<Node>,
-    slot: Box<dyn Fn(&str) -> Option<Load> + Send + Sync>,
+    slot: Box<SlotOf>,
     /// Whether a node depends on the state or the inputs.
     varying: Vec<bool>,
     /// Products of the parameter-only factors of state-dependent products,

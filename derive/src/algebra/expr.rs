@@ -17,6 +17,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
+use std::ops::Neg;
 
 thread_local! {
     static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
@@ -126,7 +127,13 @@ impl Rational {
             .checked_add(o.num.checked_mul(div(l, o.den))?)?;
         Some(Rational::new(num, l))
     }
-    pub fn neg(self) -> Rational {
+}
+
+/// −r; the negation of −2¹²⁷ overflows, is flagged ([`note_overflow`])
+/// and leaves `r` unchanged.
+impl std::ops::Neg for Rational {
+    type Output = Rational;
+    fn neg(self) -> Rational {
         match self.num.checked_neg() {
             Some(num) => Rational { num, den: self.den },
             None => {

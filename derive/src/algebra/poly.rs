@@ -12,6 +12,7 @@
 //! left to symbolica: [`gradient`] returns `None` for it.
 
 use std::collections::BTreeMap;
+use std::ops::Neg;
 
 use crate::algebra::expr::{Expr, Func, Rational};
 
@@ -156,7 +157,7 @@ pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
         return None;
     }
     sum.terms()
-        .into_iter()
+        .iter()
         .map(|t| {
             let (c, mut m) = handled_monomial(t)?;
             for (b, e) in &m2 {

@@ -117,7 +117,7 @@ fn builtin(f: Func) -> Symbol {
             [Func::Sin, Func::Cos, Func::Tan, Func::Asin, Func::Acos, Func::Atan, Func::Log]
                 .into_iter()
                 .map(|f| {
-                    let a = Atom::parse(&format!("{}(z)", f.name()), NAMESPACE, ParseSettings::default())
+                    let a = Atom::parse(format!("{}(z)", f.name()), NAMESPACE, ParseSettings::default())
                         .expect("builtin function parses");
                     let AtomView::Fun(v) = a.as_view() else { unreachable!("builtin is a function") };
                     (f, v.get_symbol())
@@ -327,9 +327,9 @@ pub fn to_atom(e: &Expr) -> Atom {
         // would cost O(n²) for an n-term sum; halving costs O(n log n).
         Expr::Add(v) => balanced(v, &|a, b| a + b),
         Expr::Mul(v) => balanced(v, &|a, b| a * b),
-        Expr::Pow(b, p) => to_atom(b).pow(&number(*p)),
-        Expr::Fun(Func::Exp, a) => euler().pow(&to_atom(a)),
-        Expr::Fun(f, a) => FunctionBuilder::new(builtin(*f)).add_arg(&to_atom(a)).finish(),
+        Expr::Pow(b, p) => to_atom(b).pow(number(*p)),
+        Expr::Fun(Func::Exp, a) => euler().pow(to_atom(a)),
+        Expr::Fun(f, a) => FunctionBuilder::new(builtin(*f)).add_arg(to_atom(a)).finish(),
     }
 }
 
@@ -338,7 +338,7 @@ pub fn to_atom(e: &Expr) -> Atom {
 fn number(r: Rational) -> Atom {
     match (i64::try_from(r.num), i64::try_from(r.den)) {
         (Ok(n), Ok(d)) => Atom::num((n, d)),
-        _ => integer(r.num) * integer(r.den).pow(&Atom::num(-1)),
+        _ => integer(r.num) * integer(r.den).pow(Atom::num(-1)),
     }
 }
 
@@ -405,6 +405,46 @@ pub fn symbolica_string(e: &Expr) -> String {
     to_atom(e).to_string()
 }
 
+/// Evaluates an expression numerically with symbolica's own evaluator
+/// (`AtomCore::evaluate`), for checking generated code against the CAS.
+/// `values` gives every symbol (π is built in).
+pub fn evaluate(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> Result<f64, String> {
+    Ok(evaluate_batch(std::slice::from_ref(e), std::slice::from_ref(values))?[0][0])
+}
+
+/// Evaluates several expressions at several points with symbolica's
+/// evaluator, converting each expression once: `out[point][expr]`.
+pub fn evaluate_batch(
+    exprs: &[Expr],
+    points: &[std::collections::BTreeMap<String, f64>],
+) -> Result<Vec<Vec<f64>>, String> {
+    let exprs = exprs.to_vec();
+    let points = points.to_vec();
+    run(move || {
+        let atoms: Vec<Atom> = exprs.iter().map(to_atom).collect();
+        let mut names: Vec<String> = exprs.iter().flat_map(|e| e.symbols()).filter(|s| s != "pi").collect();
+        names.sort();
+        names.dedup();
+        let keys: Vec<Atom> = names.iter().map(|s| Atom::var(symbol(s))).collect();
+        let mut out = Vec::with_capacity(points.len());
+        for p in &points {
+            let mut map: HashMap<Atom, f64> = HashMap::new();
+            for (k, n) in keys.iter().zip(&names) {
+                let v = p.get(n).ok_or_else(|| format!("no value for `{n}`"))?;
+                map.insert(k.clone(), *v);
+            }
+            let row = atoms
+                .iter()
+                .zip(&exprs)
+                .map(|(a, e)| a.evaluate(&map).map_err(|err| format!("symbolica cannot evaluate `{e}`: {err:?}")))
+                .collect::<Result<Vec<f64>, String>>()?;
+            out.push(row);
+        }
+        Ok(out)
+    })
+    .map_err(|e| e.0)?
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -449,44 +489,4 @@ mod tests {
         assert!(parse_expr("x + (").is_err());
         assert!(parse_expr("foo(x)").is_err());
     }
-}
-
-/// Evaluates an expression numerically with symbolica's own evaluator
-/// (`AtomCore::evaluate`), for checking generated code against the CAS.
-/// `values` gives every symbol (π is built in).
-pub fn evaluate(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> Result<f64, String> {
-    Ok(evaluate_batch(std::slice::from_ref(e), std::slice::from_ref(values))?[0][0])
-}
-
-/// Evaluates several expressions at several points with symbolica's
-/// evaluator, converting each expression once: `out[point][expr]`.
-pub fn evaluate_batch(
-    exprs: &[Expr],
-    points: &[std::collections::BTreeMap<String, f64>],
-) -> Result<Vec<Vec<f64>>, String> {
-    let exprs = exprs.to_vec();
-    let points = points.to_vec();
-    run(move || {
-        let atoms: Vec<Atom> = exprs.iter().map(to_atom).collect();
-        let mut names: Vec<String> = exprs.iter().flat_map(|e| e.symbols()).filter(|s| s != "pi").collect();
-        names.sort();
-        names.dedup();
-        let keys: Vec<Atom> = names.iter().map(|s| Atom::var(symbol(s))).collect();
-        let mut out = Vec::with_capacity(points.len());
-        for p in &points {
-            let mut map: HashMap<Atom, f64> = HashMap::new();
-            for (k, n) in keys.iter().zip(&names) {
-                let v = p.get(n).ok_or_else(|| format!("no value for `{n}`"))?;
-                map.insert(k.clone(), *v);
-            }
-            let row = atoms
-                .iter()
-                .zip(&exprs)
-                .map(|(a, e)| a.evaluate(&map).map_err(|err| format!("symbolica cannot evaluate `{e}`: {err:?}")))
-                .collect::<Result<Vec<f64>, String>>()?;
-            out.push(row);
-        }
-        Ok(out)
-    })
-    .map_err(|e| e.0)?
 }

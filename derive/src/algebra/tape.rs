@@ -145,8 +145,8 @@ impl TapeBuilder<'_> {
                 self.push(Op::Const(std::f64::consts::PI.to_bits()))
             }
             Expr::Sym(s) => {
-                let i = *self.index.get(s.as_str()).ok_or_else(|| UnknownSymbol(s.clone()))?;
-                i
+                
+                *self.index.get(s.as_str()).ok_or_else(|| UnknownSymbol(s.clone()))?
             }
             Expr::Add(v) => {
                 let a = v.iter().map(|c| self.compile(c)).collect::<Result<_, _>>()?;

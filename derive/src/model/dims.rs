@@ -95,7 +95,7 @@ pub fn expect_dim(
         if t.is_zero() {
             continue;
         }
-        let d = dim_of(t, dims).map_err(|m| fail(m))?;
+        let d = dim_of(t, dims).map_err(&fail)?;
         if d != want {
             return Err(fail(format!("{what} must have unit {want}, but the term `{t}` has unit {d}")));
         }

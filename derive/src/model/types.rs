@@ -70,6 +70,8 @@ pub struct Body {
     pub description: String,
 }
 
+// Few inputs per model: boxing the point force would only add indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum InputKind {
     /// A generalized force on coordinate `index`.

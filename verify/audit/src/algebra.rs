@@ -22,6 +22,7 @@
 //! which is then proved by the zero test of s − r·p.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Neg;
 
 use lagrangen_derive::numeric::Lcg;
 use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};

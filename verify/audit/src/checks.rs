@@ -2,6 +2,7 @@
 //! Everything here runs on symbolica's engine thread.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Neg;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -265,7 +266,7 @@ fn power_in(t: &Expr, atom: &Expr) -> Rational {
     let (base, unit) = split_pow(atom);
     let mut p = Rational::ZERO;
     for f in t.factors() {
-        let (b, e) = split_pow(&f);
+        let (b, e) = split_pow(f);
         if b == base {
             p = p.checked_add(e).unwrap_or(p);
         }
