@@ -3,10 +3,13 @@
 //! # Contract
 //!
 //! * [`expr::Expr`] is the only expression type outside this module. It is
-//!   owned, `Send`, and canonical: sums and products are flattened, like
-//!   terms and factors combined, and ordered by names and structure only,
-//!   so two equal expressions built in any order compare and hash equal,
-//!   and everything printed or generated from them is deterministic.
+//!   owned and `Send`. Its constructors flatten sums and products, fold
+//!   numbers and sort by names and structure only, so the order in which
+//!   an expression was built never shows, and everything printed or
+//!   generated from it is deterministic. They do not combine like terms or
+//!   like factors (`x²·x³` stays two factors): expanded, combined forms
+//!   come from [`poly`] or symbolica, and only they are compared for
+//!   equality.
 //!   Numbers are exact [`expr::Rational`]s over 128 bits; an overflow is a
 //!   sticky flag ([`expr::take_overflow`]), never a wrong number.
 //! * **The home-made algebra does the polynomial bulk** of a derivation:
@@ -14,7 +17,8 @@
 //!   sums of monomials whose bases are symbols and sin/cos of symbols;
 //!   [`trig`] applies sin² + cos² = 1 and folds sin and cos at rational
 //!   multiples of π. Their results are exactly the forms symbolica's
-//!   `expand` gives (the `poly` tests compare them on random expressions).
+//!   `expand` gives (`derive/tests/algebra.rs` compares them on random
+//!   expressions).
 //!   Anything they do not cover, they decline (`None`) instead of guessing.
 //! * **Symbolica** ([`sym`], the only module that names it) parses the
 //!   model's expressions, differentiates and expands what is not an
