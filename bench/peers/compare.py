@@ -48,6 +48,8 @@ def main():
     ap.add_argument("--hand", help="output of cargo bench -p lagrangen-generated")
     ap.add_argument("--results", help="write the Markdown here (e.g. bench/RESULTS.md)")
     ap.add_argument("--lagrangen-md", help="lagrangen's own tables (lagrangen.md) to include")
+    ap.add_argument("--pinocchio", help="bench/out/pinocchio.json from pinocchio.py (optional)")
+    ap.add_argument("--pinocchio-lagrangen", help="a lagrangen.json to put beside Pinocchio (default: LAGRANGEN_JSON), for sizes the peers do not run")
     a = ap.parse_args()
     lg = json.load(open(a.lagrangen))
     pr = json.load(open(a.peers))
@@ -106,6 +108,32 @@ def main():
         w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(la)} |")
     w("")
 
+    pin = json.load(open(a.pinocchio)) if a.pinocchio else None
+    pin_rows = []
+    if pin:
+        pin_build = build
+        if a.pinocchio_lagrangen:
+            pin_build = {b["model"]: b for b in json.load(open(a.pinocchio_lagrangen)).get("build", [])}
+        w("### Generated code beside Pinocchio, ns per call\n")
+        w("Pinocchio %s (C++, g++ `-O3`, `-march=x86-64-v3` and portable), the same planar chain, checked against the closed form of a chain of uniform rods at random states, masses and lengths (column `check`: max relative error of q̈ and M). lagrangen: the generated Rust, release, portable (no `target-cpu`). Peers: `aba` for `rhs`, `crba` for `mass_matrix`, `computeABADerivatives` for `rhs_and_jacobians`. Ratio: Pinocchio (portable) / lagrangen, medians; above 1, lagrangen is faster.\n" % pin["versions"]["pin"])
+        w("| model | check | lagrangen rhs | aba v3 / portable | ratio | lagrangen rhs_and_jacobians | computeABADerivatives v3 / portable | ratio | lagrangen mass_matrix | crba v3 / portable | ratio |")
+        w("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for r in pin["results"]:
+            b = pin_build.get(r["model"])
+            c = r["check"]
+            cells = [r["model"], f"{c['max_rel_err_qdd']:.0e} / {c['max_rel_err_mass']:.0e}" + ("" if c["agree"] else " DISAGREE")]
+            for ours, theirs in (("rhs_ns", "aba"), ("rhs_and_jacobians_ns", "computeABADerivatives"), ("mass_matrix_ns", "crba")):
+                v3, po = r["x86-64-v3"][theirs], r["portable"][theirs]
+                mine = b.get(ours) if b else None
+                cells.append(fmt_s(mine))
+                cells.append(f"{v3['median']:.4g} / {po['median']:.4g}")
+                ratio = po["median"] / mine["median"] if mine else None
+                cells.append(f"{ratio:.2f}" if ratio else "-")
+                if ratio:
+                    pin_rows.append((r["model"], ours, ratio))
+            w("| " + " | ".join(cells) + " |")
+        w("")
+
     # Targets.
     targets = []
 
@@ -145,6 +173,10 @@ def main():
     if b20:
         t = b20["release_build_s"]["max"]
         target("generated code for N = 20 builds in release in under 60 s", t < 60, f"{t:.1f} s (debug {b20['debug_build_s']['max']:.1f} s)")
+    if pin_rows:
+        slow = [f"{m} {f.removesuffix('_ns')} ({r:.2f})" for m, f, r in pin_rows if r <= 1.0]
+        target("generated rhs, rhs_and_jacobians and mass_matrix faster than Pinocchio's aba, computeABADerivatives and crba at every N measured",
+               not slow, "all faster" if not slow else "slower: " + ", ".join(slow))
     w("### Targets\n")
     w("| target | result | measured |")
     w("|---|---|---|")

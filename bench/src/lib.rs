@@ -227,6 +227,8 @@ pub struct BuildResult {
     pub rhs: Stats,
     pub jacobian_x: Stats,
     pub rhs_and_jacobians: Stats,
+    /// `mass_matrix(q)`, ns per call.
+    pub mass_matrix: Stats,
     /// A state, an input and the release build's `rhs` there, for checking.
     pub sample: (Vec<f64>, Vec<f64>, Vec<f64>),
 }
@@ -278,6 +280,7 @@ fn main() {
         ("rhs", measure(&xs, samples, |x, u| g::rhs(x, u, &p))),
         ("jacobian_x", measure(&xs, samples, |x, u| g::jacobian_x(x, u, &p))),
         ("rhs_and_jacobians", measure(&xs, samples, |x, u| g::rhs_and_jacobians(x, u, &p))),
+        ("mass_matrix", measure(&xs, samples, |x, _| g::mass_matrix(x[..g::NQ].try_into().expect("NQ coordinates"), &p))),
     ] {
         let v: Vec<String> = v.iter().map(|x| format!("{x:.3}")).collect();
         println!("{name} {}", v.join(" "));
@@ -360,6 +363,7 @@ pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, sampl
         rhs: line("rhs")?,
         jacobian_x: line("jacobian_x")?,
         rhs_and_jacobians: line("rhs_and_jacobians")?,
+        mass_matrix: line("mass_matrix")?,
     })
 }
 

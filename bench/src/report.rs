@@ -45,13 +45,19 @@ pub fn pipeline_table(rs: &[PipelineResult]) -> String {
 pub fn build_table(rs: &[BuildResult]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "rustc build of the generated module (scratch crate, `cargo build --lib`, clean target), s, and ns per call (release), min / median / max:\n");
-    let _ = writeln!(s, "| model | debug build s | release build s | rhs ns | jacobian_x ns | rhs_and_jacobians ns |");
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "| model | debug build s | release build s | rhs ns | jacobian_x ns | rhs_and_jacobians ns | mass_matrix ns |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
     for r in rs {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} |",
-            r.name, plain(&r.debug_build, 1.0, 2), plain(&r.release_build, 1.0, 2), plain(&r.rhs, 1.0, 1), plain(&r.jacobian_x, 1.0, 1), plain(&r.rhs_and_jacobians, 1.0, 1)
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.name,
+            plain(&r.debug_build, 1.0, 2),
+            plain(&r.release_build, 1.0, 2),
+            plain(&r.rhs, 1.0, 1),
+            plain(&r.jacobian_x, 1.0, 1),
+            plain(&r.rhs_and_jacobians, 1.0, 1),
+            plain(&r.mass_matrix, 1.0, 1)
         );
     }
     s
@@ -93,7 +99,7 @@ pub fn build_json(rs: &[BuildResult]) -> serde_json::Value {
             .map(|r| {
                 serde_json::json!({
                     "model": r.name, "debug_build_s": r.debug_build.json(), "release_build_s": r.release_build.json(),
-                    "rhs_ns": r.rhs.json(), "jacobian_x_ns": r.jacobian_x.json(), "rhs_and_jacobians_ns": r.rhs_and_jacobians.json(),
+                    "rhs_ns": r.rhs.json(), "jacobian_x_ns": r.jacobian_x.json(), "rhs_and_jacobians_ns": r.rhs_and_jacobians.json(), "mass_matrix_ns": r.mass_matrix.json(),
                 })
             })
             .collect(),
