@@ -17,23 +17,19 @@
 //! ```
 
 use lagrangen_derive::family::n_link_pendulum;
+use lagrangen_derive::numeric::Lcg;
 use lagrangen_derive::{Model, derive};
 use lagrangen_interp::{Mechanism, Parameters, RuntimeModel};
 use lagrangen_numerics::ode::{AdaptiveOptions, dop853};
 
 const N: usize = 50;
 
-/// SplitMix64, for reproducible random states.
-struct Rng(u64);
+/// Reproducible uniform samples in [lo, hi), from derive's sample generator.
+struct Rng(Lcg);
 
 impl Rng {
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+        lo + (hi - lo) * self.0.next_f64()
     }
 }
 
@@ -62,7 +58,7 @@ fn the_50_link_pendulum_has_the_hand_derived_mass_matrix_and_conserves_energy() 
     assert_eq!(rt.nq(), N);
     // Masses and lengths away from 1, so that a swapped index shows.
     let mut p = rt.default_params();
-    let mut rng = Rng(50);
+    let mut rng = Rng(Lcg(50));
     let (mut m, mut l) = (vec![0.0; N], vec![0.0; N]);
     for i in 0..N {
         m[i] = rng.uniform(0.5, 2.0);
