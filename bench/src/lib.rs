@@ -280,7 +280,7 @@ fn main() {
         ("rhs", measure(&xs, samples, |x, u| g::rhs(x, u, &p))),
         ("jacobian_x", measure(&xs, samples, |x, u| g::jacobian_x(x, u, &p))),
         ("rhs_and_jacobians", measure(&xs, samples, |x, u| g::rhs_and_jacobians(x, u, &p))),
-        ("mass_matrix", measure(&xs, samples, |x, _| g::mass_matrix(x[..g::NQ].try_into().expect("NQ coordinates"), &p))),
+        ("mass_matrix", measure(&xs, samples, |x, _| g::mass_matrix(x.first_chunk().expect("NQ ≤ NX"), &p))),
     ] {
         let v: Vec<String> = v.iter().map(|x| format!("{x:.3}")).collect();
         println!("{name} {}", v.join(" "));

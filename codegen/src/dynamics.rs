@@ -257,11 +257,10 @@ struct Taken {
 impl Taken {
     fn new(outputs: Vec<TokenStream>, n: usize, nu: usize, need_jx: bool, need_ju: bool) -> Taken {
         let mut it = outputs.into_iter();
-        let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> {
-            (0..rows).map(|_| (0..cols).map(|_| it.next().expect("one token per root")).collect()).collect()
-        };
-        let m = (0..n).map(|i| take(1, i + 1).remove(0)).collect();
-        let r = take(1, n).remove(0);
+        let mut row = |cols: usize| -> Vec<TokenStream> { (0..cols).map(|_| it.next().expect("one token per root")).collect() };
+        let m = (0..n).map(|i| row(i + 1)).collect();
+        let r = row(n);
+        let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> { (0..rows).map(|_| row(cols)).collect() };
         let dm = if need_jx { (0..n).map(|_| take(n, n)).collect() } else { vec![] };
         let dr_dq = if need_jx { take(n, n) } else { vec![] };
         let dr_dqd = if need_jx { take(n, n) } else { vec![] };

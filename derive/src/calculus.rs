@@ -239,10 +239,6 @@ impl<'a> Ctx<'a> {
     }
 }
 
-fn inline(ctx: &Ctx<'_>, e: &Expr) -> Expr {
-    inline_definitions(e, &ctx.defs)
-}
-
 fn sample_envs(ctx: &Ctx<'_>) -> Vec<BTreeMap<String, f64>> {
     let base = ctx.model.param_values();
     let mut envs = Vec::new();
@@ -300,7 +296,7 @@ pub(crate) fn recognize_definitions(ctx: &Ctx<'_>, e: &Expr) -> Result<Expr> {
         return Ok(fold_trig(e));
     }
     let envs = sample_envs(ctx);
-    let full: Vec<Expr> = ctx.defs.iter().map(|(_, d)| inline(ctx, d)).collect();
+    let full: Vec<Expr> = ctx.defs.iter().map(|(_, d)| inline_definitions(d, &ctx.defs)).collect();
     let mut guard = ctx.def_matches.borrow_mut();
     if guard.0 != ctx.defs.len() {
         *guard = (ctx.defs.len(), BTreeMap::new());
@@ -344,7 +340,7 @@ fn match_definition(
     envs: &[BTreeMap<String, f64>],
     full: &[Expr],
 ) -> Result<Option<Expr>> {
-    let base_full = inline(ctx, base);
+    let base_full = inline_definitions(base, &ctx.defs);
     let qs: Vec<&String> = ctx.q.iter().collect();
     if !base_full.symbols().iter().any(|s| qs.contains(&s)) {
         return Ok(None);

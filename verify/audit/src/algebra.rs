@@ -164,17 +164,16 @@ impl Space {
     /// The reduced numerator (see the module documentation). Engine thread only.
     pub fn normal(&self, e: &Expr) -> Result<Expr, String> {
         let x = sym::expand(&self.prepare(e))?;
-        let terms = x.terms().to_vec();
         // Clear the monomial denominators.
         let mut worst: BTreeMap<Expr, Rational> = BTreeMap::new();
-        for t in &terms {
-            for f in t.factors().to_vec() {
+        for t in x.terms() {
+            for f in t.factors() {
                 if let Expr::Pow(b, p) = f
                     && p.num < 0
                 {
-                    let w = worst.entry(*b).or_insert(Rational::ZERO);
+                    let w = worst.entry((**b).clone()).or_insert(Rational::ZERO);
                     if p.to_f64() < w.to_f64() {
-                        *w = p;
+                        *w = *p;
                     }
                 }
             }
@@ -247,9 +246,8 @@ impl Space {
 
     /// A quick numerical test: false when `e` is clearly not zero at the sample points.
     pub fn numerically_zero(&self, e: &Expr) -> bool {
-        let terms = e.terms().to_vec();
         self.points.iter().all(|env| {
-            let vals: Vec<f64> = terms.iter().map(|t| self.eval(t, env)).collect();
+            let vals: Vec<f64> = e.terms().iter().map(|t| self.eval(t, env)).collect();
             let scale: f64 = vals.iter().map(|v| v.abs()).sum();
             let v: f64 = vals.iter().sum();
             v.is_finite() && v.abs() <= 1e-9 * scale.max(1e-300)

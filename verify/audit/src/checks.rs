@@ -473,8 +473,8 @@ impl<'a> Auditor<'a> {
     fn derived_groups(mc: &ModelCtx, e: &Expr) -> R<BTreeMap<Key, Expr>> {
         let x = sym::expand(e)?;
         let mut g: BTreeMap<Key, Vec<Expr>> = BTreeMap::new();
-        for t in x.terms().to_vec() {
-            g.entry(key_of(&t, &mc.keys)).or_default().push(t);
+        for t in x.terms() {
+            g.entry(key_of(t, &mc.keys)).or_default().push(t.clone());
         }
         Ok(g.into_iter().map(|(k, v)| (k, Expr::add(v))).collect())
     }
