@@ -9,6 +9,7 @@ use quote::{format_ident, quote};
 
 use crate::body::{Args, bindings, body_block, param_names};
 use crate::dag::{Dag, Emitted, Id, OpCount, emit};
+use crate::recursive::RecursiveRoots;
 
 /// From this many coordinates on, the Jacobian's columns are solved in a
 /// loop (see `dynamics_body`).
@@ -212,12 +213,58 @@ pub enum Want {
 pub struct Lowered {
     dag: Dag,
     roots: Roots,
+    /// The recursive form, when the bodies form a tree and it agrees with
+    /// the mass-matrix form.
+    recursive: Option<RecursiveRoots>,
+    /// Which form each function uses, and why.
+    pub form: Form,
+}
+
+/// The form of q̈ that the dynamics functions use, chosen by weighted
+/// operation count ([`crate::recursive::dag_cost`]).
+#[derive(Clone, Debug)]
+pub struct Form {
+    /// `rhs` by the articulated-body algorithm (else M⁻¹(Q − h)).
+    pub rhs_recursive: bool,
+    /// The Jacobians by differentiating the articulated-body algorithm.
+    pub jacobians_recursive: bool,
+    /// The choice and its figures, for the doc comments.
+    pub note: String,
 }
 
 pub fn lower_dynamics(d: &Derivation) -> Lowered {
     let mut dag = Dag::new(&d.definitions, &param_names(d));
     let roots = lower_roots(d, &mut dag);
-    Lowered { dag, roots }
+    let n = d.nq();
+    let recursive = crate::recursive::recursive_roots(d, &mut dag, &roots.m, &roots.r);
+    let (recursive, form) = match recursive {
+        Err(why) => {
+            let note = format!("The recursive (articulated-body) form does not apply: {why}.");
+            (None, Form { rhs_recursive: false, jacobians_recursive: false, note })
+        }
+        Ok(rec) => {
+            let cost = |roots: &[Id]| crate::recursive::dag_cost(&dag, roots);
+            let rhs_m = cost(&wanted_roots(&roots, false, false)) + crate::recursive::cholesky_cost(n, 1);
+            let rhs_r = cost(&rec.qdd);
+            let dm_terms: usize = d.dmass_dq.iter().flatten().flatten().filter(|e| !e.is_zero()).count();
+            let jac_m = cost(&wanted_roots(&roots, true, true)) + crate::recursive::cholesky_cost(n, 1 + 2 * n + d.nu()) + 2 * dm_terms;
+            let all_r: Vec<Id> = rec.qdd.iter().chain(rec.jx.iter().flatten()).chain(rec.ju.iter().flatten()).copied().collect();
+            let jac_r = cost(&all_r);
+            let pick = |r: usize, m: usize| if r < m { "the recursive form" } else { "M⁻¹(Q − h)" };
+            let note = format!(
+                "The bodies form a kinematic tree, so q̈ has two forms: the articulated-body algorithm on the tree \
+                 (checked against M⁻¹(Q − h) at random states) and M⁻¹(Q − h) with a Cholesky factor of M. \
+                 In weighted operations (add or multiply 1, divide or square root 4, sin/cos pair 10): \
+                 q̈ costs {rhs_r} recursive against {rhs_m} by M; q̈ with its Jacobians {jac_r} against {jac_m}. \
+                 `rhs` uses {}, the Jacobians {}.",
+                pick(rhs_r, rhs_m),
+                pick(jac_r, jac_m)
+            );
+            let form = Form { rhs_recursive: rhs_r < rhs_m, jacobians_recursive: jac_r < jac_m, note };
+            (Some(rec), form)
+        }
+    };
+    Lowered { dag, roots, recursive, form }
 }
 
 /// The roots a function with these outputs uses, in the order
@@ -336,11 +383,24 @@ fn looped_state_jacobian(
 /// ∂q̈/∂q̇_k = M⁻¹ ∂r/∂q̇_k and ∂q̈/∂u_j = M⁻¹ B_j, with the operations
 /// counted.
 pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
+    let recursive = if want == Want::Rhs { lowered.form.rhs_recursive } else { lowered.form.jacobians_recursive };
+    if let (true, Some(rec)) = (recursive, &lowered.recursive) {
+        return recursive_body(d, &lowered.dag, rec, want);
+    }
     let n = d.nq();
     let nu = d.nu();
     let need_jx = matches!(want, Want::JacX | Want::All);
     let need_ju = matches!(want, Want::JacU | Want::All);
-    let Emitted { stmts, outputs, mut ops, vars } = emit(&lowered.dag, &wanted_roots(&lowered.roots, need_jx, need_ju));
+    // When `rhs` is recursive, q̈ here is too, so that f is the same to
+    // the bit in `rhs` and `rhs_and_jacobians`; the Jacobians use it.
+    let rec_qdd = match (&lowered.recursive, lowered.form.rhs_recursive) {
+        (Some(rec), true) => rec.qdd.as_slice(),
+        _ => &[],
+    };
+    let mut roots = wanted_roots(&lowered.roots, need_jx, need_ju);
+    roots.extend(rec_qdd);
+    let Emitted { stmts, mut outputs, mut ops, vars } = emit(&lowered.dag, &roots);
+    let rec_tokens = outputs.split_off(outputs.len() - rec_qdd.len());
     let t = Taken::new(outputs, n, nu, need_jx, need_ju);
     // Bind M's lower triangle and r to locals.
     let mut body = bindings(d, &vars, Args::XU);
@@ -356,7 +416,15 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
         quote!(#name)
     };
     let mut chol = Chol::new(n, &mref, &mut ops);
-    let qdd = chol.solve(&t.r, &mut ops);
+    let qdd = if rec_tokens.is_empty() {
+        chol.solve(&t.r, &mut ops)
+    } else {
+        let names: Vec<proc_macro2::Ident> = (0..n).map(|i| format_ident!("_qdd{}", i)).collect();
+        for (name, tok) in names.iter().zip(&rec_tokens) {
+            body.push(quote!(let #name = #tok;));
+        }
+        names
+    };
     // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
     let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {
         let base = &t.dr_dq[i][k];
@@ -408,3 +476,66 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
     (body_block(Args::XU, body, quote!(#jx_loop #ret)), ops)
 }
 
+
+/// The body of a dynamics function in the recursive form: q̈ and its
+/// Jacobians straight from the DAG ([`crate::recursive`]), no M and no
+/// factorization.
+fn recursive_body(d: &Derivation, dag: &Dag, rec: &RecursiveRoots, want: Want) -> (TokenStream, OpCount) {
+    let n = d.nq();
+    let nu = d.nu();
+    let mut roots: Vec<Id> = Vec::new();
+    if matches!(want, Want::Rhs | Want::All) {
+        roots.extend(&rec.qdd);
+    }
+    if matches!(want, Want::JacX | Want::All) {
+        roots.extend(rec.jx.iter().flatten());
+    }
+    if matches!(want, Want::JacU | Want::All) {
+        roots.extend(rec.ju.iter().flatten());
+    }
+    let Emitted { stmts, outputs, ops, vars } = emit(dag, &roots);
+    let mut it = outputs.into_iter();
+    let mut take = |k: usize| -> Vec<TokenStream> { (0..k).map(|_| it.next().expect("one token per root")).collect() };
+    let qdd = if matches!(want, Want::Rhs | Want::All) { take(n) } else { vec![] };
+    let jx: Vec<Vec<TokenStream>> = if matches!(want, Want::JacX | Want::All) { (0..n).map(|_| take(2 * n)).collect() } else { vec![] };
+    let ju: Vec<Vec<TokenStream>> = if matches!(want, Want::JacU | Want::All) { (0..n).map(|_| take(nu)).collect() } else { vec![] };
+    let mut body = bindings(d, &vars, Args::XU);
+    body.extend(stmts);
+    let qd_idx: Vec<proc_macro2::Literal> = (n..2 * n).map(proc_macro2::Literal::usize_unsuffixed).collect();
+    let rhs_out = quote!([#(_x[#qd_idx],)* #(#qdd),*]);
+    // [[0, I], [∂q̈/∂x]] and [[0], [∂q̈/∂u]].
+    let jx_out = || {
+        let rows: Vec<TokenStream> = (0..2 * n)
+            .map(|i| {
+                let cells: Vec<TokenStream> = (0..2 * n)
+                    .map(|j| match i.checked_sub(n) {
+                        None if j == i + n => quote!(1.0),
+                        None => quote!(0.0),
+                        Some(r) => jx[r][j].clone(),
+                    })
+                    .collect();
+                quote!([#(#cells),*])
+            })
+            .collect();
+        quote!([#(#rows),*])
+    };
+    let ju_out = || {
+        let rows: Vec<TokenStream> = (0..2 * n)
+            .map(|i| {
+                let cells: Vec<TokenStream> = (0..nu).map(|j| match i.checked_sub(n) { None => quote!(0.0), Some(r) => ju[r][j].clone() }).collect();
+                quote!([#(#cells),*])
+            })
+            .collect();
+        quote!([#(#rows),*])
+    };
+    let ret = match want {
+        Want::Rhs => rhs_out,
+        Want::JacX => jx_out(),
+        Want::JacU => ju_out(),
+        Want::All => {
+            let (jx, ju) = (jx_out(), ju_out());
+            quote!((#rhs_out, #jx, #ju))
+        }
+    };
+    (body_block(Args::XU, body, ret), ops)
+}

@@ -39,10 +39,12 @@ pub mod dag;
 mod body;
 mod chunk;
 mod dynamics;
+pub mod forward;
 mod mechanism;
 mod module;
 mod print;
 pub mod program;
+pub mod recursive;
 
 pub use dynamics::{LOOP_SOLVE_MIN_NQ, SHARED_JACOBIAN_MIN_NQ};
 

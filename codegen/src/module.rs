@@ -339,12 +339,16 @@ fn definitions_note(d: &Derivation) -> String {
 fn dynamics(d: &Derivation, it: &mut Items) {
     let order = state_order(d);
     let defs = definitions_note(d);
-    let q_formula = if let Some(c) = &d.closed_form {
+    let lowered = lower_dynamics(d);
+    let form = &lowered.form;
+    let q_formula = if form.rhs_recursive {
+        "q̈ by the articulated-body algorithm (Featherstone) on the bodies' kinematic tree: O(N) operations, no mass matrix.".into()
+    } else if let Some(c) = &d.closed_form {
         equation("q̈", &c.qdd)
     } else {
         "q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M.".into()
     };
-    let lowered = lower_dynamics(d);
+    let q_formula = format!("{q_formula} {}", form.note);
     let (body, ops) = dynamics_body(d, &lowered, Want::Rhs);
     let hs: Vec<String> = d.bias.iter().enumerate().map(|(i, h)| equation(&format!("h[{i}]"), h)).collect();
     let qs: Vec<String> = d.gen_forces.iter().enumerate().map(|(i, q)| equation(&format!("Q[{i}]"), q)).collect();
@@ -366,7 +370,12 @@ fn dynamics(d: &Derivation, it: &mut Items) {
     let all = dynamics_body(d, &lowered, Want::All);
     let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), all.1) } else { dynamics_body(d, &lowered, Want::JacX) };
     let doc = doc_lines(&format!(
-        "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). {order}. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).{}\n\n{}",
+        "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). {order}. {}{}\n\n{}",
+        if form.jacobians_recursive {
+            "The q̈ rows are the exact derivatives of the articulated-body recursion (forward-mode differentiation of its operations; no finite differences)."
+        } else {
+            "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences)."
+        },
         if shared { " Computed by `rhs_and_jacobians` (this model is large enough that one copy of that code is worth more than the few operations of f and ∂f/∂u saved)." } else { "" },
         ops.doc()
     ));
@@ -377,7 +386,8 @@ fn dynamics(d: &Derivation, it: &mut Items) {
     });
     let (body, ops) = dynamics_body(d, &lowered, Want::JacU);
     let doc = doc_lines(&format!(
-        "The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are `M⁻¹·∂Q/∂u`. {order}.\n\n{}",
+        "The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are {}. {order}.\n\n{}",
+        if form.jacobians_recursive { "the derivatives of the articulated-body recursion" } else { "`M⁻¹·∂Q/∂u`" },
         ops.doc()
     ));
     let h = it.hole(body);

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::algebra::expr::{Expr, inline_definitions, lookup};
+use crate::algebra::expr::{Expr, Rational, inline_definitions, lookup};
 use crate::model::Model;
 
 /// A named output of the state.
@@ -79,8 +79,57 @@ pub struct Derivation {
     /// For one coordinate: q̈ and its Jacobians in closed form.
     pub closed_form: Option<ClosedForm>,
     pub linearizations: Vec<Linearization>,
+    /// The bodies as a tree of one-degree-of-freedom joints, for the
+    /// recursive form of q̈ ([`crate::tree`]), or why they are not one.
+    pub tree: std::result::Result<KinematicTree, String>,
     /// Where the derivation spent its time.
     pub timings: Timings,
+}
+
+/// The kind of a one-degree-of-freedom joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// The body turns relative to its parent; σ = φ_b − φ_parent, rad.
+    Revolute,
+    /// The body slides relative to its parent without turning; σ = q_own.
+    Prismatic,
+}
+
+/// One body of a [`KinematicTree`] and the joint to its parent.
+#[derive(Debug, Clone)]
+pub struct Joint {
+    /// Index into `model.bodies`.
+    pub body: usize,
+    /// Index of the parent's joint in [`KinematicTree::joints`]; `None`
+    /// for the ground.
+    pub parent: Option<usize>,
+    /// The coordinate this joint adds to its parent's.
+    pub own: usize,
+    pub kind: JointKind,
+    /// The joint variable σ = Σ a_k q_k: `(k, a_k)`, own coordinate
+    /// included; the others are ancestors' own coordinates.
+    pub row: Vec<(usize, Rational)>,
+    /// r_b − r_parent, the centre of gravity relative to the parent's (the
+    /// ground's origin for a root), world frame, m; in q and parameters.
+    pub offset: [Expr; 2],
+    /// ∂(r_b − r_parent)/∂σ with the ancestors' joints fixed: the velocity
+    /// of the centre of gravity relative to the parent's frame per unit σ̇,
+    /// world frame, m per unit of σ.
+    pub axis: [Expr; 2],
+    /// m_b, kg.
+    pub mass: Expr,
+    /// J_b about the centre of gravity, kg·m².
+    pub inertia: Expr,
+}
+
+/// The bodies as a tree of one-degree-of-freedom joints, parents before
+/// children, one joint per coordinate.
+#[derive(Debug, Clone)]
+pub struct KinematicTree {
+    pub joints: Vec<Joint>,
+    /// The generalized forces the tree's dynamics does not produce: Q − ∂V_s/∂q − ∂D/∂q̇,
+    /// with V_s the potentials other than gravity (per coordinate unit: N or N·m).
+    pub applied: Vec<Expr>,
 }
 
 /// Wall time of the phases of [`crate::derive()`], for benchmarks (`lagrangen bench`).

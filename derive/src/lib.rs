@@ -35,11 +35,12 @@ pub mod numeric;
 pub mod queue;
 pub mod report;
 pub mod text;
+pub mod tree;
 pub mod units;
 
 pub use error::{ErrorKind, ModelError};
 pub use algebra::expr::{Expr, Func, Rational};
-pub use derivation::{Derivation, Linearization, Stability};
+pub use derivation::{Derivation, Joint, JointKind, KinematicTree, Linearization, Stability};
 pub use pipeline::derive;
 pub use model::Model;
 

@@ -97,8 +97,10 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
         outputs,
         closed_form,
         linearizations: vec![],
+        tree: Err(String::new()),
         timings: Timings::default(),
     };
+    d.tree = crate::tree::kinematic_tree(&ctx, &d)?;
     ctx.within_limits(&Expr::zero())?;
     let simplify = ctx.simplify_time.get();
     let t1 = std::time::Instant::now();

@@ -36,6 +36,7 @@ const LAYERS: &[&str] = &[
     "calculus",
     "lagrange",
     "checks",
+    "tree",
     "linearize",
     "report",
     // Orchestration, and what stands apart.
