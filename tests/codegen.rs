@@ -161,23 +161,30 @@ fn energy_is_conserved_by_the_generated_dynamics() {
     assert!(drift <= 1e-8, "pendulum_cart_6 energy drift {drift:e}");
 }
 
-/// A 12-link pendulum: its long functions are split into blocks (unsplit,
-/// a debug build overflows rustc's stack at about 3 000 `let`s in a row),
-/// the module builds in debug and in release with no dependencies, and
-/// the release build's `rhs` agrees with M⁻¹(Q − h) of the derivation,
-/// evaluated independently here (tree evaluation and an LU solve).
+/// A 16-link pendulum on a cart: its long functions are split into blocks
+/// (unsplit, a debug build overflows rustc's stack at about 3 000 `let`s in
+/// a row), q̈ and the Jacobians' solves use the kinematic tree
+/// (`_m::tree_solve_rows`), the module builds in debug and in release with
+/// no dependencies, and the release build's `rhs`, `jacobian_x` and
+/// `jacobian_u` agree with the derivation evaluated independently here
+/// (tree evaluation and LU solves): q̈ = M⁻¹(Q − h),
+/// ∂q̈/∂q_k = M⁻¹(∂(Q − h)/∂q_k − (∂M/∂q_k) q̈), ∂q̈/∂q̇_k = −M⁻¹ ∂h/∂q̇_k
+/// and ∂q̈/∂u = M⁻¹ B.
 #[test]
 fn a_large_model_builds_in_debug_and_release_and_agrees() {
     let dir = root().join("target/test-large-model");
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("pendulum_12.toml");
-    std::fs::write(&path, lagrangen_derive::family::n_link_pendulum(12, false).unwrap()).unwrap();
+    let path = dir.join("pendulum_cart_16.toml");
+    std::fs::write(&path, lagrangen_derive::family::n_link_pendulum(16, true).unwrap()).unwrap();
     let d = derive(&Model::load(&path).unwrap()).unwrap();
     let src = lagrangen_codegen::generate_source(&d).unwrap();
-    assert!(src.contains("let [") && src.contains("m::cholesky_solve_rows"), "expected split blocks and the looped Jacobian solve");
-    let r = lagrangen_bench::build_and_call("pendulum_12", &src, &dir.join("crates"), 1, 3).unwrap();
+    assert!(src.contains("let [") && src.contains("m::tree_solve_rows"), "expected split blocks and the looped tree solve");
+    assert!(!src.contains("m::cholesky_solve_rows"), "the Jacobians should not factor M");
+    let r = lagrangen_bench::build_and_call("pendulum_cart_16", &src, &dir.join("crates"), 1, 3).unwrap();
     let (x, u, f) = r.sample;
+    let (jx, ju) = r.sample_jacobians;
     let n = d.nq();
+    let nu = d.nu();
     let mut vars = std::collections::BTreeMap::new();
     for i in 0..n {
         vars.insert(d.q[i].clone(), x[i]);
@@ -186,13 +193,42 @@ fn a_large_model_builds_in_debug_and_release_and_agrees() {
     for (j, s) in d.u.iter().enumerate() {
         vars.insert(s.clone(), u[j]);
     }
-    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| d.eval(&d.mass_matrix[i][j], &vars));
-    let rhs = nalgebra::DVector::from_fn(n, |i, _| d.eval(&d.gen_forces[i], &vars) - d.eval(&d.bias[i], &vars));
-    let qdd = m.lu().solve(&rhs).unwrap();
+    let ev = |e: &lagrangen_derive::Expr| d.eval(e, &vars);
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| ev(&d.mass_matrix[i][j]));
+    let lu = m.lu();
+    let rhs = nalgebra::DVector::from_fn(n, |i, _| ev(&d.gen_forces[i]) - ev(&d.bias[i]));
+    let qdd = lu.solve(&rhs).unwrap();
+    let close = |got: f64, want: f64, scale: f64| (got - want).abs() <= 1e-9 * scale.max(1.0);
     for i in 0..n {
         assert_eq!(f[i], x[n + i], "f[{i}] is q̇");
         let w = qdd[i];
-        assert!((f[n + i] - w).abs() <= 1e-9 * w.abs().max(1.0), "q̈[{i}]: generated {} vs derivation {w}", f[n + i]);
+        assert!(close(f[n + i], w, w.abs()), "q̈[{i}]: generated {} vs derivation {w}", f[n + i]);
+    }
+    let nx = 2 * n;
+    for k in 0..nx {
+        let b = nalgebra::DVector::from_fn(n, |i, _| {
+            if k < n {
+                let dm: f64 = (0..n).map(|j| ev(&d.dmass_dq[k][i][j]) * qdd[j]).sum();
+                ev(&d.dforce_dq[i][k]) - ev(&d.dbias_dq[i][k]) - dm
+            } else {
+                -ev(&d.dbias_dqd[i][k - n])
+            }
+        });
+        let col = lu.solve(&b).unwrap();
+        let scale = col.amax();
+        for i in 0..n {
+            assert_eq!(jx[i * nx + k], if k == n + i { 1.0 } else { 0.0 }, "jacobian_x[{i}][{k}]");
+            let got = jx[(n + i) * nx + k];
+            assert!(close(got, col[i], scale), "jacobian_x[{}][{k}]: generated {got} vs derivation {}", n + i, col[i]);
+        }
+    }
+    for j in 0..nu {
+        let b = nalgebra::DVector::from_fn(n, |i, _| ev(&d.input_matrix[i][j]));
+        let col = lu.solve(&b).unwrap();
+        for i in 0..n {
+            let got = ju[(n + i) * nu + j];
+            assert!(close(got, col[i], col.amax()), "jacobian_u[{}][{j}]: generated {got} vs derivation {}", n + i, col[i]);
+        }
     }
 }
 

@@ -127,7 +127,7 @@ fn recursive_form(d: &Derivation) -> Recursive {
     let tree = d.tree.as_ref().expect("a chain is a tree");
     let params: Vec<String> = d.model.parameters.iter().map(|p| p.name.clone()).collect();
     let mut dag = Dag::new(&d.definitions, &params);
-    let qdd = recursive::lower_recursive(d, tree, &mut dag);
+    let qdd = recursive::lower_recursive(d, tree, &mut dag).qdd;
     let vars: Vec<Id> = d.q.iter().chain(&d.qd).chain(&d.u).map(|s| dag.var(s)).collect();
     let jac = forward::jacobian(&mut dag, &qdd, &vars);
     Recursive { dag, qdd, jac }
@@ -232,4 +232,163 @@ fn mechanisms_that_are_not_trees_say_why() {
     let d = lagrangen_derive::load_and_derive(root.join("models/slider_crank.toml")).unwrap();
     let why = d.tree.as_ref().err().expect("the slider crank is a closed loop");
     assert!(why.contains("3 bodies for 1 coordinate"), "{why}");
+}
+
+/// A branching tree with every kind of joint and force: an arm on a pivot
+/// (absolute angle θ), a slider along the arm (prismatic, r), and two rods
+/// on the arm's tip, one by its angle relative to the arm (φ1) and one by
+/// its absolute angle (φ2); a spring on the slider, damping on the pivot,
+/// a torque on the pivot and a horizontal force on the tip of rod 1.
+const BRANCHING: &str = r#"
+name = "branching"
+description = "an arm with a slider and two rods on its tip"
+
+[[coordinate]]
+name = "theta"
+unit = "rad"
+[[coordinate]]
+name = "r"
+unit = "m"
+range = ["0.2", "0.8"]
+[[coordinate]]
+name = "phi1"
+unit = "rad"
+[[coordinate]]
+name = "phi2"
+unit = "rad"
+
+[[parameter]]
+name = "ma"
+value = 1.3
+unit = "kg"
+[[parameter]]
+name = "la"
+value = 1.1
+unit = "m"
+[[parameter]]
+name = "ms"
+value = 0.7
+unit = "kg"
+[[parameter]]
+name = "js"
+value = 0.01
+unit = "kg*m^2"
+[[parameter]]
+name = "m1"
+value = 0.9
+unit = "kg"
+[[parameter]]
+name = "l1"
+value = 0.6
+unit = "m"
+[[parameter]]
+name = "m2"
+value = 1.7
+unit = "kg"
+[[parameter]]
+name = "l2"
+value = 0.8
+unit = "m"
+[[parameter]]
+name = "k"
+value = 40.0
+unit = "N/m"
+[[parameter]]
+name = "r0"
+value = 0.5
+unit = "m"
+[[parameter]]
+name = "b"
+value = 0.3
+unit = "N*m*s/rad"
+[[parameter]]
+name = "g"
+value = 9.81
+unit = "m/s^2"
+
+[gravity]
+parameter = "g"
+direction = [0.0, -1.0]
+
+[[body]]
+name = "arm"
+mass = "ma"
+inertia = "ma*la^2/12"
+position = ["la*sin(theta)/2", "-la*cos(theta)/2"]
+angle = "theta"
+
+[[body]]
+name = "slider"
+mass = "ms"
+inertia = "js"
+position = ["r*sin(theta)", "-r*cos(theta)"]
+angle = "theta"
+
+[[body]]
+name = "rod1"
+mass = "m1"
+inertia = "m1*l1^2/12"
+position = ["la*sin(theta) + l1*sin(theta + phi1)/2", "-la*cos(theta) - l1*cos(theta + phi1)/2"]
+angle = "theta + phi1"
+
+[[body]]
+name = "rod2"
+mass = "m2"
+inertia = "m2*l2^2/12"
+position = ["la*sin(theta) + l2*sin(phi2)/2", "-la*cos(theta) - l2*cos(phi2)/2"]
+angle = "phi2"
+
+[[potential]]
+name = "spring"
+expr = "k*(r - r0)^2/2"
+
+[[damping]]
+coordinate = "theta"
+coefficient = "b"
+
+[[input]]
+name = "tau"
+unit = "N*m"
+coordinate = "theta"
+
+[[input]]
+name = "push"
+unit = "N"
+point = ["la*sin(theta) + l1*sin(theta + phi1)", "-la*cos(theta) - l1*cos(theta + phi1)"]
+direction = ["1", "0"]
+"#;
+
+#[test]
+fn a_branching_tree_with_a_slider_springs_damping_and_point_forces() {
+    let model = Model::from_str(BRANCHING, std::path::Path::new("branching.toml")).unwrap();
+    let d = derive(&model).unwrap();
+    let tree = d.tree.as_ref().unwrap_or_else(|why| panic!("no tree: {why}"));
+    let by_body = |name: &str| tree.joints.iter().position(|j| d.model.bodies[j.body].name == name).unwrap();
+    let arm = by_body("arm");
+    for (body, kind) in [("slider", JointKind::Prismatic), ("rod1", JointKind::Revolute), ("rod2", JointKind::Revolute)] {
+        let j = &tree.joints[by_body(body)];
+        assert_eq!((j.kind, j.parent), (kind, Some(arm)), "the joint of `{body}`");
+    }
+    assert_eq!(tree.joints[arm].parent, None);
+    let rec = recursive_form(&d);
+    let mut rng = Lcg(0xb4a);
+    for _ in 0..20 {
+        let mut vars = BTreeMap::new();
+        let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
+        for (name, lo, hi) in [("theta", -3.0, 3.0), ("r", 0.2, 0.8), ("phi1", -3.0, 3.0), ("phi2", -3.0, 3.0)] {
+            vars.insert(name.to_string(), u(lo, hi));
+            vars.insert(format!("{name}_dot"), u(-2.0, 2.0));
+        }
+        vars.insert("tau".into(), u(-2.0, 2.0));
+        vars.insert("push".into(), u(-2.0, 2.0));
+        let env = d.env(&vars);
+        let v = forward::eval(&rec.dag, &|name| lookup(&env, name));
+        let want = mass_matrix_form(&d, &env, true);
+        let scale = max_abs(want.qdd.iter().copied()).max(1.0);
+        let err = max_abs(rec.qdd.iter().zip(&want.qdd).map(|(&i, b)| v[i] - b));
+        assert!(err <= 1e-12 * scale * (want.cond / 100.0).max(1.0), "q̈ differs by {err:e} (|q̈| {scale:e})");
+        let jscale = max_abs(want.jac.iter().flatten().copied()).max(1.0);
+        let jerr = max_abs(rec.jac.iter().flatten().zip(want.jac.iter().flatten()).map(|(&i, b)| v[i] - b));
+        assert!(jerr <= 1e-12 * jscale * (want.cond / 100.0).max(1.0), "the Jacobian differs by {jerr:e} (scale {jscale:e})");
+    }
 }

@@ -231,6 +231,8 @@ pub struct BuildResult {
     pub mass_matrix: Stats,
     /// A state, an input and the release build's `rhs` there, for checking.
     pub sample: (Vec<f64>, Vec<f64>, Vec<f64>),
+    /// `jacobian_x` and `jacobian_u` at that state, row-major.
+    pub sample_jacobians: (Vec<f64>, Vec<f64>),
 }
 
 const HARNESS: &str = r#"//! Times the generated functions (written by lagrangen-bench).
@@ -276,6 +278,8 @@ fn main() {
     println!("x {}", show(&xs[0].0));
     println!("u {}", show(&xs[0].1));
     println!("f {}", show(&g::rhs(&xs[0].0, &xs[0].1, &p)));
+    println!("jx {}", show(g::jacobian_x(&xs[0].0, &xs[0].1, &p).as_flattened()));
+    println!("ju {}", show(g::jacobian_u(&xs[0].0, &xs[0].1, &p).as_flattened()));
     for (name, v) in [
         ("rhs", measure(&xs, samples, |x, u| g::rhs(x, u, &p))),
         ("jacobian_x", measure(&xs, samples, |x, u| g::jacobian_x(x, u, &p))),
@@ -357,6 +361,7 @@ pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, sampl
     };
     Ok(BuildResult {
         sample: (floats("x")?, floats("u")?, floats("f")?),
+        sample_jacobians: (floats("jx")?, floats("ju")?),
         name: name.to_string(),
         debug_build: Stats::of(&debug),
         release_build: Stats::of(&release),

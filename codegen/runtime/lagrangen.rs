@@ -422,6 +422,115 @@ pub(crate) mod math {
 
     pub use imp::*;
 
+    /// One joint of a kinematic tree, factored by the articulated-body
+    /// algorithm at one configuration, for [`tree_solve_rows`]. Planar
+    /// spatial vectors (angular, x, y) in the body's frame: world axes,
+    /// origin at its centre of gravity.
+    pub struct TreeJoint {
+        /// The parent joint's index, or `usize::MAX` for the ground.
+        pub parent: usize,
+        /// The coordinate this joint adds to its parent's.
+        pub own: usize,
+        /// 1/a, for the joint variable σ = a·q_own + Σ (coupling) a_k·q_k.
+        pub inv_a: f64,
+        /// The motion subspace S (1/unit of σ).
+        pub s: [f64; 3],
+        /// U/D, with U = Iᴬ·S the articulated inertia times S and D = Sᵀ·U.
+        pub ud: [f64; 3],
+        /// 1/D.
+        pub inv_d: f64,
+        /// The origin of this joint's frame less the parent's, m.
+        pub d: [f64; 2],
+    }
+
+    /// Solves M·Z = B in place (B becomes Z) for C right-hand sides at
+    /// once, with M the mass matrix that `joints` factor (the
+    /// articulated-body algorithm with no velocity and no gravity: M⁻¹·b is
+    /// the acceleration that the generalized force b gives from rest).
+    /// O(N) per right-hand side, against O(N²) for a Cholesky solve.
+    /// `coupling` lists the joint variables' other terms: `(joint,
+    /// coordinate, a_k)`. Row i of `b` holds entry i of every right-hand
+    /// side, so the inner loops run across independent columns. Joints are
+    /// in tree order, parents first. Uses about 4·N·C doubles of stack.
+    #[allow(clippy::needless_range_loop)]
+    pub fn tree_solve_rows<const N: usize, const C: usize>(joints: &[TreeJoint; N], coupling: &[(usize, usize, f64)], b: &mut [[f64; C]; N]) {
+        // τ = A⁻ᵀ b, from the leaves (Aᵀ τ = b), into `u`.
+        let mut u = [[0.0f64; C]; N];
+        for j in (0..N).rev() {
+            let own = joints[j].own;
+            let mut t = b[own];
+            for &(i, k, a) in coupling {
+                if k == own {
+                    for c in 0..C {
+                        t[c] -= a * u[i][c];
+                    }
+                }
+            }
+            for c in 0..C {
+                u[j][c] = t[c] * joints[j].inv_a;
+            }
+        }
+        // Leaves to root: u = τ − Sᵀ p, p_parent += Xᵀ(p + U·u/D), with
+        // Xᵀ(n, f) = (n + d_x f_y − d_y f_x, f).
+        let mut p = [[[0.0f64; C]; 3]; N];
+        for j in (0..N).rev() {
+            let jt = &joints[j];
+            for c in 0..C {
+                u[j][c] -= jt.s[0] * p[j][0][c] + jt.s[1] * p[j][1][c] + jt.s[2] * p[j][2][c];
+            }
+            if jt.parent != usize::MAX {
+                let (lo, hi) = p.split_at_mut(j);
+                let (parent, child) = (&mut lo[jt.parent], &hi[0]);
+                let mut f = [[0.0f64; C]; 3];
+                for r in 0..3 {
+                    for c in 0..C {
+                        f[r][c] = child[r][c] + jt.ud[r] * u[j][c];
+                    }
+                }
+                for c in 0..C {
+                    parent[0][c] += f[0][c] + jt.d[0] * f[2][c] - jt.d[1] * f[1][c];
+                    parent[1][c] += f[1][c];
+                    parent[2][c] += f[2][c];
+                }
+            }
+        }
+        // Root to leaves: a' = X a_parent with X(ω, a) = (ω, a_x − ω d_y,
+        // a_y + ω d_x), σ̈ = u/D − (U/D)ᵀ a', a = a' + S σ̈ (in `p`), and
+        // q̈ = A⁻¹ σ̈ into `b`.
+        for j in 0..N {
+            let jt = &joints[j];
+            let mut sdd = [0.0f64; C];
+            let mut acc = [[0.0f64; C]; 3];
+            if jt.parent != usize::MAX {
+                let ap = &p[jt.parent];
+                for c in 0..C {
+                    acc[0][c] = ap[0][c];
+                    acc[1][c] = ap[1][c] - ap[0][c] * jt.d[1];
+                    acc[2][c] = ap[2][c] + ap[0][c] * jt.d[0];
+                }
+            }
+            for c in 0..C {
+                sdd[c] = u[j][c] * jt.inv_d - (jt.ud[0] * acc[0][c] + jt.ud[1] * acc[1][c] + jt.ud[2] * acc[2][c]);
+            }
+            for r in 0..3 {
+                for c in 0..C {
+                    acc[r][c] += jt.s[r] * sdd[c];
+                }
+            }
+            p[j] = acc;
+            for &(i, k, a) in coupling {
+                if i == j {
+                    for c in 0..C {
+                        sdd[c] -= a * b[k][c];
+                    }
+                }
+            }
+            for c in 0..C {
+                b[jt.own][c] = sdd[c] * jt.inv_a;
+            }
+        }
+    }
+
     /// Solves L·Lᵀ·Z = B in place (B becomes Z) for C right-hand sides at
     /// once, with L the lower Cholesky factor of a symmetric positive
     /// definite matrix (row-major, upper part unused); row i of `b` holds

@@ -9,7 +9,7 @@ use quote::{format_ident, quote};
 
 use crate::body::{Args, bindings, body_block, param_names};
 use crate::dag::{Dag, Emitted, Id, OpCount, emit};
-use crate::recursive::RecursiveRoots;
+use crate::recursive::Lowering;
 
 /// From this many coordinates on, the Jacobian's columns are solved in a
 /// loop (see `dynamics_body`).
@@ -215,19 +215,20 @@ pub struct Lowered {
     roots: Roots,
     /// The recursive form, when the bodies form a tree and it agrees with
     /// the mass-matrix form.
-    recursive: Option<RecursiveRoots>,
+    recursive: Option<Lowering>,
     /// Which form each function uses, and why.
     pub form: Form,
 }
 
-/// The form of q̈ that the dynamics functions use, chosen by weighted
+/// The forms that the dynamics functions use, chosen by weighted
 /// operation count ([`crate::recursive::dag_cost`]).
 #[derive(Clone, Debug)]
 pub struct Form {
-    /// `rhs` by the articulated-body algorithm (else M⁻¹(Q − h)).
+    /// q̈ by the articulated-body algorithm (else M⁻¹(Q − h) by Cholesky).
     pub rhs_recursive: bool,
-    /// The Jacobians by differentiating the articulated-body algorithm.
-    pub jacobians_recursive: bool,
+    /// The Jacobians' solves with M by the articulated-body factorization
+    /// (`_m::tree_solve_rows`) instead of a Cholesky factor.
+    pub tree_solves: bool,
     /// The choice and its figures, for the doc comments.
     pub note: String,
 }
@@ -240,28 +241,40 @@ pub fn lower_dynamics(d: &Derivation) -> Lowered {
     let (recursive, form) = match recursive {
         Err(why) => {
             let note = format!("The recursive (articulated-body) form does not apply: {why}.");
-            (None, Form { rhs_recursive: false, jacobians_recursive: false, note })
+            (None, Form { rhs_recursive: false, tree_solves: false, note })
         }
         Ok(rec) => {
-            let cost = |roots: &[Id]| crate::recursive::dag_cost(&dag, roots);
-            let rhs_m = cost(&wanted_roots(&roots, false, false)) + crate::recursive::cholesky_cost(n, 1);
-            let rhs_r = cost(&rec.qdd);
-            let dm_terms: usize = d.dmass_dq.iter().flatten().flatten().filter(|e| !e.is_zero()).count();
-            let jac_m = cost(&wanted_roots(&roots, true, true)) + crate::recursive::cholesky_cost(n, 1 + 2 * n + d.nu()) + 2 * dm_terms;
-            let all_r: Vec<Id> = rec.qdd.iter().chain(rec.jx.iter().flatten()).chain(rec.ju.iter().flatten()).copied().collect();
-            let jac_r = cost(&all_r);
-            let pick = |r: usize, m: usize| if r < m { "the recursive form" } else { "M⁻¹(Q − h)" };
+            use crate::recursive::{cholesky_factor_cost, cholesky_solve_cost, dag_cost, tree_solve_cost};
+            let m_lower: Vec<Id> = roots.m.iter().enumerate().flat_map(|(i, row)| row[..=i].to_vec()).collect();
+            let with_r: Vec<Id> = m_lower.iter().chain(&roots.r).copied().collect();
+            let rhs_m = dag_cost(&dag, &with_r) + cholesky_factor_cost(n) + cholesky_solve_cost(n);
+            let rhs_r = dag_cost(&dag, &rec.qdd);
+            let rhs_recursive = rhs_r < rhs_m;
+            // The Jacobians' 2N + NU solves, looped (from LOOP_SOLVE_MIN_NQ
+            // coordinates on), with M's Cholesky factor or with the tree's
+            // factorization (which q̈'s recursion computes on the way).
+            let solves = 2 * n + d.nu();
+            let factors: Vec<Id> =
+                rec.qdd.iter().chain(rec.s.iter().flatten()).chain(rec.ud.iter().flatten()).chain(&rec.inv_d).chain(rec.offset.iter().flatten()).copied().collect();
+            let by_tree = dag_cost(&dag, &factors) + solves * tree_solve_cost(n);
+            let qdd_cost = if rhs_recursive { rhs_r } else { cholesky_solve_cost(n) };
+            let by_chol = dag_cost(&dag, &m_lower) + cholesky_factor_cost(n) + qdd_cost + solves * cholesky_solve_cost(n);
+            let tree_solves = n >= LOOP_SOLVE_MIN_NQ && by_tree < by_chol;
             let note = format!(
-                "The bodies form a kinematic tree, so q̈ has two forms: the articulated-body algorithm on the tree \
-                 (checked against M⁻¹(Q − h) at random states) and M⁻¹(Q − h) with a Cholesky factor of M. \
-                 In weighted operations (add or multiply 1, divide or square root 4, sin/cos pair 10): \
-                 q̈ costs {rhs_r} recursive against {rhs_m} by M; q̈ with its Jacobians {jac_r} against {jac_m}. \
-                 `rhs` uses {}, the Jacobians {}.",
-                pick(rhs_r, rhs_m),
-                pick(jac_r, jac_m)
+                "The bodies form a kinematic tree, so M(q) has two factorizations: the articulated-body algorithm on the tree \
+                 (checked against M⁻¹(Q − h) at random states) and Cholesky. In weighted operations (add or multiply 1, \
+                 divide or square root 4, sin/cos pair 10), q̈ costs {rhs_r} by the tree against {rhs_m} by Cholesky, \
+                 and the Jacobians' factorization and {solves} solves {by_tree} against {by_chol}. `rhs` uses {}; the Jacobians use {}.",
+                if rhs_recursive { "the tree" } else { "Cholesky" },
+                if tree_solves {
+                    "the tree"
+                } else if n < LOOP_SOLVE_MIN_NQ {
+                    "Cholesky (unrolled below 6 coordinates)"
+                } else {
+                    "Cholesky"
+                }
             );
-            let form = Form { rhs_recursive: rhs_r < rhs_m, jacobians_recursive: jac_r < jac_m, note };
-            (Some(rec), form)
+            (Some(rec), Form { rhs_recursive, tree_solves, note })
         }
     };
     Lowered { dag, roots, recursive, form }
@@ -270,9 +283,9 @@ pub fn lower_dynamics(d: &Derivation) -> Lowered {
 /// The roots a function with these outputs uses, in the order
 /// [`Taken::new`] takes their tokens back: M's lower triangle, r, then
 /// ∂M/∂q, ∂r/∂q and ∂r/∂q̇ for the state Jacobian, B_q for the input one.
-fn wanted_roots(roots: &Roots, need_jx: bool, need_ju: bool) -> Vec<Id> {
+fn wanted_roots(roots: &Roots, with_m: bool, need_jx: bool, need_ju: bool) -> Vec<Id> {
     let mut all: Vec<Id> = Vec::new();
-    for (i, row) in roots.m.iter().enumerate() {
+    for (i, row) in roots.m.iter().enumerate().filter(|_| with_m) {
         all.extend(&row[..=i]);
     }
     all.extend(&roots.r);
@@ -302,10 +315,10 @@ struct Taken {
 }
 
 impl Taken {
-    fn new(outputs: Vec<TokenStream>, n: usize, nu: usize, need_jx: bool, need_ju: bool) -> Taken {
+    fn new(outputs: Vec<TokenStream>, n: usize, nu: usize, with_m: bool, need_jx: bool, need_ju: bool) -> Taken {
         let mut it = outputs.into_iter();
         let mut row = |cols: usize| -> Vec<TokenStream> { (0..cols).map(|_| it.next().expect("one token per root")).collect() };
-        let m = (0..n).map(|i| row(i + 1)).collect();
+        let m = if with_m { (0..n).map(|i| row(i + 1)).collect() } else { vec![] };
         let r = row(n);
         let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> { (0..rows).map(|_| row(cols)).collect() };
         let dm = if need_jx { (0..n).map(|_| take(n, n)).collect() } else { vec![] };
@@ -313,6 +326,98 @@ impl Taken {
         let dr_dqd = if need_jx { take(n, n) } else { vec![] };
         let bq = if need_ju { take(n, nu) } else { vec![] };
         Taken { m, r, dm, dr_dq, dr_dqd, bq }
+    }
+}
+
+/// How the looped solves with M are made: with its Cholesky factor
+/// (`_m::cholesky_solve_rows`, the factor in `_chol_l`) or with the
+/// kinematic tree's articulated-body factorization (`_m::tree_solve_rows`,
+/// the joints in `_tree` and `_coupling`).
+enum Solver {
+    Cholesky,
+    Tree,
+}
+
+impl Solver {
+    /// The statement that solves M·Z = B in place for the rows `b`.
+    fn solve(&self, b: TokenStream) -> TokenStream {
+        match self {
+            Solver::Cholesky => quote!(_m::cholesky_solve_rows(&_chol_l, &mut #b);),
+            Solver::Tree => quote!(_m::tree_solve_rows(&_tree, &_coupling, &mut #b);),
+        }
+    }
+
+    /// Adds the operations of `solves` solves of size n.
+    fn count(&self, n: usize, solves: usize, ops: &mut OpCount) {
+        match self {
+            Solver::Cholesky => {
+                // Per solve: n(n − 1) multiply-adds and 2n divisions.
+                ops.muls += solves * n * (n - 1);
+                ops.adds += solves * n * (n - 1);
+                ops.divs += solves * 2 * n;
+            }
+            Solver::Tree => {
+                // Per solve and joint: about 17 multiplications and 20
+                // additions (see `recursive::tree_solve_cost`).
+                ops.muls += solves * 17 * n;
+                ops.adds += solves * 20 * n;
+            }
+        }
+    }
+}
+
+/// `let _chol_l = …;`: the Cholesky factor's locals as a matrix for
+/// `_m::cholesky_solve_rows`.
+fn cholesky_matrix(n: usize) -> TokenStream {
+    let lrows: Vec<TokenStream> = (0..n)
+        .map(|i| {
+            let cells: Vec<TokenStream> = (0..n).map(|j| if j <= i { let l = Chol::l(i, j); quote!(#l) } else { quote!(0.0) }).collect();
+            quote!([#(#cells),*])
+        })
+        .collect();
+    quote!(let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];)
+}
+
+/// `let _tree = …; let _coupling = …;`: the tree's joints with their
+/// factorization (`s`, `ud`, `inv_d`, `offset`: one token each, from the DAG) for
+/// `_m::tree_solve_rows`.
+fn tree_joints(d: &Derivation, s: &[TokenStream], ud: &[TokenStream], inv_d: &[TokenStream], offset: &[TokenStream]) -> TokenStream {
+    let tree = d.tree.as_ref().expect("tree solves need a tree");
+    let joints: Vec<TokenStream> = tree
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(j, jt)| {
+            let parent = match jt.parent {
+                Some(p) => { let p = proc_macro2::Literal::usize_unsuffixed(p); quote!(#p) }
+                None => quote!(usize::MAX),
+            };
+            let own = proc_macro2::Literal::usize_unsuffixed(jt.own);
+            let a = jt.row.iter().find(|(k, _)| *k == jt.own).expect("own coordinate in row").1;
+            let inv_a = crate::dag::lit(1.0 / a.to_f64());
+            let (s0, s1, s2) = (&s[3 * j], &s[3 * j + 1], &s[3 * j + 2]);
+            let (u0, u1, u2) = (&ud[3 * j], &ud[3 * j + 1], &ud[3 * j + 2]);
+            let id = &inv_d[j];
+            let (d0, d1) = (&offset[2 * j], &offset[2 * j + 1]);
+            quote!(_m::TreeJoint { parent: #parent, own: #own, inv_a: #inv_a, s: [#s0, #s1, #s2], ud: [#u0, #u1, #u2], inv_d: #id, d: [#d0, #d1] })
+        })
+        .collect();
+    let coupling: Vec<TokenStream> = tree
+        .joints
+        .iter()
+        .enumerate()
+        .flat_map(|(j, jt)| {
+            jt.row.iter().filter(|(k, _)| *k != jt.own).map(move |(k, a)| {
+                let (j, k) = (proc_macro2::Literal::usize_unsuffixed(j), proc_macro2::Literal::usize_unsuffixed(*k));
+                let a = crate::dag::lit(a.to_f64());
+                quote!((#j, #k, #a))
+            })
+        })
+        .collect();
+    let nc = proc_macro2::Literal::usize_unsuffixed(coupling.len());
+    quote! {
+        let _tree: [_m::TreeJoint; NQ] = [#(#joints),*];
+        let _coupling: [(usize, usize, f64); #nc] = [#(#coupling),*];
     }
 }
 
@@ -327,6 +432,7 @@ fn looped_state_jacobian(
     n: usize,
     t: &Taken,
     dq_rhs: &dyn Fn(usize, usize, &mut OpCount) -> TokenStream,
+    solver: &Solver,
     ops: &mut OpCount,
 ) -> (Vec<TokenStream>, TokenStream) {
     // rows[i][c]: entry i of right-hand side c (c < N: ∂/∂q_c, else ∂/∂q̇_(c−N)).
@@ -354,20 +460,11 @@ fn looped_state_jacobian(
         }
     }
     let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
-    // Per solve: n(n − 1) multiply-adds and 2n divisions.
-    ops.muls += 2 * n * n * (n - 1);
-    ops.adds += 2 * n * n * (n - 1);
-    ops.divs += 2 * n * 2 * n;
-    let lrows: Vec<TokenStream> = (0..n)
-        .map(|i| {
-            let cells: Vec<TokenStream> = (0..n).map(|j| if j <= i { let l = Chol::l(i, j); quote!(#l) } else { quote!(0.0) }).collect();
-            quote!([#(#cells),*])
-        })
-        .collect();
+    solver.count(n, 2 * n, ops);
+    let solve = solver.solve(quote!(_rows));
     let jx_loop = quote! {
-        let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];
         let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
-        _m::cholesky_solve_rows(&_chol_l, &mut _rows);
+        #solve
         let mut _jx = [[0.0f64; NX]; NX];
         for (_i, _row) in _rows.iter().enumerate() {
             _jx[_i][NQ + _i] = 1.0;
@@ -381,30 +478,41 @@ fn looped_state_jacobian(
 /// M and r = Q − h from the DAG, the Cholesky factor of M, q̈ = M⁻¹r, and
 /// for the Jacobians ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈),
 /// ∂q̈/∂q̇_k = M⁻¹ ∂r/∂q̇_k and ∂q̈/∂u_j = M⁻¹ B_j, with the operations
-/// counted.
+/// counted. With [`Form::rhs_recursive`], q̈ comes from the articulated-body
+/// algorithm instead; with [`Form::tree_solves`], so do the solves with M
+/// (and M itself is never formed).
 pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
-    let recursive = if want == Want::Rhs { lowered.form.rhs_recursive } else { lowered.form.jacobians_recursive };
-    if let (true, Some(rec)) = (recursive, &lowered.recursive) {
-        return recursive_body(d, &lowered.dag, rec, want);
-    }
     let n = d.nq();
     let nu = d.nu();
+    let rec = lowered.recursive.as_ref();
+    if let (Want::Rhs, true, Some(rec)) = (want, lowered.form.rhs_recursive, rec) {
+        return recursive_rhs(d, &lowered.dag, rec);
+    }
     let need_jx = matches!(want, Want::JacX | Want::All);
     let need_ju = matches!(want, Want::JacU | Want::All);
+    let tree = lowered.form.tree_solves && (need_jx || need_ju) && rec.is_some();
     // When `rhs` is recursive, q̈ here is too, so that f is the same to
     // the bit in `rhs` and `rhs_and_jacobians`; the Jacobians use it.
-    let rec_qdd = match (&lowered.recursive, lowered.form.rhs_recursive) {
-        (Some(rec), true) => rec.qdd.as_slice(),
-        _ => &[],
-    };
-    let mut roots = wanted_roots(&lowered.roots, need_jx, need_ju);
-    roots.extend(rec_qdd);
+    let rec_qdd = want != Want::JacU && (lowered.form.rhs_recursive || tree);
+    let mut extra: Vec<Id> = Vec::new();
+    if let Some(rec) = rec {
+        if rec_qdd {
+            extra.extend(&rec.qdd);
+        }
+        if tree {
+            extra.extend(rec.s.iter().flatten().chain(rec.ud.iter().flatten()).chain(&rec.inv_d).chain(rec.offset.iter().flatten()));
+        }
+    }
+    let mut roots = wanted_roots(&lowered.roots, !tree, need_jx, need_ju);
+    roots.extend(&extra);
     let Emitted { stmts, mut outputs, mut ops, vars } = emit(&lowered.dag, &roots);
-    let rec_tokens = outputs.split_off(outputs.len() - rec_qdd.len());
-    let t = Taken::new(outputs, n, nu, need_jx, need_ju);
-    // Bind M's lower triangle and r to locals.
+    let mut extra_tokens = outputs.split_off(outputs.len() - extra.len()).into_iter();
+    let rec_tokens: Vec<TokenStream> = extra_tokens.by_ref().take(if rec_qdd { n } else { 0 }).collect();
+    let factor_tokens: Vec<TokenStream> = extra_tokens.collect();
+    let t = Taken::new(outputs, n, nu, !tree, need_jx, need_ju);
     let mut body = bindings(d, &vars, Args::XU);
     body.extend(stmts);
+    // Bind M's lower triangle to locals and factor it, unless the tree solves.
     for (i, row) in t.m.iter().enumerate() {
         for (j, tok) in row.iter().enumerate() {
             let name = format_ident!("_m{}_{}", i, j);
@@ -415,15 +523,17 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
         let name = format_ident!("_m{}_{}", i.max(j), i.min(j));
         quote!(#name)
     };
-    let mut chol = Chol::new(n, &mref, &mut ops);
-    let qdd = if rec_tokens.is_empty() {
-        chol.solve(&t.r, &mut ops)
-    } else {
-        let names: Vec<proc_macro2::Ident> = (0..n).map(|i| format_ident!("_qdd{}", i)).collect();
-        for (name, tok) in names.iter().zip(&rec_tokens) {
-            body.push(quote!(let #name = #tok;));
+    let mut chol = (!tree).then(|| Chol::new(n, &mref, &mut ops));
+    let qdd: Vec<proc_macro2::Ident> = match &mut chol {
+        _ if rec_qdd => {
+            let names: Vec<proc_macro2::Ident> = (0..n).map(|i| format_ident!("_qdd{}", i)).collect();
+            for (name, tok) in names.iter().zip(&rec_tokens) {
+                body.push(quote!(let #name = #tok;));
+            }
+            names
         }
-        names
+        Some(chol) => chol.solve(&t.r, &mut ops),
+        None => vec![],
     };
     // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
     let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {
@@ -440,102 +550,97 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
             .collect();
         quote!(#base #(#terms)*)
     };
+    let solver = if tree { Solver::Tree } else { Solver::Cholesky };
+    let setup = if tree {
+        let (s_tok, rest) = factor_tokens.split_at(3 * n);
+        let (ud_tok, rest) = rest.split_at(3 * n);
+        let (invd_tok, off_tok) = rest.split_at(n);
+        tree_joints(d, s_tok, ud_tok, invd_tok, off_tok)
+    } else if need_jx && n >= LOOP_SOLVE_MIN_NQ {
+        cholesky_matrix(n)
+    } else {
+        quote!()
+    };
     let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
-    let (row_lets, jx_loop) = if looped { looped_state_jacobian(n, &t, &dq_rhs, &mut ops) } else { (vec![], quote!()) };
+    let (row_lets, jx_loop) = if looped { looped_state_jacobian(n, &t, &dq_rhs, &solver, &mut ops) } else { (vec![], quote!()) };
     let mut jx_cols: Vec<Vec<proc_macro2::Ident>> = Vec::new();
-    if need_jx && !looped {
-        for k in 0..n {
-            let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, &mut ops)).collect();
-            jx_cols.push(chol.solve(&b, &mut ops));
-        }
-        for k in 0..n {
-            let b: Vec<TokenStream> = (0..n).map(|i| t.dr_dqd[i][k].clone()).collect();
-            jx_cols.push(chol.solve(&b, &mut ops));
-        }
-    }
     let mut ju_cols = Vec::new();
-    if need_ju {
-        for j in 0..nu {
-            let b: Vec<TokenStream> = (0..n).map(|i| t.bq[i][j].clone()).collect();
-            ju_cols.push(chol.solve(&b, &mut ops));
+    let mut ju_loop = quote!();
+    match &mut chol {
+        Some(chol) => {
+            if need_jx && !looped {
+                for k in 0..n {
+                    let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, &mut ops)).collect();
+                    jx_cols.push(chol.solve(&b, &mut ops));
+                }
+                for k in 0..n {
+                    let b: Vec<TokenStream> = (0..n).map(|i| t.dr_dqd[i][k].clone()).collect();
+                    jx_cols.push(chol.solve(&b, &mut ops));
+                }
+            }
+            if need_ju {
+                for j in 0..nu {
+                    let b: Vec<TokenStream> = (0..n).map(|i| t.bq[i][j].clone()).collect();
+                    ju_cols.push(chol.solve(&b, &mut ops));
+                }
+            }
         }
+        None if need_ju => {
+            solver.count(n, nu, &mut ops);
+            let rows: Vec<TokenStream> = t.bq.iter().map(|r| quote!([#(#r),*])).collect();
+            let solve = solver.solve(quote!(_urows));
+            ju_loop = quote! {
+                let mut _urows: [[f64; NU]; NQ] = [#(#rows),*];
+                #solve
+            };
+        }
+        None => {}
     }
-    body.extend(chol.stmts);
+    if let Some(chol) = chol {
+        body.extend(chol.stmts);
+    }
     body.extend(row_lets);
     let nx = 2 * n;
     let qd_idx: Vec<proc_macro2::Literal> = (n..nx).map(proc_macro2::Literal::usize_unsuffixed).collect();
     let rhs_out = quote!([#(_x[#qd_idx],)* #(#qdd),*]);
     let jx_out = if looped { quote!(_jx) } else if need_jx { state_matrix(n, &jx_cols) } else { quote!() };
-    let ju_out = if need_ju { input_matrix(n, &ju_cols) } else { quote!() };
-    let ret = match want {
-        Want::Rhs => rhs_out,
-        Want::JacX => jx_out,
-        Want::JacU => ju_out,
-        Want::All => quote!((#rhs_out, #jx_out, #ju_out)),
-    };
-    (body_block(Args::XU, body, quote!(#jx_loop #ret)), ops)
-}
-
-
-/// The body of a dynamics function in the recursive form: q̈ and its
-/// Jacobians straight from the DAG ([`crate::recursive`]), no M and no
-/// factorization.
-fn recursive_body(d: &Derivation, dag: &Dag, rec: &RecursiveRoots, want: Want) -> (TokenStream, OpCount) {
-    let n = d.nq();
-    let nu = d.nu();
-    let mut roots: Vec<Id> = Vec::new();
-    if matches!(want, Want::Rhs | Want::All) {
-        roots.extend(&rec.qdd);
-    }
-    if matches!(want, Want::JacX | Want::All) {
-        roots.extend(rec.jx.iter().flatten());
-    }
-    if matches!(want, Want::JacU | Want::All) {
-        roots.extend(rec.ju.iter().flatten());
-    }
-    let Emitted { stmts, outputs, ops, vars } = emit(dag, &roots);
-    let mut it = outputs.into_iter();
-    let mut take = |k: usize| -> Vec<TokenStream> { (0..k).map(|_| it.next().expect("one token per root")).collect() };
-    let qdd = if matches!(want, Want::Rhs | Want::All) { take(n) } else { vec![] };
-    let jx: Vec<Vec<TokenStream>> = if matches!(want, Want::JacX | Want::All) { (0..n).map(|_| take(2 * n)).collect() } else { vec![] };
-    let ju: Vec<Vec<TokenStream>> = if matches!(want, Want::JacU | Want::All) { (0..n).map(|_| take(nu)).collect() } else { vec![] };
-    let mut body = bindings(d, &vars, Args::XU);
-    body.extend(stmts);
-    let qd_idx: Vec<proc_macro2::Literal> = (n..2 * n).map(proc_macro2::Literal::usize_unsuffixed).collect();
-    let rhs_out = quote!([#(_x[#qd_idx],)* #(#qdd),*]);
-    // [[0, I], [∂q̈/∂x]] and [[0], [∂q̈/∂u]].
-    let jx_out = || {
-        let rows: Vec<TokenStream> = (0..2 * n)
+    let ju_out = if !need_ju {
+        quote!()
+    } else if tree {
+        let rows: Vec<TokenStream> = (0..nx)
             .map(|i| {
-                let cells: Vec<TokenStream> = (0..2 * n)
+                let cells: Vec<TokenStream> = (0..nu)
                     .map(|j| match i.checked_sub(n) {
-                        None if j == i + n => quote!(1.0),
                         None => quote!(0.0),
-                        Some(r) => jx[r][j].clone(),
+                        Some(r) => {
+                            let (r, j) = (proc_macro2::Literal::usize_unsuffixed(r), proc_macro2::Literal::usize_unsuffixed(j));
+                            quote!(_urows[#r][#j])
+                        }
                     })
                     .collect();
                 quote!([#(#cells),*])
             })
             .collect();
         quote!([#(#rows),*])
-    };
-    let ju_out = || {
-        let rows: Vec<TokenStream> = (0..2 * n)
-            .map(|i| {
-                let cells: Vec<TokenStream> = (0..nu).map(|j| match i.checked_sub(n) { None => quote!(0.0), Some(r) => ju[r][j].clone() }).collect();
-                quote!([#(#cells),*])
-            })
-            .collect();
-        quote!([#(#rows),*])
+    } else {
+        input_matrix(n, &ju_cols)
     };
     let ret = match want {
         Want::Rhs => rhs_out,
-        Want::JacX => jx_out(),
-        Want::JacU => ju_out(),
-        Want::All => {
-            let (jx, ju) = (jx_out(), ju_out());
-            quote!((#rhs_out, #jx, #ju))
-        }
+        Want::JacX => jx_out,
+        Want::JacU => ju_out,
+        Want::All => quote!((#rhs_out, #jx_out, #ju_out)),
     };
-    (body_block(Args::XU, body, ret), ops)
+    (body_block(Args::XU, body, quote!(#setup #jx_loop #ju_loop #ret)), ops)
+}
+
+/// The body of `rhs` in the recursive form: q̈ straight from the DAG
+/// ([`crate::recursive`]), no M and no factorization.
+fn recursive_rhs(d: &Derivation, dag: &Dag, rec: &Lowering) -> (TokenStream, OpCount) {
+    let n = d.nq();
+    let Emitted { stmts, outputs, ops, vars } = emit(dag, &rec.qdd);
+    let mut body = bindings(d, &vars, Args::XU);
+    body.extend(stmts);
+    let qd_idx: Vec<proc_macro2::Literal> = (n..2 * n).map(proc_macro2::Literal::usize_unsuffixed).collect();
+    (body_block(Args::XU, body, quote!([#(_x[#qd_idx],)* #(#outputs),*])), ops)
 }

@@ -371,8 +371,8 @@ fn dynamics(d: &Derivation, it: &mut Items) {
     let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), all.1) } else { dynamics_body(d, &lowered, Want::JacX) };
     let doc = doc_lines(&format!(
         "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). {order}. {}{}\n\n{}",
-        if form.jacobians_recursive {
-            "The q̈ rows are the exact derivatives of the articulated-body recursion (forward-mode differentiation of its operations; no finite differences)."
+        if form.tree_solves {
+            "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences), with M⁻¹ applied by the articulated-body factorization of the kinematic tree (`_m::tree_solve_rows`, O(N) per column), never forming M."
         } else {
             "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences)."
         },
@@ -387,7 +387,7 @@ fn dynamics(d: &Derivation, it: &mut Items) {
     let (body, ops) = dynamics_body(d, &lowered, Want::JacU);
     let doc = doc_lines(&format!(
         "The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are {}. {order}.\n\n{}",
-        if form.jacobians_recursive { "the derivatives of the articulated-body recursion" } else { "`M⁻¹·∂Q/∂u`" },
+        if form.tree_solves { "`M⁻¹·∂Q/∂u`, by the articulated-body factorization" } else { "`M⁻¹·∂Q/∂u`" },
         ops.doc()
     ));
     let h = it.hole(body);

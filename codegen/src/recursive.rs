@@ -3,21 +3,25 @@
 //! lowered into the same DAG as the mass-matrix form, O(N) operations
 //! instead of the O(N³) of M(q) and its Cholesky factor.
 //!
-//! Planar spatial vectors are written in the world frame at the world
-//! origin: a motion (twist or spatial acceleration) is (ω, v_x, v_y), the
-//! angular rate (rad/s) and the velocity of the body-fixed point at the
-//! origin (m/s); a force is (n, f_x, f_y), the moment about the origin
-//! (N·m) and the force (N). For body b with centre of gravity r_b, joint
-//! variable σ_b and relative velocity per unit σ̇_b [`Joint::axis`] = a_b:
+//! Planar spatial vectors are written in a frame per body, with world
+//! axes and its origin at the body's centre of gravity at this instant
+//! (so that its inertia is diagonal and no quantity grows with the
+//! distance from the world origin): a motion (twist or spatial
+//! acceleration) is (ω, v_x, v_y), the angular rate (rad/s) and the
+//! velocity of the body-fixed point at the frame's origin (m/s); a force is
+//! (n, f_x, f_y), the moment about that origin (N·m) and the force (N).
+//! X moves a motion from the parent's frame to the child's, d_b =
+//! r_b − r_P ([`Joint::offset`]) further: X(ω, v) = (ω, v + ω × d). For
+//! body b with joint variable σ_b and relative velocity of its centre of
+//! gravity per unit σ̇_b [`Joint::axis`] = a_b:
 //!
 //! ```text
-//! S_b  = (ω_rel, a_x + ω_rel r_y, a_y − ω_rel r_x)      motion subspace, ω_rel = 1 (revolute) or 0 (prismatic)
-//! V_b  = V_P + S_b σ̇_b,  c_b = V_b ×ₘ S_b σ̇_b           velocity and velocity-product acceleration
-//! I_b  = [[J + m|r|², −m r_y, m r_x], [−m r_y, m, 0], [m r_x, 0, m]]
-//! p_b  = V_b ×* I_b V_b                                   bias force
+//! S_b  = (ω_rel, a_x, a_y)                     motion subspace, ω_rel = 1 (revolute) or 0 (prismatic)
+//! V_b  = X V_P + S_b σ̇_b,  c_b = V_b ×ₘ S_b σ̇_b   velocity and velocity-product acceleration
+//! I_b  = diag(J, m, m),  p_b = V_b ×* I_b V_b   inertia and bias force
 //! leaves to root:  U = Iᴬ S, D = Sᵀ U, u = τ − Sᵀ pᴬ,
-//!                  Iᴬ_P += Iᴬ − U Uᵀ/D,  pᴬ_P += pᴬ + (Iᴬ − U Uᵀ/D) c + U u/D
-//! root to leaves:  a' = a_P + c,  σ̈ = (u − Uᵀ a')/D,  a_b = a' + S σ̈
+//!                  Iᴬ_P += Xᵀ(Iᴬ − U Uᵀ/D)X,  pᴬ_P += Xᵀ(pᴬ + (Iᴬ − U Uᵀ/D) c + U u/D)
+//! root to leaves:  a' = X a_P + c,  σ̈ = (u − Uᵀ a')/D,  a_b = a' + S σ̈
 //! ```
 //!
 //! with the ground's acceleration a_0 = (0, −g d) for gravity g along the
@@ -30,7 +34,7 @@ use lagrangen_derive::{Derivation, JointKind, KinematicTree};
 
 use crate::dag::{Dag, Id};
 
-type Motion = [Id; 3];
+pub type Motion = [Id; 3];
 type Inertia = [[Id; 3]; 3];
 
 /// Small helpers over the DAG for 3-vectors and symmetric 3×3 matrices.
@@ -45,11 +49,35 @@ impl Ops<'_> {
     fn add(&mut self, a: Id, b: Id) -> Id {
         self.dag.add(vec![a, b])
     }
+    /// a − b, and 0 for b = a (a product that the recursion forms twice,
+    /// such as ω·v of a joint on a body that does not turn).
     fn sub(&mut self, a: Id, b: Id) -> Id {
-        self.dag.sub(a, b)
+        if a == b { self.c(0.0) } else { self.dag.sub(a, b) }
     }
     fn mul(&mut self, a: Id, b: Id) -> Id {
         self.dag.mul(vec![a, b])
+    }
+    /// r·x for a rational r: x, −x or a product.
+    fn times(&mut self, r: lagrangen_derive::Rational, x: Id) -> Id {
+        match (r.num, r.den) {
+            (1, 1) => x,
+            (-1, 1) => self.dag.neg(x),
+            _ => {
+                let c = self.c(r.to_f64());
+                self.mul(c, x)
+            }
+        }
+    }
+    /// acc − r·x for a rational r.
+    fn sub_times(&mut self, acc: Id, r: lagrangen_derive::Rational, x: Id) -> Id {
+        match (r.num, r.den) {
+            (1, 1) => self.sub(acc, x),
+            (-1, 1) => self.add(acc, x),
+            _ => {
+                let t = self.times(r, x);
+                self.sub(acc, t)
+            }
+        }
     }
     fn vadd(&mut self, a: Motion, b: Motion) -> Motion {
         [self.add(a[0], b[0]), self.add(a[1], b[1]), self.add(a[2], b[2])]
@@ -73,6 +101,43 @@ impl Ops<'_> {
         let m = self.mul(v[0], f[2]);
         [self.sub(a, b), self.dag.neg(m), self.mul(v[0], f[1])]
     }
+    /// A motion from the parent's frame to the child's, whose origin is
+    /// `d` further: v ← v + ω × d = (ω, v_x − ω d_y, v_y + ω d_x).
+    fn move_motion(&mut self, v: Motion, d: [Id; 2]) -> Motion {
+        let (a, b) = (self.mul(v[0], d[1]), self.mul(v[0], d[0]));
+        [v[0], self.sub(v[1], a), self.add(v[2], b)]
+    }
+    /// A force from the child's frame to the parent's (Xᵀ of
+    /// [`Ops::move_motion`]): n ← n + d × f = n + d_x f_y − d_y f_x.
+    fn move_force(&mut self, f: Motion, d: [Id; 2]) -> Motion {
+        let (a, b) = (self.mul(d[0], f[2]), self.mul(d[1], f[1]));
+        let t = self.sub(a, b);
+        [self.add(f[0], t), f[1], f[2]]
+    }
+    /// An inertia from the child's frame to the parent's: Xᵀ I X, with X
+    /// the motion transform [[1, 0, 0], [−d_y, 1, 0], [d_x, 0, 1]].
+    fn move_inertia(&mut self, m: &Inertia, d: [Id; 2]) -> Inertia {
+        // I X: column 0 becomes I·(1, −d_y, d_x); columns 1 and 2 stay.
+        let col0: Vec<Id> = (0..3)
+            .map(|i| {
+                let (a, b) = (self.mul(m[i][1], d[1]), self.mul(m[i][2], d[0]));
+                let t = self.sub(m[i][0], a);
+                self.add(t, b)
+            })
+            .collect();
+        // Xᵀ (I X): row 0 becomes (1, −d_y, d_x)·(I X); rows 1 and 2 stay.
+        let row0: Vec<Id> = [col0[0], m[0][1], m[0][2]]
+            .iter()
+            .enumerate()
+            .map(|(j, &x0)| {
+                let (x1, x2) = if j == 0 { (col0[1], col0[2]) } else { (m[1][j], m[2][j]) };
+                let (a, b) = (self.mul(x1, d[1]), self.mul(x2, d[0]));
+                let t = self.sub(x0, a);
+                self.add(t, b)
+            })
+            .collect();
+        [[row0[0], row0[1], row0[2]], [row0[1], m[1][1], m[1][2]], [row0[2], m[2][1], m[2][2]]]
+    }
     fn mat_vec(&mut self, m: &Inertia, v: Motion) -> Motion {
         [0, 1, 2].map(|i| self.dot(m[i], v))
     }
@@ -88,10 +153,25 @@ impl Ops<'_> {
     }
 }
 
-/// The articulated-body algorithm for `tree`, lowered into `dag`: q̈ as
-/// node ids, in the model's coordinate order. The variables are the
-/// coordinate, velocity, input and parameter names, as in [`Dag::lower`].
-pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> Vec<Id> {
+/// The articulated-body algorithm lowered into a DAG: q̈, and the
+/// factorization of M that it leaves behind per joint (for solves with M,
+/// `_m::tree_solve_rows` in the generated code). Each joint's vectors are
+/// in its body's frame (world axes, origin at the centre of gravity).
+pub struct Lowering {
+    /// q̈, in the model's coordinate order.
+    pub qdd: Vec<Id>,
+    /// Per joint: the motion subspace S, U/D with U = Iᴬ S and D = Sᵀ U,
+    /// 1/D, and the offset d from the parent's frame (m).
+    pub s: Vec<Motion>,
+    pub ud: Vec<Motion>,
+    pub inv_d: Vec<Id>,
+    pub offset: Vec<[Id; 2]>,
+}
+
+/// The articulated-body algorithm for `tree`, lowered into `dag`. The
+/// variables are the coordinate, velocity, input and parameter names, as
+/// in [`Dag::lower`].
+pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> Lowering {
     let n = d.nq();
     let joints = &tree.joints;
     let qd: Vec<Id> = d.qd.iter().map(|s| dag.var(s)).collect();
@@ -99,7 +179,6 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> V
     let gravity = d.model.gravity.as_ref().map(|(g, dir)| (dag.var(g), *dir));
     let mut o = Ops { dag };
     let zero = o.c(0.0);
-    let rational = |o: &mut Ops<'_>, r: lagrangen_derive::Rational| o.c(r.to_f64());
 
     // Joint forces τ = A⁻ᵀ F, from the leaves: Aᵀ τ = F row by row.
     let mut tau: Vec<Id> = vec![zero; n];
@@ -108,18 +187,15 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> V
         let mut acc = applied[own];
         for i in j + 1..n {
             if let Some((_, a)) = joints[i].row.iter().find(|(k, _)| *k == own) {
-                let a = rational(&mut o, *a);
-                let t = o.mul(a, tau[i]);
-                acc = o.sub(acc, t);
+                acc = o.sub_times(acc, *a, tau[i]);
             }
         }
         let a_own = joints[j].row.iter().find(|(k, _)| *k == own).expect("own coordinate in row").1;
-        let inv = rational(&mut o, lagrangen_derive::Rational::new(a_own.den, a_own.num));
-        tau[j] = o.mul(acc, inv);
+        tau[j] = o.times(lagrangen_derive::Rational::new(a_own.den, a_own.num), acc);
     }
 
-    // Root to leaves: positions, motion subspaces, velocities, bias terms.
-    let mut pos: Vec<[Id; 2]> = Vec::with_capacity(n);
+    // Root to leaves: offsets, motion subspaces, velocities, bias terms.
+    let mut offs: Vec<[Id; 2]> = Vec::with_capacity(n);
     let mut s: Vec<Motion> = Vec::with_capacity(n);
     let mut vel: Vec<Motion> = Vec::with_capacity(n);
     let mut c: Vec<Motion> = Vec::with_capacity(n);
@@ -127,45 +203,32 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> V
     let mut pa: Vec<Motion> = Vec::with_capacity(n);
     for jt in joints {
         let off = [o.dag.lower(&jt.offset[0]), o.dag.lower(&jt.offset[1])];
-        let r = match jt.parent {
-            Some(p) => [o.add(pos[p][0], off[0]), o.add(pos[p][1], off[1])],
-            None => off,
-        };
         let axis = [o.dag.lower(&jt.axis[0]), o.dag.lower(&jt.axis[1])];
         let sj = match jt.kind {
-            JointKind::Revolute => [o.c(1.0), o.add(axis[0], r[1]), o.sub(axis[1], r[0])],
+            JointKind::Revolute => [o.c(1.0), axis[0], axis[1]],
             JointKind::Prismatic => [zero, axis[0], axis[1]],
         };
-        let terms: Vec<Id> = jt
-            .row
-            .iter()
-            .map(|(k, a)| {
-                let a = rational(&mut o, *a);
-                o.mul(a, qd[*k])
-            })
-            .collect();
-        let sigma_dot = o.dag.add(terms);
+        let mut sigma_dot = zero;
+        for (k, a) in &jt.row {
+            sigma_dot = o.sub_times(sigma_dot, -*a, qd[*k]);
+        }
         let rel = o.scale(sj, sigma_dot);
-        let v = match jt.parent {
-            Some(p) => o.vadd(vel[p], rel),
-            None => rel,
-        };
         // A root's velocity is its joint's: c = V ×ₘ V = 0.
-        let cj = match jt.parent {
-            Some(_) => o.cross_m(v, rel),
-            None => [zero; 3],
+        let (v, cj) = match jt.parent {
+            Some(p) => {
+                let vp = o.move_motion(vel[p], off);
+                let v = o.vadd(vp, rel);
+                let cj = o.cross_m(v, rel);
+                (v, cj)
+            }
+            None => (rel, [zero; 3]),
         };
         let m = o.dag.lower(&jt.mass);
         let jz = o.dag.lower(&jt.inertia);
-        let (mx, my) = (o.mul(m, r[0]), o.mul(m, r[1]));
-        let rr = o.dot([r[0], r[1], zero], [r[0], r[1], zero]);
-        let mrr = o.mul(m, rr);
-        let i00 = o.add(jz, mrr);
-        let nmy = o.dag.neg(my);
-        let inertia = [[i00, nmy, mx], [nmy, m, zero], [mx, zero, m]];
-        let h = o.mat_vec(&inertia, v);
+        let inertia = [[jz, zero, zero], [zero, m, zero], [zero, zero, m]];
+        let h = [o.mul(jz, v[0]), o.mul(m, v[1]), o.mul(m, v[2])];
         let p = o.cross_f(v, h);
-        pos.push(r);
+        offs.push(off);
         s.push(sj);
         vel.push(v);
         c.push(cj);
@@ -173,43 +236,46 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> V
         pa.push(p);
     }
 
-    // Leaves to root: articulated inertias and bias forces.
-    let mut uu: Vec<Motion> = vec![[zero; 3]; n];
-    let mut dd: Vec<Id> = vec![zero; n];
-    let mut u_: Vec<Id> = vec![zero; n];
+    // Leaves to root: articulated inertias and bias forces, with U/D and
+    // u/D formed once (they serve both passes), moved to the parent's
+    // frame by the force transform Xᵀ.
+    let mut ud: Vec<Motion> = vec![[zero; 3]; n];
+    let mut u_d: Vec<Id> = vec![zero; n];
+    let mut inv_ds: Vec<Id> = vec![zero; n];
     for j in (0..n).rev() {
         let u = o.mat_vec(&ia[j], s[j]);
         let dj = o.dot(s[j], u);
         let sp = o.dot(s[j], pa[j]);
         let uj = o.sub(tau[j], sp);
-        uu[j] = u;
-        dd[j] = dj;
-        u_[j] = uj;
+        let inv_d = {
+            let one = o.c(1.0);
+            o.dag.div(one, dj)
+        };
+        inv_ds[j] = inv_d;
+        ud[j] = o.scale(u, inv_d);
+        u_d[j] = o.mul(uj, inv_d);
         if let Some(p) = joints[j].parent {
-            let inv_d = {
-                let one = o.c(1.0);
-                o.dag.div(one, dj)
-            };
             let mut ia_child = ia[j];
             for a in 0..3 {
                 for b in a..3 {
-                    let uab = o.mul(u[a], u[b]);
-                    let t = o.mul(uab, inv_d);
+                    let t = o.mul(u[a], ud[j][b]);
                     ia_child[a][b] = o.sub(ia[j][a][b], t);
                     ia_child[b][a] = ia_child[a][b];
                 }
             }
             let ic = o.mat_vec(&ia_child, c[j]);
-            let ud = o.mul(uj, inv_d);
-            let uu_d = o.scale(u, ud);
+            let uu_d = o.scale(u, u_d[j]);
             let t = o.vadd(pa[j], ic);
             let pa_child = o.vadd(t, uu_d);
-            ia[p] = o.mat_add(&ia[p], &ia_child);
-            pa[p] = o.vadd(pa[p], pa_child);
+            let ia_moved = o.move_inertia(&ia_child, offs[j]);
+            let pa_moved = o.move_force(pa_child, offs[j]);
+            ia[p] = o.mat_add(&ia[p], &ia_moved);
+            pa[p] = o.vadd(pa[p], pa_moved);
         }
     }
 
-    // Root to leaves: accelerations.
+    // Root to leaves: accelerations (gravity as the ground's acceleration,
+    // the same at every point).
     let a0 = match gravity {
         Some((g, [dx, dy])) => {
             let (cx, cy) = (o.c(-dx), o.c(-dy));
@@ -221,13 +287,13 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> V
     let mut sigma_dd: Vec<Id> = Vec::with_capacity(n);
     for (j, jt) in joints.iter().enumerate() {
         let base = match jt.parent {
-            Some(p) => acc[p],
+            Some(p) => o.move_motion(acc[p], offs[j]),
             None => a0,
         };
         let a1 = o.vadd(base, c[j]);
-        let ua = o.dot(uu[j], a1);
-        let num = o.sub(u_[j], ua);
-        let sdd = o.dag.div(num, dd[j]);
+        // σ̈ = (u − Uᵀa')/D.
+        let ua = o.dot(ud[j], a1);
+        let sdd = o.sub(u_d[j], ua);
         let ss = o.scale(s[j], sdd);
         acc.push(o.vadd(a1, ss));
         sigma_dd.push(sdd);
@@ -242,26 +308,13 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> V
             if *k == jt.own {
                 a_own = Some(*a);
             } else {
-                let a = rational(&mut o, *a);
-                let t = o.mul(a, qdd[*k]);
-                acc = o.sub(acc, t);
+                acc = o.sub_times(acc, *a, qdd[*k]);
             }
         }
         let a_own = a_own.expect("own coordinate in row");
-        let inv = rational(&mut o, lagrangen_derive::Rational::new(a_own.den, a_own.num));
-        qdd[jt.own] = o.mul(acc, inv);
+        qdd[jt.own] = o.times(lagrangen_derive::Rational::new(a_own.den, a_own.num), acc);
     }
-    qdd
-}
-
-/// The recursive form's roots: q̈ and its exact Jacobians by forward-mode
-/// differentiation of the recursion ([`crate::forward::jacobian`]).
-pub struct RecursiveRoots {
-    pub qdd: Vec<Id>,
-    /// `[i][j]` = ∂q̈_i/∂x_j for x = [q, q̇].
-    pub jx: Vec<Vec<Id>>,
-    /// `[i][j]` = ∂q̈_i/∂u_j.
-    pub ju: Vec<Vec<Id>>,
+    Lowering { qdd, s, ud, inv_d: inv_ds, offset: offs }
 }
 
 /// States at which the recursive form is checked against M⁻¹(Q − h).
@@ -275,20 +328,18 @@ const CHECK_TOLERANCE: f64 = 1e-9;
 /// mass-matrix form (`m`, `r`: M(q) and Q − h in the same DAG) at
 /// [`CHECK_STATES`] random states with the parameters' values; `Err` says
 /// why it does not apply.
-pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -> Result<RecursiveRoots, String> {
+pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -> Result<Lowering, String> {
     let tree = d.tree.as_ref().map_err(|why| why.clone())?;
-    let qdd = lower_recursive(d, tree, dag);
-    check(d, dag, m, r, &qdd)?;
-    let x: Vec<Id> = d.q.iter().chain(&d.qd).map(|s| dag.var(s)).collect();
-    let u: Vec<Id> = d.u.iter().map(|s| dag.var(s)).collect();
-    let jx = crate::forward::jacobian(dag, &qdd, &x);
-    let ju = crate::forward::jacobian(dag, &qdd, &u);
-    Ok(RecursiveRoots { qdd, jx, ju })
+    let lowering = lower_recursive(d, tree, dag);
+    check(d, dag, m, r, &lowering.qdd)?;
+    Ok(lowering)
 }
 
 /// q̈ of the recursive form against the solution of M q̈ = r, at random
 /// states in the coordinates' sample ranges (velocities and inputs in
 /// [−1, 1] per SI unit).
+// `!(err <= tol)` so that NaN fails the check.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Result<(), String> {
     let n = d.nq();
     let params = d.model.param_values();
@@ -377,12 +428,23 @@ pub fn dag_cost(dag: &Dag, roots: &[Id]) -> usize {
     cost
 }
 
-/// The weighted cost ([`dag_cost`]'s weights) of an unrolled Cholesky
-/// factorization of an n×n matrix and `solves` solves with it.
-pub fn cholesky_cost(n: usize, solves: usize) -> usize {
-    // Factor: Σ_j (n − j)·j multiply-adds, n square roots, n(n − 1)/2 divisions.
-    let factor: usize = (0..n).map(|j| (n - j) * j * 2).sum::<usize>() + 4 * n + 4 * n * (n - 1) / 2;
-    // Solve: n(n − 1) multiply-adds and 2n divisions.
-    let solve = 2 * n * (n - 1) + 8 * n;
-    factor + solves * solve
+/// The weighted cost ([`dag_cost`]'s weights) of a Cholesky
+/// factorization of an n×n matrix.
+pub fn cholesky_factor_cost(n: usize) -> usize {
+    // Σ_j (n − j)·j multiply-adds, n square roots, n(n − 1)/2 divisions.
+    (0..n).map(|j| (n - j) * j * 2).sum::<usize>() + 4 * n + 4 * n * (n - 1) / 2
+}
+
+/// The weighted cost of one solve with a Cholesky factor: n(n − 1)
+/// multiply-adds and 2n divisions.
+pub fn cholesky_solve_cost(n: usize) -> usize {
+    2 * n * (n - 1) + 8 * n
+}
+
+/// The weighted cost of one solve with the articulated-body factorization
+/// (`_m::tree_solve_rows`), per joint: τ and q̈ by substitution (2 each),
+/// Sᵀp and the update of the parent's p (17), the moved acceleration, σ̈
+/// and the acceleration (18).
+pub fn tree_solve_cost(n: usize) -> usize {
+    39 * n
 }
