@@ -95,9 +95,9 @@ def main():
         w(f"| {name} | {fmt_s(eq, 1e3) if eq else '-'} | {fmt_s(ds, 1e3)} | {fmt_s(se, 1e3)} | {fmt_s(peer(res, name, 'sympy-lagrange', 'derive'), 1e3)} | {fmt_s(peer(res, name, 'sympy-kane', 'derive'), 1e3)} |")
     w("")
     w("### rhs, ns per call\n")
-    w("lagrangen: the generated Rust in a scratch crate (release, 256 states); C: gcc %s, 1024 states, called from another translation unit.\n" % pr.get("gcc_flags", ""))
-    w("| model | lagrangen rhs | SymPy C rhs | CasADi C rhs | lambdify |")
-    w("|---|---:|---:|---:|---:|")
+    w("lagrangen: the generated Rust in a scratch crate (release, 256 states), portable and with `-C target-cpu=x86-64-v3`; C: gcc %s, 1024 states, called from another translation unit.\n" % pr.get("gcc_flags", ""))
+    w("| model | lagrangen rhs portable | lagrangen rhs x86-64-v3 | SymPy C rhs | CasADi C rhs | lambdify |")
+    w("|---|---:|---:|---:|---:|---:|")
     for name in pipe:
         b = build.get(name)
         sc = peer(res, name, "sympy-c", "sympy_c_ns")
@@ -105,7 +105,8 @@ def main():
         la = peer(res, name, "lambdify", "lambdify_call")
         if sc is None and cc is None:
             continue
-        w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(la)} |")
+        v3 = b.get("v3", {}).get("rhs_ns") if b else None
+        w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(v3) if v3 else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(la)} |")
     w("")
 
     pin = json.load(open(a.pinocchio)) if a.pinocchio else None
@@ -115,8 +116,8 @@ def main():
         if a.pinocchio_lagrangen:
             pin_build = {b["model"]: b for b in json.load(open(a.pinocchio_lagrangen)).get("build", [])}
         w("### Generated code beside Pinocchio, ns per call\n")
-        w("Pinocchio %s (C++, g++ `-O3`, `-march=x86-64-v3` and portable), the same planar chain, checked against the closed form of a chain of uniform rods at random states, masses and lengths (column `check`: max relative error of q̈ and M). lagrangen: the generated Rust, release, portable (no `target-cpu`). Peers: `aba` for `rhs`, `crba` for `mass_matrix`, `computeABADerivatives` for `rhs_and_jacobians`. Ratio: Pinocchio (portable) / lagrangen, medians; above 1, lagrangen is faster.\n" % pin["versions"]["pin"])
-        w("| model | check | lagrangen rhs | aba v3 / portable | ratio | lagrangen rhs_and_jacobians | computeABADerivatives v3 / portable | ratio | lagrangen mass_matrix | crba v3 / portable | ratio |")
+        w("Pinocchio %s (C++, g++ `-O3`, `-march=x86-64-v3` and portable), the same planar chain, checked against the closed form of a chain of uniform rods at random states, masses and lengths (column `check`: max relative error of q̈ and M). lagrangen: the generated Rust, release, with `-C target-cpu=x86-64-v3` and portable (no `target-cpu`). Peers: `aba` for `rhs`, `crba` for `mass_matrix`, `computeABADerivatives` for `rhs_and_jacobians`. Ratio: Pinocchio / lagrangen at the same instruction set, medians, v3 / portable; above 1, lagrangen is faster.\n" % pin["versions"]["pin"])
+        w("| model | check | lagrangen rhs v3 / portable | aba v3 / portable | ratio | lagrangen rhs_and_jacobians v3 / portable | computeABADerivatives v3 / portable | ratio | lagrangen mass_matrix v3 / portable | crba v3 / portable | ratio |")
         w("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for r in pin["results"]:
             b = pin_build.get(r["model"])
@@ -125,12 +126,15 @@ def main():
             for ours, theirs in (("rhs_ns", "aba"), ("rhs_and_jacobians_ns", "computeABADerivatives"), ("mass_matrix_ns", "crba")):
                 v3, po = r["x86-64-v3"][theirs], r["portable"][theirs]
                 mine = b.get(ours) if b else None
-                cells.append(fmt_s(mine))
+                mine_v3 = b.get("v3", {}).get(ours) if b else None
+                cells.append(f"{mine_v3['median']:.4g} / {mine['median']:.4g}" if mine and mine_v3 else fmt_s(mine))
                 cells.append(f"{v3['median']:.4g} / {po['median']:.4g}")
                 ratio = po["median"] / mine["median"] if mine else None
-                cells.append(f"{ratio:.2f}" if ratio else "-")
-                if ratio:
-                    pin_rows.append((r["model"], ours, ratio))
+                ratio_v3 = v3["median"] / mine_v3["median"] if mine_v3 else None
+                cells.append(" / ".join(f"{x:.2f}" for x in (ratio_v3, ratio) if x) or "-")
+                for x in (ratio, ratio_v3):
+                    if x:
+                        pin_rows.append((r["model"], ours, x))
             w("| " + " | ".join(cells) + " |")
         w("")
 
@@ -173,6 +177,46 @@ def main():
     if b20:
         t = b20["release_build_s"]["max"]
         target("generated code for N = 20 builds in release in under 60 s", t < 60, f"{t:.1f} s (debug {b20['debug_build_s']['max']:.1f} s)")
+    # Issue 15's targets.
+    ca_ratios, kane_ratios = [], []
+    for name, p in pipe.items():
+        if not name.startswith("pendulum_") and name != "slider_crank":
+            continue
+        ca = median(peer(res, name, "casadi", "file_to_code"))
+        kn = median(peer(res, name, "sympy-kane", "file_to_code"))
+        if ca:
+            ca_ratios.append((name, ca / p["total"]["median"]))
+        if kn:
+            kane_ratios.append((name, kn / p["total"]["median"]))
+    if ca_ratios:
+        worst = min(ca_ratios, key=lambda x: x[1])
+        target("file → code ≥ 1.5× faster than CasADi at every N from 1 to 20 (and the slider crank)", worst[1] >= 1.5,
+               ", ".join(f"{n} {r:.2f}×" for n, r in ca_ratios))
+    if kane_ratios:
+        worst = min(kane_ratios, key=lambda x: x[1])
+        target("file → code ≥ 50× faster than SymPy KanesMethod at every N", worst[1] >= 50, ", ".join(f"{n} {r:.0f}×" for n, r in kane_ratios))
+    if sc and median(se) and sc.get("equations"):
+        e = sc["equations"]["median"]
+        target("slider_crank derivation (`equations`) at most 0.5× the hand-written SymEngine one", e <= 0.5 * median(se), f"{e / median(se):.2f}× ({e * 1e3:.2f} ms vs {median(se) * 1e3:.2f} ms)")
+    c_slow = []
+    for name in pipe:
+        b = build.get(name)
+        mine = (b.get("v3", {}).get("rhs_ns") or b.get("rhs_ns")) if b else None
+        for tool, stage in (("sympy-c", "sympy_c_ns"), ("casadi-c", "casadi_c_ns")):
+            theirs = median(peer(res, name, tool, stage))
+            if mine and theirs and mine["median"] >= theirs:
+                c_slow.append(f"{name} vs {tool} ({mine['median']:.1f} vs {theirs:.1f} ns)")
+    if build:
+        target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C (gcc -O3 -march=x86-64-v3) at every N", not c_slow, "all faster" if not c_slow else "slower: " + ", ".join(c_slow))
+    big = {p["model"]: p for p in json.load(open(a.pinocchio_lagrangen))["pipeline"]} if a.pinocchio_lagrangen else pipe
+    big_build = {b["model"]: b for b in json.load(open(a.pinocchio_lagrangen)).get("build", [])} if a.pinocchio_lagrangen else build
+    p50, b50 = big.get("pendulum_50"), big_build.get("pendulum_50")
+    if p50:
+        t = p50["total"]["median"]
+        target("pendulum_50 file → code under 3 s", t < 3.0, f"{t:.2f} s median")
+    if b50:
+        t = b50["release_build_s"]["max"]
+        target("pendulum_50 generated module builds in release in under 60 s", t < 60, f"{t:.1f} s (debug {b50['debug_build_s']['max']:.1f} s)")
     if pin_rows:
         slow = [f"{m} {f.removesuffix('_ns')} ({r:.2f})" for m, f, r in pin_rows if r <= 1.0]
         target("generated rhs, rhs_and_jacobians and mass_matrix faster than Pinocchio's aba, computeABADerivatives and crba at every N measured",

@@ -1,7 +1,7 @@
 /* Timing and checking driver for the generated right-hand sides.
  *
  * Built by peers.py once per (model, code source):
- *   gcc -O3 -march=native -include cfg.h [-DUSE_CASADI -I<dir>] driver.c <rhs>.c -lm
+ *   gcc -O3 -march=x86-64-v3 -include cfg.h [-DUSE_CASADI -I<dir>] driver.c <rhs>.c -lm
  * cfg.h defines NQ, NU, NP and `static const double PARAMS[NP]`.
  *
  *   ./drv bench CALLS RUNS   warm up, then RUNS timed runs of >= CALLS calls

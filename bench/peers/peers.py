@@ -75,7 +75,7 @@ BUILD = HERE / "build"
 SLIDER_TOML = ROOT / "models" / "slider_crank.toml"
 # Written by `lagrangen bench` (bench/peers/run runs it first).
 PENDULUM_REF = ROOT / "bench" / "out" / "scratch" / "models" / "pendulum_4.toml"
-GCC_FLAGS = ["-O3", "-march=native"]
+GCC_FLAGS = ["-O3", "-march=x86-64-v3"]
 G_PENDULUM = 9.81
 SLIDER_P = ["m2", "m3", "m4", "l2", "l3", "g", "b"]
 CHECK_TOL = 1e-9
@@ -105,8 +105,8 @@ WHAT = {
     ("symengine", "symengine_derive"): "hand-written Euler-Lagrange with symengine: q, qd, qdd plain symbols, "
     "v = (dr/dq) qd, L = T - V, d/dt dL/dqd by the chain rule, residual, M = d residual/d qdd, "
     "F = -residual(qdd = 0); no simplification",
-    "gcc_compile": "gcc -O3 -march=native of driver.c + the generated rhs C (one run)",
-    "sympy_c_ns": "ns per call of the SymPy-generated C rhs (gcc -O3 -march=native), over 1024 fixed "
+    "gcc_compile": "gcc -O3 -march=x86-64-v3 of driver.c + the generated rhs C (one run)",
+    "sympy_c_ns": "ns per call of the SymPy-generated C rhs (gcc -O3 -march=x86-64-v3), over 1024 fixed "
     "pseudo-random states (theta in [-pi,pi], theta_dot in [-5,5], u in [-1,1]), parameters from an array p",
     "casadi_c_ns": "ns per call of the CasADi-generated C rhs through the casadi API "
     "(arg/res pointers, iw/w from rhs_work), same driver, states and flags as sympy_c_ns; p is an input",

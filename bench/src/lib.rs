@@ -215,6 +215,16 @@ pub fn pipeline_stats(case: &Case, repeat: usize) -> Result<PipelineResult, Stri
     })
 }
 
+/// ns per call of the generated functions, over 256 random states.
+#[derive(Debug, Clone)]
+pub struct CallTimes {
+    pub rhs: Stats,
+    pub jacobian_x: Stats,
+    pub rhs_and_jacobians: Stats,
+    /// `mass_matrix(q)`.
+    pub mass_matrix: Stats,
+}
+
 /// rustc build times and call costs of one generated module.
 #[derive(Debug, Clone)]
 pub struct BuildResult {
@@ -223,12 +233,11 @@ pub struct BuildResult {
     pub debug_build: Stats,
     /// `cargo build --release --lib`, s.
     pub release_build: Stats,
-    /// ns per call, release build.
-    pub rhs: Stats,
-    pub jacobian_x: Stats,
-    pub rhs_and_jacobians: Stats,
-    /// `mass_matrix(q)`, ns per call.
-    pub mass_matrix: Stats,
+    /// ns per call, release build, portable (no `target-cpu`).
+    pub portable: CallTimes,
+    /// ns per call, release build with `-C target-cpu=x86-64-v3`; `None`
+    /// on a CPU without those instructions.
+    pub v3: Option<CallTimes>,
     /// A state, an input and the release build's `rhs` there, for checking.
     pub sample: (Vec<f64>, Vec<f64>, Vec<f64>),
     /// `jacobian_x` and `jacobian_u` at that state, row-major.
@@ -342,16 +351,30 @@ pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, sampl
         debug.push(build(false)?);
         release.push(build(true)?);
     }
-    let mut c = Command::new(&cargo);
-    c.args(["build", "--release", "--offline", "--quiet", "--bin", "scratch"]).current_dir(&root).env("CARGO_TARGET_DIR", &target);
-    run_timed(&mut c, &format!("building the {name} harness"))?;
-    let exe = target.join("release").join("scratch");
-    let out = Command::new(&exe).arg(samples.to_string()).output().map_err(|e| format!("{}: {e}", exe.display()))?;
-    if !out.status.success() {
-        return Err(format!("{} failed: {}", exe.display(), String::from_utf8_lossy(&out.stderr)));
-    }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = |f: &str| -> Result<Stats, String> {
+    // The harness, portable (no target-cpu, as a user's default build)
+    // and, where the CPU has them, with x86-64-v3's instructions (AVX2,
+    // FMA), the peers' other build.
+    let run_harness = |v3: bool| -> Result<String, String> {
+        let target = if v3 { root.join("target-v3") } else { target.clone() };
+        let mut c = Command::new(&cargo);
+        c.args(["build", "--release", "--offline", "--quiet", "--bin", "scratch"]).current_dir(&root).env("CARGO_TARGET_DIR", &target);
+        c.env_remove("CARGO_ENCODED_RUSTFLAGS");
+        if v3 {
+            c.env("RUSTFLAGS", "-C target-cpu=x86-64-v3");
+        } else {
+            c.env_remove("RUSTFLAGS");
+        }
+        run_timed(&mut c, &format!("building the {name} harness"))?;
+        let exe = target.join("release").join("scratch");
+        let out = Command::new(&exe).arg(samples.to_string()).output().map_err(|e| format!("{}: {e}", exe.display()))?;
+        if !out.status.success() {
+            return Err(format!("{} failed: {}", exe.display(), String::from_utf8_lossy(&out.stderr)));
+        }
+        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    };
+    let text = run_harness(false)?;
+    let v3_text = if has_x86_64_v3() { Some(run_harness(true)?) } else { None };
+    let line = |text: &str, f: &str| -> Result<Stats, String> {
         let l = text.lines().find(|l| l.split_whitespace().next() == Some(f)).ok_or_else(|| format!("{name}: no timing of {f}"))?;
         Ok(Stats::of(&l.split_whitespace().skip(1).filter_map(|s| s.parse().ok()).collect::<Vec<f64>>()))
     };
@@ -359,17 +382,35 @@ pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, sampl
         let l = text.lines().find(|l| l.split_whitespace().next() == Some(f)).ok_or_else(|| format!("{name}: no `{f}` line"))?;
         l.split_whitespace().skip(1).map(|s| s.parse::<f64>().map_err(|e| format!("{name}: {s}: {e}"))).collect()
     };
+    let calls = |text: &str| -> Result<CallTimes, String> {
+        Ok(CallTimes {
+            rhs: line(text, "rhs")?,
+            jacobian_x: line(text, "jacobian_x")?,
+            rhs_and_jacobians: line(text, "rhs_and_jacobians")?,
+            mass_matrix: line(text, "mass_matrix")?,
+        })
+    };
     Ok(BuildResult {
         sample: (floats("x")?, floats("u")?, floats("f")?),
         sample_jacobians: (floats("jx")?, floats("ju")?),
         name: name.to_string(),
         debug_build: Stats::of(&debug),
         release_build: Stats::of(&release),
-        rhs: line("rhs")?,
-        jacobian_x: line("jacobian_x")?,
-        rhs_and_jacobians: line("rhs_and_jacobians")?,
-        mass_matrix: line("mass_matrix")?,
+        portable: calls(&text)?,
+        v3: v3_text.as_deref().map(calls).transpose()?,
     })
+}
+
+/// Whether this CPU runs x86-64-v3 code (AVX2 and FMA, among others).
+fn has_x86_64_v3() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("bmi2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// One 10 s run of the paper's nonlinear closed loop.

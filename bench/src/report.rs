@@ -44,21 +44,39 @@ pub fn pipeline_table(rs: &[PipelineResult]) -> String {
 /// Build times (s) and ns per call.
 pub fn build_table(rs: &[BuildResult]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "rustc build of the generated module (scratch crate, `cargo build --lib`, clean target), s, and ns per call (release), min / median / max:\n");
+    let _ = writeln!(s, "rustc build of the generated module (scratch crate, `cargo build --lib`, clean target), s, and ns per call (release; portable, and in the second table with `-C target-cpu=x86-64-v3`), min / median / max:\n");
     let _ = writeln!(s, "| model | debug build s | release build s | rhs ns | jacobian_x ns | rhs_and_jacobians ns | mass_matrix ns |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
     for r in rs {
+        let c = &r.portable;
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} |",
             r.name,
             plain(&r.debug_build, 1.0, 2),
             plain(&r.release_build, 1.0, 2),
-            plain(&r.rhs, 1.0, 1),
-            plain(&r.jacobian_x, 1.0, 1),
-            plain(&r.rhs_and_jacobians, 1.0, 1),
-            plain(&r.mass_matrix, 1.0, 1)
+            plain(&c.rhs, 1.0, 1),
+            plain(&c.jacobian_x, 1.0, 1),
+            plain(&c.rhs_and_jacobians, 1.0, 1),
+            plain(&c.mass_matrix, 1.0, 1)
         );
+    }
+    if rs.iter().any(|r| r.v3.is_some()) {
+        let _ = writeln!(s, "\n| model (x86-64-v3) | rhs ns | jacobian_x ns | rhs_and_jacobians ns | mass_matrix ns |");
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+        for r in rs {
+            if let Some(c) = &r.v3 {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} |",
+                    r.name,
+                    plain(&c.rhs, 1.0, 1),
+                    plain(&c.jacobian_x, 1.0, 1),
+                    plain(&c.rhs_and_jacobians, 1.0, 1),
+                    plain(&c.mass_matrix, 1.0, 1)
+                );
+            }
+        }
     }
     s
 }
@@ -97,10 +115,17 @@ pub fn build_json(rs: &[BuildResult]) -> serde_json::Value {
     serde_json::Value::Array(
         rs.iter()
             .map(|r| {
-                serde_json::json!({
+                let c = &r.portable;
+                let mut v = serde_json::json!({
                     "model": r.name, "debug_build_s": r.debug_build.json(), "release_build_s": r.release_build.json(),
-                    "rhs_ns": r.rhs.json(), "jacobian_x_ns": r.jacobian_x.json(), "rhs_and_jacobians_ns": r.rhs_and_jacobians.json(), "mass_matrix_ns": r.mass_matrix.json(),
-                })
+                    "rhs_ns": c.rhs.json(), "jacobian_x_ns": c.jacobian_x.json(), "rhs_and_jacobians_ns": c.rhs_and_jacobians.json(), "mass_matrix_ns": c.mass_matrix.json(),
+                });
+                if let Some(c) = &r.v3 {
+                    v["v3"] = serde_json::json!({
+                        "rhs_ns": c.rhs.json(), "jacobian_x_ns": c.jacobian_x.json(), "rhs_and_jacobians_ns": c.rhs_and_jacobians.json(), "mass_matrix_ns": c.mass_matrix.json(),
+                    });
+                }
+                v
             })
             .collect(),
     )

@@ -475,22 +475,20 @@ pub(crate) mod math {
         let mut p = [[[0.0f64; C]; 3]; N];
         for j in (0..N).rev() {
             let jt = &joints[j];
+            let (lo, hi) = p.split_at_mut(j);
+            let child = &hi[0];
+            let uj = &mut u[j];
             for c in 0..C {
-                u[j][c] -= jt.s[0] * p[j][0][c] + jt.s[1] * p[j][1][c] + jt.s[2] * p[j][2][c];
+                uj[c] -= jt.s[0] * child[0][c] + jt.s[1] * child[1][c] + jt.s[2] * child[2][c];
             }
             if jt.parent != usize::MAX {
-                let (lo, hi) = p.split_at_mut(j);
-                let (parent, child) = (&mut lo[jt.parent], &hi[0]);
-                let mut f = [[0.0f64; C]; 3];
-                for r in 0..3 {
-                    for c in 0..C {
-                        f[r][c] = child[r][c] + jt.ud[r] * u[j][c];
-                    }
-                }
+                let parent = &mut lo[jt.parent];
+                let ([d0, d1], [w0, w1, w2]) = (jt.d, jt.ud);
                 for c in 0..C {
-                    parent[0][c] += f[0][c] + jt.d[0] * f[2][c] - jt.d[1] * f[1][c];
-                    parent[1][c] += f[1][c];
-                    parent[2][c] += f[2][c];
+                    let (f1, f2) = (child[1][c] + w1 * uj[c], child[2][c] + w2 * uj[c]);
+                    parent[0][c] += child[0][c] + w0 * uj[c] + d0 * f2 - d1 * f1;
+                    parent[1][c] += f1;
+                    parent[2][c] += f2;
                 }
             }
         }
@@ -500,24 +498,28 @@ pub(crate) mod math {
         for j in 0..N {
             let jt = &joints[j];
             let mut sdd = [0.0f64; C];
-            let mut acc = [[0.0f64; C]; 3];
+            let (lo, hi) = p.split_at_mut(j);
+            let acc = &mut hi[0];
+            let ([d0, d1], [w0, w1, w2], [s0, s1, s2]) = (jt.d, jt.ud, jt.s);
             if jt.parent != usize::MAX {
-                let ap = &p[jt.parent];
+                let ap = &lo[jt.parent];
                 for c in 0..C {
-                    acc[0][c] = ap[0][c];
-                    acc[1][c] = ap[1][c] - ap[0][c] * jt.d[1];
-                    acc[2][c] = ap[2][c] + ap[0][c] * jt.d[0];
+                    let (a0, a1, a2) = (ap[0][c], ap[1][c] - ap[0][c] * d1, ap[2][c] + ap[0][c] * d0);
+                    let v = u[j][c] * jt.inv_d - (w0 * a0 + w1 * a1 + w2 * a2);
+                    sdd[c] = v;
+                    acc[0][c] = a0 + s0 * v;
+                    acc[1][c] = a1 + s1 * v;
+                    acc[2][c] = a2 + s2 * v;
+                }
+            } else {
+                for c in 0..C {
+                    let v = u[j][c] * jt.inv_d;
+                    sdd[c] = v;
+                    acc[0][c] = s0 * v;
+                    acc[1][c] = s1 * v;
+                    acc[2][c] = s2 * v;
                 }
             }
-            for c in 0..C {
-                sdd[c] = u[j][c] * jt.inv_d - (jt.ud[0] * acc[0][c] + jt.ud[1] * acc[1][c] + jt.ud[2] * acc[2][c]);
-            }
-            for r in 0..3 {
-                for c in 0..C {
-                    acc[r][c] += jt.s[r] * sdd[c];
-                }
-            }
-            p[j] = acc;
             for &(i, k, a) in coupling {
                 if i == j {
                     for c in 0..C {

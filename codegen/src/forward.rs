@@ -6,7 +6,13 @@
 //! Forward mode carries, for every node, its sparse gradient with respect
 //! to the chosen variables: the cost is the DAG's size times the number of
 //! variables a node depends on, so an O(N) recursion gives O(N²)
-//! Jacobians, as the recursion's own derivatives would.
+//! Jacobians. The generator checks the recursive form with [`eval`]; it
+//! does not emit [`jacobian`] of the recursion, which as straight-line
+//! code measured slower than the looped solves of
+//! [`crate::recursive`]'s factorization (the 50-link pendulum's
+//! `rhs_and_jacobians`: 771 µs against 148 µs for the Cholesky form of the
+//! time). The tests use it to check the recursion's derivatives against
+//! the symbolic ones.
 
 use lagrangen_derive::Func;
 
@@ -15,8 +21,41 @@ use crate::dag::{Dag, Id, Node};
 /// The value of every node of `dag`, in id order, with the variables
 /// valued by `var` (SI units).
 pub fn eval(dag: &Dag, var: &dyn Fn(&str) -> f64) -> Vec<f64> {
+    eval_where(dag, &vec![true; dag.nodes.len()], var)
+}
+
+/// The values of the nodes that `roots` depend on (the others are NaN),
+/// in id order: what [`eval`] gives for them, at the cost of those nodes
+/// only.
+pub fn eval_roots(dag: &Dag, roots: &[Id], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
+    eval_where(dag, &needed(dag, roots), var)
+}
+
+/// Which nodes `roots` depend on, themselves included.
+fn needed(dag: &Dag, roots: &[Id]) -> Vec<bool> {
+    let mut need = vec![false; dag.nodes.len()];
+    let mut stack: Vec<Id> = roots.to_vec();
+    while let Some(i) = stack.pop() {
+        if std::mem::replace(&mut need[i], true) {
+            continue;
+        }
+        match &dag.nodes[i] {
+            Node::Const(_) | Node::Var(_) => {}
+            Node::Add(v) | Node::Mul(v) => stack.extend(v),
+            Node::Sub(a, b) | Node::Div(a, b) => stack.extend([*a, *b]),
+            Node::Neg(a) | Node::Sqrt(a) | Node::Fun(_, a) => stack.push(*a),
+        }
+    }
+    need
+}
+
+fn eval_where(dag: &Dag, need: &[bool], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
     let mut v: Vec<f64> = Vec::with_capacity(dag.nodes.len());
-    for node in &dag.nodes {
+    for (id, node) in dag.nodes.iter().enumerate() {
+        if !need[id] {
+            v.push(f64::NAN);
+            continue;
+        }
         let x = match node {
             Node::Const(b) => f64::from_bits(*b),
             Node::Var(s) => var(s),
@@ -85,19 +124,7 @@ fn derivative_of(dag: &mut Dag, f: Func, a: Id, fa: Id) -> Id {
 /// `dag` (the constant 0 where a root does not depend on a variable).
 pub fn jacobian(dag: &mut Dag, roots: &[Id], vars: &[Id]) -> Vec<Vec<Id>> {
     let top = roots.iter().copied().max().map_or(0, |m| m + 1);
-    let mut need = vec![false; top];
-    let mut stack: Vec<Id> = roots.to_vec();
-    while let Some(i) = stack.pop() {
-        if std::mem::replace(&mut need[i], true) {
-            continue;
-        }
-        match &dag.nodes[i] {
-            Node::Const(_) | Node::Var(_) => {}
-            Node::Add(v) | Node::Mul(v) => stack.extend(v),
-            Node::Sub(a, b) | Node::Div(a, b) => stack.extend([*a, *b]),
-            Node::Neg(a) | Node::Sqrt(a) | Node::Fun(_, a) => stack.push(*a),
-        }
-    }
+    let need = needed(dag, roots);
     let mut grads: Vec<Grad> = vec![Vec::new(); top];
     for id in 0..top {
         if !need[id] {

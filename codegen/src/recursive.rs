@@ -326,8 +326,10 @@ const CHECK_TOLERANCE: f64 = 1e-9;
 
 /// Lowers the recursive form of `d` into `dag` and checks it against the
 /// mass-matrix form (`m`, `r`: M(q) and Q − h in the same DAG) at
-/// [`CHECK_STATES`] random states with the parameters' values; `Err` says
-/// why it does not apply.
+/// [`CHECK_STATES`] random states, the first two with the parameters'
+/// values and the others with each parameter scaled by a random factor in
+/// [0.8, 1.2] (so that equal default masses or lengths cannot hide a
+/// swapped index); `Err` says why it does not apply.
 pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -> Result<Lowering, String> {
     let tree = d.tree.as_ref().map_err(|why| why.clone())?;
     let lowering = lower_recursive(d, tree, dag);
@@ -344,12 +346,18 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
     let n = d.nq();
     let params = d.model.param_values();
     let mut rng = lagrangen_derive::numeric::Lcg(0x5eed_ab1e);
+    let roots: Vec<Id> = m.iter().flatten().chain(r).chain(qdd).copied().collect();
     let mut checked = 0;
-    for _ in 0..4 * CHECK_STATES {
+    for attempt in 0..4 * CHECK_STATES {
         if checked == CHECK_STATES {
             break;
         }
         let mut env = params.clone();
+        if attempt >= 2 {
+            for v in env.values_mut() {
+                *v *= 0.8 + 0.4 * rng.next_f64();
+            }
+        }
         for c in &d.model.coordinates {
             let (lo, hi) = c.sample_range();
             let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 1.0, lo + 1.0) };
@@ -359,8 +367,10 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
         for u in &d.u {
             env.insert(u.clone(), 2.0 * rng.next_f64() - 1.0);
         }
-        let v = crate::forward::eval(dag, &|s| if s == "pi" { std::f64::consts::PI } else { env.get(s).copied().unwrap_or(f64::NAN) });
+        let v = crate::forward::eval_roots(dag, &roots, &|s| env.get(s).copied().unwrap_or(f64::NAN));
         let mm: Vec<Vec<f64>> = m.iter().map(|row| row.iter().map(|&i| v[i]).collect()).collect();
+        // A state the geometry does not allow (M not positive definite, or
+        // not finite) checks nothing: take another.
         let Some(l) = lagrangen_derive::numeric::cholesky(&mm) else { continue };
         // L y = r, Lᵀ z = y.
         let mut z: Vec<f64> = r.iter().map(|&i| v[i]).collect();
@@ -375,6 +385,9 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
                 z[i] -= l[k][i] * z[k];
             }
             z[i] /= l[i][i];
+        }
+        if !z.iter().all(|x| x.is_finite()) {
+            continue;
         }
         let scale = z.iter().fold(1.0f64, |a, x| a.max(x.abs()));
         for i in 0..n {
