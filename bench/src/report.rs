@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use crate::{BuildResult, LoopResult, PipelineResult, Stats};
+use crate::{BuildResult, CallTimes, LoopResult, PipelineResult, Stats};
 
 /// `min / median / max` in milliseconds from seconds.
 fn ms(s: &Stats) -> String {
@@ -47,34 +47,20 @@ pub fn build_table(rs: &[BuildResult]) -> String {
     let _ = writeln!(s, "rustc build of the generated module (scratch crate, `cargo build --lib`, clean target), s, and ns per call (release; portable, and in the second table with `-C target-cpu=x86-64-v3`), min / median / max:\n");
     let _ = writeln!(s, "| model | debug build s | release build s | rhs ns | jacobian_x ns | rhs_and_jacobians ns | mass_matrix ns |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
+    // The four call timings as table cells.
+    let calls = |c: &CallTimes| {
+        [&c.rhs, &c.jacobian_x, &c.rhs_and_jacobians, &c.mass_matrix].map(|t| plain(t, 1.0, 1)).join(" | ")
+    };
     for r in rs {
-        let c = &r.portable;
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {} |",
-            r.name,
-            plain(&r.debug_build, 1.0, 2),
-            plain(&r.release_build, 1.0, 2),
-            plain(&c.rhs, 1.0, 1),
-            plain(&c.jacobian_x, 1.0, 1),
-            plain(&c.rhs_and_jacobians, 1.0, 1),
-            plain(&c.mass_matrix, 1.0, 1)
-        );
+        let (debug, release) = (plain(&r.debug_build, 1.0, 2), plain(&r.release_build, 1.0, 2));
+        let _ = writeln!(s, "| {} | {debug} | {release} | {} |", r.name, calls(&r.portable));
     }
     if rs.iter().any(|r| r.v3.is_some()) {
         let _ = writeln!(s, "\n| model (x86-64-v3) | rhs ns | jacobian_x ns | rhs_and_jacobians ns | mass_matrix ns |");
         let _ = writeln!(s, "|---|---:|---:|---:|---:|");
         for r in rs {
             if let Some(c) = &r.v3 {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {} | {} |",
-                    r.name,
-                    plain(&c.rhs, 1.0, 1),
-                    plain(&c.jacobian_x, 1.0, 1),
-                    plain(&c.rhs_and_jacobians, 1.0, 1),
-                    plain(&c.mass_matrix, 1.0, 1)
-                );
+                let _ = writeln!(s, "| {} | {} |", r.name, calls(c));
             }
         }
     }

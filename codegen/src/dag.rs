@@ -641,6 +641,19 @@ fn call(mut path: TokenStream, arg: TokenStream) -> TokenStream {
     path
 }
 
+/// Which of `nodes` the `roots` depend on, themselves included (`nodes`
+/// in topological order, as [`Dag::nodes`] and `Program::nodes` are).
+pub fn reachable(nodes: &[Node], roots: &[Id]) -> Vec<bool> {
+    let mut need = vec![false; nodes.len()];
+    let mut stack: Vec<Id> = roots.to_vec();
+    while let Some(i) = stack.pop() {
+        if !std::mem::replace(&mut need[i], true) {
+            stack.extend(children(&nodes[i]));
+        }
+    }
+    need
+}
+
 fn children(n: &Node) -> Vec<Id> {
     match n {
         Node::Add(v) | Node::Mul(v) => v.clone(),

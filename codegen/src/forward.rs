@@ -16,7 +16,7 @@
 
 use lagrangen_derive::Func;
 
-use crate::dag::{Dag, Id, Node};
+use crate::dag::{Dag, Id, Node, reachable};
 
 /// The value of every node of `dag`, in id order, with the variables
 /// valued by `var` (SI units).
@@ -28,25 +28,7 @@ pub fn eval(dag: &Dag, var: &dyn Fn(&str) -> f64) -> Vec<f64> {
 /// in id order: what [`eval`] gives for them, at the cost of those nodes
 /// only.
 pub fn eval_roots(dag: &Dag, roots: &[Id], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
-    eval_where(dag, &needed(dag, roots), var)
-}
-
-/// Which nodes `roots` depend on, themselves included.
-fn needed(dag: &Dag, roots: &[Id]) -> Vec<bool> {
-    let mut need = vec![false; dag.nodes.len()];
-    let mut stack: Vec<Id> = roots.to_vec();
-    while let Some(i) = stack.pop() {
-        if std::mem::replace(&mut need[i], true) {
-            continue;
-        }
-        match &dag.nodes[i] {
-            Node::Const(_) | Node::Var(_) => {}
-            Node::Add(v) | Node::Mul(v) => stack.extend(v),
-            Node::Sub(a, b) | Node::Div(a, b) => stack.extend([*a, *b]),
-            Node::Neg(a) | Node::Sqrt(a) | Node::Fun(_, a) => stack.push(*a),
-        }
-    }
-    need
+    eval_where(dag, &reachable(&dag.nodes, roots), var)
 }
 
 fn eval_where(dag: &Dag, need: &[bool], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
@@ -124,7 +106,7 @@ fn derivative_of(dag: &mut Dag, f: Func, a: Id, fa: Id) -> Id {
 /// `dag` (the constant 0 where a root does not depend on a variable).
 pub fn jacobian(dag: &mut Dag, roots: &[Id], vars: &[Id]) -> Vec<Vec<Id>> {
     let top = roots.iter().copied().max().map_or(0, |m| m + 1);
-    let need = needed(dag, roots);
+    let need = reachable(&dag.nodes, roots);
     let mut grads: Vec<Grad> = vec![Vec::new(); top];
     for id in 0..top {
         if !need[id] {

@@ -66,19 +66,8 @@ impl Program {
     /// The nodes that `roots` depend on (themselves included), in
     /// topological order.
     pub fn plan(&self, roots: &[Id]) -> Vec<Id> {
-        let mut need = vec![false; self.nodes.len()];
-        let mut stack: Vec<Id> = roots.to_vec();
-        while let Some(i) = stack.pop() {
-            if std::mem::replace(&mut need[i], true) {
-                continue;
-            }
-            match &self.nodes[i] {
-                Node::Const(_) | Node::Var(_) => {}
-                Node::Add(v) | Node::Mul(v) => stack.extend(v),
-                Node::Sub(a, b) | Node::Div(a, b) => stack.extend([*a, *b]),
-                Node::Neg(a) | Node::Sqrt(a) | Node::Fun(_, a) => stack.push(*a),
-            }
-        }
+        let need = crate::dag::reachable(&self.nodes, roots);
         (0..self.nodes.len()).filter(|&i| need[i]).collect()
     }
+
 }

@@ -412,31 +412,22 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
 /// or square root 4, a transcendental call 10 (a sin/cos pair is one
 /// call, as the emitter makes it).
 pub fn dag_cost(dag: &Dag, roots: &[Id]) -> usize {
-    let mut seen = vec![false; dag.nodes.len()];
-    let mut stack: Vec<Id> = roots.to_vec();
-    let mut cost = 0;
+    use crate::dag::Node;
+    use lagrangen_derive::Func;
+    let need = crate::dag::reachable(&dag.nodes, roots);
     let mut trig_args = std::collections::BTreeSet::new();
-    while let Some(i) = stack.pop() {
-        if std::mem::replace(&mut seen[i], true) {
-            continue;
-        }
-        use crate::dag::Node;
-        cost += match &dag.nodes[i] {
+    let mut cost = 0;
+    for (node, _) in dag.nodes.iter().zip(&need).filter(|(_, n)| **n) {
+        cost += match node {
             Node::Const(_) | Node::Var(_) => 0,
             Node::Add(v) | Node::Mul(v) => v.len() - 1,
             Node::Sub(..) | Node::Neg(_) => 1,
             Node::Div(..) | Node::Sqrt(_) => 4,
-            Node::Fun(lagrangen_derive::Func::Sin | lagrangen_derive::Func::Cos, a) => {
+            Node::Fun(Func::Sin | Func::Cos, a) => {
                 if trig_args.insert(*a) { 10 } else { 0 }
             }
             Node::Fun(..) => 10,
         };
-        match &dag.nodes[i] {
-            Node::Const(_) | Node::Var(_) => {}
-            Node::Add(v) | Node::Mul(v) => stack.extend(v),
-            Node::Sub(a, b) | Node::Div(a, b) => stack.extend([*a, *b]),
-            Node::Neg(a) | Node::Sqrt(a) | Node::Fun(_, a) => stack.push(*a),
-        }
     }
     cost
 }
