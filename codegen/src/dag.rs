@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 use std::ops::Neg;
 
 use rustc_hash::FxHashMap;
-use lagrangen_derive::{Expr, Func, Rational};
+use lagrangen_derive::{Expr, Func, Rational, Symbol};
 use proc_macro2::{Delimiter, Group, Ident, Span, TokenStream, TokenTree};
 use quote::quote;
 
@@ -63,7 +63,7 @@ pub struct Dag {
     index: FxHashMap<Node, Id>,
     /// Lowered definitions (named intermediates), by name.
     defs: BTreeMap<String, Expr>,
-    def_ids: FxHashMap<String, Id>,
+    def_ids: FxHashMap<Symbol, Id>,
     /// Names of the model's parameters (constant within a call).
     params: std::collections::BTreeSet<String>,
     /// Sums already lowered (the same sum recurs across entries of M, h
@@ -187,9 +187,9 @@ impl Dag {
                 if let Some(&id) = self.def_ids.get(s) {
                     return id;
                 }
-                if let Some(d) = self.defs.get(s).cloned() {
+                if let Some(d) = self.defs.get(s.as_str()).cloned() {
                     let id = self.lower(&d);
-                    self.def_ids.insert(s.clone(), id);
+                    self.def_ids.insert(*s, id);
                     return id;
                 }
                 self.var(s)
@@ -201,7 +201,7 @@ impl Dag {
                 // Σ aᵢ/d over terms with the same symbolic denominator d
                 // becomes (Σ aᵢ)/d: one division per denominator.
                 let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
-                for t in v {
+                for t in v.iter() {
                     let (c, num, den) = lagrangen_derive::algebra::expr::split_fraction(t);
                     let mut n = num;
                     n.push(Expr::rat(c));
@@ -261,7 +261,7 @@ impl Dag {
     fn is_constant(&self, e: &Expr) -> bool {
         match e {
             Expr::Num(_) => true,
-            Expr::Sym(s) => s == "pi" || self.params.contains(s),
+            Expr::Sym(s) => s == "pi" || self.params.contains(s.as_str()),
             Expr::Add(v) | Expr::Mul(v) => v.iter().all(|c| self.is_constant(c)),
             Expr::Pow(b, _) | Expr::Fun(_, b) => self.is_constant(b),
         }
@@ -278,7 +278,7 @@ impl Dag {
         let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
         for t in terms {
             let factors: Vec<Expr> = match t {
-                Expr::Mul(v) => v.clone(),
+                Expr::Mul(v) => v.to_vec(),
                 other => vec![other.clone()],
             };
             let (coef, state): (Vec<Expr>, Vec<Expr>) = factors.into_iter().partition(|f| self.is_constant(f));

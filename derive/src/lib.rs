@@ -39,7 +39,7 @@ pub mod tree;
 pub mod units;
 
 pub use error::{ErrorKind, ModelError};
-pub use algebra::expr::{Expr, Func, Rational};
+pub use algebra::expr::{Expr, Func, Rational, Symbol};
 pub use derivation::{Derivation, Joint, JointKind, KinematicTree, Linearization, Stability};
 pub use pipeline::derive;
 pub use model::Model;

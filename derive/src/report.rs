@@ -26,7 +26,7 @@ pub fn group_by(e: &Expr, keys: &dyn Fn(&str) -> bool) -> Vec<(Expr, Expr)> {
     let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
     for t in terms {
         let factors: Vec<Expr> = match t {
-            Expr::Mul(v) => v.clone(),
+            Expr::Mul(v) => v.to_vec(),
             other => vec![other.clone()],
         };
         let is_key = |f: &Expr| match f {

@@ -87,7 +87,7 @@ fn residuals_have_units_of_generalized_force() {
         for (i, c) in d.model.coordinates.iter().enumerate() {
             let r = d.residual(i);
             let Expr::Add(terms) = &r else { panic!("residual is a sum") };
-            for t in terms {
+            for t in terms.iter() {
                 let dim = dim_of(t, &dims).unwrap();
                 assert_eq!(dim, Dim::ENERGY / c.dim, "{name}: term {t}");
             }

@@ -1,5 +1,6 @@
-//! A small, owned expression tree: the interchange format between the
-//! symbolic engine and the code generator.
+//! A small, immutable expression tree with shared children and interned
+//! symbols: the interchange format between the symbolic engine and the
+//! code generator.
 //!
 //! Symbolica parses the model's expressions, differentiates and expands
 //! what is not an expanded sum of monomials, and cancels rational
@@ -18,6 +19,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::ops::Neg;
+use std::sync::{Arc, Mutex, OnceLock};
 
 thread_local! {
     static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
@@ -207,16 +209,179 @@ impl Func {
     }
 }
 
+
+/// A symbol's name, interned: one copy of each name for the whole process,
+/// so that a `Symbol` is a pointer, copied for free and compared for
+/// equality by address. Order and hash are those of the name, so the
+/// canonical order of expressions depends on names only, never on the
+/// order in which they were interned.
+///
+/// Interned names live as long as the process (they are leaked once); a
+/// derivation has as many as the model file and its derived names, so the
+/// set is bounded by the input.
+#[derive(Clone, Copy)]
+pub struct Symbol {
+    /// The first 8 bytes of the name, big-endian, zero-padded: comparing
+    /// keys orders names as comparing the names does, as far as it decides.
+    key: u64,
+    name: &'static str,
+}
+
+impl Symbol {
+    /// The symbol of `name`, interning it on first use.
+    pub fn new(name: &str) -> Symbol {
+        static NAMES: OnceLock<Mutex<rustc_hash::FxHashSet<&'static str>>> = OnceLock::new();
+        let mut names = NAMES.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
+        let name = match names.get(name) {
+            Some(&s) => s,
+            None => {
+                let s: &'static str = Box::leak(name.to_owned().into_boxed_str());
+                names.insert(s);
+                s
+            }
+        };
+        let mut key = [0u8; 8];
+        let n = name.len().min(8);
+        key[..n].copy_from_slice(&name.as_bytes()[..n]);
+        Symbol { key: u64::from_be_bytes(key), name }
+    }
+    /// The name.
+    pub fn as_str(&self) -> &'static str {
+        self.name
+    }
+}
+
+impl std::ops::Deref for Symbol {
+    type Target = str;
+    fn deref(&self) -> &str {
+        self.name
+    }
+}
+
+impl std::borrow::Borrow<str> for Symbol {
+    fn borrow(&self) -> &str {
+        self.name
+    }
+}
+
+impl PartialEq for Symbol {
+    fn eq(&self, o: &Symbol) -> bool {
+        // Interned: one address per name.
+        std::ptr::eq(self.name, o.name)
+    }
+}
+impl Eq for Symbol {}
+
+impl PartialEq<str> for Symbol {
+    fn eq(&self, o: &str) -> bool {
+        self.name == o
+    }
+}
+impl PartialEq<&str> for Symbol {
+    fn eq(&self, o: &&str) -> bool {
+        self.name == *o
+    }
+}
+impl PartialEq<String> for Symbol {
+    fn eq(&self, o: &String) -> bool {
+        self.name == o.as_str()
+    }
+}
+
+impl PartialEq<Symbol> for String {
+    fn eq(&self, o: &Symbol) -> bool {
+        self.as_str() == o.name
+    }
+}
+impl PartialEq<Symbol> for str {
+    fn eq(&self, o: &Symbol) -> bool {
+        self == o.name
+    }
+}
+
+impl Ord for Symbol {
+    fn cmp(&self, o: &Symbol) -> std::cmp::Ordering {
+        match self.key.cmp(&o.key) {
+            std::cmp::Ordering::Equal if self == o => std::cmp::Ordering::Equal,
+            std::cmp::Ordering::Equal => self.name.cmp(o.name),
+            unequal => unequal,
+        }
+    }
+}
+impl PartialOrd for Symbol {
+    fn partial_cmp(&self, o: &Symbol) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl std::hash::Hash for Symbol {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        self.name.hash(h)
+    }
+}
+
+impl fmt::Debug for Symbol {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.name, f)
+    }
+}
+
+impl fmt::Display for Symbol {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name)
+    }
+}
+
 /// An expression. Build it with the constructors, which keep it canonical:
 /// sums and products are flattened and sorted, numbers are folded.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+///
+/// Children are shared (`Arc`), so a clone is a reference count, whatever
+/// the size; symbols are interned ([`Symbol`]).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Expr {
     Num(Rational),
-    Sym(String),
-    Add(Vec<Expr>),
-    Mul(Vec<Expr>),
-    Pow(Box<Expr>, Rational),
-    Fun(Func, Box<Expr>),
+    Sym(Symbol),
+    Add(Arc<[Expr]>),
+    Mul(Arc<[Expr]>),
+    Pow(Arc<Expr>, Rational),
+    Fun(Func, Arc<Expr>),
+}
+
+/// The canonical order: by variant (numbers, symbols, sums, products,
+/// powers, functions), then by contents, children lexicographically; the
+/// order a derived `Ord` would give, with shared children compared by
+/// address first.
+impl Ord for Expr {
+    fn cmp(&self, o: &Expr) -> std::cmp::Ordering {
+        use std::cmp::Ordering::Equal;
+        fn rank(e: &Expr) -> u8 {
+            match e {
+                Expr::Num(_) => 0,
+                Expr::Sym(_) => 1,
+                Expr::Add(_) => 2,
+                Expr::Mul(_) => 3,
+                Expr::Pow(..) => 4,
+                Expr::Fun(..) => 5,
+            }
+        }
+        fn shared<T: Ord + ?Sized>(a: &Arc<T>, b: &Arc<T>) -> std::cmp::Ordering {
+            if Arc::ptr_eq(a, b) { Equal } else { (**a).cmp(&**b) }
+        }
+        match (self, o) {
+            (Expr::Num(a), Expr::Num(b)) => a.cmp(b),
+            (Expr::Sym(a), Expr::Sym(b)) => a.cmp(b),
+            (Expr::Add(a), Expr::Add(b)) | (Expr::Mul(a), Expr::Mul(b)) => shared(a, b),
+            (Expr::Pow(a, p), Expr::Pow(b, q)) => shared(a, b).then_with(|| p.cmp(q)),
+            (Expr::Fun(f, a), Expr::Fun(g, b)) => f.cmp(g).then_with(|| shared(a, b)),
+            _ => rank(self).cmp(&rank(o)),
+        }
+    }
+}
+
+impl PartialOrd for Expr {
+    fn partial_cmp(&self, o: &Expr) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
 }
 
 /// Where an expression leaves its real domain.
@@ -236,7 +401,7 @@ impl Expr {
         Expr::Num(r)
     }
     pub fn sym(s: &str) -> Expr {
-        Expr::Sym(s.to_owned())
+        Expr::Sym(Symbol::new(s))
     }
     pub fn zero() -> Expr {
         Expr::num(0)
@@ -258,7 +423,7 @@ impl Expr {
         let mut stack = terms;
         while let Some(t) = stack.pop() {
             match t {
-                Expr::Add(inner) => stack.extend(inner),
+                Expr::Add(inner) => stack.extend(inner.iter().cloned()),
                 Expr::Num(r) => match c.checked_add(r) {
                     Some(s) => c = s,
                     None => {
@@ -276,7 +441,7 @@ impl Expr {
         match flat.len() {
             0 => Expr::zero(),
             1 => flat.pop().unwrap(),
-            _ => Expr::Add(flat),
+            _ => Expr::Add(flat.into()),
         }
     }
 
@@ -287,7 +452,7 @@ impl Expr {
         let mut stack = factors;
         while let Some(t) = stack.pop() {
             match t {
-                Expr::Mul(inner) => stack.extend(inner),
+                Expr::Mul(inner) => stack.extend(inner.iter().cloned()),
                 Expr::Num(r) => match c.checked_mul(r) {
                     Some(s) => c = s,
                     None => {
@@ -308,7 +473,7 @@ impl Expr {
         match flat.len() {
             0 => Expr::num(1),
             1 => flat.pop().unwrap(),
-            _ => Expr::Mul(flat),
+            _ => Expr::Mul(flat.into()),
         }
     }
 
@@ -324,7 +489,7 @@ impl Expr {
                 let mut acc = Rational::ONE;
                 let inv = if e.num < 0 {
                     if r.is_zero() {
-                        return Expr::Pow(Box::new(Expr::Num(r)), e);
+                        return Expr::Pow(Arc::new(Expr::Num(r)), e);
                     }
                     Rational::new(r.den, r.num)
                 } else {
@@ -333,7 +498,7 @@ impl Expr {
                 for _ in 0..e.num.abs() {
                     match acc.checked_mul(inv) {
                         Some(a) => acc = a,
-                        None => return Expr::Pow(Box::new(Expr::Num(r)), e),
+                        None => return Expr::Pow(Arc::new(Expr::Num(r)), e),
                     }
                 }
                 Expr::Num(acc)
@@ -341,15 +506,15 @@ impl Expr {
             Expr::Pow(b, e2) => match e2.checked_mul(e) {
                 // (b^e2)^e = b^(e2 e) holds for integer e, or for e2 integer-odd
                 // free cases; we only merge when e is an integer.
-                Some(p) if e.is_integer() => Expr::pow(*b, p),
-                _ => Expr::Pow(Box::new(Expr::Pow(b, e2)), e),
+                Some(p) if e.is_integer() => Expr::pow(Arc::unwrap_or_clone(b), p),
+                _ => Expr::Pow(Arc::new(Expr::Pow(b, e2)), e),
             },
-            base => Expr::Pow(Box::new(base), e),
+            base => Expr::Pow(Arc::new(base), e),
         }
     }
 
     pub fn fun(f: Func, arg: Expr) -> Expr {
-        Expr::Fun(f, Box::new(arg))
+        Expr::Fun(f, Arc::new(arg))
     }
     /// The top-level terms of a sum: the summands of `Add`, nothing for 0,
     /// else the expression itself.
@@ -389,7 +554,7 @@ impl Expr {
         let mut out = BTreeSet::new();
         self.visit(&mut |e| {
             if let Expr::Sym(s) = e {
-                out.insert(s.clone());
+                out.insert(s.to_string());
             }
         });
         out
@@ -567,7 +732,7 @@ fn join_signed(terms: impl Iterator<Item = String>) -> String {
 fn text(e: &Expr) -> String {
     match e {
         Expr::Num(r) => r.to_string(),
-        Expr::Sym(s) => s.clone(),
+        Expr::Sym(s) => s.to_string(),
         Expr::Add(v) => join_signed(v.iter().map(text)),
         Expr::Mul(_) => {
             let (c, num, den) = split_fraction(e);

@@ -3,7 +3,10 @@
 //! # Contract
 //!
 //! * [`expr::Expr`] is the only expression type outside this module. It is
-//!   owned and `Send`. Its constructors flatten sums and products, fold
+//!   immutable, `Send` and `Sync`: children are shared (`Arc`), so a clone
+//!   costs a reference count whatever the size, and symbols are interned
+//!   ([`expr::Symbol`]: one copy of each name per process, compared by
+//!   address for equality and by name for order). Its constructors flatten sums and products, fold
 //!   numbers and sort by names and structure only, so the order in which
 //!   an expression was built never shows, and everything printed or
 //!   generated from it is deterministic. They do not combine like terms or

@@ -11,46 +11,83 @@
 //! Anything else (other functions of a coordinate, powers of sums, …) is
 //! left to symbolica: [`gradient`] returns `None` for it.
 
-use std::collections::BTreeMap;
 use std::ops::Neg;
 
 use crate::algebra::expr::{Expr, Func, Rational};
 
+/// A monomial's bases with their exponents: sorted by base, each base once.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Bases(Vec<(Expr, Rational)>);
+
+impl Bases {
+    /// The exponent of `base`, if it occurs.
+    pub fn get(&self, base: &Expr) -> Option<&Rational> {
+        self.0.binary_search_by(|(b, _)| b.cmp(base)).ok().map(|i| &self.0[i].1)
+    }
+    /// The bases with their exponents, in order.
+    pub fn iter(&self) -> std::slice::Iter<'_, (Expr, Rational)> {
+        self.0.iter()
+    }
+    /// The bases, in order.
+    pub fn keys(&self) -> impl Iterator<Item = &Expr> {
+        self.0.iter().map(|(b, _)| b)
+    }
+    /// Multiplies by `base^e` (an overflowing exponent is flagged and left).
+    fn merge(&mut self, base: Expr, e: Rational) {
+        match self.0.binary_search_by(|(b, _)| b.cmp(&base)) {
+            Ok(i) => match self.0[i].1.checked_add(e) {
+                Some(x) => self.0[i].1 = x,
+                None => crate::algebra::expr::note_overflow(),
+            },
+            Err(i) => self.0.insert(i, (base, e)),
+        }
+    }
+    /// Without the bases whose exponent is zero.
+    fn without_zeros(mut self) -> Bases {
+        self.0.retain(|(_, e)| !e.is_zero());
+        self
+    }
+}
+
+impl IntoIterator for Bases {
+    type Item = (Expr, Rational);
+    type IntoIter = std::vec::IntoIter<(Expr, Rational)>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.into_iter()
+    }
+}
+
+impl<'a> IntoIterator for &'a Bases {
+    type Item = &'a (Expr, Rational);
+    type IntoIter = std::slice::Iter<'a, (Expr, Rational)>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter()
+    }
+}
+
 /// A monomial: its rational coefficient and its bases with exponents.
-pub type Mono = (Rational, BTreeMap<Expr, Rational>);
+pub type Mono = (Rational, Bases);
 
 /// A product taken apart: its rational coefficient and each base with its
 /// exponent (repeated bases merged).
 pub fn monomial(t: &Expr) -> Mono {
-    let factors: Vec<&Expr> = match t {
-        Expr::Mul(v) => v.iter().collect(),
-        other => vec![other],
-    };
     let mut c = Rational::ONE;
-    let mut m: BTreeMap<Expr, Rational> = BTreeMap::new();
-    for f in factors {
+    let mut m = Bases(Vec::with_capacity(t.factors().len()));
+    for f in t.factors() {
         match f {
             Expr::Num(r) => match c.checked_mul(*r) {
                 Some(x) => c = x,
                 None => crate::algebra::expr::note_overflow(),
             },
-            Expr::Pow(b, p) => merge(&mut m, (**b).clone(), *p),
-            other => merge(&mut m, other.clone(), Rational::ONE),
+            Expr::Pow(b, p) => m.merge((**b).clone(), *p),
+            other => m.merge(other.clone(), Rational::ONE),
         }
     }
     (c, m)
 }
 
-fn merge(m: &mut BTreeMap<Expr, Rational>, base: Expr, e: Rational) {
-    let slot = m.entry(base).or_insert(Rational::ZERO);
-    match slot.checked_add(e) {
-        Some(x) => *slot = x,
-        None => crate::algebra::expr::note_overflow(),
-    }
-}
-
-fn rebuild(c: Rational, m: BTreeMap<Expr, Rational>) -> Expr {
-    let mut f = Vec::with_capacity(m.len() + 1);
+fn rebuild(c: Rational, m: Bases) -> Expr {
+    let mut f = Vec::with_capacity(m.0.len() + 1);
     f.push(Expr::rat(c));
     for (b, e) in m {
         if !e.is_zero() {
@@ -77,7 +114,7 @@ pub fn expanded_terms(e: &Expr) -> f64 {
 /// algebra here agrees with it exactly: at most one numeric base (√2·√3
 /// would stay apart here but not in the CAS), no product as a base, and a
 /// sum as a base only under a non-integer power (which `expand` keeps).
-fn handled(m: &BTreeMap<Expr, Rational>) -> bool {
+fn handled(m: &Bases) -> bool {
     m.keys().filter(|b| matches!(b, Expr::Num(_))).count() <= 1
         && m.iter().all(|(b, e)| match b {
             Expr::Mul(_) => false,
@@ -137,12 +174,12 @@ fn base_of(f: &Expr) -> &Expr {
 /// Σ of monomials with like terms combined (zero terms dropped), or None
 /// when a term is not a monomial this module handles.
 pub fn collect(terms: impl IntoIterator<Item = Expr>) -> Option<Expr> {
-    let mut acc: BTreeMap<BTreeMap<Expr, Rational>, Rational> = BTreeMap::new();
+    // Order does not matter here: `Expr::add` sorts the terms.
+    let mut acc: rustc_hash::FxHashMap<Bases, Rational> = Default::default();
     for t in terms {
         for t in t.terms() {
             let (c, m) = handled_monomial(t)?;
-            let m: BTreeMap<Expr, Rational> = m.into_iter().filter(|(_, e)| !e.is_zero()).collect();
-            let slot = acc.entry(m).or_insert(Rational::ZERO);
+            let slot = acc.entry(m.without_zeros()).or_insert(Rational::ZERO);
             *slot = slot.checked_add(c)?;
         }
     }
@@ -161,7 +198,7 @@ pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
         .map(|t| {
             let (c, mut m) = handled_monomial(t)?;
             for (b, e) in &m2 {
-                merge(&mut m, b.clone(), *e);
+                m.merge(b.clone(), *e);
             }
             Some(rebuild(c.checked_mul(c2)?, m))
         })
@@ -204,9 +241,9 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
                     return None;
                 };
                 let mut m2 = m.clone();
-                merge(&mut m2, b.clone(), Rational::int(-1));
+                m2.merge(b.clone(), Rational::int(-1));
                 if let Some(f) = extra {
-                    merge(&mut m2, f.clone(), Rational::ONE);
+                    m2.merge(f.clone(), Rational::ONE);
                 }
                 out[v].push(rebuild(c.checked_mul(coef)?, m2));
             }

@@ -146,7 +146,7 @@ impl TapeBuilder<'_> {
             }
             Expr::Sym(s) => {
                 
-                *self.index.get(s.as_str()).ok_or_else(|| UnknownSymbol(s.clone()))?
+                *self.index.get(s.as_str()).ok_or_else(|| UnknownSymbol(s.to_string()))?
             }
             Expr::Add(v) => {
                 let a = v.iter().map(|c| self.compile(c)).collect::<Result<_, _>>()?;

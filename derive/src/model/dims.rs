@@ -40,10 +40,10 @@ pub fn symbol_dims(model: &Model) -> BTreeMap<String, Dim> {
 pub fn dim_of(e: &Expr, dims: &BTreeMap<String, Dim>) -> Result<Dim, String> {
     match e {
         Expr::Num(_) => Ok(Dim::ONE),
-        Expr::Sym(s) => dims.get(s).copied().ok_or_else(|| format!("`{s}` has no known unit")),
+        Expr::Sym(s) => dims.get(s.as_str()).copied().ok_or_else(|| format!("`{s}` has no known unit")),
         Expr::Add(v) => {
             let mut first: Option<(Dim, &Expr)> = None;
-            for t in v {
+            for t in v.iter() {
                 let d = dim_of(t, dims)?;
                 match first {
                     None => first = Some((d, t)),

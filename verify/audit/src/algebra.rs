@@ -54,11 +54,11 @@ fn root_name(d: &str) -> String {
 fn polynomial_in_trig(e: &Expr, coords: &[String], defs: &BTreeSet<String>) -> bool {
     match e {
         Expr::Num(_) => true,
-        Expr::Sym(s) => !defs.contains(s),
+        Expr::Sym(s) => !defs.contains(s.as_str()),
         Expr::Add(v) | Expr::Mul(v) => v.iter().all(|t| polynomial_in_trig(t, coords, defs)),
         Expr::Pow(b, p) => p.is_integer() && p.num > 0 && polynomial_in_trig(b, coords, defs),
         Expr::Fun(f, a) => {
-            matches!(f, Func::Sin | Func::Cos) && matches!(&**a, Expr::Sym(s) if coords.contains(s))
+            matches!(f, Func::Sin | Func::Cos) && matches!(&**a, Expr::Sym(s) if coords.iter().any(|c| c == s))
         }
     }
 }
@@ -131,10 +131,10 @@ impl Space {
 
     fn rootify(&self, e: &Expr) -> Expr {
         match e {
-            Expr::Sym(s) if self.roots.contains(s) => Expr::pow(Expr::sym(&root_name(s)), Rational::int(2)),
+            Expr::Sym(s) if self.roots.contains(s.as_str()) => Expr::pow(Expr::sym(&root_name(s)), Rational::int(2)),
             Expr::Pow(b, p) => {
                 if let Expr::Sym(s) = &**b
-                    && self.roots.contains(s)
+                    && self.roots.contains(s.as_str())
                     && let Some(q) = p.checked_mul(Rational::int(2))
                     && q.is_integer()
                 {
@@ -208,7 +208,7 @@ impl Space {
                         {
                             let k = p.num;
                             if let Expr::Fun(Func::Cos, a) = &**b
-                                && matches!(&**a, Expr::Sym(s) if self.coords.contains(s))
+                                && matches!(&**a, Expr::Sym(s) if self.coords.iter().any(|c| c == s))
                             {
                                 changed = true;
                                 let sin2 = Expr::pow(Expr::fun(Func::Sin, (**a).clone()), Rational::int(2));
@@ -291,7 +291,7 @@ impl Space {
             if self.coords.contains(s) {
                 push(Expr::fun(Func::Sin, Expr::sym(s)), &mut out);
                 push(Expr::fun(Func::Cos, Expr::sym(s)), &mut out);
-            } else if self.roots.contains(s) {
+            } else if self.roots.contains(s.as_str()) {
                 push(Expr::pow(Expr::sym(s), Rational::HALF), &mut out);
             } else {
                 push(Expr::sym(s), &mut out);
@@ -408,12 +408,12 @@ pub fn key_of(t: &Expr, keys: &BTreeSet<String>) -> Key {
     let mut k = Key::new();
     for f in t.factors().to_vec() {
         match &f {
-            Expr::Sym(s) if keys.contains(s) => *k.entry(s.clone()).or_insert(0) += 1,
+            Expr::Sym(s) if keys.contains(s.as_str()) => *k.entry(s.to_string()).or_insert(0) += 1,
             Expr::Pow(b, p) if p.is_integer() => {
                 if let Expr::Sym(s) = &**b
-                    && keys.contains(s)
+                    && keys.contains(s.as_str())
                 {
-                    *k.entry(s.clone()).or_insert(0) += p.num;
+                    *k.entry(s.to_string()).or_insert(0) += p.num;
                 }
             }
             _ => {}
@@ -432,7 +432,7 @@ pub fn key_expr(k: &Key) -> Expr {
 pub fn key_ratio(a: &Key, b: &Key) -> Key {
     let mut k = a.clone();
     for (s, e) in b {
-        *k.entry(s.clone()).or_insert(0) -= e;
+        *k.entry(s.to_string()).or_insert(0) -= e;
     }
     k.retain(|_, e| *e != 0);
     k

@@ -90,7 +90,7 @@ impl ModelCtx {
         let mut names = BTreeMap::new();
         for (k, v) in &map {
             if let Expr::Sym(s) = v {
-                names.entry(s.clone()).or_insert_with(|| k.clone());
+                names.entry(s.to_string()).or_insert_with(|| k.clone());
             }
         }
         Ok(ModelCtx { d, map, paper_units, dims, keys, space, names })
@@ -121,7 +121,7 @@ impl ModelCtx {
             .map
             .iter()
             .filter(|(k, _)| used.contains(*k))
-            .filter_map(|(k, v)| if let Expr::Sym(s) = v { Some((s.clone(), k.clone())) } else { None })
+            .filter_map(|(k, v)| if let Expr::Sym(s) = v { Some((s.to_string(), k.clone())) } else { None })
             .collect();
         e.substitute(&|s| rev.get(s).or_else(|| self.names.get(s)).map(|p| Expr::sym(p))).to_string()
     }
@@ -1706,13 +1706,13 @@ impl<'a> Auditor<'a> {
             }
             // Where does it enter, and what unit does that term get with the printed unit?
             let mut dims = mc.dims.clone();
-            dims.insert(ms.clone(), printed_dim);
+            dims.insert(ms.to_string(), printed_dim);
             let mut uses = Vec::new();
             for e in self.file.equation.iter().filter(|e| e.model.as_deref() == Some(t.model.as_str())) {
                 for g in &e.groups {
                     for (i, term) in g.terms.iter().enumerate() {
                         let Ok(x) = mc.translate(&format!("({})*({})", g.factor, term)) else { continue };
-                        if !x.symbols().contains(ms) {
+                        if !x.symbols().contains(ms.as_str()) {
                             continue;
                         }
                         if let (Ok(with_model), Ok(with_table)) = (dim_of(&x, &mc.dims), dim_of(&x, &dims))
