@@ -34,6 +34,41 @@ fn output_is_byte_identical_whatever_the_symbol_creation_order() {
     assert!(first == committed, "differs from the committed file (run `cargo run -- gen`)");
 }
 
+/// The module printer (items and bodies, no syntax tree) prints exactly the
+/// code of the generator's tokens: both parse, with syn, to the same tree,
+/// for every model file shipped, the hostile-name ones included.
+#[test]
+fn printed_modules_parse_to_the_generated_tokens() {
+    let mut n = 0;
+    for entry in std::fs::read_dir(root().join("models")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let d = derive(&Model::load(&path).unwrap()).unwrap();
+        let text = lagrangen_codegen::generate_source(&d).unwrap();
+        let printed: syn::File = syn::parse_file(&text).unwrap_or_else(|e| panic!("{}: the printed module does not parse: {e}", path.display()));
+        let tokens: syn::File = syn::parse2(lagrangen_codegen::module_token_stream(&d)).unwrap();
+        // prettyplease as the normal form: it decides trailing commas and
+        // the spelling of doc strings itself.
+        let (a, b) = (prettyplease::unparse(&printed), prettyplease::unparse(&tokens));
+        if a != b {
+            let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+            std::fs::write(dir.join("printed.rs"), &a).unwrap();
+            std::fs::write(dir.join("generated.rs"), &b).unwrap();
+            panic!("{}: the printed module is not the generated code (both normalized in {})", path.display(), dir.display());
+        }
+        // Laid out in lines: nothing of the skeleton runs past 100 columns
+        // unless it is one string literal or a body's expression.
+        for l in text.lines().filter(|l| l.len() > 100) {
+            let t = l.trim_start();
+            assert!(t.starts_with("let ") || t.starts_with("//") || t.contains('"') || t.starts_with('[') || t.starts_with('('), "{}: long line {l}", path.display());
+        }
+        n += 1;
+    }
+    assert!(n >= 8, "only {n} model files");
+}
+
 fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }

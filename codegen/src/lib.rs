@@ -6,8 +6,8 @@
 //! `linearize_<e>`, the `outputs` and `definitions` submodules, and `Model`,
 //! which implements the `Mechanism` trait of the run-time support file
 //! (`_lagrangen.rs`, [`RUNTIME`]). Code is built as tokens (proc-macro2 +
-//! quote); prettyplease formats the module skeleton and [`print`] the
-//! function bodies.
+//! quote) and printed straight from the tokens: `items` prints the
+//! module skeleton, `print` the function bodies.
 //!
 //! Use it from a `build.rs`, as prost-build is used:
 //!
@@ -40,6 +40,7 @@ mod body;
 mod chunk;
 mod dynamics;
 pub mod forward;
+mod items;
 mod mechanism;
 mod module;
 mod print;
@@ -198,27 +199,11 @@ pub fn generate_source(d: &Derivation) -> Result<String, CodegenError> {
 /// `models/<name>.rs`, included by the crate root), formatted.
 pub fn generate_module(d: &Derivation, regen: &Regenerate) -> Result<String, CodegenError> {
     let (tokens, bodies) = module::module_tokens(d);
-    let file: syn::File = syn::parse2(tokens.clone()).map_err(|e| {
-        if let Ok(dir) = std::env::var("LAGRANGEN_DUMP_TOKENS") {
-            let _ = std::fs::write(Path::new(&dir).join(format!("{}.tokens", d.model.name)), tokens.to_string());
-        }
-        CodegenError::Format(format!("{e} (set LAGRANGEN_DUMP_TOKENS=DIR to dump the tokens)"))
-    })?;
-    let skeleton = prettyplease::unparse(&file);
-    // Put the function bodies in place of their markers.
-    let mut body = String::with_capacity(skeleton.len() + bodies.len() * 4096);
-    for line in skeleton.lines() {
-        let t = line.trim();
-        if let Some(k) = t.strip_prefix("__lagrangen_body_").and_then(|k| k.parse::<usize>().ok()) {
-            let indent = line.len() - line.trim_start().len();
-            for l in print::body_lines(&bodies[k], indent) {
-                body.push_str(&l);
-                body.push('\n');
-            }
-        } else {
-            body.push_str(line);
-            body.push('\n');
-        }
+    let lines = items::file_lines(tokens, &bodies);
+    let mut body = String::with_capacity(lines.iter().map(|l| l.len() + 1).sum());
+    for l in &lines {
+        body.push_str(l);
+        body.push('\n');
     }
     let start = model_header_start(&d.model.file, &d.model.source, regen);
     let mut lines = start.lines();
@@ -233,6 +218,33 @@ pub fn generate_module(d: &Derivation, regen: &Regenerate) -> Result<String, Cod
     .map_err(|e| CodegenError::Format(format!("header template: {e}")))?;
     debug_assert!(header.starts_with(&start));
     Ok(format!("{header}{body}"))
+}
+
+/// The tokens of one derivation's module, the function bodies in place:
+/// what [`generate_module`] prints, for tests that parse both and compare.
+#[doc(hidden)]
+pub fn module_token_stream(d: &Derivation) -> proc_macro2::TokenStream {
+    fn splice(ts: proc_macro2::TokenStream, bodies: &[proc_macro2::TokenStream]) -> proc_macro2::TokenStream {
+        use proc_macro2::{Group, TokenTree};
+        ts.into_iter()
+            .flat_map(|t| -> Vec<TokenTree> {
+                match t {
+                    TokenTree::Ident(ref id) => match id.to_string().strip_prefix(items::BODY_MARKER).and_then(|k| k.parse::<usize>().ok()) {
+                        Some(k) => bodies[k].clone().into_iter().collect(),
+                        None => vec![t],
+                    },
+                    TokenTree::Group(g) => {
+                        let mut n = Group::new(g.delimiter(), splice(g.stream(), bodies));
+                        n.set_span(g.span());
+                        vec![TokenTree::Group(n)]
+                    }
+                    other => vec![other],
+                }
+            })
+            .collect()
+    }
+    let (tokens, bodies) = module::module_tokens(d);
+    splice(tokens, &bodies)
 }
 
 /// Where the generated files go.

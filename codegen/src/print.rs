@@ -1,8 +1,8 @@
 //! Printing of generated function bodies.
 //!
-//! The module's items are formatted by prettyplease, but their bodies,
-//! which are almost all of the code (straight-line `let`s), are printed
-//! here directly from their tokens: parsing tens of thousands of statements
+//! The module's items are printed by [`crate::items`]; their bodies, which
+//! are almost all of the code (straight-line `let`s), are printed here
+//! directly from their tokens: parsing tens of thousands of statements
 //! back into a syntax tree only to print them was most of the cost of
 //! emitting a large model. The layout follows prettyplease and rustfmt:
 //! one statement per line, four-space indentation, spaces around binary

@@ -1,0 +1,682 @@
+//! Printing of a module's items: the skeleton around the function bodies.
+//!
+//! The skeleton (constants, `Params` and its impls, function signatures,
+//! the `outputs` and `definitions` modules, `Model` and its `Mechanism`
+//! impl) is printed here straight from its tokens, with the function bodies
+//! (marker identifiers `__lagrangen_body_<k>`) printed by
+//! [`crate::print::body_lines`]. No syntax tree is built: parsing the
+//! skeleton with syn and printing it with prettyplease was most of the time
+//! of emitting a small model.
+//!
+//! The layout follows rustfmt's in the cases the generator produces:
+//! - one item, statement, field or match arm per line; `{ … }` blocks at
+//!   statement level on their own lines, indented four spaces;
+//! - `#[doc = "…"]` as `///` lines (`//!` for inner ones), other attributes
+//!   on their own line;
+//! - a `( … )`, `[ … ]` or inline `{ … }` with two or more elements that
+//!   does not fit in [`WIDTH`] is broken, one element per line with a
+//!   trailing comma, outermost first;
+//! - spaces around binary operators, none inside generic arguments
+//!   (`Result<(), E>`), after prefix operators or before `?`.
+//!
+//! `tests/` checks that the printed text parses to the same syntax tree as
+//! the tokens, for every model file in `models/`.
+
+use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
+
+use crate::print::{WIDTH, body_lines};
+
+/// The prefix of a body marker identifier.
+pub const BODY_MARKER: &str = "__lagrangen_body_";
+
+/// Lines of the items in `ts`, with the bodies of the markers in `bodies`.
+pub fn file_lines(ts: TokenStream, bodies: &[TokenStream]) -> Vec<String> {
+    let toks: Vec<TokenTree> = ts.into_iter().collect();
+    let mut out = Vec::new();
+    render_entries(&entries(&toks), 0, bodies, &mut out);
+    out
+}
+
+/// A piece of one line's layout.
+enum Doc {
+    Text(String),
+    /// A delimited group of comma-separated elements: flat if it fits,
+    /// else one element per line.
+    Group { open: &'static str, close: &'static str, elems: Vec<Vec<Doc>>, breakable: bool, trailing: bool },
+    /// A `{ … }` block at statement level: its entries on their own lines.
+    Block(Vec<Entry>),
+}
+
+/// One line-level unit of a block.
+enum Entry {
+    /// A statement, item, field or match arm.
+    Line(Vec<Doc>),
+    /// A doc comment line, already formatted (`/// …`).
+    Comment(String),
+    /// The body with this index.
+    Body(usize),
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Prev {
+    Open,
+    Operand,
+    Keyword,
+    Tight,
+    Spaced,
+}
+
+const KEYWORDS: &[&str] = &[
+    "let", "mut", "in", "for", "if", "else", "while", "return", "match", "as", "impl", "dyn", "move", "ref", "where",
+];
+
+/// Splits the tokens of a block into its entries.
+fn entries(toks: &[TokenTree]) -> Vec<Entry> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < toks.len() {
+        // Attributes.
+        if let TokenTree::Punct(p) = &toks[i]
+            && p.as_char() == '#'
+        {
+            let inner = matches!(toks.get(i + 1), Some(TokenTree::Punct(b)) if b.as_char() == '!');
+            let at = if inner { i + 2 } else { i + 1 };
+            if let Some(TokenTree::Group(g)) = toks.get(at)
+                && g.delimiter() == Delimiter::Bracket
+            {
+                match doc_text(g.stream()) {
+                    Some(text) => out.push(Entry::Comment(format!("{}{text}", if inner { "//!" } else { "///" }))),
+                    None => out.push(Entry::Line(line(&toks[i..=at]))),
+                }
+                i = at + 1;
+                continue;
+            }
+        }
+        if let TokenTree::Ident(id) = &toks[i]
+            && let Some(k) = id.to_string().strip_prefix(BODY_MARKER).and_then(|k| k.parse::<usize>().ok())
+        {
+            out.push(Entry::Body(k));
+            i += 1;
+            continue;
+        }
+        // A statement: up to a top-level `;` or `,` (not one between generic
+        // angle brackets), or a block that ends it.
+        let start = i;
+        let mut angles = 0usize;
+        while let Some(t) = toks.get(i) {
+            i += 1;
+            match t {
+                TokenTree::Punct(p) if p.as_char() == '<' && opens_generic(&toks[start..i - 1]) => angles += 1,
+                TokenTree::Punct(p) if p.as_char() == '>' && angles > 0 && !joint_arrow(&toks[start..i - 1]) => angles -= 1,
+                TokenTree::Punct(p) if matches!(p.as_char(), ';' | ',') && p.spacing() == Spacing::Alone && angles == 0 => break,
+                TokenTree::Group(g) if is_block(g.delimiter(), &toks[start..i - 1]) => {
+                    let goes_on = match toks.get(i) {
+                        Some(TokenTree::Ident(n)) => n == "else",
+                        Some(TokenTree::Punct(p)) => matches!(p.as_char(), '.' | '?' | ';' | ','),
+                        _ => false,
+                    };
+                    if !goes_on {
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        out.push(Entry::Line(line(&toks[start..i])));
+    }
+    out
+}
+
+/// Whether a `<` after `before` opens generic arguments: after `::`,
+/// `impl`, or a type name (an identifier that starts with an upper-case
+/// letter). The same rule as [`Conv::opens_generic`].
+fn opens_generic(before: &[TokenTree]) -> bool {
+    match before {
+        [.., TokenTree::Punct(a), TokenTree::Punct(b)] if a.as_char() == ':' && b.as_char() == ':' => true,
+        [.., TokenTree::Ident(w)] => {
+            let w = w.to_string();
+            w == "impl" || w.starts_with(|c: char| c.is_ascii_uppercase())
+        }
+        _ => false,
+    }
+}
+
+/// Whether the `>` after `before` is the end of `->` or `=>`.
+fn joint_arrow(before: &[TokenTree]) -> bool {
+    matches!(before.last(), Some(TokenTree::Punct(p)) if matches!(p.as_char(), '-' | '=') && p.spacing() == Spacing::Joint)
+}
+
+/// Whether a brace group after `before` (in the same statement) is a block
+/// printed on its own lines; `use a::{b, c}` is not.
+fn is_block(d: Delimiter, before: &[TokenTree]) -> bool {
+    d == Delimiter::Brace && !matches!(before.last(), Some(TokenTree::Punct(p)) if p.as_char() == ':')
+}
+
+/// The text of `doc = "…"`, when it is one line.
+fn doc_text(ts: TokenStream) -> Option<String> {
+    let t: Vec<TokenTree> = ts.into_iter().collect();
+    match t.as_slice() {
+        [TokenTree::Ident(d), TokenTree::Punct(eq), TokenTree::Literal(l)] if d == "doc" && eq.as_char() == '=' => {
+            let s = unescape(&l.to_string())?;
+            (!s.contains(['\n', '\r'])).then_some(s)
+        }
+        _ => None,
+    }
+}
+
+/// The value of a string literal as proc-macro2 prints it, or None for
+/// another literal or an escape it does not produce.
+fn unescape(lit: &str) -> Option<String> {
+    // A raw string (`///` comments become `#[doc = r" …"]`): verbatim.
+    if let Some(raw) = lit.strip_prefix('r') {
+        let hashes = raw.len() - raw.trim_start_matches('#').len();
+        let fence = "#".repeat(hashes);
+        return Some(raw.strip_prefix(&format!("{fence}\""))?.strip_suffix(&format!("\"{fence}"))?.to_string());
+    }
+    let body = lit.strip_prefix('"')?.strip_suffix('"')?;
+    let mut out = String::with_capacity(body.len());
+    let mut chars = body.chars();
+    while let Some(c) = chars.next() {
+        if c != '\\' {
+            out.push(c);
+            continue;
+        }
+        match chars.next()? {
+            'n' => out.push('\n'),
+            'r' => out.push('\r'),
+            't' => out.push('\t'),
+            '0' => out.push('\0'),
+            '\\' => out.push('\\'),
+            '"' => out.push('"'),
+            '\'' => out.push('\''),
+            'u' => {
+                let rest: String = chars.by_ref().take_while(|&c| c != '}').collect();
+                let hex = rest.strip_prefix('{')?;
+                out.push(char::from_u32(u32::from_str_radix(hex, 16).ok()?)?);
+            }
+            _ => return None,
+        }
+    }
+    Some(out)
+}
+
+/// The layout of one statement's tokens.
+fn line(toks: &[TokenTree]) -> Vec<Doc> {
+    let mut c = Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() };
+    let mut i = 0;
+    while i < toks.len() {
+        i += c.token(&toks[i..], true);
+    }
+    c.docs
+}
+
+/// Tokens to docs, with the spacing between them.
+struct Conv {
+    docs: Vec<Doc>,
+    prev: Prev,
+    /// Depth of generic angle brackets.
+    generic: usize,
+    /// Inside the parameter list of a closure.
+    closure: bool,
+    /// The last identifier, to tell generics (`Vec<`) from comparisons.
+    last_word: String,
+}
+
+impl Conv {
+    fn text(&mut self, s: &str) {
+        if let Some(Doc::Text(t)) = self.docs.last_mut() {
+            t.push_str(s);
+        } else {
+            self.docs.push(Doc::Text(s.to_string()));
+        }
+    }
+
+    fn ends_with_space(&self) -> bool {
+        match self.docs.last() {
+            Some(Doc::Text(t)) => t.is_empty() || t.ends_with(' '),
+            Some(_) => false,
+            None => true,
+        }
+    }
+
+    fn space_if(&mut self, cond: bool) {
+        if cond && !self.ends_with_space() {
+            self.text(" ");
+        }
+    }
+
+    /// Converts the token at `toks[0]` (an operator may take several joint
+    /// punctuation tokens); returns the number of tokens used. Brace groups
+    /// are blocks when `top` (at statement level).
+    fn token(&mut self, toks: &[TokenTree], top: bool) -> usize {
+        match &toks[0] {
+            TokenTree::Ident(id) => {
+                let w = id.to_string();
+                self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
+                self.text(&w);
+                self.prev = if KEYWORDS.contains(&w.as_str()) { Prev::Keyword } else { Prev::Operand };
+                self.last_word = w;
+                1
+            }
+            TokenTree::Literal(l) => {
+                self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
+                self.text(&l.to_string());
+                self.prev = Prev::Operand;
+                self.last_word.clear();
+                1
+            }
+            TokenTree::Group(g) => {
+                let before = self.prev;
+                let word = std::mem::take(&mut self.last_word);
+                let inner: Vec<TokenTree> = g.stream().into_iter().collect();
+                if g.delimiter() == Delimiter::Brace && top && !(before == Prev::Tight && word.is_empty()) {
+                    self.space_if(true);
+                    self.docs.push(Doc::Block(entries(&inner)));
+                } else {
+                    let use_tree = before == Prev::Tight && self.docs_end_with("::");
+                    let (open, close) = match g.delimiter() {
+                        Delimiter::Parenthesis => ("(", ")"),
+                        Delimiter::Bracket => ("[", "]"),
+                        Delimiter::Brace if use_tree => ("{", "}"),
+                        Delimiter::Brace => ("{ ", " }"),
+                        Delimiter::None => ("", ""),
+                    };
+                    let brace = g.delimiter() == Delimiter::Brace;
+                    self.space_if(before == Prev::Keyword || (brace && before == Prev::Operand));
+                    let elems = elements(&inner);
+                    let trailing = matches!(inner.last(), Some(TokenTree::Punct(p)) if p.as_char() == ',');
+                    // Broken, every element gets a comma: not for a block of
+                    // statements or `[x; n]`, and one parenthesized element
+                    // only if it is a one-tuple already.
+                    let breakable = !has_semicolon(&inner)
+                        && match elems.len() {
+                            0 => false,
+                            1 => g.delimiter() != Delimiter::Parenthesis || trailing,
+                            _ => true,
+                        };
+                    if brace && inner.is_empty() {
+                        self.text("{}");
+                    } else {
+                        self.docs.push(Doc::Group { open, close, elems, breakable, trailing });
+                    }
+                }
+                self.prev = Prev::Operand;
+                1
+            }
+            TokenTree::Punct(p) => {
+                let c = p.as_char();
+                // A lifetime: `'static`.
+                if c == '\''
+                    && let Some(TokenTree::Ident(id)) = toks.get(1)
+                {
+                    self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
+                    self.text(&format!("'{id}"));
+                    self.prev = Prev::Operand;
+                    self.last_word.clear();
+                    return 2;
+                }
+                // Generic angle brackets.
+                if c == '<' && self.opens_generic() {
+                    self.generic += 1;
+                    self.text("<");
+                    self.prev = Prev::Tight;
+                    self.last_word.clear();
+                    return 1;
+                }
+                if c == '>' && self.generic > 0 {
+                    self.generic -= 1;
+                    if self.ends_with_space() {
+                        self.trim_space();
+                    }
+                    self.text(">");
+                    self.prev = Prev::Operand;
+                    self.last_word.clear();
+                    return 1;
+                }
+                let mut op = String::new();
+                let mut used = 0;
+                for t in toks {
+                    let TokenTree::Punct(p) = t else { break };
+                    // `>` inside generics closes one level at a time.
+                    if used > 0 && self.generic > 0 && p.as_char() == '>' && !matches!(op.as_str(), "-" | "=") {
+                        break;
+                    }
+                    op.push(p.as_char());
+                    used += 1;
+                    if p.spacing() == Spacing::Alone {
+                        break;
+                    }
+                }
+                let operand_before = self.prev == Prev::Operand;
+                let after_word = !self.last_word.is_empty();
+                self.last_word.clear();
+                match op.as_str() {
+                    "," | ";" => {
+                        self.text(&op);
+                        self.text(" ");
+                        self.prev = Prev::Open;
+                    }
+                    "." | ".." | "::" | "..=" => {
+                        self.text(&op);
+                        self.prev = Prev::Tight;
+                    }
+                    "?" => {
+                        self.text("?");
+                        self.prev = Prev::Operand;
+                    }
+                    "!" if operand_before && after_word => {
+                        // A macro call.
+                        self.text("!");
+                        self.prev = Prev::Tight;
+                    }
+                    ":" => {
+                        self.text(": ");
+                        self.prev = Prev::Spaced;
+                    }
+                    "|" | "||" if self.closure || !operand_before => {
+                        if self.closure {
+                            // The end of a closure's parameters.
+                            self.trim_space();
+                            self.closure = false;
+                            self.text("| ");
+                            self.prev = Prev::Spaced;
+                        } else if op == "||" {
+                            self.space_if(self.prev == Prev::Keyword);
+                            self.text("|| ");
+                            self.prev = Prev::Spaced;
+                        } else {
+                            self.space_if(self.prev == Prev::Keyword);
+                            self.text("|");
+                            self.closure = true;
+                            self.prev = Prev::Tight;
+                        }
+                    }
+                    "-" | "&" | "!" | "*" | "&&" if !operand_before => {
+                        self.space_if(self.prev == Prev::Keyword);
+                        self.text(&op);
+                        self.prev = Prev::Tight;
+                    }
+                    "#" => {
+                        self.text("#");
+                        self.prev = Prev::Tight;
+                    }
+                    _ => {
+                        self.space_if(true);
+                        self.text(&op);
+                        self.text(" ");
+                        self.prev = Prev::Spaced;
+                    }
+                }
+                used
+            }
+        }
+    }
+
+    /// Whether a `<` here opens generic arguments: after `::`, after `impl`
+    /// or `fn`-like keywords, or after a type name (an identifier that
+    /// starts with an upper-case letter).
+    fn opens_generic(&self) -> bool {
+        let w = self.last_word.as_str();
+        (self.prev == Prev::Tight && self.docs_end_with("::"))
+            || w == "impl"
+            || (self.prev == Prev::Operand && w.chars().next().is_some_and(|c| c.is_ascii_uppercase()))
+    }
+
+    fn docs_end_with(&self, s: &str) -> bool {
+        matches!(self.docs.last(), Some(Doc::Text(t)) if t.ends_with(s))
+    }
+
+    fn trim_space(&mut self) {
+        if let Some(Doc::Text(t)) = self.docs.last_mut() {
+            while t.ends_with(' ') {
+                t.pop();
+            }
+        }
+    }
+}
+
+/// Whether a top-level `;` separates statements in `toks`.
+fn has_semicolon(toks: &[TokenTree]) -> bool {
+    toks.iter().any(|t| matches!(t, TokenTree::Punct(p) if p.as_char() == ';'))
+}
+
+/// The comma-separated elements of a group's tokens, each laid out; a
+/// trailing comma gives no empty element.
+fn elements(toks: &[TokenTree]) -> Vec<Vec<Doc>> {
+    let mut out = Vec::new();
+    let mut c = Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() };
+    let mut i = 0;
+    while i < toks.len() {
+        if let TokenTree::Punct(p) = &toks[i]
+            && p.as_char() == ','
+            && c.generic == 0
+            && !c.closure
+        {
+            out.push(std::mem::take(&mut c.docs));
+            c = Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() };
+            i += 1;
+            continue;
+        }
+        i += c.token(&toks[i..], false);
+    }
+    if !c.docs.is_empty() {
+        out.push(c.docs);
+    }
+    out
+}
+
+/// The flat width of `docs`; with `to_break`, only up to the first place
+/// where the line can break: a breakable group (its opening delimiter
+/// counts) or a block.
+fn flat_width(docs: &[Doc], to_break: bool) -> usize {
+    let mut w = 0;
+    for d in docs {
+        match d {
+            Doc::Text(t) => w += t.len(),
+            Doc::Group { open, close, elems, trailing, breakable } => {
+                if to_break && *breakable {
+                    return w + open.len();
+                }
+                w += open.len() + close.len() + elems.iter().map(|e| flat_width(e, false)).sum::<usize>() + 2 * elems.len().saturating_sub(1);
+                if elems.len() == 1 && *trailing {
+                    w += 1;
+                }
+            }
+            Doc::Block(_) => return w + 2,
+        }
+    }
+    w
+}
+
+fn flat(docs: &[Doc], out: &mut String) {
+    for d in docs {
+        match d {
+            Doc::Text(t) => out.push_str(t),
+            Doc::Group { open, close, elems, trailing, .. } => {
+                out.push_str(open);
+                for (k, e) in elems.iter().enumerate() {
+                    if k > 0 {
+                        out.push_str(", ");
+                    }
+                    flat(e, out);
+                }
+                // A one-element tuple keeps its comma.
+                if elems.len() == 1 && *trailing {
+                    out.push(',');
+                }
+                out.push_str(close);
+            }
+            Doc::Block(_) => unreachable!("blocks are only at statement level"),
+        }
+    }
+}
+
+fn render_entries(entries: &[Entry], indent: usize, bodies: &[TokenStream], out: &mut Vec<String>) {
+    for e in entries {
+        match e {
+            Entry::Comment(c) => out.push(format!("{}{c}", " ".repeat(indent)).trim_end().to_string()),
+            Entry::Body(k) => out.extend(body_lines(&bodies[*k], indent)),
+            Entry::Line(docs) => {
+                let mut cur = " ".repeat(indent);
+                render(docs, indent, 0, &mut cur, bodies, out);
+                push_line(out, cur);
+            }
+        }
+    }
+}
+
+fn push_line(out: &mut Vec<String>, line: String) {
+    let l = line.trim_end();
+    if !l.trim().is_empty() {
+        out.push(l.to_string());
+    }
+}
+
+/// Lays `docs` out from the current line `cur` (indented by `indent`),
+/// breaking groups that do not fit.
+/// `extra` columns after the docs are taken (the comma after an element).
+fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, bodies: &[TokenStream], out: &mut Vec<String>) {
+    for (k, d) in docs.iter().enumerate() {
+        match d {
+            Doc::Text(t) => cur.push_str(t),
+            Doc::Group { open, close, elems, breakable, .. } => {
+                let own = flat_width(std::slice::from_ref(d), false);
+                let tail = flat_width(&docs[k + 1..], true) + extra;
+                if !breakable || cur.len() + own + tail <= WIDTH {
+                    flat(std::slice::from_ref(d), cur);
+                    continue;
+                }
+                cur.push_str(open.trim_end());
+                push_line(out, std::mem::take(cur));
+                let inner = indent + 4;
+                for e in elems {
+                    let mut line = " ".repeat(inner);
+                    render(e, inner, 1, &mut line, bodies, out);
+                    line.push(',');
+                    push_line(out, line);
+                }
+                *cur = format!("{}{}", " ".repeat(indent), close.trim_start());
+            }
+            Doc::Block(entries) => {
+                if !cur.trim().is_empty() && !cur.ends_with(' ') {
+                    cur.push(' ');
+                }
+                cur.push('{');
+                push_line(out, std::mem::take(cur));
+                render_entries(entries, indent + 4, bodies, out);
+                *cur = format!("{}}}", " ".repeat(indent));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quote::quote;
+
+    fn printed(ts: TokenStream) -> String {
+        file_lines(ts, &[]).join("\n")
+    }
+
+    #[test]
+    fn items_statements_and_generics() {
+        let ts = quote! {
+            /// The parameters.
+            #[derive(Clone, Copy)]
+            pub struct Params {
+                /// Mass, in `kg`.
+                pub m: f64,
+                pub l: f64,
+            }
+            impl Params {
+                pub fn set(&mut self, name: &str, value: f64) -> Result<(), _rt::ParamError<NQ>> {
+                    let slot = match name {
+                        "m" => &mut self.m,
+                        _ => {
+                            return Err(_rt::ParamError::Unknown { valid: &_NAMES });
+                        }
+                    };
+                    if !value.is_finite() || value > 0.0 {
+                        return Err(_rt::ParamError::NotFinite { name, value });
+                    }
+                    *slot = value;
+                    Ok(())
+                }
+            }
+            pub const VARS: [_rt::Variable<'static>; 1] = [_rt::Variable { name: "theta", unit: "rad", description: "angle of the crank from the horizontal axis" }];
+            use super::{_m, Params};
+            fn f(&self) -> Option<Vec<Vec<f64>>> {
+                check(|q| mass_matrix(q, self), |x| rhs(x)).map(|v| v.copied())?
+            }
+        };
+        let want = r#"/// The parameters.
+#[derive(Clone, Copy)]
+pub struct Params {
+    /// Mass, in `kg`.
+    pub m: f64,
+    pub l: f64,
+}
+impl Params {
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), _rt::ParamError<NQ>> {
+        let slot = match name {
+            "m" => &mut self.m,
+            _ => {
+                return Err(_rt::ParamError::Unknown { valid: &_NAMES });
+            }
+        };
+        if !value.is_finite() || value > 0.0 {
+            return Err(_rt::ParamError::NotFinite { name, value });
+        }
+        *slot = value;
+        Ok(())
+    }
+}
+pub const VARS: [_rt::Variable<'static>; 1] = [
+    _rt::Variable {
+        name: "theta",
+        unit: "rad",
+        description: "angle of the crank from the horizontal axis",
+    },
+];
+use super::{_m, Params};
+fn f(&self) -> Option<Vec<Vec<f64>>> {
+    check(|q| mass_matrix(q, self), |x| rhs(x)).map(|v| v.copied())?
+}"#;
+        assert_eq!(printed(ts), want);
+    }
+
+    #[test]
+    fn long_signatures_break_their_parameters() {
+        let ts = quote! {
+            pub fn rhs_and_jacobians_of_a_long_name(x: &[f64; NX], u: &[f64; NU], p: &Params, more: f64) -> ([f64; NX], [[f64; NX]; NX]) {
+                __lagrangen_body_0
+            }
+        };
+        let lines = file_lines(ts, &[quote!(let a = 1.0; (a, b))]);
+        assert_eq!(
+            lines,
+            [
+                "pub fn rhs_and_jacobians_of_a_long_name(",
+                "    x: &[f64; NX],",
+                "    u: &[f64; NU],",
+                "    p: &Params,",
+                "    more: f64,",
+                ") -> ([f64; NX], [[f64; NX]; NX]) {",
+                "    let a = 1.0;",
+                "    (a, b)",
+                "}",
+            ]
+        );
+    }
+
+    #[test]
+    fn doc_strings_are_unescaped_and_one_tuples_keep_their_comma() {
+        let doc = " a \"quoted\" name, θ̇ and a back\\slash";
+        let ts = quote!(#[doc = #doc] const T: (f64,) = (1.0,););
+        assert_eq!(printed(ts), "/// a \"quoted\" name, θ̇ and a back\\slash\nconst T: (f64,) = (1.0,);");
+        let multi = "two\nlines";
+        let ts = quote!(#[doc = #multi] const X: f64 = 1.0;);
+        assert_eq!(printed(ts), "#[doc = \"two\\nlines\"]\nconst X: f64 = 1.0;");
+    }
+}
