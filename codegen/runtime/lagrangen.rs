@@ -270,7 +270,8 @@ pub(crate) fn store(src: &[f64], dst: &mut [f64], what: &str) {
 }
 
 /// The coordinate samples of the domain check: a sweep of each coordinate
-/// over its range (721 points for one coordinate, 121 each for more) with
+/// over its range (720 intervals for one coordinate, 120 each for up to
+/// four, then 480/NQ rounded down to a multiple of 12, at least 24) with
 /// the others at mid-range, then (for more than one coordinate) 300
 /// pseudo-random points. The same points as the derivation's own check
 /// (`lagrangen_derive::checks::coordinate_samples`), so that `validate`
@@ -287,7 +288,14 @@ impl<const NQ: usize> DomainSamples<NQ> {
     }
 
     fn dense() -> usize {
-        if NQ == 1 { 720 } else { 120 }
+        match NQ {
+            1 => 720,
+            0..=4 => 120,
+            _ => {
+                let d = 480 / NQ / 12 * 12;
+                if d < 24 { 24 } else { d }
+            }
+        }
     }
 
     fn uniform(&mut self) -> f64 {

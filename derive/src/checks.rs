@@ -27,8 +27,26 @@ pub fn check_dimensions(d: &Derivation) -> Result<()> {
     Ok(())
 }
 
-/// Coordinate samples over the declared (or default) ranges: a dense sweep of
-/// each coordinate with the others at mid-range, plus random points.
+/// Intervals of the sweep of each coordinate in the domain check, for `nq`
+/// coordinates: 720 for one, 120 each for up to four, then fewer as `nq`
+/// grows (480/nq, at least 24), so that the sweeps cost about the same
+/// number of points at any size. Always a multiple of 12, so that a range
+/// symmetric about 0 is sampled at 0, at its ends and at its quarters (0,
+/// ±π/2, ±π for angles), where singular configurations usually sit.
+///
+/// The generated `validate` uses the same rule (`DomainSamples::dense` in
+/// the run-time file).
+pub fn sweep_intervals(nq: usize) -> usize {
+    match nq {
+        1 => 720,
+        0..=4 => 120,
+        _ => (480 / nq / 12 * 12).max(24),
+    }
+}
+
+/// Coordinate samples over the declared (or default) ranges: a sweep of
+/// each coordinate ([`sweep_intervals`]) with the others at mid-range,
+/// plus 300 pseudo-random points when there is more than one coordinate.
 pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
     let cs = &d.model.coordinates;
     let ranges: Vec<(f64, f64)> = cs
@@ -37,7 +55,7 @@ pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
         .collect();
     let mid: Vec<f64> = ranges.iter().map(|(a, b)| (a + b) / 2.0).collect();
     let mut out = Vec::new();
-    let dense = if cs.len() == 1 { 720 } else { 120 };
+    let dense = sweep_intervals(cs.len());
     for k in 0..cs.len() {
         for s in 0..=dense {
             let mut p = mid.clone();

@@ -148,6 +148,27 @@ fn singular_mass_matrix() {
     assert!(e.message.contains("singular or not positive definite"), "{e}");
 }
 
+/// Six sliders driven through a sine: each mass moves as l·sin(qᵢ), so M
+/// is diagonal with entries m·l²·cos²qᵢ, singular at qᵢ = ±π/2 only. Random
+/// points never hit that; the sweep of each coordinate must (its intervals
+/// are a multiple of 12 at any size, so ±π/2 is a sample).
+#[test]
+fn singular_mass_matrix_at_a_quarter_turn_of_one_of_many_coordinates() {
+    let n = 6;
+    let mut t = String::from("name = \"sines\"\ndescription = \"six masses on sines\"\n");
+    for i in 1..=n {
+        t += &format!("[[coordinate]]\nname = \"q{i}\"\nunit = \"rad\"\n\n");
+    }
+    t += "[[parameter]]\nname = \"m\"\nvalue = 1.0\nunit = \"kg\"\n\n[[parameter]]\nname = \"l\"\nvalue = 0.5\nunit = \"m\"\n\n";
+    for i in 1..=n {
+        t += &format!("[[body]]\nname = \"b{i}\"\nmass = \"m\"\ninertia = \"0\"\nposition = [\"l*sin(q{i})\", \"0\"]\nangle = \"0\"\n\n");
+    }
+    assert!(lagrangen_derive::checks::sweep_intervals(n).is_multiple_of(12));
+    let e = fails(&t);
+    assert_eq!(e.kind, ErrorKind::MassMatrix, "{e}");
+    assert!(e.message.contains("singular or not positive definite") && e.message.contains("1.570796"), "{e}");
+}
+
 #[test]
 fn rod_shorter_than_crank() {
     // l2 ≥ l3: the requirement explains it.
