@@ -418,14 +418,13 @@ impl Expr {
 
     /// A canonical sum: flattened, numbers folded, zeros dropped, sorted.
     pub fn add(terms: Vec<Expr>) -> Expr {
-        let mut flat = Vec::with_capacity(terms.len());
-        let mut c = Rational::ZERO;
-        let mut stack = terms;
-        while let Some(t) = stack.pop() {
+        // In the given order (a sorted input stays sorted, and sorting it
+        // again costs one comparison per term), sums spliced in.
+        fn push(t: Expr, flat: &mut Vec<Expr>, c: &mut Rational) {
             match t {
-                Expr::Add(inner) => stack.extend(inner.iter().cloned()),
+                Expr::Add(inner) => inner.iter().for_each(|x| push(x.clone(), flat, c)),
                 Expr::Num(r) => match c.checked_add(r) {
-                    Some(s) => c = s,
+                    Some(s) => *c = s,
                     None => {
                         note_overflow();
                         flat.push(Expr::Num(r));
@@ -433,6 +432,11 @@ impl Expr {
                 },
                 t => flat.push(t),
             }
+        }
+        let mut flat = Vec::with_capacity(terms.len());
+        let mut c = Rational::ZERO;
+        for t in terms {
+            push(t, &mut flat, &mut c);
         }
         if !c.is_zero() {
             flat.push(Expr::Num(c));
@@ -447,14 +451,12 @@ impl Expr {
 
     /// A canonical product: flattened, numbers folded, ones dropped, sorted.
     pub fn mul(factors: Vec<Expr>) -> Expr {
-        let mut flat = Vec::with_capacity(factors.len());
-        let mut c = Rational::ONE;
-        let mut stack = factors;
-        while let Some(t) = stack.pop() {
+        // In the given order, as in `add`, products spliced in.
+        fn push(t: Expr, flat: &mut Vec<Expr>, c: &mut Rational) {
             match t {
-                Expr::Mul(inner) => stack.extend(inner.iter().cloned()),
+                Expr::Mul(inner) => inner.iter().for_each(|x| push(x.clone(), flat, c)),
                 Expr::Num(r) => match c.checked_mul(r) {
-                    Some(s) => c = s,
+                    Some(s) => *c = s,
                     None => {
                         note_overflow();
                         flat.push(Expr::Num(r));
@@ -462,6 +464,11 @@ impl Expr {
                 },
                 t => flat.push(t),
             }
+        }
+        let mut flat = Vec::with_capacity(factors.len());
+        let mut c = Rational::ONE;
+        for t in factors {
+            push(t, &mut flat, &mut c);
         }
         if c.is_zero() {
             return Expr::zero();
