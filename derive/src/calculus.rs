@@ -205,7 +205,14 @@ impl<'a> Ctx<'a> {
     fn finish_untimed(&self, e: Expr) -> Result<Expr> {
         self.within_limits(&e)?;
         let b = recognize_definitions(self, &e)?;
-        let c = if b == e { e } else { sym::expand(&b).map_err(|m| self.fail(m))? };
+        let c = if b == e {
+            e
+        } else {
+            match crate::algebra::poly::expand(&b) {
+                Some(c) => c,
+                None => sym::expand(&b).map_err(|m| self.fail(m))?,
+            }
+        };
         self.pythagorean(c)
     }
 
@@ -323,15 +330,26 @@ fn rewrite(
                 return Ok(Expr::pow(b2, *p));
             }
             if let Some(r) = cache.get(&b2) {
-                return Ok(Expr::pow(r.clone(), *p));
+                return Ok(power_of_product(r, *p));
             }
             let replaced = match_definition(ctx, &b2, envs, full)?;
             let r = replaced.unwrap_or_else(|| b2.clone());
             cache.insert(b2, r.clone());
-            Expr::pow(r, *p)
+            power_of_product(&r, *p)
         }
         other => other.clone(),
     })
+}
+
+/// `(c·d)^p`, as `c^p · d^p` for an integer p (the form the CAS's expansion
+/// gives, so that the native one can take it); a root of the product stays
+/// one factor, as the CAS keeps it.
+fn power_of_product(r: &Expr, p: Rational) -> Expr {
+    if p.is_integer() {
+        Expr::mul(r.factors().iter().map(|f| Expr::pow(f.clone(), p)).collect())
+    } else {
+        Expr::pow(r.clone(), p)
+    }
 }
 
 fn match_definition(

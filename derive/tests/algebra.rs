@@ -121,6 +121,63 @@ fn native_polynomial_algebra_gives_symbolicas_forms_exactly() {
     assert_eq!(trig::pythagorean(&e), Expr::sym("a"));
 }
 
+/// A root or a reciprocal of a sum among the factors (the slider crank's
+/// `(l3² − l2²·sin²θ)^(−1/2)`), repeated so that like factors merge (√B·√B
+/// is B, multiplied out; √B/B is B^(−1/2)), and inside a squared sum:
+/// `poly::expand` gives exactly symbolica's form, or declines.
+#[test]
+fn native_expansion_with_roots_and_reciprocals_of_sums_gives_symbolicas_forms() {
+    let (handled, merged, spread) = sym::run(|| {
+        let mut r = Lcg(0x5a_d1ca1);
+        let powers = [Rational::new(1, 2), Rational::new(-1, 2), Rational::int(-1), Rational::new(3, 2), Rational::new(-3, 2)];
+        let (mut handled, mut merged, mut spread) = (0usize, 0usize, 0usize);
+        for case in 0..300 {
+            // Radicands as the CAS has them: expanded, like terms combined.
+            let mut radicand = || loop {
+                let b = sym::expand(&sum(&mut r)).unwrap();
+                if matches!(b, Expr::Add(_)) {
+                    return b;
+                }
+            };
+            let (b1, b2) = (radicand(), radicand());
+            let pick = |r: &mut Lcg| powers[(r.next_f64() * powers.len() as f64) as usize];
+            let p1 = pick(&mut r);
+            let mut f = vec![sum(&mut r), Expr::pow(b1.clone(), p1)];
+            let repeated = r.next_f64() < 0.5;
+            if repeated {
+                let p2 = pick(&mut r);
+                f.push(Expr::pow(b1.clone(), p2));
+            }
+            if r.next_f64() < 0.4 {
+                let p3 = pick(&mut r);
+                let inner = Expr::add(vec![monomial(&mut r), Expr::mul(vec![monomial(&mut r), Expr::pow(b2.clone(), p3)])]);
+                f.push(Expr::pow(inner, Rational::int(2)));
+            }
+            // An integer power of a product with a root in it, (a·√B)^k.
+            let product_power = r.next_f64() < 0.4;
+            if product_power {
+                let k = [2, -1, -2, 3][(r.next_f64() * 4.0) as usize];
+                let p4 = pick(&mut r);
+                f.push(Expr::pow(Expr::mul(vec![monomial(&mut r), Expr::pow(b1.clone(), p4)]), Rational::int(k)));
+            }
+            let e = Expr::add(vec![Expr::mul(f), monomial(&mut r)]);
+            // A random factor may be 0 (a coefficient), its reciprocal infinite.
+            let Ok(want) = sym::expand(&e) else { continue };
+            if let Some(native) = poly::expand(&e) {
+                assert_eq!(native, want, "case {case}: expand {e}");
+                handled += 1;
+                merged += usize::from(repeated);
+                spread += usize::from(product_power);
+            }
+        }
+        (handled, merged, spread)
+    })
+    .unwrap();
+    assert!(handled >= 150, "poly::expand handled only {handled} of 300 cases");
+    assert!(merged >= 50, "only {merged} handled cases with a repeated root");
+    assert!(spread >= 30, "only {spread} handled cases with a power of a product");
+}
+
 #[test]
 fn derivatives_through_definitions_agree_with_symbolica_on_the_inlined_form() {
     // What the audit and the derivation share: definitions that use the

@@ -17,7 +17,8 @@
 //!   sticky flag ([`expr::take_overflow`]), never a wrong number.
 //! * **The home-made algebra does the polynomial bulk** of a derivation:
 //!   [`poly`] multiplies, collects like terms and differentiates expanded
-//!   sums of monomials whose bases are symbols and sin/cos of symbols;
+//!   sums of monomials whose bases are symbols and sin/cos of symbols, and
+//!   expands products that also hold roots and reciprocals of such sums;
 //!   [`trig`] applies sin² + cos² = 1 and folds sin and cos at rational
 //!   multiples of π. Their results are exactly the forms symbolica's
 //!   `expand` gives (`derive/tests/algebra.rs` compares them on random

@@ -8,8 +8,13 @@
 //! results are the same canonical expanded forms symbolica's `expand`
 //! gives: the distributive law and like-term combination only, no
 //! identities such as sin² + cos² = 1 (see [`super::trig::pythagorean`]).
-//! Anything else (other functions of a coordinate, powers of sums, …) is
-//! left to symbolica: [`gradient`] returns `None` for it.
+//!
+//! [`expand`] also takes a root or a reciprocal of such a sum as one
+//! factor, as the CAS does (the `(l3² − l2²·sin²θ)^(−1/2)` of a slider
+//! crank), merging like factors first (√B·√B = B is multiplied out) and
+//! spreading integer powers of products. Anything else (other functions of
+//! a coordinate, other powers of sums, …) is left to symbolica: [`expand`]
+//! and [`gradient`] return `None` for it.
 
 use std::ops::Neg;
 
@@ -113,14 +118,30 @@ pub fn expanded_terms(e: &Expr) -> f64 {
 /// Whether a monomial is in the expanded form the CAS gives, so that the
 /// algebra here agrees with it exactly: at most one numeric base (√2·√3
 /// would stay apart here but not in the CAS), no product as a base, and a
-/// sum as a base only under a non-integer power (which `expand` keeps).
+/// sum as a base only under a power that `expand` keeps ([`opaque_power`]).
 fn handled(m: &Bases) -> bool {
     m.keys().filter(|b| matches!(b, Expr::Num(_))).count() <= 1
         && m.iter().all(|(b, e)| match b {
             Expr::Mul(_) => false,
-            Expr::Add(_) => !e.is_integer(),
+            Expr::Add(_) => opaque_power(*e),
             _ => true,
         })
+}
+
+/// Whether the CAS's `expand` keeps a sum under the power `p` as one
+/// factor instead of multiplying it out: a root (a non-integer power) or
+/// a reciprocal.
+fn opaque_power(p: Rational) -> bool {
+    !p.is_integer() || p.num == -1
+}
+
+/// Whether `b` can stand under an [`opaque_power`] as one factor of an
+/// expanded monomial: a sum of products of basic atoms ([`basic_atom`])
+/// with its like terms combined, as the CAS would have it.
+fn opaque_base(b: &Expr) -> bool {
+    matches!(b, Expr::Add(_))
+        && b.terms().iter().all(|t| t.factors().iter().all(basic_atom))
+        && collect([b.clone()]).as_ref() == Some(b)
 }
 
 /// A term of an expanded sum taken apart, or None when it is a sum itself
@@ -154,7 +175,7 @@ pub fn is_expanded(e: &Expr) -> bool {
             match b {
                 Expr::Num(_) => numeric_bases += 1,
                 Expr::Mul(_) => return false,
-                Expr::Add(_) if e.is_integer() => return false,
+                Expr::Add(_) if !opaque_power(e) => return false,
                 _ => {}
             }
         }
@@ -252,61 +273,84 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
     out.into_iter().map(collect).collect()
 }
 
-/// Whether a factor is an atom here: a number, a symbol, or sin/cos of a
+/// `t` with each integer power of a product among its factors spread over
+/// the product's factors, `(a·b)²` as `a²·b²`, as the CAS normalizes it.
+fn spread_integer_powers(t: &Expr) -> Expr {
+    let spread = |f: &Expr| match f {
+        Expr::Pow(b, k) if k.is_integer() && matches!(**b, Expr::Mul(_)) => {
+            Expr::mul(b.factors().iter().map(|g| Expr::pow(g.clone(), *k)).collect())
+        }
+        other => other.clone(),
+    };
+    match t {
+        Expr::Mul(v) if v.iter().any(|f| matches!(f, Expr::Pow(b, k) if k.is_integer() && matches!(**b, Expr::Mul(_)))) => {
+            Expr::mul(v.iter().map(spread).collect())
+        }
+        Expr::Pow(..) => spread(t),
+        other => other.clone(),
+    }
+}
+
+/// Whether a factor is a basic atom: a number, a symbol, or sin/cos of a
 /// symbol (raised to any power).
-fn atom(e: &Expr) -> bool {
+fn basic_atom(e: &Expr) -> bool {
     match e {
         Expr::Num(_) | Expr::Sym(_) => true,
         Expr::Fun(Func::Sin | Func::Cos, a) => matches!(**a, Expr::Sym(_)),
-        Expr::Pow(b, _) => atom(b) && !matches!(**b, Expr::Num(_)),
+        Expr::Pow(b, _) => basic_atom(b) && !matches!(**b, Expr::Num(_)),
         _ => false,
     }
 }
 
+/// Whether a factor is an atom here: a basic atom, or a sum of them under
+/// a root or a reciprocal ([`opaque_power`], [`opaque_base`]), such as the
+/// `(l3² − l2²·sin²θ)^(−1/2)` of a slider crank.
+fn atom(e: &Expr) -> bool {
+    basic_atom(e) || matches!(e, Expr::Pow(b, p) if opaque_power(*p) && opaque_base(b))
+}
+
 /// The expansion of sums of products of sums of atoms (numbers, symbols,
-/// and `sin`/`cos` of symbols, to any power), as symbolica's `expand`
-/// would give it, or None for any other shape
-/// (powers of sums, other functions, functions of non-symbols).
+/// `sin`/`cos` of symbols, to any power, and sums of those under a root or
+/// a reciprocal), as symbolica's `expand` would give it, or None for any
+/// other shape (other powers of sums, other functions, functions of
+/// non-symbols).
+///
+/// Like factors of a term are merged first, as the CAS does when it builds
+/// the product: √B·√B is B, which is then multiplied out, and √B/B is
+/// B^(−1/2).
 pub fn expand(e: &Expr) -> Option<Expr> {
     let mut out: Vec<Expr> = Vec::new();
     for t in e.terms() {
-        let factors: Vec<&Expr> = match t {
-            Expr::Mul(v) => v.iter().collect(),
-            other => vec![other],
-        };
+        let (c, bases) = monomial(&spread_integer_powers(t));
         // Distribute: the running list of monomials times each factor.
-        let mut acc: Vec<Expr> = vec![Expr::num(1)];
-        // A positive integer power of a sum is that many factors.
-        let mut owned: Vec<&Expr> = Vec::new();
-        for f in factors {
-            match f {
-                Expr::Pow(b, p) if matches!(**b, Expr::Add(_)) && p.is_integer() && (1..=8).contains(&p.num) => {
-                    owned.extend(std::iter::repeat_n(&**b, p.num as usize));
-                }
-                other => owned.push(other),
+        let mut acc: Vec<Expr> = vec![Expr::rat(c)];
+        for (b, k) in bases {
+            if k.is_zero() {
+                continue;
             }
-        }
-        for f in owned {
-            let parts: Vec<&Expr> = match f {
-                Expr::Add(v) => v.iter().collect(),
-                other => vec![other],
+            // A positive integer power of a sum is that many factors.
+            let (factor, reps) = match &b {
+                Expr::Add(_) if k.is_integer() && k.num > 0 => {
+                    if k.num > 8 {
+                        return None;
+                    }
+                    (b.clone(), k.num as usize)
+                }
+                _ => (Expr::pow(b.clone(), k), 1),
             };
-            for p in &parts {
-                let ok = match p {
-                    Expr::Mul(v) => v.iter().all(atom),
-                    other => atom(other),
-                };
-                if !ok {
-                    return None;
-                }
+            let parts = factor.terms();
+            if !parts.iter().all(|p| p.factors().iter().all(atom)) {
+                return None;
             }
-            let mut next = Vec::with_capacity(acc.len() * parts.len());
-            for a in &acc {
-                for p in &parts {
-                    next.extend(times_monomial(a, p)?);
+            for _ in 0..reps {
+                let mut next = Vec::with_capacity(acc.len() * parts.len());
+                for a in &acc {
+                    for p in parts {
+                        next.extend(times_monomial(a, p)?);
+                    }
                 }
+                acc = next;
             }
-            acc = next;
         }
         out.extend(acc);
     }
@@ -384,7 +428,18 @@ mod tests {
             move || sym::expand(&e)
         });
         assert_eq!(expand(&e), Some(want));
-        assert_eq!(expand(&p("(a + b)^(1/2)")), None);
+        // A root or a reciprocal of a sum stays one factor, as in the CAS;
+        // other powers of sums are declined.
+        for c in ["(a + b)^(1/2)*(a + x)", "x/(a + b*sin(x)) + (a + b)^(3/2)"] {
+            let e = p(c);
+            let want = cas({
+                let e = e.clone();
+                move || sym::expand(&e)
+            });
+            assert_eq!(expand(&e), Some(want), "expand {c}");
+        }
+        assert_eq!(expand(&p("(a + b)^(-2)")), None);
+        assert_eq!(expand(&p("(a + sin(x + y))^(1/2)")), None);
         assert_eq!(expand(&p("sin(x + y)*a")), None);
         // Terms that cancel.
         let e = collect([p("2*a*x"), p("-2*x*a"), p("b")]).unwrap();
