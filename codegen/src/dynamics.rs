@@ -254,8 +254,7 @@ pub fn lower_dynamics(d: &Derivation) -> Lowered {
             // coordinates on), with M's Cholesky factor or with the tree's
             // factorization (which q̈'s recursion computes on the way).
             let solves = 2 * n + d.nu();
-            let factors: Vec<Id> =
-                rec.qdd.iter().chain(rec.s.iter().flatten()).chain(rec.ud.iter().flatten()).chain(&rec.inv_d).chain(rec.offset.iter().flatten()).copied().collect();
+            let factors: Vec<Id> = rec.qdd.iter().copied().chain(rec.factor_roots()).collect();
             let by_tree = dag_cost(&dag, &factors) + solves * tree_solve_cost(n);
             let qdd_cost = if rhs_recursive { rhs_r } else { cholesky_solve_cost(n) };
             let by_chol = dag_cost(&dag, &m_lower) + cholesky_factor_cost(n) + qdd_cost + solves * cholesky_solve_cost(n);
@@ -281,14 +280,17 @@ pub fn lower_dynamics(d: &Derivation) -> Lowered {
 }
 
 /// The roots a function with these outputs uses, in the order
-/// [`Taken::new`] takes their tokens back: M's lower triangle, r, then
-/// ∂M/∂q, ∂r/∂q and ∂r/∂q̇ for the state Jacobian, B_q for the input one.
-fn wanted_roots(roots: &Roots, with_m: bool, need_jx: bool, need_ju: bool) -> Vec<Id> {
+/// [`Taken::new`] takes their tokens back: M's lower triangle, r = Q − h
+/// (when q̈ comes from solving M q̈ = r), then ∂M/∂q, ∂r/∂q and ∂r/∂q̇ for
+/// the state Jacobian, B_q for the input one.
+fn wanted_roots(roots: &Roots, with_m: bool, with_r: bool, need_jx: bool, need_ju: bool) -> Vec<Id> {
     let mut all: Vec<Id> = Vec::new();
     for (i, row) in roots.m.iter().enumerate().filter(|_| with_m) {
         all.extend(&row[..=i]);
     }
-    all.extend(&roots.r);
+    if with_r {
+        all.extend(&roots.r);
+    }
     if need_jx {
         for row in roots.dm.iter().flatten().chain(&roots.dr_dq).chain(&roots.dr_dqd) {
             all.extend(row);
@@ -315,11 +317,11 @@ struct Taken {
 }
 
 impl Taken {
-    fn new(outputs: Vec<TokenStream>, n: usize, nu: usize, with_m: bool, need_jx: bool, need_ju: bool) -> Taken {
+    fn new(outputs: Vec<TokenStream>, n: usize, nu: usize, with_m: bool, with_r: bool, need_jx: bool, need_ju: bool) -> Taken {
         let mut it = outputs.into_iter();
         let mut row = |cols: usize| -> Vec<TokenStream> { (0..cols).map(|_| it.next().expect("one token per root")).collect() };
         let m = if with_m { (0..n).map(|i| row(i + 1)).collect() } else { vec![] };
-        let r = row(n);
+        let r = if with_r { row(n) } else { vec![] };
         let mut take = |rows: usize, cols: usize| -> Vec<Vec<TokenStream>> { (0..rows).map(|_| row(cols)).collect() };
         let dm = if need_jx { (0..n).map(|_| take(n, n)).collect() } else { vec![] };
         let dr_dq = if need_jx { take(n, n) } else { vec![] };
@@ -500,16 +502,19 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
             extra.extend(&rec.qdd);
         }
         if tree {
-            extra.extend(rec.s.iter().flatten().chain(rec.ud.iter().flatten()).chain(&rec.inv_d).chain(rec.offset.iter().flatten()));
+            extra.extend(rec.factor_roots());
         }
     }
-    let mut roots = wanted_roots(&lowered.roots, !tree, need_jx, need_ju);
+    // q̈ by solving M q̈ = r: for f, and for the state Jacobian's −(∂M/∂q)q̈;
+    // not when it comes from the recursion, and not for the input Jacobian.
+    let with_r = !rec_qdd && (want == Want::Rhs || need_jx);
+    let mut roots = wanted_roots(&lowered.roots, !tree, with_r, need_jx, need_ju);
     roots.extend(&extra);
     let Emitted { stmts, mut outputs, mut ops, vars } = emit(&lowered.dag, &roots);
     let mut extra_tokens = outputs.split_off(outputs.len() - extra.len()).into_iter();
     let rec_tokens: Vec<TokenStream> = extra_tokens.by_ref().take(if rec_qdd { n } else { 0 }).collect();
     let factor_tokens: Vec<TokenStream> = extra_tokens.collect();
-    let t = Taken::new(outputs, n, nu, !tree, need_jx, need_ju);
+    let t = Taken::new(outputs, n, nu, !tree, with_r, need_jx, need_ju);
     let mut body = bindings(d, &vars, Args::XU);
     body.extend(stmts);
     // Bind M's lower triangle to locals and factor it, unless the tree solves.
@@ -532,8 +537,8 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
             }
             names
         }
-        Some(chol) => chol.solve(&t.r, &mut ops),
-        None => vec![],
+        Some(chol) if with_r => chol.solve(&t.r, &mut ops),
+        _ => vec![],
     };
     // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
     let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {

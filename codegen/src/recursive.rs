@@ -168,6 +168,14 @@ pub struct Lowering {
     pub offset: Vec<[Id; 2]>,
 }
 
+impl Lowering {
+    /// The roots of the factorization, in the order the generated `_tree`
+    /// takes them: S (3 per joint), U/D (3 per joint), 1/D, the offsets.
+    pub fn factor_roots(&self) -> Vec<Id> {
+        self.s.iter().flatten().chain(self.ud.iter().flatten()).chain(&self.inv_d).chain(self.offset.iter().flatten()).copied().collect()
+    }
+}
+
 /// The articulated-body algorithm for `tree`, lowered into `dag`. The
 /// variables are the coordinate, velocity, input and parameter names, as
 /// in [`Dag::lower`].
