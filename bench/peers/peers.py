@@ -61,6 +61,7 @@ import queue
 import random
 import re
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -730,6 +731,20 @@ def gcc_version():
         return f"unavailable: {e}"
 
 
+def run_group(cmd, timeout):
+    """subprocess.run(cmd, capture_output=True, text=True, timeout=timeout) in a process group of its
+    own, killed whole on a timeout: gcc's cc1 would otherwise go on compiling after gcc is killed."""
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          start_new_session=True) as p:
+        try:
+            out, err = p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+            raise
+    return subprocess.CompletedProcess(cmd, p.returncode, out, err)
+
+
 def compile_driver(model, name, csrc, casadi_dir=None, timeout=600):
     mdir = BUILD / model
     (mdir / "cfg.h").write_text(cfg_header(model))
@@ -739,7 +754,7 @@ def compile_driver(model, name, csrc, casadi_dir=None, timeout=600):
         cmd += ["-DUSE_CASADI", "-I", str(casadi_dir)]
     cmd += ["-o", str(exe), str(HERE / "driver.c"), str(csrc), "-lm"]
     t = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    p = run_group(cmd, timeout)
     dt = time.perf_counter() - t
     if p.returncode != 0:
         raise RuntimeError(f"gcc failed ({' '.join(cmd)}):\n{p.stderr[-3000:]}")
