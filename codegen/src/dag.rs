@@ -7,7 +7,7 @@
 //! `sin`/`cos` of the same argument come from one `sin_cos` call.
 //!
 //! Hygiene: every name the emitter introduces starts with an underscore
-//! (`_t3`, `_s1`/`_c1`, and in [`crate::module`] `_m0_0`, `_l0_0`, `_z0_0`,
+//! (`_t3`, `_s1`/`_c1`, and in the module emitter `_m0_0`, `_l0_0`, `_z0_0`,
 //! the arguments rebound as `_x`, `_u`, `_p`, `_q`, the math shim `_m`),
 //! and model names match `[a-z][a-z0-9_]*`, so no model name can shadow
 //! one of ours or be shadowed by it: by construction, not by a list of

@@ -17,9 +17,9 @@ use crate::dag::{Dag, Id, Node};
 pub struct Program {
     /// The nodes, in topological order.
     pub nodes: Vec<Node>,
-    /// M[i][j] (symmetric; both triangles point to the same nodes).
+    /// `M[i][j]` (symmetric; both triangles point to the same nodes).
     pub mass_matrix: Vec<Vec<Id>>,
-    /// r[i] = Q_i − h_i, so that M·q̈ = r.
+    /// `r[i]` = Q_i − h_i, so that M·q̈ = r.
     pub r: Vec<Id>,
     /// ∂M_ij/∂q_k, as `[k][i][j]`.
     pub dmass_dq: Vec<Vec<Vec<Id>>>,

@@ -11,9 +11,9 @@
 //! velocity of the body-fixed point at the frame's origin (m/s); a force is
 //! (n, f_x, f_y), the moment about that origin (N·m) and the force (N).
 //! X moves a motion from the parent's frame to the child's, d_b =
-//! r_b − r_P ([`Joint::offset`]) further: X(ω, v) = (ω, v + ω × d). For
+//! r_b − r_P ([`lagrangen_derive::Joint::offset`]) further: X(ω, v) = (ω, v + ω × d). For
 //! body b with joint variable σ_b and relative velocity of its centre of
-//! gravity per unit σ̇_b [`Joint::axis`] = a_b:
+//! gravity per unit σ̇_b [`lagrangen_derive::Joint::axis`] = a_b:
 //!
 //! ```text
 //! S_b  = (ω_rel, a_x, a_y)                     motion subspace, ω_rel = 1 (revolute) or 0 (prismatic)
@@ -334,7 +334,7 @@ const CHECK_TOLERANCE: f64 = 1e-9;
 
 /// Lowers the recursive form of `d` into `dag` and checks it against the
 /// mass-matrix form (`m`, `r`: M(q) and Q − h in the same DAG) at
-/// [`CHECK_STATES`] random states, the first two with the parameters'
+/// `CHECK_STATES` (6) random states, the first two with the parameters'
 /// values and the others with each parameter scaled by a random factor in
 /// [0.8, 1.2] (so that equal default masses or lengths cannot hide a
 /// swapped index); `Err` says why it does not apply.

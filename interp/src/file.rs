@@ -5,7 +5,7 @@
 //! The document is versioned by [`FORMAT`]. Constants are stored as the
 //! bits of their f64 (hexadecimal), so a model read back evaluates bit for
 //! bit like the one written. Every node's children must have smaller ids
-//! (the DAG is topological), which [`read`] checks, so a damaged file is an
+//! (the DAG is topological), which `read` checks, so a damaged file is an
 //! error, never an out-of-bounds access or a cycle. Names must be plain
 //! identifiers, as in a mechanism file, and free text (units, descriptions,
 //! requirement messages) is made inert as on reading a model file

@@ -158,7 +158,7 @@ impl RuntimeModel {
 
     /// The model as a JSON document that [`RuntimeModel::from_json`] reads
     /// back into an identical model (bit for bit), in a process that never
-    /// derives; see [`file`].
+    /// derives; see [`mod@file`].
     pub fn to_json(&self) -> String {
         file::write(&self.inner.description)
     }

@@ -3,12 +3,12 @@
 //! per DAG node (so shared subexpressions are computed once, as in the
 //! generated code).
 //!
-//! A [`Plan`] is the part of the tape that some roots need, in topological
+//! A `Plan` is the part of the tape that some roots need, in topological
 //! order; running it fills the registers of those roots. Inputs are loaded
 //! from the state x = [q, q̇], the inputs u and the parameters p, in SI units.
 //!
 //! Nodes that depend only on constants and parameters are not in the
-//! plans: [`Tape::constant_plan`] computes all of them at once, and the
+//! plans: `Tape::constant_plan` computes all of them at once, and the
 //! model runs it only when the parameters change (a simulation calls the
 //! right-hand side millions of times with the same parameters).
 
