@@ -24,7 +24,7 @@
 
 use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
 
-use crate::print::{WIDTH, body_lines};
+use crate::print::{Prev, WIDTH, body_lines};
 
 /// The prefix of a body marker identifier.
 pub const BODY_MARKER: &str = "__lagrangen_body_";
@@ -55,15 +55,6 @@ enum Entry {
     Comment(String),
     /// The body with this index.
     Body(usize),
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum Prev {
-    Open,
-    Operand,
-    Keyword,
-    Tight,
-    Spaced,
 }
 
 const KEYWORDS: &[&str] = &[

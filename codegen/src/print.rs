@@ -35,8 +35,10 @@ struct Printer {
     marks: Vec<(usize, usize)>,
 }
 
+/// What the last printed token was, which decides the space before the
+/// next one (shared with [`crate::items`]).
 #[derive(Clone, Copy, PartialEq)]
-enum Prev {
+pub(crate) enum Prev {
     /// Start of a statement or after an opening delimiter or a comma.
     Open,
     /// After an operand: an identifier, a literal or a closing delimiter.
