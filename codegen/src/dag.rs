@@ -352,35 +352,38 @@ fn factor_content(terms: &[Expr]) -> Option<Expr> {
             common.insert(base.clone(), min);
         }
     }
+    // The content: the gcd of the numerators over the lcm of the
+    // denominators. Where that (or a term divided by it) does not fit in
+    // 64 bits, the sum is left unfactored.
     let gcd = lagrangen_derive::algebra::expr::gcd;
-    let mut num = 0i128;
-    let mut den = 1i128;
+    let mut num = 0i64;
+    let mut den = 1i64;
     for (c, _) in &split {
         num = gcd(num, c.num);
-        den = den / gcd(den, c.den) * c.den;
+        den = (den / gcd(den, c.den)).checked_mul(c.den)?;
     }
     let negative = split.iter().all(|(c, _)| c.num < 0);
-    let content_c = Rational::new(if negative { -num } else { num }, den);
+    let content_c = Rational::checked_new(i128::from(if negative { -num } else { num }), i128::from(den))?;
     if common.is_empty() && content_c.is_one() {
         return None;
     }
-    let inv = Rational::new(content_c.den, content_c.num);
+    let inv = content_c.recip()?;
     let rest: Vec<Expr> = split
         .into_iter()
         .map(|(c, m)| {
-            let mut f = vec![Expr::rat(c.checked_mul(inv).expect("the content divides every coefficient"))];
+            let mut f = vec![Expr::rat(c.checked_mul(inv)?)];
             for (base, e) in m {
                 let e = match common.get(&base) {
-                    Some(k) => e.checked_add(k.neg()).expect("exponent"),
+                    Some(k) => e.checked_add(k.neg())?,
                     None => e,
                 };
                 if !e.is_zero() {
                     f.push(Expr::pow(base, e));
                 }
             }
-            Expr::mul(f)
+            Some(Expr::mul(f))
         })
-        .collect();
+        .collect::<Option<_>>()?;
     let mut content: Vec<Expr> = vec![Expr::rat(content_c)];
     content.extend(common.into_iter().map(|(b, e)| Expr::pow(b, e)));
     content.push(Expr::add(rest));

@@ -199,7 +199,7 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> L
             }
         }
         let a_own = joints[j].row.iter().find(|(k, _)| *k == own).expect("own coordinate in row").1;
-        tau[j] = o.times(lagrangen_derive::Rational::new(a_own.den, a_own.num), acc);
+        tau[j] = o.times(a_own.recip().expect("tree recovery inverted a_own"), acc);
     }
 
     // Root to leaves: offsets, motion subspaces, velocities, bias terms.
@@ -320,7 +320,7 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> L
             }
         }
         let a_own = a_own.expect("own coordinate in row");
-        qdd[jt.own] = o.times(lagrangen_derive::Rational::new(a_own.den, a_own.num), acc);
+        qdd[jt.own] = o.times(a_own.recip().expect("tree recovery inverted a_own"), acc);
     }
     Lowering { qdd, s, ud, inv_d: inv_ds, offset: offs }
 }

@@ -85,8 +85,9 @@ impl<'a> Ctx<'a> {
                 &self.model.file,
                 self.stage.borrow().clone(),
                 None,
-                "exact arithmetic overflowed the 128-bit rationals of lagrangen's expressions: the numbers of this \
-                 model multiply out beyond about 1.7e38; write large or small constants as parameters, or use other units",
+                "exact arithmetic overflowed the 64-bit rationals of lagrangen's expressions: the numbers of this \
+                 model multiply out beyond about 9.2e18; use fewer digits in decimals, write large or small constants \
+                 as parameters, or use other units",
             ));
         }
         let terms = crate::algebra::poly::expanded_terms(e);

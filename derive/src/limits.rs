@@ -13,7 +13,7 @@
 //! | [`MAX_EXPR_NODES`] | 2 048 | an expression of thousands of distinct terms |
 //! | [`MAX_NESTING`] | 32 | `sin(sin(…))` or `m*(1/2 + m*(…))` hundreds deep (stack overflow) |
 //! | [`MAX_EXPONENT`] | 64 | `(2 + cos θ)^-1000000` (never ends), `l2^4294967297` (wraps) |
-//! | [`MAX_LITERAL_DIGITS`] | 36 | `1e400`, numbers beyond 128-bit rationals |
+//! | [`MAX_LITERAL_DIGITS`] | 18 | `1e400`, numbers beyond 64-bit rationals |
 //! | [`MAX_EXPANDED_TERMS`] | 100 000 | an expansion whose result would not fit in memory or time |
 //! | [`ENGINE_STACK_BYTES`] | 256 MiB | the symbolic engine thread's stack (reserved, not committed) |
 //!
@@ -33,10 +33,10 @@ pub const MAX_EXPR_NODES: usize = 2_048;
 /// signs and powers each add a level.
 pub const MAX_NESTING: usize = 32;
 /// The largest |p| of an exponent `x^p` (input or derived).
-pub const MAX_EXPONENT: i128 = 64;
-/// Significant digits of a numerator or denominator in a literal (128-bit
-/// rationals hold 38).
-pub const MAX_LITERAL_DIGITS: usize = 36;
+pub const MAX_EXPONENT: i64 = 64;
+/// Significant digits of a numerator or denominator in a literal (64-bit
+/// rationals hold 18).
+pub const MAX_LITERAL_DIGITS: usize = 18;
 /// An upper bound on the number of terms that one expansion may produce
 /// (products of sums multiplied out, before like terms combine). The
 /// derivation's cost follows the largest such bound it meets: measured
@@ -304,7 +304,7 @@ impl Parser<'_> {
                 if nd.max(dd) > MAX_LITERAL_DIGITS {
                     return Err(format!(
                         "the number `{s}` is out of range: exact numbers have at most {MAX_LITERAL_DIGITS} significant \
-                         digits (128-bit rationals); make it a parameter in other units"
+                         digits (64-bit rationals); make it a parameter in other units"
                     ));
                 }
                 self.node(a, b, Some(v))

@@ -126,7 +126,9 @@ pub(crate) fn kinematic_tree(ctx: &Ctx<'_>, d: &Derivation) -> Result<std::resul
         }
         let rel = |c: usize| ctx.simplify_sum(vec![body.position[c].expr.clone(), neg(&parent_pos[c])]);
         let offset = [rel(0)?, rel(1)?];
-        let inv = Expr::rat(Rational::new(a_own.den, a_own.num));
+        let Some(inv) = a_own.recip().map(Expr::rat) else {
+            return Ok(Err(format!("the joint of body `{}` has a coefficient {a_own} of `{}` with no 64-bit reciprocal", body.name, ctx.q[own])));
+        };
         let axis_of = |c: usize| ctx.dq(&offset[c], own).and_then(|g| ctx.simplify(&Expr::mul(vec![inv.clone(), g])));
         let axis = [axis_of(0)?, axis_of(1)?];
         owner[own] = Some(joints.len());

@@ -36,10 +36,10 @@ impl Dim {
 
     /// `self^(num/den)`, if the result has integer exponents that fit
     /// (checked arithmetic: no exponent wraps).
-    pub fn pow_rational(self, num: i128, den: i128) -> Option<Dim> {
+    pub fn pow_rational(self, num: i64, den: i64) -> Option<Dim> {
         let mut out = [0i32; 3];
         for (o, &e) in out.iter_mut().zip(self.0.iter()) {
-            let p = i128::from(e).checked_mul(num)?;
+            let p = i64::from(e).checked_mul(num)?;
             if den == 0 || p % den != 0 {
                 return None;
             }

@@ -20,7 +20,7 @@ const SYMS: [&str; 5] = ["x", "y", "a", "b", "qd"];
 fn atom(r: &mut Lcg) -> Expr {
     let s = |r: &mut Lcg| Expr::sym(SYMS[(r.next_f64() * SYMS.len() as f64) as usize]);
     match (r.next_f64() * 5.0) as u32 {
-        0 => Expr::rat(Rational::new((r.next_f64() * 9.0) as i128 - 4, 1 + (r.next_f64() * 3.0) as i128)),
+        0 => Expr::rat(Rational::new((r.next_f64() * 9.0) as i64 - 4, 1 + (r.next_f64() * 3.0) as i64)),
         1 | 2 => s(r),
         3 => Expr::fun(Func::Sin, s(r)),
         _ => Expr::fun(Func::Cos, s(r)),
@@ -30,7 +30,7 @@ fn atom(r: &mut Lcg) -> Expr {
 /// A random monomial of up to four atoms, each to a power 1–3.
 fn monomial(r: &mut Lcg) -> Expr {
     let k = 1 + (r.next_f64() * 4.0) as usize;
-    Expr::mul((0..k).map(|_| Expr::pow(atom(r), Rational::int(1 + (r.next_f64() * 3.0) as i128))).collect())
+    Expr::mul((0..k).map(|_| Expr::pow(atom(r), Rational::int(1 + (r.next_f64() * 3.0) as i64))).collect())
 }
 
 /// A random sum of up to five monomials.
@@ -193,7 +193,7 @@ fn derivatives_through_definitions_agree_with_symbolica_on_the_inlined_form() {
                 ("del".to_string(), sym::parse_expr("asin(k*sin(x)/l)").unwrap()),
             ];
             let e = Expr::add(vec![
-                Expr::mul(vec![sum(&mut r), Expr::pow(Expr::sym("w"), Rational::new(1 + 2 * (case % 3) as i128, 2))]),
+                Expr::mul(vec![sum(&mut r), Expr::pow(Expr::sym("w"), Rational::new(1 + 2 * (case % 3) as i64, 2))]),
                 Expr::mul(vec![monomial(&mut r), Expr::sym("gam")]),
                 Expr::mul(vec![monomial(&mut r), Expr::fun(Func::Sin, Expr::sym("del"))]),
             ]);

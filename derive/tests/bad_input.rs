@@ -201,21 +201,19 @@ fn unknown_key_is_rejected() {
 
 #[test]
 fn long_decimal_literals_that_outgrow_exact_arithmetic() {
-    // Squared in the kinetic energy, a 24-digit decimal gives rationals of
-    // about 48 digits, beyond 128 bits (38): a clear error, not a panic or
+    // Squared in the kinetic energy, a 15-digit decimal gives rationals of
+    // about 30 digits, beyond 64 bits (18): a clear error, not a panic or
     // a float.
     let e = fails(&replace(
         "position = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]",
-        "position = [\"l2*cos(theta) + sqrt(beta) + 0.000123456789123456789123*l2*sin(theta)^3\", \"0\"]",
+        "position = [\"l2*cos(theta) + sqrt(beta) + 0.000123456789123*l2*sin(theta)^3\", \"0\"]",
     ));
-    assert_eq!(e.kind, ErrorKind::Unsupported);
-    assert!(e.message.contains("128-bit") && e.message.contains("fewer digits"), "{e}");
-    // A 15-digit decimal stays within 128 bits (its square has 30 digits)
-    // and derives exactly; symbolica's numbers beyond 64 bits are read
-    // into 128-bit rationals when they fit.
+    assert!(e.message.contains("64-bit") && e.message.contains("fewer digits"), "{e}");
+    // A decimal of 6 digits over 10⁷ stays within 64 bits (its square is
+    // a 12-digit number over 10¹⁴) and derives exactly.
     let text = replace(
         "position = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]",
-        "position = [\"l2*cos(theta) + sqrt(beta) + 0.000123456789123*l2*sin(theta)^3\", \"0\"]",
+        "position = [\"l2*cos(theta) + sqrt(beta) + 0.0123456*l2*sin(theta)^3\", \"0\"]",
     );
     Model::from_str(&text, &file()).and_then(|m| derive(&m)).unwrap();
 }

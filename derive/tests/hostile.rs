@@ -52,9 +52,9 @@ fn fails(text: &str, key: &str, message: &str) -> ModelError {
 
 #[test]
 fn rational_overflow_is_an_error_with_the_key() {
-    // 1e13·m4 at 1e13·l2·cos θ: the kinetic energy's coefficient is 1e39 > 2^127.
-    let text = with(PISTON, "mass = \"1e13*m4\"\nposition = [\"1e13*l2*cos(theta) + sqrt(beta)\", \"0\"]");
-    let e = fails(&text, "body[2]", "128-bit");
+    // 1e7·m4 at 1e7·l2·cos θ: the kinetic energy's coefficient is 1e21 > 2^63.
+    let text = with(PISTON, "mass = \"1e7*m4\"\nposition = [\"1e7*l2*cos(theta) + sqrt(beta)\", \"0\"]");
+    let e = fails(&text, "body[2]", "64-bit");
     assert_eq!(e.kind, ErrorKind::Unsupported);
     // And exact integers in the file are read exactly: 10^13 is not a float.
     run(&with(PISTON, "mass = \"1e13*m4/10000000000000\"\nposition = [\"l2*cos(theta) + sqrt(beta)\", \"0\"]")).unwrap();
@@ -63,7 +63,7 @@ fn rational_overflow_is_an_error_with_the_key() {
 #[test]
 fn overflow_inside_exact_arithmetic_never_panics() {
     use lagrangen_derive::{Expr, Rational, algebra::expr};
-    let big = Expr::rat(Rational::int(i128::MAX / 2 + 1));
+    let big = Expr::rat(Rational::int(i64::MAX / 2 + 1));
     expr::take_overflow();
     let p = Expr::mul(vec![big.clone(), big.clone(), Expr::sym("x")]);
     assert!(expr::take_overflow(), "the overflow was not recorded");

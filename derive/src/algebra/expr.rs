@@ -25,7 +25,7 @@ thread_local! {
     static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Records that exact arithmetic overflowed 128 bits on this thread. The
+/// Records that exact arithmetic overflowed 64 bits on this thread. The
 /// constructors that cannot fail ([`Expr::add`], [`Expr::mul`]) then leave
 /// the two numbers unfolded, which is still the same value, and the
 /// derivation turns the flag into an error that names the key
@@ -39,43 +39,36 @@ pub fn take_overflow() -> bool {
     OVERFLOW.with(|c| c.replace(false))
 }
 
-/// An exact rational `num/den`, `den > 0`, in lowest terms.
+/// An exact rational `num/den`, `den > 0`, in lowest terms, stored in 64
+/// bits each (16 bytes, so an [`Expr`] is 24). Arithmetic runs in 128-bit
+/// intermediates, which cannot overflow for 64-bit operands, and fails
+/// (`None`) only when the reduced result does not fit in 64 bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Rational {
-    pub num: i128,
-    pub den: i128,
+    pub num: i64,
+    pub den: i64,
 }
 
 /// The greatest common divisor of |a| and |b| (0 for two zeros).
-pub fn gcd(a: i128, b: i128) -> i128 {
-    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
-    while b != 0 {
-        if a <= u128::from(u64::MAX) && b <= u128::from(u64::MAX) {
-            // Both fit in 64 bits: finish with hardware division instead
-            // of the software 128-bit one. The numbers of a derivation
-            // almost always take this path.
-            let (mut x, mut y) = (a as u64, b as u64);
-            while y != 0 {
-                let t = x % y;
-                x = y;
-                y = t;
-            }
-            return x as i128;
-        }
-        let t = a % b;
-        a = b;
-        b = t;
-    }
-    a as i128
+pub fn gcd(a: i64, b: i64) -> i64 {
+    let g = gcd_u64(a.unsigned_abs(), b.unsigned_abs());
+    // gcd(−2⁶³, 0) and gcd(−2⁶³, −2⁶³) are 2⁶³, which is not an i64; no
+    // caller divides by it, since it only arises for a zero partner.
+    i64::try_from(g).unwrap_or(i64::MIN)
 }
 
-/// `a / b` for an exact division, in 64-bit arithmetic when both fit.
-#[inline]
-fn div(a: i128, b: i128) -> i128 {
-    match (i64::try_from(a), i64::try_from(b)) {
-        (Ok(x), Ok(y)) if y != -1 => i128::from(x / y),
-        _ => a / b,
+/// Euclid in hardware 64-bit division.
+fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        (a, b) = (b, a % b);
     }
+    a
+}
+
+/// gcd(|a|, b) for a 128-bit `a` and a positive 64-bit `b`: one 128-bit
+/// remainder, then 64-bit Euclid.
+fn gcd_wide(a: i128, b: u64) -> u64 {
+    gcd_u64((a.unsigned_abs() % u128::from(b)) as u64, b)
 }
 
 impl Rational {
@@ -83,16 +76,49 @@ impl Rational {
     pub const ONE: Rational = Rational { num: 1, den: 1 };
     pub const HALF: Rational = Rational { num: 1, den: 2 };
 
-    pub fn new(num: i128, den: i128) -> Rational {
+    /// `num/den` in lowest terms. Panics on a zero denominator, which is a
+    /// caller's bug. When the reduced value does not fit in 64 bits (only
+    /// `i64::MIN` over a negative denominator), the overflow is flagged
+    /// ([`note_overflow`]) and zero returned; use [`Rational::checked_new`]
+    /// where that can happen.
+    pub fn new(num: i64, den: i64) -> Rational {
         assert!(den != 0, "zero denominator");
         if den == 1 {
             return Rational { num, den };
         }
-        let g = gcd(num, den).max(1);
-        let s = if den < 0 { -1 } else { 1 };
-        Rational { num: s * div(num, g), den: s * div(den, g) }
+        if den > 0 {
+            // g divides den, so it is a positive i64 and nothing overflows.
+            let g = gcd_u64(num.unsigned_abs(), den as u64) as i64;
+            return Rational { num: num / g, den: den / g };
+        }
+        Rational::checked_new(i128::from(num), i128::from(den)).unwrap_or_else(|| {
+            note_overflow();
+            Rational::ZERO
+        })
     }
-    pub fn int(n: i128) -> Rational {
+
+    /// `num/den` in lowest terms, or `None` if `den` is zero or the reduced
+    /// value does not fit in 64 bits.
+    pub fn checked_new(num: i128, den: i128) -> Option<Rational> {
+        if den == 0 {
+            return None;
+        }
+        let g = match (u64::try_from(num.unsigned_abs()), u64::try_from(den.unsigned_abs())) {
+            (Ok(a), Ok(b)) => u128::from(gcd_u64(a, b)),
+            _ => {
+                let (mut a, mut b) = (num.unsigned_abs(), den.unsigned_abs());
+                while b != 0 {
+                    (a, b) = (b, a % b);
+                }
+                a
+            }
+        };
+        let g = i128::try_from(g).ok()?.max(1);
+        let s = if den < 0 { -1 } else { 1 };
+        Some(Rational { num: i64::try_from(s * (num / g)).ok()?, den: i64::try_from(s * (den / g)).ok()? })
+    }
+
+    pub fn int(n: i64) -> Rational {
         Rational { num: n, den: 1 }
     }
     pub fn is_zero(self) -> bool {
@@ -107,31 +133,74 @@ impl Rational {
     pub fn to_f64(self) -> f64 {
         self.num as f64 / self.den as f64
     }
+
+    /// 1/r, or `None` for zero or for a value whose reciprocal does not fit.
+    pub fn recip(self) -> Option<Rational> {
+        if self.num == 0 {
+            return None;
+        }
+        let s = self.num.signum();
+        Some(Rational { num: s.checked_mul(self.den)?, den: self.num.checked_abs()? })
+    }
+
+    /// The exact product: factors cancelled crosswise first, which leaves
+    /// the result in lowest terms, so that a product that overflows 64 bits
+    /// is one whose exact value does not fit.
     pub fn checked_mul(self, o: Rational) -> Option<Rational> {
         if self.den == 1 && o.den == 1 {
             return Some(Rational::int(self.num.checked_mul(o.num)?));
         }
-        let g1 = gcd(self.num, o.den).max(1);
-        let g2 = gcd(o.num, self.den).max(1);
-        let num = div(self.num, g1).checked_mul(div(o.num, g2))?;
-        let den = div(self.den, g2).checked_mul(div(o.den, g1))?;
-        Some(Rational::new(num, den))
+        if self.num == 0 || o.num == 0 {
+            return Some(Rational::ZERO);
+        }
+        // Each gcd divides a positive i64 denominator, so it is an i64.
+        let g1 = gcd_u64(self.num.unsigned_abs(), o.den as u64) as i64;
+        let g2 = gcd_u64(o.num.unsigned_abs(), self.den as u64) as i64;
+        let num = (self.num / g1).checked_mul(o.num / g2)?;
+        let den = (self.den / g2).checked_mul(o.den / g1)?;
+        Some(Rational { num, den })
     }
+
+    /// The exact sum: with g = gcd(b, d), a/b + c/d = (a·(d/g) + c·(b/g)) /
+    /// (b·d/g), formed in 128 bits, and only gcd(that numerator, g) can
+    /// still divide both (Henrici), so most sums need no gcd at all.
     pub fn checked_add(self, o: Rational) -> Option<Rational> {
         if self.den == 1 && o.den == 1 {
             return Some(Rational::int(self.num.checked_add(o.num)?));
         }
-        let g = gcd(self.den, o.den).max(1);
-        let l = div(self.den, g).checked_mul(o.den)?;
-        let num = self
-            .num
-            .checked_mul(div(l, self.den))?
-            .checked_add(o.num.checked_mul(div(l, o.den))?)?;
-        Some(Rational::new(num, l))
+        let g = gcd_u64(self.den as u64, o.den as u64);
+        let (b, d) = (self.den / g as i64, o.den / g as i64);
+        let num = i128::from(self.num) * i128::from(d) + i128::from(o.num) * i128::from(b);
+        if num == 0 {
+            return Some(Rational::ZERO);
+        }
+        let den = i128::from(b) * i128::from(o.den);
+        let g2 = if g == 1 {
+            1
+        } else {
+            match i64::try_from(num) {
+                Ok(n) => gcd_u64(n.unsigned_abs(), g),
+                Err(_) => gcd_wide(num, g),
+            }
+        };
+        Some(Rational { num: i64::try_from(div_small(num, g2)).ok()?, den: i64::try_from(div_small(den, g2)).ok()? })
     }
 }
 
-/// −r; the negation of −2¹²⁷ overflows, is flagged ([`note_overflow`])
+/// `a / g` for an exact division by a positive `g`, in 64-bit arithmetic
+/// when `a` fits (the common case, and no 128-bit division routine).
+#[inline]
+fn div_small(a: i128, g: u64) -> i128 {
+    if g == 1 {
+        return a;
+    }
+    match i64::try_from(a) {
+        Ok(x) => i128::from(x / g as i64),
+        Err(_) => a / i128::from(g),
+    }
+}
+
+/// −r; the negation of −2⁶³ overflows, is flagged ([`note_overflow`])
 /// and leaves `r` unchanged.
 impl std::ops::Neg for Rational {
     type Output = Rational;
@@ -394,7 +463,7 @@ pub struct DomainViolation {
 }
 
 impl Expr {
-    pub fn num(n: i128) -> Expr {
+    pub fn num(n: i64) -> Expr {
         Expr::Num(Rational::int(n))
     }
     pub fn rat(r: Rational) -> Expr {
@@ -666,7 +735,7 @@ impl Expr {
 }
 
 pub(crate) fn pow_f64(x: f64, e: Rational) -> f64 {
-    if e.is_integer() && e.num.abs() < i32::MAX as i128 {
+    if e.is_integer() && e.num.abs() < i64::from(i32::MAX) {
         x.powi(e.num as i32)
     } else if e == Rational::HALF {
         x.sqrt()
@@ -872,15 +941,21 @@ pub fn lookup(env: &BTreeMap<String, f64>, s: &str) -> f64 {
     env.get(s).copied().unwrap_or(f64::NAN)
 }
 
-/// The exact rational of a short decimal such as a gravity direction component.
+/// The exact rational of a short decimal such as a gravity direction
+/// component; otherwise the nearest one over 10^k for the largest k ≤ 12
+/// whose numerator fits in 64 bits (|v| beyond 9.2·10¹⁸ saturates).
 pub fn float_to_rational(v: f64) -> Rational {
-    for den in [1i128, 2, 4, 5, 8, 10, 16, 20, 100, 1000, 10_000, 100_000, 1_000_000] {
+    for den in [1i64, 2, 4, 5, 8, 10, 16, 20, 100, 1000, 10_000, 100_000, 1_000_000] {
         let num = (v * den as f64).round();
-        if (num / den as f64 - v).abs() < 1e-15 {
-            return Rational::new(num as i128, den);
+        if (num / den as f64 - v).abs() < 1e-15 && num.abs() < 9.2e18 {
+            return Rational::new(num as i64, den);
         }
     }
-    Rational::new((v * 1e12).round() as i128, 1_000_000_000_000)
+    let mut den = 1_000_000_000_000i64;
+    while den > 1 && (v * den as f64).abs() >= 9.2e18 {
+        den /= 10;
+    }
+    Rational::new((v * den as f64).round() as i64, den)
 }
 
 #[cfg(test)]
@@ -895,8 +970,8 @@ mod tests {
         assert_eq!(a.to_string(), "a + b");
     }
 
-    /// Euclid in 128-bit arithmetic throughout: the reference for the
-    /// 64-bit fast path of [`gcd`].
+    /// Euclid in 128-bit arithmetic throughout: the reference for [`gcd`]
+    /// and for the reduction in the checks below.
     fn gcd_reference(a: i128, b: i128) -> i128 {
         let (mut a, mut b) = (a.abs(), b.abs());
         while b != 0 {
@@ -905,17 +980,24 @@ mod tests {
         a
     }
 
-    /// Values across the magnitudes where the fast paths switch: small,
-    /// near 2⁶³ and 2⁶⁴, and beyond; both signs.
-    fn samples() -> Vec<i128> {
-        let mut v = vec![0, 1, -1, 2, 6, -35, 1 << 40, i128::from(i64::MAX), i128::from(i64::MIN), i128::from(u64::MAX), 1 << 64, (1 << 64) + 1, 3 << 70, -(5 << 90)];
+    /// `n/d` reduced in 128 bits, if it fits in 64: the reference rational.
+    fn reference(n: i128, d: i128) -> Option<(i64, i64)> {
+        let g = gcd_reference(n, d).max(1);
+        let s = if d < 0 { -1 } else { 1 };
+        Some((i64::try_from(s * n / g).ok()?, i64::try_from(s * d / g).ok()?))
+    }
+
+    /// Values across the magnitudes where 64-bit results stop fitting:
+    /// small, near 2³¹, 2³² and 2⁶³, and i64's extremes; both signs.
+    fn samples() -> Vec<i64> {
+        let mut v = vec![0, 1, -1, 2, 6, -35, 1 << 31, 1 << 32, (1 << 32) + 1, 3_037_000_499, 3_037_000_500, i64::MAX, i64::MIN, i64::MIN + 1, i64::MAX - 1, -(1 << 62)];
         let mut x: u64 = 0x2545f4914f6cdd1d;
         for k in 0..200 {
             x ^= x << 13;
             x ^= x >> 7;
             x ^= x << 17;
-            let shift = (k * 7) % 100;
-            let m = i128::from(x % 1_000_003) * (1i128 << shift) * if k % 3 == 0 { -1 } else { 1 };
+            let shift = (k * 7) % 44;
+            let m = (x % 1_000_003) as i64 * (1i64 << shift) * if k % 3 == 0 { -1 } else { 1 };
             v.push(m);
         }
         v
@@ -926,24 +1008,51 @@ mod tests {
         let v = samples();
         for &a in &v {
             for &b in &v {
-                assert_eq!(gcd(a, b), gcd_reference(a, b), "gcd({a}, {b})");
+                let want = gcd_reference(i128::from(a), i128::from(b));
+                match i64::try_from(want) {
+                    Ok(w) => assert_eq!(gcd(a, b), w, "gcd({a}, {b})"),
+                    // Only 2⁶³ itself (from i64::MIN with 0 or i64::MIN).
+                    Err(_) => assert_eq!(gcd(a, b), i64::MIN, "gcd({a}, {b})"),
+                }
             }
         }
     }
 
     #[test]
-    fn rational_arithmetic_is_exact_and_canonical() {
-        // Checked by cross-multiplication: a/b · c/d = p/q ⇔ a·c·q = p·b·d,
-        // on values small enough that the check itself cannot overflow.
-        let v: Vec<i128> = samples().into_iter().map(|x| x % 100_003).collect();
-        for w in v.windows(4) {
-            let (a, b, c, d) = (w[0], w[1].abs().max(1), w[2], w[3].abs().max(1));
-            let (x, y) = (Rational::new(a, b), Rational::new(c, d));
-            for (r, n, m) in [(x.checked_mul(y).unwrap(), a * c, b * d), (x.checked_add(y).unwrap(), a * d + c * b, b * d)] {
-                assert!(r.den > 0 && gcd_reference(r.num, r.den) == 1, "{r} is not in lowest terms");
-                assert_eq!(r.num * m, n * r.den, "{a}/{b}, {c}/{d} gave {r}");
+    fn rational_arithmetic_is_exact_canonical_and_fails_only_beyond_64_bits() {
+        // Every pair of operands built from the samples, including
+        // products and sums whose reduced value does not fit: the checked
+        // operations must give the 128-bit reference exactly, or `None`
+        // exactly when the reference does not fit in 64 bits.
+        let v = samples();
+        let mut rationals = Vec::new();
+        for w in v.windows(2) {
+            if let Some(r) = Rational::checked_new(i128::from(w[0]), i128::from(w[1])) {
+                assert_eq!(Some((r.num, r.den)), reference(i128::from(w[0]), i128::from(w[1])));
+                rationals.push(r);
             }
         }
+        let (mut fits, mut overflows) = (0, 0);
+        for x in &rationals {
+            for y in rationals.iter().step_by(7) {
+                let (a, b, c, d) = (i128::from(x.num), i128::from(x.den), i128::from(y.num), i128::from(y.den));
+                for (got, n, m) in [(x.checked_mul(*y), a * c, b * d), (x.checked_add(*y), a * d + c * b, b * d)] {
+                    let want = reference(n, m);
+                    assert_eq!(got.map(|r| (r.num, r.den)), want, "{x} and {y}: n/m = {n}/{m}");
+                    if want.is_some() { fits += 1 } else { overflows += 1 }
+                }
+            }
+            if let Some(inv) = x.recip() {
+                assert_eq!(x.checked_mul(inv), Some(Rational::ONE), "1/{x} = {inv}");
+            }
+        }
+        assert!(fits > 1000 && overflows > 1000, "{fits} results fit, {overflows} overflow: the samples miss a side");
+        // The constructor that cannot fail flags what does not fit.
+        take_overflow();
+        assert_eq!(Rational::new(i64::MIN, -1), Rational::ZERO);
+        assert!(take_overflow());
+        assert_eq!(Rational::new(6, -4), Rational { num: -3, den: 2 });
+        assert!(!take_overflow());
     }
 
     #[test]

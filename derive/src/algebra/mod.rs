@@ -13,7 +13,8 @@
 //!   like factors (`x²·x³` stays two factors): expanded, combined forms
 //!   come from [`poly`] or symbolica, and only they are compared for
 //!   equality.
-//!   Numbers are exact [`expr::Rational`]s over 128 bits; an overflow is a
+//!   Numbers are exact [`expr::Rational`]s in 64 bits (128-bit
+//!   intermediates); an overflow is a
 //!   sticky flag ([`expr::take_overflow`]), never a wrong number.
 //! * **The home-made algebra does the polynomial bulk** of a derivation:
 //!   [`poly`] multiplies, collects like terms and differentiates expanded

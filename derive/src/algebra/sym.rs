@@ -210,7 +210,7 @@ pub fn parse_expr(text: &str) -> Result<Expr, String> {
         crate::algebra::expr::take_overflow();
         let e = to_expr(atom.as_view())?;
         if crate::algebra::expr::take_overflow() {
-            return Err("its numbers multiply out beyond the 128-bit rationals of lagrangen's expressions (about 1.7e38); \
+            return Err("its numbers multiply out beyond the 64-bit rationals of lagrangen's expressions (about 9.2e18); \
                         write large or small constants as parameters, or use other units"
                 .to_string());
         }
@@ -219,28 +219,34 @@ pub fn parse_expr(text: &str) -> Result<Expr, String> {
     .map_err(|e| e.0)?
 }
 
+/// The error for a number beyond lagrangen's 64-bit rationals; `text` is
+/// the number as symbolica prints it.
+fn too_large(text: &str) -> String {
+    format!(
+        "exact arithmetic reached a number of about {} digits, beyond the 64-bit rationals of lagrangen's expressions \
+         (about 9.2e18); the numbers of this model multiply out too far: use fewer digits in decimals, write large or \
+         small constants as parameters, or use other units",
+        text.trim_start_matches('-').split('/').map(str::len).max().unwrap_or(0)
+    )
+}
+
 /// An exact rational from symbolica's number, checked: numbers beyond
-/// 128 bits and non-finite results are errors that say what they are.
+/// 64 bits and non-finite results are errors that say what they are.
 fn rational_of(n: CoefficientView<'_>, atom: AtomView<'_>) -> Result<Rational, String> {
     match n {
         CoefficientView::Natural(num, den, inum, _) => {
             if inum != 0 {
                 return Err("complex numbers are not supported".into());
             }
-            Ok(Rational::new(i128::from(num), i128::from(den)))
+            Rational::checked_new(i128::from(num), i128::from(den)).ok_or_else(|| too_large(&atom.to_string()))
         }
         CoefficientView::Large(..) => {
-            // Beyond 64 bits in symbolica; it may still fit in 128.
+            // Beyond 64 bits in symbolica; it may still reduce to 64.
             let text = atom.to_string();
             let (num, den) = text.split_once('/').unwrap_or((&text, "1"));
             match (num.trim().parse::<i128>(), den.trim().parse::<i128>()) {
-                (Ok(a), Ok(b)) if b != 0 => Ok(Rational::new(a, b)),
-                _ => Err(format!(
-                    "exact arithmetic reached a number of about {} digits, beyond the 128-bit rationals of lagrangen's expressions; \
-                     the numbers of this model multiply out too far: use fewer digits in decimals, write large or small constants \
-                     as parameters, or use other units",
-                    text.len()
-                )),
+                (Ok(a), Ok(b)) if b != 0 => Rational::checked_new(a, b).ok_or_else(|| too_large(&text)),
+                _ => Err(too_large(&text)),
             }
         }
         other => {
@@ -303,7 +309,7 @@ pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
                 return Err(format!("only numeric exponents are supported, found `{e}`"));
             };
             let p = rational_of(n.get_coeff_view(), e)?;
-            if p.num.abs() > crate::limits::MAX_EXPONENT || p.den > crate::limits::MAX_EXPONENT {
+            if p.num.unsigned_abs() > crate::limits::MAX_EXPONENT.unsigned_abs() || p.den > crate::limits::MAX_EXPONENT {
                 return Err(format!(
                     "the exponent {p} in `{a}` is out of range: lagrangen accepts exponents p with |p| ≤ {} and a denominator ≤ {}",
                     crate::limits::MAX_EXPONENT,
@@ -333,24 +339,9 @@ pub fn to_atom(e: &Expr) -> Atom {
     }
 }
 
-/// A rational as a symbolica number, exactly: as 64-bit integers when both
-/// parts fit, else assembled from 32-bit limbs (no truncating casts).
+/// A rational as a symbolica number, exactly (both parts are 64-bit).
 fn number(r: Rational) -> Atom {
-    match (i64::try_from(r.num), i64::try_from(r.den)) {
-        (Ok(n), Ok(d)) => Atom::num((n, d)),
-        _ => integer(r.num) * integer(r.den).pow(Atom::num(-1)),
-    }
-}
-
-/// An i128 as a symbolica integer: Σ limb_k·2^(32k), each limb < 2^32.
-fn integer(v: i128) -> Atom {
-    let u = v.unsigned_abs();
-    let mut acc = Atom::num(0);
-    for shift in [96u32, 64, 32, 0] {
-        let limb = u32::try_from((u >> shift) & 0xffff_ffff).unwrap_or(u32::MAX);
-        acc = acc * Atom::num(1i64 << 32) + Atom::num(i64::from(limb));
-    }
-    if v < 0 { -acc } else { acc }
+    Atom::num((r.num, r.den))
 }
 
 fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
@@ -458,10 +449,10 @@ mod tests {
     }
 
     #[test]
-    fn rationals_beyond_64_bits_cross_the_seam_exactly() {
-        // Numerators and denominators beyond i64, both signs: through the
-        // limbs into symbolica, and back through its decimal text.
-        for (n, d) in [(10i128.pow(30) + 7, 3 * 10i128.pow(20)), (-(i128::MAX / 5), 1), (i128::MAX, i128::MAX - 2), (-1, 10i128.pow(37))] {
+    fn rationals_at_the_ends_of_64_bits_cross_the_seam_exactly() {
+        // Numerators and denominators at i64's ends, both signs: into
+        // symbolica and back.
+        for (n, d) in [(i64::MAX, 3), (i64::MIN, 1), (i64::MAX, i64::MAX - 2), (-1, 10i64.pow(18)), (i64::MIN + 1, i64::MAX)] {
             let r = Rational::new(n, d);
             let e = Expr::mul(vec![Expr::rat(r), Expr::sym("x")]);
             let back = run({
@@ -471,9 +462,11 @@ mod tests {
             .unwrap();
             assert_eq!(back, e, "{n}/{d}");
         }
-        // Beyond 128 bits: an error that says so.
-        let err = parse_expr("100000000000000000000*100000000000000000000*x").unwrap_err();
-        assert!(err.contains("128-bit"), "{err}");
+        // A product beyond 64 bits that cancels back: 10²⁰·x − 10²⁰·x + 2·x = 2·x.
+        assert_eq!(parse_expr("10000000000*10000000000*x - 100000000*1000000000000*x + 2*x").unwrap(), parse_expr("2*x").unwrap());
+        // Beyond 64 bits: an error that says so.
+        let err = parse_expr("10000000000*10000000000*x").unwrap_err();
+        assert!(err.contains("64-bit"), "{err}");
     }
 
     #[test]

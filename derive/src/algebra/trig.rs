@@ -67,7 +67,7 @@ pub fn pythagorean(e: &Expr) -> Expr {
 
 
 /// For a factor f(x)^k with k ≥ 2: f(x), x and k.
-fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i128)> {
+fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i64)> {
     if let Expr::Pow(b, p) = fac
         && let Expr::Fun(g, x) = &**b
         && *g == f
@@ -149,7 +149,7 @@ fn pi_multiple(a: &Expr) -> Option<Rational> {
 
 fn exact_trig(f: Func, c: Rational) -> Option<Expr> {
     // Angle in units of π/6 or π/4.
-    let sqrt = |n: i128| Expr::pow(Expr::num(n), Rational::HALF);
+    let sqrt = |n: i64| Expr::pow(Expr::num(n), Rational::HALF);
     let half = |e: Expr| Expr::mul(vec![Expr::rat(Rational::HALF), e]);
     let shift = if f == Func::Cos { Rational::HALF } else { Rational::ZERO };
     // cos(x) = sin(x + π/2).

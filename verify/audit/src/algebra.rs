@@ -347,7 +347,7 @@ impl Space {
         let exps: Vec<Rational> = (0..m)
             .map(|j| {
                 let e = sol[j + 1];
-                Rational::new((2.0 * e).round() as i128, 2)
+                Rational::new((2.0 * e).round() as i64, 2)
             })
             .collect();
         if (0..m).any(|j| (sol[j + 1] - exps[j].to_f64()).abs() > 1e-4) {
@@ -391,17 +391,17 @@ fn pow(v: f64, e: Rational) -> f64 {
 
 /// A rational with a small denominator equal to `x` to 1e-9 (relative).
 pub fn rationalize(x: f64) -> Option<Rational> {
-    for den in 1..=720i128 {
+    for den in 1..=720i64 {
         let num = (x * den as f64).round();
         if num.abs() < 1e15 && ((num / den as f64) - x).abs() <= 1e-9 * x.abs().max(1e-300) {
-            return Some(Rational::new(num as i128, den));
+            return Some(Rational::new(num as i64, den));
         }
     }
     None
 }
 
 /// Exponents of the key symbols in a monomial (a term of an expanded sum).
-pub type Key = BTreeMap<String, i128>;
+pub type Key = BTreeMap<String, i64>;
 
 /// Splits an expanded monomial into its key (the powers of `keys` symbols).
 pub fn key_of(t: &Expr, keys: &BTreeSet<String>) -> Key {
