@@ -27,7 +27,20 @@ use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
 use crate::print::{Prev, WIDTH, body_lines};
 
 /// The prefix of a body marker identifier.
-pub const BODY_MARKER: &str = "__lagrangen_body_";
+const BODY_MARKER: &str = "__lagrangen_body_";
+
+/// The marker identifier that stands for the body with index `k`.
+pub fn body_marker(k: usize) -> proc_macro2::Ident {
+    proc_macro2::Ident::new(&format!("{BODY_MARKER}{k}"), proc_macro2::Span::call_site())
+}
+
+/// The index of the body that `t` stands for, if it is a marker.
+pub fn body_index(t: &TokenTree) -> Option<usize> {
+    match t {
+        TokenTree::Ident(id) => id.to_string().strip_prefix(BODY_MARKER)?.parse().ok(),
+        _ => None,
+    }
+}
 
 /// Lines of the items in `ts`, with the bodies of the markers in `bodies`.
 pub fn file_lines(ts: TokenStream, bodies: &[TokenStream]) -> Vec<String> {
@@ -83,9 +96,7 @@ fn entries(toks: &[TokenTree]) -> Vec<Entry> {
                 continue;
             }
         }
-        if let TokenTree::Ident(id) = &toks[i]
-            && let Some(k) = id.to_string().strip_prefix(BODY_MARKER).and_then(|k| k.parse::<usize>().ok())
-        {
+        if let Some(k) = body_index(&toks[i]) {
             out.push(Entry::Body(k));
             i += 1;
             continue;
@@ -118,16 +129,20 @@ fn entries(toks: &[TokenTree]) -> Vec<Entry> {
     out
 }
 
-/// Whether a `<` after `before` opens generic arguments: after `::`,
-/// `impl`, or a type name (an identifier that starts with an upper-case
-/// letter). The same rule as [`Conv::opens_generic`].
+/// Whether a `<` opens generic arguments rather than compares: after `::`
+/// (`after_path_sep`), or after the word `impl` or a type name (an
+/// identifier that starts with an upper-case letter). The generator writes
+/// no turbofish-free generic call on a lower-case name, and no comparison
+/// right after a type name.
+fn generic_opener(after_path_sep: bool, word: Option<&str>) -> bool {
+    after_path_sep || word.is_some_and(|w| w == "impl" || w.starts_with(|c: char| c.is_ascii_uppercase()))
+}
+
+/// [`generic_opener`] for a `<` after the tokens `before`.
 fn opens_generic(before: &[TokenTree]) -> bool {
     match before {
         [.., TokenTree::Punct(a), TokenTree::Punct(b)] if a.as_char() == ':' && b.as_char() == ':' => true,
-        [.., TokenTree::Ident(w)] => {
-            let w = w.to_string();
-            w == "impl" || w.starts_with(|c: char| c.is_ascii_uppercase())
-        }
+        [.., TokenTree::Ident(w)] => generic_opener(false, Some(&w.to_string())),
         _ => false,
     }
 }
@@ -193,7 +208,7 @@ fn unescape(lit: &str) -> Option<String> {
 
 /// The layout of one statement's tokens.
 fn line(toks: &[TokenTree]) -> Vec<Doc> {
-    let mut c = Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() };
+    let mut c = Conv::new();
     let mut i = 0;
     while i < toks.len() {
         i += c.token(&toks[i..], true);
@@ -214,6 +229,10 @@ struct Conv {
 }
 
 impl Conv {
+    fn new() -> Conv {
+        Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() }
+    }
+
     fn text(&mut self, s: &str) {
         if let Some(Doc::Text(t)) = self.docs.last_mut() {
             t.push_str(s);
@@ -403,14 +422,11 @@ impl Conv {
         }
     }
 
-    /// Whether a `<` here opens generic arguments: after `::`, after `impl`
-    /// or `fn`-like keywords, or after a type name (an identifier that
-    /// starts with an upper-case letter).
+    /// [`generic_opener`] for a `<` at this point of the printed text.
     fn opens_generic(&self) -> bool {
         let w = self.last_word.as_str();
-        (self.prev == Prev::Tight && self.docs_end_with("::"))
-            || w == "impl"
-            || (self.prev == Prev::Operand && w.chars().next().is_some_and(|c| c.is_ascii_uppercase()))
+        let word = (self.prev == Prev::Operand || w == "impl").then_some(w);
+        generic_opener(self.prev == Prev::Tight && self.docs_end_with("::"), word)
     }
 
     fn docs_end_with(&self, s: &str) -> bool {
@@ -435,7 +451,7 @@ fn has_semicolon(toks: &[TokenTree]) -> bool {
 /// trailing comma gives no empty element.
 fn elements(toks: &[TokenTree]) -> Vec<Vec<Doc>> {
     let mut out = Vec::new();
-    let mut c = Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() };
+    let mut c = Conv::new();
     let mut i = 0;
     while i < toks.len() {
         if let TokenTree::Punct(p) = &toks[i]
@@ -444,7 +460,7 @@ fn elements(toks: &[TokenTree]) -> Vec<Vec<Doc>> {
             && !c.closure
         {
             out.push(std::mem::take(&mut c.docs));
-            c = Conv { docs: Vec::new(), prev: Prev::Open, generic: 0, closure: false, last_word: String::new() };
+            c = Conv::new();
             i += 1;
             continue;
         }

@@ -228,11 +228,10 @@ pub fn module_token_stream(d: &Derivation) -> proc_macro2::TokenStream {
         use proc_macro2::{Group, TokenTree};
         ts.into_iter()
             .flat_map(|t| -> Vec<TokenTree> {
+                if let Some(k) = items::body_index(&t) {
+                    return bodies[k].clone().into_iter().collect();
+                }
                 match t {
-                    TokenTree::Ident(ref id) => match id.to_string().strip_prefix(items::BODY_MARKER).and_then(|k| k.parse::<usize>().ok()) {
-                        Some(k) => bodies[k].clone().into_iter().collect(),
-                        None => vec![t],
-                    },
                     TokenTree::Group(g) => {
                         let mut n = Group::new(g.delimiter(), splice(g.stream(), bodies));
                         n.set_span(g.span());

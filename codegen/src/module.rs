@@ -30,7 +30,7 @@ pub struct Items {
 impl Items {
     /// A marker for `body`, to stand where the function's block goes.
     fn hole(&mut self, body: TokenStream) -> TokenStream {
-        let m = format_ident!("__lagrangen_body_{}", self.bodies.len());
+        let m = crate::items::body_marker(self.bodies.len());
         self.bodies.push(body);
         quote!(#m)
     }

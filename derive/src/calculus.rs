@@ -331,26 +331,15 @@ fn rewrite(
                 return Ok(Expr::pow(b2, *p));
             }
             if let Some(r) = cache.get(&b2) {
-                return Ok(power_of_product(r, *p));
+                return Ok(crate::algebra::poly::power_of_product(r, *p));
             }
             let replaced = match_definition(ctx, &b2, envs, full)?;
             let r = replaced.unwrap_or_else(|| b2.clone());
             cache.insert(b2, r.clone());
-            power_of_product(&r, *p)
+            crate::algebra::poly::power_of_product(&r, *p)
         }
         other => other.clone(),
     })
-}
-
-/// `(c·d)^p`, as `c^p · d^p` for an integer p (the form the CAS's expansion
-/// gives, so that the native one can take it); a root of the product stays
-/// one factor, as the CAS keeps it.
-fn power_of_product(r: &Expr, p: Rational) -> Expr {
-    if p.is_integer() {
-        Expr::mul(r.factors().iter().map(|f| Expr::pow(f.clone(), p)).collect())
-    } else {
-        Expr::pow(r.clone(), p)
-    }
 }
 
 fn match_definition(

@@ -276,18 +276,26 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
 /// `t` with each integer power of a product among its factors spread over
 /// the product's factors, `(a·b)²` as `a²·b²`, as the CAS normalizes it.
 fn spread_integer_powers(t: &Expr) -> Expr {
+    let spreads = |f: &Expr| matches!(f, Expr::Pow(b, k) if k.is_integer() && matches!(**b, Expr::Mul(_)));
     let spread = |f: &Expr| match f {
-        Expr::Pow(b, k) if k.is_integer() && matches!(**b, Expr::Mul(_)) => {
-            Expr::mul(b.factors().iter().map(|g| Expr::pow(g.clone(), *k)).collect())
-        }
+        Expr::Pow(b, k) if spreads(f) => power_of_product(b, *k),
         other => other.clone(),
     };
     match t {
-        Expr::Mul(v) if v.iter().any(|f| matches!(f, Expr::Pow(b, k) if k.is_integer() && matches!(**b, Expr::Mul(_)))) => {
-            Expr::mul(v.iter().map(spread).collect())
-        }
+        Expr::Mul(v) if v.iter().any(spreads) => Expr::mul(v.iter().map(spread).collect()),
         Expr::Pow(..) => spread(t),
         other => other.clone(),
+    }
+}
+
+/// `(c·d)^p`, as `c^p · d^p` for an integer p (the form symbolica's
+/// expansion gives, so that [`expand`] can take it); a root of a product
+/// stays one factor, as symbolica keeps it (`sqrt(alpha/r3^2)`).
+pub fn power_of_product(base: &Expr, p: Rational) -> Expr {
+    if p.is_integer() && matches!(base, Expr::Mul(_)) {
+        Expr::mul(base.factors().iter().map(|f| Expr::pow(f.clone(), p)).collect())
+    } else {
+        Expr::pow(base.clone(), p)
     }
 }
 
