@@ -4,9 +4,9 @@
 //!
 //! `Ctx` holds the coordinates and the definitions with their gradients.
 //! A definition d (such as β) stays a symbol; ∂e/∂q_k goes through it by
-//! the chain rule, ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k. Polynomial work is native
-//! ([`crate::algebra::poly`]); the rest goes to symbolica
-//! ([`crate::algebra::sym`]).
+//! the chain rule, ∂e/∂q_k + Σ_d ∂e/∂d · ∂d/∂q_k. Derivatives
+//! ([`crate::algebra::diff`]) and polynomial work ([`crate::algebra::poly`])
+//! are native; what they decline goes to symbolica ([`crate::algebra::sym`]).
 //!
 //! # Definitions under radicals
 //!
@@ -276,7 +276,7 @@ pub fn chain_rule(
     let syms = e.symbols();
     let mut terms = Vec::new();
     if syms.contains(x) {
-        terms.push(sym::derivative(e, x)?);
+        terms.push(partial(e, x)?);
     }
     for (i, (name, _)) in defs.iter().enumerate() {
         if !syms.contains(name) {
@@ -284,10 +284,25 @@ pub fn chain_rule(
         }
         let g = grad(i)?;
         if !g.is_zero() {
-            terms.push(Expr::mul(vec![sym::derivative(e, name)?, g]));
+            terms.push(Expr::mul(vec![partial(e, name)?, g]));
         }
     }
     Ok(Expr::add(terms))
+}
+
+/// ∂e/∂x, unexpanded: natively, expanded and collected for an expanded sum
+/// of monomials ([`crate::algebra::poly::gradient`]), else by the rules of
+/// [`crate::algebra::diff`], else (a `tan`) by symbolica.
+fn partial(e: &Expr, x: &str) -> std::result::Result<Expr, String> {
+    if crate::algebra::poly::is_expanded(e)
+        && let Some(mut v) = crate::algebra::poly::gradient(e, &[x])
+    {
+        return Ok(v.pop().expect("one variable"));
+    }
+    match crate::algebra::diff::derivative(e, x) {
+        Some(d) => Ok(d),
+        None => sym::derivative(e, x),
+    }
 }
 
 /// The total derivative de/dx through definitions, each definition's own

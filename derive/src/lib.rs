@@ -4,10 +4,11 @@
 //! derives the Euler–Lagrange equations M(q)·q̈ + h(q, q̇) = Q(q, u), the
 //! state-space right-hand side f(x, u) with x = [q, q̇], its Jacobians, and
 //! the linearization at named equilibria. [symbolica](https://symbolica.io),
-//! on a single engine thread ([`algebra::sym::run`]), parses, differentiates what is
-//! not polynomial and cancels rational functions; [`algebra::poly`] does the
-//! polynomial bulk natively with symbolica's forms, and `simplify` applies
-//! sin² + cos² = 1.
+//! on a single engine thread ([`algebra::sym::run`]), parses, cancels
+//! rational functions, and expands and differentiates what the native
+//! algebra declines; [`algebra::poly`] does the polynomial bulk natively
+//! with symbolica's forms, [`algebra::diff`] differentiates every shape but
+//! `tan`, and `simplify` applies sin² + cos² = 1.
 //!
 //! The pipeline is a straight line: [`Model::load`] (parse and validate) →
 //! [`derive()`] (derive and simplify) → [`Derivation`] (the result, in the

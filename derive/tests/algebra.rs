@@ -5,12 +5,13 @@
 //! the value, and the helpers the audit shares with the derivation
 //! (`calculus::total_derivative`, `expr::inline_definitions`,
 //! `Expr::replace`, `expr::lookup`) must agree with symbolica differentiating
-//! the fully inlined expression, at random points.
+//! the fully inlined expression, at random points. `algebra::diff`'s
+//! derivatives, once expanded, must be symbolica's exactly.
 
 use std::collections::BTreeMap;
 
 use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};
-use lagrangen_derive::algebra::{poly, sym, trig};
+use lagrangen_derive::algebra::{diff, poly, sym, trig};
 use lagrangen_derive::calculus::total_derivative;
 use lagrangen_derive::numeric::Lcg;
 
@@ -226,4 +227,56 @@ fn derivatives_through_definitions_agree_with_symbolica_on_the_inlined_form() {
     })
     .unwrap();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// A random expression of every shape `diff` takes: sums and products of
+/// monomials, rational powers of sums, and each function of a sum or a
+/// monomial, nested up to `depth`.
+fn any_shape(r: &mut Lcg, depth: u32) -> Expr {
+    let pick = (r.next_f64() * 10.0) as u32;
+    let inner = |r: &mut Lcg| if depth == 0 { sum(r) } else { any_shape(r, depth - 1) };
+    match pick {
+        0 | 1 => Expr::add(vec![monomial(r), Expr::mul(vec![monomial(r), inner(r)])]),
+        2 => Expr::pow(inner(r), [Rational::HALF, Rational::new(-1, 2), Rational::int(-1), Rational::new(3, 2), Rational::int(2)][(r.next_f64() * 5.0) as usize]),
+        3 => Expr::fun(Func::Sin, inner(r)),
+        4 => Expr::fun(Func::Cos, inner(r)),
+        5 => Expr::fun(Func::Asin, Expr::mul(vec![Expr::rat(Rational::new(1, 3)), monomial(r)])),
+        6 => Expr::fun(Func::Acos, Expr::mul(vec![Expr::rat(Rational::new(1, 4)), monomial(r)])),
+        7 => Expr::fun(Func::Atan, inner(r)),
+        8 => Expr::fun(Func::Exp, monomial(r)),
+        _ => Expr::fun(Func::Log, Expr::pow(sum(r), Rational::int(2))),
+    }
+}
+
+#[test]
+fn native_derivatives_expand_to_symbolicas_forms() {
+    let (checked, failures) = sym::run(|| {
+        let mut r = Lcg(0xd1ff);
+        let (mut checked, mut failures) = (0usize, Vec::new());
+        for case in 0..200 {
+            let e = Expr::mul(vec![any_shape(&mut r, 1), Expr::add(vec![any_shape(&mut r, 0), monomial(&mut r)])]);
+            // A random reciprocal of a sum that cancels to zero is infinite
+            // for symbolica: no case.
+            if sym::expand(&e).is_err() {
+                continue;
+            }
+            for x in ["x", "y", "qd"] {
+                let native = diff::derivative(&e, x).unwrap_or_else(|| panic!("case {case}: declined d/d{x} of {e}"));
+                let mine = sym::expand(&native).unwrap();
+                let want = sym::expand(&sym::derivative(&e, x).unwrap()).unwrap();
+                if mine != want {
+                    failures.push(format!("case {case}, d/d{x} of {e}:\n  native  {mine}\n  symbolica {want}"));
+                }
+                checked += 1;
+            }
+        }
+        // `tan` is declined, not guessed.
+        let t = Expr::fun(Func::Tan, Expr::sym("x"));
+        assert!(diff::derivative(&t, "x").is_none());
+        assert_eq!(diff::derivative(&t, "y"), Some(Expr::zero()));
+        (checked, failures)
+    })
+    .unwrap();
+    assert!(failures.is_empty(), "{} of {checked} differ:\n{}", failures.len(), failures[..failures.len().min(5)].join("\n"));
+    assert!(checked >= 540, "only {checked} derivatives checked");
 }

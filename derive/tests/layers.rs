@@ -21,6 +21,7 @@ const LAYERS: &[&str] = &[
     // The algebra.
     "algebra::expr",
     "algebra::poly",
+    "algebra::diff",
     "algebra::trig",
     "algebra::tape",
     "algebra::sym",

@@ -21,13 +21,14 @@
 //!   sums of monomials whose bases are symbols and sin/cos of symbols, and
 //!   expands products that also hold roots and reciprocals of such sums;
 //!   [`trig`] applies sin² + cos² = 1 and folds sin and cos at rational
-//!   multiples of π. Their results are exactly the forms symbolica's
-//!   `expand` gives (`derive/tests/algebra.rs` compares them on random
-//!   expressions).
+//!   multiples of π; [`diff`] differentiates any expression but `tan`
+//!   (unexpanded: its callers expand). Their results, expanded, are
+//!   exactly the forms symbolica's `expand` gives (`derive/tests/algebra.rs`
+//!   compares them on random expressions).
 //!   Anything they do not cover, they decline (`None`) instead of guessing.
 //! * **Symbolica** ([`sym`], the only module that names it) parses the
-//!   model's expressions, differentiates and expands what is not an
-//!   expanded sum of monomials, cancels rational functions, and serves as
+//!   model's expressions, expands what is not within [`poly`]'s shapes,
+//!   differentiates what [`diff`] declines, cancels rational functions, and serves as
 //!   the oracle in tests. It runs on one engine thread behind a per-user
 //!   queue ([`sym::run`]); its atoms never leave that thread.
 //! * **Numbers:** [`expr::Expr::eval`] walks a tree with a symbol lookup
@@ -40,6 +41,7 @@
 //! Nothing in here knows about mechanisms: the modules above it (model,
 //! calculus, Lagrange) give the symbols their meaning.
 
+pub mod diff;
 pub mod expr;
 pub mod poly;
 pub mod sym;
