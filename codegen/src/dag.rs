@@ -198,6 +198,12 @@ impl Dag {
                 if let Some(&id) = self.sums.get(e) {
                     return id;
                 }
+                // Without a denominator in any term, one group: the sum itself.
+                if !v.iter().any(|t| t.factors().iter().any(|f| matches!(f, Expr::Pow(_, p) if p.num < 0))) {
+                    let id = self.lower_collected(v);
+                    self.sums.insert(e.clone(), id);
+                    return id;
+                }
                 // Σ aᵢ/d over terms with the same symbolic denominator d
                 // becomes (Σ aᵢ)/d: one division per denominator.
                 let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
