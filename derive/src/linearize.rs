@@ -15,6 +15,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
+use rustc_hash::FxHashMap;
 
 use crate::numeric::cholesky;
 use crate::error::{ErrorKind, ModelError, Result};
@@ -32,9 +33,24 @@ fn err(d: &Derivation, key: String, expr: Option<&str>, kind: ErrorKind, m: Stri
 }
 
 /// Substitutes the equilibrium into a derived expression and simplifies it
-/// to a closed form in the parameters.
-fn at_point(d: &Derivation, e: &Expr, point: &BTreeMap<String, Expr>) -> Result<Expr> {
-    let e = d.inline_definitions(e);
+/// to a closed form in the parameters. The terms with a factor that the
+/// point makes zero (q̇_k, u_j, or their positive powers) are dropped before
+/// anything is substituted: 0·t = 0 exactly, and most terms of ∂h/∂q hold a
+/// q̇.
+fn at_point(d: &Derivation, e: &Expr, point: &FxHashMap<String, Expr>) -> Result<Expr> {
+    let vanishes = |f: &Expr| {
+        let s = match f {
+            Expr::Sym(s) => s,
+            Expr::Pow(b, p) if p.num > 0 => match &**b {
+                Expr::Sym(s) => s,
+                _ => return false,
+            },
+            _ => return false,
+        };
+        point.get(s.as_str()).is_some_and(Expr::is_zero)
+    };
+    let live = Expr::add(e.terms().iter().filter(|t| !t.factors().iter().any(vanishes)).cloned().collect());
+    let e = d.inline_definitions(&live);
     let e = e.substitute(&|s| point.get(s).cloned());
     let e = fold_trig(&e);
     sym::cancel(&e).map_err(|m| err(d, String::new(), None, ErrorKind::Unsupported, m))
@@ -45,7 +61,7 @@ pub(crate) fn linearize_all(d: &Derivation) -> Result<Vec<Linearization>> {
     let mut out = Vec::new();
     for (ei, eq) in d.model.equilibria.iter().enumerate() {
         let key = format!("equilibrium[{ei}]");
-        let mut point: BTreeMap<String, Expr> = BTreeMap::new();
+        let mut point: FxHashMap<String, Expr> = FxHashMap::default();
         for (k, qs) in eq.q.iter().enumerate() {
             point.insert(d.q[k].clone(), qs.expr.clone());
             point.insert(d.qd[k].clone(), Expr::zero());

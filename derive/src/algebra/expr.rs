@@ -718,13 +718,34 @@ impl Expr {
     /// Replaces symbols by expressions (one pass, not recursive into the
     /// replacements).
     pub fn substitute(&self, map: &dyn Fn(&str) -> Option<Expr>) -> Expr {
+        self.substituted(map).unwrap_or_else(|| self.clone())
+    }
+
+    /// [`Expr::substitute`], or None where nothing was replaced: an
+    /// unchanged subtree is shared, not rebuilt and sorted again.
+    fn substituted(&self, map: &dyn Fn(&str) -> Option<Expr>) -> Option<Expr> {
         match self {
-            Expr::Num(_) => self.clone(),
-            Expr::Sym(s) => map(s).unwrap_or_else(|| self.clone()),
-            Expr::Add(v) => Expr::add(v.iter().map(|c| c.substitute(map)).collect()),
-            Expr::Mul(v) => Expr::mul(v.iter().map(|c| c.substitute(map)).collect()),
-            Expr::Pow(b, e) => Expr::pow(b.substitute(map), *e),
-            Expr::Fun(f, a) => Expr::fun(*f, a.substitute(map)),
+            Expr::Num(_) => None,
+            Expr::Sym(s) => map(s),
+            Expr::Add(v) | Expr::Mul(v) => {
+                let mut out: Option<Vec<Expr>> = None;
+                for (i, c) in v.iter().enumerate() {
+                    match (c.substituted(map), out.as_mut()) {
+                        (Some(n), Some(o)) => o.push(n),
+                        (Some(n), None) => {
+                            let mut o = Vec::with_capacity(v.len());
+                            o.extend_from_slice(&v[..i]);
+                            o.push(n);
+                            out = Some(o);
+                        }
+                        (None, Some(o)) => o.push(c.clone()),
+                        (None, None) => {}
+                    }
+                }
+                out.map(|o| if matches!(self, Expr::Add(_)) { Expr::add(o) } else { Expr::mul(o) })
+            }
+            Expr::Pow(b, e) => b.substituted(map).map(|b| Expr::pow(b, *e)),
+            Expr::Fun(f, a) => a.substituted(map).map(|a| Expr::fun(*f, a)),
         }
     }
 
