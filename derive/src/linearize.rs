@@ -33,7 +33,9 @@ fn err(d: &Derivation, key: String, expr: Option<&str>, kind: ErrorKind, m: Stri
 }
 
 /// Substitutes the equilibrium into a derived expression and simplifies it
-/// to a closed form in the parameters. The terms with a factor that the
+/// to a closed form in the parameters: symbolica's `cancel`, natively where
+/// that is a polynomial ([`crate::algebra::poly::cancel_polynomial`]). The
+/// terms with a factor that the
 /// point makes zero (q̇_k, u_j, or their positive powers) are dropped before
 /// anything is substituted: 0·t = 0 exactly, and most terms of ∂h/∂q hold a
 /// q̇.
@@ -53,6 +55,9 @@ fn at_point(d: &Derivation, e: &Expr, point: &FxHashMap<String, Expr>) -> Result
     let e = d.inline_definitions(&live);
     let e = e.substitute(&|s| point.get(s).cloned());
     let e = fold_trig(&e);
+    if let Some(c) = crate::algebra::poly::cancel_polynomial(&e) {
+        return Ok(c);
+    }
     sym::cancel(&e).map_err(|m| err(d, String::new(), None, ErrorKind::Unsupported, m))
 }
 

@@ -280,3 +280,58 @@ fn native_derivatives_expand_to_symbolicas_forms() {
     assert!(failures.is_empty(), "{} of {checked} differ:\n{}", failures.len(), failures[..failures.len().min(5)].join("\n"));
     assert!(checked >= 540, "only {checked} derivatives checked");
 }
+
+/// A random polynomial in the symbols only: a sum of up to five terms, each
+/// a rational of the given sign (both signs when `sign` is 0) times up to
+/// three symbols to powers 1–3, sometimes times a sum of such terms.
+fn symbol_polynomial(r: &mut Lcg, sign: i64) -> Expr {
+    let term = |r: &mut Lcg| {
+        let s = if sign != 0 { sign } else if r.next_f64() < 0.5 { -1 } else { 1 };
+        let c = Rational::new(s * (1 + (r.next_f64() * 12.0) as i64), 1 + (r.next_f64() * 6.0) as i64);
+        let k = 1 + (r.next_f64() * 3.0) as usize;
+        let mut f = vec![Expr::rat(c)];
+        f.extend((0..k).map(|_| Expr::pow(Expr::sym(SYMS[(r.next_f64() * SYMS.len() as f64) as usize]), Rational::int(1 + (r.next_f64() * 3.0) as i64))));
+        Expr::mul(f)
+    };
+    let k = 1 + (r.next_f64() * 5.0) as usize;
+    let mut terms: Vec<Expr> = (0..k).map(|_| term(r)).collect();
+    if r.next_f64() < 0.3 {
+        // A product of two same-signed sums keeps the sign.
+        let (a, b) = (term(r), term(r));
+        terms.push(Expr::mul(vec![Expr::add(vec![a, term(r)]), Expr::add(vec![b, term(r)])]));
+    }
+    Expr::add(terms)
+}
+
+#[test]
+fn native_cancel_of_one_signed_polynomials_gives_symbolicas_form() {
+    let (native, declined) = sym::run(|| {
+        let mut r = Lcg(0xca_9ce1);
+        let (mut native, mut declined) = (0usize, 0usize);
+        for case in 0..300 {
+            let sign = [1, -1, 0][case % 3];
+            let e = symbol_polynomial(&mut r, sign);
+            let want = sym::cancel(&e).unwrap();
+            match poly::cancel_polynomial(&e) {
+                Some(c) => {
+                    assert_eq!(c, want, "case {case}: cancel of {e}");
+                    native += 1;
+                }
+                None => {
+                    // Only polynomials whose expansion has terms of both signs.
+                    let x = sym::expand(&e).unwrap();
+                    let signs: std::collections::BTreeSet<bool> =
+                        x.terms().iter().map(|t| t.factors().iter().find_map(|f| f.as_num()).is_none_or(|c| c.num > 0)).collect();
+                    assert_eq!(signs.len(), 2, "case {case}: declined {e} = {x}");
+                    declined += 1;
+                }
+            }
+        }
+        // Shapes other than powers of symbols are declined.
+        assert!(poly::cancel_polynomial(&sym::parse_expr("a*sin(x) + b").unwrap()).is_none());
+        assert!(poly::cancel_polynomial(&sym::parse_expr("a/(b + 1) + 2").unwrap()).is_none());
+        (native, declined)
+    })
+    .unwrap();
+    assert!(native >= 180 && declined >= 60, "{native} native, {declined} declined");
+}

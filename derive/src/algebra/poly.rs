@@ -207,6 +207,50 @@ pub fn collect(terms: impl IntoIterator<Item = Expr>) -> Option<Expr> {
     Some(Expr::add(acc.into_iter().filter(|(_, c)| !c.is_zero()).map(|(m, c)| rebuild(c, m)).collect()))
 }
 
+/// Symbolica's `together().cancel()` of a polynomial in symbols, natively:
+/// expanded, with its numeric content c = ±gcd(numerators)/lcm(denominators)
+/// taken out, c · Σ (t / c) (`(3·m2·l1² + m1·l1²)/3`, `−(m1 + m2)`); a
+/// monomial or zero stays as it is. Only for terms that are a rational
+/// times positive integer powers of symbols, all of one sign: with both
+/// signs, the sign of symbolica's content follows its internal order of
+/// variables, so this declines (None), as it does for any other shape.
+pub fn cancel_polynomial(e: &Expr) -> Option<Expr> {
+    let e = expand(e)?;
+    let terms = e.terms();
+    let (mut g, mut l, mut sign) = (0i64, 1i64, 0i64);
+    for t in terms {
+        let mut c = Rational::ONE;
+        for f in t.factors() {
+            match f {
+                Expr::Num(r) => c = *r,
+                Expr::Sym(_) => {}
+                Expr::Pow(b, p) if p.is_integer() && p.num > 0 && matches!(**b, Expr::Sym(_)) => {}
+                _ => return None,
+            }
+        }
+        match (sign, c.num.signum()) {
+            (0, s) => sign = s,
+            (a, s) if a != s => return None,
+            _ => {}
+        }
+        g = crate::algebra::expr::gcd(g, c.num);
+        l = (l / crate::algebra::expr::gcd(l, c.den)).checked_mul(c.den)?;
+    }
+    if terms.len() < 2 {
+        return Some(e);
+    }
+    let content = Rational::checked_new(i128::from(sign) * i128::from(g), i128::from(l))?;
+    let inv = content.recip()?;
+    let inner = terms
+        .iter()
+        .map(|t| {
+            let (c, m) = monomial(t);
+            Some(rebuild(c.checked_mul(inv)?, m))
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some(Expr::mul(vec![Expr::rat(content), Expr::add(inner)]))
+}
+
 /// `sum · monomial`, distributed, as a list of monomials (None when `sum`
 /// is not a sum of handled monomials).
 pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
