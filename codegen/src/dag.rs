@@ -62,10 +62,12 @@ pub struct Dag {
     pub nodes: Vec<Node>,
     index: FxHashMap<Node, Id>,
     /// Lowered definitions (named intermediates), by name.
-    defs: BTreeMap<String, Expr>,
+    defs: FxHashMap<Symbol, Expr>,
     def_ids: FxHashMap<Symbol, Id>,
+    /// The nodes of the variables lowered so far.
+    var_ids: FxHashMap<Symbol, Id>,
     /// Names of the model's parameters (constant within a call).
-    params: std::collections::BTreeSet<String>,
+    params: rustc_hash::FxHashSet<Symbol>,
     /// Sums already lowered (the same sum recurs across entries of M, h
     /// and their derivatives; lowering one with its collection is costly).
     sums: FxHashMap<Expr, Id>,
@@ -73,7 +75,11 @@ pub struct Dag {
 
 impl Dag {
     pub fn new(defs: &[(String, Expr)], params: &[String]) -> Dag {
-        Dag { defs: defs.iter().cloned().collect(), params: params.iter().cloned().collect(), ..Default::default() }
+        Dag {
+            defs: defs.iter().map(|(n, e)| (Symbol::new(n), e.clone())).collect(),
+            params: params.iter().map(|p| Symbol::new(p)).collect(),
+            ..Default::default()
+        }
     }
 
     pub fn intern(&mut self, n: Node) -> Id {
@@ -187,12 +193,17 @@ impl Dag {
                 if let Some(&id) = self.def_ids.get(s) {
                     return id;
                 }
-                if let Some(d) = self.defs.get(s.as_str()).cloned() {
+                if let Some(d) = self.defs.get(s).cloned() {
                     let id = self.lower(&d);
                     self.def_ids.insert(*s, id);
                     return id;
                 }
-                self.var(s)
+                if let Some(&id) = self.var_ids.get(s) {
+                    return id;
+                }
+                let id = self.var(s);
+                self.var_ids.insert(*s, id);
+                id
             }
             Expr::Add(v) => {
                 if let Some(&id) = self.sums.get(e) {
@@ -267,7 +278,7 @@ impl Dag {
     fn is_constant(&self, e: &Expr) -> bool {
         match e {
             Expr::Num(_) => true,
-            Expr::Sym(s) => s == "pi" || self.params.contains(s.as_str()),
+            Expr::Sym(s) => s == "pi" || self.params.contains(s),
             Expr::Add(v) | Expr::Mul(v) => v.iter().all(|c| self.is_constant(c)),
             Expr::Pow(b, _) | Expr::Fun(_, b) => self.is_constant(b),
         }
