@@ -2,11 +2,12 @@
 //! symbols: the interchange format between the symbolic engine and the
 //! code generator.
 //!
-//! Symbolica parses the model's expressions, differentiates and expands
-//! what is not an expanded sum of monomials, and cancels rational
-//! functions; the polynomial bulk (products, like terms, partial
-//! derivatives of expanded sums) is done natively in [`crate::algebra::poly`], with
-//! exactly the forms symbolica's `expand` gives. Symbolica's results are
+//! Symbolica parses the model's expressions, cancels rational functions,
+//! and expands and differentiates what the native algebra declines;
+//! derivatives ([`crate::algebra::diff`]) and the polynomial bulk
+//! (products, like terms, partial derivatives of expanded sums,
+//! [`crate::algebra::poly`]) are native, with exactly the forms symbolica's
+//! `expand` gives. Symbolica's results are
 //! converted into [`Expr`] and put in a canonical order that depends only
 //! on names and structure, never on the order in which symbols were
 //! created. That makes everything downstream (printing, code
