@@ -36,7 +36,9 @@ fn output_is_byte_identical_whatever_the_symbol_creation_order() {
 
 /// The module printer (items and bodies, no syntax tree) prints exactly the
 /// code of the generator's tokens: both parse, with syn, to the same tree,
-/// for every model file shipped, the hostile-name ones included.
+/// for every model file shipped, the hostile-name ones included. And the
+/// module printed section by section on two threads is, byte for byte, the
+/// whole token stream printed at once on one.
 #[test]
 fn printed_modules_parse_to_the_generated_tokens() {
     let mut n = 0;
@@ -47,6 +49,12 @@ fn printed_modules_parse_to_the_generated_tokens() {
         }
         let d = derive(&Model::load(&path).unwrap()).unwrap();
         let text = lagrangen_codegen::generate_source(&d).unwrap();
+        let one_thread = lagrangen_codegen::module_text_one_thread(&d);
+        assert!(
+            text.ends_with(&one_thread),
+            "{}: the module printed section by section on two threads differs from the whole printed at once",
+            path.display()
+        );
         let printed: syn::File = syn::parse_file(&text).unwrap_or_else(|e| panic!("{}: the printed module does not parse: {e}", path.display()));
         let tokens: syn::File = syn::parse2(lagrangen_codegen::module_token_stream(&d)).unwrap();
         // prettyplease as the normal form: it decides trailing commas and

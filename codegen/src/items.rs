@@ -42,6 +42,29 @@ pub fn body_index(t: &TokenTree) -> Option<usize> {
     }
 }
 
+/// The items of a module and the bodies of its functions.
+///
+/// Function bodies are not in the tokens: each body is a marker identifier
+/// `__lagrangen_body_<k>` and the k-th entry of `bodies`, which
+/// [`crate::print`] prints directly.
+pub struct Items {
+    pub items: Vec<TokenStream>,
+    pub bodies: Vec<TokenStream>,
+}
+
+impl Items {
+    pub fn new() -> Items {
+        Items { items: Vec::new(), bodies: Vec::new() }
+    }
+
+    /// A marker for `body`, to stand where the function's block goes.
+    pub fn hole(&mut self, body: TokenStream) -> TokenStream {
+        let m = body_marker(self.bodies.len());
+        self.bodies.push(body);
+        quote::quote!(#m)
+    }
+}
+
 /// Lines of the items in `ts`, with the bodies of the markers in `bodies`.
 pub fn file_lines(ts: TokenStream, bodies: &[TokenStream]) -> Vec<String> {
     let toks: Vec<TokenTree> = ts.into_iter().collect();

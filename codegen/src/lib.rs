@@ -40,12 +40,14 @@ mod body;
 mod chunk;
 mod dynamics;
 pub mod forward;
+mod handoff;
 mod items;
 mod mechanism;
 mod module;
 mod print;
 pub mod program;
 pub mod recursive;
+mod state_space;
 
 pub use dynamics::{LOOP_SOLVE_MIN_NQ, SHARED_JACOBIAN_MIN_NQ};
 
@@ -198,8 +200,7 @@ pub fn generate_source(d: &Derivation) -> Result<String, CodegenError> {
 /// The generated Rust source of one derivation's module (the file
 /// `models/<name>.rs`, included by the crate root), formatted.
 pub fn generate_module(d: &Derivation, regen: &Regenerate) -> Result<String, CodegenError> {
-    let (tokens, bodies) = module::module_tokens(d);
-    let lines = items::file_lines(tokens, &bodies);
+    let lines = module::module_lines(d);
     let mut body = String::with_capacity(lines.iter().map(|l| l.len() + 1).sum());
     for l in &lines {
         body.push_str(l);
@@ -218,6 +219,15 @@ pub fn generate_module(d: &Derivation, regen: &Regenerate) -> Result<String, Cod
     .map_err(|e| CodegenError::Format(format!("header template: {e}")))?;
     debug_assert!(header.starts_with(&start));
     Ok(format!("{header}{body}"))
+}
+
+/// The text of one derivation's module (without the header) printed from
+/// its whole token stream at once, on one thread: what [`generate_module`]
+/// prints section by section on two threads must equal it, byte for byte.
+#[doc(hidden)]
+pub fn module_text_one_thread(d: &Derivation) -> String {
+    let (tokens, bodies) = module::module_tokens(d);
+    items::file_lines(tokens, &bodies).iter().map(|l| format!("{l}\n")).collect()
 }
 
 /// The tokens of one derivation's module, the function bodies in place:

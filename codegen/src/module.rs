@@ -9,32 +9,18 @@
 //! in their own submodules. So no model name can produce a second item of
 //! one of our names.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use lagrangen_derive::{Derivation, Expr};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::body::{Args, body_block, doc_lines, equation, formula, simple_body, state_order};
 use crate::dag::{ident, lit};
-use crate::dynamics::{Chol, SHARED_JACOBIAN_MIN_NQ, Want, dynamics_body, input_matrix, lower_dynamics, state_matrix};
 
-/// The items of a module and the bodies of its functions.
-///
-/// Function bodies are not in the tokens: each body is a marker identifier
-/// `__lagrangen_body_<k>` and the k-th entry of `bodies`, which
-/// [`crate::print`] prints directly.
-pub struct Items {
-    pub items: Vec<TokenStream>,
-    pub bodies: Vec<TokenStream>,
-}
-
-impl Items {
-    /// A marker for `body`, to stand where the function's block goes.
-    fn hole(&mut self, body: TokenStream) -> TokenStream {
-        let m = crate::items::body_marker(self.bodies.len());
-        self.bodies.push(body);
-        quote!(#m)
-    }
-}
+use crate::dynamics::{Chol, input_matrix, state_matrix};
+use crate::items::Items;
+use crate::state_space::{Shared, jacobian_is_shared, jacobian_u, jacobian_x, rhs, rhs_and_jacobians};
 
 fn usize_lit(n: usize) -> Literal {
     Literal::usize_unsuffixed(n)
@@ -45,26 +31,151 @@ fn variable(name: &str, unit: &str, description: &str) -> TokenStream {
     quote!(_rt::Variable { name: #name, unit: #unit, description: #description })
 }
 
-/// Tokens of the module for one model.
+/// One section of the module: a run of its top-level items, with the
+/// bodies of their functions. Sections depend on each other only through
+/// [`Shared`], so [`module_lines`] builds and prints them on separate
+/// threads.
+type Section = fn(&Shared, &mut Items);
+
+/// The sections of the module, in file order.
+const SECTIONS: [Section; 13] = [
+    |s, it| imports(s.d, it),
+    |s, it| sizes_and_names(s.d, it),
+    |s, it| params(s.d, it),
+    |s, it| requirements(s.d, it),
+    |s, it| mass_and_energy(s.d, it),
+    rhs,
+    jacobian_x,
+    jacobian_u,
+    rhs_and_jacobians,
+    |s, it| linearizations(s.d, it),
+    |s, it| outputs(s.d, it),
+    |s, it| definitions(s.d, it),
+    |s, it| model(s.d, it),
+];
+
+/// Where `jacobian_x` and `rhs_and_jacobians` are in [`SECTIONS`].
+const JACOBIAN_X: usize = 6;
+const RHS_AND_JACOBIANS: usize = 8;
+
+/// The order in which [`module_lines`] takes sections (indices into
+/// [`SECTIONS`]): the costliest first (`rhs_and_jacobians`, then
+/// `jacobian_x` when it is a function of its own, then the
+/// linearizations), so that the last to finish is small; and `jacobian_x`
+/// last where it only calls `rhs_and_jacobians`, because it waits for that
+/// function's operation count.
+fn schedule(jacobian_shared: bool) -> [usize; 13] {
+    if jacobian_shared {
+        [RHS_AND_JACOBIANS, 9, 5, 7, 4, 12, 10, 2, 11, 1, 3, 0, JACOBIAN_X]
+    } else {
+        [RHS_AND_JACOBIANS, JACOBIAN_X, 9, 5, 7, 4, 12, 10, 2, 11, 1, 3, 0]
+    }
+}
+
+/// The stack of a section-building thread, bytes: as the main thread's
+/// (8 MiB), so that a model that prints on one thread prints on two.
+/// Virtual memory: only the pages used are committed.
+const SECTION_STACK_BYTES: usize = 8 << 20;
+
+/// Tokens of the module for one model, and the bodies of its functions
+/// (see [`Items`]).
 pub fn module_tokens(d: &Derivation) -> (TokenStream, Vec<TokenStream>) {
-    let mut it = Items { items: Vec::new(), bodies: Vec::new() };
+    let shared = Shared::new(d);
+    let mut it = Items::new();
+    let mut parts: Vec<(usize, Items)> = Vec::new();
+    for k in schedule(jacobian_is_shared(d)) {
+        let mut part = Items::new();
+        SECTIONS[k](&shared, &mut part);
+        parts.push((k, part));
+    }
+    parts.sort_by_key(|(k, _)| *k);
+    for (_, part) in parts {
+        for item in part.items {
+            // Renumber the part's body markers into the whole.
+            it.items.push(renumber(item, it.bodies.len()));
+        }
+        it.bodies.extend(part.bodies);
+    }
+    let Items { items, bodies } = it;
+    (quote!(#(#items)*), bodies)
+}
+
+/// `ts` with each body marker k made k + `by`.
+fn renumber(ts: TokenStream, by: usize) -> TokenStream {
+    use proc_macro2::{Group, TokenTree};
+    ts.into_iter()
+        .map(|t| match t {
+            _ if by == 0 => t,
+            TokenTree::Group(g) => {
+                let mut n = Group::new(g.delimiter(), renumber(g.stream(), by));
+                n.set_span(g.span());
+                TokenTree::Group(n)
+            }
+            t => match crate::items::body_index(&t) {
+                Some(k) => TokenTree::Ident(crate::items::body_marker(k + by)),
+                None => t,
+            },
+        })
+        .collect()
+}
+
+/// The lines of the module for one model: [`module_tokens`] printed by
+/// [`crate::items::file_lines`], the same text, but each section built and
+/// printed on its own, on up to two threads (the host's parallelism
+/// permitting; token streams stay on the thread that made them, only lines
+/// cross). The instructions executed are about the same as on one thread;
+/// the wall time is that of the busier thread.
+///
+/// Code generation never calls symbolica: the native algebra that it uses
+/// ([`lagrangen_derive::Expr`]'s arithmetic, `split_fraction`, monomials)
+/// runs on any thread, and the symbolic engine has its own thread.
+pub fn module_lines(d: &Derivation) -> Vec<String> {
+    let shared = Shared::new(d);
+    let section_lines = |k: usize| {
+        let mut it = Items::new();
+        SECTIONS[k](&shared, &mut it);
+        let Items { items, bodies } = it;
+        crate::items::file_lines(quote!(#(#items)*), &bodies)
+    };
+    let order = schedule(jacobian_is_shared(d));
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut done = Vec::new();
+        loop {
+            let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { return done };
+            done.push((k, section_lines(k)));
+        }
+    };
+    let two = std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2);
+    let mut done = std::thread::scope(|s| {
+        // If the second thread cannot start, this one builds every section.
+        let other = if two { std::thread::Builder::new().stack_size(SECTION_STACK_BYTES).spawn_scoped(s, work).ok() } else { None };
+        let mut done = work();
+        if let Some(h) = other {
+            match h.join() {
+                Ok(more) => done.extend(more),
+                Err(p) => std::panic::resume_unwind(p),
+            }
+        }
+        done
+    });
+    done.sort_unstable_by_key(|(k, _)| *k);
+    done.into_iter().flat_map(|(_, lines)| lines).collect()
+}
+
+/// The imports of the run-time module and its maths.
+fn imports(_: &Derivation, it: &mut Items) {
     it.items.push(quote! {
         #[allow(unused_imports)]
         use super::_lagrangen as _rt;
         #[allow(unused_imports)]
         use _rt::math as _m;
     });
-    sizes_and_names(d, &mut it);
-    params(d, &mut it);
-    requirements(d, &mut it);
-    mass_and_energy(d, &mut it);
-    dynamics(d, &mut it);
-    linearizations(d, &mut it);
-    outputs(d, &mut it);
-    definitions(d, &mut it);
+}
+
+/// `Model`, which implements the `Mechanism` trait.
+fn model(d: &Derivation, it: &mut Items) {
     it.items.push(crate::mechanism::model_impl(d));
-    let Items { items, bodies } = it;
-    (quote!(#(#items)*), bodies)
 }
 
 /// `NQ`, `NX`, `NU` and the name tables `COORDINATES`, `STATES`, `INPUTS`,
@@ -327,86 +438,6 @@ fn mass_and_energy(d: &Derivation, it: &mut Items) {
     });
 }
 
-/// The named intermediates that the formulas of `d` mention, for docs.
-fn definitions_note(d: &Derivation) -> String {
-    if d.definitions.is_empty() {
-        return String::new();
-    }
-    let names: Vec<String> = d.definitions.iter().map(|(n, _)| format!("`{n}` ([`definitions::{n}`])")).collect();
-    format!("\n\nNamed intermediates in these formulas: {}.", names.join(", "))
-}
-
-fn dynamics(d: &Derivation, it: &mut Items) {
-    let order = state_order(d);
-    let defs = definitions_note(d);
-    let lowered = lower_dynamics(d);
-    let form = &lowered.form;
-    let q_formula = if form.rhs_recursive {
-        "q̈ by the articulated-body algorithm (Featherstone) on the bodies' kinematic tree: O(N) operations, no mass matrix.".into()
-    } else if let Some(c) = &d.closed_form {
-        equation("q̈", &c.qdd)
-    } else {
-        "q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M.".into()
-    };
-    let q_formula = format!("{q_formula} {}", form.note);
-    let (body, ops) = dynamics_body(d, &lowered, Want::Rhs);
-    let hs: Vec<String> = d.bias.iter().enumerate().map(|(i, h)| equation(&format!("h[{i}]"), h)).collect();
-    let qs: Vec<String> = d.gen_forces.iter().enumerate().map(|(i, q)| equation(&format!("Q[{i}]"), q)).collect();
-    let doc = doc_lines(&format!(
-        "The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second. {order}.\n\n{q_formula}\n\n{}\n\n{}{defs}\n\nThe mass matrix must be positive definite at x (it is wherever the geometry is valid; see [`Params::validate`]); elsewhere the result is NaN. {}",
-        hs.join("\n\n"),
-        qs.join("\n\n"),
-        ops.doc()
-    ));
-    let h = it.hole(body);
-    it.items.push(quote! {
-        #(#doc)*
-        pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] { #h }
-    });
-    // From SHARED_JACOBIAN_MIN_NQ coordinates on, jacobian_x is the middle
-    // result of rhs_and_jacobians: it needs nearly all of its work anyway,
-    // and one copy of the largest function halves the code to compile.
-    let shared = d.nq() >= SHARED_JACOBIAN_MIN_NQ;
-    let all = dynamics_body(d, &lowered, Want::All);
-    let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), all.1) } else { dynamics_body(d, &lowered, Want::JacX) };
-    let doc = doc_lines(&format!(
-        "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). {order}. {}{}\n\n{}",
-        if form.tree_solves {
-            "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences), with M⁻¹ applied by the articulated-body factorization of the kinematic tree (`_m::tree_solve_rows`, O(N) per column), never forming M."
-        } else {
-            "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences)."
-        },
-        if shared { " Computed by `rhs_and_jacobians` (this model is large enough that one copy of that code is worth more than the few operations of f and ∂f/∂u saved)." } else { "" },
-        ops.doc()
-    ));
-    let h = it.hole(body);
-    it.items.push(quote! {
-        #(#doc)*
-        pub fn jacobian_x(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NX]; NX] { #h }
-    });
-    let (body, ops) = dynamics_body(d, &lowered, Want::JacU);
-    let doc = doc_lines(&format!(
-        "The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are {}. {order}.\n\n{}",
-        if form.tree_solves { "`M⁻¹·∂Q/∂u`, by the articulated-body factorization" } else { "`M⁻¹·∂Q/∂u`" },
-        ops.doc()
-    ));
-    let h = it.hole(body);
-    it.items.push(quote! {
-        #(#doc)*
-        pub fn jacobian_u(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [[f64; NU]; NX] { #h }
-    });
-    let (body, ops) = all;
-    let doc = doc_lines(&format!(
-        "[`rhs`], [`jacobian_x`] and [`jacobian_u`] at once, sharing all their common work. {order}.\n\n{}",
-        ops.doc()
-    ));
-    let h = it.hole(body);
-    it.items.push(quote! {
-        #(#doc)*
-        pub fn rhs_and_jacobians(x: &[f64; NX], u: &[f64; NU], p: &Params) -> ([f64; NX], [[f64; NX]; NX], [[f64; NU]; NX]) { #h }
-    });
-}
-
 /// `equilibrium_<name>(p)` and `linearize_<name>(p)` for each equilibrium.
 fn linearizations(d: &Derivation, it: &mut Items) {
     let n = d.nq();
@@ -555,4 +586,24 @@ fn definitions(d: &Derivation, it: &mut Items) {
             #(#fns)*
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_schedule_takes_every_section_once_and_the_awaited_one_first() {
+        for shared in [false, true] {
+            let order = schedule(shared);
+            let mut seen = order;
+            seen.sort_unstable();
+            assert_eq!(seen, std::array::from_fn(|k| k), "schedule({shared}) is not a permutation of the sections");
+            let at = |k: usize| order.iter().position(|&j| j == k).unwrap();
+            assert!(at(RHS_AND_JACOBIANS) < at(JACOBIAN_X), "jacobian_x would wait for a section not yet taken");
+            assert_eq!(order[0], RHS_AND_JACOBIANS, "the costliest section first");
+        }
+        assert_eq!(SECTIONS[JACOBIAN_X] as usize, jacobian_x as Section as usize);
+        assert_eq!(SECTIONS[RHS_AND_JACOBIANS] as usize, rhs_and_jacobians as Section as usize);
+    }
 }
