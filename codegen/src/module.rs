@@ -59,16 +59,17 @@ const JACOBIAN_X: usize = 6;
 const RHS_AND_JACOBIANS: usize = 8;
 
 /// The order in which [`module_lines`] takes sections (indices into
-/// [`SECTIONS`]): the costliest first (`rhs_and_jacobians`, then
-/// `jacobian_x` when it is a function of its own, then the
-/// linearizations), so that the last to finish is small; and `jacobian_x`
-/// last where it only calls `rhs_and_jacobians`, because it waits for that
-/// function's operation count.
+/// [`SECTIONS`]). First `rhs_and_jacobians`, the costliest, whose thread
+/// also lowers the dynamics' DAG; meanwhile the other thread takes the
+/// sections that do not need that DAG, the linearizations first; then the
+/// other three dynamics functions, `jacobian_x` last where it only calls
+/// `rhs_and_jacobians` (it waits for that function's operation count).
+/// So neither thread waits while the other has work it could share.
 fn schedule(jacobian_shared: bool) -> [usize; 13] {
     if jacobian_shared {
-        [RHS_AND_JACOBIANS, 9, 5, 7, 4, 12, 10, 2, 11, 1, 3, 0, JACOBIAN_X]
+        [RHS_AND_JACOBIANS, 9, 4, 12, 2, 1, 10, 11, 3, 0, 5, 7, JACOBIAN_X]
     } else {
-        [RHS_AND_JACOBIANS, JACOBIAN_X, 9, 5, 7, 4, 12, 10, 2, 11, 1, 3, 0]
+        [RHS_AND_JACOBIANS, 9, 4, 12, 2, 1, 10, 11, 3, 0, JACOBIAN_X, 5, 7]
     }
 }
 
