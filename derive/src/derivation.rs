@@ -142,9 +142,11 @@ pub struct Timings {
     pub derive: f64,
     /// Expansion and rewriting (definitions, exact trigonometric values), s.
     pub simplify: f64,
-    /// Units and domain checks, s.
+    /// Units and domain checks, s (on the caller's thread, beside the
+    /// linearization).
     pub checks: f64,
-    /// Linearization at the declared equilibria, s.
+    /// Linearization at the declared equilibria, s (on the engine thread,
+    /// beside the checks).
     pub linearize: f64,
     /// The largest bound on expanded terms met in the derivation
     /// ([`crate::algebra::poly::expanded_terms`]), against

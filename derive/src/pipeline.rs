@@ -3,8 +3,13 @@
 //! Jacobians, outputs, the N = 1 closed form → checks → linearization, with
 //! the wall time of each phase ([`Timings`]).
 //!
-//! All of it runs as one job on the symbolic engine thread
-//! ([`crate::algebra::sym::run`]).
+//! Up to the checks it runs as one job on the symbolic engine thread
+//! ([`crate::algebra::sym::run`]). Then the linearization runs there as a
+//! second job while the checks, which are numeric and call no symbolica,
+//! run on the caller's thread beside it; the checks' errors come first, as
+//! if they had run before.
+
+use std::sync::Arc;
 
 use crate::algebra::expr::Expr;
 use crate::algebra::sym;
@@ -18,10 +23,33 @@ use crate::model::Model;
 pub fn derive(model: &Model) -> Result<Derivation> {
     let model = model.clone();
     let file = model.file.clone();
-    sym::run(move || derive_on_engine(model)).map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
+    let engine = |e: sym::Unavailable| ModelError::new(ErrorKind::Engine, &file, "", None, e.0);
+    let d = Arc::new(sym::run(move || equations_on_engine(model)).map_err(engine)??);
+    let linearized = {
+        let d = Arc::clone(&d);
+        sym::spawn(move || {
+            let t = std::time::Instant::now();
+            let l = crate::linearize::linearize_all(&d);
+            drop(d);
+            (l, t.elapsed().as_secs_f64())
+        })
+        .map_err(engine)?
+    };
+    let t = std::time::Instant::now();
+    let checked = crate::checks::check_dimensions(&d).and_then(|()| crate::checks::check_domain(&d));
+    let checks = t.elapsed().as_secs_f64();
+    let (linearizations, linearize) = linearized.wait().map_err(engine)?;
+    checked?;
+    let mut d = Arc::try_unwrap(d).unwrap_or_else(|shared| (*shared).clone());
+    d.linearizations = linearizations?;
+    d.timings.checks = checks;
+    d.timings.linearize = linearize;
+    Ok(d)
 }
 
-fn derive_on_engine(model: Model) -> Result<Derivation> {
+/// Everything up to the checks: the equations of motion and what is
+/// derived from them, with the timings of those phases.
+fn equations_on_engine(model: Model) -> Result<Derivation> {
     let n = model.nq();
     let q: Vec<String> = model.coordinates.iter().map(|c| c.name.clone()).collect();
     let qd: Vec<String> = model.coordinates.iter().map(|c| c.velocity()).collect();
@@ -103,17 +131,12 @@ fn derive_on_engine(model: Model) -> Result<Derivation> {
     d.tree = crate::tree::kinematic_tree(&ctx, &d)?;
     ctx.within_limits(&Expr::zero())?;
     let simplify = ctx.simplify_time.get();
-    let t1 = std::time::Instant::now();
-    crate::checks::check_dimensions(&d)?;
-    crate::checks::check_domain(&d)?;
-    let t2 = std::time::Instant::now();
-    d.linearizations = crate::linearize::linearize_all(&d)?;
     d.timings = Timings {
         equations,
-        derive: (t1 - t0).as_secs_f64() - simplify,
+        derive: t0.elapsed().as_secs_f64() - simplify,
         simplify,
-        checks: (t2 - t1).as_secs_f64(),
-        linearize: t2.elapsed().as_secs_f64(),
+        checks: 0.0,
+        linearize: 0.0,
         peak_expanded_terms: ctx.peak_terms.get(),
     };
     Ok(d)

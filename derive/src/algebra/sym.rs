@@ -72,8 +72,24 @@ thread_local! {
 /// engine thread itself runs directly. A panic in `f` comes back as
 /// [`Unavailable`] with its message.
 pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, Unavailable> {
-    if ON_ENGINE.with(|b| *b.borrow()) {
-        return Ok(f());
+    spawn(f)?.wait()
+}
+
+/// Work sent to the engine thread by [`spawn`], its result not yet taken.
+pub struct Pending<R>(Waiting<R>);
+
+enum Waiting<R> {
+    /// Run at once (the caller was the engine thread).
+    Ready(R),
+    Sent(mpsc::Receiver<std::thread::Result<R>>),
+}
+
+/// Sends `f` to the symbolic engine thread and returns at once, so that
+/// the caller can do other (native) work meanwhile; [`Pending::wait`]
+/// takes the result. From the engine thread itself, `f` runs at once.
+pub fn spawn<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<Pending<R>, Unavailable> {
+    if on_engine_thread() {
+        return Ok(Pending(Waiting::Ready(f())));
     }
     let (tx, rx) = mpsc::channel();
     let job: Job = Box::new(move || {
@@ -81,15 +97,43 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
         let _ = tx.send(r);
     });
-    let stopped = || Unavailable("the symbolic engine thread stopped".into());
     engine()?.lock().unwrap_or_else(|e| e.into_inner()).send(job).map_err(|_| stopped())?;
-    match rx.recv().map_err(|_| stopped())? {
-        Ok(r) => Ok(r),
-        Err(p) => {
-            let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
-            Err(Unavailable(format!("internal error in the derivation (a bug in lagrangen; please report it with the model file): {msg}")))
+    Ok(Pending(Waiting::Sent(rx)))
+}
+
+fn stopped() -> Unavailable {
+    Unavailable("the symbolic engine thread stopped".into())
+}
+
+impl<R> Pending<R> {
+    /// Waits for the result. A panic in the work comes back as
+    /// [`Unavailable`] with its message.
+    pub fn wait(self) -> Result<R, Unavailable> {
+        let rx = match self.0 {
+            Waiting::Ready(r) => return Ok(r),
+            Waiting::Sent(rx) => rx,
+        };
+        match rx.recv().map_err(|_| stopped())? {
+            Ok(r) => Ok(r),
+            Err(p) => {
+                let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
+                Err(Unavailable(format!("internal error in the derivation (a bug in lagrangen; please report it with the model file): {msg}")))
+            }
         }
     }
+}
+
+/// Runs `f`, which calls symbolica, on the engine thread: directly if this
+/// is it, else as a job there ([`run`]). Every public function of this
+/// module that calls symbolica goes through here or [`run`], so no other
+/// thread ever calls symbolica, whoever calls this module from where.
+/// Whether this is the engine thread.
+fn on_engine_thread() -> bool {
+    ON_ENGINE.with(|b| *b.borrow())
+}
+
+fn on_engine<R: Send + 'static>(f: impl FnOnce() -> Result<R, String> + Send + 'static) -> Result<R, String> {
+    run(f).map_err(|e| e.0)?
 }
 
 thread_local! {
@@ -98,7 +142,7 @@ thread_local! {
 }
 
 /// The symbolica symbol of a lagrangen name (engine thread only).
-pub fn symbol(name: &str) -> Symbol {
+fn symbol(name: &str) -> Symbol {
     SYMBOLS.with(|m| {
         if let Some(s) = m.borrow().get(name) {
             return *s;
@@ -267,7 +311,8 @@ fn rational_of(n: CoefficientView<'_>, atom: AtomView<'_>) -> Result<Rational, S
 
 /// Converts a symbolica atom into an [`Expr`], checking that it uses only
 /// the supported constructs.
-pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
+fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
+    debug_assert!(on_engine_thread(), "symbolica called off its engine thread");
     Ok(match a {
         AtomView::Num(n) => Expr::rat(rational_of(n.get_coeff_view(), a)?),
         AtomView::Var(v) => {
@@ -324,7 +369,8 @@ pub fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
 }
 
 /// Converts an [`Expr`] into a symbolica atom (engine thread only).
-pub fn to_atom(e: &Expr) -> Atom {
+fn to_atom(e: &Expr) -> Atom {
+    debug_assert!(on_engine_thread(), "symbolica called off its engine thread");
     match e {
         Expr::Num(r) => number(*r),
         Expr::Sym(s) if s == "pi" => Atom::parse("pi", NAMESPACE, ParseSettings::default()).expect("pi"),
@@ -357,43 +403,50 @@ fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
 
 /// ∂e/∂x by symbolica, as it returns it (not expanded).
 pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
-    let a = to_atom(e);
-    let d = a.derivative(symbol(x));
-    to_expr(d.as_view())
+    let (e, x) = (e.clone(), x.to_owned());
+    on_engine(move || {
+        let d = to_atom(&e).derivative(symbol(&x));
+        to_expr(d.as_view())
+    })
 }
 
 /// ∂e/∂x for each x in `xs`, each expanded, converting `e` once; also the
 /// seconds spent expanding (the rest is differentiation and conversion).
 pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), String> {
-    let a = to_atom(e);
-    let mut expand_secs = 0.0;
-    let mut out = Vec::with_capacity(xs.len());
-    for x in xs {
-        let d = a.derivative(symbol(x));
-        let t = std::time::Instant::now();
-        let d = d.expand();
-        expand_secs += t.elapsed().as_secs_f64();
-        out.push(to_expr(d.as_view())?);
-    }
-    Ok((out, expand_secs))
+    let e = e.clone();
+    let xs: Vec<String> = xs.iter().map(|x| x.to_string()).collect();
+    on_engine(move || {
+        let a = to_atom(&e);
+        let mut expand_secs = 0.0;
+        let mut out = Vec::with_capacity(xs.len());
+        for x in &xs {
+            let d = a.derivative(symbol(x));
+            let t = std::time::Instant::now();
+            let d = d.expand();
+            expand_secs += t.elapsed().as_secs_f64();
+            out.push(to_expr(d.as_view())?);
+        }
+        Ok((out, expand_secs))
+    })
 }
 
 /// Expands products and integer powers of sums (symbolica's `expand`).
 pub fn expand(e: &Expr) -> Result<Expr, String> {
-    let a = to_atom(e).expand();
-    to_expr(a.as_view())
+    let e = e.clone();
+    on_engine(move || to_expr(to_atom(&e).expand().as_view()))
 }
 
 /// Puts a rational expression over a common denominator and cancels
 /// (symbolica's `together` and `cancel`).
 pub fn cancel(e: &Expr) -> Result<Expr, String> {
-    let a = to_atom(e).together().cancel();
-    to_expr(a.as_view())
+    let e = e.clone();
+    on_engine(move || to_expr(to_atom(&e).together().cancel().as_view()))
 }
 
 /// Symbolica's own printed form (for diagnostics).
 pub fn symbolica_string(e: &Expr) -> String {
-    to_atom(e).to_string()
+    let e = e.clone();
+    on_engine(move || Ok(to_atom(&e).to_string())).unwrap_or_else(|err| format!("(symbolica's form unavailable: {err})"))
 }
 
 /// Evaluates an expression numerically with symbolica's own evaluator
@@ -481,5 +534,27 @@ mod tests {
         assert_eq!(e, back);
         assert!(parse_expr("x + (").is_err());
         assert!(parse_expr("foo(x)").is_err());
+    }
+
+    /// Every public entry point runs symbolica on the engine thread only,
+    /// whichever thread calls it: `to_atom` and `to_expr`, which every use
+    /// of symbolica passes through, assert it (in debug builds, as tests
+    /// run), and these calls come from threads that are not the engine.
+    #[test]
+    fn every_entry_point_runs_symbolica_on_the_engine_thread_only() {
+        let calls = std::thread::spawn(|| {
+            assert!(!on_engine_thread());
+            let e = parse_expr("(a + b)^2/(a + b) + sin(a)").unwrap();
+            let c = cancel(&e).unwrap();
+            assert_eq!(cancel(&Expr::add(vec![c.clone(), Expr::mul(vec![Expr::num(-1), e.clone()])])), Ok(Expr::zero()));
+            assert!(expand(&e).is_ok());
+            assert_eq!(derivative(&e, "b").unwrap(), derivatives_expanded(&e, &["b"]).unwrap().0[0]);
+            assert!(symbolica_string(&e).contains("sin"));
+            let at = std::collections::BTreeMap::from([("a".to_string(), 0.5), ("b".to_string(), 2.0)]);
+            assert!((evaluate(&e, &at).unwrap() - (2.5 + 0.5f64.sin())).abs() < 1e-12);
+        });
+        let other = std::thread::spawn(|| cancel(&parse_expr("x^2/x").unwrap()).unwrap());
+        calls.join().unwrap();
+        assert_eq!(other.join().unwrap(), parse_expr("x").unwrap());
     }
 }
