@@ -210,7 +210,7 @@ impl Dag {
                     return id;
                 }
                 // Without a denominator in any term, one group: the sum itself.
-                if !v.iter().any(|t| t.factors().iter().any(|f| matches!(f, Expr::Pow(_, p) if p.num < 0))) {
+                if !v.iter().any(lagrangen_derive::algebra::expr::has_denominator) {
                     let id = self.lower_collected(v);
                     self.sums.insert(e.clone(), id);
                     return id;
@@ -372,15 +372,7 @@ fn factor_content(terms: &[Expr]) -> Option<Expr> {
     // The content: the gcd of the numerators over the lcm of the
     // denominators. Where that (or a term divided by it) does not fit in
     // 64 bits, the sum is left unfactored.
-    let gcd = lagrangen_derive::algebra::expr::gcd;
-    let mut num = 0i64;
-    let mut den = 1i64;
-    for (c, _) in &split {
-        num = gcd(num, c.num);
-        den = (den / gcd(den, c.den)).checked_mul(c.den)?;
-    }
-    let negative = split.iter().all(|(c, _)| c.num < 0);
-    let content_c = Rational::checked_new(i128::from(if negative { -num } else { num }), i128::from(den))?;
+    let content_c = lagrangen_derive::algebra::expr::numeric_content(split.iter().map(|(c, _)| *c))?;
     if common.is_empty() && content_c.is_one() {
         return None;
     }

@@ -58,6 +58,26 @@ pub fn gcd(a: i64, b: i64) -> i64 {
     i64::try_from(g).unwrap_or(i64::MIN)
 }
 
+/// The numeric content of the coefficients `cs` of a sum: the gcd of their
+/// numerators over the lcm of their denominators, negative when every one
+/// is negative (`6/5, 9/10` → 3/10; `−2, −4` → −2; `−2, 4` → 2). Computed in
+/// unsigned 64 bits, so that a gcd of 2⁶³ (every numerator `i64::MIN`)
+/// keeps its sign. None for no nonzero coefficient, or when the content is
+/// not a 64-bit rational.
+pub fn numeric_content(cs: impl IntoIterator<Item = Rational>) -> Option<Rational> {
+    let (mut g, mut l, mut all_negative) = (0u64, 1u64, true);
+    for c in cs {
+        g = gcd_u64(g, c.num.unsigned_abs());
+        l = (l / gcd_u64(l, c.den.unsigned_abs())).checked_mul(c.den.unsigned_abs())?;
+        all_negative &= c.num < 0;
+    }
+    if g == 0 {
+        return None;
+    }
+    let g = i128::from(g);
+    Rational::checked_new(if all_negative { -g } else { g }, i128::from(l))
+}
+
 /// Euclid in hardware 64-bit division.
 fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
     while b != 0 {
@@ -780,6 +800,17 @@ fn prec(e: &Expr) -> u8 {
     }
 }
 
+/// Whether a factor belongs below the fraction line: a negative power.
+fn in_denominator(f: &Expr) -> bool {
+    matches!(f, Expr::Pow(_, p) if p.num < 0)
+}
+
+/// Whether the product `e` (or the single factor) has a denominator: a
+/// factor that [`split_fraction`] puts below the line.
+pub fn has_denominator(e: &Expr) -> bool {
+    e.factors().iter().any(in_denominator)
+}
+
 /// Splits a product into its numeric coefficient, the factors of the
 /// numerator and those of the denominator (negative powers, made positive).
 pub fn split_fraction(e: &Expr) -> (Rational, Vec<Expr>, Vec<Expr>) {
@@ -792,7 +823,7 @@ pub fn split_fraction(e: &Expr) -> (Rational, Vec<Expr>, Vec<Expr>) {
     for f in factors {
         match f {
             Expr::Num(r) => c = c.checked_mul(*r).unwrap_or(c),
-            Expr::Pow(b, p) if p.num < 0 => den.push(Expr::pow((**b).clone(), p.neg())),
+            Expr::Pow(b, p) if in_denominator(f) => den.push(Expr::pow((**b).clone(), p.neg())),
             other => num.push(other.clone()),
         }
     }
@@ -1040,6 +1071,42 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The content against a 128-bit reference over pairs and triples of
+    /// the samples as numerators, with small denominators.
+    #[test]
+    fn numeric_content_is_the_signed_gcd_over_the_lcm() {
+        let v = samples();
+        let dens = [1i64, 2, 3, 10, 12, 1 << 40];
+        let mut checked = 0;
+        for (k, &a) in v.iter().enumerate() {
+            for (j, &b) in v.iter().enumerate().step_by(3) {
+                if a == 0 || b == 0 {
+                    continue;
+                }
+                let (da, db) = (dens[k % dens.len()], dens[j % dens.len()]);
+                let (ra, rb) = (Rational::new(a, da), Rational::new(b, db));
+                let g = gcd_reference(i128::from(ra.num), i128::from(rb.num));
+                let l = i128::from(ra.den) / gcd_reference(i128::from(ra.den), i128::from(rb.den)) * i128::from(rb.den);
+                let want = if ra.num < 0 && rb.num < 0 { -g } else { g };
+                let got = numeric_content([ra, rb]);
+                match Rational::checked_new(want, l) {
+                    Some(w) => assert_eq!(got, Some(w), "content of {ra:?}, {rb:?}"),
+                    None => assert_eq!(got, None, "content of {ra:?}, {rb:?}"),
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+        let r = |n: i64, d: i64| Rational::new(n, d);
+        assert_eq!(numeric_content([r(6, 5), r(9, 10)]), Some(r(3, 10)));
+        assert_eq!(numeric_content([r(-2, 1), r(-4, 1)]), Some(r(-2, 1)));
+        assert_eq!(numeric_content([r(-2, 1), r(4, 1)]), Some(r(2, 1)));
+        // A gcd of 2⁶³ keeps its sign (the signed gcd cannot hold it).
+        assert_eq!(numeric_content([r(i64::MIN, 1), r(i64::MIN, 3)]), Some(r(i64::MIN, 3)));
+        assert_eq!(numeric_content([]), None);
+        assert_eq!(numeric_content([Rational::ZERO]), None);
     }
 
     #[test]

@@ -217,7 +217,8 @@ pub fn collect(terms: impl IntoIterator<Item = Expr>) -> Option<Expr> {
 pub fn cancel_polynomial(e: &Expr) -> Option<Expr> {
     let e = expand(e)?;
     let terms = e.terms();
-    let (mut g, mut l, mut sign) = (0i64, 1i64, 0i64);
+    let mut sign = 0i64;
+    let mut coefficients = Vec::with_capacity(terms.len());
     for t in terms {
         let mut c = Rational::ONE;
         for f in t.factors() {
@@ -233,13 +234,13 @@ pub fn cancel_polynomial(e: &Expr) -> Option<Expr> {
             (a, s) if a != s => return None,
             _ => {}
         }
-        g = crate::algebra::expr::gcd(g, c.num);
-        l = (l / crate::algebra::expr::gcd(l, c.den)).checked_mul(c.den)?;
+        coefficients.push(c);
     }
     if terms.len() < 2 {
         return Some(e);
     }
-    let content = Rational::checked_new(i128::from(sign) * i128::from(g), i128::from(l))?;
+    // All of one sign: negative content exactly when they are negative.
+    let content = crate::algebra::expr::numeric_content(coefficients)?;
     let inv = content.recip()?;
     let inner = terms
         .iter()
