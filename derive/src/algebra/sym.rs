@@ -123,15 +123,15 @@ impl<R> Pending<R> {
     }
 }
 
-/// Runs `f`, which calls symbolica, on the engine thread: directly if this
-/// is it, else as a job there ([`run`]). Every public function of this
-/// module that calls symbolica goes through here or [`run`], so no other
-/// thread ever calls symbolica, whoever calls this module from where.
 /// Whether this is the engine thread.
 fn on_engine_thread() -> bool {
     ON_ENGINE.with(|b| *b.borrow())
 }
 
+/// Runs `f`, which calls symbolica, on the engine thread: directly if this
+/// is it, else as a job there ([`run`]). Every public function of this
+/// module that calls symbolica goes through here or [`run`], so no other
+/// thread ever calls symbolica, from wherever this module is called.
 fn on_engine<R: Send + 'static>(f: impl FnOnce() -> Result<R, String> + Send + 'static) -> Result<R, String> {
     run(f).map_err(|e| e.0)?
 }
