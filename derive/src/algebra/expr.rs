@@ -50,14 +50,6 @@ pub struct Rational {
     pub den: i64,
 }
 
-/// The greatest common divisor of |a| and |b| (0 for two zeros).
-pub fn gcd(a: i64, b: i64) -> i64 {
-    let g = gcd_u64(a.unsigned_abs(), b.unsigned_abs());
-    // gcd(−2⁶³, 0) and gcd(−2⁶³, −2⁶³) are 2⁶³, which is not an i64; no
-    // caller divides by it, since it only arises for a zero partner.
-    i64::try_from(g).unwrap_or(i64::MIN)
-}
-
 /// The numeric content of the coefficients `cs` of a sum: the gcd of their
 /// numerators over the lcm of their denominators, negative when every one
 /// is negative (`6/5, 9/10` → 3/10; `−2, −4` → −2; `−2, 4` → 2). Computed in
@@ -1025,7 +1017,7 @@ mod tests {
         assert_eq!(a.to_string(), "a + b");
     }
 
-    /// Euclid in 128-bit arithmetic throughout: the reference for [`gcd`]
+    /// Euclid in 128-bit arithmetic throughout: the reference for `gcd_u64`
     /// and for the reduction in the checks below.
     fn gcd_reference(a: i128, b: i128) -> i128 {
         let (mut a, mut b) = (a.abs(), b.abs());
@@ -1064,11 +1056,8 @@ mod tests {
         for &a in &v {
             for &b in &v {
                 let want = gcd_reference(i128::from(a), i128::from(b));
-                match i64::try_from(want) {
-                    Ok(w) => assert_eq!(gcd(a, b), w, "gcd({a}, {b})"),
-                    // Only 2⁶³ itself (from i64::MIN with 0 or i64::MIN).
-                    Err(_) => assert_eq!(gcd(a, b), i64::MIN, "gcd({a}, {b})"),
-                }
+                let got = gcd_u64(a.unsigned_abs(), b.unsigned_abs());
+                assert_eq!(i128::from(got), want, "gcd({a}, {b})");
             }
         }
     }
