@@ -207,7 +207,8 @@ fn energy_is_conserved_by_the_generated_dynamics() {
 /// A 16-link pendulum on a cart: its long functions are split into blocks
 /// (unsplit, a debug build overflows rustc's stack at about 3 000 `let`s in
 /// a row), q̈ and the Jacobians' solves use the kinematic tree
-/// (`_m::tree_solve_rows`), the module builds in debug and in release with
+/// (`_m::tree_solve_rows`; the linearization's solves loop with its
+/// closed-form M's Cholesky factor), the module builds in debug and in release with
 /// no dependencies, and the release build's `rhs`, `jacobian_x` and
 /// `jacobian_u` agree with the derivation evaluated independently here
 /// (tree evaluation and LU solves): q̈ = M⁻¹(Q − h),
@@ -222,7 +223,10 @@ fn a_large_model_builds_in_debug_and_release_and_agrees() {
     let d = derive(&Model::load(&path).unwrap()).unwrap();
     let src = lagrangen_codegen::generate_source(&d).unwrap();
     assert!(src.contains("let [") && src.contains("m::tree_solve_rows"), "expected split blocks and the looped tree solve");
-    assert!(!src.contains("m::cholesky_solve_rows"), "the Jacobians should not factor M");
+    // The linearization factors its closed-form M(q*); the dynamics never factor M.
+    let jacobians = src.split("pub fn rhs_and_jacobians(").nth(1).and_then(|s| s.split("\npub fn ").next()).expect("rhs_and_jacobians");
+    assert!(jacobians.contains("m::tree_solve_rows") && !jacobians.contains("m::cholesky_solve_rows"), "the Jacobians should not factor M");
+    assert!(src.contains("m::cholesky_solve_rows(&_chol_l, &mut _rows)"), "the linearization's solves are looped");
     let r = lagrangen_bench::build_and_call("pendulum_cart_16", &src, &dir.join("crates"), 1, 3).unwrap();
     let (x, u, f) = r.sample;
     let (jx, ju) = r.sample_jacobians;

@@ -1,7 +1,8 @@
 //! The dynamics functions: `rhs`, `jacobian_x`, `jacobian_u` and
 //! `rhs_and_jacobians`, emitted from one lowered DAG of M(q), r = Q − h and
 //! their derivatives, with q̈ = M⁻¹·r by an unrolled Cholesky solve; and the
-//! Cholesky code that the linearizations share.
+//! linearizations' A and B from their closed-form M, K and C
+//! ([`linear_state_space`]), with the same Cholesky code.
 
 use lagrangen_derive::{Derivation, Expr};
 use proc_macro2::TokenStream;
@@ -39,7 +40,7 @@ fn numerator(a: &TokenStream, terms: &[TokenStream]) -> TokenStream {
 /// Code that factors the symmetric positive definite matrix `m` (locals
 /// named by `m(i, j)`, i ≥ j) with an unrolled Cholesky decomposition and
 /// returns a closure-like generator of solves.
-pub struct Chol {
+struct Chol {
     n: usize,
     /// The factorization and the solves, in order.
     pub stmts: Vec<TokenStream>,
@@ -134,7 +135,7 @@ impl Chol {
 
 /// The 2N×2N state matrix [[0, I], [c]] whose lower rows come from solved
 /// columns: `cols[j][i]` is entry (N + i, j).
-pub fn state_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
+fn state_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
     let rows: Vec<TokenStream> = (0..2 * n)
         .map(|i| {
             let cells: Vec<TokenStream> = (0..2 * n)
@@ -151,7 +152,7 @@ pub fn state_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
 }
 
 /// The 2N×NU input matrix [[0], [c]] from solved columns `cols[j][i]`.
-pub fn input_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
+fn input_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
     let rows: Vec<TokenStream> = (0..2 * n)
         .map(|i| {
             let cells: Vec<TokenStream> = cols
@@ -447,20 +448,7 @@ fn looped_state_jacobian(
             row.push(t.dr_dqd[i][k].clone());
         }
     }
-    // Entries that are expressions get a `let` of their own, so that the
-    // array holds names and literals only: a long expression broken across
-    // lines inside an array literal reads like a missing comma (clippy
-    // denies it).
-    let mut row_lets = Vec::new();
-    for (i, row) in rows.iter_mut().enumerate() {
-        for (c, cell) in row.iter_mut().enumerate() {
-            if cell.clone().into_iter().count() > 1 {
-                let name = format_ident!("_r{}_{}", i, c);
-                let e = std::mem::replace(cell, quote!(#name));
-                row_lets.push(quote!(let #name = #e;));
-            }
-        }
-    }
+    let row_lets = name_cells(&mut rows, "_r");
     let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
     solver.count(n, 2 * n, ops);
     let solve = solver.solve(quote!(_rows));
@@ -474,6 +462,85 @@ fn looped_state_jacobian(
         }
     };
     (row_lets, jx_loop)
+}
+
+/// Gives each cell of `rows` that is an expression a `let` of its own
+/// (`{prefix}{i}_{c}`) and puts the name in its place, so that an array
+/// literal of the rows holds names and literals only: a long expression
+/// broken across lines inside an array literal reads like a missing comma
+/// (clippy denies it). Returns the `let`s.
+fn name_cells(rows: &mut [Vec<TokenStream>], prefix: &str) -> Vec<TokenStream> {
+    let mut lets = Vec::new();
+    for (i, row) in rows.iter_mut().enumerate() {
+        for (c, cell) in row.iter_mut().enumerate() {
+            if cell.clone().into_iter().count() > 1 {
+                let name = format_ident!("{}{}_{}", prefix, i, c);
+                let e = std::mem::replace(cell, quote!(#name));
+                lets.push(quote!(let #name = #e;));
+            }
+        }
+    }
+    lets
+}
+
+/// A linearization's `A = [[0, I], [M⁻¹·K, M⁻¹·C]]` and
+/// `B = [[0], [M⁻¹·B_q]]` (state x = (q, q̇), SI units as the model's), from
+/// M's lower triangle, already bound to the locals `_m{i}_{j}` (i ≥ j), and
+/// the closed-form entries `k[i][j]` = K_ij = ∂(Q − h)_i/∂q_j,
+/// `c[i][j]` = C_ij = ∂(Q − h)_i/∂q̇_j and `bq[i][j]` = ∂Q_i/∂u_j, one
+/// token each. Below [`LOOP_SOLVE_MIN_NQ`] coordinates M's Cholesky factor
+/// and all 2N + NU solves are unrolled; from there on the factor stays
+/// unrolled (N³/6 multiply-adds) and the solves run in a loop over all
+/// columns at once (`_m::cholesky_solve_rows`), as in `rhs_and_jacobians`:
+/// unrolled, they are (2N + NU)·N² statements, most of a large model's
+/// code and of its compile time. Returns the statements and the tail
+/// expression `(A, B)`, with the operations added to `ops`.
+pub fn linear_state_space(
+    n: usize,
+    k: Vec<Vec<TokenStream>>,
+    c: Vec<Vec<TokenStream>>,
+    bq: Vec<Vec<TokenStream>>,
+    ops: &mut OpCount,
+) -> (Vec<TokenStream>, TokenStream) {
+    let mref = |i: usize, j: usize| {
+        let name = format_ident!("_m{}_{}", i.max(j), i.min(j));
+        quote!(#name)
+    };
+    let mut chol = Chol::new(n, &mref, ops);
+    if n < LOOP_SOLVE_MIN_NQ {
+        let column = |m: &[Vec<TokenStream>], j: usize| -> Vec<TokenStream> { m.iter().map(|row| row[j].clone()).collect() };
+        let kcols: Vec<Vec<proc_macro2::Ident>> =
+            (0..2 * n).map(|j| if j < n { column(&k, j) } else { column(&c, j - n) }).map(|b| chol.solve(&b, ops)).collect();
+        let nu = bq.first().map_or(0, Vec::len);
+        let bcols: Vec<Vec<proc_macro2::Ident>> = (0..nu).map(|j| chol.solve(&column(&bq, j), ops)).collect();
+        return (chol.stmts, { let (a, b) = (state_matrix(n, &kcols), input_matrix(n, &bcols)); quote!((#a, #b)) });
+    }
+    let nu = bq.first().map_or(0, Vec::len);
+    let mut rows: Vec<Vec<TokenStream>> = k.into_iter().zip(c).map(|(mut kr, cr)| { kr.extend(cr); kr }).collect();
+    let mut urows = bq;
+    let mut stmts = chol.stmts;
+    stmts.extend(name_cells(&mut rows, "_r"));
+    stmts.extend(name_cells(&mut urows, "_ur"));
+    Solver::Cholesky.count(n, 2 * n + nu, ops);
+    let factor = cholesky_matrix(n);
+    let rows: Vec<TokenStream> = rows.iter().map(|r| quote!([#(#r),*])).collect();
+    let urows: Vec<TokenStream> = urows.iter().map(|r| quote!([#(#r),*])).collect();
+    let tail = quote! {
+        #factor
+        let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
+        _m::cholesky_solve_rows(&_chol_l, &mut _rows);
+        let mut _urows: [[f64; NU]; NQ] = [#(#urows),*];
+        _m::cholesky_solve_rows(&_chol_l, &mut _urows);
+        let mut _a = [[0.0f64; NX]; NX];
+        let mut _b = [[0.0f64; NU]; NX];
+        for _i in 0..NQ {
+            _a[_i][NQ + _i] = 1.0;
+            _a[NQ + _i] = _rows[_i];
+            _b[NQ + _i] = _urows[_i];
+        }
+        (_a, _b)
+    };
+    (stmts, tail)
 }
 
 /// The body of `rhs`, `jacobian_x`, `jacobian_u` or `rhs_and_jacobians`:

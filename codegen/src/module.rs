@@ -18,7 +18,7 @@ use quote::{format_ident, quote};
 use crate::body::{Args, body_block, doc_lines, equation, formula, simple_body, state_order};
 use crate::dag::{ident, lit};
 
-use crate::dynamics::{Chol, input_matrix, state_matrix};
+use crate::dynamics::linear_state_space;
 use crate::items::Items;
 use crate::state_space::{Shared, jacobian_is_shared, jacobian_u, jacobian_x, rhs, rhs_and_jacobians};
 
@@ -488,23 +488,18 @@ fn linearizations(d: &Derivation, it: &mut Items) {
                     body.push(quote!(let #name = #t;));
                 }
             }
-            let k: Vec<Vec<TokenStream>> = (0..2 * n).map(|_| (0..n).map(|_| outs.next().expect("K and C")).collect()).collect();
+            let k: Vec<Vec<TokenStream>> = (0..n).map(|_| (0..n).map(|_| outs.next().expect("K")).collect()).collect();
+            let c: Vec<Vec<TokenStream>> = (0..n).map(|_| (0..n).map(|_| outs.next().expect("C")).collect()).collect();
             let bq: Vec<Vec<TokenStream>> = (0..n).map(|_| (0..nu).map(|_| outs.next().expect("B_q")).collect()).collect();
-            let mref = |i: usize, j: usize| { let name = format_ident!("_m{}_{}", i.max(j), i.min(j)); quote!(#name) };
-            let mut chol = Chol::new(n, &mref, &mut ops);
-            let kcols: Vec<Vec<proc_macro2::Ident>> = (0..2 * n).map(|c| {
-                let b: Vec<TokenStream> = (0..n).map(|i| if c < n { k[i][c].clone() } else { k[n + i][c - n].clone() }).collect();
-                chol.solve(&b, &mut ops)
-            }).collect();
-            let bcols: Vec<Vec<proc_macro2::Ident>> = (0..nu).map(|j| { let b: Vec<TokenStream> = (0..n).map(|i| bq[i][j].clone()).collect(); chol.solve(&b, &mut ops) }).collect();
-            body.extend(chol.stmts);
-            let (a_mat, b_mat) = (state_matrix(n, &kcols), input_matrix(n, &bcols));
+            let (stmts, tail) = linear_state_space(n, k, c, bq, &mut ops);
+            body.extend(stmts);
             let doc = format!(
-                "The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `{}` (`q* = [{qstar}]`, q̇ = 0, u = 0): M, K = ∂(Q − h)/∂q, C = ∂(Q − h)/∂q̇ and ∂Q/∂u in closed form, `A = [[0, I], [M⁻¹·K, M⁻¹·C]]` and `B = [[0], [M⁻¹·∂Q/∂u]]` by a Cholesky solve. Returns (A, B). {order}.\n\n{}",
+                "The linearization ẋ ≈ A·(x − x*) + B·u at the equilibrium `{}` (`q* = [{qstar}]`, q̇ = 0, u = 0): M, K = ∂(Q − h)/∂q, C = ∂(Q − h)/∂q̇ and ∂Q/∂u in closed form, `A = [[0, I], [M⁻¹·K, M⁻¹·C]]` and `B = [[0], [M⁻¹·∂Q/∂u]]` by a Cholesky solve ({}). Returns (A, B). {order}.\n\n{}",
                 l.name,
+                if n < crate::dynamics::LOOP_SOLVE_MIN_NQ { "unrolled" } else { "the factor unrolled, the solves in a loop" },
                 ops.doc()
             );
-            (body_block(Args::P, body, quote!((#a_mat, #b_mat))), doc)
+            (body_block(Args::P, body, tail), doc)
         };
         let doc = doc_lines(&doc);
         let h = it.hole(blk);
