@@ -70,7 +70,33 @@ pub struct Dag {
     params: rustc_hash::FxHashSet<Symbol>,
     /// Sums already lowered (the same sum recurs across entries of M, h
     /// and their derivatives; lowering one with its collection is costly).
-    sums: FxHashMap<Expr, Id>,
+    sums: FxHashMap<HashedSum, Id>,
+}
+
+/// A sum with its hash computed once. Hashing an [`Expr`] walks all of it,
+/// so keyed by the bare sum, the memo of sums hashed each one once to look
+/// it up, again to insert it and again whenever the table grew: 17 % of
+/// the instructions of lowering the 20-link pendulum's dynamics, 11 % in
+/// the insert and the regrowth alone (callgrind).
+#[derive(PartialEq, Eq)]
+struct HashedSum {
+    hash: u64,
+    sum: Expr,
+}
+
+impl HashedSum {
+    fn new(sum: &Expr) -> HashedSum {
+        use std::hash::{Hash, Hasher};
+        let mut h = rustc_hash::FxHasher::default();
+        sum.hash(&mut h);
+        HashedSum { hash: h.finish(), sum: sum.clone() }
+    }
+}
+
+impl std::hash::Hash for HashedSum {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        state.write_u64(self.hash);
+    }
 }
 
 impl Dag {
@@ -206,13 +232,14 @@ impl Dag {
                 id
             }
             Expr::Add(v) => {
-                if let Some(&id) = self.sums.get(e) {
+                let key = HashedSum::new(e);
+                if let Some(&id) = self.sums.get(&key) {
                     return id;
                 }
                 // Without a denominator in any term, one group: the sum itself.
                 if !v.iter().any(lagrangen_derive::algebra::expr::has_denominator) {
                     let id = self.lower_collected(v);
-                    self.sums.insert(e.clone(), id);
+                    self.sums.insert(key, id);
                     return id;
                 }
                 // Σ aᵢ/d over terms with the same symbolic denominator d
@@ -235,7 +262,7 @@ impl Dag {
                     }
                 }
                 let id = self.add(parts);
-                self.sums.insert(e.clone(), id);
+                self.sums.insert(key, id);
                 id
             }
             Expr::Mul(_) => {
