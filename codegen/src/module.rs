@@ -78,6 +78,29 @@ fn schedule(jacobian_shared: bool) -> [usize; 13] {
 /// Virtual memory: only the pages used are committed.
 const SECTION_STACK_BYTES: usize = 8 << 20;
 
+/// The thread that builds sections beside the caller's, started by the
+/// first module and kept for the process: None on a host with one core,
+/// or if it cannot start (then the caller builds every section). Kept
+/// rather than spawned per module, because a new thread took 0.05 to over
+/// 1 ms to start its first section, and began with a cold heap: for the
+/// smallest models that was most of what the second thread could save.
+fn emit_pool() -> Option<&'static rayon_core::ThreadPool> {
+    static POOL: std::sync::OnceLock<Option<rayon_core::ThreadPool>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        let two = std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2);
+        two.then(|| {
+            rayon_core::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .stack_size(SECTION_STACK_BYTES)
+                .thread_name(|_| "lagrangen-emit".into())
+                .build()
+                .ok()
+        })
+        .flatten()
+    })
+    .as_ref()
+}
+
 /// Tokens of the module for one model, and the bodies of its functions
 /// (see [`Items`]).
 pub fn module_tokens(d: &Derivation) -> (TokenStream, Vec<TokenStream>) {
@@ -147,19 +170,21 @@ pub fn module_lines(d: &Derivation) -> Vec<String> {
             done.push((k, section_lines(k)));
         }
     };
-    let two = std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2);
-    let mut done = std::thread::scope(|s| {
-        // If the second thread cannot start, this one builds every section.
-        let other = if two { std::thread::Builder::new().stack_size(SECTION_STACK_BYTES).spawn_scoped(s, work).ok() } else { None };
-        let mut done = work();
-        if let Some(h) = other {
-            match h.join() {
-                Ok(more) => done.extend(more),
-                Err(p) => std::panic::resume_unwind(p),
-            }
+    let mut done = match emit_pool() {
+        Some(pool) => {
+            // The helper takes sections from the same queue; whatever it
+            // has not started when this thread runs out, this thread does.
+            let theirs = std::sync::Mutex::new(Vec::new());
+            let mut mine = Vec::new();
+            pool.in_place_scope(|s| {
+                s.spawn(|_| *theirs.lock().unwrap_or_else(|e| e.into_inner()) = work());
+                mine = work();
+            });
+            mine.extend(theirs.into_inner().unwrap_or_else(|e| e.into_inner()));
+            mine
         }
-        done
-    });
+        None => work(),
+    };
     done.sort_unstable_by_key(|(k, _)| *k);
     done.into_iter().flat_map(|(_, lines)| lines).collect()
 }
