@@ -507,15 +507,14 @@ pub fn linear_state_space(
         quote!(#name)
     };
     let mut chol = Chol::new(n, &mref, ops);
+    let nu = bq.first().map_or(0, Vec::len);
     if n < LOOP_SOLVE_MIN_NQ {
         let column = |m: &[Vec<TokenStream>], j: usize| -> Vec<TokenStream> { m.iter().map(|row| row[j].clone()).collect() };
         let kcols: Vec<Vec<proc_macro2::Ident>> =
             (0..2 * n).map(|j| if j < n { column(&k, j) } else { column(&c, j - n) }).map(|b| chol.solve(&b, ops)).collect();
-        let nu = bq.first().map_or(0, Vec::len);
         let bcols: Vec<Vec<proc_macro2::Ident>> = (0..nu).map(|j| chol.solve(&column(&bq, j), ops)).collect();
         return (chol.stmts, { let (a, b) = (state_matrix(n, &kcols), input_matrix(n, &bcols)); quote!((#a, #b)) });
     }
-    let nu = bq.first().map_or(0, Vec::len);
     let mut rows: Vec<Vec<TokenStream>> = k.into_iter().zip(c).map(|(mut kr, cr)| { kr.extend(cr); kr }).collect();
     let mut urows = bq;
     let mut stmts = chol.stmts;

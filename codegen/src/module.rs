@@ -80,7 +80,7 @@ const SECTION_STACK_BYTES: usize = 8 << 20;
 
 /// The thread that builds sections beside the caller's, started by the
 /// first module and kept for the process: None on a host with one core,
-/// or if it cannot start (then the caller builds every section). Kept
+/// or if it cannot start (then [`beside`] starts one per call). Kept
 /// rather than spawned per module, because a new thread took 0.05 to over
 /// 1 ms to start its first section, and began with a cold heap: for the
 /// smallest models that was most of what the second thread could save.
@@ -99,6 +99,39 @@ fn emit_pool() -> Option<&'static rayon_core::ThreadPool> {
         .flatten()
     })
     .as_ref()
+}
+
+/// Held while a module uses [`emit_pool`]'s thread.
+static POOL_IN_USE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Runs `work` on this thread and on a second one at once, and returns
+/// both results (the second None on a host with one core, or if no thread
+/// can start). The second is [`emit_pool`]'s kept thread when no other
+/// module uses it, else a thread started for this call, so that modules
+/// generated at the same time never wait for each other. A panic on
+/// either thread is passed on.
+fn beside<R: Send>(work: &(impl Fn() -> R + Sync)) -> (R, Option<R>) {
+    let pool = emit_pool().and_then(|p| Some((p, POOL_IN_USE.try_lock().ok()?)));
+    if let Some((pool, _in_use)) = pool {
+        let theirs = std::sync::Mutex::new(None);
+        let mut mine = None;
+        pool.in_place_scope(|s| {
+            s.spawn(|_| *theirs.lock().unwrap_or_else(|e| e.into_inner()) = Some(work()));
+            mine = Some(work());
+        });
+        let mine = mine.expect("in_place_scope runs its closure");
+        return (mine, theirs.into_inner().unwrap_or_else(|e| e.into_inner()));
+    }
+    if !std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2) {
+        return (work(), None);
+    }
+    std::thread::scope(|s| {
+        // If the second thread cannot start, this one does all the work.
+        let other = std::thread::Builder::new().stack_size(SECTION_STACK_BYTES).spawn_scoped(s, work).ok();
+        let mine = work();
+        let theirs = other.map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        (mine, theirs)
+    })
 }
 
 /// Tokens of the module for one model, and the bodies of its functions
@@ -170,21 +203,8 @@ pub fn module_lines(d: &Derivation) -> Vec<String> {
             done.push((k, section_lines(k)));
         }
     };
-    let mut done = match emit_pool() {
-        Some(pool) => {
-            // The helper takes sections from the same queue; whatever it
-            // has not started when this thread runs out, this thread does.
-            let theirs = std::sync::Mutex::new(Vec::new());
-            let mut mine = Vec::new();
-            pool.in_place_scope(|s| {
-                s.spawn(|_| *theirs.lock().unwrap_or_else(|e| e.into_inner()) = work());
-                mine = work();
-            });
-            mine.extend(theirs.into_inner().unwrap_or_else(|e| e.into_inner()));
-            mine
-        }
-        None => work(),
-    };
+    let (mut done, theirs) = beside(&work);
+    done.extend(theirs.into_iter().flatten());
     done.sort_unstable_by_key(|(k, _)| *k);
     done.into_iter().flat_map(|(_, lines)| lines).collect()
 }
@@ -612,6 +632,35 @@ fn definitions(d: &Derivation, it: &mut Items) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// While another module holds the kept thread, a module gets a thread
+    /// of its own instead of waiting for the kept one; and panics on the
+    /// second thread reach the caller.
+    #[test]
+    fn a_busy_helper_is_not_waited_for_and_panics_pass_on() {
+        if !std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2) {
+            return;
+        }
+        let name = || std::thread::current().name().map(str::to_owned);
+        {
+            let _busy = POOL_IN_USE.lock().unwrap_or_else(|e| e.into_inner());
+            let (mine, theirs) = beside(&name);
+            assert_eq!(mine, name());
+            let theirs = theirs.expect("a second thread");
+            assert_ne!(theirs.as_deref(), Some("lagrangen-emit"), "waited for the kept thread");
+            assert_ne!(theirs, mine);
+        }
+        let calls = AtomicUsize::new(0);
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            beside(&|| {
+                if calls.fetch_add(1, Ordering::SeqCst) == 1 {
+                    panic!("second");
+                }
+            })
+        }));
+        assert!(r.is_err(), "the panic of one thread is passed on");
+        assert_eq!(calls.load(Ordering::SeqCst), 2);
+    }
 
     #[test]
     fn the_schedule_takes_every_section_once_and_the_awaited_one_first() {
