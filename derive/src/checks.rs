@@ -9,7 +9,7 @@ use crate::algebra::expr::Expr;
 use crate::algebra::expr::lookup;
 use crate::derivation::Derivation;
 use crate::algebra::tape::{Tape, UnknownSymbol};
-use crate::numeric::{Lcg, cholesky};
+use crate::numeric::{Lcg, cholesky_flat};
 use crate::units::Dim;
 
 /// Each term of each Euler–Lagrange residual M q̈ + h − Q must have the unit
@@ -48,27 +48,42 @@ pub fn sweep_intervals(nq: usize) -> usize {
 /// each coordinate ([`sweep_intervals`]) with the others at mid-range,
 /// plus 300 pseudo-random points when there is more than one coordinate.
 pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    each_coordinate_sample(d, |p| {
+        out.push(p.to_vec());
+        Ok(())
+    })
+    .expect("collecting samples cannot fail");
+    out
+}
+
+/// Calls `f` with each point of [`coordinate_samples`], in the same order,
+/// in one reused buffer; stops at the first error.
+fn each_coordinate_sample(d: &Derivation, mut f: impl FnMut(&[f64]) -> Result<()>) -> Result<()> {
     let cs = &d.model.coordinates;
     let ranges: Vec<(f64, f64)> = cs
         .iter()
         .map(|c| c.sample_range())
         .collect();
     let mid: Vec<f64> = ranges.iter().map(|(a, b)| (a + b) / 2.0).collect();
-    let mut out = Vec::new();
+    let mut p = mid.clone();
     let dense = sweep_intervals(cs.len());
     for k in 0..cs.len() {
+        let (lo, hi) = ranges[k];
         for s in 0..=dense {
-            let mut p = mid.clone();
-            let (lo, hi) = ranges[k];
             p[k] = lo + (hi - lo) * s as f64 / dense as f64;
-            out.push(p);
+            f(&p)?;
         }
+        p[k] = mid[k];
     }
     let mut rng = Lcg(0x5eed);
     for _ in 0..if cs.len() == 1 { 0 } else { 300 } {
-        out.push(ranges.iter().map(|(lo, hi)| lo + (hi - lo) * rng.next_f64()).collect());
+        for (x, (lo, hi)) in p.iter_mut().zip(&ranges) {
+            *x = lo + (hi - lo) * rng.next_f64();
+        }
+        f(&p)?;
     }
-    out
+    Ok(())
 }
 
 /// No square root of a negative, no division by zero, no asin/acos outside
@@ -81,14 +96,17 @@ pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
 /// where (`DomainCheck::explain`).
 pub fn check_domain(d: &Derivation) -> Result<()> {
     let mut check = DomainCheck::new(d)?;
-    for p in coordinate_samples(d) {
-        let m = check.mass_at(&p)?;
-        if cholesky(&m).is_none() {
+    let n = d.nq();
+    let mut l = vec![0.0; n * n];
+    each_coordinate_sample(d, |p| {
+        let m = check.mass_at(p)?;
+        if !cholesky_flat(m, n, &mut l) {
+            let m: Vec<&[f64]> = m.chunks(n.max(1)).collect();
             return Err(ModelError::new(ErrorKind::MassMatrix, &d.model.file, "body", None,
-                format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", point_text(d, &p))));
+                format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", point_text(d, p))));
         }
-    }
-    Ok(())
+        Ok(())
+    })
 }
 
 /// `q1 = 0.100000, q2 = …`: a sample point for messages.
@@ -112,6 +130,10 @@ struct DomainCheck<'d> {
     tape: Tape,
     scratch: Vec<f64>,
     out: Vec<f64>,
+    /// The tape's inputs at the current sample.
+    inputs: Vec<f64>,
+    /// M by rows, from the slow path.
+    slow_mass: Vec<f64>,
     /// Each definition compiled on its own, evaluated in order into its slot.
     def_tapes: Vec<Tape>,
     def_scratch: Vec<Vec<f64>>,
@@ -185,6 +207,8 @@ impl<'d> DomainCheck<'d> {
             d,
             coord_slots: model.coordinates.iter().map(|c| slot(&c.name)).collect(),
             def_slots: model.definitions.iter().map(|def| slot(&def.name)).collect(),
+            inputs: base.clone(),
+            slow_mass: Vec::new(),
             base,
             scratch: tape.scratch(),
             out: vec![0.0; exprs.len()],
@@ -196,39 +220,21 @@ impl<'d> DomainCheck<'d> {
         })
     }
 
-    /// The tree evaluator's environment at sample `p`, with the first
-    /// `defs` definitions' values from `inputs` (for messages, on the slow
-    /// path only).
-    fn env_at(&self, p: &[f64], inputs: &[f64], defs: usize) -> BTreeMap<String, f64> {
+    /// M at sample `p`, by rows, after checking the definitions in order
+    /// and every risky operation; an error names the key or derived
+    /// quantity that leaves its domain.
+    fn mass_at(&mut self, p: &[f64]) -> Result<&[f64]> {
         let model = &self.d.model;
-        let mut env: BTreeMap<String, f64> = model.param_values();
-        for (c, v) in model.coordinates.iter().zip(p) {
-            env.insert(c.name.clone(), *v);
-            env.insert(c.velocity(), 0.7);
-        }
-        for u in &model.inputs {
-            env.insert(u.name.clone(), 0.0);
-        }
-        for (def, &k) in model.definitions.iter().zip(&self.def_slots).take(defs) {
-            env.insert(def.name.clone(), inputs[k]);
-        }
-        env
-    }
-
-    /// M at sample `p`, after checking the definitions in order and every
-    /// risky operation; an error names the key or derived quantity that
-    /// leaves its domain.
-    fn mass_at(&mut self, p: &[f64]) -> Result<Vec<Vec<f64>>> {
-        let model = &self.d.model;
-        let mut inputs = self.base.clone();
+        let inputs = &mut self.inputs;
+        inputs.copy_from_slice(&self.base);
         for (&k, v) in self.coord_slots.iter().zip(p) {
             inputs[k] = *v;
         }
         for i in 0..model.definitions.len() {
             let mut v = [0.0];
-            if self.def_tapes[i].eval_checked(&inputs, &mut self.def_scratch[i], &mut v).is_err() {
+            if self.def_tapes[i].eval_checked(inputs, &mut self.def_scratch[i], &mut v).is_err() {
                 let def = &model.definitions[i];
-                let env = self.env_at(p, &inputs, i);
+                let env = env_at(self.d, &self.def_slots, p, inputs, i);
                 v[0] = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
                     ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
                         format!("impossible geometry at {}: {} in `{}`", point_text(self.d, p), v.what, v.subexpr))
@@ -236,19 +242,20 @@ impl<'d> DomainCheck<'d> {
             }
             inputs[self.def_slots[i]] = v[0];
         }
-        if self.tape.eval_checked(&inputs, &mut self.scratch, &mut self.out).is_ok() {
+        if self.tape.eval_checked(inputs, &mut self.scratch, &mut self.out).is_ok() {
             let (n, at) = (self.d.nq(), self.sources.len());
-            return Ok((0..n).map(|i| self.out[at + i * n..at + (i + 1) * n].to_vec()).collect());
+            return Ok(&self.out[at..at + n * n]);
         }
-        self.explain(p, &inputs)
+        self.slow_mass = self.explain(p)?;
+        Ok(&self.slow_mass)
     }
 
     /// The slow path: the tree evaluator finds the expression that leaves
     /// its domain; if none does (the tape's verdict is not confirmed), M by
     /// the tree evaluator.
-    fn explain(&self, p: &[f64], inputs: &[f64]) -> Result<Vec<Vec<f64>>> {
+    fn explain(&self, p: &[f64]) -> Result<Vec<f64>> {
         let model = &self.d.model;
-        let env = self.env_at(p, inputs, model.definitions.len());
+        let env = env_at(self.d, &self.def_slots, p, &self.inputs, model.definitions.len());
         let at = point_text(self.d, p);
         for (key, text, e) in &self.sources {
             e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
@@ -262,8 +269,27 @@ impl<'d> DomainCheck<'d> {
                     format!("{what} leaves its domain at {at}: {} in `{}`", v.what, v.subexpr))
             })?;
         }
-        Ok(self.d.mass_matrix.iter().map(|r| r.iter().map(|e| e.eval(&|s| lookup(&env, s))).collect()).collect())
+        Ok(self.d.mass_matrix.iter().flatten().map(|e| e.eval(&|s| lookup(&env, s))).collect())
     }
+}
+
+/// The tree evaluator's environment at sample `p`, with the first `defs`
+/// definitions' values from `inputs` (at their `def_slots`; for messages,
+/// on the slow path only).
+fn env_at(d: &Derivation, def_slots: &[usize], p: &[f64], inputs: &[f64], defs: usize) -> BTreeMap<String, f64> {
+    let model = &d.model;
+    let mut env: BTreeMap<String, f64> = model.param_values();
+    for (c, v) in model.coordinates.iter().zip(p) {
+        env.insert(c.name.clone(), *v);
+        env.insert(c.velocity(), 0.7);
+    }
+    for u in &model.inputs {
+        env.insert(u.name.clone(), 0.0);
+    }
+    for (def, &k) in model.definitions.iter().zip(def_slots).take(defs) {
+        env.insert(def.name.clone(), inputs[k]);
+    }
+    env
 }
 
 /// An operation that can leave the real domain: an even root, a negative

@@ -211,6 +211,9 @@ fn closed_ab(
     };
     let prod = |x: &[Vec<Expr>], i: usize, j: usize| -> Result<Expr> {
         let t = Expr::add((0..n).map(|l| Expr::mul(vec![adj(i, l), x[l][j].clone()])).collect());
+        if t.is_zero() {
+            return Ok(t);
+        }
         sym::cancel(&Expr::mul(vec![t, inv_det.clone()])).map_err(e)
     };
     let nx = 2 * n;
