@@ -15,7 +15,7 @@ use lagrangen_derive::{Derivation, Expr};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::body::{Args, body_block, doc_lines, equation, formula, simple_body, state_order};
+use crate::body::{Args, body_block, doc_lines, doc_literal, equation, formula, simple_body, state_order};
 use crate::dag::{ident, lit};
 
 use crate::dynamics::linear_state_space;
@@ -248,11 +248,11 @@ fn sizes_and_names(d: &Derivation, it: &mut Items) {
     let coord_names: Vec<&str> = m.coordinates.iter().map(|c| c.name.as_str()).collect();
     let param_names: Vec<&str> = m.parameters.iter().map(|p| p.name.as_str()).collect();
     let order = doc_lines(&format!("The state and input order: {}.", state_order(d)));
-    let outputs_doc = if d.outputs.is_empty() {
-        " The named outputs (this model has none).".to_string()
+    let outputs_doc = doc_literal(if d.outputs.is_empty() {
+        " The named outputs (this model has none)."
     } else {
-        " The named outputs: the functions of [`outputs`], in the model file's order.".to_string()
-    };
+        " The named outputs: the functions of [`outputs`], in the model file's order."
+    });
     it.items.push(quote! {
         /// Number of generalized coordinates.
         pub const NQ: usize = #nl;
@@ -289,7 +289,7 @@ fn params(d: &Derivation, it: &mut Items) {
         .map(|p| {
             let name = ident(&p.name);
             let what = if p.description.is_empty() { p.name.as_str() } else { p.description.as_str() };
-            let doc = format!(" {what}, in `{}` (model file: {}).", p.unit, p.value);
+            let doc = doc_literal(&format!(" {what}, in `{}` (model file: {}).", p.unit, p.value));
             quote!(#[doc = #doc] pub #name: f64,)
         })
         .collect();
