@@ -67,9 +67,9 @@ impl Items {
 
 /// Lines of the items in `ts`, with the bodies of the markers in `bodies`.
 pub fn file_lines(ts: TokenStream, bodies: &[TokenStream]) -> Vec<String> {
-    let toks: Vec<TokenTree> = ts.into_iter().collect();
+    let mut toks: Vec<TokenTree> = ts.into_iter().collect();
     let mut out = Vec::new();
-    render_entries(&entries(&toks), 0, bodies, &mut out);
+    render_entries(&entries(&mut toks), 0, bodies, &mut out);
     out
 }
 
@@ -98,7 +98,7 @@ const KEYWORDS: &[&str] = &[
 ];
 
 /// Splits the tokens of a block into its entries.
-fn entries(toks: &[TokenTree]) -> Vec<Entry> {
+fn entries(toks: &mut [TokenTree]) -> Vec<Entry> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < toks.len() {
@@ -113,7 +113,7 @@ fn entries(toks: &[TokenTree]) -> Vec<Entry> {
             {
                 match doc_text(g.stream()) {
                     Some(text) => out.push(Entry::Comment(format!("{}{text}", if inner { "//!" } else { "///" }))),
-                    None => out.push(Entry::Line(line(&toks[i..=at]))),
+                    None => out.push(Entry::Line(line(&mut toks[i..=at]))),
                 }
                 i = at + 1;
                 continue;
@@ -147,7 +147,7 @@ fn entries(toks: &[TokenTree]) -> Vec<Entry> {
                 _ => {}
             }
         }
-        out.push(Entry::Line(line(&toks[start..i])));
+        out.push(Entry::Line(line(&mut toks[start..i])));
     }
     out
 }
@@ -230,14 +230,29 @@ fn unescape(lit: &str) -> Option<String> {
 }
 
 /// The layout of one statement's tokens.
-fn line(toks: &[TokenTree]) -> Vec<Doc> {
+fn line(toks: &mut [TokenTree]) -> Vec<Doc> {
     let mut c = Conv::new();
     let mut i = 0;
     while i < toks.len() {
-        i += c.token(&toks[i..], true);
+        i += c.token(&mut toks[i..], true);
     }
     c.docs
 }
+
+/// The delimiter and tokens of the group `t`, which is left an empty group
+/// of that delimiter: the group gone, its stream is not shared, and
+/// proc-macro2 hands its tokens over without copying them.
+fn take_group(t: &mut TokenTree) -> Vec<TokenTree> {
+    let TokenTree::Group(g) = t else { return Vec::new() };
+    let empty = proc_macro2::Group::new(g.delimiter(), TokenStream::new());
+    let TokenTree::Group(g) = std::mem::replace(t, TokenTree::Group(empty)) else { unreachable!("a group was replaced") };
+    let stream = g.stream();
+    drop(g);
+    stream.into_iter().collect()
+}
+
+/// The capacity a run of text starts with, bytes.
+const TEXT_CAPACITY: usize = 48;
 
 /// Tokens to docs, with the spacing between them.
 struct Conv {
@@ -260,7 +275,10 @@ impl Conv {
         if let Some(Doc::Text(t)) = self.docs.last_mut() {
             t.push_str(s);
         } else {
-            self.docs.push(Doc::Text(s.to_string()));
+            // Room for a few tokens more: a run of text grows token by token.
+            let mut t = String::with_capacity(s.len().max(TEXT_CAPACITY));
+            t.push_str(s);
+            self.docs.push(Doc::Text(t));
         }
     }
 
@@ -281,7 +299,7 @@ impl Conv {
     /// Converts the token at `toks[0]` (an operator may take several joint
     /// punctuation tokens); returns the number of tokens used. Brace groups
     /// are blocks when `top` (at statement level).
-    fn token(&mut self, toks: &[TokenTree], top: bool) -> usize {
+    fn token(&mut self, toks: &mut [TokenTree], top: bool) -> usize {
         match &toks[0] {
             TokenTree::Ident(id) => {
                 let w = id.to_string();
@@ -301,22 +319,23 @@ impl Conv {
             TokenTree::Group(g) => {
                 let before = self.prev;
                 let word = std::mem::take(&mut self.last_word);
-                let inner: Vec<TokenTree> = g.stream().into_iter().collect();
-                if g.delimiter() == Delimiter::Brace && top && !(before == Prev::Tight && word.is_empty()) {
+                let delimiter = g.delimiter();
+                let mut inner = take_group(&mut toks[0]);
+                if delimiter == Delimiter::Brace && top && !(before == Prev::Tight && word.is_empty()) {
                     self.space_if(true);
-                    self.docs.push(Doc::Block(entries(&inner)));
+                    self.docs.push(Doc::Block(entries(&mut inner)));
                 } else {
                     let use_tree = before == Prev::Tight && self.docs_end_with("::");
-                    let (open, close) = match g.delimiter() {
+                    let (open, close) = match delimiter {
                         Delimiter::Parenthesis => ("(", ")"),
                         Delimiter::Bracket => ("[", "]"),
                         Delimiter::Brace if use_tree => ("{", "}"),
                         Delimiter::Brace => ("{ ", " }"),
                         Delimiter::None => ("", ""),
                     };
-                    let brace = g.delimiter() == Delimiter::Brace;
+                    let brace = delimiter == Delimiter::Brace;
                     self.space_if(before == Prev::Keyword || (brace && before == Prev::Operand));
-                    let elems = elements(&inner);
+                    let elems = elements(&mut inner);
                     let trailing = matches!(inner.last(), Some(TokenTree::Punct(p)) if p.as_char() == ',');
                     // Broken, every element gets a comma: not for a block of
                     // statements or `[x; n]`, and one parenthesized element
@@ -324,7 +343,7 @@ impl Conv {
                     let breakable = !has_semicolon(&inner)
                         && match elems.len() {
                             0 => false,
-                            1 => g.delimiter() != Delimiter::Parenthesis || trailing,
+                            1 => delimiter != Delimiter::Parenthesis || trailing,
                             _ => true,
                         };
                     if brace && inner.is_empty() {
@@ -472,7 +491,7 @@ fn has_semicolon(toks: &[TokenTree]) -> bool {
 
 /// The comma-separated elements of a group's tokens, each laid out; a
 /// trailing comma gives no empty element.
-fn elements(toks: &[TokenTree]) -> Vec<Vec<Doc>> {
+fn elements(toks: &mut [TokenTree]) -> Vec<Vec<Doc>> {
     let mut out = Vec::new();
     let mut c = Conv::new();
     let mut i = 0;
@@ -487,7 +506,7 @@ fn elements(toks: &[TokenTree]) -> Vec<Vec<Doc>> {
             i += 1;
             continue;
         }
-        i += c.token(&toks[i..], false);
+        i += c.token(&mut toks[i..], false);
     }
     if !c.docs.is_empty() {
         out.push(c.docs);
@@ -544,10 +563,15 @@ fn flat(docs: &[Doc], out: &mut String) {
 fn render_entries(entries: &[Entry], indent: usize, bodies: &[TokenStream], out: &mut Vec<String>) {
     for e in entries {
         match e {
-            Entry::Comment(c) => out.push(format!("{}{c}", " ".repeat(indent)).trim_end().to_string()),
+            Entry::Comment(c) => {
+                let mut line = indented(indent, c.len());
+                line.push_str(c);
+                line.truncate(line.trim_end().len());
+                out.push(line);
+            }
             Entry::Body(k) => out.extend(body_lines(&bodies[*k], indent)),
             Entry::Line(docs) => {
-                let mut cur = " ".repeat(indent);
+                let mut cur = indented(indent, WIDTH);
                 render(docs, indent, 0, &mut cur, bodies, out);
                 push_line(out, cur);
             }
@@ -555,10 +579,17 @@ fn render_entries(entries: &[Entry], indent: usize, bodies: &[TokenStream], out:
     }
 }
 
-fn push_line(out: &mut Vec<String>, line: String) {
-    let l = line.trim_end();
-    if !l.trim().is_empty() {
-        out.push(l.to_string());
+/// A new line of `indent` spaces, with room for `more` bytes after them.
+fn indented(indent: usize, more: usize) -> String {
+    let mut s = String::with_capacity(indent + more);
+    s.extend(std::iter::repeat_n(' ', indent));
+    s
+}
+
+fn push_line(out: &mut Vec<String>, mut line: String) {
+    line.truncate(line.trim_end().len());
+    if !line.trim_start().is_empty() {
+        out.push(line);
     }
 }
 
@@ -580,12 +611,13 @@ fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, bodies: &
                 push_line(out, std::mem::take(cur));
                 let inner = indent + 4;
                 for e in elems {
-                    let mut line = " ".repeat(inner);
+                    let mut line = indented(inner, WIDTH);
                     render(e, inner, 1, &mut line, bodies, out);
                     line.push(',');
                     push_line(out, line);
                 }
-                *cur = format!("{}{}", " ".repeat(indent), close.trim_start());
+                *cur = indented(indent, WIDTH);
+                cur.push_str(close.trim_start());
             }
             Doc::Block(entries) => {
                 if !cur.trim().is_empty() && !cur.ends_with(' ') {
@@ -594,7 +626,8 @@ fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, bodies: &
                 cur.push('{');
                 push_line(out, std::mem::take(cur));
                 render_entries(entries, indent + 4, bodies, out);
-                *cur = format!("{}}}", " ".repeat(indent));
+                *cur = indented(indent, WIDTH);
+                cur.push('}');
             }
         }
     }

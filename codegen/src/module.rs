@@ -192,7 +192,7 @@ pub fn module_lines(d: &Derivation) -> Vec<String> {
         let mut it = Items::new();
         SECTIONS[k](&shared, &mut it);
         let Items { items, bodies } = it;
-        crate::items::file_lines(quote!(#(#items)*), &bodies)
+        crate::items::file_lines(items.into_iter().collect(), &bodies)
     };
     let order = schedule(jacobian_is_shared(d));
     let next = AtomicUsize::new(0);
