@@ -77,6 +77,32 @@ fn printed_modules_parse_to_the_generated_tokens() {
     assert!(n >= 8, "only {n} model files");
 }
 
+/// `lagrangen gen`'s path, which prints most of the module while the
+/// engine linearizes, gives the module and the derivation of `derive` and
+/// `generate_module` done one after the other, for every model file.
+#[test]
+fn file_to_code_beside_the_linearization_is_the_module_generated_after_it() {
+    let regen = lagrangen_codegen::Regenerate::Command("lagrangen gen".into());
+    let mut n = 0;
+    for entry in std::fs::read_dir(root().join("models")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let model = Model::load(&path).unwrap();
+        let g = lagrangen_codegen::derive_and_generate(&model, &regen).unwrap();
+        let d = derive(&model).unwrap();
+        assert!(g.source == lagrangen_codegen::generate_module(&d, &regen).unwrap(), "{}: the module differs", path.display());
+        assert_eq!(g.derivation.linearizations.len(), model.equilibria.len(), "{}", path.display());
+        for (a, b) in g.derivation.linearizations.iter().zip(&d.linearizations) {
+            assert_eq!((&a.name, &a.a_values, &a.b_values), (&b.name, &b.a_values, &b.b_values), "{}", path.display());
+        }
+        assert!(g.emit_seconds > 0.0);
+        n += 1;
+    }
+    assert!(n >= 8, "only {n} model files");
+}
+
 fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }

@@ -92,7 +92,8 @@ pub struct Phases {
     pub checks: f64,
     /// Linearization at the model's equilibria.
     pub linearize: f64,
-    /// Code generation: CSE, tokens, formatting, header.
+    /// Code generation: CSE, tokens, formatting, header; it starts beside
+    /// the linearization, so the phases add up to more than `total`.
     pub emit: f64,
     /// All of the above, measured around the whole run.
     pub total: f64,
@@ -158,12 +159,11 @@ pub fn pipeline(path: &Path) -> Result<(Phases, String), String> {
     let t0 = Instant::now();
     let model = Model::load(path).map_err(|e| e.to_string())?;
     let parse = t0.elapsed().as_secs_f64();
-    let d = lagrangen_derive::derive(&model).map_err(|e| e.to_string())?;
-    let t1 = Instant::now();
-    let source = lagrangen_codegen::generate_source(&d).map_err(|e| e.to_string())?;
-    let emit = t1.elapsed().as_secs_f64();
+    let regen = lagrangen_codegen::Regenerate::Command("lagrangen gen".into());
+    let g = lagrangen_codegen::derive_and_generate(&model, &regen).map_err(|e| e.to_string())?;
+    let (source, emit) = (g.source, g.emit_seconds);
     let total = t0.elapsed().as_secs_f64();
-    let t = d.timings;
+    let t = g.derivation.timings;
     Ok((
         Phases { parse, equations: t.equations, derive: t.derive, simplify: t.simplify, checks: t.checks, linearize: t.linearize, emit, total },
         source,

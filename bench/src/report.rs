@@ -17,7 +17,7 @@ fn plain(s: &Stats, scale: f64, digits: usize) -> String {
 pub fn pipeline_table(rs: &[PipelineResult]) -> String {
     let mut s = String::new();
     let runs = rs.first().map_or(0, |r| r.total.runs);
-    let _ = writeln!(s, "Mechanism file to formatted code, ms (min / median / max of {runs} runs). derive and simplify are interleaved; `equations` is the part of them up to M, h and Q; emit is code generation and formatting:\n");
+    let _ = writeln!(s, "Mechanism file to formatted code, ms (min / median / max of {runs} runs). derive and simplify are interleaved; `equations` is the part of them up to M, h and Q; emit is code generation and formatting, from the end of the checks (beside the linearization) to the source:\n");
     let _ = writeln!(s, "| model | N | parse | derive | simplify | (equations) | checks | linearize | emit | total |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rs {

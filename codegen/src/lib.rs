@@ -200,7 +200,39 @@ pub fn generate_source(d: &Derivation) -> Result<String, CodegenError> {
 /// The generated Rust source of one derivation's module (the file
 /// `models/<name>.rs`, included by the crate root), formatted.
 pub fn generate_module(d: &Derivation, regen: &Regenerate) -> Result<String, CodegenError> {
-    let lines = module::module_lines(d);
+    module_source(d, regen, module::module_lines(d))
+}
+
+/// A model derived and its module generated, by [`derive_and_generate`].
+#[derive(Debug, Clone)]
+pub struct DerivedModule {
+    pub derivation: Derivation,
+    /// The module's source, as [`generate_module`] gives it.
+    pub source: String,
+    /// The wall time of generating it, s: beside the linearization, and
+    /// after the derivation.
+    pub emit_seconds: f64,
+}
+
+/// Derives `model` ([`lagrangen_derive::derive`]) and generates its module
+/// ([`generate_module`]): the same derivation and text, but the module's
+/// sections (all but the linearizations') are generated while the
+/// symbolic engine computes the linearizations, on the threads that would
+/// otherwise wait for it ([`lagrangen_derive::derive_beside`]), until it is
+/// done. The file → code path of `lagrangen gen` and `lagrangen bench`.
+pub fn derive_and_generate(model: &Model, regen: &Regenerate) -> Result<DerivedModule, CodegenError> {
+    let (derivation, (partial, before)) = lagrangen_derive::derive_beside(model, |d, linearized| {
+        let t = std::time::Instant::now();
+        (module::Partial::new(d, linearized), t.elapsed().as_secs_f64())
+    })?;
+    let t = std::time::Instant::now();
+    let lines = partial.finish(&derivation);
+    let source = module_source(&derivation, regen, lines)?;
+    Ok(DerivedModule { derivation, source, emit_seconds: before + t.elapsed().as_secs_f64() })
+}
+
+/// The source of one derivation's module from its lines.
+fn module_source(d: &Derivation, regen: &Regenerate, lines: Vec<String>) -> Result<String, CodegenError> {
     let mut body = String::with_capacity(lines.iter().map(|l| l.len() + 1).sum());
     for l in &lines {
         body.push_str(l);
@@ -513,8 +545,7 @@ impl Builder {
     /// Derives one model and generates its module.
     fn derive_one(&self, s: &Source) -> Result<(RootEntry, String), CodegenError> {
         let model = Model::from_str(&s.text, &s.path)?;
-        let d = lagrangen_derive::derive(&model)?;
-        let source = generate_module(&d, &self.regen)?;
+        let source = derive_and_generate(&model, &self.regen)?.source;
         Ok((RootEntry { name: model.name.clone(), description: model.description.clone(), path: s.path.clone() }, source))
     }
 

@@ -40,7 +40,10 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
         }
     };
     let unknown = quote!(Err(_rt::UnknownName { kind: _rt::Kind::Equilibrium }));
-    let (equilibrium, linearize) = if d.linearizations.is_empty() {
+    // From the model file's equilibria, not `d.linearizations`: the same
+    // names in the same order, and known before the linearization is done
+    // (`crate::derive_and_generate` prints this section beside it).
+    let (equilibrium, linearize) = if d.model.equilibria.is_empty() {
         (
             quote! {
                 #[inline]
@@ -52,7 +55,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
             },
         )
     } else {
-        let names: Vec<&str> = d.linearizations.iter().map(|l| l.name.as_str()).collect();
+        let names: Vec<&str> = d.model.equilibria.iter().map(|e| e.name.as_str()).collect();
         let eq: Vec<proc_macro2::Ident> = names.iter().map(|n| format_ident!("equilibrium_{}", n)).collect();
         let lin: Vec<proc_macro2::Ident> = names.iter().map(|n| format_ident!("linearize_{}", n)).collect();
         (

@@ -20,7 +20,7 @@ use crate::dag::{ident, lit};
 
 use crate::dynamics::linear_state_space;
 use crate::items::Items;
-use crate::state_space::{Shared, jacobian_is_shared, jacobian_u, jacobian_x, rhs, rhs_and_jacobians};
+use crate::state_space::{Carried, Shared, jacobian_is_shared, jacobian_u, jacobian_x, rhs, rhs_and_jacobians};
 
 fn usize_lit(n: usize) -> Literal {
     Literal::usize_unsuffixed(n)
@@ -187,26 +187,83 @@ fn renumber(ts: TokenStream, by: usize) -> TokenStream {
 /// ([`lagrangen_derive::Expr`]'s arithmetic, `split_fraction`, monomials)
 /// runs on any thread, and the symbolic engine has its own thread.
 pub fn module_lines(d: &Derivation) -> Vec<String> {
-    let shared = Shared::new(d);
-    let section_lines = |k: usize| {
-        let mut it = Items::new();
-        SECTIONS[k](&shared, &mut it);
-        let Items { items, bodies } = it;
-        crate::items::file_lines(items.into_iter().collect(), &bodies)
-    };
-    let order = schedule(jacobian_is_shared(d));
+    join(section_lines(&Shared::new(d), |_| true))
+}
+
+/// Where the linearizations are in [`SECTIONS`]: the one section that
+/// needs `Derivation::linearizations`.
+const LINEARIZATIONS: usize = 9;
+
+/// Sections of a module printed from a derivation whose linearization is
+/// still being computed ([`lagrangen_derive::derive_beside`]), and what
+/// they computed on the way (the dynamics' DAG); [`Partial::finish`]
+/// prints the rest, the linearizations' among them.
+pub struct Partial {
+    done: Vec<(usize, Vec<String>)>,
+    carried: Carried,
+}
+
+impl Partial {
+    /// Sections of `d`'s module but [`LINEARIZATIONS`] (`d` may be without
+    /// its linearizations), in [`schedule`]'s order (the dynamics' DAG and
+    /// `rhs_and_jacobians` first, the longest chain), on this thread alone,
+    /// while the engine's thread has the other core, until `stop()`.
+    pub fn new(d: &Derivation, stop: &dyn Fn() -> bool) -> Partial {
+        let shared = Shared::new(d);
+        let mut done = Vec::new();
+        for k in schedule(jacobian_is_shared(d)) {
+            if k == LINEARIZATIONS {
+                continue;
+            }
+            if stop() {
+                break;
+            }
+            done.push((k, print_section(&shared, k)));
+        }
+        Partial { done, carried: shared.carry() }
+    }
+
+    /// The lines of the module: these sections and the others from `d`,
+    /// the same derivation now linearized, on up to two threads; the text
+    /// of [`module_lines`].
+    pub fn finish(self, d: &Derivation) -> Vec<String> {
+        let Partial { mut done, carried } = self;
+        let printed: Vec<usize> = done.iter().map(|(k, _)| *k).collect();
+        done.extend(section_lines(&Shared::resume(d, carried), |k| !printed.contains(&k)));
+        join(done)
+    }
+}
+
+/// The sections' lines in file order.
+fn join(mut done: Vec<(usize, Vec<String>)>) -> Vec<String> {
+    done.sort_unstable_by_key(|(k, _)| *k);
+    done.into_iter().flat_map(|(_, lines)| lines).collect()
+}
+
+/// The lines of section `k`.
+fn print_section(shared: &Shared, k: usize) -> Vec<String> {
+    let mut it = Items::new();
+    SECTIONS[k](shared, &mut it);
+    let Items { items, bodies } = it;
+    crate::items::file_lines(items.into_iter().collect(), &bodies)
+}
+
+/// The lines of the sections `k` for which `wanted(k)`, in no particular
+/// order, built on up to two threads ([`beside`]).
+fn section_lines(shared: &Shared, wanted: impl Fn(usize) -> bool) -> Vec<(usize, Vec<String>)> {
+    let d = shared.d;
+    let order: Vec<usize> = schedule(jacobian_is_shared(d)).into_iter().filter(|&k| wanted(k)).collect();
     let next = AtomicUsize::new(0);
     let work = || {
         let mut done = Vec::new();
         loop {
             let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { return done };
-            done.push((k, section_lines(k)));
+            done.push((k, print_section(shared, k)));
         }
     };
     let (mut done, theirs) = beside(&work);
     done.extend(theirs.into_iter().flatten());
-    done.sort_unstable_by_key(|(k, _)| *k);
-    done.into_iter().flat_map(|(_, lines)| lines).collect()
+    done
 }
 
 /// The imports of the run-time module and its maths.
@@ -632,6 +689,35 @@ fn definitions(d: &Derivation, it: &mut Items) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Wherever the linearization's end cuts the sections printed beside
+    /// it, [`Partial::finish`] gives the text of [`module_lines`]: before
+    /// any section, after each number of them, and never. pendulum_8 has
+    /// `jacobian_x` waiting for `rhs_and_jacobians`, which a cut after one
+    /// section leaves on the two sides; the slider crank has requirements
+    /// and outputs.
+    #[test]
+    fn sections_printed_beside_the_linearization_give_the_same_module() {
+        let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+        for file in ["pendulum_8.toml", "slider_crank.toml"] {
+            let model = lagrangen_derive::Model::load(models.join(file)).unwrap();
+            let d = lagrangen_derive::derive(&model).unwrap();
+            let want = module_lines(&d);
+            let mut partial_d = d.clone();
+            partial_d.linearizations.clear();
+            for after in [0, 1, 2, 3, 5, 8, 12, usize::MAX] {
+                let taken = AtomicUsize::new(0);
+                let stop = || taken.fetch_add(1, Ordering::SeqCst) >= after;
+                let partial = Partial::new(&partial_d, &stop);
+                assert!(partial.done.iter().all(|(k, _)| *k != LINEARIZATIONS), "{file}: the linearizations need the linearized derivation");
+                assert_eq!(partial.done.len(), after.min(SECTIONS.len() - 1), "{file}: stopped after {after}, a section was left out before the stop or taken after it");
+                if after == 1 {
+                    assert_eq!(partial.done[0].0, RHS_AND_JACOBIANS, "{file}: the longest chain first");
+                }
+                assert!(partial.finish(&d) == want, "{file}: stopped after {after} sections, the module differs");
+            }
+        }
+    }
 
     /// While another module holds the kept thread, a module gets a thread
     /// of its own instead of waiting for the kept one; and panics on the

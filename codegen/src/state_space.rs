@@ -24,9 +24,28 @@ pub struct Shared<'d> {
     all_ops: Handoff<OpCount>,
 }
 
+/// What [`Shared`] has computed, without the derivation: to go on with
+/// the same model's derivation once it has its linearizations, which the
+/// dynamics do not read ([`crate::module::Partial`]).
+pub struct Carried {
+    lowered: OnceLock<Lowered>,
+    all_ops: Handoff<OpCount>,
+}
+
 impl<'d> Shared<'d> {
     pub fn new(d: &'d Derivation) -> Shared<'d> {
         Shared { d, lowered: OnceLock::new(), all_ops: Handoff::new() }
+    }
+
+    /// What was computed, for [`Shared::resume`].
+    pub fn carry(self) -> Carried {
+        Carried { lowered: self.lowered, all_ops: self.all_ops }
+    }
+
+    /// Goes on from `c` with `d`, the derivation whose sections `c` was
+    /// computed for, or that derivation with its linearizations added.
+    pub fn resume(d: &'d Derivation, c: Carried) -> Shared<'d> {
+        Shared { d, lowered: c.lowered, all_ops: c.all_ops }
     }
 
     fn lowered(&self) -> &Lowered {

@@ -6,10 +6,12 @@
 //! Up to the checks it runs as one job on the symbolic engine thread
 //! ([`crate::algebra::sym::run`]). Then the linearization runs there as a
 //! second job while the checks, which are numeric and call no symbolica,
-//! run on the caller's thread beside it; the checks' errors come first, as
-//! if they had run before.
+//! run on the caller's thread beside it, and then whatever the caller
+//! gives [`derive_beside`]; the checks' errors come first, as if they had
+//! run before.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::algebra::expr::Expr;
 use crate::algebra::sym;
@@ -21,16 +23,29 @@ use crate::model::Model;
 
 /// Derives the equations of motion of a validated model.
 pub fn derive(model: &Model) -> Result<Derivation> {
+    derive_beside(model, |_, _| ()).map(|(d, ())| d)
+}
+
+/// [`derive()`], and `beside(d, linearized)` on the caller's thread while the
+/// engine thread linearizes: `d` is the derivation with everything but its
+/// `linearizations` (empty), after the checks have passed, and
+/// `linearized()` tells whether the linearization is done (so `beside` can
+/// stop taking work then). So a caller can start on what does not need the
+/// linearization (code generation) while the second core computes it.
+/// `beside` is not called when the checks fail.
+pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &dyn Fn() -> bool) -> T) -> Result<(Derivation, T)> {
     let model = model.clone();
     let file = model.file.clone();
     let engine = |e: sym::Unavailable| ModelError::new(ErrorKind::Engine, &file, "", None, e.0);
     let d = Arc::new(sym::run(move || equations_on_engine(model)).map_err(engine)??);
+    let done = Arc::new(AtomicBool::new(false));
     let linearized = {
-        let d = Arc::clone(&d);
+        let (d, done) = (Arc::clone(&d), Arc::clone(&done));
         sym::spawn(move || {
             let t = std::time::Instant::now();
             let l = crate::linearize::linearize_all(&d);
             drop(d);
+            done.store(true, Ordering::Release);
             (l, t.elapsed().as_secs_f64())
         })
         .map_err(engine)?
@@ -38,13 +53,14 @@ pub fn derive(model: &Model) -> Result<Derivation> {
     let t = std::time::Instant::now();
     let checked = crate::checks::check_dimensions(&d).and_then(|()| crate::checks::check_domain(&d));
     let checks = t.elapsed().as_secs_f64();
+    let besides = checked.is_ok().then(|| beside(&d, &|| done.load(Ordering::Acquire)));
     let (linearizations, linearize) = linearized.wait().map_err(engine)?;
     checked?;
     let mut d = Arc::try_unwrap(d).unwrap_or_else(|shared| (*shared).clone());
     d.linearizations = linearizations?;
     d.timings.checks = checks;
     d.timings.linearize = linearize;
-    Ok(d)
+    Ok((d, besides.expect("the checks passed")))
 }
 
 /// Everything up to the checks: the equations of motion and what is
