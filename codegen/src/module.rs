@@ -703,6 +703,8 @@ mod tests {
             let model = lagrangen_derive::Model::load(models.join(file)).unwrap();
             let d = lagrangen_derive::derive(&model).unwrap();
             let want = module_lines(&d);
+            let lin = print_section(&Shared::new(&d), LINEARIZATIONS);
+            assert!(lin.iter().any(|l| l.starts_with("pub fn linearize_")), "{file}: LINEARIZATIONS is not the linearizations' section");
             let mut partial_d = d.clone();
             partial_d.linearizations.clear();
             for after in [0, 1, 2, 3, 5, 8, 12, usize::MAX] {
