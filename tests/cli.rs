@@ -174,10 +174,16 @@ fn bench_writes_consistent_figures_to_its_folder() {
     assert_eq!(models, ["slider_crank", "prbm", "pendulum_2", "pendulum_3"]);
     for p in v["pipeline"].as_array().unwrap() {
         let total = p["total"]["median"].as_f64().unwrap();
-        let parts: f64 = ["parse", "derive", "simplify", "checks", "linearize", "emit"].iter().map(|k| p[k]["median"].as_f64().unwrap()).sum();
+        let sum = |keys: &[&str]| -> f64 { keys.iter().map(|k| p[k]["median"].as_f64().unwrap()).sum() };
         assert!(total > 0.0 && p["total"]["runs"] == 2, "{p}");
-        // The phases are measured inside the total (medians of each, so allow slack).
-        assert!(parts <= 1.5 * total + 1e-3, "phases {parts} s against total {total} s");
+        // The phases are measured inside the total (medians of each, so
+        // allow slack), on two chains: the caller's thread (the checks,
+        // then code generation, which starts beside the linearization) and
+        // the engine's (the linearization), after the same derivation.
+        for chain in [&["parse", "derive", "simplify", "checks", "emit"][..], &["parse", "derive", "simplify", "linearize"]] {
+            let parts = sum(chain);
+            assert!(parts <= 1.5 * total + 1e-3, "phases {chain:?}: {parts} s against total {total} s");
+        }
     }
     // The reported size is the size of the code `lagrangen gen` writes (by
     // the CLI: symbolica must not run in this process beside the CLI's).
