@@ -14,15 +14,17 @@
 //! expression, `base = c·d(q)` with `c > 0` free of the coordinates, is
 //! rewritten `c^e · d^e` (`recognize_definitions`). This turns the
 //! `(1 − l2²·sin²θ/l3²)^(−1/2)` of an `asin` derivative into
-//! `l3·β^(−1/2)`. The candidate is found numerically and then proved by
-//! symbolica's `cancel`. Exact values of sin and cos at rational multiples
+//! `l3·β^(−1/2)`. The candidate is found numerically and then proved:
+//! natively when both are polynomials with a monomial quotient
+//! ([`crate::algebra::poly::constant_multiple`]), else by symbolica's
+//! `cancel`. Exact values of sin and cos at rational multiples
 //! of π ([`crate::algebra::trig::fold_trig`]) are folded in the result.
 
 use std::collections::BTreeMap;
 
 use crate::algebra::expr::{Expr, Rational, inline_definitions, lookup};
 use crate::algebra::sym;
-use crate::algebra::trig::fold_trig;
+use crate::algebra::trig::{fold_trig, fold_trig_changed};
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::model::Model;
 
@@ -39,9 +41,9 @@ pub(crate) struct Ctx<'a> {
     pub defs: Vec<(String, Expr)>,
     /// `[def][k]`.
     pub def_grad: Vec<Vec<Expr>>,
-    /// Radicands already matched against the definitions (see
-    /// [`recognize_definitions`]), valid for `defs.len()` definitions.
-    pub def_matches: std::cell::RefCell<(usize, BTreeMap<Expr, Expr>)>,
+    /// Radicands already matched against the definitions, with what they
+    /// were matched with (see [`recognize_definitions`]).
+    pub def_matches: std::cell::RefCell<DefinitionMatches>,
     /// What is being derived, for errors: a TOML key (`body[1]`) or the
     /// name of a derived quantity (`mass matrix M[0][1]`).
     pub stage: std::cell::RefCell<String>,
@@ -205,14 +207,13 @@ impl<'a> Ctx<'a> {
     /// again if that changed it), then sin² + cos² = 1.
     fn finish_untimed(&self, e: Expr) -> Result<Expr> {
         self.within_limits(&e)?;
-        let b = recognize_definitions(self, &e)?;
-        let c = if b == e {
-            e
-        } else {
-            match crate::algebra::poly::expand(&b) {
+        let c = match recognize_definitions(self, &e)? {
+            None => e,
+            Some(b) if b == e => e,
+            Some(b) => match crate::algebra::poly::expand(&b) {
                 Some(c) => c,
                 None => sym::expand(&b).map_err(|m| self.fail(m))?,
-            }
+            },
         };
         self.pythagorean(c)
     }
@@ -313,47 +314,80 @@ pub fn total_derivative(e: &Expr, x: &str, defs: &[(String, Expr)]) -> std::resu
     chain_rule(e, x, defs, &mut |i| total_derivative(&defs[i].1, x, &defs[..i]))
 }
 
-/// Definitions recognized under radicals; see the module documentation.
-pub(crate) fn recognize_definitions(ctx: &Ctx<'_>, e: &Expr) -> Result<Expr> {
-    if ctx.defs.is_empty() {
-        return Ok(fold_trig(e));
-    }
-    let envs = sample_envs(ctx);
-    let full: Vec<Expr> = ctx.defs.iter().map(|(_, d)| inline_definitions(d, &ctx.defs)).collect();
-    let mut guard = ctx.def_matches.borrow_mut();
-    if guard.0 != ctx.defs.len() {
-        *guard = (ctx.defs.len(), BTreeMap::new());
-    }
-    let out = rewrite(ctx, e, &envs, &full, &mut guard.1)?;
-    drop(guard);
-    Ok(fold_trig(&out))
+/// What [`recognize_definitions`] matches radicands with, for `defs`
+/// definitions: the sample points of the coordinates, each definition's
+/// expression with the definitions before it inlined, and the radicands
+/// already matched (`None`: no definition is a constant multiple of it).
+#[derive(Default)]
+pub(crate) struct DefinitionMatches {
+    defs: usize,
+    envs: Vec<BTreeMap<String, f64>>,
+    full: Vec<Expr>,
+    cache: BTreeMap<Expr, Option<Expr>>,
 }
 
-fn rewrite(
-    ctx: &Ctx<'_>,
-    e: &Expr,
-    envs: &[BTreeMap<String, f64>],
-    full: &[Expr],
-    cache: &mut BTreeMap<Expr, Expr>,
-) -> Result<Expr> {
+/// Definitions recognized under radicals, then exact trigonometric values
+/// folded; see the module documentation. `None` when neither changed `e`.
+pub(crate) fn recognize_definitions(ctx: &Ctx<'_>, e: &Expr) -> Result<Option<Expr>> {
+    if ctx.defs.is_empty() {
+        return Ok(fold_trig_changed(e));
+    }
+    let mut matches = ctx.def_matches.borrow_mut();
+    if matches.defs != ctx.defs.len() || matches.envs.is_empty() {
+        *matches = DefinitionMatches {
+            defs: ctx.defs.len(),
+            envs: sample_envs(ctx),
+            full: ctx.defs.iter().map(|(_, d)| inline_definitions(d, &ctx.defs)).collect(),
+            cache: BTreeMap::new(),
+        };
+    }
+    let out = rewrite(ctx, e, &mut matches)?;
+    drop(matches);
+    Ok(match out {
+        Some(r) => Some(fold_trig(&r)),
+        None => fold_trig_changed(e),
+    })
+}
+
+/// `e` with each radicand that is a constant multiple of a definition
+/// rewritten, or `None` when there is none: unchanged parts are shared,
+/// not rebuilt.
+fn rewrite(ctx: &Ctx<'_>, e: &Expr, m: &mut DefinitionMatches) -> Result<Option<Expr>> {
     Ok(match e {
-        Expr::Add(v) => Expr::add(v.iter().map(|t| rewrite(ctx, t, envs, full, cache)).collect::<Result<_>>()?),
-        Expr::Mul(v) => Expr::mul(v.iter().map(|t| rewrite(ctx, t, envs, full, cache)).collect::<Result<_>>()?),
-        Expr::Fun(f, a) => Expr::fun(*f, rewrite(ctx, a, envs, full, cache)?),
-        Expr::Pow(b, p) => {
-            let b2 = rewrite(ctx, b, envs, full, cache)?;
-            if !matches!(b2, Expr::Add(_)) {
-                return Ok(Expr::pow(b2, *p));
+        Expr::Add(v) | Expr::Mul(v) => {
+            let mut out: Option<Vec<Expr>> = None;
+            for (i, t) in v.iter().enumerate() {
+                match (rewrite(ctx, t, m)?, &mut out) {
+                    (Some(r), None) => out = Some(v[..i].iter().cloned().chain([r]).collect()),
+                    (Some(r), Some(o)) => o.push(r),
+                    (None, Some(o)) => o.push(t.clone()),
+                    (None, None) => {}
+                }
             }
-            if let Some(r) = cache.get(&b2) {
-                return Ok(crate::algebra::poly::power_of_product(r, *p));
-            }
-            let replaced = match_definition(ctx, &b2, envs, full)?;
-            let r = replaced.unwrap_or_else(|| b2.clone());
-            cache.insert(b2, r.clone());
-            crate::algebra::poly::power_of_product(&r, *p)
+            out.map(|o| if matches!(e, Expr::Add(_)) { Expr::add(o) } else { Expr::mul(o) })
         }
-        other => other.clone(),
+        Expr::Fun(f, a) => rewrite(ctx, a, m)?.map(|a| Expr::fun(*f, a)),
+        Expr::Pow(b, p) => {
+            let b2 = rewrite(ctx, b, m)?;
+            let base = b2.as_ref().unwrap_or(b);
+            if !matches!(base, Expr::Add(_)) {
+                return Ok(b2.map(|b| Expr::pow(b, *p)));
+            }
+            let replaced = match m.cache.get(base) {
+                Some(r) => r.clone(),
+                None => {
+                    let r = match_definition(ctx, base, &m.envs, &m.full)?;
+                    m.cache.insert(base.clone(), r.clone());
+                    r
+                }
+            };
+            match (replaced, b2) {
+                (Some(r), _) => Some(crate::algebra::poly::power_of_product(&r, *p)),
+                (None, Some(b2)) => Some(crate::algebra::poly::power_of_product(&b2, *p)),
+                (None, None) => None,
+            }
+        }
+        _ => None,
     })
 }
 
@@ -383,13 +417,22 @@ fn match_definition(
                 _ => {}
             }
         }
-        // Prove it: cancel(base / d) must be free of the coordinates.
-        let quotient = Expr::mul(vec![base_full.clone(), Expr::pow(full[i].clone(), Rational::int(-1))]);
-        let c = sym::cancel(&quotient)
-            .map_err(|m| ModelError::new(ErrorKind::Unsupported, &ctx.model.file, "", None, m))?;
-        if c.symbols().iter().any(|s| qs.contains(&s)) {
-            continue;
-        }
+        // Prove it: base / d must be free of the coordinates, natively
+        // where the two are polynomials with a monomial quotient, else by
+        // the CAS's cancel.
+        let names: Vec<&str> = qs.iter().map(|s| s.as_str()).collect();
+        let c = match crate::algebra::poly::constant_multiple(&base_full, &full[i], &names) {
+            Some(c) => c,
+            None => {
+                let quotient = Expr::mul(vec![base_full.clone(), Expr::pow(full[i].clone(), Rational::int(-1))]);
+                let c = sym::cancel(&quotient)
+                    .map_err(|m| ModelError::new(ErrorKind::Unsupported, &ctx.model.file, "", None, m))?;
+                if c.symbols().iter().any(|s| qs.contains(&s)) {
+                    continue;
+                }
+                c
+            }
+        };
         return Ok(Some(Expr::mul(vec![c, Expr::sym(name)])));
     }
     Ok(None)

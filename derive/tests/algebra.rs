@@ -335,3 +335,64 @@ fn native_cancel_of_one_signed_polynomials_gives_symbolicas_form() {
     .unwrap();
     assert!(native >= 180 && declined >= 60, "{native} native, {declined} declined");
 }
+
+/// A random monomial free of the coordinates x and y: a nonzero rational
+/// times up to three of a, b and qd to integer powers −2…3 (possibly 0).
+fn constant_monomial(r: &mut Lcg) -> Expr {
+    let c = Rational::new((1 + (r.next_f64() * 9.0) as i64) * if r.next_f64() < 0.5 { -1 } else { 1 }, 1 + (r.next_f64() * 5.0) as i64);
+    let mut f = vec![Expr::rat(c)];
+    for _ in 0..(r.next_f64() * 4.0) as usize {
+        let s = ["a", "b", "qd"][(r.next_f64() * 3.0) as usize];
+        f.push(Expr::pow(Expr::sym(s), Rational::int((r.next_f64() * 6.0) as i64 - 2)));
+    }
+    Expr::mul(f)
+}
+
+/// `poly::constant_multiple` (the definition recognizer's proof that a
+/// radicand is a constant multiple of a definition) gives symbolica's
+/// `together().cancel()` of the quotient exactly whenever it answers, and
+/// answers for every monomial multiple of a polynomial; it declines a
+/// quotient that depends on a coordinate, and one that is not a monomial.
+#[test]
+fn native_constant_multiples_give_symbolicas_cancel_exactly() {
+    let counts = sym::run(|| {
+        let mut r = Lcg(0xc0_457a);
+        let qs = ["x", "y"];
+        let (mut proved, mut refused, mut declined) = (0usize, 0usize, 0usize);
+        for case in 0..240 {
+            let den = Expr::add(vec![sum(&mut r), monomial(&mut r)]);
+            let c = constant_monomial(&mut r);
+            let mut num = sym::expand(&Expr::mul(vec![c.clone(), den.clone()])).unwrap();
+            let kind = case % 4;
+            match kind {
+                // A term that depends on a coordinate: no constant multiple.
+                1 => num = Expr::add(vec![num, Expr::mul(vec![Expr::sym("a"), Expr::fun(Func::Sin, Expr::sym("x"))])]),
+                // A quotient that is a sum, not a monomial.
+                2 => num = sym::expand(&Expr::mul(vec![Expr::add(vec![Expr::sym("a"), Expr::num(1)]), num])).unwrap(),
+                _ => {}
+            }
+            if den.is_zero() || num.is_zero() {
+                continue;
+            }
+            let quotient = Expr::mul(vec![num.clone(), Expr::pow(den.clone(), Rational::int(-1))]);
+            let want = sym::cancel(&quotient).unwrap();
+            let free = !want.symbols().iter().any(|s| qs.contains(&s.as_str()));
+            match poly::constant_multiple(&num, &den, &qs) {
+                Some(native) => {
+                    assert_eq!(native, want, "case {case}: ({num}) / ({den})");
+                    proved += 1;
+                }
+                None if kind == 0 || kind == 3 => {
+                    // The constructed monomial multiple must be found.
+                    panic!("case {case}: declined ({num}) / ({den}), symbolica gives {want}");
+                }
+                None if free => declined += 1,
+                None => refused += 1,
+            }
+        }
+        (proved, refused, declined)
+    })
+    .unwrap();
+    let (proved, refused, declined) = counts;
+    assert!(proved >= 100 && refused >= 40 && declined >= 40, "{proved} proved, {refused} refused, {declined} declined");
+}

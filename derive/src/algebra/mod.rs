@@ -22,13 +22,17 @@
 //!   expands products that also hold roots and reciprocals of such sums;
 //!   [`trig`] applies sin² + cos² = 1 and folds sin and cos at rational
 //!   multiples of π; [`diff`] differentiates any expression but `tan`
-//!   (unexpanded: its callers expand). Their results, expanded, are
-//!   exactly the forms symbolica's `expand` gives (`derive/tests/algebra.rs`
-//!   compares them on random expressions).
+//!   (unexpanded: its callers expand); [`poly::cancel_polynomial`] (a
+//!   polynomial of one sign) and [`poly::constant_multiple`] (a quotient
+//!   that is a monomial) cancel as symbolica's `cancel` does for those
+//!   shapes. Their results, expanded, are
+//!   exactly the forms symbolica's `expand` and `cancel` give
+//!   (`derive/tests/algebra.rs` compares them on random expressions).
 //!   Anything they do not cover, they decline (`None`) instead of guessing.
 //! * **Symbolica** ([`sym`], the only module that names it) parses the
 //!   model's expressions, expands what is not within [`poly`]'s shapes,
-//!   differentiates what [`diff`] declines, cancels rational functions, and serves as
+//!   differentiates what [`diff`] declines, cancels the rational functions
+//!   that [`poly`] does not, and serves as
 //!   the oracle in tests. It runs on one engine thread behind a per-user
 //!   queue ([`sym::run`]); its atoms never leave that thread.
 //! * **Numbers:** [`expr::Expr::eval`] walks a tree with a symbol lookup

@@ -252,6 +252,65 @@ pub fn cancel_polynomial(e: &Expr) -> Option<Expr> {
     Some(Expr::mul(vec![Expr::rat(content), Expr::add(inner)]))
 }
 
+/// The factor c with `num = c·den` and c free of the coordinates `qs`,
+/// natively, in the form symbolica's `together().cancel()` of `num / den`
+/// gives it, or None when it is not shown here (the caller then asks the
+/// CAS).
+///
+/// Both sides are expanded ([`expand`]) and their terms grouped by their
+/// factors that contain a coordinate. A candidate c is the quotient of a
+/// term of `num` by a term of `den` in the same group, taken only when it
+/// is a rational times integer powers of symbols (a monomial, so that its
+/// canonical form is the CAS's). It is then checked group by group:
+/// `num`'s part must be, after expansion, c times `den`'s part, exactly. That is an identity of polynomials in the grouped
+/// factors, so a c returned is proved; a multiple that holds only through
+/// identities such as sin² + cos² = 1 is not found here.
+pub fn constant_multiple(num: &Expr, den: &Expr, qs: &[&str]) -> Option<Expr> {
+    type Groups = std::collections::BTreeMap<Bases, Vec<Mono>>;
+    let group = |e: &Expr| -> Option<Groups> {
+        let mut out = Groups::new();
+        for t in expand(e)?.terms() {
+            let (c, m) = handled_monomial(t)?;
+            let (moving, fixed): (Vec<_>, Vec<_>) =
+                m.without_zeros().into_iter().partition(|(b, _)| qs.iter().any(|x| contains(b, x)));
+            out.entry(Bases(moving)).or_default().push((c, Bases(fixed)));
+        }
+        Some(out)
+    };
+    let (num, den) = (group(num)?, group(den)?);
+    if num.len() != den.len() || !num.keys().eq(den.keys()) {
+        return None;
+    }
+    // The candidates: one term of num over each term of den at the same
+    // coordinate factors (the group with the fewest terms of den), as
+    // monomials of symbols; each checked in full.
+    let (a, b) = num.values().zip(den.values()).min_by_key(|(_, b)| b.len())?;
+    let (cn, mn) = a.first()?;
+    let rebuilt = |part: &[Mono]| part.iter().map(|(c, m)| rebuild(*c, m.clone())).collect::<Vec<_>>();
+    let num_parts: Vec<Expr> = num.values().map(|a| collect(rebuilt(a))).collect::<Option<_>>()?;
+    'candidates: for (cd, md) in b {
+        let Some(coefficient) = cd.recip().and_then(|r| cn.checked_mul(r)) else { continue };
+        let mut bases = mn.clone();
+        for (b, e) in md {
+            bases.merge(b.clone(), -*e);
+        }
+        let bases = bases.without_zeros();
+        if coefficient.is_zero() || !bases.iter().all(|(b, e)| matches!(b, Expr::Sym(_)) && e.is_integer()) {
+            continue;
+        }
+        let c = rebuild(coefficient, bases);
+        // Proof: each of num's parts is c times den's part at the same factors.
+        for (want, b) in num_parts.iter().zip(den.values()) {
+            match times_monomial(&Expr::add(rebuilt(b)), &c).and_then(collect) {
+                Some(scaled) if &scaled == want => {}
+                _ => continue 'candidates,
+            }
+        }
+        return Some(c);
+    }
+    None
+}
+
 /// `sum · monomial`, distributed, as a list of monomials (None when `sum`
 /// is not a sum of handled monomials).
 pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {

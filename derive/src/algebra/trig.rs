@@ -116,6 +116,12 @@ pub fn fold_trig(e: &Expr) -> Expr {
     fold_trig_inner(e)
 }
 
+/// [`fold_trig`], or `None` when `e` has no sin or cos of a multiple of π
+/// to fold.
+pub fn fold_trig_changed(e: &Expr) -> Option<Expr> {
+    has_trig_of_pi(e).then(|| fold_trig_inner(e))
+}
+
 fn fold_trig_inner(e: &Expr) -> Expr {
     match e {
         Expr::Add(v) => Expr::add(v.iter().map(fold_trig).collect()),
