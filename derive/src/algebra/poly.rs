@@ -91,7 +91,45 @@ pub fn monomial(t: &Expr) -> Mono {
     (c, m)
 }
 
+/// The monomial `c·Π bᵢ^eᵢ` as a canonical product: what `Expr::mul` of
+/// `c` and each `Expr::pow(bᵢ, eᵢ)` gives.
+///
+/// Bases that those constructors leave as they are (symbols, functions,
+/// a sum or a non-integer power of a number under a power other than 1)
+/// are put in canonical order without comparisons. `Expr`'s order puts the
+/// number first, then symbols, then powers (ordered by their base, and
+/// the bases are distinct and sorted), then functions; the bases come in
+/// that same order within each of those kinds. Any other base goes
+/// through the constructors.
 fn rebuild(c: Rational, m: Bases) -> Expr {
+    let direct = m.0.iter().all(|(b, e)| match b {
+        Expr::Sym(_) | Expr::Fun(..) => true,
+        Expr::Add(_) => !e.is_one(),
+        Expr::Num(_) => !e.is_integer(),
+        Expr::Mul(_) | Expr::Pow(..) => false,
+    });
+    if !direct {
+        return rebuild_by_constructors(c, m);
+    }
+    if c.is_zero() {
+        return Expr::zero();
+    }
+    let mut f = Vec::with_capacity(m.0.len() + 1);
+    if !c.is_one() {
+        f.push(Expr::Num(c));
+    }
+    let present = || m.0.iter().filter(|(_, e)| !e.is_zero());
+    f.extend(present().filter(|(b, e)| e.is_one() && matches!(b, Expr::Sym(_))).map(|(b, _)| b.clone()));
+    f.extend(present().filter(|(_, e)| !e.is_one()).map(|(b, e)| Expr::Pow(std::sync::Arc::new(b.clone()), *e)));
+    f.extend(present().filter(|(b, e)| e.is_one() && matches!(b, Expr::Fun(..))).map(|(b, _)| b.clone()));
+    match f.len() {
+        0 => Expr::num(1),
+        1 => f.pop().expect("one factor"),
+        _ => Expr::Mul(f.into()),
+    }
+}
+
+fn rebuild_by_constructors(c: Rational, m: Bases) -> Expr {
     let mut f = Vec::with_capacity(m.0.len() + 1);
     f.push(Expr::rat(c));
     for (b, e) in m {
@@ -431,6 +469,122 @@ fn atom(e: &Expr) -> bool {
 /// the product: √B·√B is B, which is then multiplied out, and √B/B is
 /// B^(−1/2).
 pub fn expand(e: &Expr) -> Option<Expr> {
+    match expand_monomials(e) {
+        Some(result) => result,
+        None => expand_by_exprs(e),
+    }
+}
+
+/// Whether a monomial's bases are ones that [`rebuild`] puts in order
+/// directly and [`monomial`] takes back as they are, and that this module
+/// handles: then a monomial can stay taken apart between two products.
+fn regular(m: &Bases) -> bool {
+    handled(m)
+        && m.iter().all(|(b, e)| {
+            !e.is_zero()
+                && match b {
+                    Expr::Sym(_) | Expr::Fun(..) => true,
+                    Expr::Add(_) => !e.is_one(),
+                    Expr::Num(_) => !e.is_integer(),
+                    Expr::Mul(_) | Expr::Pow(..) => false,
+                }
+        })
+}
+
+/// The product of two monomials: coefficients multiplied, the sorted bases
+/// merged in one pass with their exponents added (zero exponents left
+/// out). None on an overflow.
+fn product((c1, m1): &Mono, (c2, m2): &Mono) -> Option<Mono> {
+    let mut out = Vec::with_capacity(m1.0.len() + m2.0.len());
+    let (mut i, mut j) = (0, 0);
+    while i < m1.0.len() && j < m2.0.len() {
+        let ((a, ea), (b, eb)) = (&m1.0[i], &m2.0[j]);
+        match a.cmp(b) {
+            std::cmp::Ordering::Less => {
+                out.push((a.clone(), *ea));
+                i += 1;
+            }
+            std::cmp::Ordering::Greater => {
+                out.push((b.clone(), *eb));
+                j += 1;
+            }
+            std::cmp::Ordering::Equal => {
+                let e = ea.checked_add(*eb)?;
+                if !e.is_zero() {
+                    out.push((a.clone(), e));
+                }
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    out.extend_from_slice(&m1.0[i..]);
+    out.extend_from_slice(&m2.0[j..]);
+    Some((c1.checked_mul(*c2)?, Bases(out)))
+}
+
+/// [`expand_by_exprs`] with the running products kept taken apart
+/// ([`Mono`]) instead of rebuilt as `Expr` and taken apart again at each
+/// factor: the same result, whenever every monomial on the way is
+/// [`regular`] (for those, taking apart a rebuilt monomial gives it back).
+/// `None` when one is not, or on an overflow: the caller then expands by
+/// `Expr`s, which decides those cases as before.
+fn expand_monomials(e: &Expr) -> Option<Option<Expr>> {
+    let mut out: Vec<Mono> = Vec::new();
+    for t in e.terms() {
+        let (c, bases) = monomial(&spread_integer_powers(t));
+        let mut acc: Vec<Mono> = vec![(c, Bases::default())];
+        for (b, k) in bases {
+            if k.is_zero() {
+                continue;
+            }
+            let (factor, reps) = match &b {
+                Expr::Add(_) if k.is_integer() && k.num > 0 => {
+                    if k.num > 8 {
+                        return Some(None);
+                    }
+                    (b.clone(), k.num as usize)
+                }
+                _ => (Expr::pow(b.clone(), k), 1),
+            };
+            let parts = factor.terms();
+            if !parts.iter().all(|p| p.factors().iter().all(atom)) {
+                return Some(None);
+            }
+            let parts: Vec<Mono> = parts.iter().map(monomial).collect();
+            if !parts.iter().all(|(_, m)| regular(m)) {
+                return None;
+            }
+            for _ in 0..reps {
+                let mut next = Vec::with_capacity(acc.len() * parts.len());
+                for a in &acc {
+                    if a.0.is_zero() {
+                        continue;
+                    }
+                    for p in &parts {
+                        let m = product(a, p)?;
+                        if !regular(&m.1) {
+                            return None;
+                        }
+                        next.push(m);
+                    }
+                }
+                acc = next;
+            }
+        }
+        out.extend(acc.into_iter().filter(|(c, _)| !c.is_zero()));
+    }
+    // Like terms combined, as `collect` does.
+    let mut sums: rustc_hash::FxHashMap<Bases, Rational> = Default::default();
+    for (c, m) in out {
+        let slot = sums.entry(m).or_insert(Rational::ZERO);
+        *slot = slot.checked_add(c)?;
+    }
+    Some(Some(Expr::add(sums.into_iter().filter(|(_, c)| !c.is_zero()).map(|(m, c)| rebuild(c, m)).collect())))
+}
+
+/// [`expand`], rebuilding each running product as an `Expr`.
+fn expand_by_exprs(e: &Expr) -> Option<Expr> {
     let mut out: Vec<Expr> = Vec::new();
     for t in e.terms() {
         let (c, bases) = monomial(&spread_integer_powers(t));
@@ -556,6 +710,79 @@ mod tests {
         // Terms that cancel.
         let e = collect([p("2*a*x"), p("-2*x*a"), p("b")]).unwrap();
         assert_eq!(e, p("b"));
+    }
+
+    /// The direct canonical product of `rebuild` is what the constructors
+    /// give, for every kind of base: symbols, sin/cos, sums under roots and
+    /// reciprocals, numbers under roots, and nested powers and products
+    /// (which take the constructors' path).
+    #[test]
+    fn monomials_rebuilt_directly_are_the_constructors_products() {
+        let mut r = crate::numeric::Lcg(0x5eed_0b5e);
+        let mut pick = |n: usize| (r.next_f64() * n as f64) as usize;
+        let bases = [
+            p("x"),
+            p("a"),
+            p("qd"),
+            p("sin(x)"),
+            p("cos(a)"),
+            p("a + b*sin(x)"),
+            p("l3^2 - l2^2*sin(x)^2"),
+            Expr::num(2),
+            Expr::num(3),
+            p("x^(1/2)"),
+            p("a*b"),
+        ];
+        let exponents = [1, 2, 3, -1, -2].map(Rational::int).into_iter().chain([Rational::HALF, Rational::new(-3, 2), Rational::ZERO]).collect::<Vec<_>>();
+        let coefficients = [Rational::ONE, Rational::int(-1), Rational::new(3, 4), Rational::ZERO, Rational::int(12)];
+        let mut direct = 0;
+        for case in 0..400 {
+            let mut m = Bases::default();
+            for _ in 0..1 + pick(5) {
+                m.merge(bases[pick(bases.len())].clone(), exponents[pick(exponents.len())]);
+            }
+            let c = coefficients[pick(coefficients.len())];
+            let want = rebuild_by_constructors(c, m.clone());
+            let simple = m.iter().all(|(b, e)| match b {
+                Expr::Sym(_) | Expr::Fun(..) => true,
+                Expr::Add(_) => !e.is_one(),
+                Expr::Num(_) => !e.is_integer(),
+                _ => false,
+            });
+            direct += usize::from(simple);
+            assert_eq!(rebuild(c, m.clone()), want, "case {case}: {c:?} · {m:?}");
+        }
+        assert!(direct > 100, "the direct path was taken in {direct} of 400 cases");
+    }
+
+    /// Expansion with the running products taken apart gives what the
+    /// expansion by `Expr`s gives, and is the path taken for the shapes of
+    /// a derivation (sums of monomials, roots and reciprocals of sums);
+    /// shapes it does not keep taken apart go the other way.
+    #[test]
+    fn expansion_by_monomials_is_the_expansion_by_exprs() {
+        let taken = [
+            "(a*sin(x) + b*cos(y))*(a*sin(x) - 2*cos(x)*qd) + 3*(x + y)*x",
+            "m1*(l1*sin(x)/2 + l2*sin(y))^2*(l1*sin(x) + l2*sin(y)) + qd^2*(a + b)",
+            "(l3^2 - l2^2*sin(x)^2)^(-1/2)*(l2*cos(x) + l3)*(l3^2 - l2^2*sin(x)^2)^(1/2)",
+            "x/(a + b*sin(x)) + (a + b)^(3/2)*(a - b)",
+            "(a*x^-1 + b)*(x - a^2)*(x + 2^(1/2))",
+            "(a + b)^8 - (a - b)^3",
+        ];
+        for c in taken {
+            let e = p(c);
+            assert_eq!(expand_monomials(&e), Some(expand_by_exprs(&e)), "{c}");
+        }
+        // √B·√B = B is a sum to the power 1, which a monomial does not
+        // keep: the other path (which declines it).
+        let e = p("((a + b)^(1/2)*x + 1)*((a + b)^(1/2)*y + 1)");
+        assert_eq!(expand_monomials(&e), None);
+        assert_eq!(expand(&e), expand_by_exprs(&e));
+        // Declined by both.
+        for c in ["(a + b)^9", "sin(x + y)*(a + b)"] {
+            assert_eq!(expand_monomials(&p(c)), Some(None), "{c}");
+            assert_eq!(expand_by_exprs(&p(c)), None, "{c}");
+        }
     }
 
     #[test]
