@@ -25,6 +25,120 @@ pub fn pythagorean(e: &Expr) -> Expr {
     let mut terms: Vec<Option<Expr>> = terms.iter().cloned().map(Some).collect();
     let mut changed = false;
     loop {
+        // The sin² squares by (x, hash of the rest), in order: (term, factor).
+        // A rest is only built for a sin² and a cos² square whose keys
+        // match, to confirm; so the first sin² square with a rest equal to
+        // a cos² square's is found, as if the rests were the keys.
+        let mut sin2: FxHashMap<(&Expr, u64), Vec<(usize, usize)>> = FxHashMap::default();
+        for (i, t) in terms.iter().enumerate() {
+            let Some(t) = t else { continue };
+            for (k, x, key) in square_keys(t, Func::Sin) {
+                sin2.entry((x, key)).or_default().push((i, k));
+            }
+        }
+        let mut found: Vec<(usize, usize, Expr)> = Vec::new();
+        let mut used = vec![false; terms.len()];
+        for (j, t) in terms.iter().enumerate() {
+            let Some(t) = t else { continue };
+            for (k, x, key) in square_keys(t, Func::Cos) {
+                let Some(candidates) = sin2.get(&(x, key)) else { continue };
+                let rest = rest_of(t, k);
+                let first = candidates.iter().find(|(i, ki)| terms[*i].as_ref().is_some_and(|s| rest_of(s, *ki) == rest));
+                if let Some(&(i, _)) = first
+                    && i != j
+                    && !used[i]
+                    && !used[j]
+                {
+                    used[i] = true;
+                    used[j] = true;
+                    found.push((i, j, rest));
+                    break;
+                }
+            }
+        }
+        if found.is_empty() {
+            break;
+        }
+        changed = true;
+        for (i, j, rest) in found {
+            terms[i] = Some(rest);
+            terms[j] = None;
+        }
+    }
+    if !changed {
+        return e.clone();
+    }
+    Expr::add(terms.into_iter().flatten().collect())
+}
+
+/// The hash of one factor, for [`square_keys`]' sums.
+fn factor_hash(f: &Expr) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = rustc_hash::FxHasher::default();
+    f.hash(&mut h);
+    h.finish()
+}
+
+/// For each factor f(x)^k, k ≥ 2, of a product: its index, x, and a hash
+/// of the product with f(x)² divided out. The hash is the sum of the
+/// factors' hashes, so that it does not depend on their order: the rest's
+/// canonical form is its factors sorted (`Expr::mul` merges no like
+/// factors), so equal rests have equal keys.
+fn square_keys(t: &Expr, f: Func) -> Vec<(usize, &Expr, u64)> {
+    let factors = t.factors();
+    let mut out = Vec::new();
+    let mut total: Option<u64> = None;
+    for (k, fac) in factors.iter().enumerate() {
+        if let Expr::Pow(b, _) = fac
+            && let Some((_, x, n)) = square_of(fac, f)
+        {
+            let all = *total.get_or_insert_with(|| factors.iter().fold(0u64, |s, g| s.wrapping_add(factor_hash(g))));
+            let residual = match n - 2 {
+                0 => 0,
+                1 => factor_hash(b),
+                m => factor_hash(&Expr::Pow(b.clone(), Rational::int(m))),
+            };
+            out.push((k, x, all.wrapping_sub(factor_hash(fac)).wrapping_add(residual)));
+        }
+    }
+    out
+}
+
+/// The product `t` with f(x)² divided out of its factor `k`, f(x)^n.
+fn rest_of(t: &Expr, k: usize) -> Expr {
+    let factors = t.factors();
+    let Expr::Pow(b, p) = &factors[k] else { unreachable!("square_keys gives the index of a power") };
+    let mut rest: Vec<Expr> = factors.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, e)| e.clone()).collect();
+    rest.push(Expr::pow((**b).clone(), Rational::int(p.num - 2)));
+    Expr::mul(rest)
+}
+
+/// For a factor f(x)^k with k ≥ 2: f(x), x and k.
+fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i64)> {
+    if let Expr::Pow(b, p) = fac
+        && let Expr::Fun(g, x) = &**b
+        && *g == f
+        && p.is_integer()
+        && p.num >= 2
+    {
+        Some((b, x, p.num))
+    } else {
+        None
+    }
+}
+
+/// The rule as first written, with every rest built: the reference for
+/// [`pythagorean`]'s keys in the tests.
+#[cfg(test)]
+fn pythagorean_by_rests(e: &Expr) -> Expr {
+    let Expr::Add(terms) = e else { return e.clone() };
+    let has = |f: Func| terms.iter().any(|t| has_square(t, f));
+    if !has(Func::Sin) || !has(Func::Cos) {
+        return e.clone();
+    }
+    let mut terms: Vec<Option<Expr>> = terms.iter().cloned().map(Some).collect();
+    let mut changed = false;
+    loop {
         // (x, rest) → index, for the sin² and the cos² terms.
         let mut sin2: FxHashMap<(Expr, Expr), usize> = FxHashMap::default();
         let mut found: Vec<(usize, usize, Expr)> = Vec::new();
@@ -66,25 +180,12 @@ pub fn pythagorean(e: &Expr) -> Expr {
 }
 
 
-/// For a factor f(x)^k with k ≥ 2: f(x), x and k.
-fn square_of(fac: &Expr, f: Func) -> Option<(&Expr, &Expr, i64)> {
-    if let Expr::Pow(b, p) = fac
-        && let Expr::Fun(g, x) = &**b
-        && *g == f
-        && p.is_integer()
-        && p.num >= 2
-    {
-        Some((b, x, p.num))
-    } else {
-        None
-    }
-}
-
 fn has_square(t: &Expr, f: Func) -> bool {
     t.factors().iter().any(|fac| square_of(fac, f).is_some())
 }
 
 /// For each factor f(x)^k, k ≥ 2, of a product: (x, the product with f(x)² divided out).
+#[cfg(test)]
 fn squares_of(t: &Expr, f: Func) -> Vec<(Expr, Expr)> {
     let factors = t.factors();
     let mut out = Vec::new();
@@ -210,6 +311,54 @@ mod tests {
             let env = |s: &str| if s == "x" { v } else { f64::NAN };
             assert!((r.eval(&env) - e.eval(&env)).abs() < 1e-15);
         }
+    }
+
+    /// The keyed pairing gives what building every rest gives, on random
+    /// sums whose terms share rests (so that pairs, chains of pairs over
+    /// several passes, and several candidates for one key all occur).
+    #[test]
+    fn keyed_pairs_are_the_pairs_of_the_built_rests() {
+        let mut r = crate::numeric::Lcg(0x9e7a_90a5);
+        let mut pick = |n: usize| (r.next_f64() * n as f64) as usize;
+        let trig = |f: Func, x: &str, k: i64| Expr::pow(Expr::fun(f, Expr::sym(x)), Rational::int(k));
+        let (mut changed, mut cases) = (0, 0);
+        for _ in 0..500 {
+            // Monomials c·s·sin(x)^i·cos(x)^j·sin(y)^k·cos(y)^l: for each of a
+            // few rests, its sin²x and cos²x multiples (each most of the
+            // time), and some other terms.
+            let monomial = |c: i64, two: bool, e: [i64; 4]| {
+                let mut f = vec![Expr::num(c), Expr::sym("a")];
+                if two {
+                    f.push(Expr::sym("b"));
+                }
+                for ((func, x), k) in [(Func::Sin, "x"), (Func::Cos, "x"), (Func::Sin, "y"), (Func::Cos, "y")].into_iter().zip(e) {
+                    if k > 0 {
+                        f.push(trig(func, x, k));
+                    }
+                }
+                Expr::mul(f)
+            };
+            let mut terms = Vec::new();
+            for _ in 0..1 + pick(4) {
+                let (c, two) = ([1, 3][pick(2)], pick(2) == 0);
+                let e = [pick(3) as i64, pick(3) as i64, [0, 2][pick(2)], [0, 2][pick(2)]];
+                // A second sin²x multiple is a second candidate for one key.
+                for (u, v, chance) in [(2, 0, 4), (0, 2, 4), (2, 0, 1)] {
+                    if pick(5) < chance {
+                        terms.push(monomial(c, two, [e[0] + u, e[1] + v, e[2], e[3]]));
+                    }
+                }
+            }
+            for _ in 0..pick(3) {
+                terms.push(monomial([1, 3][pick(2)], pick(2) == 0, [pick(5) as i64, pick(5) as i64, 0, 2]));
+            }
+            let e = Expr::add(terms);
+            let want = pythagorean_by_rests(&e);
+            assert_eq!(pythagorean(&e), want, "{e}");
+            cases += 1;
+            changed += usize::from(want != e);
+        }
+        assert!(changed > 100, "only {changed} of {cases} sums had a pair");
     }
 
     #[test]
