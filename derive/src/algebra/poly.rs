@@ -356,14 +356,21 @@ pub fn times_monomial(sum: &Expr, mono: &Expr) -> Option<Vec<Expr>> {
     if !handled(&m2) {
         return None;
     }
+    let factor = (c2, m2);
     sum.terms()
         .iter()
         .map(|t| {
-            let (c, mut m) = handled_monomial(t)?;
-            for (b, e) in &m2 {
+            let term = handled_monomial(t)?;
+            if let Some((c, m)) = product(&term, &factor) {
+                return Some(rebuild(c, m));
+            }
+            // An overflow: the coefficient's declines, an exponent's is
+            // flagged (and the exponent left), as by merging one by one.
+            let (c, mut m) = term;
+            for (b, e) in &factor.1 {
                 m.merge(b.clone(), *e);
             }
-            Some(rebuild(c.checked_mul(c2)?, m))
+            Some(rebuild(c.checked_mul(factor.0)?, m))
         })
         .collect()
 }
@@ -384,7 +391,7 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
         .iter()
         .map(|x| (Expr::sym(x), Expr::fun(Func::Sin, Expr::sym(x)), Expr::fun(Func::Cos, Expr::sym(x))))
         .collect();
-    let mut out: Vec<Vec<Expr>> = vec![Vec::new(); xs.len()];
+    let mut out: Vec<Vec<Mono>> = vec![Vec::new(); xs.len()];
     for t in e.terms() {
         let (c, m) = handled_monomial(t)?;
         for (b, k) in &m {
@@ -408,11 +415,11 @@ pub fn gradient(e: &Expr, xs: &[&str]) -> Option<Vec<Expr>> {
                 if let Some(f) = extra {
                     m2.merge(f.clone(), Rational::ONE);
                 }
-                out[v].push(rebuild(c.checked_mul(coef)?, m2));
+                out[v].push((c.checked_mul(coef)?, m2.without_zeros()));
             }
         }
     }
-    out.into_iter().map(collect).collect()
+    out.into_iter().map(collect_monomials).collect()
 }
 
 /// `t` with each integer power of a product among its factors spread over
@@ -523,6 +530,25 @@ fn product((c1, m1): &Mono, (c2, m2): &Mono) -> Option<Mono> {
     Some((c1.checked_mul(*c2)?, Bases(out)))
 }
 
+/// Σ of monomials with like terms combined (zero terms dropped): what
+/// [`collect`] gives for them rebuilt, without rebuilding and taking apart
+/// again the ones that are [`regular`] (for those, the two are the same).
+/// None on an overflow, or when `collect` declines a rebuilt monomial.
+fn collect_monomials(monomials: Vec<Mono>) -> Option<Expr> {
+    if !monomials.iter().all(|(_, m)| regular(m)) {
+        return collect(monomials.into_iter().map(|(c, m)| rebuild(c, m)));
+    }
+    let mut sums: rustc_hash::FxHashMap<Bases, Rational> = rustc_hash::FxHashMap::with_capacity_and_hasher(monomials.len(), Default::default());
+    for (c, m) in monomials {
+        if c.is_zero() {
+            continue;
+        }
+        let slot = sums.entry(m).or_insert(Rational::ZERO);
+        *slot = slot.checked_add(c)?;
+    }
+    Some(Expr::add(sums.into_iter().filter(|(_, c)| !c.is_zero()).map(|(m, c)| rebuild(c, m)).collect()))
+}
+
 /// [`expand_by_exprs`] with the running products kept taken apart
 /// ([`Mono`]) instead of rebuilt as `Expr` and taken apart again at each
 /// factor: the same result, whenever every monomial on the way is
@@ -572,15 +598,9 @@ fn expand_monomials(e: &Expr) -> Option<Option<Expr>> {
                 acc = next;
             }
         }
-        out.extend(acc.into_iter().filter(|(c, _)| !c.is_zero()));
+        out.extend(acc);
     }
-    // Like terms combined, as `collect` does.
-    let mut sums: rustc_hash::FxHashMap<Bases, Rational> = Default::default();
-    for (c, m) in out {
-        let slot = sums.entry(m).or_insert(Rational::ZERO);
-        *slot = slot.checked_add(c)?;
-    }
-    Some(Some(Expr::add(sums.into_iter().filter(|(_, c)| !c.is_zero()).map(|(m, c)| rebuild(c, m)).collect())))
+    Some(Some(collect_monomials(out)?))
 }
 
 /// [`expand`], rebuilding each running product as an `Expr`.
