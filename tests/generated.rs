@@ -591,16 +591,22 @@ fn params_by_name_and_validate_refuse_bad_values_with_the_model_files_messages()
 }
 
 /// Hostile free text in a model file (a bidirectional override, an ANSI
-/// escape and a bell in hygiene.toml's description of `t0`) reaches the
-/// generated code inert: escaped as `\u{…}` text, so that rustc (which
-/// denies raw bidi characters) compiles the module, and the run-time
-/// description holds no control or bidi character.
+/// escape, a bell, and the `"#` and `"##` that would end a raw string
+/// literal, in hygiene.toml's description of `t0`) reaches the generated
+/// code inert: escaped as `\u{…}` text, so that rustc (which denies raw
+/// bidi characters) compiles the module, the run-time description holds
+/// no control or bidi character, and the field's doc comment holds the
+/// quotes and hashes as written.
 #[test]
 fn hostile_description_text_is_inert_in_generated_code() {
     let raw: toml::Value = toml::from_str(&std::fs::read_to_string(root().join("models/hygiene.toml")).unwrap()).unwrap();
     let want = raw["parameter"].as_array().unwrap().iter().find(|p| p["name"].as_str() == Some("t0")).unwrap()["description"].as_str().unwrap().to_string();
-    assert!(want.contains('\u{202e}') && want.contains('\u{1b}'), "the model file lost its hostile text");
+    assert!(want.contains('\u{202e}') && want.contains('\u{1b}') && want.contains("\"##"), "the model file lost its hostile text");
     let p = gen_::hygiene::PARAMETERS.iter().find(|v| v.name == "t0").unwrap();
     assert!(!p.description.chars().any(|c| c.is_control() || ('\u{202a}'..='\u{202e}').contains(&c)), "{:?}", p.description);
-    assert_eq!(p.description, want.replace('\u{202e}', "\\u{202e}").replace('\u{1b}', "\\u{001b}").replace('\u{7}', "\\u{0007}"));
+    let escaped = want.replace('\u{202e}', "\\u{202e}").replace('\u{1b}', "\\u{001b}").replace('\u{7}', "\\u{0007}");
+    assert_eq!(p.description, escaped);
+    let source = std::fs::read_to_string(root().join("generated/src/models/hygiene.rs")).unwrap();
+    let doc = format!("/// {escaped}, in `kg`");
+    assert!(source.lines().any(|l| l.trim_start().starts_with(&doc)), "no doc comment `{doc}` in generated/src/models/hygiene.rs");
 }

@@ -239,9 +239,10 @@ fn line(toks: &mut [TokenTree]) -> Vec<Doc> {
     c.docs
 }
 
-/// The delimiter and tokens of the group `t`, which is left an empty group
-/// of that delimiter: the group gone, its stream is not shared, and
-/// proc-macro2 hands its tokens over without copying them.
+/// The tokens of the group `t` (the caller has read its delimiter), which
+/// is left an empty group of that delimiter: the group gone, its stream is
+/// not shared, and proc-macro2 hands its tokens over without copying them.
+/// Anything but a group has no tokens to give.
 fn take_group(t: &mut TokenTree) -> Vec<TokenTree> {
     let TokenTree::Group(g) = t else { return Vec::new() };
     let empty = proc_macro2::Group::new(g.delimiter(), TokenStream::new());
