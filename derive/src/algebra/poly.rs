@@ -549,6 +549,17 @@ fn collect_monomials(monomials: Vec<Mono>) -> Option<Expr> {
     Some(Expr::add(sums.into_iter().filter(|(_, c)| !c.is_zero()).map(|(m, c)| rebuild(c, m)).collect()))
 }
 
+/// A term's base `b` to the power `k` as the factor [`expand`] distributes
+/// and how many times: a positive integer power of a sum is that many
+/// factors of the sum, anything else one factor `b^k`. None (declined)
+/// beyond the eighth power of a sum.
+fn distributed_factor(b: &Expr, k: Rational) -> Option<(Expr, usize)> {
+    match b {
+        Expr::Add(_) if k.is_integer() && k.num > 0 => (k.num <= 8).then(|| (b.clone(), k.num as usize)),
+        _ => Some((Expr::pow(b.clone(), k), 1)),
+    }
+}
+
 /// [`expand_by_exprs`] with the running products kept taken apart
 /// ([`Mono`]) instead of rebuilt as `Expr` and taken apart again at each
 /// factor: the same result, whenever every monomial on the way is
@@ -564,15 +575,7 @@ fn expand_monomials(e: &Expr) -> Option<Option<Expr>> {
             if k.is_zero() {
                 continue;
             }
-            let (factor, reps) = match &b {
-                Expr::Add(_) if k.is_integer() && k.num > 0 => {
-                    if k.num > 8 {
-                        return Some(None);
-                    }
-                    (b.clone(), k.num as usize)
-                }
-                _ => (Expr::pow(b.clone(), k), 1),
-            };
+            let Some((factor, reps)) = distributed_factor(&b, k) else { return Some(None) };
             let parts = factor.terms();
             if !parts.iter().all(|p| p.factors().iter().all(atom)) {
                 return Some(None);
@@ -614,16 +617,7 @@ fn expand_by_exprs(e: &Expr) -> Option<Expr> {
             if k.is_zero() {
                 continue;
             }
-            // A positive integer power of a sum is that many factors.
-            let (factor, reps) = match &b {
-                Expr::Add(_) if k.is_integer() && k.num > 0 => {
-                    if k.num > 8 {
-                        return None;
-                    }
-                    (b.clone(), k.num as usize)
-                }
-                _ => (Expr::pow(b.clone(), k), 1),
-            };
+            let (factor, reps) = distributed_factor(&b, k)?;
             let parts = factor.terms();
             if !parts.iter().all(|p| p.factors().iter().all(atom)) {
                 return None;
