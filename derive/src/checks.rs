@@ -91,22 +91,56 @@ fn each_coordinate_sample(d: &Derivation, mut f: impl FnMut(&[f64]) -> Result<()
 /// a positive definite mass matrix there.
 ///
 /// Each sample point of [`coordinate_samples`] (velocities 0.7, inputs 0)
-/// goes through the compiled fast path (`DomainCheck::mass_at`); one
-/// that leaves the domain is re-evaluated by the tree evaluator, which says
-/// where (`DomainCheck::explain`).
+/// goes through the compiled fast path, `LANES` (4) points per pass
+/// (`DomainCheck::masses_at`); a group with a point that leaves the domain
+/// is taken again one point at a time (`DomainCheck::mass_at`), and that
+/// point is re-evaluated by the tree evaluator, which says where
+/// (`DomainCheck::explain`). So the error is the one of the first failing
+/// point, as if every point were checked on its own in order.
 pub fn check_domain(d: &Derivation) -> Result<()> {
     let mut check = DomainCheck::new(d)?;
     let n = d.nq();
     let mut l = vec![0.0; n * n];
-    each_coordinate_sample(d, |p| {
-        let m = check.mass_at(p)?;
-        if !cholesky_flat(m, n, &mut l) {
-            let m: Vec<&[f64]> = m.chunks(n.max(1)).collect();
-            return Err(ModelError::new(ErrorKind::MassMatrix, &d.model.file, "body", None,
-                format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", point_text(d, p))));
+    let mut group: Vec<Vec<f64>> = Vec::with_capacity(LANES);
+    let mut check_group = |check: &mut DomainCheck, group: &[Vec<f64>]| -> Result<()> {
+        if let Ok(group) = <&[Vec<f64>; LANES]>::try_from(group)
+            && check.masses_at(group)
+        {
+            for (k, p) in group.iter().enumerate() {
+                positive_definite(d, check.lane_mass(k), &mut l, p)?;
+            }
+            return Ok(());
+        }
+        for p in group {
+            positive_definite(d, check.mass_at(p)?, &mut l, p)?;
         }
         Ok(())
-    })
+    };
+    each_coordinate_sample(d, |p| {
+        group.push(p.to_vec());
+        if group.len() == LANES {
+            check_group(&mut check, &group)?;
+            group.clear();
+        }
+        Ok(())
+    })?;
+    check_group(&mut check, &group)
+}
+
+/// Points evaluated in one pass of the domain check's tape
+/// ([`Tape::eval_checked_lanes`]).
+const LANES: usize = 4;
+
+/// The Cholesky test of `m` (n × n by rows) at sample `p`, with `l` as
+/// its scratch.
+fn positive_definite(d: &Derivation, m: &[f64], l: &mut [f64], p: &[f64]) -> Result<()> {
+    let n = d.nq();
+    if cholesky_flat(m, n, l) {
+        return Ok(());
+    }
+    let m: Vec<&[f64]> = m.chunks(n.max(1)).collect();
+    Err(ModelError::new(ErrorKind::MassMatrix, &d.model.file, "body", None,
+        format!("the mass matrix is singular or not positive definite at {}: {m:?} (does every coordinate move some mass or inertia?)", point_text(d, p))))
 }
 
 /// `q1 = 0.100000, q2 = …`: a sample point for messages.
@@ -137,6 +171,18 @@ struct DomainCheck<'d> {
     /// Each definition compiled on its own, evaluated in order into its slot.
     def_tapes: Vec<Tape>,
     def_scratch: Vec<Vec<f64>>,
+    /// The same buffers for [`LANES`] points at once (`masses_at`).
+    lanes: Lanes,
+}
+
+/// The buffers of [`DomainCheck::masses_at`]: lane `k` is point `k`.
+struct Lanes {
+    inputs: Vec<[f64; LANES]>,
+    scratch: Vec<[f64; LANES]>,
+    out: Vec<[f64; LANES]>,
+    def_scratch: Vec<Vec<[f64; LANES]>>,
+    /// M by rows at one of the points (`lane_mass`).
+    mass: Vec<f64>,
 }
 
 impl<'d> DomainCheck<'d> {
@@ -213,6 +259,13 @@ impl<'d> DomainCheck<'d> {
             scratch: tape.scratch(),
             out: vec![0.0; exprs.len()],
             def_scratch: def_tapes.iter().map(Tape::scratch).collect(),
+            lanes: Lanes {
+                inputs: vec![[0.0; LANES]; names.len()],
+                scratch: tape.scratch_lanes(),
+                out: vec![[0.0; LANES]; exprs.len()],
+                def_scratch: def_tapes.iter().map(Tape::scratch_lanes).collect(),
+                mass: Vec::new(),
+            },
             tape,
             def_tapes,
             sources,
@@ -248,6 +301,37 @@ impl<'d> DomainCheck<'d> {
         }
         self.slow_mass = self.explain(p)?;
         Ok(&self.slow_mass)
+    }
+
+    /// The fast path at [`LANES`] points at once: true when no definition
+    /// and no risky operation leaves its domain at any of them, and then M
+    /// of point `k` is [`DomainCheck::lane_mass`]`(k)`. False says only
+    /// that some point fails: [`DomainCheck::mass_at`] finds which, and why.
+    fn masses_at(&mut self, group: &[Vec<f64>; LANES]) -> bool {
+        let lanes = &mut self.lanes;
+        for (x, &b) in lanes.inputs.iter_mut().zip(&self.base) {
+            *x = [b; LANES];
+        }
+        for (c, &slot) in self.coord_slots.iter().enumerate() {
+            lanes.inputs[slot] = std::array::from_fn(|k| group[k][c]);
+        }
+        for (i, tape) in self.def_tapes.iter().enumerate() {
+            let mut v = [[0.0; LANES]];
+            if tape.eval_checked_lanes(&lanes.inputs, &mut lanes.def_scratch[i], &mut v).is_err() {
+                return false;
+            }
+            lanes.inputs[self.def_slots[i]] = v[0];
+        }
+        self.tape.eval_checked_lanes(&lanes.inputs, &mut lanes.scratch, &mut lanes.out).is_ok()
+    }
+
+    /// M by rows at point `k` of the last [`DomainCheck::masses_at`] that passed.
+    fn lane_mass(&mut self, k: usize) -> &[f64] {
+        let (n, at) = (self.d.nq(), self.sources.len());
+        let lanes = &mut self.lanes;
+        lanes.mass.clear();
+        lanes.mass.extend(lanes.out[at..at + n * n].iter().map(|m| m[k]));
+        &lanes.mass
     }
 
     /// The slow path: the tree evaluator finds the expression that leaves

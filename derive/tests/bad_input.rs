@@ -185,6 +185,34 @@ fn rod_shorter_than_crank() {
     assert!(e.expr.is_some());
 }
 
+/// The domain check names the first sample of the sweep that leaves the
+/// domain, wherever it falls among the points that are evaluated together.
+/// By hand: θ is swept over [−π, π] in 720 intervals, and √β with
+/// β = l3² − l2² sin²θ first fails at the first sample with
+/// |sin θ| > l3/l2. The rod lengths put that sample at each position of a
+/// group of 4 and of 8.
+#[test]
+fn the_domain_error_names_the_first_failing_sample() {
+    let l2: f64 = 0.04;
+    let mut positions = std::collections::BTreeSet::new();
+    for l3 in [0.039, 0.037, 0.035, 0.033, 0.03, 0.027, 0.025, 0.02, 0.015, 0.01, 0.005] {
+        let first = (0..=720)
+            .find(|&s| {
+                let th = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * s as f64 / 720.0;
+                l3 * l3 - l2 * l2 * th.sin().powi(2) < 0.0
+            })
+            .expect("the rod is shorter than the crank");
+        positions.insert(first % 8);
+        let theta = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * first as f64 / 720.0;
+        let t = replace("value = 0.2", &format!("value = {l3}"));
+        let t = t.replace("[[requirement]]\nexpr = \"l3 - l2\"", "[[requirement]]\nexpr = \"l3 + l2\"");
+        let e = fails(&t);
+        assert_eq!(e.kind, ErrorKind::Domain, "l3 = {l3}: {e}");
+        assert!(e.message.contains(&format!("impossible geometry at theta = {theta:.6}:")), "l3 = {l3}, first failing sample {first} (theta = {theta:.6}): {e}");
+    }
+    assert!(positions.len() >= 5, "the first failing samples sit at too few positions of a group: {positions:?}");
+}
+
 #[test]
 fn unreadable_file() {
     let e = Model::load("/nonexistent/model.toml").unwrap_err();
