@@ -333,7 +333,7 @@ pub(crate) fn recognize_definitions(ctx: &Ctx<'_>, e: &Expr) -> Result<Option<Ex
         return Ok(fold_trig_changed(e));
     }
     let mut matches = ctx.def_matches.borrow_mut();
-    if matches.defs != ctx.defs.len() || matches.envs.is_empty() {
+    if matches.defs != ctx.defs.len() {
         *matches = DefinitionMatches {
             defs: ctx.defs.len(),
             envs: sample_envs(ctx),

@@ -102,13 +102,7 @@ pub fn monomial(t: &Expr) -> Mono {
 /// that same order within each of those kinds. Any other base goes
 /// through the constructors.
 fn rebuild(c: Rational, m: Bases) -> Expr {
-    let direct = m.0.iter().all(|(b, e)| match b {
-        Expr::Sym(_) | Expr::Fun(..) => true,
-        Expr::Add(_) => !e.is_one(),
-        Expr::Num(_) => !e.is_integer(),
-        Expr::Mul(_) | Expr::Pow(..) => false,
-    });
-    if !direct {
+    if !m.0.iter().all(|(b, e)| plain_base(b, e)) {
         return rebuild_by_constructors(c, m);
     }
     if c.is_zero() {
@@ -486,16 +480,19 @@ pub fn expand(e: &Expr) -> Option<Expr> {
 /// directly and [`monomial`] takes back as they are, and that this module
 /// handles: then a monomial can stay taken apart between two products.
 fn regular(m: &Bases) -> bool {
-    handled(m)
-        && m.iter().all(|(b, e)| {
-            !e.is_zero()
-                && match b {
-                    Expr::Sym(_) | Expr::Fun(..) => true,
-                    Expr::Add(_) => !e.is_one(),
-                    Expr::Num(_) => !e.is_integer(),
-                    Expr::Mul(_) | Expr::Pow(..) => false,
-                }
-        })
+    handled(m) && m.iter().all(|(b, e)| !e.is_zero() && plain_base(b, e))
+}
+
+/// Whether `Expr::pow(b, e)` leaves base `b` as it is: a symbol or a
+/// function always, a sum under a power other than 1, a number under a
+/// non-integer power; never a product or a power.
+fn plain_base(b: &Expr, e: &Rational) -> bool {
+    match b {
+        Expr::Sym(_) | Expr::Fun(..) => true,
+        Expr::Add(_) => !e.is_one(),
+        Expr::Num(_) => !e.is_integer(),
+        Expr::Mul(_) | Expr::Pow(..) => false,
+    }
 }
 
 /// The product of two monomials: coefficients multiplied, the sorted bases
