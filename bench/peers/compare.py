@@ -49,6 +49,7 @@ def main():
     ap.add_argument("--results", help="write the Markdown here (e.g. bench/RESULTS.md)")
     ap.add_argument("--lagrangen-md", help="lagrangen's own tables (lagrangen.md) to include")
     ap.add_argument("--pinocchio", help="bench/out/pinocchio.json from pinocchio.py (optional)")
+    ap.add_argument("--paired", help="bench/out/paired.json from paired.py (optional): interleaved rounds")
     ap.add_argument("--pinocchio-lagrangen", help="a lagrangen.json to put beside Pinocchio (default: LAGRANGEN_JSON), for sizes the peers do not run")
     a = ap.parse_args()
     lg = json.load(open(a.lagrangen))
@@ -197,7 +198,7 @@ def main():
         target("file → code ≥ 50× faster than SymPy KanesMethod at every N", worst[1] >= 50, ", ".join(f"{n} {r:.0f}×" for n, r in kane_ratios))
     if sc and median(se) and sc.get("equations"):
         e = sc["equations"]["median"]
-        target("slider_crank derivation (`equations`) at most 0.5× the hand-written SymEngine one", e <= 0.5 * median(se), f"{e / median(se):.2f}× ({e * 1e3:.2f} ms vs {median(se) * 1e3:.2f} ms)")
+        target("slider_crank derivation (`equations`) at most 0.5× the hand-written SymEngine one (phases minutes apart)", e <= 0.5 * median(se), f"{e / median(se):.2f}× ({e * 1e3:.2f} ms vs {median(se) * 1e3:.2f} ms)")
     c_slow = []
     for name in pipe:
         b = build.get(name)
@@ -207,7 +208,7 @@ def main():
             if mine and theirs and mine["median"] >= theirs:
                 c_slow.append(f"{name} vs {tool} ({mine['median']:.1f} vs {theirs:.1f} ns)")
     if build:
-        target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C (gcc -O3 -march=x86-64-v3) at every N", not c_slow, "all faster" if not c_slow else "slower: " + ", ".join(c_slow))
+        target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C (gcc -O3 -march=x86-64-v3) at every N (phases minutes apart)", not c_slow, "all faster" if not c_slow else "slower: " + ", ".join(c_slow))
     big = {p["model"]: p for p in json.load(open(a.pinocchio_lagrangen))["pipeline"]} if a.pinocchio_lagrangen else pipe
     big_build = {b["model"]: b for b in json.load(open(a.pinocchio_lagrangen)).get("build", [])} if a.pinocchio_lagrangen else build
     p50, b50 = big.get("pendulum_50"), big_build.get("pendulum_50")
@@ -221,6 +222,38 @@ def main():
         slow = [f"{m} {f.removesuffix('_ns')} ({r:.2f})" for m, f, r in pin_rows if r <= 1.0]
         target("generated rhs, rhs_and_jacobians and mass_matrix faster than Pinocchio's aba, computeABADerivatives and crba at every N measured",
                not slow, "all faster" if not slow else "slower: " + ", ".join(slow))
+    if a.paired:
+        pa = json.load(open(a.paired))
+        w("### Interleaved rounds (`bench/peers/paired.py`)\n")
+        w("Each of %d rounds times lagrangen and its peer back to back, in alternating order, so that a slow minute of the machine costs both; a round's ratio is ours / theirs (below 1, lagrangen is faster). Values: min / median / max over the rounds. `equations`: lagrangen's phase (median of 3 in-process runs per round) against the hand-written SymEngine derivation (median of 3 fresh processes per round), ms. `rhs`: ns per call, the generated Rust (release, portable and `-C target-cpu=x86-64-v3`) against the C drivers (gcc %s), medians of 3 runs per round. Started %s.\n" % (pa["rounds"], pr.get("gcc_flags", ""), pa["started"]))
+        w("| comparison | lagrangen | peer | per-round ratio |")
+        w("|---|---:|---:|---:|")
+        fr = lambda r: f"{r['min']:.3g} / {r['median']:.3g} / {r['max']:.3g}"
+        eq = pa["equations"].get("slider_crank")
+        if eq:
+            w(f"| slider_crank `equations`, ms | {fmt_s(eq['s']['lagrangen'], 1e3)} | SymEngine {fmt_s(eq['s']['symengine'], 1e3)} | {fr(eq['ratio']['lagrangen/symengine'])} |")
+        slow = []
+        for model, r in pa["rhs"].items():
+            if "skipped" in r:
+                w(f"| {model} `rhs` | skipped | | {r['skipped'][:120]} |")
+                continue
+            for ours in ("x86-64-v3", "portable"):
+                for theirs, label in (("sympy-c", "SymPy C"), ("casadi-c", "CasADi C")):
+                    q = r["ratio"].get(f"{ours}/{theirs}")
+                    if q is None:
+                        continue
+                    w(f"| {model} `rhs` {ours}, ns | {fmt_s(r['ns'][ours])} | {label} {fmt_s(r['ns'][theirs])} | {fr(q)} |")
+                    if ours == "x86-64-v3" and q["median"] >= 1:
+                        slow.append(f"{model} vs {label} ({q['median']:.2f})")
+        w("")
+        if eq:
+            q = eq["ratio"]["lagrangen/symengine"]
+            target("slider_crank derivation (`equations`) at most 0.5× the hand-written SymEngine one, interleaved rounds (median per-round ratio)",
+                   q["median"] <= 0.5, f"{q['median']:.2f}× (rounds {q['min']:.2f}–{q['max']:.2f}×; {eq['s']['lagrangen']['median'] * 1e3:.3f} ms vs {eq['s']['symengine']['median'] * 1e3:.3f} ms)")
+        rhs_models = [m for m, r in pa["rhs"].items() if "skipped" not in r]
+        if rhs_models:
+            target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C, interleaved rounds (median per-round ratio), " + ", ".join(rhs_models),
+                   not slow, "all faster (v3 / SymPy C, v3 / CasADi C): " + ", ".join(m + " " + " / ".join(f"{pa['rhs'][m]['ratio'][k]['median']:.2f}" for k in ("x86-64-v3/sympy-c", "x86-64-v3/casadi-c") if k in pa["rhs"][m]["ratio"]) for m in rhs_models) if not slow else "slower: " + ", ".join(slow))
     w("### Targets\n")
     w("| target | result | measured |")
     w("|---|---|---|")

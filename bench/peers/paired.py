@@ -1,0 +1,138 @@
+#!/usr/bin/env python3
+"""Interleaved rounds: lagrangen and a peer timed by turns, for the targets that noise decides.
+
+    python3 bench/peers/paired.py [--rounds 8] [--links 1,2] [--out bench/out/paired.json]
+
+On a shared machine one tool's cells can move by half between minutes, and
+`bench/peers/run` times lagrangen minutes before its peers. Here each round
+times both sides back to back, in alternating order (ABBA), so that a slow
+minute costs both. Two comparisons:
+
+- `equations`: the slider-crank derivation, `lagrangen bench` (its
+  `equations` phase, median of 3 in-process runs) against the hand-written
+  SymEngine derivation (peers.py's `symengine` job, median of 3 fresh
+  processes; import excluded, as in peers.py).
+- `rhs`: ns per call of the generated `rhs` (the scratch harnesses that
+  `lagrangen bench` built, portable and x86-64-v3) against the SymPy C and
+  CasADi C drivers that peers.py built (gcc -O3 -march=x86-64-v3).
+
+It reuses what `run` has built (bench/out/scratch/crates, bench/peers/build)
+and so runs after it. Writes --out (JSON): for each comparison and tool, the
+per-round values and their min / median / max, and for each pair the
+per-round ratios (ours / theirs) with their min / median / max. Standard
+library plus peers.py (for the SymEngine job and the C driver's calibration).
+"""
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+sys.path.insert(0, str(HERE))
+import peers  # noqa: E402
+
+
+def stats(v):
+    return dict(min=min(v), median=statistics.median(v), max=max(v), runs=len(v), values=v)
+
+
+def lagrangen_equations(exe, models, out):
+    """The slider crank's `equations` phase, s: median of 3 runs of one `lagrangen bench`."""
+    p = subprocess.run([str(exe), "bench", "--links", "1", "--repeat", "3", "--build-repeat", "0", "--models", str(models),
+                        "--out", str(out)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                       timeout=600)
+    if p.returncode != 0:
+        raise RuntimeError(f"lagrangen bench failed: {p.stderr[-2000:]}")
+    pipe = {m["model"]: m for m in json.load(open(out / "lagrangen.json"))["pipeline"]}
+    return pipe["slider_crank"]["equations"]["median"]
+
+
+def symengine_equations(timeout):
+    """The hand-written SymEngine derivation of the slider crank, s: median of 3 fresh processes."""
+    v = []
+    for _ in range(3):
+        done, _, timed, err = peers.run_child("symengine", dict(model="slider_crank", check_states=[], save=False), timeout)
+        if timed or err:
+            raise RuntimeError(f"symengine job: {timed or err}")
+        v.append(done["symengine_derive"])
+    return statistics.median(v)
+
+
+def harness_rhs(exe):
+    """ns per call of the generated rhs: median of the harness's 3 samples."""
+    p = subprocess.run([str(exe), "3"], capture_output=True, text=True, timeout=600, check=True)
+    line = next(l for l in p.stdout.splitlines() if l.split()[:1] == ["rhs"])
+    return statistics.median(float(s) for s in line.split()[1:])
+
+
+def driver_rhs(exe, calls):
+    """ns per call of a C driver's rhs: median of 3 runs of `calls` calls."""
+    p = subprocess.run([str(exe), "bench", str(calls), "3"], capture_output=True, text=True, timeout=600, check=True)
+    return statistics.median(float(l.split()[1]) for l in p.stdout.splitlines() if l.startswith("ns_per_call"))
+
+
+def rounds(n, sides):
+    """`n` rounds of `sides` (name -> callable), in ABBA order: round r runs them forward when r is even."""
+    vals = {k: [] for k in sides}
+    names = list(sides)
+    for r in range(n):
+        for k in (names if r % 2 == 0 else names[::-1]):
+            vals[k].append(sides[k]())
+    return vals
+
+
+def paired(vals, ours, theirs):
+    return {f"{o}/{t}": stats([a / b for a, b in zip(vals[o], vals[t])]) for o in ours for t in theirs}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--rounds", type=int, default=10, help="rounds of each comparison")
+    ap.add_argument("--links", default="1,2", help="N-link pendulums for the rhs comparison (built by run)")
+    ap.add_argument("--lagrangen", default=str(ROOT / "target" / "release" / "lagrangen"))
+    ap.add_argument("--models", default="models", help="lagrangen bench's --models folder (from the repository root)")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds for one SymEngine run")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "out" / "paired.json"))
+    a = ap.parse_args()
+    out = dict(rounds=a.rounds, started=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), equations={}, rhs={})
+    with tempfile.TemporaryDirectory(prefix="lagrangen-paired-") as tmp:
+        print(f"  equations: {a.rounds} rounds", flush=True)
+        vals = rounds(a.rounds, dict(lagrangen=lambda: lagrangen_equations(a.lagrangen, a.models, Path(tmp)),
+                                     symengine=lambda: symengine_equations(a.timeout)))
+        out["equations"]["slider_crank"] = dict(s={k: stats(v) for k, v in vals.items()},
+                                                ratio=paired(vals, ["lagrangen"], ["symengine"]))
+    models = ["slider_crank"] + [f"pendulum_{n.strip()}" for n in a.links.split(",") if n.strip()]
+    for model in models:
+        crate = ROOT / "bench" / "out" / "scratch" / "crates" / model
+        build = HERE / "build" / model
+        sides = {"portable": crate / "target" / "release" / "scratch", "x86-64-v3": crate / "target-v3" / "release" / "scratch"}
+        drivers = {"sympy-c": build / ("drv_sympy-lagrange" if model == "slider_crank" else "drv_sympy-kane"),
+                   "casadi-c": build / "drv_casadi"}
+        missing = [str(p) for p in sides.values() if not p.exists()]
+        absent = [k for k, p in drivers.items() if not p.exists()]
+        drivers = {k: p for k, p in drivers.items() if p.exists()}
+        if missing or not drivers:
+            why = ", ".join(missing) if missing else "no C driver"
+            out["rhs"][model] = dict(skipped="not built (bench/peers/run builds them): " + why)
+            continue
+        print(f"  rhs {model}: {a.rounds} rounds", flush=True)
+        # Calls per C run: about 0.2 s at the speed of a first short run.
+        calls = {k: max(100_000, int(0.2 / (driver_rhs(p, 20_000) * 1e-9))) for k, p in drivers.items()}
+        fns = {k: (lambda p=p: harness_rhs(p)) for k, p in sides.items()}
+        fns.update({k: (lambda p=p, c=calls[k]: driver_rhs(p, c)) for k, p in drivers.items()})
+        vals = rounds(a.rounds, fns)
+        out["rhs"][model] = dict(ns={k: stats(v) for k, v in vals.items()}, calls=calls, absent=absent,
+                                 ratio=paired(vals, list(sides), list(drivers)))
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
