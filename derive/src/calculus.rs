@@ -28,6 +28,34 @@ use crate::algebra::trig::{fold_trig, fold_trig_changed};
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::model::Model;
 
+/// The helper thread of [`Ctx::rows`], started by the first derivation
+/// that uses it and kept for the process: None on a host with one core, or
+/// if it cannot start (then the rows are derived on the calling thread).
+/// Kept rather than spawned per call, because a new thread (and its cold
+/// heap) cost more than the rows of a small model take. Its stack is the
+/// engine thread's ([`crate::limits::ENGINE_STACK_BYTES`]): it derives the
+/// same expressions.
+fn rows_pool() -> Option<&'static rayon_core::ThreadPool> {
+    static POOL: std::sync::OnceLock<Option<rayon_core::ThreadPool>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        let two = std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2);
+        two.then(|| {
+            rayon_core::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .stack_size(crate::limits::ENGINE_STACK_BYTES)
+                .thread_name(|_| "lagrangen-rows".into())
+                .build()
+                .ok()
+        })
+        .flatten()
+    })
+    .as_ref()
+}
+
+/// Held while a derivation uses [`rows_pool`]'s thread; a second one at
+/// the same time derives its rows alone instead of waiting.
+static ROWS_POOL_IN_USE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn unsupported(model: &Model, key: &str, msg: String) -> ModelError {
     ModelError::new(ErrorKind::Unsupported, &model.file, key, None, msg)
 }
@@ -63,6 +91,120 @@ impl<'a> Ctx<'a> {
             def_grad: vec![],
             def_matches: Default::default(),
             stage: Default::default(),
+            peak_terms: Default::default(),
+        }
+    }
+
+    /// `f(self, i)` for every row `i` in `0..n`, in order: the same as
+    /// `(0..n).map(|i| f(self, i)).collect()`, but with the odd rows derived
+    /// on a helper thread while this one derives the even ones. The rows of
+    /// the equations (M, ∂M/∂q, the Coriolis terms, the Jacobians of h) are
+    /// independent, and the other core is idle while the engine thread
+    /// derives them.
+    ///
+    /// The helper has a context of its own and no symbolica
+    /// ([`sym::native_only`]): a row that asks for symbolica, fails, or
+    /// overflows there is derived again here, in its place in the order. A
+    /// row of this thread that fails or overflows stops the parallel part
+    /// at that row, and the rows after it are derived here one by one. So
+    /// the values, the first error and the overflow flag are those of the
+    /// sequential loop; only the work is shared.
+    pub fn rows<T: Send>(&self, n: usize, f: impl Fn(&Ctx<'_>, usize) -> Result<T> + Sync) -> Result<Vec<T>> {
+        use crate::algebra::expr::{note_overflow, take_overflow};
+        use std::sync::atomic::{AtomicBool, Ordering};
+        if n < 2 || sym::is_native_only() {
+            return (0..n).map(|i| f(self, i)).collect();
+        }
+        if take_overflow() {
+            note_overflow();
+            return (0..n).map(|i| f(self, i)).collect();
+        }
+        let in_use = || match ROWS_POOL_IN_USE.try_lock() {
+            Ok(g) => Some(g),
+            Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
+            Err(std::sync::TryLockError::WouldBlock) => None,
+        };
+        let Some((pool, _in_use)) = rows_pool().and_then(|p| Some((p, in_use()?))) else {
+            return (0..n).map(|i| f(self, i)).collect();
+        };
+        let helper = self.helper();
+        let stop = AtomicBool::new(false);
+        let mut slots: Vec<Option<T>> = (0..n).map(|_| None).collect();
+        // The first row of this thread after which the overflow flag was set.
+        let mut overflow_at = None;
+        // The helper's rows, and its largest expansion.
+        let theirs = std::sync::Mutex::new((Vec::new(), 0.0));
+        pool.in_place_scope(|scope| {
+            let (stop, f, theirs) = (&stop, &f, &theirs);
+            scope.spawn(move |_| {
+                // A panic leaves the helper's rows to this thread.
+                let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let mut done = Vec::new();
+                    for i in (1..n).step_by(2) {
+                        if stop.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let (r, asked) = sym::native_only(|| f(&helper, i));
+                        match r {
+                            Ok(v) if !asked && !take_overflow() => done.push((i, v)),
+                            Ok(_) => {}
+                            Err(_) => break,
+                        }
+                    }
+                    *theirs.lock().unwrap_or_else(|e| e.into_inner()) = (done, helper.peak_terms.get());
+                }));
+                // The flag of a row that panicked, which this thread does again.
+                take_overflow();
+            });
+            for i in (0..n).step_by(2) {
+                match f(self, i) {
+                    Ok(v) => slots[i] = Some(v),
+                    Err(_) => break,
+                }
+                if take_overflow() {
+                    overflow_at = Some(i);
+                    break;
+                }
+            }
+            stop.store(true, Ordering::Relaxed);
+        });
+        let (done, peak) = theirs.into_inner().unwrap_or_else(|e| e.into_inner());
+        self.peak_terms.set(self.peak_terms.get().max(peak));
+        for (i, v) in done {
+            slots[i] = Some(v);
+        }
+        let mut out = Vec::with_capacity(n);
+        let mut serial = false;
+        for (i, slot) in slots.into_iter().enumerate() {
+            match slot {
+                Some(v) if !serial => out.push(v),
+                _ => {
+                    out.push(f(self, i)?);
+                    serial |= take_overflow();
+                    if serial {
+                        note_overflow();
+                    }
+                }
+            }
+            if overflow_at == Some(i) {
+                note_overflow();
+                serial = true;
+            }
+        }
+        Ok(out)
+    }
+
+    /// A context for the helper thread of [`Ctx::rows`]: the same model,
+    /// coordinates and definitions, with caches and timings of its own.
+    fn helper(&self) -> Ctx<'a> {
+        Ctx {
+            model: self.model,
+            simplify_time: Default::default(),
+            q: self.q.clone(),
+            defs: self.defs.clone(),
+            def_grad: self.def_grad.clone(),
+            def_matches: Default::default(),
+            stage: self.stage.clone(),
             peak_terms: Default::default(),
         }
     }
@@ -436,4 +578,81 @@ fn match_definition(
         return Ok(Some(Expr::mul(vec![c, Expr::sym(name)])));
     }
     Ok(None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Row `i` of a stand-in derivation: its value, and whether a
+    /// native-only helper derived it. Rows in `engine` ask for symbolica,
+    /// rows in `fail` fail, and rows in `overflow` set the overflow flag.
+    /// Like the derivation, a row first checks the limits, which turns an
+    /// overflow flag left by an earlier row into an error; and a row that
+    /// cannot have symbolica's answer goes on with a fallback value.
+    fn row(ctx: &Ctx<'_>, i: usize, engine: &[usize], fail: &[usize], overflow: &[usize]) -> Result<(Expr, bool)> {
+        ctx.at(format!("row {i}"));
+        ctx.within_limits(&Expr::zero())?;
+        // Long enough that both threads have rows to derive.
+        std::thread::sleep(std::time::Duration::from_millis(3));
+        let mut v = Expr::num(i as i64 * i as i64 + 1);
+        if engine.contains(&i) {
+            v = sym::expand(&Expr::pow(Expr::add(vec![Expr::sym("x"), v]), Rational::int(2))).unwrap_or_else(|_| Expr::num(-1));
+        }
+        if fail.contains(&i) {
+            return Err(ctx.fail(format!("row {i} fails")));
+        }
+        if overflow.contains(&i) {
+            crate::algebra::expr::note_overflow();
+        }
+        Ok((v, sym::is_native_only()))
+    }
+
+    /// [`Ctx::rows`] gives the sequential loop's values, its first error
+    /// and its overflow flag, with rows derived on the helper, and rows
+    /// that ask for symbolica there derived again here.
+    #[test]
+    fn rows_are_the_sequential_loop() {
+        let model = Model::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/slider_crank.toml")).unwrap();
+        let ctx = Ctx::new(&model);
+        let n = 13;
+        let sequential = |engine: &[usize], fail: &[usize], overflow: &[usize]| {
+            let r = (0..n).map(|i| row(&ctx, i, engine, fail, overflow)).collect::<Result<Vec<_>>>();
+            (r.map(|v| v.into_iter().map(|(e, _)| e).collect::<Vec<_>>()).map_err(|e| format!("{}: {}", e.key, e.message)), crate::algebra::expr::take_overflow())
+        };
+        let parallel = |engine: &[usize], fail: &[usize], overflow: &[usize]| {
+            let r = ctx.rows(n, |ctx, i| row(ctx, i, engine, fail, overflow));
+            let helped = r.as_ref().map(|v| v.iter().enumerate().filter(|(_, (_, h))| *h).map(|(i, _)| i).collect::<Vec<_>>()).unwrap_or_default();
+            let r = r.map(|v| v.into_iter().map(|(e, _)| e).collect::<Vec<_>>()).map_err(|e| format!("{}: {}", e.key, e.message));
+            ((r, crate::algebra::expr::take_overflow()), helped)
+        };
+        assert!(!crate::algebra::expr::take_overflow());
+
+        // Values, with rows 3 and 6 asking for symbolica: 3 was the helper's,
+        // and is derived again here.
+        let (got, helped) = parallel(&[3, 6], &[], &[]);
+        assert_eq!(got, sequential(&[3, 6], &[], &[]));
+        assert!(got.0.as_ref().unwrap()[3].to_string().contains('x'), "{got:?}");
+        assert!(!helped.is_empty() && helped.iter().all(|i| i % 2 == 1 && *i != 3), "rows derived by the helper: {helped:?}");
+
+        // The first error in row order, whichever thread met it first.
+        for fail in [&[5, 8][..], &[4, 9], &[0, 1], &[12], &[11]] {
+            let (got, _) = parallel(&[], fail, &[]);
+            assert_eq!(got, sequential(&[], fail, &[]), "failing rows {fail:?}");
+            let first = fail.iter().min().unwrap();
+            assert_eq!(got.0.unwrap_err(), format!("row {first}: row {first} fails"));
+        }
+
+        // An overflow in a row of either thread is the next row's error,
+        // as in the loop; in the last row, the flag is set after the rows.
+        for overflow in [&[3][..], &[2], &[2, 3], &[7, 10]] {
+            let (got, _) = parallel(&[], &[], overflow);
+            assert_eq!(got, sequential(&[], &[], overflow), "overflowing rows {overflow:?}");
+            let next = overflow.iter().min().unwrap() + 1;
+            assert!(got.0.as_ref().is_err_and(|m| m.starts_with(&format!("row {next}: ")) && m.contains("overflowed")), "{got:?}");
+        }
+        let (got, _) = parallel(&[], &[], &[12]);
+        assert_eq!(got, sequential(&[], &[], &[12]));
+        assert!(got.0.is_ok() && got.1, "{got:?}");
+    }
 }

@@ -140,7 +140,10 @@ pub struct Timings {
     pub equations: f64,
     /// Forming M, the body Jacobians and every partial derivative, s.
     pub derive: f64,
-    /// Expansion and rewriting (definitions, exact trigonometric values), s.
+    /// Expansion and rewriting (definitions, exact trigonometric values)
+    /// on the engine thread, s. The rows that `Ctx::rows` derives on its
+    /// helper thread meanwhile are not counted here; the engine thread's
+    /// wait for them is counted in `derive`.
     pub simplify: f64,
     /// Units and domain checks, s (on the caller's thread, beside the
     /// linearization).

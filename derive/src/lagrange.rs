@@ -98,25 +98,28 @@ fn body_mass_term(b: &Body, jac: &BodyJacobian, i: usize, j: usize) -> Expr {
 pub(crate) fn mass_matrix(ctx: &Ctx<'_>, jacobians: &[BodyJacobian]) -> Result<Vec<Vec<Expr>>> {
     let n = ctx.model.nq();
     let bodies = &ctx.model.bodies;
-    let mut mass = vec![vec![Expr::zero(); n]; n];
-    for i in 0..n {
-        for j in i..n {
-            let terms = bodies.iter().zip(jacobians).map(|(b, jac)| body_mass_term(b, jac, i, j));
-            let sum = terms.fold(Expr::zero(), |acc, t| Expr::add(vec![acc, t]));
-            ctx.at(format!("body (the mass matrix M[{i}][{j}])"));
-            mass[i][j] = match ctx.simplify(&sum) {
-                Ok(m) => m,
-                Err(e) => {
+    // Row i: M[i][i..n], by [`Ctx::rows`].
+    let upper = ctx.rows(n, |ctx, i| {
+        (i..n)
+            .map(|j| {
+                let terms = bodies.iter().zip(jacobians).map(|(b, jac)| body_mass_term(b, jac, i, j));
+                let sum = terms.fold(Expr::zero(), |acc, t| Expr::add(vec![acc, t]));
+                ctx.at(format!("body (the mass matrix M[{i}][{j}])"));
+                ctx.simplify(&sum).or_else(|e| {
                     for (bi, (b, jac)) in bodies.iter().zip(jacobians).enumerate() {
                         ctx.at(format!("body[{bi}] (`{}`, its terms of the mass matrix M[{i}][{j}])", b.name));
                         ctx.simplify(&body_mass_term(b, jac, i, j))?;
                     }
-                    return Err(e);
-                }
-            };
-            if j != i {
-                mass[j][i] = mass[i][j].clone();
-            }
+                    Err(e)
+                })
+            })
+            .collect::<Result<Vec<Expr>>>()
+    })?;
+    let mut mass = vec![vec![Expr::zero(); n]; n];
+    for (i, row) in upper.into_iter().enumerate() {
+        for (j, m) in (i..n).zip(row) {
+            mass[j][i] = m.clone();
+            mass[i][j] = m;
         }
     }
     Ok(mass)
@@ -135,10 +138,12 @@ pub(crate) fn potential_energy(ctx: &Ctx<'_>, jacobians: &[BodyJacobian]) -> Res
 pub(crate) fn mass_derivatives(ctx: &Ctx<'_>, mass: &[Vec<Expr>]) -> Result<Vec<Vec<Vec<Expr>>>> {
     let n = mass.len();
     ctx.at("body (∂M/∂q and the velocity terms)");
+    // Row i: ∇_q M[i][j] for j in i..n, by [`Ctx::rows`].
+    let rows = ctx.rows(n, |ctx, i| (i..n).map(|j| ctx.grad_q(&mass[i][j])).collect::<Result<Vec<_>>>())?;
     let mut dmass = vec![vec![vec![Expr::zero(); n]; n]; n];
-    for i in 0..n {
-        for j in i..n {
-            for (k, d) in ctx.grad_q(&mass[i][j])?.into_iter().enumerate() {
+    for (i, row) in rows.into_iter().enumerate() {
+        for (j, grad) in (i..n).zip(row) {
+            for (k, d) in grad.into_iter().enumerate() {
                 dmass[k][i][j] = d.clone();
                 dmass[k][j][i] = d;
             }
@@ -151,8 +156,8 @@ pub(crate) fn mass_derivatives(ctx: &Ctx<'_>, mass: &[Vec<Expr>]) -> Result<Vec<
 /// distributed term by term, in the unit of the generalized force.
 pub(crate) fn coriolis(ctx: &Ctx<'_>, dmass: &[Vec<Vec<Expr>>], qd: &[String]) -> Result<Vec<Expr>> {
     let n = dmass.len();
-    let mut coriolis = Vec::new();
-    for i in 0..n {
+    // One row per coordinate, by [`Ctx::rows`].
+    ctx.rows(n, |ctx, i| {
         let mut t = Vec::new();
         for j in 0..n {
             for k in 0..n {
@@ -163,9 +168,8 @@ pub(crate) fn coriolis(ctx: &Ctx<'_>, dmass: &[Vec<Vec<Expr>>], qd: &[String]) -
                 }
             }
         }
-        coriolis.push(ctx.simplify_sum(t)?);
-    }
-    Ok(coriolis)
+        ctx.simplify_sum(t)
+    })
 }
 
 /// B_q(q) = ∂Q/∂u by virtual work: 1 for a generalized force on its
@@ -204,17 +208,17 @@ pub(crate) fn body_energies(ctx: &Ctx<'_>, jacobians: &[BodyJacobian], qd: &[Str
     let n = qd.len();
     let (two, half) = (Rational::int(2), Expr::rat(Rational::HALF));
     ctx.at("body (the kinetic energy of each body)");
-    let mut out = Vec::new();
-    for (jac, b) in jacobians.iter().zip(&ctx.model.bodies) {
+    // One row per body, by [`Ctx::rows`].
+    ctx.rows(jacobians.len(), |ctx, bi| {
+        let (jac, b) = (&jacobians[bi], &ctx.model.bodies[bi]);
         let vel = |j: &Vec<Expr>| Expr::add((0..n).map(|k| Expr::mul(vec![j[k].clone(), Expr::sym(&qd[k])])).collect());
         let t = Expr::add(vec![
             Expr::mul(vec![half.clone(), b.mass.expr.clone(), Expr::pow(vel(&jac.jx), two)]),
             Expr::mul(vec![half.clone(), b.mass.expr.clone(), Expr::pow(vel(&jac.jy), two)]),
             Expr::mul(vec![half.clone(), b.inertia.expr.clone(), Expr::pow(vel(&jac.jw), two)]),
         ]);
-        out.push((jac.name.clone(), ctx.simplify(&t)?, ctx.simplify(&jac.gravity_potential)?));
-    }
-    Ok(out)
+        Ok((jac.name.clone(), ctx.simplify(&t)?, ctx.simplify(&jac.gravity_potential)?))
+    })
 }
 
 /// T = ½ q̇ᵀ M q̇, J.

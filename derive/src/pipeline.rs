@@ -85,9 +85,9 @@ fn equations_on_engine(model: Model) -> Result<Derivation> {
     let coriolis = lagrange::coriolis(&ctx, &dmass, &qd)?;
     let potential_forces = ctx.grad_q(&potential)?;
     let dissipative_forces = ctx.grad(&rayleigh, &qd)?;
-    let bias = (0..n)
-        .map(|i| ctx.simplify_sum(vec![coriolis[i].clone(), potential_forces[i].clone(), dissipative_forces[i].clone()]))
-        .collect::<Result<Vec<_>>>()?;
+    let bias = ctx.rows(n, |ctx, i| {
+        ctx.simplify_sum(vec![coriolis[i].clone(), potential_forces[i].clone(), dissipative_forces[i].clone()])
+    })?;
     let input_matrix = lagrange::input_matrix(&ctx)?;
     let gen_forces = lagrange::generalized_forces(&input_matrix, &u);
     let equations = t0.elapsed().as_secs_f64();
@@ -95,8 +95,8 @@ fn equations_on_engine(model: Model) -> Result<Derivation> {
     // What is derived from them.
     let body_energies = lagrange::body_energies(&ctx, &jacobians, &qd)?;
     ctx.at("body (the Jacobians of h and Q)");
-    let dbias_dq = bias.iter().map(|h| ctx.grad_q(h)).collect::<Result<Vec<_>>>()?;
-    let dbias_dqd = bias.iter().map(|h| ctx.grad(h, &qd)).collect::<Result<Vec<_>>>()?;
+    let dbias_dq = ctx.rows(n, |ctx, i| ctx.grad_q(&bias[i]))?;
+    let dbias_dqd = ctx.rows(n, |ctx, i| ctx.grad(&bias[i], &qd))?;
     let dforce_dq = gen_forces.iter().map(|f| ctx.grad_q(f)).collect::<Result<Vec<_>>>()?;
     let kinetic = lagrange::kinetic_energy(&ctx, &mass, &qd)?;
     let energy = Expr::add(vec![kinetic.clone(), potential.clone()]);

@@ -88,6 +88,10 @@ enum Waiting<R> {
 /// the caller can do other (native) work meanwhile; [`Pending::wait`]
 /// takes the result. From the engine thread itself, `f` runs at once.
 pub fn spawn<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<Pending<R>, Unavailable> {
+    if NATIVE_ONLY.with(|w| w.get()).is_some() {
+        NATIVE_ONLY.with(|w| w.set(Some(true)));
+        return Err(Unavailable("symbolic work was asked for on a native-only helper thread".into()));
+    }
     if on_engine_thread() {
         return Ok(Pending(Waiting::Ready(f())));
     }
@@ -121,6 +125,36 @@ impl<R> Pending<R> {
             }
         }
     }
+}
+
+thread_local! {
+    /// On a thread inside [`native_only`]: whether anything asked for the
+    /// engine since it began.
+    static NATIVE_ONLY: std::cell::Cell<Option<bool>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` on this thread with the engine refused: every function of this
+/// module that would call symbolica ([`run`], [`spawn`] and all that go
+/// through them) fails at once, instead of sending work to the engine
+/// thread. Returns `f`'s result and whether anything asked for the engine;
+/// if so, the result is not to be used (a caller may have turned the
+/// failure into a fallback value). Helper threads of the derivation run
+/// their work inside this, so that they never call symbolica, and never
+/// wait for an engine thread that is waiting for them. (A panic in `f`
+/// leaves the thread native-only; the helpers end with it.)
+pub fn native_only<R>(f: impl FnOnce() -> R) -> (R, bool) {
+    let outer = NATIVE_ONLY.with(|w| w.replace(Some(false)));
+    let r = f();
+    let asked = NATIVE_ONLY.with(|w| w.replace(outer)) == Some(true);
+    if asked && outer.is_some() {
+        NATIVE_ONLY.with(|w| w.set(Some(true)));
+    }
+    (r, asked)
+}
+
+/// Whether this thread is inside [`native_only`].
+pub fn is_native_only() -> bool {
+    NATIVE_ONLY.with(|w| w.get()).is_some()
 }
 
 /// Whether this is the engine thread.
