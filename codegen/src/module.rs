@@ -11,6 +11,7 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use lagrangen_derive::kept::KeptThread;
 use lagrangen_derive::{Derivation, Expr};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -79,40 +80,19 @@ fn schedule(jacobian_shared: bool) -> [usize; 13] {
 const SECTION_STACK_BYTES: usize = 8 << 20;
 
 /// The thread that builds sections beside the caller's, started by the
-/// first module and kept for the process: None on a host with one core,
-/// or if it cannot start (then [`beside`] starts one per call). Kept
-/// rather than spawned per module, because a new thread took 0.05 to over
-/// 1 ms to start its first section, and began with a cold heap: for the
-/// smallest models that was most of what the second thread could save.
-fn emit_pool() -> Option<&'static rayon_core::ThreadPool> {
-    static POOL: std::sync::OnceLock<Option<rayon_core::ThreadPool>> = std::sync::OnceLock::new();
-    POOL.get_or_init(|| {
-        let two = std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2);
-        two.then(|| {
-            rayon_core::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .stack_size(SECTION_STACK_BYTES)
-                .thread_name(|_| "lagrangen-emit".into())
-                .build()
-                .ok()
-        })
-        .flatten()
-    })
-    .as_ref()
-}
-
-/// Held while a module uses [`emit_pool`]'s thread.
-static POOL_IN_USE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+/// first module and kept for the process (see [`KeptThread`]): None on a
+/// host with one core, or if it cannot start (then [`beside`] starts one
+/// per call).
+static EMIT_THREAD: KeptThread = KeptThread::new("lagrangen-emit", SECTION_STACK_BYTES);
 
 /// Runs `work` on this thread and on a second one at once, and returns
 /// both results (the second None on a host with one core, or if no thread
-/// can start). The second is [`emit_pool`]'s kept thread when no other
+/// can start). The second is [`EMIT_THREAD`] when no other
 /// module uses it, else a thread started for this call, so that modules
 /// generated at the same time never wait for each other. A panic on
 /// either thread is passed on.
 fn beside<R: Send>(work: &(impl Fn() -> R + Sync)) -> (R, Option<R>) {
-    let pool = emit_pool().and_then(|p| Some((p, POOL_IN_USE.try_lock().ok()?)));
-    if let Some((pool, _in_use)) = pool {
+    if let Some((pool, _in_use)) = EMIT_THREAD.take() {
         let theirs = std::sync::Mutex::new(None);
         let mut mine = None;
         pool.in_place_scope(|s| {
@@ -731,7 +711,13 @@ mod tests {
         }
         let name = || std::thread::current().name().map(str::to_owned);
         {
-            let _busy = POOL_IN_USE.lock().unwrap_or_else(|e| e.into_inner());
+            // Held here (waiting while another test holds it).
+            let _busy = loop {
+                match EMIT_THREAD.take() {
+                    Some(t) => break t,
+                    None => std::thread::sleep(std::time::Duration::from_millis(1)),
+                }
+            };
             let (mine, theirs) = beside(&name);
             assert_eq!(mine, name());
             let theirs = theirs.expect("a second thread");

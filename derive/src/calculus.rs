@@ -26,35 +26,12 @@ use crate::algebra::expr::{Expr, Rational, inline_definitions, lookup};
 use crate::algebra::sym;
 use crate::algebra::trig::{fold_trig, fold_trig_changed};
 use crate::error::{ErrorKind, ModelError, Result};
+use crate::kept::KeptThread;
 use crate::model::Model;
 
-/// The helper thread of [`Ctx::rows`], started by the first derivation
-/// that uses it and kept for the process: None on a host with one core, or
-/// if it cannot start (then the rows are derived on the calling thread).
-/// Kept rather than spawned per call, because a new thread (and its cold
-/// heap) cost more than the rows of a small model take. Its stack is the
-/// engine thread's ([`crate::limits::ENGINE_STACK_BYTES`]): it derives the
-/// same expressions.
-fn rows_pool() -> Option<&'static rayon_core::ThreadPool> {
-    static POOL: std::sync::OnceLock<Option<rayon_core::ThreadPool>> = std::sync::OnceLock::new();
-    POOL.get_or_init(|| {
-        let two = std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2);
-        two.then(|| {
-            rayon_core::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .stack_size(crate::limits::ENGINE_STACK_BYTES)
-                .thread_name(|_| "lagrangen-rows".into())
-                .build()
-                .ok()
-        })
-        .flatten()
-    })
-    .as_ref()
-}
-
-/// Held while a derivation uses [`rows_pool`]'s thread; a second one at
-/// the same time derives its rows alone instead of waiting.
-static ROWS_POOL_IN_USE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+/// The helper thread of [`Ctx::rows`]. Its stack is the engine thread's
+/// ([`crate::limits::ENGINE_STACK_BYTES`]): it derives the same expressions.
+static ROWS_THREAD: KeptThread = KeptThread::new("lagrangen-rows", crate::limits::ENGINE_STACK_BYTES);
 
 fn unsupported(model: &Model, key: &str, msg: String) -> ModelError {
     ModelError::new(ErrorKind::Unsupported, &model.file, key, None, msg)
@@ -119,12 +96,7 @@ impl<'a> Ctx<'a> {
             note_overflow();
             return (0..n).map(|i| f(self, i)).collect();
         }
-        let in_use = || match ROWS_POOL_IN_USE.try_lock() {
-            Ok(g) => Some(g),
-            Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
-            Err(std::sync::TryLockError::WouldBlock) => None,
-        };
-        let Some((pool, _in_use)) = rows_pool().and_then(|p| Some((p, in_use()?))) else {
+        let Some((pool, _in_use)) = ROWS_THREAD.take() else {
             return (0..n).map(|i| f(self, i)).collect();
         };
         let helper = self.helper();

@@ -27,6 +27,7 @@ pub mod derivation;
 pub mod error;
 pub mod family;
 pub mod ident;
+pub mod kept;
 pub mod lagrange;
 pub mod limits;
 pub mod linearize;

@@ -15,6 +15,7 @@ const LAYERS: &[&str] = &[
     "text",
     "units",
     "limits",
+    "kept",
     "error",
     "queue",
     "numeric",

@@ -144,28 +144,8 @@ impl Tape {
             v[i] = match *step {
                 Step::Const(c) => [c; L],
                 Step::Input(k) => inputs[k as usize],
-                Step::Add { start, len } => {
-                    let (first, rest) = operands(start, len).split_first().expect("a sum has operands");
-                    let mut acc = v[*first as usize];
-                    for &j in rest {
-                        let x = &v[j as usize];
-                        for (a, x) in acc.iter_mut().zip(x) {
-                            *a += x;
-                        }
-                    }
-                    acc
-                }
-                Step::Mul { start, len } => {
-                    let (first, rest) = operands(start, len).split_first().expect("a product has factors");
-                    let mut acc = v[*first as usize];
-                    for &j in rest {
-                        let x = &v[j as usize];
-                        for (a, x) in acc.iter_mut().zip(x) {
-                            *a *= x;
-                        }
-                    }
-                    acc
-                }
+                Step::Add { start, len } => fold(v, operands(start, len), |a, x| *a += x),
+                Step::Mul { start, len } => fold(v, operands(start, len), |a, x| *a *= x),
                 Step::Pow(a, e) => {
                     let x = v[a as usize];
                     if checked && x.iter().any(|&x| (e.den % 2 == 0 && x < 0.0) || (e.num < 0 && x.abs() <= f64::MIN_POSITIVE)) {
@@ -185,6 +165,20 @@ impl Tape {
         }
         Ok(())
     }
+}
+
+/// The operands `args` (slots of `v`, at least one) combined lane by lane
+/// from the left, as `Iterator::sum` and `product` do: `op(acc, x)` for each
+/// operand after the first.
+fn fold<const L: usize>(v: &[[f64; L]], args: &[u32], op: impl Fn(&mut f64, f64)) -> [f64; L] {
+    let (first, rest) = args.split_first().expect("a sum or product has operands");
+    let mut acc = v[*first as usize];
+    for &j in rest {
+        for (a, &x) in acc.iter_mut().zip(&v[j as usize]) {
+            op(a, x);
+        }
+    }
+    acc
 }
 
 /// The built operations as flat [`Step`]s and their operands.
