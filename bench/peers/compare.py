@@ -225,13 +225,16 @@ def main():
     if a.paired:
         pa = json.load(open(a.paired))
         w("### Interleaved rounds (`bench/peers/paired.py`)\n")
-        w("Each of %d rounds times lagrangen and its peer back to back, in alternating order, so that a slow minute of the machine costs both; a round's ratio is ours / theirs (below 1, lagrangen is faster). Values: min / median / max over the rounds. `equations`: lagrangen's phase (median of 3 in-process runs per round) against the hand-written SymEngine derivation (median of 3 fresh processes per round), ms. `rhs`: ns per call, the generated Rust (release, portable and `-C target-cpu=x86-64-v3`) against the C drivers (gcc %s), medians of 3 runs per round. Started %s.\n" % (pa["rounds"], pr.get("gcc_flags", ""), pa["started"]))
+        w("Each of %d rounds times lagrangen and its peer back to back, in alternating order, so that a slow minute of the machine costs both; a round's ratio is ours / theirs (below 1, lagrangen is faster). Values: min / median / max over the rounds. `equations`: lagrangen's phase (median of 3 in-process runs per round) against the hand-written SymEngine derivation (median of 3 fresh processes per round), ms; file → code: the same runs' total against CasADi's derive + codegen (median of 3 fresh processes per round). `rhs`: ns per call, the generated Rust (release, portable and `-C target-cpu=x86-64-v3`) against the C drivers (gcc %s), medians of 3 runs per round. Started %s.\n" % (pa["rounds"], pr.get("gcc_flags", ""), pa["started"]))
         w("| comparison | lagrangen | peer | per-round ratio |")
         w("|---|---:|---:|---:|")
         fr = lambda r: f"{r['min']:.3g} / {r['median']:.3g} / {r['max']:.3g}"
         eq = pa["equations"].get("slider_crank")
         if eq:
             w(f"| slider_crank `equations`, ms | {fmt_s(eq['s']['lagrangen'], 1e3)} | SymEngine {fmt_s(eq['s']['symengine'], 1e3)} | {fr(eq['ratio']['lagrangen/symengine'])} |")
+        ftc = pa.get("file_to_code", {}).get("slider_crank")
+        if ftc:
+            w(f"| slider_crank file → code, ms | {fmt_s(ftc['s']['lagrangen'], 1e3)} | CasADi {fmt_s(ftc['s']['casadi'], 1e3)} | {fr(ftc['ratio']['lagrangen/casadi'])} |")
         slow = []
         for model, r in pa["rhs"].items():
             if "skipped" in r:
@@ -250,6 +253,10 @@ def main():
             q = eq["ratio"]["lagrangen/symengine"]
             target("slider_crank derivation (`equations`) at most 0.5× the hand-written SymEngine one, interleaved rounds (median per-round ratio)",
                    q["median"] <= 0.5, f"{q['median']:.2f}× (rounds {q['min']:.2f}–{q['max']:.2f}×; {eq['s']['lagrangen']['median'] * 1e3:.3f} ms vs {eq['s']['symengine']['median'] * 1e3:.3f} ms)")
+        if ftc:
+            q = ftc["ratio"]["lagrangen/casadi"]
+            target("slider_crank file → code ≥ 1.5× faster than CasADi, interleaved rounds (median per-round ratio)",
+                   1 / q["median"] >= 1.5, f"{1 / q['median']:.2f}× (rounds {1 / q['max']:.2f}–{1 / q['min']:.2f}×; {ftc['s']['lagrangen']['median'] * 1e3:.2f} ms vs {ftc['s']['casadi']['median'] * 1e3:.2f} ms)")
         rhs_models = [m for m, r in pa["rhs"].items() if "skipped" not in r]
         if rhs_models:
             target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C, interleaved rounds (median per-round ratio), " + ", ".join(rhs_models),

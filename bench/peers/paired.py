@@ -6,12 +6,15 @@
 On a shared machine one tool's cells can move by half between minutes, and
 `bench/peers/run` times lagrangen minutes before its peers. Here each round
 times both sides back to back, in alternating order (ABBA), so that a slow
-minute costs both. Two comparisons:
+minute costs both. Three comparisons:
 
 - `equations`: the slider-crank derivation, `lagrangen bench` (its
   `equations` phase, median of 3 in-process runs) against the hand-written
   SymEngine derivation (peers.py's `symengine` job, median of 3 fresh
   processes; import excluded, as in peers.py).
+- `file_to_code`: the slider crank's mechanism file to code, from the same
+  `lagrangen bench`, against CasADi's (peers.py's `casadi` job: derive and
+  C code generation), in the same rounds.
 - `rhs`: ns per call of the generated `rhs` (the scratch harnesses that
   `lagrangen bench` built, portable and x86-64-v3) against the SymPy C and
   CasADi C drivers that peers.py built (gcc -O3 -march=x86-64-v3).
@@ -42,25 +45,26 @@ def stats(v):
     return dict(min=min(v), median=statistics.median(v), max=max(v), runs=len(v), values=v)
 
 
-def lagrangen_equations(exe, models, out):
-    """The slider crank's `equations` phase, s: median of 3 runs of one `lagrangen bench`."""
+def lagrangen_slider(exe, models, out):
+    """The slider crank's `equations` phase and its whole file → code, s: medians of 3 runs of one `lagrangen bench`."""
     p = subprocess.run([str(exe), "bench", "--links", "1", "--repeat", "3", "--build-repeat", "0", "--models", str(models),
                         "--out", str(out)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                        timeout=600)
     if p.returncode != 0:
         raise RuntimeError(f"lagrangen bench failed: {p.stderr[-2000:]}")
     pipe = {m["model"]: m for m in json.load(open(out / "lagrangen.json"))["pipeline"]}
-    return pipe["slider_crank"]["equations"]["median"]
+    sc = pipe["slider_crank"]
+    return dict(equations=sc["equations"]["median"], file_to_code=sc["total"]["median"])
 
 
-def symengine_equations(timeout):
-    """The hand-written SymEngine derivation of the slider crank, s: median of 3 fresh processes."""
+def peer_job(job, stage, timeout):
+    """A peers.py job on the slider crank, s: the median of `stage` over 3 fresh processes (import excluded)."""
     v = []
     for _ in range(3):
-        done, _, timed, err = peers.run_child("symengine", dict(model="slider_crank", check_states=[], save=False), timeout)
+        done, _, timed, err = peers.run_child(job, dict(model="slider_crank", check_states=[], save=False), timeout)
         if timed or err:
-            raise RuntimeError(f"symengine job: {timed or err}")
-        v.append(done["symengine_derive"])
+            raise RuntimeError(f"{job} job: {timed or err}")
+        v.append(done[stage])
     return statistics.median(v)
 
 
@@ -102,11 +106,16 @@ def main():
     a = ap.parse_args()
     out = dict(rounds=a.rounds, started=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), equations={}, rhs={})
     with tempfile.TemporaryDirectory(prefix="lagrangen-paired-") as tmp:
-        print(f"  equations: {a.rounds} rounds", flush=True)
-        vals = rounds(a.rounds, dict(lagrangen=lambda: lagrangen_equations(a.lagrangen, a.models, Path(tmp)),
-                                     symengine=lambda: symengine_equations(a.timeout)))
-        out["equations"]["slider_crank"] = dict(s={k: stats(v) for k, v in vals.items()},
-                                                ratio=paired(vals, ["lagrangen"], ["symengine"]))
+        print(f"  slider crank (equations, file → code): {a.rounds} rounds", flush=True)
+        vals = rounds(a.rounds, dict(lagrangen=lambda: lagrangen_slider(a.lagrangen, a.models, Path(tmp)),
+                                     symengine=lambda: peer_job("symengine", "symengine_derive", a.timeout),
+                                     casadi=lambda: peer_job("casadi", "file_to_code", a.timeout)))
+        lg = vals.pop("lagrangen")
+        ours = {k: [r[k] for r in lg] for k in ("equations", "file_to_code")}
+        out["equations"]["slider_crank"] = dict(s=dict(lagrangen=stats(ours["equations"]), symengine=stats(vals["symengine"])),
+                                                ratio=paired(dict(lagrangen=ours["equations"], **vals), ["lagrangen"], ["symengine"]))
+        out["file_to_code"] = dict(slider_crank=dict(s=dict(lagrangen=stats(ours["file_to_code"]), casadi=stats(vals["casadi"])),
+                                                     ratio=paired(dict(lagrangen=ours["file_to_code"], **vals), ["lagrangen"], ["casadi"])))
     models = ["slider_crank"] + [f"pendulum_{n.strip()}" for n in a.links.split(",") if n.strip()]
     for model in models:
         crate = ROOT / "bench" / "out" / "scratch" / "crates" / model
@@ -123,7 +132,7 @@ def main():
             continue
         print(f"  rhs {model}: {a.rounds} rounds", flush=True)
         # Calls per C run: about 0.2 s at the speed of a first short run.
-        calls = {k: max(100_000, int(0.2 / (driver_rhs(p, 20_000) * 1e-9))) for k, p in drivers.items()}
+        calls = {k: max(1_000, int(0.2 / (driver_rhs(p, 2_000) * 1e-9))) for k, p in drivers.items()}
         fns = {k: (lambda p=p: harness_rhs(p)) for k, p in sides.items()}
         fns.update({k: (lambda p=p, c=calls[k]: driver_rhs(p, c)) for k, p in drivers.items()})
         vals = rounds(a.rounds, fns)
