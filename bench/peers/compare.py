@@ -165,10 +165,11 @@ def main():
         target("pendulum_20 file → code under 1 s", t < 1.0, f"{t:.3f} s median (max {p20['total']['max']:.3f} s)")
     if a.hand:
         text = open(a.hand).read()
-        m = re.search(r"ratio generated/hand-written slider_crank rhs \(medians, same run\): ([0-9.]+)", text)
+        m = re.search(r"ratio generated/hand-written slider_crank rhs \(median of (\d+) per-sample ratios, by turns\): ([0-9.]+) \(min ([0-9.]+), max ([0-9.]+)\)", text)
         if m:
-            r = float(m.group(1))
-            target("generated slider_crank rhs ≤ 1.1× the hand-written Rust one", r <= 1.1, f"ratio {r:.3f} (cargo bench -p lagrangen-generated)")
+            r = float(m.group(2))
+            target("generated slider_crank rhs ≤ 1.1× the hand-written Rust one (both out of line, sampled by turns)", r <= 1.1,
+                   f"ratio {r:.3f}, {m.group(1)} samples {m.group(3)}–{m.group(4)} (cargo bench -p lagrangen-generated)")
     b = build.get("slider_crank")
     cc = peer(res, "slider_crank", "casadi-c", "casadi_c_ns")
     if b and median(cc):

@@ -6,8 +6,17 @@
 //!
 //! A small self-contained harness (std only, `harness = false`): each
 //! function runs over 1024 fixed pseudo-random states per sample; 25
-//! samples; min / median / max of ns per call are printed. Ratios are of
-//! medians from the same run, so machine noise largely cancels.
+//! samples; min / median / max of ns per call are printed.
+//!
+//! The three slider-crank functions are compared by turns: each sample
+//! times all three back to back, in an order that rotates from sample to
+//! sample, and each is called through a `black_box`ed function pointer, so
+//! that every one is an out-of-line call, as a simulator makes it. A closure
+//! timed in its own loop would let the compiler inline the bench crate's own
+//! `hand_rhs` into the loop and hoist its parameter-only terms (l2², the
+//! rod's inertia) out of it, which the generated crate's function, compiled
+//! in another crate, cannot get; the loop, not the function, would be
+//! timed. The ratios printed are medians of the per-sample ratios.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -86,6 +95,73 @@ fn measure<X, R>(xs: &[X], mut f: impl FnMut(&X) -> R) -> (f64, f64, f64) {
     (ns[0], ns[SAMPLES / 2], ns[SAMPLES - 1])
 }
 
+type SliderState = ([f64; 2], [f64; 2]);
+
+/// One slider-crank `rhs` under test, as the out-of-line call a simulator
+/// makes: state and inputs in, the second state derivative (rad/s²) out.
+type SliderFn = fn(&SliderState, &g::slider_crank::Params) -> f64;
+
+#[inline(never)]
+fn call_hand(s: &SliderState, p: &g::slider_crank::Params) -> f64 {
+    hand_rhs(&s.0, &s.1, p)[1]
+}
+
+#[inline(never)]
+fn call_generated(s: &SliderState, p: &g::slider_crank::Params) -> f64 {
+    g::slider_crank::rhs(&s.0, &s.1, p)[1]
+}
+
+#[inline(never)]
+fn call_trait(s: &SliderState, p: &g::slider_crank::Params) -> f64 {
+    let mut f = [0.0; 2];
+    g::slider_crank::Model.rhs(&s.0, &s.1, p, &mut f);
+    f[1]
+}
+
+/// ns per call of `f` over `xs`, `reps` times, `f` called through a
+/// pointer the optimizer cannot see through.
+fn time_calls(xs: &[SliderState], p: &g::slider_crank::Params, f: SliderFn, reps: usize) -> f64 {
+    let f = black_box(f);
+    let t = Instant::now();
+    for _ in 0..reps {
+        for x in xs {
+            black_box(f(black_box(x), black_box(p)));
+        }
+    }
+    t.elapsed().as_secs_f64() * 1e9 / (reps * xs.len()) as f64
+}
+
+fn min_med_max(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    (v[0], v[v.len() / 2], v[v.len() - 1])
+}
+
+/// The hand-written, generated and trait slider-crank `rhs`, sampled by
+/// turns (the order rotates each sample): their (min, median, max) ns per
+/// call, and the per-sample ratios generated / hand-written and trait /
+/// generated.
+fn slider_by_turns(xs: &[SliderState], p: &g::slider_crank::Params) -> [(f64, f64, f64); 5] {
+    let fns: [SliderFn; 3] = [call_hand, call_generated, call_trait];
+    // About 2 ms per function and sample, calibrated on the slowest.
+    let mut reps = 1usize;
+    while fns.iter().map(|&f| time_calls(xs, p, f, reps)).fold(0.0, f64::max) * (reps * xs.len()) as f64 <= 2e6
+        && reps <= 1 << 20
+    {
+        reps *= 2;
+    }
+    let mut ns = [Vec::new(), Vec::new(), Vec::new()];
+    for s in 0..SAMPLES {
+        for k in 0..3 {
+            let i = (s + k) % 3;
+            ns[i].push(time_calls(xs, p, fns[i], reps));
+        }
+    }
+    let ratio = |a: usize, b: usize| ns[a].iter().zip(&ns[b]).map(|(x, y)| x / y).collect::<Vec<_>>();
+    let (r_hand, r_trait) = (ratio(1, 0), ratio(2, 1));
+    let [h, g_, t] = ns;
+    [min_med_max(h), min_med_max(g_), min_med_max(t), min_med_max(r_hand), min_med_max(r_trait)]
+}
+
 fn row(name: &str, (lo, med, hi): (f64, f64, f64)) {
     println!("| {name:<40} | {lo:>9.1} | {med:>9.1} | {hi:>9.1} |");
 }
@@ -126,23 +202,30 @@ fn main() {
         let (a, b) = (g::slider_crank::rhs(x, u, &p), hand_rhs(x, u, &p));
         assert!((a[1] - b[1]).abs() <= 1e-9 * a[1].abs().max(1.0), "hand-written rhs disagrees: {a:?} vs {b:?}");
     }
-    let hand = measure(&xs, |(x, u)| hand_rhs(x, u, &p));
-    let gen_ = measure(&xs, |(x, u)| g::slider_crank::rhs(x, u, &p));
-    let m = g::slider_crank::Model;
-    let mut f = [0.0; 2];
-    let via_trait = measure(&xs, |(x, u)| {
-        m.rhs(x, u, &p, &mut f);
-        f[1]
-    });
+    let [hand, gen_, via_trait, r_hand, r_trait] = slider_by_turns(&xs, &p);
     row("slider_crank rhs, hand-written", hand);
     row("slider_crank rhs, generated", gen_);
     row("slider_crank rhs, via Mechanism", via_trait);
+    // For reference only: the hand-written function inlined into its own
+    // timing loop, with its parameter-only terms hoisted out of the loop.
+    let inlined = measure(&xs, |(x, u)| hand_rhs(x, u, &p)[1]);
+    row("slider_crank rhs, hand-written, inlined", inlined);
     bench_model(g::slider_crank::Model);
     bench_model(g::prbm::Model);
     bench_model(g::double_pendulum::Model);
     bench_model(g::triple_pendulum::Model);
     bench_model(g::pendulum_cart_6::Model);
     println!();
-    println!("ratio generated/hand-written slider_crank rhs (medians, same run): {:.3}", gen_.1 / hand.1);
-    println!("ratio via Mechanism/free function slider_crank rhs (medians, same run): {:.3}", via_trait.1 / gen_.1);
+    println!(
+        "ratio generated/hand-written slider_crank rhs (median of {SAMPLES} per-sample ratios, by turns): {:.3} (min {:.3}, max {:.3})",
+        r_hand.1, r_hand.0, r_hand.2
+    );
+    println!(
+        "ratio via Mechanism/free function slider_crank rhs (median of {SAMPLES} per-sample ratios, by turns): {:.3} (min {:.3}, max {:.3})",
+        r_trait.1, r_trait.0, r_trait.2
+    );
+    println!(
+        "for reference: generated (out of line) / hand-written inlined into the timing loop (medians, consecutive samples): {:.3}",
+        gen_.1 / inlined.1
+    );
 }
