@@ -252,7 +252,7 @@ fn a_large_model_builds_in_debug_and_release_and_agrees() {
     // The linearization factors its closed-form M(q*); the dynamics never factor M.
     let jacobians = src.split("pub fn rhs_and_jacobians(").nth(1).and_then(|s| s.split("\npub fn ").next()).expect("rhs_and_jacobians");
     assert!(jacobians.contains("m::tree_solve_rows") && !jacobians.contains("m::cholesky_solve_rows"), "the Jacobians should not factor M");
-    assert!(src.contains("m::cholesky_solve_rows(&_chol_l, &mut _rows)"), "the linearization's solves are looped");
+    assert!(src.contains("m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _rows)"), "the linearization's solves are looped");
     let r = lagrangen_bench::build_and_call("pendulum_cart_16", &src, &dir.join("crates"), 1, 3).unwrap();
     let (x, u, f) = r.sample;
     let (jx, ju) = r.sample_jacobians;

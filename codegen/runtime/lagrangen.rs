@@ -543,11 +543,12 @@ pub(crate) mod math {
 
     /// Solves L·Lᵀ·Z = B in place (B becomes Z) for C right-hand sides at
     /// once, with L the lower Cholesky factor of a symmetric positive
-    /// definite matrix (row-major, upper part unused); row i of `b` holds
-    /// entry i of every right-hand side, so the inner loops run across
-    /// independent columns.
+    /// definite matrix (row-major; its diagonal and upper part unused) and
+    /// `inv` the reciprocals 1 / L_ii of its diagonal, by which every step
+    /// multiplies; row i of `b` holds entry i of every right-hand side, so
+    /// the inner loops run across independent columns.
     #[allow(clippy::needless_range_loop)]
-    pub fn cholesky_solve_rows<const N: usize, const C: usize>(l: &[[f64; N]; N], b: &mut [[f64; C]; N]) {
+    pub fn cholesky_solve_rows<const N: usize, const C: usize>(l: &[[f64; N]; N], inv: &[f64; N], b: &mut [[f64; C]; N]) {
         for i in 0..N {
             let (done, rest) = b.split_at_mut(i);
             let bi = &mut rest[0];
@@ -558,7 +559,7 @@ pub(crate) mod math {
                 }
             }
             for c in 0..C {
-                bi[c] /= l[i][i];
+                bi[c] *= inv[i];
             }
         }
         for i in (0..N).rev() {
@@ -571,7 +572,7 @@ pub(crate) mod math {
                 }
             }
             for c in 0..C {
-                bi[c] /= l[i][i];
+                bi[c] *= inv[i];
             }
         }
     }

@@ -40,6 +40,14 @@ fn numerator(a: &TokenStream, terms: &[TokenStream]) -> TokenStream {
 /// Code that factors the symmetric positive definite matrix `m` (locals
 /// named by `m(i, j)`, i ≥ j) with an unrolled Cholesky decomposition and
 /// returns a closure-like generator of solves.
+///
+/// From two coordinates on, each pivot's reciprocal `_inv{i}` = 1 / L_ii
+/// is computed once, and the factor's column below it and every solve
+/// multiply by it: L_ij = (M_ij − Σ L_ik L_jk)·(1/L_jj), y_i = (b_i − Σ
+/// L_ik y_k)·(1/L_ii), z_i = (y_i − Σ L_ki z_k)·(1/L_ii). That is n
+/// divisions instead of n(n − 1)/2 in the factor and 2n per solve, at most
+/// one rounding more per entry (a relative 2⁻⁵³). With one coordinate a
+/// solve divides once, as it would by the reciprocal, so it divides.
 struct Chol {
     n: usize,
     /// The factorization and the solves, in order.
@@ -50,6 +58,11 @@ struct Chol {
 impl Chol {
     pub fn l(i: usize, j: usize) -> proc_macro2::Ident {
         format_ident!("_l{}_{}", i, j)
+    }
+
+    /// The local holding 1 / L_ii (two coordinates or more).
+    fn inv(i: usize) -> proc_macro2::Ident {
+        format_ident!("_inv{}", i)
     }
 
     pub fn new(n: usize, m: &dyn Fn(usize, usize) -> TokenStream, ops: &mut OpCount) -> Chol {
@@ -73,12 +86,14 @@ impl Chol {
                 let lij = Chol::l(i, j);
                 if i == j {
                     ops.sqrts += 1;
-                    stmts.push(quote!(let #lij = _m::sqrt(#mij #(#terms)*);));
-                } else {
-                    let ljj = Chol::l(j, j);
                     ops.divs += 1;
-                    let num = numerator(&mij, &terms);
-                    stmts.push(quote!(let #lij = #num / #ljj;));
+                    let inv = Chol::inv(j);
+                    stmts.push(quote!(let #lij = _m::sqrt(#mij #(#terms)*);));
+                    stmts.push(quote!(let #inv = 1.0 / #lij;));
+                } else {
+                    ops.muls += 1;
+                    let (num, inv) = (numerator(&mij, &terms), Chol::inv(j));
+                    stmts.push(quote!(let #lij = #num * #inv;));
                 }
             }
         }
@@ -110,10 +125,10 @@ impl Chol {
                     quote!(- #l * #yk)
                 })
                 .collect();
-            let (yi, lii) = (&y[i], Chol::l(i, i));
-            ops.divs += 1;
+            let (yi, inv) = (&y[i], Chol::inv(i));
+            ops.muls += 1;
             let num = numerator(bi, &terms);
-            self.stmts.push(quote!(let #yi = #num / #lii;));
+            self.stmts.push(quote!(let #yi = #num * #inv;));
         }
         for i in (0..n).rev() {
             let terms: Vec<TokenStream> = (i + 1..n)
@@ -124,10 +139,10 @@ impl Chol {
                     quote!(- #l * #zk)
                 })
                 .collect();
-            let (yi, zi, lii) = (&y[i], &z[i], Chol::l(i, i));
-            ops.divs += 1;
+            let (yi, zi, inv) = (&y[i], &z[i], Chol::inv(i));
+            ops.muls += 1;
             let num = numerator(&quote!(#yi), &terms);
-            self.stmts.push(quote!(let #zi = #num / #lii;));
+            self.stmts.push(quote!(let #zi = #num * #inv;));
         }
         z
     }
@@ -345,7 +360,7 @@ impl Solver {
     /// The statement that solves M·Z = B in place for the rows `b`.
     fn solve(&self, b: TokenStream) -> TokenStream {
         match self {
-            Solver::Cholesky => quote!(_m::cholesky_solve_rows(&_chol_l, &mut #b);),
+            Solver::Cholesky => quote!(_m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut #b);),
             Solver::Tree => quote!(_m::tree_solve_rows(&_tree, &_coupling, &mut #b);),
         }
     }
@@ -354,10 +369,10 @@ impl Solver {
     fn count(&self, n: usize, solves: usize, ops: &mut OpCount) {
         match self {
             Solver::Cholesky => {
-                // Per solve: n(n − 1) multiply-adds and 2n divisions.
-                ops.muls += solves * n * (n - 1);
+                // Per solve: n(n − 1) multiply-adds and 2n multiplications
+                // by the pivots' reciprocals (which the factor computed).
+                ops.muls += solves * (n * (n - 1) + 2 * n);
                 ops.adds += solves * n * (n - 1);
-                ops.divs += solves * 2 * n;
             }
             Solver::Tree => {
                 // Per solve and joint: about 17 multiplications and 20
@@ -369,8 +384,9 @@ impl Solver {
     }
 }
 
-/// `let _chol_l = …;`: the Cholesky factor's locals as a matrix for
-/// `_m::cholesky_solve_rows`.
+/// `let _chol_l = …; let _chol_inv = …;`: the Cholesky factor's locals as
+/// a matrix, and its pivots' reciprocals, for `_m::cholesky_solve_rows`
+/// (two coordinates or more, where [`Chol`] computes the reciprocals).
 fn cholesky_matrix(n: usize) -> TokenStream {
     let lrows: Vec<TokenStream> = (0..n)
         .map(|i| {
@@ -378,7 +394,11 @@ fn cholesky_matrix(n: usize) -> TokenStream {
             quote!([#(#cells),*])
         })
         .collect();
-    quote!(let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];)
+    let inv = (0..n).map(Chol::inv);
+    quote! {
+        let _chol_l: [[f64; NQ]; NQ] = [#(#lrows),*];
+        let _chol_inv: [f64; NQ] = [#(#inv),*];
+    }
 }
 
 /// `let _tree = …; let _coupling = …;`: the tree's joints with their
@@ -527,9 +547,9 @@ pub fn linear_state_space(
     let tail = quote! {
         #factor
         let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
-        _m::cholesky_solve_rows(&_chol_l, &mut _rows);
+        _m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _rows);
         let mut _urows: [[f64; NU]; NQ] = [#(#urows),*];
-        _m::cholesky_solve_rows(&_chol_l, &mut _urows);
+        _m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _urows);
         let mut _a = [[0.0f64; NX]; NX];
         let mut _b = [[0.0f64; NU]; NX];
         for _i in 0..NQ {

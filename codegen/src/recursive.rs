@@ -448,9 +448,13 @@ pub fn cholesky_factor_cost(n: usize) -> usize {
 }
 
 /// The weighted cost of one solve with a Cholesky factor: n(n − 1)
-/// multiply-adds and 2n divisions.
+/// multiply-adds and 2n multiplications by the pivots' reciprocals (one
+/// coordinate: one division).
 pub fn cholesky_solve_cost(n: usize) -> usize {
-    2 * n * (n - 1) + 8 * n
+    if n == 1 {
+        return 4;
+    }
+    2 * n * (n - 1) + 2 * n
 }
 
 /// The weighted cost of one solve with the articulated-body factorization
