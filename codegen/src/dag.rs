@@ -267,11 +267,23 @@ impl Dag {
             }
             Expr::Mul(_) => {
                 let (c, num, den) = lagrangen_derive::algebra::expr::split_fraction(e);
-                let mut nums: Vec<Id> = num.iter().map(|f| self.lower(f)).collect();
+                // The factors constant within a call (parameters, numbers)
+                // as one product of their own, so that a product of the
+                // same parameters is computed once for all the terms that
+                // share it (m2·l2·l1/2 in many entries of a chain's M, h
+                // and Jacobians), and the state-dependent factors after.
+                let (konst, state): (Vec<&Expr>, Vec<&Expr>) = num.iter().partition(|f| self.is_constant(f));
                 let neg = c.num < 0;
                 let c = if neg { c.neg() } else { c };
+                let mut k: Vec<Id> = konst.into_iter().map(|f| self.lower(f)).collect();
                 if !c.is_one() {
-                    nums.push(self.constant(c.to_f64()));
+                    k.push(self.constant(c.to_f64()));
+                }
+                let mut nums: Vec<Id> = state.into_iter().map(|f| self.lower(f)).collect();
+                if k.len() >= 2 && !nums.is_empty() {
+                    nums.push(self.mul(k));
+                } else {
+                    nums.extend(k);
                 }
                 let n = self.mul(nums);
                 let r = if den.is_empty() {
