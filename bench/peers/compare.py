@@ -5,7 +5,8 @@
 
 LAGRANGEN_JSON is written by `lagrangen bench`, PEERS_JSON by peers.py, and
 FILE (optional) is the output of `cargo bench -p lagrangen-generated` (for
-the hand-written slider-crank rhs). Prints the tables and the issue's
+the hand-written slider-crank rhs). --pinocchio, --paired and --jacobians add
+the JSON of pinocchio.py, paired.py and jacobians.py. Prints the tables and the issue's
 targets (PASS / FAIL) to stdout and writes them, with lagrangen's own
 tables, to --results. Standard library only.
 """
@@ -50,6 +51,7 @@ def main():
     ap.add_argument("--lagrangen-md", help="lagrangen's own tables (lagrangen.md) to include")
     ap.add_argument("--pinocchio", help="bench/out/pinocchio.json from pinocchio.py (optional)")
     ap.add_argument("--paired", help="bench/out/paired.json from paired.py (optional): interleaved rounds")
+    ap.add_argument("--jacobians", help="bench/out/jacobians.json from jacobians.py (optional): the C peers of rhs_and_jacobians and mass_matrix")
     ap.add_argument("--pinocchio-lagrangen", help="a lagrangen.json to put beside Pinocchio (default: LAGRANGEN_JSON), for sizes the peers do not run")
     a = ap.parse_args()
     lg = json.load(open(a.lagrangen))
@@ -109,6 +111,33 @@ def main():
         v3 = b.get("v3", {}).get("rhs_ns") if b else None
         w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(v3) if v3 else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(la)} |")
     w("")
+
+    jac = json.load(open(a.jacobians)) if a.jacobians else None
+    jac_slow, jac_models = [], []
+    if jac:
+        w("### rhs_and_jacobians and mass_matrix beside the C peers, ns per call\n")
+        w("`bench/peers/jacobians.py`: the peers' `rhs_jac` (ẋ, ∂ẋ/∂x, ∂ẋ/∂u, dense) and `mass` (M(q), dense), SymPy C (one `cse` over M, F and their derivatives; Cholesky solves in C) and CasADi C (`jacobian` of its `rhs`, `densify`), gcc %s, started %s. Checked before timing: A and B against central differences of the same tool's C rhs (≤ 1e-5), SymPy C against CasADi C (≤ 1e-9), M · B[NQ:, 0] = e₀ (≤ 1e-9). lagrangen: as in the rhs table. Phases minutes apart: the interleaved rounds below decide.\n"
+          % (jac["gcc_flags"], jac["started"]))
+        w("| model | lagrangen rhs_and_jacobians v3 (portable median) | SymPy C rhs_jac | CasADi C rhs_jac | lagrangen mass_matrix v3 (portable median) | SymPy C mass | CasADi C mass |")
+        w("|---|---:|---:|---:|---:|---:|---:|")
+        jr = {(r["model"], r["tool"], r["function"]): r for r in jac["results"]}
+        for name in [m for m in dict.fromkeys(r["model"] for r in jac["results"])]:
+            b = build.get(name)
+            cells = [name]
+            for ours, fn in (("rhs_and_jacobians_ns", "rhs_jac"), ("mass_matrix_ns", "mass")):
+                mine, mine_v3 = (b.get(ours), b.get("v3", {}).get(ours)) if b else (None, None)
+                cells.append(f"{fmt_s(mine_v3)} (portable {mine['median']:.4g})" if mine and mine_v3 else fmt_s(mine))
+                for tool in ("sympy-c", "casadi-c"):
+                    r = jr.get((name, tool, fn))
+                    cells.append(fmt_s(r["ns"]) if r and "ns" in r else ("skipped: " + r["skipped"][:90] if r else "-"))
+                    if r and "ns" in r and mine_v3:
+                        jac_models.append(name)
+                        if mine_v3["median"] >= r["ns"]["median"]:
+                            jac_slow.append(f"{name} {ours.removesuffix('_ns')} vs {tool} ({mine_v3['median']:.1f} vs {r['ns']['median']:.1f} ns)")
+            w("| " + " | ".join(cells) + " |")
+        w("")
+        bad = [c for c in jac["checks"] if not c["ok"]]
+        w(f"Checks: {len(jac['checks'])} ({len(bad)} failed); worst A, B against central differences {max((c['max_rel_err'] for c in jac['checks'] if 'central' in c['check']), default=float('nan')):.1e}, SymPy C against CasADi C {max((c['max_rel_err'] for c in jac['checks'] if 'against CasADi' in c['check']), default=float('nan')):.1e}, M · B[NQ:, 0] = e₀ {max((c['max_rel_err'] for c in jac['checks'] if 'e0' in c['check']), default=float('nan')):.1e}.\n")
 
     pin = json.load(open(a.pinocchio)) if a.pinocchio else None
     pin_rows = []
@@ -210,6 +239,9 @@ def main():
                 c_slow.append(f"{name} vs {tool} ({mine['median']:.1f} vs {theirs:.1f} ns)")
     if build:
         target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C (gcc -O3 -march=x86-64-v3) at every N (phases minutes apart)", not c_slow, "all faster" if not c_slow else "slower: " + ", ".join(c_slow))
+    if jac_models:
+        target("generated rhs_and_jacobians and mass_matrix (x86-64-v3) faster than SymPy C and CasADi C at every N they reach (phases minutes apart): " + ", ".join(dict.fromkeys(jac_models)),
+               not jac_slow, "all faster" if not jac_slow else "slower: " + ", ".join(jac_slow))
     big = {p["model"]: p for p in json.load(open(a.pinocchio_lagrangen))["pipeline"]} if a.pinocchio_lagrangen else pipe
     big_build = {b["model"]: b for b in json.load(open(a.pinocchio_lagrangen)).get("build", [])} if a.pinocchio_lagrangen else build
     p50, b50 = big.get("pendulum_50"), big_build.get("pendulum_50")
@@ -226,7 +258,7 @@ def main():
     if a.paired:
         pa = json.load(open(a.paired))
         w("### Interleaved rounds (`bench/peers/paired.py`)\n")
-        w("Each of %d rounds times lagrangen and its peer back to back, in alternating order, so that a slow minute of the machine costs both; a round's ratio is ours / theirs (below 1, lagrangen is faster). Values: min / median / max over the rounds. `equations`: lagrangen's phase (median of 3 in-process runs per round) against the hand-written SymEngine derivation (median of 3 fresh processes per round), ms; file → code: the same runs' total against CasADi's derive + codegen (median of 3 fresh processes per round). `rhs`: ns per call, the generated Rust (release, portable and `-C target-cpu=x86-64-v3`) against the C drivers (gcc %s), medians of 3 runs per round. Started %s.\n" % (pa["rounds"], pr.get("gcc_flags", ""), pa["started"]))
+        w("Each of %d rounds times lagrangen and its peer back to back, in alternating order, so that a slow minute of the machine costs both; a round's ratio is ours / theirs (below 1, lagrangen is faster). Values: min / median / max over the rounds. `equations`: lagrangen's phase (median of 3 in-process runs per round) against the hand-written SymEngine derivation (median of 3 fresh processes per round), ms; file → code: the same runs' total against CasADi's derive + codegen (median of 3 fresh processes per round). `rhs`, `rhs_and_jacobians`, `mass_matrix`: ns per call, the generated Rust (release, portable and `-C target-cpu=x86-64-v3`; one harness run per round) against the C drivers of peers.py and jacobians.py (gcc %s), medians of 3 runs per round. Started %s.\n" % (pa["rounds"], pr.get("gcc_flags", ""), pa["started"]))
         w("| comparison | lagrangen | peer | per-round ratio |")
         w("|---|---:|---:|---:|")
         fr = lambda r: f"{r['min']:.3g} / {r['median']:.3g} / {r['max']:.3g}"
@@ -236,19 +268,20 @@ def main():
         ftc = pa.get("file_to_code", {}).get("slider_crank")
         if ftc:
             w(f"| slider_crank file → code, ms | {fmt_s(ftc['s']['lagrangen'], 1e3)} | CasADi {fmt_s(ftc['s']['casadi'], 1e3)} | {fr(ftc['ratio']['lagrangen/casadi'])} |")
-        slow = []
-        for model, r in pa["rhs"].items():
-            if "skipped" in r:
-                w(f"| {model} `rhs` | skipped | | {r['skipped'][:120]} |")
-                continue
-            for ours in ("x86-64-v3", "portable"):
-                for theirs, label in (("sympy-c", "SymPy C"), ("casadi-c", "CasADi C")):
-                    q = r["ratio"].get(f"{ours}/{theirs}")
-                    if q is None:
-                        continue
-                    w(f"| {model} `rhs` {ours}, ns | {fmt_s(r['ns'][ours])} | {label} {fmt_s(r['ns'][theirs])} | {fr(q)} |")
-                    if ours == "x86-64-v3" and q["median"] >= 1:
-                        slow.append(f"{model} vs {label} ({q['median']:.2f})")
+        slow = {}
+        for fn in ("rhs", "rhs_and_jacobians", "mass_matrix"):
+            for model, r in pa.get(fn, {}).items():
+                if "skipped" in r:
+                    w(f"| {model} `{fn}` | skipped | | {r['skipped'][:120]} |")
+                    continue
+                for ours in ("x86-64-v3", "portable"):
+                    for theirs, label in (("sympy-c", "SymPy C"), ("casadi-c", "CasADi C")):
+                        q = r["ratio"].get(f"{ours}/{theirs}")
+                        if q is None:
+                            continue
+                        w(f"| {model} `{fn}` {ours}, ns | {fmt_s(r['ns'][ours])} | {label} {fmt_s(r['ns'][theirs])} | {fr(q)} |")
+                        if ours == "x86-64-v3" and q["median"] >= 1:
+                            slow.setdefault(fn, []).append(f"{model} vs {label} ({q['median']:.2f})")
         w("")
         if eq:
             q = eq["ratio"]["lagrangen/symengine"]
@@ -258,10 +291,13 @@ def main():
             q = ftc["ratio"]["lagrangen/casadi"]
             target("slider_crank file → code ≥ 1.5× faster than CasADi, interleaved rounds (median per-round ratio)",
                    1 / q["median"] >= 1.5, f"{1 / q['median']:.2f}× (rounds {1 / q['max']:.2f}–{1 / q['min']:.2f}×; {ftc['s']['lagrangen']['median'] * 1e3:.2f} ms vs {ftc['s']['casadi']['median'] * 1e3:.2f} ms)")
-        rhs_models = [m for m, r in pa["rhs"].items() if "skipped" not in r]
-        if rhs_models:
-            target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C, interleaved rounds (median per-round ratio), " + ", ".join(rhs_models),
-                   not slow, "all faster (v3 / SymPy C, v3 / CasADi C): " + ", ".join(m + " " + " / ".join(f"{pa['rhs'][m]['ratio'][k]['median']:.2f}" for k in ("x86-64-v3/sympy-c", "x86-64-v3/casadi-c") if k in pa["rhs"][m]["ratio"]) for m in rhs_models) if not slow else "slower: " + ", ".join(slow))
+        for fn in ("rhs", "rhs_and_jacobians", "mass_matrix"):
+            got = {m: r for m, r in pa.get(fn, {}).items() if "skipped" not in r}
+            if not got:
+                continue
+            sl = slow.get(fn, [])
+            target(f"generated {fn} (x86-64-v3) faster than SymPy C and CasADi C, interleaved rounds (median per-round ratio), " + ", ".join(got),
+                   not sl, ("all faster (v3 / SymPy C, v3 / CasADi C): " + ", ".join(m + " " + " / ".join(f"{r['ratio'][k]['median']:.2f}" for k in ("x86-64-v3/sympy-c", "x86-64-v3/casadi-c") if k in r["ratio"]) for m, r in got.items())) if not sl else "slower: " + ", ".join(sl))
     w("### Targets\n")
     w("| target | result | measured |")
     w("|---|---|---|")

@@ -15,9 +15,11 @@ minute costs both. Three comparisons:
 - `file_to_code`: the slider crank's mechanism file to code, from the same
   `lagrangen bench`, against CasADi's (peers.py's `casadi` job: derive and
   C code generation), in the same rounds.
-- `rhs`: ns per call of the generated `rhs` (the scratch harnesses that
-  `lagrangen bench` built, portable and x86-64-v3) against the SymPy C and
-  CasADi C drivers that peers.py built (gcc -O3 -march=x86-64-v3).
+- `rhs`, `rhs_and_jacobians`, `mass_matrix`: ns per call of the generated
+  functions (the scratch harnesses that `lagrangen bench` built, portable
+  and x86-64-v3; one harness run per round gives all three) against the
+  SymPy C and CasADi C drivers that peers.py (`rhs`) and jacobians.py
+  (`rhs_jac`, `mass`) built (gcc -O3 -march=x86-64-v3).
 
 It reuses what `run` has built (bench/out/scratch/crates, bench/peers/build)
 and so runs after it. Writes --out (JSON): for each comparison and tool, the
@@ -68,15 +70,21 @@ def peer_job(job, stage, timeout):
     return statistics.median(v)
 
 
-def harness_rhs(exe):
-    """ns per call of the generated rhs: median of the harness's 3 samples."""
+# The generated function, the harness line that times it, and the peers' C
+# drivers that compute the same (the file name's tail after drv_<source>).
+FUNCTIONS = {"rhs": ("rhs", ""), "rhs_and_jacobians": ("rhs_and_jacobians", "_rhs_jac"),
+             "mass_matrix": ("mass_matrix", "_mass")}
+
+
+def harness(exe):
+    """ns per call of the generated functions: {function: median of the harness's 3 samples}."""
     p = subprocess.run([str(exe), "3"], capture_output=True, text=True, timeout=600, check=True)
-    line = next(l for l in p.stdout.splitlines() if l.split()[:1] == ["rhs"])
-    return statistics.median(float(s) for s in line.split()[1:])
+    lines = {l.split()[0]: l.split()[1:] for l in p.stdout.splitlines() if l.split()}
+    return {f: statistics.median(float(s) for s in lines[line]) for f, (line, _) in FUNCTIONS.items()}
 
 
 def driver_rhs(exe, calls):
-    """ns per call of a C driver's rhs: median of 3 runs of `calls` calls."""
+    """ns per call of a C driver's function: median of 3 runs of `calls` calls."""
     p = subprocess.run([str(exe), "bench", str(calls), "3"], capture_output=True, text=True, timeout=600, check=True)
     return statistics.median(float(l.split()[1]) for l in p.stdout.splitlines() if l.startswith("ns_per_call"))
 
@@ -104,7 +112,7 @@ def main():
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds for one SymEngine run")
     ap.add_argument("--out", default=str(ROOT / "bench" / "out" / "paired.json"))
     a = ap.parse_args()
-    out = dict(rounds=a.rounds, started=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), equations={}, rhs={})
+    out = dict(rounds=a.rounds, started=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), equations={})
     with tempfile.TemporaryDirectory(prefix="lagrangen-paired-") as tmp:
         print(f"  slider crank (equations, file → code): {a.rounds} rounds", flush=True)
         vals = rounds(a.rounds, dict(lagrangen=lambda: lagrangen_slider(a.lagrangen, a.models, Path(tmp)),
@@ -117,27 +125,38 @@ def main():
         out["file_to_code"] = dict(slider_crank=dict(s=dict(lagrangen=stats(ours["file_to_code"]), casadi=stats(vals["casadi"])),
                                                      ratio=paired(dict(lagrangen=ours["file_to_code"], **vals), ["lagrangen"], ["casadi"])))
     models = ["slider_crank"] + [f"pendulum_{n.strip()}" for n in a.links.split(",") if n.strip()]
+    for f in FUNCTIONS:
+        out.setdefault(f, {})
     for model in models:
         crate = ROOT / "bench" / "out" / "scratch" / "crates" / model
         build = HERE / "build" / model
         sides = {"portable": crate / "target" / "release" / "scratch", "x86-64-v3": crate / "target-v3" / "release" / "scratch"}
-        drivers = {"sympy-c": build / ("drv_sympy-lagrange" if model == "slider_crank" else "drv_sympy-kane"),
-                   "casadi-c": build / "drv_casadi"}
+        source = "drv_sympy-lagrange" if model == "slider_crank" else "drv_sympy-kane"
+        drivers = {(f, tool): build / (base + tail) for f, (_, tail) in FUNCTIONS.items()
+                   for tool, base in (("sympy-c", source if not tail else "drv_sympy-c"), ("casadi-c", "drv_casadi" if not tail else "drv_casadi-c"))}
         missing = [str(p) for p in sides.values() if not p.exists()]
-        absent = [k for k, p in drivers.items() if not p.exists()]
+        absent = {f: [t for (g, t), p in drivers.items() if g == f and not p.exists()] for f in FUNCTIONS}
         drivers = {k: p for k, p in drivers.items() if p.exists()}
         if missing or not drivers:
             why = ", ".join(missing) if missing else "no C driver"
-            out["rhs"][model] = dict(skipped="not built (bench/peers/run builds them): " + why)
+            for f in FUNCTIONS:
+                out[f][model] = dict(skipped="not built (bench/peers/run builds them): " + why)
             continue
-        print(f"  rhs {model}: {a.rounds} rounds", flush=True)
+        print(f"  {', '.join(FUNCTIONS)} {model}: {a.rounds} rounds", flush=True)
         # Calls per C run: about 0.2 s at the speed of a first short run.
         calls = {k: max(1_000, int(0.2 / (driver_rhs(p, 2_000) * 1e-9))) for k, p in drivers.items()}
-        fns = {k: (lambda p=p: harness_rhs(p)) for k, p in sides.items()}
+        fns = {k: (lambda p=p: harness(p)) for k, p in sides.items()}
         fns.update({k: (lambda p=p, c=calls[k]: driver_rhs(p, c)) for k, p in drivers.items()})
         vals = rounds(a.rounds, fns)
-        out["rhs"][model] = dict(ns={k: stats(v) for k, v in vals.items()}, calls=calls, absent=absent,
-                                 ratio=paired(vals, list(sides), list(drivers)))
+        for f in FUNCTIONS:
+            ours = {k: [v[f] for v in vals[k]] for k in sides}
+            theirs = {t: vals[(g, t)] for (g, t) in drivers if g == f}
+            if not theirs:
+                out[f][model] = dict(skipped="no C driver: " + ", ".join(absent[f]))
+                continue
+            both = dict(ours, **theirs)
+            out[f][model] = dict(ns={k: stats(v) for k, v in both.items()}, calls={t: calls[(f, t)] for t in theirs},
+                                 absent=absent[f], ratio=paired(both, list(sides), list(theirs)))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {a.out}")

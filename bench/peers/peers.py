@@ -500,6 +500,39 @@ def job_symengine(emit, model, check_states, save):
 SLIDER_M_THETAS = [-2.5, -math.pi / 2, -0.3, 0.0, 0.7, 2.0, 3.0]
 
 
+def casadi_equations(model):
+    """CasADi SX of the model's equations: (x, u, p, M, xdot), xdot = [qd; M^-1 F]."""
+    import casadi as ca
+    n, xnames, unames, pnames, pv = model_info(model)
+    q = ca.SX.sym("q", n)
+    qd = ca.SX.sym("qd", n)
+    x = ca.vertcat(q, qd)
+    u = ca.SX.sym("u", len(unames))
+    p = ca.SX.sym("p", len(pnames))
+    P = {s: p[i] for i, s in enumerate(pnames)}
+    if model == "slider_crank":
+        bodies = slider_bodies(q[0], P, ca)
+        Q = u[0] - u[1] * ca.jacobian(bodies[2]["x"], q)  # f_g along -x at the piston
+        D = P["b"] * qd[0]**2 / 2
+    else:
+        bodies = pendulum_bodies([q[i] for i in range(n)], [P[f"m{i + 1}"] for i in range(n)],
+                                 [P[f"l{i + 1}"] for i in range(n)], ca)
+        Q = ca.vertcat(u[0], ca.SX.zeros(n - 1, 1))
+        D = ca.SX(0)
+    T, V = ca.SX(0), ca.SX(0)
+    for b in bodies:
+        T += b["m"] * (ca.jtimes(b["x"], q, qd)**2 + ca.jtimes(b["y"], q, qd)**2) / 2
+        if b["J"] is not None:
+            T += b["J"] * ca.jtimes(b["angle"], q, qd)**2 / 2
+        V += b["m"] * P["g"] * b["y"]
+    L = T - V
+    dLdqd = ca.gradient(L, qd)
+    M = ca.jacobian(dLdqd, qd)
+    F = Q + ca.gradient(L, q) - ca.mtimes(ca.jacobian(dLdqd, q), qd) - ca.gradient(D, qd)
+    qdd = F / M if n == 1 else ca.solve(M, F)
+    return x, u, p, M, ca.vertcat(qd, qdd)
+
+
 def job_casadi(emit, model, check_states, save):
     import casadi as ca
     import numpy as np
@@ -507,33 +540,7 @@ def job_casadi(emit, model, check_states, save):
     st = Stages(emit)
 
     def derive():
-        q = ca.SX.sym("q", n)
-        qd = ca.SX.sym("qd", n)
-        x = ca.vertcat(q, qd)
-        u = ca.SX.sym("u", len(unames))
-        p = ca.SX.sym("p", len(pnames))
-        P = {s: p[i] for i, s in enumerate(pnames)}
-        if model == "slider_crank":
-            bodies = slider_bodies(q[0], P, ca)
-            Q = u[0] - u[1] * ca.jacobian(bodies[2]["x"], q)  # f_g along -x at the piston
-            D = P["b"] * qd[0]**2 / 2
-        else:
-            bodies = pendulum_bodies([q[i] for i in range(n)], [P[f"m{i + 1}"] for i in range(n)],
-                                     [P[f"l{i + 1}"] for i in range(n)], ca)
-            Q = ca.vertcat(u[0], ca.SX.zeros(n - 1, 1))
-            D = ca.SX(0)
-        T, V = ca.SX(0), ca.SX(0)
-        for b in bodies:
-            T += b["m"] * (ca.jtimes(b["x"], q, qd)**2 + ca.jtimes(b["y"], q, qd)**2) / 2
-            if b["J"] is not None:
-                T += b["J"] * ca.jtimes(b["angle"], q, qd)**2 / 2
-            V += b["m"] * P["g"] * b["y"]
-        L = T - V
-        dLdqd = ca.gradient(L, qd)
-        M = ca.jacobian(dLdqd, qd)
-        F = Q + ca.gradient(L, q) - ca.mtimes(ca.jacobian(dLdqd, q), qd) - ca.gradient(D, qd)
-        qdd = F / M if n == 1 else ca.solve(M, F)
-        xdot = ca.vertcat(qd, qdd)
+        x, u, p, _, xdot = casadi_equations(model)
         return ca.Function("rhs", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"], {"cse": True}), x, xdot, u, p
 
     (f, x, xdot, u, p), t1 = st.run("derive", derive)
@@ -609,14 +616,14 @@ def _child_main(q, job, kwargs):
     def emit(*msg):
         q.put(msg)
     try:
-        JOBS[job](emit, **kwargs)
+        (JOBS[job] if isinstance(job, str) else job)(emit, **kwargs)
         q.put(("end",))
     except BaseException:
         q.put(("error", traceback.format_exc()))
 
 
 def run_child(job, kwargs, timeout):
-    """Run a job in a spawned process. Returns (stage -> seconds or list, info, timed_out_stage, error)."""
+    """Run a job (a name in JOBS, or a module-level function) in a spawned process. Returns (stage -> seconds or list, info, timed_out_stage, error)."""
     import multiprocessing as mp
     ctx = mp.get_context("spawn")
     qu = ctx.Queue()
