@@ -98,9 +98,9 @@ def main():
         w(f"| {name} | {fmt_s(eq, 1e3) if eq else '-'} | {fmt_s(ds, 1e3)} | {fmt_s(se, 1e3)} | {fmt_s(peer(res, name, 'sympy-lagrange', 'derive'), 1e3)} | {fmt_s(peer(res, name, 'sympy-kane', 'derive'), 1e3)} |")
     w("")
     w("### rhs, ns per call\n")
-    w("lagrangen: the generated Rust in a scratch crate (release, 256 states), portable and with `-C target-cpu=x86-64-v3`; C: gcc %s, 1024 states, called from another translation unit.\n" % pr.get("gcc_flags", ""))
-    w("| model | lagrangen rhs portable | lagrangen rhs x86-64-v3 | SymPy C rhs | CasADi C rhs | lambdify |")
-    w("|---|---:|---:|---:|---:|---:|")
+    w("lagrangen: the generated Rust in a scratch crate (release, 256 states), portable and with `-C target-cpu=x86-64-v3`; C: gcc %s and portable (gcc -O3), 1024 states, called from another translation unit.\n" % pr.get("gcc_flags", ""))
+    w("| model | lagrangen rhs portable | lagrangen rhs x86-64-v3 | SymPy C rhs | CasADi C rhs | SymPy C rhs portable | CasADi C rhs portable | lambdify |")
+    w("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name in pipe:
         b = build.get(name)
         sc = peer(res, name, "sympy-c", "sympy_c_ns")
@@ -109,7 +109,8 @@ def main():
         if sc is None and cc is None:
             continue
         v3 = b.get("v3", {}).get("rhs_ns") if b else None
-        w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(v3) if v3 else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(la)} |")
+        scp, ccp = peer(res, name, "sympy-c", "sympy_c_portable_ns"), peer(res, name, "casadi-c", "casadi_c_portable_ns")
+        w(f"| {name} | {fmt_s(b['rhs_ns']) if b else '-'} | {fmt_s(v3) if v3 else '-'} | {fmt_s(sc)} | {fmt_s(cc)} | {fmt_s(scp)} | {fmt_s(ccp)} | {fmt_s(la)} |")
     w("")
 
     jac = json.load(open(a.jacobians)) if a.jacobians else None
@@ -118,24 +119,27 @@ def main():
         w("### rhs_and_jacobians and mass_matrix beside the C peers, ns per call\n")
         w("`bench/peers/jacobians.py`: the peers' `rhs_jac` (ẋ, ∂ẋ/∂x, ∂ẋ/∂u, dense) and `mass` (M(q), dense), SymPy C (one `cse` over M, F and their derivatives; Cholesky solves in C) and CasADi C (`jacobian` of its `rhs`, `densify`), gcc %s, started %s. Checked before timing: A and B against central differences of the same tool's C rhs (≤ 1e-5), SymPy C against CasADi C (≤ 1e-9), M · B[NQ:, 0] = e₀ (≤ 1e-9). lagrangen: as in the rhs table. Phases minutes apart: the interleaved rounds below decide.\n"
           % (jac["gcc_flags"], jac["started"]))
-        w("| model | lagrangen rhs_and_jacobians v3 (portable median) | SymPy C rhs_jac | CasADi C rhs_jac | lagrangen mass_matrix v3 (portable median) | SymPy C mass | CasADi C mass |")
-        w("|---|---:|---:|---:|---:|---:|---:|")
-        jr = {(r["model"], r["tool"], r["function"]): r for r in jac["results"]}
-        for name in [m for m in dict.fromkeys(r["model"] for r in jac["results"])]:
-            b = build.get(name)
-            cells = [name]
-            for ours, fn in (("rhs_and_jacobians_ns", "rhs_jac"), ("mass_matrix_ns", "mass")):
-                mine, mine_v3 = (b.get(ours), b.get("v3", {}).get(ours)) if b else (None, None)
-                cells.append(f"{fmt_s(mine_v3)} (portable {mine['median']:.4g})" if mine and mine_v3 else fmt_s(mine))
-                for tool in ("sympy-c", "casadi-c"):
-                    r = jr.get((name, tool, fn))
-                    cells.append(fmt_s(r["ns"]) if r and "ns" in r else ("skipped: " + r["skipped"][:90] if r else "-"))
-                    if r and "ns" in r and mine_v3:
-                        jac_models.append(name)
-                        if mine_v3["median"] >= r["ns"]["median"]:
-                            jac_slow.append(f"{name} {ours.removesuffix('_ns')} vs {tool} ({mine_v3['median']:.1f} vs {r['ns']['median']:.1f} ns)")
-            w("| " + " | ".join(cells) + " |")
-        w("")
+        jr = {(r["model"], r["tool"], r["function"], r.get("isa", "x86-64-v3")): r for r in jac["results"]}
+        for isa in ("x86-64-v3", "portable"):
+            if not any(k[3] == isa for k in jr):
+                continue
+            w(f"| model ({isa}) | lagrangen rhs_and_jacobians | SymPy C rhs_jac | CasADi C rhs_jac | lagrangen mass_matrix | SymPy C mass | CasADi C mass |")
+            w("|---|---:|---:|---:|---:|---:|---:|")
+            for name in dict.fromkeys(r["model"] for r in jac["results"]):
+                b = build.get(name)
+                cells = [name]
+                for ours, fn in (("rhs_and_jacobians_ns", "rhs_jac"), ("mass_matrix_ns", "mass")):
+                    mine = (b.get("v3", {}).get(ours) if isa == "x86-64-v3" else b.get(ours)) if b else None
+                    cells.append(fmt_s(mine))
+                    for tool in ("sympy-c", "casadi-c"):
+                        r = jr.get((name, tool, fn, isa))
+                        cells.append(fmt_s(r["ns"]) if r and "ns" in r else ("skipped: " + r["skipped"][:90] if r else "-"))
+                        if r and "ns" in r and mine:
+                            jac_models.append(name)
+                            if mine["median"] >= r["ns"]["median"]:
+                                jac_slow.append(f"{name} {ours.removesuffix('_ns')} {isa} vs {tool} ({mine['median']:.1f} vs {r['ns']['median']:.1f} ns)")
+                w("| " + " | ".join(cells) + " |")
+            w("")
         bad = [c for c in jac["checks"] if not c["ok"]]
         w(f"Checks: {len(jac['checks'])} ({len(bad)} failed); worst A, B against central differences {max((c['max_rel_err'] for c in jac['checks'] if 'central' in c['check']), default=float('nan')):.1e}, SymPy C against CasADi C {max((c['max_rel_err'] for c in jac['checks'] if 'against CasADi' in c['check']), default=float('nan')):.1e}, M · B[NQ:, 0] = e₀ {max((c['max_rel_err'] for c in jac['checks'] if 'e0' in c['check']), default=float('nan')):.1e}.\n")
 
@@ -239,8 +243,19 @@ def main():
                 c_slow.append(f"{name} vs {tool} ({mine['median']:.1f} vs {theirs:.1f} ns)")
     if build:
         target("generated rhs (x86-64-v3) faster than SymPy C and CasADi C (gcc -O3 -march=x86-64-v3) at every N (phases minutes apart)", not c_slow, "all faster" if not c_slow else "slower: " + ", ".join(c_slow))
+    p_slow, p_models = [], []
+    for name in pipe:
+        b = build.get(name)
+        for tool, stage in (("sympy-c", "sympy_c_portable_ns"), ("casadi-c", "casadi_c_portable_ns")):
+            theirs = median(peer(res, name, tool, stage))
+            if b and theirs:
+                p_models.append(name)
+                if b["rhs_ns"]["median"] >= theirs:
+                    p_slow.append(f"{name} vs {tool} ({b['rhs_ns']['median']:.1f} vs {theirs:.1f} ns)")
+    if p_models:
+        target("generated rhs (portable) faster than SymPy C and CasADi C (gcc -O3, portable) at every N (phases minutes apart)", not p_slow, "all faster" if not p_slow else "slower: " + ", ".join(p_slow))
     if jac_models:
-        target("generated rhs_and_jacobians and mass_matrix (x86-64-v3) faster than SymPy C and CasADi C at every N they reach (phases minutes apart): " + ", ".join(dict.fromkeys(jac_models)),
+        target("generated rhs_and_jacobians and mass_matrix faster than SymPy C and CasADi C at every N they reach, x86-64-v3 and portable (phases minutes apart): " + ", ".join(dict.fromkeys(jac_models)),
                not jac_slow, "all faster" if not jac_slow else "slower: " + ", ".join(jac_slow))
     big = {p["model"]: p for p in json.load(open(a.pinocchio_lagrangen))["pipeline"]} if a.pinocchio_lagrangen else pipe
     big_build = {b["model"]: b for b in json.load(open(a.pinocchio_lagrangen)).get("build", [])} if a.pinocchio_lagrangen else build
@@ -274,14 +289,14 @@ def main():
                 if "skipped" in r:
                     w(f"| {model} `{fn}` | skipped | | {r['skipped'][:120]} |")
                     continue
-                for ours in ("x86-64-v3", "portable"):
+                for ours, tail in (("x86-64-v3", ""), ("portable", "_portable")):
                     for theirs, label in (("sympy-c", "SymPy C"), ("casadi-c", "CasADi C")):
-                        q = r["ratio"].get(f"{ours}/{theirs}")
+                        q = r["ratio"].get(f"{ours}/{theirs}{tail}")
                         if q is None:
                             continue
-                        w(f"| {model} `{fn}` {ours}, ns | {fmt_s(r['ns'][ours])} | {label} {fmt_s(r['ns'][theirs])} | {fr(q)} |")
-                        if ours == "x86-64-v3" and q["median"] >= 1:
-                            slow.setdefault(fn, []).append(f"{model} vs {label} ({q['median']:.2f})")
+                        w(f"| {model} `{fn}` {ours}, ns | {fmt_s(r['ns'][ours])} | {label}{' portable' if tail else ''} {fmt_s(r['ns'][theirs + tail])} | {fr(q)} |")
+                        if q["median"] >= 1:
+                            slow.setdefault(fn, []).append(f"{model} {ours} vs {label} ({q['median']:.2f})")
         w("")
         if eq:
             q = eq["ratio"]["lagrangen/symengine"]
@@ -296,8 +311,9 @@ def main():
             if not got:
                 continue
             sl = slow.get(fn, [])
-            target(f"generated {fn} (x86-64-v3) faster than SymPy C and CasADi C, interleaved rounds (median per-round ratio), " + ", ".join(got),
-                   not sl, ("all faster (v3 / SymPy C, v3 / CasADi C): " + ", ".join(m + " " + " / ".join(f"{r['ratio'][k]['median']:.2f}" for k in ("x86-64-v3/sympy-c", "x86-64-v3/casadi-c") if k in r["ratio"]) for m, r in got.items())) if not sl else "slower: " + ", ".join(sl))
+            keys = ("x86-64-v3/sympy-c", "x86-64-v3/casadi-c", "portable/sympy-c_portable", "portable/casadi-c_portable")
+            target(f"generated {fn} faster than SymPy C and CasADi C at the same instruction set, interleaved rounds (median per-round ratio), " + ", ".join(got),
+                   not sl, ("all faster (v3 / SymPy C, v3 / CasADi C; portable / SymPy C, portable / CasADi C): " + ", ".join(m + " " + " / ".join(f"{r['ratio'][k]['median']:.2f}" for k in keys if k in r["ratio"]) for m, r in got.items())) if not sl else "slower: " + ", ".join(sl))
     w("### Targets\n")
     w("| target | result | measured |")
     w("|---|---|---|")

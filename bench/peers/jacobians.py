@@ -31,12 +31,14 @@ independent ground truth:
   driver), relative to max |A| and max |B|, ≤ 1e-5;
 - SymPy C against CasADi C (two derivations), ≤ 1e-9;
 - M against B: M · B[NQ:, 0] = ∂Q/∂u₀ (e₀: u₀ is τ on the first coordinate
-  in both models), ≤ 1e-9.
+  in both models), ≤ 1e-9;
+- the portable build (gcc -O3, no -march) against the x86-64-v3 one, ≤ 1e-9.
 A failing check fails the script (exit 1). A compile beyond --compile-timeout
 is recorded as such, and the tool's function is skipped for larger N.
 
 Writes --out (JSON): {"versions", "gcc_flags", "started", "results": [{"model",
-"tool": "sympy-c" | "casadi-c", "function": "rhs_jac" | "mass", "ns":
+"tool": "sympy-c" | "casadi-c", "function": "rhs_jac" | "mass", "isa":
+"x86-64-v3" | "portable" (gcc -O3 -march=x86-64-v3, or -O3 alone), "ns":
 {min, median, max, runs}, "calls", "compile_s", "flags", or "skipped"}],
 "checks": [{"model", "check", "max_rel_err", "ok"}]}.
 """
@@ -229,10 +231,13 @@ def mass_error(mass_out, jac_out, n, nu):
 # Orchestration
 # --------------------------------------------------------------------------
 
-def compile_fn(model, tool, fn, csrc, casadi_dir, timeout):
+ISAS = {"x86-64-v3": peers.GCC_FLAGS, "portable": peers.GCC_PORTABLE}
+
+
+def compile_fn(model, tool, fn, csrc, casadi_dir, timeout, isa="x86-64-v3"):
     mdir = peers.BUILD / model
-    exe = mdir / f"drv_{tool}_{fn}"
-    cmd = ["gcc", *peers.GCC_FLAGS, "-include", str(mdir / "cfg.h"), FUNCTIONS[fn]]
+    exe = mdir / (f"drv_{tool}_{fn}" + ("" if isa == "x86-64-v3" else f"_{isa}"))
+    cmd = ["gcc", *ISAS[isa], "-include", str(mdir / "cfg.h"), FUNCTIONS[fn]]
     if casadi_dir:
         cmd += ["-DUSE_CASADI", "-I", str(casadi_dir)]
     cmd += ["-o", str(exe), str(HERE / "driver.c"), str(csrc), "-lm"]
@@ -294,34 +299,41 @@ def main():
                     data["results"].append(dict(model=model, tool=tool, function=fn, skipped=why))
                 continue
             for fn in FUNCTIONS:
-                key = (tool, fn)
-                row = dict(model=model, tool=tool, function=fn)
-                if fn + "_instructions" in info:
-                    row["casadi_instructions"] = info[fn + "_instructions"]
-                if key in dead:
-                    data["results"].append(dict(row, skipped=dead[key]))
-                    continue
-                src = csrc if csrc else cdir / f"{fn}_casadi.c"
-                try:
-                    exe, dt, cmd = compile_fn(model, tool, fn, src, cdir, a.compile_timeout)
-                except subprocess.TimeoutExpired:
-                    dead[key] = f"gcc did not finish within {a.compile_timeout:.0f} s at {model} (larger N skipped)"
-                    data["results"].append(dict(row, skipped=dead[key]))
-                    print(f"  {fn}: {dead[key]}", flush=True)
-                    continue
-                except RuntimeError as e:
-                    data["results"].append(dict(row, skipped=str(e)[:500]))
-                    continue
-                outs[(tool, fn)] = peers.driver_check(exe, states)
-                if fn == "rhs_jac":
-                    e = fd_error(rhs_exe, states, outs[key], n, nu)
-                    data["checks"].append(dict(model=model, check=f"{tool} A, B against central differences of its rhs",
-                                               max_rel_err=e, ok=e <= FD_TOL))
-                    if e > FD_TOL:
-                        failures.append(f"{model} {tool}: A, B against central differences: {e:.3g}")
-                print(f"  {fn}: compiled in {dt:.1f} s, timing ...", flush=True)
-                ns, calls = peers.bench_driver(exe, drv_args)
-                data["results"].append(dict(row, ns=stats(ns), calls=calls, compile_s=dt, flags=cmd))
+                for isa in ISAS:
+                    key = (tool, fn) if isa == "x86-64-v3" else (tool, fn, isa)
+                    row = dict(model=model, tool=tool, function=fn, isa=isa)
+                    if fn + "_instructions" in info:
+                        row["casadi_instructions"] = info[fn + "_instructions"]
+                    if key in dead:
+                        data["results"].append(dict(row, skipped=dead[key]))
+                        continue
+                    src = csrc if csrc else cdir / f"{fn}_casadi.c"
+                    try:
+                        exe, dt, cmd = compile_fn(model, tool, fn, src, cdir, a.compile_timeout, isa)
+                    except subprocess.TimeoutExpired:
+                        dead[key] = f"gcc did not finish within {a.compile_timeout:.0f} s at {model} (larger N skipped)"
+                        data["results"].append(dict(row, skipped=dead[key]))
+                        print(f"  {fn} {isa}: {dead[key]}", flush=True)
+                        continue
+                    except RuntimeError as e:
+                        data["results"].append(dict(row, skipped=str(e)[:500]))
+                        continue
+                    outs[key] = peers.driver_check(exe, states)
+                    if isa != "x86-64-v3":
+                        if (tool, fn) in outs:
+                            e = peers.rel_err(outs[key], outs[(tool, fn)])
+                            data["checks"].append(dict(model=model, check=f"{tool} {fn}: {isa} against x86-64-v3", max_rel_err=e, ok=e <= TOL))
+                            if e > TOL:
+                                failures.append(f"{model} {tool} {fn}: {isa} against x86-64-v3: {e:.3g}")
+                    elif fn == "rhs_jac":
+                        e = fd_error(rhs_exe, states, outs[key], n, nu)
+                        data["checks"].append(dict(model=model, check=f"{tool} A, B against central differences of its rhs",
+                                                   max_rel_err=e, ok=e <= FD_TOL))
+                        if e > FD_TOL:
+                            failures.append(f"{model} {tool}: A, B against central differences: {e:.3g}")
+                    print(f"  {fn} {isa}: compiled in {dt:.1f} s, timing ...", flush=True)
+                    ns, calls = peers.bench_driver(exe, drv_args)
+                    data["results"].append(dict(row, ns=stats(ns), calls=calls, compile_s=dt, flags=cmd))
         for fn in FUNCTIONS:
             if ("sympy-c", fn) in outs and ("casadi-c", fn) in outs:
                 e = peers.rel_err(outs[("sympy-c", fn)], outs[("casadi-c", fn)])
@@ -339,7 +351,7 @@ def main():
     for c in data["checks"]:
         print(f"check {c['model']}: {c['check']}: {c['max_rel_err']:.2e} {'ok' if c['ok'] else 'FAILED'}")
     for r in data["results"]:
-        print(f"{r['model']:>14} {r['tool']:>9} {r['function']:>8}: "
+        print(f"{r['model']:>14} {r['tool']:>9} {r['function']:>8} {r['isa']:>9}: "
               + (f"{r['ns']['median']:.1f} ns" if "ns" in r else r["skipped"]))
     print(f"wrote {a.out}")
     if failures:

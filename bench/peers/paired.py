@@ -19,7 +19,9 @@ minute costs both. Three comparisons:
   functions (the scratch harnesses that `lagrangen bench` built, portable
   and x86-64-v3; one harness run per round gives all three) against the
   SymPy C and CasADi C drivers that peers.py (`rhs`) and jacobians.py
-  (`rhs_jac`, `mass`) built (gcc -O3 -march=x86-64-v3).
+  (`rhs_jac`, `mass`) built, at the same instruction set: x86-64-v3
+  against gcc -O3 -march=x86-64-v3, portable against gcc -O3 (the drivers
+  named `…_portable`).
 
 It reuses what `run` has built (bench/out/scratch/crates, bench/peers/build)
 and so runs after it. Writes --out (JSON): for each comparison and tool, the
@@ -132,8 +134,9 @@ def main():
         build = HERE / "build" / model
         sides = {"portable": crate / "target" / "release" / "scratch", "x86-64-v3": crate / "target-v3" / "release" / "scratch"}
         source = "drv_sympy-lagrange" if model == "slider_crank" else "drv_sympy-kane"
-        drivers = {(f, tool): build / (base + tail) for f, (_, tail) in FUNCTIONS.items()
-                   for tool, base in (("sympy-c", source if not tail else "drv_sympy-c"), ("casadi-c", "drv_casadi" if not tail else "drv_casadi-c"))}
+        drivers = {(f, tool + isa): build / (base + tail + isa) for f, (_, tail) in FUNCTIONS.items()
+                   for tool, base in (("sympy-c", source if not tail else "drv_sympy-c"), ("casadi-c", "drv_casadi" if not tail else "drv_casadi-c"))
+                   for isa in ("", "_portable")}
         missing = [str(p) for p in sides.values() if not p.exists()]
         absent = {f: [t for (g, t), p in drivers.items() if g == f and not p.exists()] for f in FUNCTIONS}
         drivers = {k: p for k, p in drivers.items() if p.exists()}
@@ -155,8 +158,11 @@ def main():
                 out[f][model] = dict(skipped="no C driver: " + ", ".join(absent[f]))
                 continue
             both = dict(ours, **theirs)
+            # Same instruction set: v3 against the v3 C, portable against the portable C.
+            ratio = paired(both, ["x86-64-v3"], [t for t in theirs if not t.endswith("_portable")])
+            ratio.update(paired(both, ["portable"], [t for t in theirs if t.endswith("_portable")]))
             out[f][model] = dict(ns={k: stats(v) for k, v in both.items()}, calls={t: calls[(f, t)] for t in theirs},
-                                 absent=absent[f], ratio=paired(both, list(sides), list(theirs)))
+                                 absent=absent[f], ratio=ratio)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {a.out}")

@@ -36,7 +36,8 @@ JSON written to --out (default bench/peers/out/peers.json):
              | "sympy-c" | "casadi-c" | "lambdify" | "check",
      "stage": "derive" | "rhs_jac" | "cse_c" | "file_to_code" | "codegen"
               | "symengine_derive" | "gcc_compile" | "lambdify"
-              | "lambdify_call" | "sympy_c_ns" | "casadi_c_ns" | "agree"
+              | "lambdify_call" | "sympy_c_ns" | "casadi_c_ns" | "sympy_c_portable_ns"
+              | "casadi_c_portable_ns" | "agree"
               | "ground_truth",
      "what": "what exactly the stage contains",
      "unit": "s" | "ns/call",
@@ -77,6 +78,8 @@ SLIDER_TOML = ROOT / "models" / "slider_crank.toml"
 # Written by `lagrangen bench` (bench/peers/run runs it first).
 PENDULUM_REF = ROOT / "bench" / "out" / "scratch" / "models" / "pendulum_4.toml"
 GCC_FLAGS = ["-O3", "-march=x86-64-v3"]
+# The portable build of the same C (no -march), beside lagrangen's portable Rust.
+GCC_PORTABLE = ["-O3"]
 G_PENDULUM = 9.81
 SLIDER_P = ["m2", "m3", "m4", "l2", "l3", "g", "b"]
 CHECK_TOL = 1e-9
@@ -111,6 +114,8 @@ WHAT = {
     "pseudo-random states (theta in [-pi,pi], theta_dot in [-5,5], u in [-1,1]), parameters from an array p",
     "casadi_c_ns": "ns per call of the CasADi-generated C rhs through the casadi API "
     "(arg/res pointers, iw/w from rhs_work), same driver, states and flags as sympy_c_ns; p is an input",
+    "sympy_c_portable_ns": "sympy_c_ns with the portable build (gcc -O3, no -march)",
+    "casadi_c_portable_ns": "casadi_c_ns with the portable build (gcc -O3, no -march)",
     "lambdify": "sympy.lambdify(..., 'math', cse=True) of the rhs (N=1) or of M and F (N>1) (one run)",
     "lambdify_call": "ns per Python call of the lambdified rhs (N>1: lambdified M, F then numpy.linalg.solve), "
     "averaged over the calls of a run, states cycled from 1024 random states",
@@ -752,11 +757,12 @@ def run_group(cmd, timeout):
     return subprocess.CompletedProcess(cmd, p.returncode, out, err)
 
 
-def compile_driver(model, name, csrc, casadi_dir=None, timeout=600):
+def compile_driver(model, name, csrc, casadi_dir=None, timeout=600, portable=False):
+    """The driver of `csrc`, built with GCC_FLAGS (drv_<name>) or GCC_PORTABLE (drv_<name>_portable)."""
     mdir = BUILD / model
     (mdir / "cfg.h").write_text(cfg_header(model))
-    exe = mdir / f"drv_{name}"
-    cmd = ["gcc", *GCC_FLAGS, "-include", str(mdir / "cfg.h")]
+    exe = mdir / (f"drv_{name}_portable" if portable else f"drv_{name}")
+    cmd = ["gcc", *(GCC_PORTABLE if portable else GCC_FLAGS), "-include", str(mdir / "cfg.h")]
     if casadi_dir:
         cmd += ["-DUSE_CASADI", "-I", str(casadi_dir)]
     cmd += ["-o", str(exe), str(HERE / "driver.c"), str(csrc), "-lm"]
@@ -766,6 +772,19 @@ def compile_driver(model, name, csrc, casadi_dir=None, timeout=600):
     if p.returncode != 0:
         raise RuntimeError(f"gcc failed ({' '.join(cmd)}):\n{p.stderr[-3000:]}")
     return exe, dt, " ".join(cmd)
+
+
+def portable_driver(res, args, model, tool, stage, name, csrc, casadi_dir, check_states, checks, **extra):
+    """Builds, checks (into `checks`) and times the portable driver of `csrc`; records `stage`."""
+    try:
+        exe, _, cmd = compile_driver(model, name, csrc, casadi_dir=casadi_dir, timeout=args.timeout * 5, portable=True)
+    except (RuntimeError, subprocess.TimeoutExpired) as e:
+        res.add(model, tool, stage, skipped=str(e)[:500], **extra)
+        return
+    checks[f"{tool} portable"] = driver_check(exe, check_states)
+    print(f"  {tool} portable timing ...", flush=True)
+    ns, calls = bench_driver(exe, args)
+    res.add(model, tool, stage, ns, unit="ns/call", calls=calls, flags=" ".join(GCC_PORTABLE), **extra)
 
 
 def bench_driver(exe, args):
@@ -1075,6 +1094,8 @@ def main():
                 ns, calls = bench_driver(exe, args)
                 res.add(model, "sympy-c", "sympy_c_ns", ns, unit="ns/call", calls=calls, flags=" ".join(GCC_FLAGS),
                         **{"from": f"sympy-{method}"})
+                portable_driver(res, args, model, "sympy-c", "sympy_c_portable_ns", f"sympy-{method}",
+                                mdir / f"sympy-{method}.c", None, check_states, checks, **{"from": f"sympy-{method}"})
         if primary is None:
             res.add(model, "sympy-c", "sympy_c_ns", skipped="no SymPy derivation finished")
         if "casadi" in infos:
@@ -1088,6 +1109,8 @@ def main():
                 ns, calls = bench_driver(exe, args)
                 res.add(model, "casadi-c", "casadi_c_ns", ns, unit="ns/call", calls=calls, flags=" ".join(GCC_FLAGS),
                         what=WHAT["casadi_c_ns"] + " (p as an input)")
+                portable_driver(res, args, model, "casadi-c", "casadi_c_portable_ns", "casadi", cdir / "rhs_casadi.c", cdir,
+                                check_states, checks)
             except (RuntimeError, subprocess.TimeoutExpired) as e:
                 res.add(model, "casadi-c", "casadi_c_ns", skipped=str(e)[:500])
         else:
