@@ -562,6 +562,76 @@ pub fn linear_state_space(
     (stmts, tail)
 }
 
+/// The Jacobians' right-hand sides solved one by one with the unrolled
+/// Cholesky factor: with `jx`, the state Jacobian's 2N columns (∂q̈/∂q_k
+/// from `dq_rhs`, then ∂q̈/∂q̇_k = M⁻¹ ∂r/∂q̇_k), with `ju` the input
+/// Jacobian's NU (∂q̈/∂u_j = M⁻¹ B_j). Returns the solved columns' names,
+/// (state, input); the solves are in `chol`'s statements.
+#[allow(clippy::type_complexity)]
+fn unrolled_solves(
+    chol: &mut Chol,
+    t: &Taken,
+    dq_rhs: &dyn Fn(usize, usize, &mut OpCount) -> TokenStream,
+    jx: bool,
+    ju: bool,
+    ops: &mut OpCount,
+) -> (Vec<Vec<proc_macro2::Ident>>, Vec<Vec<proc_macro2::Ident>>) {
+    let n = chol.n;
+    let mut jx_cols = Vec::new();
+    let mut ju_cols = Vec::new();
+    if jx {
+        for k in 0..n {
+            let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, ops)).collect();
+            jx_cols.push(chol.solve(&b, ops));
+        }
+        for k in 0..n {
+            let b: Vec<TokenStream> = (0..n).map(|i| t.dr_dqd[i][k].clone()).collect();
+            jx_cols.push(chol.solve(&b, ops));
+        }
+    }
+    if ju {
+        // B_q has N rows of NU entries when the input Jacobian is wanted.
+        let nu = t.bq.first().map_or(0, Vec::len);
+        for j in 0..nu {
+            let b: Vec<TokenStream> = (0..n).map(|i| t.bq[i][j].clone()).collect();
+            ju_cols.push(chol.solve(&b, ops));
+        }
+    }
+    (jx_cols, ju_cols)
+}
+
+/// The input Jacobian's NU right-hand sides B_q solved by `solver` in a
+/// loop, in place in `_urows` (the tree's factorization, which forms no M).
+fn looped_input_jacobian(n: usize, nu: usize, t: &Taken, solver: &Solver, ops: &mut OpCount) -> TokenStream {
+    solver.count(n, nu, ops);
+    let rows: Vec<TokenStream> = t.bq.iter().map(|r| quote!([#(#r),*])).collect();
+    let solve = solver.solve(quote!(_urows));
+    quote! {
+        let mut _urows: [[f64; NU]; NQ] = [#(#rows),*];
+        #solve
+    }
+}
+
+/// The 2N×NU input matrix [[0], [Z]] whose lower rows are `_urows`, as
+/// [`looped_input_jacobian`] leaves them.
+fn solved_input_matrix(n: usize, nu: usize) -> TokenStream {
+    let rows: Vec<TokenStream> = (0..2 * n)
+        .map(|i| {
+            let cells: Vec<TokenStream> = (0..nu)
+                .map(|j| match i.checked_sub(n) {
+                    None => quote!(0.0),
+                    Some(r) => {
+                        let (r, j) = (proc_macro2::Literal::usize_unsuffixed(r), proc_macro2::Literal::usize_unsuffixed(j));
+                        quote!(_urows[#r][#j])
+                    }
+                })
+                .collect();
+            quote!([#(#cells),*])
+        })
+        .collect();
+    quote!([#(#rows),*])
+}
+
 /// The body of `rhs`, `jacobian_x`, `jacobian_u` or `rhs_and_jacobians`:
 /// M and r = Q − h from the DAG, the Cholesky factor of M, q̈ = M⁻¹r, and
 /// for the Jacobians ∂q̈/∂q_k = M⁻¹(∂r/∂q_k − (∂M/∂q_k) q̈),
@@ -654,39 +724,11 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
     };
     let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
     let (row_lets, jx_loop) = if looped { looped_state_jacobian(n, &t, &dq_rhs, &solver, &mut ops) } else { (vec![], quote!()) };
-    let mut jx_cols: Vec<Vec<proc_macro2::Ident>> = Vec::new();
-    let mut ju_cols = Vec::new();
-    let mut ju_loop = quote!();
-    match &mut chol {
-        Some(chol) => {
-            if need_jx && !looped {
-                for k in 0..n {
-                    let b: Vec<TokenStream> = (0..n).map(|i| dq_rhs(i, k, &mut ops)).collect();
-                    jx_cols.push(chol.solve(&b, &mut ops));
-                }
-                for k in 0..n {
-                    let b: Vec<TokenStream> = (0..n).map(|i| t.dr_dqd[i][k].clone()).collect();
-                    jx_cols.push(chol.solve(&b, &mut ops));
-                }
-            }
-            if need_ju {
-                for j in 0..nu {
-                    let b: Vec<TokenStream> = (0..n).map(|i| t.bq[i][j].clone()).collect();
-                    ju_cols.push(chol.solve(&b, &mut ops));
-                }
-            }
-        }
-        None if need_ju => {
-            solver.count(n, nu, &mut ops);
-            let rows: Vec<TokenStream> = t.bq.iter().map(|r| quote!([#(#r),*])).collect();
-            let solve = solver.solve(quote!(_urows));
-            ju_loop = quote! {
-                let mut _urows: [[f64; NU]; NQ] = [#(#rows),*];
-                #solve
-            };
-        }
-        None => {}
-    }
+    let (jx_cols, ju_cols) = match &mut chol {
+        Some(chol) => unrolled_solves(chol, &t, &dq_rhs, need_jx && !looped, need_ju, &mut ops),
+        None => (Vec::new(), Vec::new()),
+    };
+    let ju_loop = if chol.is_none() && need_ju { looped_input_jacobian(n, nu, &t, &solver, &mut ops) } else { quote!() };
     if let Some(chol) = chol {
         body.extend(chol.stmts);
     }
@@ -698,21 +740,7 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
     let ju_out = if !need_ju {
         quote!()
     } else if tree {
-        let rows: Vec<TokenStream> = (0..nx)
-            .map(|i| {
-                let cells: Vec<TokenStream> = (0..nu)
-                    .map(|j| match i.checked_sub(n) {
-                        None => quote!(0.0),
-                        Some(r) => {
-                            let (r, j) = (proc_macro2::Literal::usize_unsuffixed(r), proc_macro2::Literal::usize_unsuffixed(j));
-                            quote!(_urows[#r][#j])
-                        }
-                    })
-                    .collect();
-                quote!([#(#cells),*])
-            })
-            .collect();
-        quote!([#(#rows),*])
+        solved_input_matrix(n, nu)
     } else {
         input_matrix(n, &ju_cols)
     };
