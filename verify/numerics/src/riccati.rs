@@ -218,7 +218,7 @@ pub fn care(
     // --- Newton–Kleinman from each start until one passes the checks ------------
     let mut best_failure: Option<RiccatiError> = None;
     for k0 in starts {
-        match newton_kleinman(a, b, &q, &r, &rinv_bt, &g, k0) {
+        match newton_kleinman(a, b, &q, &r, &rinv_bt, k0) {
             Ok(lqr) => return Ok(lqr),
             Err(e) => {
                 if best_failure.is_none() {
@@ -290,8 +290,7 @@ pub fn care_relative_residual(
         .lu()
         .solve(&b.transpose())
         .expect("care_relative_residual: R is singular");
-    let g = b * rinv_bt;
-    relative_residual_g(a, &g, q, p)
+    relative_residual(a, b, &rinv_bt, q, p)
 }
 
 // ----------------------------------------------------------------------------------
@@ -505,15 +504,21 @@ fn lyapunov(ac: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     x.iter().all(|v| v.is_finite()).then(|| symmetric_part(&x))
 }
 
-fn relative_residual_g(
+/// The relative residual of the CARE at `P`, with `PBR⁻¹BᵀP` formed as
+/// `(PB)·(R⁻¹BᵀP)`. Formed as `P·G·P` with `G = BR⁻¹Bᵀ` explicit, the
+/// rounding of G is magnified by ‖P‖²: with ‖P‖ ≈ 6e7 and P's large part
+/// in G's null space (a random 8-state, 1-input system), that form gave
+/// 1.8e-9 for a P whose residual is 1.5e-12.
+fn relative_residual(
     a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    rinv_bt: &DMatrix<f64>,
     q: &DMatrix<f64>,
     p: &DMatrix<f64>,
 ) -> f64 {
     let atp = a.transpose() * p;
     let pa = p * a;
-    let pgp = p * g * p;
+    let pgp = (p * b) * (rinv_bt * p);
     let res = &atp + &pa - &pgp + q;
     let denom = atp.norm() + pa.norm() + pgp.norm() + q.norm();
     if denom == 0.0 {
@@ -523,14 +528,12 @@ fn relative_residual_g(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn newton_kleinman(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     rinv_bt: &DMatrix<f64>,
-    g: &DMatrix<f64>,
     k0: DMatrix<f64>,
 ) -> Result<Lqr, RiccatiError> {
     let mut k = k0;
@@ -544,7 +547,7 @@ fn newton_kleinman(
         let Some(p) = lyapunov(&ac, &rhs) else {
             break;
         };
-        let res = relative_residual_g(a, g, q, &p);
+        let res = relative_residual(a, b, rinv_bt, q, &p);
         let k_new = rinv_bt * &p;
         let dk = (&k_new - &k).norm() / k_new.norm().max(f64::MIN_POSITIVE);
         let improved = best.as_ref().is_none_or(|(r0, _)| res < *r0);
