@@ -44,7 +44,7 @@ pub use error::{ErrorKind, ModelError};
 pub use algebra::expr::{Expr, Func, Rational, Symbol};
 pub use derivation::{Derivation, Joint, JointKind, KinematicTree, Linearization, Stability};
 pub use pipeline::{derive, derive_beside};
-pub use model::Model;
+pub use model::{Model, read_text as read_model_text};
 
 /// Loads a mechanism file and derives its equations of motion.
 pub fn load_and_derive(path: impl AsRef<std::path::Path>) -> Result<Derivation, ModelError> {

@@ -352,3 +352,26 @@ fn seeded_mutation_fuzz() {
     // Both outcomes occur: the mutations are neither all fatal nor all harmless.
     assert!(ok > cases / 20 && errors > cases / 2, "{ok} derived, {errors} refused");
 }
+/// A file that is not UTF-8 is refused with the line, the column and the
+/// byte offset of its first bad byte, and the byte, not with the standard
+/// library's "stream did not contain valid UTF-8".
+#[test]
+fn a_file_that_is_not_utf8_names_the_line_column_and_byte() {
+    let dir = std::env::temp_dir().join(format!("lagrangen-hostile-utf8-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("latin1.toml");
+    // "description = \"Kolben\xfcberhitzung\"" on line 2 (Latin-1 ü), after a
+    // line with two-byte UTF-8 characters so that columns count characters.
+    let mut bytes = "name = \"m\" # Ü é\n".as_bytes().to_vec();
+    bytes.extend_from_slice(b"description = \"Kolben\xfcberhitzung\"\n");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = Model::load(&path).unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Io);
+    assert_eq!(e.file, path);
+    let offset = "name = \"m\" # Ü é\n".len() + "description = \"Kolben".len();
+    for part in ["not UTF-8", "0xfc", "line 2", "column 22", &format!("byte offset {offset}")] {
+        assert!(e.message.contains(part), "`{part}` missing from: {e}");
+    }
+    assert!(!e.to_string().contains("stream did not contain"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -18,14 +18,36 @@ mod types;
 pub use raw::*;
 pub use types::*;
 
+/// Reads a mechanism file as text. A file that is not UTF-8 is refused
+/// with the line, the column (in characters) and the byte offset of its
+/// first invalid byte, and the byte itself.
+pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| ModelError::new(ErrorKind::Io, path, "", None, format!("cannot read the file: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let before = std::str::from_utf8(&bytes[..good]).unwrap_or_default();
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().unwrap_or_default().chars().count() + 1;
+        ModelError::new(
+            ErrorKind::Io,
+            path,
+            "",
+            None,
+            format!(
+                "the file is not UTF-8 text: byte 0x{:02x} at line {line}, column {column} (byte offset {good}) does not start a valid UTF-8 character; save the file as UTF-8",
+                bytes[good]
+            ),
+        )
+    })
+}
+
 impl Model {
     /// Reads and validates a mechanism file.
     pub fn load(path: impl AsRef<Path>) -> Result<Model> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ModelError::new(ErrorKind::Io, path, "", None, format!("cannot read the file: {e}"))
-        })?;
-        Model::from_str(&text, path)
+        Model::from_str(&read_text(path)?, path)
     }
 
     /// The model's name as the file declares it (`name = "…"`, else the
