@@ -1,11 +1,11 @@
-//! The generator fingerprint: a hash of the sources that decide what the
-//! generator emits (this crate's `src/`, `runtime/` and `templates/`, and
-//! `lagrangen-derive`'s `src/` when it sits beside this crate, as in the
-//! workspace). It is written in every generated header, so that the
-//! `Builder` can tell an up-to-date output from one made by another
-//! generator without deriving, and so that a change of the generator shows
-//! in the committed files. A published crate has no sibling `derive/`, and
-//! its version alone identifies it.
+//! The generator's build id: a hash of the sources that decide what the
+//! generator emits (this crate's `src/` and `templates/`, and, when they
+//! sit beside this crate as in the workspace, `lagrangen-derive`'s and
+//! `lagrangen-ir`'s `src/`). It is a cache key only: the `Builder` writes
+//! it into a build script's `OUT_DIR` (`mechanisms.rs`) to know the
+//! modules there as its own, and never into a committed file, whose
+//! headers name the version alone, so that a change of the generator's
+//! source that leaves its output alone changes no generated file.
 
 use std::path::{Path, PathBuf};
 
@@ -23,7 +23,7 @@ fn files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 fn main() {
     let root = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-    let dirs = [root.join("src"), root.join("runtime"), root.join("templates"), root.join("../derive/src")];
+    let dirs = [root.join("src"), root.join("templates"), root.join("../derive/src"), root.join("../ir/src")];
     let mut all = Vec::new();
     for d in &dirs {
         if d.is_dir() {
@@ -50,5 +50,5 @@ fn main() {
         eat(&std::fs::read(path).unwrap_or_default());
         eat(&[0]);
     }
-    println!("cargo:rustc-env=LAGRANGEN_GENERATOR_FINGERPRINT={h:016x}");
+    println!("cargo:rustc-env=LAGRANGEN_GENERATOR_BUILD={h:016x}");
 }

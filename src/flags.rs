@@ -22,7 +22,7 @@ pub fn number(flag: &str, s: &str, text: &str) -> Result<f64, String> {
 }
 
 /// Applies `--set NAME=VALUE` through `Params::set`, then `validate`.
-pub fn apply_sets<P: lagrangen_generated::Parameters>(p: &mut P, sets: &[String]) -> Result<(), String> {
+pub fn apply_sets<P: lagrangen_runtime::Parameters>(p: &mut P, sets: &[String]) -> Result<(), String> {
     for s in sets {
         let (name, value) = name_value("--set", s)?;
         let v = number("--set", s, value)?;

@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use lagrangen_generated::{Kind, Mechanism, Parameters};
+use lagrangen_runtime::{Kind, Mechanism, Parameters};
 use lagrangen_interp::RuntimeModel;
 use lagrangen_study::lqr::{self, Design, Reference, Run};
 use lagrangen_plot::{Figure, Panel, Series};

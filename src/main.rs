@@ -101,8 +101,8 @@ enum Command {
         /// when no FILE is given.
         #[arg(long)]
         models: Option<PathBuf>,
-        /// The source folder to write: `lib.rs`, `_lagrangen.rs` and
-        /// `models/<name>.rs` (default `generated/src`).
+        /// The source folder to write: `lib.rs` and `models/<name>.rs`
+        /// (default `generated/src`); the crate depends on lagrangen-runtime.
         #[arg(long, conflicts_with = "crate_dir")]
         out: Option<PathBuf>,
         /// Write a whole crate into DIR (`Cargo.toml` and `src/`) that builds
@@ -112,6 +112,11 @@ enum Command {
         /// The package name of `--crate` (default: the folder's name).
         #[arg(long, requires = "crate_dir")]
         crate_name: Option<String>,
+        /// The lagrangen-runtime crate that `--crate` depends on by path
+        /// (default: `runtime/` of the lagrangen source tree this program
+        /// was built from).
+        #[arg(long, value_name = "DIR", requires = "crate_dir")]
+        runtime: Option<PathBuf>,
         /// Write nothing; exit 1 and show which files are stale (with a
         /// short diff) when the output is not what the models produce.
         #[arg(long)]
@@ -319,7 +324,8 @@ fn package_name(dir: &Path) -> Result<String, String> {
 }
 
 /// `lagrangen gen`: write, or with `--check` compare, the generated code.
-fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathBuf>, crate_dir: Option<PathBuf>, crate_name: Option<String>, check: bool, force: bool) -> Result<(), String> {
+#[allow(clippy::too_many_arguments)]
+fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathBuf>, crate_dir: Option<PathBuf>, crate_name: Option<String>, runtime: Option<PathBuf>, check: bool, force: bool) -> Result<(), String> {
     let models = if files.is_empty() && models.is_none() { Some(PathBuf::from("models")) } else { models };
     // The command recorded in headers: what was run, with the defaults
     // spelled out, so that `gen` and `gen --check` agree however they were typed.
@@ -352,7 +358,14 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
                     package_name(dir)?
                 }
             };
-            builder.layout(lagrangen_codegen::Layout::Crate { name }).out_dir(dir)
+            let builder = builder.layout(lagrangen_codegen::Layout::Crate { name }).out_dir(dir);
+            match &runtime {
+                Some(r) => {
+                    cmd.push_str(&format!(" --runtime {}", typed(r)));
+                    builder.runtime(r)
+                }
+                None => builder,
+            }
         }
         None => {
             let out = out.unwrap_or_else(|| PathBuf::from("generated/src"));
@@ -387,7 +400,7 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
 
 #[allow(clippy::too_many_arguments)]
 fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, out: &Path) -> Result<(), String> {
-    use lagrangen_generated::{Kind, Mechanism};
+    use lagrangen_runtime::{Kind, Mechanism};
     let rt = child::runtime_model(model)?;
     let mut p = rt.default_params();
     flags::apply_sets(&mut p, sets)?;
@@ -491,7 +504,7 @@ fn run(cli: Cli) -> Result<(), String> {
             eprintln!("wrote {}", out.display());
             Ok(())
         }
-        Command::Gen { files, models, out, crate_dir, crate_name, check, force } => generate_code(files, models, out, crate_dir, crate_name, check, force),
+        Command::Gen { files, models, out, crate_dir, crate_name, runtime, check, force } => generate_code(files, models, out, crate_dir, crate_name, runtime, check, force),
         Command::Derive { model, format, out, force } => {
             let m = load(model.as_deref())?;
             let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;

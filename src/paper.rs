@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use lagrangen_generated::Mechanism;
+use lagrangen_runtime::Mechanism;
 use lagrangen_paper::Engine;
 use serde_json::{Value, json};
 

@@ -25,12 +25,14 @@ fn write(path: &Path, text: &str) {
 
 /// A crate whose build.rs generates `model` into OUT_DIR.
 fn scratch_crate(dir: &Path, name: &str, model: &str) {
-    let codegen = root().join("codegen");
+    let (codegen, runtime) = (root().join("codegen"), root().join("runtime"));
     write(
         &dir.join("Cargo.toml"),
         &format!(
-            "[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2024\"\npublish = false\n\n[features]\nlibm = []\n\n\
+            "[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2024\"\npublish = false\n\n\
+             [dependencies]\nlagrangen-runtime = {{ path = {:?} }}\n\n\
              [build-dependencies]\nlagrangen-codegen = {{ path = {:?} }}\n",
+            runtime.display().to_string(),
             codegen.display().to_string()
         ),
     );

@@ -17,21 +17,14 @@
 //! ```
 
 use lagrangen_derive::family::n_link_pendulum;
-use lagrangen_derive::numeric::Lcg;
 use lagrangen_derive::{Model, derive};
 use lagrangen_interp::{Mechanism, Parameters, RuntimeModel};
 use lagrangen_numerics::ode::{AdaptiveOptions, dop853};
 
 const N: usize = 50;
 
-/// Reproducible uniform samples in [lo, hi), from derive's sample generator.
-struct Rng(Lcg);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.0.next_f64()
-    }
-}
+/// Reproducible uniform samples (the project's seeded generator).
+use lagrangen_runtime::rng::SplitMix64 as Rng;
 
 /// The hand-derived M (module documentation) for masses `m` and lengths `l`.
 fn hand_mass_matrix(q: &[f64], m: &[f64], l: &[f64]) -> Vec<f64> {
@@ -58,7 +51,7 @@ fn the_50_link_pendulum_has_the_hand_derived_mass_matrix_and_conserves_energy() 
     assert_eq!(rt.nq(), N);
     // Masses and lengths away from 1, so that a swapped index shows.
     let mut p = rt.default_params();
-    let mut rng = Rng(Lcg(50));
+    let mut rng = Rng::new(50);
     let (mut m, mut l) = (vec![0.0; N], vec![0.0; N]);
     for i in 0..N {
         m[i] = rng.uniform(0.5, 2.0);

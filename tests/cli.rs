@@ -363,9 +363,22 @@ fn gen_crate_builds_standalone_with_std_and_no_std_whatever_the_model_names() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in ["Cargo.toml", "src/lib.rs", "src/_lagrangen.rs", "src/models/lib.rs", "src/models/m.rs", "src/models/main.rs"] {
+    for f in ["Cargo.toml", "src/lib.rs", "src/models/lib.rs", "src/models/m.rs", "src/models/main.rs"] {
         assert!(krate.join(f).is_file(), "{f}");
     }
+    // The crate depends on the one runtime crate, by a path relative to it
+    // that leads to this workspace's `runtime/`.
+    let manifest: toml::Table = std::fs::read_to_string(krate.join("Cargo.toml")).unwrap().parse().unwrap();
+    let rel = manifest["dependencies"]["lagrangen-runtime"]["path"].as_str().unwrap().to_string();
+    assert!(!Path::new(&rel).is_absolute(), "{rel}");
+    assert_eq!(krate.join(&rel).canonicalize().unwrap(), Path::new(env!("CARGO_MANIFEST_DIR")).join("runtime").canonicalize().unwrap());
+    // A runtime folder that does not exist is refused, naming it and the
+    // flag, before anything is written.
+    let elsewhere = dir.join("elsewhere");
+    let o = lagrangen().arg("gen").arg(dir.join("m.toml")).arg("--crate").arg(&elsewhere).arg("--runtime").arg(dir.join("no-such-runtime")).output().unwrap();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no-such-runtime") && stderr(&o).contains("--runtime"), "{}", stderr(&o));
+    assert!(!elsewhere.exists(), "nothing may be written");
     assert!(!krate.join("src/main.rs").exists(), "a model named main must not become a binary");
     // A probe of the user's: rhs of each module at fixed states, printed exactly.
     std::fs::create_dir_all(krate.join("src/bin")).unwrap();

@@ -108,7 +108,7 @@ fn cargo() -> Command {
 }
 
 #[test]
-fn generated_crate_has_no_dependencies() {
+fn generated_crate_depends_on_the_runtime_alone() {
     let o = cargo()
         .args(["metadata", "--format-version", "1", "--locked", "--manifest-path"])
         .arg(root().join("Cargo.toml"))
@@ -123,15 +123,24 @@ fn generated_crate_has_no_dependencies() {
         .find(|p| p["name"] == "lagrangen-generated")
         .map(|p| p["id"].clone())
         .expect("lagrangen-generated in the workspace");
-    let node = v["resolve"]["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap();
-    let deps = node["deps"].as_array().unwrap();
-    assert!(deps.is_empty(), "lagrangen-generated must have no dependencies, found {deps:?}");
-    // The only declared dependency is the optional libm.
-    let pkg = v["packages"].as_array().unwrap().iter().find(|p| p["id"] == id).unwrap();
-    for d in pkg["dependencies"].as_array().unwrap() {
+    let package = |id: &serde_json::Value| v["packages"].as_array().unwrap().iter().find(|p| &p["id"] == id).unwrap().clone();
+    let resolved = |id: &serde_json::Value| -> Vec<serde_json::Value> {
+        let node = v["resolve"]["nodes"].as_array().unwrap().iter().find(|n| &n["id"] == id).unwrap();
+        node["deps"].as_array().unwrap().iter().map(|d| d["pkg"].clone()).collect()
+    };
+    // lagrangen-generated → lagrangen-runtime → nothing (libm only when
+    // its optional feature is on, which the workspace never turns on).
+    let deps = resolved(&id);
+    assert_eq!(deps.len(), 1, "lagrangen-generated must depend on lagrangen-runtime alone, found {deps:?}");
+    let runtime = package(&deps[0]);
+    assert_eq!(runtime["name"], "lagrangen-runtime");
+    assert!(resolved(&deps[0]).is_empty(), "lagrangen-runtime must have no dependencies, found {:?}", resolved(&deps[0]));
+    for d in runtime["dependencies"].as_array().unwrap() {
         assert_eq!(d["name"], "libm");
         assert_eq!(d["optional"], true);
     }
+    let declared: Vec<String> = package(&id)["dependencies"].as_array().unwrap().iter().map(|d| d["name"].as_str().unwrap().to_string()).collect();
+    assert_eq!(declared, ["lagrangen-runtime"]);
 }
 
 #[test]
@@ -233,7 +242,7 @@ fn energy_is_conserved_by_the_generated_dynamics() {
 /// A 16-link pendulum on a cart: its long functions are split into blocks
 /// (unsplit, a debug build overflows rustc's stack at about 3 000 `let`s in
 /// a row), q̈ and the Jacobians' solves use the kinematic tree
-/// (`_m::tree_solve_rows`; the linearization's solves loop with its
+/// (`_rt::linalg::tree_solve_rows`; the linearization's solves loop with its
 /// closed-form M's Cholesky factor), the module builds in debug and in release with
 /// no dependencies, and the release build's `rhs`, `jacobian_x` and
 /// `jacobian_u` agree with the derivation evaluated independently here
@@ -248,11 +257,11 @@ fn a_large_model_builds_in_debug_and_release_and_agrees() {
     std::fs::write(&path, lagrangen_derive::family::n_link_pendulum(16, true).unwrap()).unwrap();
     let d = derive(&Model::load(&path).unwrap()).unwrap();
     let src = lagrangen_codegen::generate_source(&d).unwrap();
-    assert!(src.contains("let [") && src.contains("m::tree_solve_rows"), "expected split blocks and the looped tree solve");
+    assert!(src.contains("let [") && src.contains("linalg::tree_solve_rows"), "expected split blocks and the looped tree solve");
     // The linearization factors its closed-form M(q*); the dynamics never factor M.
     let jacobians = src.split("pub fn rhs_and_jacobians(").nth(1).and_then(|s| s.split("\npub fn ").next()).expect("rhs_and_jacobians");
-    assert!(jacobians.contains("m::tree_solve_rows") && !jacobians.contains("m::cholesky_solve_rows"), "the Jacobians should not factor M");
-    assert!(src.contains("m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _rows)"), "the linearization's solves are looped");
+    assert!(jacobians.contains("linalg::tree_solve_rows") && !jacobians.contains("linalg::cholesky_solve_rows"), "the Jacobians should not factor M");
+    assert!(src.contains("linalg::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _rows)"), "the linearization's solves are looped");
     let r = lagrangen_bench::build_and_call("pendulum_cart_16", &src, &dir.join("crates"), 1, 3).unwrap();
     let (x, u, f) = r.sample;
     let (jx, ju) = r.sample_jacobians;
@@ -321,7 +330,7 @@ fn builder_does_not_derive_an_unchanged_model_again() {
     let first = run();
     let module = out.join("models/slider_crank.rs");
     assert!(first.files.iter().any(|f| f.path == module && f.derived));
-    for f in ["mechanisms.rs", "_lagrangen.rs", "models/slider_crank.rs"] {
+    for f in ["mechanisms.rs", "models/slider_crank.rs"] {
         assert!(out.join(f).is_file(), "{f}");
     }
     let stamp = std::fs::metadata(&module).unwrap().modified().unwrap();

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use lagrangen_derive::numeric::Lcg;
+use lagrangen_runtime::rng::SplitMix64 as Lcg;
 use lagrangen_derive::{Derivation, Model, derive};
 use lagrangen_generated as gen_;
 use lagrangen_generated::{Kind, Mechanism, Parameters};
@@ -152,7 +152,7 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
 
 /// Random states, velocities and inputs of `m` (fixed seed).
 fn samples(m: &impl Mechanism, count: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
-    let mut rng = Lcg(seed);
+    let mut rng = Lcg::new(seed);
     let (nq, nx, nu) = (m.nq(), m.nx(), m.nu());
     let xs = (0..count).map(|_| (0..nx).map(|i| if i < nq { -3.0 + 6.0 * rng.next_f64() } else { -5.0 + 10.0 * rng.next_f64() }).collect()).collect();
     let us = (0..count).map(|_| (0..nu).map(|_| -2.0 + 4.0 * rng.next_f64()).collect()).collect();

@@ -22,7 +22,7 @@ use lagrangen_codegen::dag::{Dag, Id};
 use lagrangen_codegen::{forward, recursive};
 use lagrangen_derive::algebra::expr::lookup;
 use lagrangen_derive::family::n_link_pendulum;
-use lagrangen_derive::numeric::Lcg;
+use lagrangen_runtime::rng::SplitMix64 as Lcg;
 use lagrangen_derive::{Derivation, Expr, JointKind, Model, derive};
 
 fn pendulum(links: usize, cart: bool) -> Derivation {
@@ -152,7 +152,7 @@ fn check_chain(links: usize, cart: bool, states: usize, jacobians: bool) {
         assert_eq!(joint.parent, j.checked_sub(1), "{what}: the parent of `{body}`");
     }
     let rec = recursive_form(&d);
-    let mut rng = Lcg(0x7ee5 + links as u64 * 2 + cart as u64);
+    let mut rng = Lcg::new(0x7ee5 + links as u64 * 2 + cart as u64);
     for s in 0..states {
         let env = random_env(&d, &mut rng);
         let v = forward::eval(&rec.dag, &|name| lookup(&env, name));
@@ -371,7 +371,7 @@ fn a_branching_tree_with_a_slider_springs_damping_and_point_forces() {
     }
     assert_eq!(tree.joints[arm].parent, None);
     let rec = recursive_form(&d);
-    let mut rng = Lcg(0xb4a);
+    let mut rng = Lcg::new(0xb4a);
     for _ in 0..20 {
         let mut vars = BTreeMap::new();
         let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();

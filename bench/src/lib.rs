@@ -6,7 +6,7 @@
 //!   code, split into parse, derive, simplify, checks, linearize and emit
 //!   (token building and formatting), with the size of the generated code;
 //! * [`build_and_call`]: the rustc build time of a generated module (debug
-//!   and release) in a scratch crate with no dependencies, and ns per call
+//!   and release) in a scratch crate that depends on lagrangen-runtime alone, and ns per call
 //!   of its `rhs`, `jacobian_x` and `rhs_and_jacobians`, timed in that crate;
 //! * [`closed_loop`]: the paper's nonlinear closed loop (Fig. 6) over 10 s at
 //!   its tolerance (rtol 1e-9, atol 1e-12): wall time and RHS evaluations.
@@ -249,10 +249,6 @@ use std::hint::black_box;
 use std::time::Instant;
 use scratch::model as g;
 
-fn lcg(s: &mut u64) -> f64 {
-    *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-    (*s >> 11) as f64 / (1u64 << 53) as f64
-}
 
 fn measure<R>(xs: &[([f64; g::NX], [f64; g::NU])], samples: usize, mut f: impl FnMut(&[f64; g::NX], &[f64; g::NU]) -> R) -> Vec<f64> {
     let mut reps = 1usize;
@@ -272,14 +268,14 @@ fn measure<R>(xs: &[([f64; g::NX], [f64; g::NU])], samples: usize, mut f: impl F
 fn main() {
     let samples: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(15);
     let p = g::Params::default();
-    let mut s = 0x5eedu64;
+    let mut s = lagrangen_runtime::rng::SplitMix64::new(0x5eed);
     let xs: Vec<([f64; g::NX], [f64; g::NU])> = (0..256).map(|_| {
         let mut x = [0.0; g::NX];
         for (i, v) in x.iter_mut().enumerate() {
-            *v = if i < g::NQ { (lcg(&mut s) - 0.5) * 2.0 } else { (lcg(&mut s) - 0.5) * 4.0 };
+            *v = if i < g::NQ { s.uniform(-1.0, 1.0) } else { s.uniform(-2.0, 2.0) };
         }
         let mut u = [0.0; g::NU];
-        for v in u.iter_mut() { *v = (lcg(&mut s) - 0.5) * 0.2; }
+        for v in u.iter_mut() { *v = s.uniform(-0.1, 0.1); }
         (x, u)
     }).collect();
     // One evaluation for checking: the state, the input and rhs there.
@@ -313,7 +309,7 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<f64, String> {
 
 /// Writes `source` (a generated module) into a scratch crate under `dir`,
 /// builds it `repeat` times in debug and in release from a clean target
-/// folder (`cargo build --lib --offline`, no dependencies), then times its
+/// folder (`cargo build --lib --offline`; the only dependency is lagrangen-runtime, by path), then times its
 /// functions with `samples` samples.
 pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, samples: usize) -> Result<BuildResult, String> {
     // Absolute: cargo runs in the crate's folder, and CARGO_TARGET_DIR and
@@ -323,14 +319,17 @@ pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, sampl
     let src = root.join("src");
     std::fs::create_dir_all(&src).map_err(|e| format!("{}: {e}", src.display()))?;
     let write = |p: PathBuf, s: &str| std::fs::write(&p, s).map_err(|e| format!("{}: {e}", p.display()));
+    // The generated module depends on lagrangen-runtime, by path (it has
+    // no dependencies of its own, so `--offline` builds it).
+    let runtime = lagrangen_codegen::default_runtime_dir();
+    let runtime = runtime.canonicalize().map_err(|e| format!("{}: {e}", runtime.display()))?;
+    let runtime = runtime.to_string_lossy().replace('\\', "/");
     write(
         root.join("Cargo.toml"),
-        "[package]\nname = \"scratch\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n[workspace]\n\n[features]\ndefault = [\"std\"]\nstd = []\n# Declared for the math shim's cfg; never enabled here (no dependencies).\nlibm = []\n\n[profile.release]\ncodegen-units = 16\n",
+        &format!("[package]\nname = \"scratch\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n[workspace]\n\n[dependencies]\nlagrangen-runtime = {{ path = \"{runtime}\" }}\n\n[profile.release]\ncodegen-units = 16\n"),
     )?;
-    // The generated module (`model`) and the run-time support it uses, as
-    // a generated crate root includes them.
-    write(src.join("lib.rs"), "mod _lagrangen {\n    include!(\"_lagrangen.rs\");\n}\npub mod model {\n    include!(\"model.rs\");\n}\n")?;
-    write(src.join("_lagrangen.rs"), lagrangen_codegen::RUNTIME)?;
+    // The generated module (`model`), as a generated crate root includes it.
+    write(src.join("lib.rs"), "pub mod model {\n    include!(\"model.rs\");\n}\n")?;
     write(src.join("model.rs"), source)?;
     write(src.join("main.rs"), HARNESS)?;
     let target = root.join("target");

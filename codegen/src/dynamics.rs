@@ -243,7 +243,7 @@ pub struct Form {
     /// q̈ by the articulated-body algorithm (else M⁻¹(Q − h) by Cholesky).
     pub rhs_recursive: bool,
     /// The Jacobians' solves with M by the articulated-body factorization
-    /// (`_m::tree_solve_rows`) instead of a Cholesky factor.
+    /// (`_rt::linalg::tree_solve_rows`) instead of a Cholesky factor.
     pub tree_solves: bool,
     /// The choice and its figures, for the doc comments.
     pub note: String,
@@ -348,8 +348,8 @@ impl Taken {
 }
 
 /// How the looped solves with M are made: with its Cholesky factor
-/// (`_m::cholesky_solve_rows`, the factor in `_chol_l`) or with the
-/// kinematic tree's articulated-body factorization (`_m::tree_solve_rows`,
+/// (`_rt::linalg::cholesky_solve_rows`, the factor in `_chol_l`) or with the
+/// kinematic tree's articulated-body factorization (`_rt::linalg::tree_solve_rows`,
 /// the joints in `_tree` and `_coupling`).
 enum Solver {
     Cholesky,
@@ -360,8 +360,8 @@ impl Solver {
     /// The statement that solves M·Z = B in place for the rows `b`.
     fn solve(&self, b: TokenStream) -> TokenStream {
         match self {
-            Solver::Cholesky => quote!(_m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut #b);),
-            Solver::Tree => quote!(_m::tree_solve_rows(&_tree, &_coupling, &mut #b);),
+            Solver::Cholesky => quote!(_rt::linalg::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut #b);),
+            Solver::Tree => quote!(_rt::linalg::tree_solve_rows(&_tree, &_coupling, &mut #b);),
         }
     }
 
@@ -385,7 +385,7 @@ impl Solver {
 }
 
 /// `let _chol_l = …; let _chol_inv = …;`: the Cholesky factor's locals as
-/// a matrix, and its pivots' reciprocals, for `_m::cholesky_solve_rows`
+/// a matrix, and its pivots' reciprocals, for `_rt::linalg::cholesky_solve_rows`
 /// (two coordinates or more, where [`Chol`] computes the reciprocals).
 fn cholesky_matrix(n: usize) -> TokenStream {
     let lrows: Vec<TokenStream> = (0..n)
@@ -403,7 +403,7 @@ fn cholesky_matrix(n: usize) -> TokenStream {
 
 /// `let _tree = …; let _coupling = …;`: the tree's joints with their
 /// factorization (`s`, `ud`, `inv_d`, `offset`: one token each, from the DAG) for
-/// `_m::tree_solve_rows`.
+/// `_rt::linalg::tree_solve_rows`.
 fn tree_joints(d: &Derivation, s: &[TokenStream], ud: &[TokenStream], inv_d: &[TokenStream], offset: &[TokenStream]) -> TokenStream {
     let tree = d.tree.as_ref().expect("tree solves need a tree");
     let joints: Vec<TokenStream> = tree
@@ -422,7 +422,7 @@ fn tree_joints(d: &Derivation, s: &[TokenStream], ud: &[TokenStream], inv_d: &[T
             let (u0, u1, u2) = (&ud[3 * j], &ud[3 * j + 1], &ud[3 * j + 2]);
             let id = &inv_d[j];
             let (d0, d1) = (&offset[2 * j], &offset[2 * j + 1]);
-            quote!(_m::TreeJoint { parent: #parent, own: #own, inv_a: #inv_a, s: [#s0, #s1, #s2], ud: [#u0, #u1, #u2], inv_d: #id, d: [#d0, #d1] })
+            quote!(_rt::linalg::TreeJoint { parent: #parent, own: #own, inv_a: #inv_a, s: [#s0, #s1, #s2], ud: [#u0, #u1, #u2], inv_d: #id, d: [#d0, #d1] })
         })
         .collect();
     let coupling: Vec<TokenStream> = tree
@@ -439,13 +439,13 @@ fn tree_joints(d: &Derivation, s: &[TokenStream], ud: &[TokenStream], inv_d: &[T
         .collect();
     let nc = proc_macro2::Literal::usize_unsuffixed(coupling.len());
     quote! {
-        let _tree: [_m::TreeJoint; NQ] = [#(#joints),*];
+        let _tree: [_rt::linalg::TreeJoint; NQ] = [#(#joints),*];
         let _coupling: [(usize, usize, f64); #nc] = [#(#coupling),*];
     }
 }
 
 /// The state Jacobian's 2N right-hand sides solved by loops over all
-/// columns at once (`_m::cholesky_solve_rows`, vectorized across the
+/// columns at once (`_rt::linalg::cholesky_solve_rows`, vectorized across the
 /// columns) rather than unrolled, from [`LOOP_SOLVE_MIN_NQ`] coordinates
 /// on: 2N·N² straight-line statements would dominate the code and its
 /// compile time, and a loop is as fast there. Returns the `let`s of the
@@ -511,7 +511,7 @@ fn name_cells(rows: &mut [Vec<TokenStream>], prefix: &str) -> Vec<TokenStream> {
 /// token each. Below [`LOOP_SOLVE_MIN_NQ`] coordinates M's Cholesky factor
 /// and all 2N + NU solves are unrolled; from there on the factor stays
 /// unrolled (N³/6 multiply-adds) and the solves run in a loop over all
-/// columns at once (`_m::cholesky_solve_rows`), as in `rhs_and_jacobians`:
+/// columns at once (`_rt::linalg::cholesky_solve_rows`), as in `rhs_and_jacobians`:
 /// unrolled, they are (2N + NU)·N² statements, most of a large model's
 /// code and of its compile time. Returns the statements and the tail
 /// expression `(A, B)`, with the operations added to `ops`.
@@ -547,9 +547,9 @@ pub fn linear_state_space(
     let tail = quote! {
         #factor
         let mut _rows: [[f64; NX]; NQ] = [#(#rows),*];
-        _m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _rows);
+        _rt::linalg::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _rows);
         let mut _urows: [[f64; NU]; NQ] = [#(#urows),*];
-        _m::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _urows);
+        _rt::linalg::cholesky_solve_rows(&_chol_l, &_chol_inv, &mut _urows);
         let mut _a = [[0.0f64; NX]; NX];
         let mut _b = [[0.0f64; NU]; NX];
         for _i in 0..NQ {

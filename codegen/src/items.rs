@@ -401,15 +401,22 @@ impl Conv {
                     }
                 }
                 let operand_before = self.prev == Prev::Operand;
-                let after_word = !self.last_word.is_empty();
-                self.last_word.clear();
+                let word = std::mem::take(&mut self.last_word);
+                let after_word = !word.is_empty();
                 match op.as_str() {
                     "," | ";" => {
                         self.text(&op);
                         self.text(" ");
                         self.prev = Prev::Open;
                     }
-                    "." | ".." | "::" | "..=" => {
+                    "::" => {
+                        // A path that starts with `::` after a keyword
+                        // (`use ::lagrangen_runtime`) keeps its space.
+                        self.space_if(self.prev == Prev::Keyword || word == "use");
+                        self.text(&op);
+                        self.prev = Prev::Tight;
+                    }
+                    "." | ".." | "..=" => {
                         self.text(&op);
                         self.prev = Prev::Tight;
                     }
@@ -670,6 +677,7 @@ mod tests {
             }
             pub const VARS: [_rt::Variable<'static>; 1] = [_rt::Variable { name: "theta", unit: "rad", description: "angle of the crank from the horizontal axis" }];
             use super::{_m, Params};
+            use ::lagrangen_runtime as _rt;
             fn f(&self) -> Option<Vec<Vec<f64>>> {
                 check(|q| mass_matrix(q, self), |x| rhs(x)).map(|v| v.copied())?
             }
@@ -704,6 +712,7 @@ pub const VARS: [_rt::Variable<'static>; 1] = [
     },
 ];
 use super::{_m, Params};
+use ::lagrangen_runtime as _rt;
 fn f(&self) -> Option<Vec<Vec<f64>>> {
     check(|q| mass_matrix(q, self), |x| rhs(x)).map(|v| v.copied())?
 }"#;

@@ -17,7 +17,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
         quote! {
             #[inline]
             fn output(&self, _i: usize, x: &[f64], _p: &Params) -> Option<f64> {
-                let _: &[f64; NX] = _rt::array(x, "x");
+                let _: &[f64; NX] = _rt::slices::array(x, "x");
                 None
             }
         }
@@ -34,7 +34,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
         quote! {
             #[inline]
             fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {
-                let x = _rt::array(x, "x");
+                let x = _rt::slices::array(x, "x");
                 match i { #(#arms)* _ => None }
             }
         }
@@ -63,7 +63,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
                 #[inline]
                 fn equilibrium(&self, name: &str, p: &Params, q: &mut [f64]) -> Result<(), _rt::UnknownName> {
                     match name {
-                        #(#names => { _rt::store(&#eq(p), q, "q"); Ok(()) })*
+                        #(#names => { _rt::slices::store(&#eq(p), q, "q"); Ok(()) })*
                         _ => #unknown,
                     }
                 }
@@ -75,8 +75,8 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
                         #(#names => #lin(p),)*
                         _ => return #unknown,
                     };
-                    _rt::store(am.as_flattened(), a, "a");
-                    _rt::store(bm.as_flattened(), b, "b");
+                    _rt::slices::store(am.as_flattened(), a, "a");
+                    _rt::slices::store(bm.as_flattened(), b, "b");
                     Ok(())
                 }
             },
@@ -136,34 +136,34 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
 
             #[inline]
             fn rhs(&self, x: &[f64], u: &[f64], p: &Params, f: &mut [f64]) {
-                _rt::store(&rhs(_rt::array(x, "x"), _rt::array(u, "u"), p), f, "f");
+                _rt::slices::store(&rhs(_rt::slices::array(x, "x"), _rt::slices::array(u, "u"), p), f, "f");
             }
 
             #[inline]
             fn jacobian_x(&self, x: &[f64], u: &[f64], p: &Params, jx: &mut [f64]) {
-                _rt::store(jacobian_x(_rt::array(x, "x"), _rt::array(u, "u"), p).as_flattened(), jx, "jx");
+                _rt::slices::store(jacobian_x(_rt::slices::array(x, "x"), _rt::slices::array(u, "u"), p).as_flattened(), jx, "jx");
             }
 
             #[inline]
             fn jacobian_u(&self, x: &[f64], u: &[f64], p: &Params, ju: &mut [f64]) {
-                _rt::store(jacobian_u(_rt::array(x, "x"), _rt::array(u, "u"), p).as_flattened(), ju, "ju");
+                _rt::slices::store(jacobian_u(_rt::slices::array(x, "x"), _rt::slices::array(u, "u"), p).as_flattened(), ju, "ju");
             }
 
             #[inline]
             fn rhs_and_jacobians(&self, x: &[f64], u: &[f64], p: &Params, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
-                let (fv, jxm, jum) = rhs_and_jacobians(_rt::array(x, "x"), _rt::array(u, "u"), p);
-                _rt::store(&fv, f, "f");
-                _rt::store(jxm.as_flattened(), jx, "jx");
-                _rt::store(jum.as_flattened(), ju, "ju");
+                let (fv, jxm, jum) = rhs_and_jacobians(_rt::slices::array(x, "x"), _rt::slices::array(u, "u"), p);
+                _rt::slices::store(&fv, f, "f");
+                _rt::slices::store(jxm.as_flattened(), jx, "jx");
+                _rt::slices::store(jum.as_flattened(), ju, "ju");
             }
 
             #[inline]
             fn mass_matrix(&self, q: &[f64], p: &Params, m: &mut [f64]) {
-                _rt::store(mass_matrix(_rt::array(q, "q"), p).as_flattened(), m, "m");
+                _rt::slices::store(mass_matrix(_rt::slices::array(q, "q"), p).as_flattened(), m, "m");
             }
 
             #[inline]
-            fn energy(&self, x: &[f64], p: &Params) -> f64 { energy(_rt::array(x, "x"), p) }
+            fn energy(&self, x: &[f64], p: &Params) -> f64 { energy(_rt::slices::array(x, "x"), p) }
 
             #output
             #equilibrium

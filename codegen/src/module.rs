@@ -246,11 +246,12 @@ fn section_lines(shared: &Shared, wanted: impl Fn(usize) -> bool) -> Vec<(usize,
     done
 }
 
-/// The imports of the run-time module and its maths.
+/// The imports of the run-time crate and its maths. `::lagrangen_runtime`
+/// is an extern crate path, which no module of a model can shadow.
 fn imports(_: &Derivation, it: &mut Items) {
     it.items.push(quote! {
         #[allow(unused_imports)]
-        use super::_lagrangen as _rt;
+        use ::lagrangen_runtime as _rt;
         #[allow(unused_imports)]
         use _rt::math as _m;
     });
@@ -429,7 +430,7 @@ fn params(d: &Derivation, it: &mut Items) {
             pub fn validate(&self) -> Result<(), _rt::ParamError<NQ>> {
                 #finite
                 #reqs
-                _rt::check_domain(_RANGES, &_COORDINATE_NAMES, |q| mass_matrix(q, self), |x| rhs(x, &[0.0; NU], self))
+                _rt::domain::check(_RANGES, &_COORDINATE_NAMES, |q| mass_matrix(q, self), |x| rhs(x, &[0.0; NU], self))
             }
         }
 

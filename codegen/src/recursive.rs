@@ -155,7 +155,7 @@ impl Ops<'_> {
 
 /// The articulated-body algorithm lowered into a DAG: q̈, and the
 /// factorization of M that it leaves behind per joint (for solves with M,
-/// `_m::tree_solve_rows` in the generated code). Each joint's vectors are
+/// `_rt::linalg::tree_solve_rows` in the generated code). Each joint's vectors are
 /// in its body's frame (world axes, origin at the centre of gravity).
 pub struct Lowering {
     /// q̈, in the model's coordinate order.
@@ -353,7 +353,7 @@ pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -
 fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Result<(), String> {
     let n = d.nq();
     let params = d.model.param_values();
-    let mut rng = lagrangen_derive::numeric::Lcg(0x5eed_ab1e);
+    let mut rng = lagrangen_runtime::rng::SplitMix64::new(0x5eed_ab1e);
     let roots: Vec<Id> = m.iter().flatten().chain(r).chain(qdd).copied().collect();
     let mut checked = 0;
     for attempt in 0..4 * CHECK_STATES {
@@ -376,24 +376,15 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
             env.insert(u.clone(), 2.0 * rng.next_f64() - 1.0);
         }
         let v = crate::forward::eval_roots(dag, &roots, &|s| env.get(s).copied().unwrap_or(f64::NAN));
-        let mm: Vec<Vec<f64>> = m.iter().map(|row| row.iter().map(|&i| v[i]).collect()).collect();
+        let mm: Vec<f64> = m.iter().flatten().map(|&i| v[i]).collect();
         // A state the geometry does not allow (M not positive definite, or
         // not finite) checks nothing: take another.
-        let Some(l) = lagrangen_derive::numeric::cholesky(&mm) else { continue };
-        // L y = r, Lᵀ z = y.
+        let mut l = vec![0.0; n * n];
+        if !lagrangen_runtime::domain::positive_definite(&mm, n, &mut l) {
+            continue;
+        }
         let mut z: Vec<f64> = r.iter().map(|&i| v[i]).collect();
-        for i in 0..n {
-            for k in 0..i {
-                z[i] -= l[i][k] * z[k];
-            }
-            z[i] /= l[i][i];
-        }
-        for i in (0..n).rev() {
-            for k in i + 1..n {
-                z[i] -= l[k][i] * z[k];
-            }
-            z[i] /= l[i][i];
-        }
+        lagrangen_runtime::linalg::cholesky_solve(&l, n, &mut z);
         if !z.iter().all(|x| x.is_finite()) {
             continue;
         }
@@ -458,7 +449,7 @@ pub fn cholesky_solve_cost(n: usize) -> usize {
 }
 
 /// The weighted cost of one solve with the articulated-body factorization
-/// (`_m::tree_solve_rows`), per joint: τ and q̈ by substitution (2 each),
+/// (`_rt::linalg::tree_solve_rows`), per joint: τ and q̈ by substitution (2 each),
 /// Sᵀp and the update of the parent's p (17), the moved acceleration, σ̈
 /// and the acceleration (18).
 pub fn tree_solve_cost(n: usize) -> usize {

@@ -100,7 +100,7 @@ pub fn jacobian_x(s: &Shared, it: &mut Items) {
         "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). {}. {}{}\n\n{}",
         state_order(d),
         if s.lowered().form.tree_solves {
-            "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences), with M⁻¹ applied by the articulated-body factorization of the kinematic tree (`_m::tree_solve_rows`, O(N) per column), never forming M."
+            "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences), with M⁻¹ applied by the articulated-body factorization of the kinematic tree (`_rt::linalg::tree_solve_rows`, O(N) per column), never forming M."
         } else {
             "The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences)."
         },

@@ -9,7 +9,7 @@ use crate::algebra::expr::Expr;
 use crate::algebra::expr::lookup;
 use crate::derivation::Derivation;
 use crate::algebra::tape::{Tape, UnknownSymbol};
-use crate::numeric::{Lcg, cholesky_flat};
+use lagrangen_runtime::domain::{Samples, positive_definite as runtime_positive_definite};
 use crate::units::Dim;
 
 /// Each term of each Euler–Lagrange residual M q̈ + h − Q must have the unit
@@ -27,26 +27,12 @@ pub fn check_dimensions(d: &Derivation) -> Result<()> {
     Ok(())
 }
 
-/// Intervals of the sweep of each coordinate in the domain check, for `nq`
-/// coordinates: 720 for one, 120 each for up to four, then fewer as `nq`
-/// grows (480/nq, at least 24), so that the sweeps cost about the same
-/// number of points at any size. Always a multiple of 12, so that a range
-/// symmetric about 0 is sampled at 0, at its ends and at its quarters (0,
-/// ±π/2, ±π for angles), where singular configurations usually sit.
-///
-/// The generated `validate` uses the same rule (`DomainSamples::dense` in
-/// the run-time file).
-pub fn sweep_intervals(nq: usize) -> usize {
-    match nq {
-        1 => 720,
-        0..=4 => 120,
-        _ => (480 / nq / 12 * 12).max(24),
-    }
-}
+pub use lagrangen_runtime::domain::sweep_intervals;
 
-/// Coordinate samples over the declared (or default) ranges: a sweep of
-/// each coordinate ([`sweep_intervals`]) with the others at mid-range,
-/// plus 300 pseudo-random points when there is more than one coordinate.
+/// The configurations of the domain rule over the model's declared (or
+/// default) ranges ([`lagrangen_runtime::domain::Samples`]: a sweep of
+/// each coordinate with the others at mid-range, then pseudo-random
+/// points), the same that the generated and the run-time `validate` use.
 pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
     let mut out = Vec::new();
     each_coordinate_sample(d, |p| {
@@ -60,27 +46,10 @@ pub fn coordinate_samples(d: &Derivation) -> Vec<Vec<f64>> {
 /// Calls `f` with each point of [`coordinate_samples`], in the same order,
 /// in one reused buffer; stops at the first error.
 fn each_coordinate_sample(d: &Derivation, mut f: impl FnMut(&[f64]) -> Result<()>) -> Result<()> {
-    let cs = &d.model.coordinates;
-    let ranges: Vec<(f64, f64)> = cs
-        .iter()
-        .map(|c| c.sample_range())
-        .collect();
-    let mid: Vec<f64> = ranges.iter().map(|(a, b)| (a + b) / 2.0).collect();
-    let mut p = mid.clone();
-    let dense = sweep_intervals(cs.len());
-    for k in 0..cs.len() {
-        let (lo, hi) = ranges[k];
-        for s in 0..=dense {
-            p[k] = lo + (hi - lo) * s as f64 / dense as f64;
-            f(&p)?;
-        }
-        p[k] = mid[k];
-    }
-    let mut rng = Lcg(0x5eed);
-    for _ in 0..if cs.len() == 1 { 0 } else { 300 } {
-        for (x, (lo, hi)) in p.iter_mut().zip(&ranges) {
-            *x = lo + (hi - lo) * rng.next_f64();
-        }
+    let ranges: Vec<[f64; 2]> = d.model.coordinates.iter().map(|c| { let (lo, hi) = c.sample_range(); [lo, hi] }).collect();
+    let mut p = vec![0.0; ranges.len()];
+    let mut samples = Samples::new(&ranges);
+    while samples.next_into(&mut p) {
         f(&p)?;
     }
     Ok(())
@@ -135,7 +104,7 @@ const LANES: usize = 4;
 /// its scratch.
 fn positive_definite(d: &Derivation, m: &[f64], l: &mut [f64], p: &[f64]) -> Result<()> {
     let n = d.nq();
-    if cholesky_flat(m, n, l) {
+    if runtime_positive_definite(m, n, l) {
         return Ok(());
     }
     let m: Vec<&[f64]> = m.chunks(n.max(1)).collect();

@@ -33,7 +33,6 @@ pub mod limits;
 pub mod linearize;
 pub mod model;
 pub mod pipeline;
-pub mod numeric;
 pub mod queue;
 pub mod report;
 pub mod text;

@@ -17,7 +17,6 @@ use std::collections::BTreeMap;
 use nalgebra::DMatrix;
 use rustc_hash::FxHashMap;
 
-use crate::numeric::cholesky;
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::algebra::expr::{Expr, Rational};
 use crate::algebra::expr::lookup;
@@ -136,7 +135,8 @@ pub(crate) fn linearize_all(d: &Derivation) -> Result<Vec<Linearization>> {
             .collect::<Result<Vec<_>>>()?;
         let num = |e: &Expr| e.eval(&|s| lookup(&params, s));
         let mv: Vec<Vec<f64>> = mass.iter().map(|r| r.iter().map(num).collect()).collect();
-        if cholesky(&mv).is_none() {
+        let flat: Vec<f64> = mv.iter().flatten().copied().collect();
+        if !lagrangen_runtime::domain::positive_definite(&flat, n, &mut vec![0.0; n * n]) {
             return Err(err(d, key.clone(), None, ErrorKind::MassMatrix,
                 format!("the mass matrix at equilibrium `{}` is singular or not positive definite: {mv:?}", eq.name)));
         }

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};
 use lagrangen_derive::algebra::{diff, poly, sym, trig};
 use lagrangen_derive::calculus::total_derivative;
-use lagrangen_derive::numeric::Lcg;
+use lagrangen_runtime::rng::SplitMix64 as Lcg;
 
 const SYMS: [&str; 5] = ["x", "y", "a", "b", "qd"];
 
@@ -70,7 +70,7 @@ fn close(u: f64, v: f64, tol: f64) -> bool {
 #[test]
 fn native_polynomial_algebra_gives_symbolicas_forms_exactly() {
     let report = sym::run(|| {
-        let mut r = Lcg(0x0a1e_b7a5);
+        let mut r = Lcg::new(0x0a1e_b7a5);
         let mut checked = [0usize; 4];
         for case in 0..150 {
             let e = polynomial(&mut r);
@@ -129,7 +129,7 @@ fn native_polynomial_algebra_gives_symbolicas_forms_exactly() {
 #[test]
 fn native_expansion_with_roots_and_reciprocals_of_sums_gives_symbolicas_forms() {
     let (handled, merged, spread) = sym::run(|| {
-        let mut r = Lcg(0x5a_d1ca1);
+        let mut r = Lcg::new(0x5a_d1ca1);
         let powers = [Rational::new(1, 2), Rational::new(-1, 2), Rational::int(-1), Rational::new(3, 2), Rational::new(-3, 2)];
         let (mut handled, mut merged, mut spread) = (0usize, 0usize, 0usize);
         for case in 0..300 {
@@ -184,7 +184,7 @@ fn derivatives_through_definitions_agree_with_symbolica_on_the_inlined_form() {
     // What the audit and the derivation share: definitions that use the
     // ones before them, the chain rule through them, inlining, lookup.
     let failures = sym::run(|| {
-        let mut r = Lcg(0xdef5);
+        let mut r = Lcg::new(0xdef5);
         let mut failures = Vec::new();
         for case in 0..60 {
             // β = l² − k²·sin(x)² (under a root), γ = β·cos(y) + a, δ = asin(k·sin(x)/l).
@@ -251,7 +251,7 @@ fn any_shape(r: &mut Lcg, depth: u32) -> Expr {
 #[test]
 fn native_derivatives_expand_to_symbolicas_forms() {
     let (checked, failures) = sym::run(|| {
-        let mut r = Lcg(0xd1ff);
+        let mut r = Lcg::new(0xd1ff);
         let (mut checked, mut failures) = (0usize, Vec::new());
         for case in 0..200 {
             let e = Expr::mul(vec![any_shape(&mut r, 1), Expr::add(vec![any_shape(&mut r, 0), monomial(&mut r)])]);
@@ -306,7 +306,7 @@ fn symbol_polynomial(r: &mut Lcg, sign: i64) -> Expr {
 #[test]
 fn native_cancel_of_one_signed_polynomials_gives_symbolicas_form() {
     let (native, declined) = sym::run(|| {
-        let mut r = Lcg(0xca_9ce1);
+        let mut r = Lcg::new(0xca_9ce1);
         let (mut native, mut declined) = (0usize, 0usize);
         for case in 0..300 {
             let sign = [1, -1, 0][case % 3];
@@ -356,7 +356,7 @@ fn constant_monomial(r: &mut Lcg) -> Expr {
 #[test]
 fn native_constant_multiples_give_symbolicas_cancel_exactly() {
     let counts = sym::run(|| {
-        let mut r = Lcg(0xc0_457a);
+        let mut r = Lcg::new(0xc0_457a);
         let qs = ["x", "y"];
         let (mut proved, mut refused, mut declined) = (0usize, 0usize, 0usize);
         for case in 0..240 {

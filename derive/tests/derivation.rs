@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use lagrangen_derive::numeric::Lcg;
+use lagrangen_runtime::rng::SplitMix64 as Lcg;
 use lagrangen_derive::model::dims::{dim_of, symbol_dims};
 use lagrangen_derive::units::Dim;
 use lagrangen_derive::{Derivation, Expr, Model, Rational, algebra::sym, derive};
@@ -54,7 +54,7 @@ fn hand_mass_slider_crank(th: f64, p: &BTreeMap<String, f64>) -> f64 {
 fn slider_crank_mass_matrix_matches_hand_derivation() {
     let d = load("slider_crank");
     let p = d.model.param_values();
-    let mut rng = Lcg(42);
+    let mut rng = Lcg::new(42);
     for _ in 0..50 {
         let th = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * rng.next_f64();
         let m = d.eval(&d.mass_matrix[0][0], &state(&d, &[th], &[0.0]));
@@ -67,7 +67,7 @@ fn slider_crank_mass_matrix_matches_hand_derivation() {
 fn slider_crank_velocity_coefficient_is_half_dm_dtheta() {
     let d = load("slider_crank");
     let p = d.model.param_values();
-    let mut rng = Lcg(7);
+    let mut rng = Lcg::new(7);
     for _ in 0..50 {
         let th = -3.0 + 6.0 * rng.next_f64();
         // Coefficient of θ̇²: the velocity terms at θ̇ = 1.
@@ -114,7 +114,7 @@ fn check_power_balance(d: &Derivation, with_damping: bool) {
         })
         .unwrap()
     };
-    let mut rng = Lcg(99);
+    let mut rng = Lcg::new(99);
     for _ in 0..40 {
         let q: Vec<f64> = (0..n).map(|_| -2.5 + 5.0 * rng.next_f64()).collect();
         let qd: Vec<f64> = (0..n).map(|_| -3.0 + 6.0 * rng.next_f64()).collect();
@@ -165,7 +165,7 @@ fn double_pendulum_matches_textbook_equations() {
     let d = load("double_pendulum");
     let p = d.model.param_values();
     let (m1, m2, l1, l2, g, b1) = (p["m1"], p["m2"], p["l1"], p["l2"], p["g"], p["b1"]);
-    let mut rng = Lcg(3);
+    let mut rng = Lcg::new(3);
     for _ in 0..50 {
         let q = [-3.0 + 6.0 * rng.next_f64(), -3.0 + 6.0 * rng.next_f64()];
         let qd = [-4.0 + 8.0 * rng.next_f64(), -4.0 + 8.0 * rng.next_f64()];
@@ -193,7 +193,7 @@ fn double_pendulum_matches_textbook_equations() {
 #[test]
 fn triple_pendulum_mass_matrix_is_symmetric_positive_definite() {
     let d = load("triple_pendulum");
-    let mut rng = Lcg(11);
+    let mut rng = Lcg::new(11);
     for _ in 0..100 {
         let q: Vec<f64> = (0..3).map(|_| -3.2 + 6.4 * rng.next_f64()).collect();
         let v = state(&d, &q, &[0.0; 3]);
@@ -271,7 +271,7 @@ fn n_link_pendulum_family_derives_and_matches_the_double_pendulum() {
         let d = derive(&m).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(d.nq(), links + usize::from(cart));
         check_power_balance(&d, false);
-        let mut rng = Lcg(5);
+        let mut rng = Lcg::new(5);
         for _ in 0..20 {
             let q: Vec<f64> = (0..d.nq()).map(|_| -3.0 + 6.0 * rng.next_f64()).collect();
             let v = state(&d, &q, &vec![0.0; d.nq()]);

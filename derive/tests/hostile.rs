@@ -236,22 +236,9 @@ fn collect_strings(v: &toml::Value, out: &mut Vec<String>) {
     }
 }
 
-/// A tiny deterministic generator (SplitMix64), so that every failure is
-/// reproducible from its seed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
+/// The project's seeded generator, so that every failure is reproducible
+/// from its seed.
+use lagrangen_runtime::rng::SplitMix64 as Rng;
 
 /// Fragments that have broken parsers and algebra before.
 const HOSTILE: &[&str] = &[
@@ -326,7 +313,7 @@ fn seeded_mutation_fuzz() {
         .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read_to_string(&p).unwrap()))
         .collect();
     files.sort();
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let (mut ok, mut errors) = (0, 0);
     for case in 0..cases {
         let (name, text) = &files[rng.below(files.len())];
@@ -352,6 +339,7 @@ fn seeded_mutation_fuzz() {
     // Both outcomes occur: the mutations are neither all fatal nor all harmless.
     assert!(ok > cases / 20 && errors > cases / 2, "{ok} derived, {errors} refused");
 }
+
 /// A file that is not UTF-8 is refused with the line, the column and the
 /// byte offset of its first bad byte, and the byte, not with the standard
 /// library's "stream did not contain valid UTF-8".

@@ -18,7 +18,6 @@ const LAYERS: &[&str] = &[
     "kept",
     "error",
     "queue",
-    "numeric",
     // The algebra.
     "algebra::expr",
     "algebra::poly",

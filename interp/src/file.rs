@@ -59,7 +59,7 @@ pub(crate) fn write(d: &Description) -> String {
         "vars": vars,
         "defaults": d.defaults.iter().map(|v| format!("{:016x}", v.to_bits())).collect::<Vec<_>>(),
         "requirements": d.requirement_text,
-        "ranges": d.ranges.iter().map(|&(lo, hi)| [lo, hi]).collect::<Vec<_>>(),
+        "ranges": d.ranges,
         "nodes": p.nodes.iter().map(node).collect::<Vec<_>>(),
         "mass_matrix": p.mass_matrix, "r": p.r, "dmass_dq": p.dmass_dq, "dr_dq": p.dr_dq, "dr_dqd": p.dr_dqd,
         "input_matrix": p.input_matrix, "energy": p.energy, "outputs": p.outputs, "equilibria": p.equilibria,
@@ -185,9 +185,9 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
     if let Some(why) = check_identifier(&name) {
         return Err(format!("`name`: {why}"));
     }
-    let range = |x: &Value| -> Result<(f64, f64), String> {
+    let range = |x: &Value| -> Result<[f64; 2], String> {
         let f = |j: usize| x.get(j).and_then(Value::as_f64).ok_or_else(|| format!("`ranges`: `{x}` is not [low, high]"));
-        Ok((f(0)?, f(1)?))
+        Ok([f(0)?, f(1)?])
     };
     let program = Program {
         mass_matrix: ids2(d.get("mass_matrix")?, n, "mass_matrix")?,

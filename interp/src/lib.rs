@@ -26,7 +26,7 @@ use std::sync::Arc;
 
 use lagrangen_codegen::program::{Program, program};
 use lagrangen_derive::Derivation;
-pub use lagrangen_generated::{Kind, Mechanism, Parameters, UnknownName, Variable};
+pub use lagrangen_runtime::{Kind, Mechanism, Parameters, UnknownName, Variable};
 
 pub mod file;
 pub mod tape;
@@ -112,8 +112,8 @@ pub(crate) struct Description {
     pub(crate) defaults: Vec<f64>,
     /// Each requirement's text and message.
     pub(crate) requirement_text: Vec<(String, String)>,
-    /// Coordinate sample ranges for the domain check (SI units).
-    pub(crate) ranges: Vec<(f64, f64)>,
+    /// The coordinates' ranges `[low, high]` of the domain rule (SI units).
+    pub(crate) ranges: Vec<[f64; 2]>,
     pub(crate) program: Program,
 }
 
@@ -140,7 +140,7 @@ impl Description {
             vars,
             defaults: m.parameters.iter().map(|p| p.value).collect(),
             requirement_text: m.requirements.iter().map(|r| (r.src.text.clone(), r.message.clone())).collect(),
-            ranges: m.coordinates.iter().map(|c| c.sample_range()).collect(),
+            ranges: m.coordinates.iter().map(|c| { let (lo, hi) = c.sample_range(); [lo, hi] }).collect(),
             program: program(d),
         }
     }
@@ -384,8 +384,8 @@ pub enum ParamError {
     /// A `[[requirement]]` of the model file does not hold.
     Requirement { expr: String, value: f64, message: String },
     /// The mass matrix is not positive definite, or the equations are not
-    /// finite, at a sampled configuration `q` (SI units).
-    Domain { what: &'static str, q: Vec<(String, f64)> },
+    /// finite, at a configuration `q` of the domain rule (SI units).
+    Domain { problem: lagrangen_runtime::DomainProblem, q: Vec<(String, f64)> },
 }
 
 impl fmt::Display for ParamError {
@@ -394,9 +394,9 @@ impl fmt::Display for ParamError {
             ParamError::Unknown { name, valid } => write!(f, "`{name}` is not a parameter; the parameters are {}", valid.join(", ")),
             ParamError::NotFinite { name, value } => write!(f, "parameter `{name}` is {value}, not a finite number"),
             ParamError::Requirement { expr, value, message } => write!(f, "{message} (the requirement `{expr} > 0` gives {value})"),
-            ParamError::Domain { what, q } => {
+            ParamError::Domain { problem, q } => {
                 let at: Vec<String> = q.iter().map(|(n, v)| format!("{n} = {v}")).collect();
-                write!(f, "{what} at {}: the geometry is impossible for these parameter values", at.join(", "))
+                write!(f, "{problem} at {}: the geometry is impossible for these parameter values", at.join(", "))
             }
         }
     }
@@ -430,10 +430,6 @@ impl RuntimeParams {
         &self.values
     }
 }
-
-/// Configurations sampled for the domain check: nine per coordinate across
-/// its sample range, with a different phase per coordinate.
-const DOMAIN_SAMPLES: usize = 9;
 
 impl Parameters for RuntimeParams {
     type Error = ParamError;
@@ -471,26 +467,23 @@ impl Parameters for RuntimeParams {
                     return Err(ParamError::Requirement { expr: expr.clone(), value, message: message.clone() });
                 }
             }
-            let mut x = vec![0.0; 2 * n];
+            // The one domain rule of every model (lagrangen_runtime::domain).
+            let mut x = vec![lagrangen_runtime::domain::VELOCITY; 2 * n];
             let u = vec![0.0; inner.nu];
-            for k in 0..DOMAIN_SAMPLES {
-                for (ci, &(lo, hi)) in inner.ranges.iter().enumerate() {
-                    let s = ((k * (2 * ci + 3)) % DOMAIN_SAMPLES) as f64 / (DOMAIN_SAMPLES - 1) as f64;
-                    x[ci] = lo + (hi - lo) * s;
-                    x[n + ci] = 0.7;
-                }
+            let (mut q, mut m, mut l) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+            let (lw, acc) = work.split_at_mut(n * n);
+            let checked = lagrangen_runtime::domain::check_with(&inner.ranges, &mut q, &mut m, &mut l, |q, m| {
+                x[..n].copy_from_slice(q);
                 inner.tape.run(&inner.rhs, &x, &u, &self.values, regs);
-                let (l, acc) = work.split_at_mut(n * n);
-                inner.accelerations(regs, l, acc, true);
-                let at = || inner.vars[0].iter().zip(&x).map(|(v, &q)| (v.name.clone(), q)).collect();
-                if !(0..n).all(|i| l[i * n + i] > 0.0 && l[i * n + i].is_finite()) {
-                    return Err(ParamError::Domain { what: "the mass matrix is not positive definite", q: at() });
+                for i in 0..n {
+                    for j in 0..n {
+                        m[i * n + j] = regs[inner.program.mass_matrix[i][j]];
+                    }
                 }
-                if !acc.iter().all(|a| a.is_finite()) {
-                    return Err(ParamError::Domain { what: "the equations of motion are not finite", q: at() });
-                }
-            }
-            Ok(())
+                inner.accelerations(regs, lw, acc, true);
+                acc.iter().all(|a| a.is_finite())
+            });
+            checked.map_err(|problem| ParamError::Domain { problem, q: inner.vars[0].iter().zip(&q).map(|(v, &q)| (v.name.clone(), q)).collect() })
         })
     }
 }

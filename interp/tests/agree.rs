@@ -26,19 +26,8 @@ fn rel(a: &[f64], b: &[f64]) -> f64 {
     if err == 0.0 { 0.0 } else { err / scale.max(1e-300) }
 }
 
-/// SplitMix64, for reproducible random states.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+/// Reproducible random states (the project's seeded generator).
+use lagrangen_runtime::rng::SplitMix64 as Rng;
 
 const TOL: f64 = 1e-13;
 
@@ -61,7 +50,7 @@ fn against_generated<G: Mechanism>(generated: G, file: &str) {
         assert_eq!(rp.get(name), gp.get(name), "{file}: default of {name}");
     }
     rp.validate().unwrap();
-    let mut rng = Rng(0xA11CE ^ file.len() as u64);
+    let mut rng = Rng::new(0xA11CE ^ file.len() as u64);
     let (mut worst, mut compared) = (0.0f64, 0);
     for _ in 0..1000 {
         let x: Vec<f64> = (0..2 * n).map(|i| if i < n { rng.uniform(-3.0, 3.0) } else { rng.uniform(-2.0, 2.0) }).collect();
@@ -148,7 +137,7 @@ fn the_20_link_pendulum_agrees_with_the_tree_evaluator() {
     let rt = RuntimeModel::new(&d).unwrap();
     let (n, nu) = (rt.nq(), rt.nu());
     let p = rt.default_params();
-    let mut rng = Rng(20);
+    let mut rng = Rng::new(20);
     let mut worst = 0.0f64;
     for _ in 0..50 {
         let x: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-1.5, 1.5)).collect();
@@ -255,7 +244,7 @@ fn one_model_serves_many_threads() {
 #[test]
 fn the_model_file_reads_back_bit_for_bit_and_damage_is_refused() {
     let files = ["slider_crank.toml", "double_pendulum.toml", "triple_pendulum.toml", "pendulum_cart_6.toml", "prbm.toml", "hygiene.toml"];
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let mut compared = 0usize;
     for file in files {
         let rt = RuntimeModel::new(&derivation(file)).unwrap();

@@ -729,7 +729,7 @@ mod tests {
     /// (which take the constructors' path).
     #[test]
     fn monomials_rebuilt_directly_are_the_constructors_products() {
-        let mut r = crate::numeric::Lcg(0x5eed_0b5e);
+        let mut r = lagrangen_runtime::rng::SplitMix64::new(0x5eed_0b5e);
         let mut pick = |n: usize| (r.next_f64() * n as f64) as usize;
         let bases = [
             p("x"),

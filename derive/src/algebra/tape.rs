@@ -307,7 +307,7 @@ mod tests {
         let names: Vec<String> = ["a", "x"].iter().map(|s| s.to_string()).collect();
         let refs: Vec<&Expr> = es.iter().collect();
         let t = Tape::new(&names, &refs).unwrap();
-        let mut rng = crate::numeric::Lcg(7);
+        let mut rng = lagrangen_runtime::rng::SplitMix64::new(7);
         let (mut one, mut out1) = (t.scratch(), vec![0.0; es.len()]);
         let (mut lanes, mut out4) = (t.scratch_lanes::<4>(), vec![[0.0; 4]; es.len()]);
         let (mut failed, mut passed) = (0, 0);

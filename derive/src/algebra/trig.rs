@@ -318,7 +318,7 @@ mod tests {
     /// several passes, and several candidates for one key all occur).
     #[test]
     fn keyed_pairs_are_the_pairs_of_the_built_rests() {
-        let mut r = crate::numeric::Lcg(0x9e7a_90a5);
+        let mut r = lagrangen_runtime::rng::SplitMix64::new(0x9e7a_90a5);
         let mut pick = |n: usize| (r.next_f64() * n as f64) as usize;
         let trig = |f: Func, x: &str, k: i64| Expr::pow(Expr::fun(f, Expr::sym(x)), Rational::int(k));
         let (mut changed, mut cases) = (0, 0);

@@ -24,7 +24,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Neg;
 
-use lagrangen_derive::numeric::Lcg;
+use lagrangen_runtime::rng::SplitMix64;
 use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};
 use lagrangen_derive::calculus::total_derivative;
 use lagrangen_derive::algebra::sym;
@@ -84,7 +84,7 @@ impl Space {
     }
 
     fn sample(&self, n: usize, seed: u64) -> Vec<BTreeMap<String, f64>> {
-        let mut rng = Lcg(seed);
+        let mut rng = SplitMix64::new(seed);
         let mut out = Vec::new();
         let mut tries = 0;
         while out.len() < n && tries < 100 * n {

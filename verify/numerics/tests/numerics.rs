@@ -17,25 +17,15 @@ use nalgebra::{Complex, DMatrix, DVector};
 // helpers
 // ---------------------------------------------------------------------------------
 
-/// SplitMix64: small deterministic PRNG.
-struct Rng(u64);
+/// The project's seeded generator (lagrangen_runtime::rng).
+use lagrangen_runtime::rng::SplitMix64 as Rng;
 
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [lo, hi).
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
+/// An r×c matrix with entries uniform in [−s, s).
+trait RandomMatrix {
+    fn matrix(&mut self, r: usize, c: usize, s: f64) -> DMatrix<f64>;
+}
+
+impl RandomMatrix for Rng {
     fn matrix(&mut self, r: usize, c: usize, s: f64) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| self.uniform(-s, s))
     }
@@ -211,7 +201,7 @@ fn care_paper_case() {
 
 #[test]
 fn care_companion_closed_form_sweep() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for _ in 0..20 {
         let a0 = rng.uniform(-50.0, 50.0);
         let a1 = rng.uniform(-5.0, 5.0);
@@ -239,7 +229,7 @@ fn care_companion_closed_form_sweep() {
 
 #[test]
 fn care_random_stabilizable_systems() {
-    let mut rng = Rng(0x5EED_2024);
+    let mut rng = Rng::new(0x5EED_2024);
     let mut count = 0;
     let mut worst = 0.0f64;
     for case in 0..70 {
@@ -288,7 +278,7 @@ fn care_random_stabilizable_systems() {
         let res = residual_here(&a, &b, &q, &rr, &sol.p);
         worst = worst.max(res);
         assert!(res <= 1e-10, "case {case}: residual {res:e}");
-        assert!(sol.relative_residual <= 1e-10);
+        assert!(sol.relative_residual <= 1e-10, "case {case} (n={n}, m={m_in}): the solver reports a relative residual of {:e} (here {res:e})", sol.relative_residual);
         assert!((&sol.p - sol.p.transpose()).norm() <= 1e-12 * sol.p.norm());
         let min_eig_p = sol.p.clone().symmetric_eigenvalues().min();
         assert!(
@@ -1163,7 +1153,7 @@ fn square_matches_matlab_definition() {
             -1.0
         }
     };
-    let mut rng = Rng(99);
+    let mut rng = Rng::new(99);
     for _ in 0..2000 {
         let x = rng.uniform(-50.0, 50.0);
         assert_eq!(signal::square(x), matlab(x), "x = {x}");

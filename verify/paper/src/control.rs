@@ -10,7 +10,7 @@
 //! paper, on B = [0, 1]ᵀ. [`Design::b_torque`] keeps B_τ for the variant
 //! where U is applied as a raw torque.
 
-use lagrangen_generated::{Mechanism, Parameters};
+use lagrangen_runtime::{Mechanism, Parameters};
 use nalgebra::{Complex, DMatrix};
 
 use lagrangen_numerics::riccati::{Lqr, RiccatiError, care, care_relative_residual, controllability_rank};

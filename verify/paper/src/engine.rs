@@ -11,7 +11,7 @@
 
 use std::f64::consts::PI;
 
-use lagrangen_generated::{Kind, Mechanism, Parameters};
+use lagrangen_runtime::{Kind, Mechanism, Parameters};
 
 /// A mechanism the study can run on, shared by the sweep's threads.
 pub trait Engine: Mechanism<Params: Send + Sync> + Sync {}

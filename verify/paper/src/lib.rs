@@ -34,7 +34,7 @@ use std::fmt;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use lagrangen_generated::{Kind, Mechanism, Parameters};
+use lagrangen_runtime::{Kind, Mechanism, Parameters};
 
 use control::{Design, DigitCheck};
 pub use engine::Engine;

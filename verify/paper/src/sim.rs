@@ -11,7 +11,7 @@ use std::f64::consts::PI;
 use std::fmt;
 use std::time::{Duration, Instant};
 
-use lagrangen_generated::Mechanism;
+use lagrangen_runtime::Mechanism;
 use nalgebra::DMatrix;
 
 use crate::engine;

@@ -11,7 +11,7 @@
 //! parallel (rayon) with a progress bar on stderr (indicatif).
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lagrangen_generated::Mechanism;
+use lagrangen_runtime::Mechanism;
 use rayon::prelude::*;
 
 use crate::engine::{self, Engine};

@@ -13,7 +13,7 @@
 //! Units: x in SI (rad, m, rad/s, m/s), u in the inputs' units (N·m, N):
 //! the effort reported is the actuator's torque or force itself.
 
-use lagrangen_generated::{Kind, Mechanism, Parameters};
+use lagrangen_runtime::{Kind, Mechanism, Parameters};
 use nalgebra::DMatrix;
 
 use lagrangen_numerics::ode::{self, AdaptiveOptions};
@@ -179,25 +179,12 @@ pub struct Sample {
     pub steady_error: f64,
 }
 
-/// SplitMix64: reproducible draws.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 /// The parameter sets of a Monte Carlo study: each parameter drawn
 /// uniformly within ±`spread` (a fraction) of its nominal value, in order,
-/// from `seed`.
+/// from `seed` by the project's seeded generator
+/// ([`lagrangen_runtime::rng::SplitMix64`]).
 pub fn draw<P: Parameters>(nominal: &P, names: &[String], n: usize, spread: f64, seed: u64) -> Vec<Vec<f64>> {
-    let mut rng = Rng(seed);
+    let mut rng = lagrangen_runtime::rng::SplitMix64::new(seed);
     (0..n)
         .map(|_| names.iter().map(|name| nominal.get(name).unwrap_or(f64::NAN) * (1.0 + rng.uniform(-spread, spread))).collect())
         .collect()

@@ -16,7 +16,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use lagrangen_generated::{Kind, Mechanism};
+use lagrangen_runtime::{Kind, Mechanism};
 use nalgebra::DMatrix;
 
 use lagrangen_numerics::ode::{self, AdaptiveOptions};

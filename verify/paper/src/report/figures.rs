@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use lagrangen_generated::Parameters;
+use lagrangen_runtime::Parameters;
 use lagrangen_plot::{Figure, Heatmap, Panel, Series};
 
 use super::view::FigView;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use askama::Template;
-use lagrangen_generated::Parameters;
+use lagrangen_runtime::Parameters;
 use lagrangen_plot::{Figure, Heatmap};
 
 use crate::Results;

@@ -4,7 +4,7 @@
 
 use std::f64::consts::PI;
 
-use lagrangen_generated::Parameters;
+use lagrangen_runtime::Parameters;
 
 use super::{e, f, gas_label, row};
 use crate::control::{self, DigitCheck};
