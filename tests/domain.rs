@@ -16,6 +16,9 @@ fn load(name: &str) -> Derivation {
     derive(&Model::load(path).unwrap_or_else(|e| panic!("{e}"))).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Parameter values by name.
+type Values = Vec<(String, f64)>;
+
 /// `validate` of `m` at `values` (by name), as its message.
 fn verdict<M: Mechanism>(m: &M, values: &[(String, f64)]) -> Result<(), String> {
     let mut p = m.default_params();
@@ -37,7 +40,7 @@ fn requirement(d: &Derivation, k: usize, values: &BTreeMap<String, f64>) -> f64 
 /// `validate`) changes its verdict, also by bisection, between the file's
 /// value and −10 times it: where the mass matrix stops being positive
 /// definite.
-fn near_boundaries(d: &Derivation, count: usize, seed: u64, passes: &dyn Fn(&[(String, f64)]) -> bool) -> Vec<Vec<(String, f64)>> {
+fn near_boundaries(d: &Derivation, count: usize, seed: u64, passes: &dyn Fn(&[(String, f64)]) -> bool) -> Vec<Values> {
     let mut rng = SplitMix64::new(seed);
     let params = &d.model.parameters;
     let masses: Vec<usize> = (0..params.len()).filter(|&i| params[i].unit == "kg").collect();
@@ -48,10 +51,11 @@ fn near_boundaries(d: &Derivation, count: usize, seed: u64, passes: &dyn Fn(&[(S
             let k = rng.below(d.model.requirements.len());
             let mut symbols = Vec::new();
             d.model.requirements[k].src.expr.visit(&mut |e| {
-                if let lagrangen_derive::Expr::Sym(s) = e {
-                    if v.contains_key(s.as_str()) && !symbols.contains(&s.to_string()) {
-                        symbols.push(s.to_string());
-                    }
+                if let lagrangen_derive::Expr::Sym(s) = e
+                    && v.contains_key(s.as_str())
+                    && !symbols.contains(&s.to_string())
+                {
+                    symbols.push(s.to_string());
                 }
             });
             let name = symbols[rng.below(symbols.len())].clone();

@@ -14,13 +14,7 @@ use lagrangen_derive::Model;
 use crate::error::CodegenError;
 use crate::header::{display_path, is_generated, model_header_start, one_line, plain_header, Regenerate};
 
-/// The generator's build: a hash of the sources that decide what it emits
-/// (`codegen/build.rs`). Written only into a build script's `OUT_DIR`
-/// (`mechanisms.rs`), where it tells the [`Builder`] whether the modules
-/// there came from this very generator; never into a file that is
-/// committed, so that a change of the generator's source that leaves its
-/// output alone changes no committed file.
-const BUILD: &str = env!("LAGRANGEN_GENERATOR_BUILD");
+use crate::BUILD_ID as BUILD;
 
 /// The `runtime/` folder of the lagrangen source tree this generator was
 /// built from: where a whole generated crate ([`Layout::Crate`]) finds

@@ -65,6 +65,15 @@ use lagrangen_derive::{Derivation, Model};
 /// The generator version written in every header.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
+/// The generator's build: a hash of the sources that decide what it emits
+/// (`codegen/build.rs`), comments included. A cache key only: it is
+/// written into a build script's `OUT_DIR/mechanisms.rs`, where it tells
+/// the [`Builder`] whether the modules there came from this very build of
+/// the generator, and never into a file that is committed, so that a
+/// change of the generator's source that leaves its output alone changes
+/// no generated file.
+pub const BUILD_ID: &str = env!("LAGRANGEN_GENERATOR_BUILD");
+
 /// The generated Rust source of one derivation's module, formatted, with a
 /// header that says to regenerate it with `lagrangen gen`.
 pub fn generate_source(d: &Derivation) -> Result<String, CodegenError> {
