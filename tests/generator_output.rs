@@ -61,10 +61,14 @@ fn a_comment_only_change_in_the_generator_changes_no_generated_file() {
         copy_tree(&root().join("codegen").join(part), &copy.join(part));
     }
     std::fs::copy(root().join("codegen/build.rs"), copy.join("build.rs")).unwrap();
-    let manifest = std::fs::read_to_string(root().join("codegen/Cargo.toml"))
-        .unwrap()
-        .replace("path = \"../derive\"", &format!("path = {:?}", root().join("derive").display().to_string()))
-        .replace("path = \"../runtime\"", &format!("path = {:?}", root().join("runtime").display().to_string()));
+    // Its path dependencies (`path = "../derive"`, …) made absolute.
+    let manifest = std::fs::read_to_string(root().join("codegen/Cargo.toml")).unwrap();
+    let manifest: String = manifest
+        .split("path = \"../")
+        .enumerate()
+        .map(|(i, part)| if i == 0 { part.to_string() } else { format!("path = \"{}/{part}", root().display()) })
+        .collect();
+    assert!(!manifest.contains("\"../"), "{manifest}");
     write(&copy.join("Cargo.toml"), &manifest);
     // The change: comments and doc comments only, in several files.
     for (file, note) in [("src/dag.rs", "// A comment that the generated code must not see.\n"), ("src/module.rs", "/// A doc comment that the generated code must not see.\nconst _NOTE: () = ();\n")] {

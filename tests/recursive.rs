@@ -19,7 +19,8 @@
 use std::collections::BTreeMap;
 
 use lagrangen_codegen::dag::{Dag, Id};
-use lagrangen_codegen::{forward, recursive};
+use lagrangen_codegen::recursive;
+use lagrangen_ir::forward;
 use lagrangen_derive::algebra::expr::lookup;
 use lagrangen_derive::family::n_link_pendulum;
 use lagrangen_runtime::rng::SplitMix64 as Lcg;
@@ -133,6 +134,13 @@ fn recursive_form(d: &Derivation) -> Recursive {
     Recursive { dag, qdd, jac }
 }
 
+/// The value of every node of `dag`, by id, with the names valued by `var`
+/// (lagrangen-ir's one evaluator).
+fn eval_all(dag: &Dag, var: &dyn Fn(&str) -> f64) -> Vec<f64> {
+    let all: Vec<Id> = (0..dag.nodes.len()).collect();
+    lagrangen_ir::tape::eval_roots(&dag.nodes, &all, var)
+}
+
 fn max_abs(v: impl IntoIterator<Item = f64>) -> f64 {
     v.into_iter().fold(0.0f64, |a, x| a.max(x.abs()))
 }
@@ -155,7 +163,7 @@ fn check_chain(links: usize, cart: bool, states: usize, jacobians: bool) {
     let mut rng = Lcg::new(0x7ee5 + links as u64 * 2 + cart as u64);
     for s in 0..states {
         let env = random_env(&d, &mut rng);
-        let v = forward::eval(&rec.dag, &|name| lookup(&env, name));
+        let v = eval_all(&rec.dag, &|name| lookup(&env, name));
         let with_jac = jacobians && s < 2;
         let want = mass_matrix_form(&d, &env, with_jac);
         let got: Vec<f64> = rec.qdd.iter().map(|&i| v[i]).collect();
@@ -382,7 +390,7 @@ fn a_branching_tree_with_a_slider_springs_damping_and_point_forces() {
         vars.insert("tau".into(), u(-2.0, 2.0));
         vars.insert("push".into(), u(-2.0, 2.0));
         let env = d.env(&vars);
-        let v = forward::eval(&rec.dag, &|name| lookup(&env, name));
+        let v = eval_all(&rec.dag, &|name| lookup(&env, name));
         let want = mass_matrix_form(&d, &env, true);
         let scale = max_abs(want.qdd.iter().copied()).max(1.0);
         let err = max_abs(rec.qdd.iter().zip(&want.qdd).map(|(&i, b)| v[i] - b));

@@ -99,16 +99,12 @@ pub struct Simple {
 /// that returns one scalar (inside an array literal, a long expression
 /// broken across lines reads like a missing comma).
 pub fn simple_body(d: &Derivation, exprs: &[Expr], args: Args, inline: bool) -> Simple {
-    let mut dag = Dag::new(&d.definitions, &param_names(d));
+    let mut dag = Dag::of(d);
     let roots: Vec<Id> = exprs.iter().map(|e| dag.lower(e)).collect();
     let Emitted { stmts, outputs, ops, vars } = if inline { emit_inline(&dag, &roots) } else { emit(&dag, &roots) };
     let mut body = bindings(d, &vars, args);
     body.extend(stmts);
     Simple { stmts: body, outputs, ops }
-}
-
-pub fn param_names(d: &Derivation) -> Vec<String> {
-    d.model.parameters.iter().map(|p| p.name.clone()).collect()
 }
 
 /// `#[doc = …]` attributes, one per line of `text`.

@@ -4,11 +4,11 @@
 //! linearizations' A and B from their closed-form M, K and C
 //! ([`linear_state_space`]), with the same Cholesky code.
 
-use lagrangen_derive::{Derivation, Expr};
+use lagrangen_derive::Derivation;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 
-use crate::body::{Args, bindings, body_block, param_names};
+use crate::body::{Args, bindings, body_block};
 use crate::dag::{Dag, Emitted, Id, OpCount, emit};
 use crate::recursive::Lowering;
 
@@ -183,37 +183,7 @@ fn input_matrix(n: usize, cols: &[Vec<proc_macro2::Ident>]) -> TokenStream {
     quote!([#(#rows),*])
 }
 
-/// The roots that the dynamics functions need, lowered into one DAG:
-/// M q̈ = r(q, q̇, u) with r = Q − h, and the partial derivatives of both.
-pub(crate) struct Roots {
-    /// M[i][j].
-    pub m: Vec<Vec<Id>>,
-    /// r[i] = Q_i − h_i.
-    pub r: Vec<Id>,
-    /// dm[k][i][j] = ∂M_ij/∂q_k.
-    pub dm: Vec<Vec<Vec<Id>>>,
-    /// dr_dq[i][k] = ∂r_i/∂q_k.
-    pub dr_dq: Vec<Vec<Id>>,
-    /// dr_dqd[i][k] = ∂r_i/∂q̇_k.
-    pub dr_dqd: Vec<Vec<Id>>,
-    /// bq[i][j] = ∂Q_i/∂u_j.
-    pub bq: Vec<Vec<Id>>,
-}
-
-pub(crate) fn lower_roots(d: &Derivation, dag: &mut Dag) -> Roots {
-    let n = d.nq();
-    let m = (0..n).map(|i| (0..n).map(|j| dag.lower(&d.mass_matrix[i.max(j)][i.min(j)])).collect()).collect();
-    let diff = |dag: &mut Dag, a: &Expr, b: &Expr| {
-        let (x, y) = (dag.lower(a), dag.lower(b));
-        dag.sub(x, y)
-    };
-    let r = (0..n).map(|i| diff(dag, &d.gen_forces[i], &d.bias[i])).collect();
-    let dm = (0..n).map(|k| (0..n).map(|i| (0..n).map(|j| dag.lower(&d.dmass_dq[k][i][j])).collect()).collect()).collect();
-    let dr_dq = (0..n).map(|i| (0..n).map(|k| diff(dag, &d.dforce_dq[i][k], &d.dbias_dq[i][k])).collect()).collect();
-    let dr_dqd = (0..n).map(|i| (0..n).map(|k| { let h = dag.lower(&d.dbias_dqd[i][k]); dag.neg(h) }).collect()).collect();
-    let bq = (0..n).map(|i| (0..d.nu()).map(|j| dag.lower(&d.input_matrix[i][j])).collect()).collect();
-    Roots { m, r, dm, dr_dq, dr_dqd, bq }
-}
+pub(crate) use lagrangen_derive::lower::{Roots, lower_roots};
 
 /// What a dynamics function returns.
 #[derive(Clone, Copy, PartialEq)]
@@ -250,7 +220,7 @@ pub struct Form {
 }
 
 pub fn lower_dynamics(d: &Derivation) -> Lowered {
-    let mut dag = Dag::new(&d.definitions, &param_names(d));
+    let mut dag = Dag::of(d);
     let roots = lower_roots(d, &mut dag);
     let n = d.nq();
     let recursive = crate::recursive::recursive_roots(d, &mut dag, &roots.m, &roots.r);

@@ -44,14 +44,12 @@ mod chunk;
 pub mod dag;
 mod dynamics;
 mod error;
-pub mod forward;
 mod handoff;
 mod header;
 mod items;
 mod mechanism;
 mod module;
 mod print;
-pub mod program;
 pub mod recursive;
 mod state_space;
 

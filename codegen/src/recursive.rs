@@ -375,7 +375,11 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
         for u in &d.u {
             env.insert(u.clone(), 2.0 * rng.next_f64() - 1.0);
         }
-        let v = crate::forward::eval_roots(dag, &roots, &|s| env.get(s).copied().unwrap_or(f64::NAN));
+        let values = lagrangen_ir::tape::eval_roots(&dag.nodes, &roots, &|s| env.get(s).copied().unwrap_or(f64::NAN));
+        let mut v = vec![f64::NAN; dag.nodes.len()];
+        for (&r, x) in roots.iter().zip(values) {
+            v[r] = x;
+        }
         let mm: Vec<f64> = m.iter().flatten().map(|&i| v[i]).collect();
         // A state the geometry does not allow (M not positive definite, or
         // not finite) checks nothing: take another.

@@ -8,7 +8,8 @@ use crate::error::{ErrorKind, ModelError, Result};
 use crate::algebra::expr::Expr;
 use crate::algebra::expr::lookup;
 use crate::derivation::Derivation;
-use crate::algebra::tape::{Tape, UnknownSymbol};
+use crate::lower::Lowering;
+use lagrangen_ir::{Id, Plan, Slot, Tape, UnknownVar};
 use lagrangen_runtime::domain::{Samples, positive_definite as runtime_positive_definite};
 use crate::units::Dim;
 
@@ -97,7 +98,7 @@ pub fn check_domain(d: &Derivation) -> Result<()> {
 }
 
 /// Points evaluated in one pass of the domain check's tape
-/// ([`Tape::eval_checked_lanes`]).
+/// ([`Tape::run_checked`]).
 const LANES: usize = 4;
 
 /// The Cholesky test of `m` (n × n by rows) at sample `p`, with `l` as
@@ -118,40 +119,32 @@ fn point_text(d: &Derivation, p: &[f64]) -> String {
     at.join(", ")
 }
 
-/// The compiled domain check of one derivation.
+/// The compiled domain check of one derivation: the model's own
+/// expressions, M and every operation of the derived equations that can
+/// leave the real domain, lowered into one DAG (definitions inlined) and
+/// compiled on lagrangen-ir's tape, with the coordinates as its state and
+/// everything else (parameters, velocities 0.7, inputs 0) as constants, so
+/// that a sample runs only what depends on the coordinates.
 struct DomainCheck<'d> {
     d: &'d Derivation,
     /// The model's own expressions: (key, text, expression).
     sources: Vec<(&'d str, &'d str, &'d Expr)>,
     /// The derived ones: (what, expression).
     derived: Vec<(String, &'d Expr)>,
-    /// Slot values at the parameter values, velocities 0.7 and inputs 0.
-    base: Vec<f64>,
-    coord_slots: Vec<usize>,
-    def_slots: Vec<usize>,
-    /// The sources, M and every operation of `derived` that can leave the domain.
     tape: Tape,
-    scratch: Vec<f64>,
-    out: Vec<f64>,
-    /// The tape's inputs at the current sample.
-    inputs: Vec<f64>,
-    /// M by rows, from the slow path.
-    slow_mass: Vec<f64>,
-    /// Each definition compiled on its own, evaluated in order into its slot.
-    def_tapes: Vec<Tape>,
-    def_scratch: Vec<Vec<f64>>,
-    /// The same buffers for [`LANES`] points at once (`masses_at`).
-    lanes: Lanes,
-}
-
-/// The buffers of [`DomainCheck::masses_at`]: lane `k` is point `k`.
-struct Lanes {
-    inputs: Vec<[f64; LANES]>,
-    scratch: Vec<[f64; LANES]>,
-    out: Vec<[f64; LANES]>,
-    def_scratch: Vec<Vec<[f64; LANES]>>,
-    /// M by rows at one of the points (`lane_mass`).
-    mass: Vec<f64>,
+    /// The coordinate-dependent part of the roots.
+    plan: Plan,
+    /// The nodes of M, by rows.
+    mass: Vec<Id>,
+    /// Whether the constant part left the domain (then every sample does,
+    /// and [`DomainCheck::explain`] says where).
+    constants_left: bool,
+    /// Registers for one point and for [`LANES`] points; their constant
+    /// part is computed once.
+    one: Vec<[f64; 1]>,
+    lanes: Vec<[f64; LANES]>,
+    /// M by rows at the current point.
+    mass_values: Vec<f64>,
 }
 
 impl<'d> DomainCheck<'d> {
@@ -180,14 +173,6 @@ impl<'d> DomainCheck<'d> {
                 derived.push((format!("input matrix B[{i}][{j}]"), b));
             }
         }
-        let params = model.param_values();
-        let mut names: Vec<String> = params.keys().cloned().collect();
-        for c in &model.coordinates {
-            names.push(c.name.clone());
-            names.push(c.velocity());
-        }
-        names.extend(model.inputs.iter().map(|u| u.name.clone()));
-        names.extend(model.definitions.iter().map(|def| def.name.clone()));
         // The fast path evaluates the mass matrix (for the Cholesky test) and
         // only the operations that can leave the domain, with their arguments.
         let mut risky = std::collections::BTreeSet::new();
@@ -198,109 +183,68 @@ impl<'d> DomainCheck<'d> {
                 }
             });
         }
-        let mut exprs: Vec<&Expr> = sources.iter().map(|s| s.2).collect();
-        exprs.extend(d.mass_matrix.iter().flatten());
-        exprs.extend(risky);
-        let unknown = |what: &'static str| {
-            move |UnknownSymbol(s)| {
-                ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in {what}"))
-            }
-        };
-        let tape = Tape::new(&names, &exprs).map_err(unknown("a derived expression"))?;
-        let def_tapes: Vec<Tape> = model
-            .definitions
-            .iter()
-            .map(|def| Tape::new(&names, &[&def.src.expr]))
-            .collect::<std::result::Result<_, _>>()
-            .map_err(unknown("a definition"))?;
-        let slot = |s: &str| names.iter().position(|x| x == s).expect("a named slot");
-        let mut base: Vec<f64> = names.iter().map(|s| params.get(s).copied().unwrap_or(0.0)).collect();
-        for c in &model.coordinates {
-            base[slot(&c.velocity())] = 0.7;
+        let params = model.param_values();
+        let names: Vec<String> = params.keys().cloned().collect();
+        let mut lowering = Lowering::plain(&d.definitions, &names);
+        let mut roots: Vec<Id> = sources.iter().map(|s| lowering.lower(s.2)).collect();
+        let mass: Vec<Id> = d.mass_matrix.iter().flatten().map(|e| lowering.lower(e)).collect();
+        roots.extend(&mass);
+        roots.extend(risky.into_iter().map(|e| lowering.lower(e)));
+        // Constants: the parameters, then velocities (0.7) and inputs (0).
+        let mut constants: Vec<f64> = names.iter().map(|n| params[n]).collect();
+        let mut slot_of: BTreeMap<String, Slot> = names.iter().enumerate().map(|(i, n)| (n.clone(), Slot::P(i as u32))).collect();
+        for (i, c) in model.coordinates.iter().enumerate() {
+            slot_of.insert(c.name.clone(), Slot::X(i as u32));
+            slot_of.insert(c.velocity(), Slot::P(constants.len() as u32));
+            constants.push(lagrangen_runtime::domain::VELOCITY);
         }
-        Ok(DomainCheck {
-            d,
-            coord_slots: model.coordinates.iter().map(|c| slot(&c.name)).collect(),
-            def_slots: model.definitions.iter().map(|def| slot(&def.name)).collect(),
-            inputs: base.clone(),
-            slow_mass: Vec::new(),
-            base,
-            scratch: tape.scratch(),
-            out: vec![0.0; exprs.len()],
-            def_scratch: def_tapes.iter().map(Tape::scratch).collect(),
-            lanes: Lanes {
-                inputs: vec![[0.0; LANES]; names.len()],
-                scratch: tape.scratch_lanes(),
-                out: vec![[0.0; LANES]; exprs.len()],
-                def_scratch: def_tapes.iter().map(Tape::scratch_lanes).collect(),
-                mass: Vec::new(),
-            },
-            tape,
-            def_tapes,
-            sources,
-            derived,
-        })
+        for u in &model.inputs {
+            slot_of.insert(u.name.clone(), Slot::P(constants.len() as u32));
+            constants.push(0.0);
+        }
+        let unknown = |UnknownVar(s)| ModelError::new(ErrorKind::UnknownSymbol, &model.file, "", None, format!("unknown symbol `{s}` in a derived expression"));
+        let mut tape = Tape::new(&lowering.dag.nodes, |s| slot_of.get(s).copied());
+        let plan = tape.plan(&roots).map_err(unknown)?;
+        let constant_plan = tape.constant_plan().map_err(unknown)?;
+        let mut one = vec![[0.0; 1]; tape.registers()];
+        let mut lanes = vec![[0.0; LANES]; tape.registers()];
+        let p1: Vec<[f64; 1]> = constants.iter().map(|&v| [v]).collect();
+        let pl: Vec<[f64; LANES]> = constants.iter().map(|&v| [v; LANES]).collect();
+        let x1 = vec![[0.0; 1]; model.coordinates.len()];
+        let xl = vec![[0.0; LANES]; model.coordinates.len()];
+        let constants_left = tape.run_checked(&constant_plan, &x1, &[], &p1, &mut one).is_err()
+            || tape.run_checked(&constant_plan, &xl, &[], &pl, &mut lanes).is_err();
+        Ok(DomainCheck { d, sources, derived, tape, plan, mass, constants_left, one, lanes, mass_values: Vec::new() })
     }
 
-    /// M at sample `p`, by rows, after checking the definitions in order
-    /// and every risky operation; an error names the key or derived
-    /// quantity that leaves its domain.
+    /// M at sample `p`, by rows, after checking every source and every
+    /// risky operation; an error names the key or derived quantity that
+    /// leaves its domain.
     fn mass_at(&mut self, p: &[f64]) -> Result<&[f64]> {
-        let model = &self.d.model;
-        let inputs = &mut self.inputs;
-        inputs.copy_from_slice(&self.base);
-        for (&k, v) in self.coord_slots.iter().zip(p) {
-            inputs[k] = *v;
+        let x: Vec<[f64; 1]> = p.iter().map(|&v| [v]).collect();
+        if !self.constants_left && self.tape.run_checked(&self.plan, &x, &[], &[], &mut self.one).is_ok() {
+            self.mass_values.clear();
+            self.mass_values.extend(self.mass.iter().map(|&m| self.one[m][0]));
+            return Ok(&self.mass_values);
         }
-        for i in 0..model.definitions.len() {
-            let mut v = [0.0];
-            if self.def_tapes[i].eval_checked(inputs, &mut self.def_scratch[i], &mut v).is_err() {
-                let def = &model.definitions[i];
-                let env = env_at(self.d, &self.def_slots, p, inputs, i);
-                v[0] = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
-                    ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
-                        format!("impossible geometry at {}: {} in `{}`", point_text(self.d, p), v.what, v.subexpr))
-                })?;
-            }
-            inputs[self.def_slots[i]] = v[0];
-        }
-        if self.tape.eval_checked(inputs, &mut self.scratch, &mut self.out).is_ok() {
-            let (n, at) = (self.d.nq(), self.sources.len());
-            return Ok(&self.out[at..at + n * n]);
-        }
-        self.slow_mass = self.explain(p)?;
-        Ok(&self.slow_mass)
+        self.mass_values = self.explain(p)?;
+        Ok(&self.mass_values)
     }
 
-    /// The fast path at [`LANES`] points at once: true when no definition
-    /// and no risky operation leaves its domain at any of them, and then M
-    /// of point `k` is [`DomainCheck::lane_mass`]`(k)`. False says only
-    /// that some point fails: [`DomainCheck::mass_at`] finds which, and why.
+    /// The fast path at [`LANES`] points at once: true when no source and
+    /// no risky operation leaves its domain at any of them, and then M of
+    /// point `k` is [`DomainCheck::lane_mass`]`(k)`. False says only that
+    /// some point fails: [`DomainCheck::mass_at`] finds which, and why.
     fn masses_at(&mut self, group: &[Vec<f64>; LANES]) -> bool {
-        let lanes = &mut self.lanes;
-        for (x, &b) in lanes.inputs.iter_mut().zip(&self.base) {
-            *x = [b; LANES];
-        }
-        for (c, &slot) in self.coord_slots.iter().enumerate() {
-            lanes.inputs[slot] = std::array::from_fn(|k| group[k][c]);
-        }
-        for (i, tape) in self.def_tapes.iter().enumerate() {
-            let mut v = [[0.0; LANES]];
-            if tape.eval_checked_lanes(&lanes.inputs, &mut lanes.def_scratch[i], &mut v).is_err() {
-                return false;
-            }
-            lanes.inputs[self.def_slots[i]] = v[0];
-        }
-        self.tape.eval_checked_lanes(&lanes.inputs, &mut lanes.scratch, &mut lanes.out).is_ok()
+        let x: Vec<[f64; LANES]> = (0..self.d.nq()).map(|c| std::array::from_fn(|k| group[k][c])).collect();
+        !self.constants_left && self.tape.run_checked(&self.plan, &x, &[], &[], &mut self.lanes).is_ok()
     }
 
     /// M by rows at point `k` of the last [`DomainCheck::masses_at`] that passed.
     fn lane_mass(&mut self, k: usize) -> &[f64] {
-        let (n, at) = (self.d.nq(), self.sources.len());
-        let lanes = &mut self.lanes;
-        lanes.mass.clear();
-        lanes.mass.extend(lanes.out[at..at + n * n].iter().map(|m| m[k]));
-        &lanes.mass
+        self.mass_values.clear();
+        self.mass_values.extend(self.mass.iter().map(|&m| self.lanes[m][k]));
+        &self.mass_values
     }
 
     /// The slow path: the tree evaluator finds the expression that leaves
@@ -308,7 +252,7 @@ impl<'d> DomainCheck<'d> {
     /// the tree evaluator.
     fn explain(&self, p: &[f64]) -> Result<Vec<f64>> {
         let model = &self.d.model;
-        let env = env_at(self.d, &self.def_slots, p, &self.inputs, model.definitions.len());
+        let env = env_at(self.d, p)?;
         let at = point_text(self.d, p);
         for (key, text, e) in &self.sources {
             e.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
@@ -326,23 +270,27 @@ impl<'d> DomainCheck<'d> {
     }
 }
 
-/// The tree evaluator's environment at sample `p`, with the first `defs`
-/// definitions' values from `inputs` (at their `def_slots`; for messages,
-/// on the slow path only).
-fn env_at(d: &Derivation, def_slots: &[usize], p: &[f64], inputs: &[f64], defs: usize) -> BTreeMap<String, f64> {
+/// The tree evaluator's environment at sample `p`: parameters, the
+/// coordinates, velocities 0.7, inputs 0, and the definitions in order
+/// (a definition that leaves its domain there is the error, naming its key).
+fn env_at(d: &Derivation, p: &[f64]) -> Result<BTreeMap<String, f64>> {
     let model = &d.model;
     let mut env: BTreeMap<String, f64> = model.param_values();
     for (c, v) in model.coordinates.iter().zip(p) {
         env.insert(c.name.clone(), *v);
-        env.insert(c.velocity(), 0.7);
+        env.insert(c.velocity(), lagrangen_runtime::domain::VELOCITY);
     }
     for u in &model.inputs {
         env.insert(u.name.clone(), 0.0);
     }
-    for (def, &k) in model.definitions.iter().zip(def_slots).take(defs) {
-        env.insert(def.name.clone(), inputs[k]);
+    for def in &model.definitions {
+        let v = def.src.expr.eval_checked(&|s| lookup(&env, s)).map_err(|v| {
+            ModelError::new(ErrorKind::Domain, &model.file, &def.src.key, Some(&def.src.text),
+                format!("impossible geometry at {}: {} in `{}`", point_text(d, p), v.what, v.subexpr))
+        })?;
+        env.insert(def.name.clone(), v);
     }
-    env
+    Ok(env)
 }
 
 /// An operation that can leave the real domain: an even root, a negative

@@ -31,6 +31,7 @@ pub mod kept;
 pub mod lagrange;
 pub mod limits;
 pub mod linearize;
+pub mod lower;
 pub mod model;
 pub mod pipeline;
 pub mod queue;

@@ -23,7 +23,6 @@ const LAYERS: &[&str] = &[
     "algebra::poly",
     "algebra::diff",
     "algebra::trig",
-    "algebra::tape",
     "algebra::sym",
     "algebra",
     // The model: schema, validation, units.
@@ -34,6 +33,7 @@ const LAYERS: &[&str] = &[
     "model",
     // Derivation data, calculus, Lagrange, checks and linearization.
     "derivation",
+    "lower",
     "calculus",
     "lagrange",
     "checks",

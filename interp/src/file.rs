@@ -21,9 +21,7 @@
 //!   "input_matrix": [[id]], "energy": id, "outputs": [id], "equilibria": [[id]], "requirements_ids": [id] }
 //! ```
 
-use lagrangen_codegen::dag::{Id, Node};
-use lagrangen_codegen::program::Program;
-use lagrangen_derive::Func;
+use lagrangen_ir::{Func, Id, Node, Program};
 use lagrangen_derive::ident::check_identifier;
 use lagrangen_derive::text::escape;
 use serde_json::{Value, json};

@@ -3,8 +3,9 @@
 //! Any mechanism file, evaluated at run time with nothing to compile. A
 //! [`RuntimeModel`] is built from a [`Derivation`]: it lowers the same
 //! common-subexpression DAG that the code generator emits as Rust
-//! ([`lagrangen_codegen::program`]) into a flat register tape
-//! ([`tape`]), and implements the generated [`Mechanism`] trait, so every
+//! ([`lagrangen_derive::lower::program`], lagrangen-ir's [`Program`]) on
+//! lagrangen-ir's register tape ([`Tape`]), and implements the
+//! [`Mechanism`] trait of lagrangen-runtime, so every
 //! simulation, linearization and control routine written against the trait
 //! accepts either a generated module or a run-time model.
 //!
@@ -24,14 +25,12 @@ use std::cell::RefCell;
 use std::fmt;
 use std::sync::Arc;
 
-use lagrangen_codegen::program::{Program, program};
 use lagrangen_derive::Derivation;
+use lagrangen_derive::lower::program;
+use lagrangen_ir::{Plan, Program, Slot, Tape};
 pub use lagrangen_runtime::{Kind, Mechanism, Parameters, UnknownName, Variable};
 
 pub mod file;
-pub mod tape;
-
-use tape::{Load, Plan, Tape};
 
 /// A name, unit and description, owned.
 #[derive(Clone, Debug)]
@@ -186,11 +185,11 @@ impl RuntimeModel {
         if x_names.len() != 2 * nq || u_names.len() != nu || p_names.len() != desc.defaults.len() || prog.mass_matrix.len() != nq || prog.r.len() != nq || prog.input_matrix.len() != nq {
             return Err(format!("model `{}`: the sizes of its states, inputs, parameters and equations disagree", desc.name));
         }
-        let slot = move |s: &str| -> Option<Load> {
+        let slot = move |s: &str| -> Option<Slot> {
             let idx = |v: &[String]| v.iter().position(|n| n == s).and_then(|i| u32::try_from(i).ok());
-            idx(&x_names).map(Load::X).or_else(|| idx(&u_names).map(Load::U)).or_else(|| idx(&p_names).map(Load::P))
+            idx(&x_names).map(Slot::X).or_else(|| idx(&u_names).map(Slot::U)).or_else(|| idx(&p_names).map(Slot::P))
         };
-        let mut tape = Tape::new(prog, slot);
+        let mut tape = Tape::new(&prog.nodes, slot);
         let tri: Vec<usize> = (0..nq).flat_map(|i| (0..=i).map(move |j| (i, j))).map(|(i, j)| prog.mass_matrix[i][j]).collect();
         let mut rhs_roots = tri.clone();
         rhs_roots.extend(&prog.r);
@@ -198,12 +197,12 @@ impl RuntimeModel {
         for v in prog.dmass_dq.iter().flatten().chain(&prog.dr_dq).chain(&prog.dr_dqd).chain(&prog.input_matrix) {
             all_roots.extend(v);
         }
-        let bad = |n: String| format!("`{n}` in a derived expression is not a state, input or parameter");
-        let rhs = tape.plan(prog, &rhs_roots).map_err(bad)?;
-        let all = tape.plan(prog, &all_roots).map_err(bad)?;
-        let mass = tape.plan(prog, &tri).map_err(bad)?;
-        let energy = tape.plan(prog, &[prog.energy]).map_err(bad)?;
-        let outputs = prog.outputs.iter().map(|&o| tape.plan(prog, &[o])).collect::<Result<_, _>>().map_err(bad)?;
+        let bad = |e: lagrangen_ir::UnknownVar| e.to_string();
+        let rhs = tape.plan(&rhs_roots).map_err(bad)?;
+        let all = tape.plan(&all_roots).map_err(bad)?;
+        let mass = tape.plan(&tri).map_err(bad)?;
+        let energy = tape.plan(&[prog.energy]).map_err(bad)?;
+        let outputs = prog.outputs.iter().map(|&o| tape.plan(&[o])).collect::<Result<_, _>>().map_err(bad)?;
         // Last: it also computes the products hoisted out of the plans above.
         let constants = tape.constant_plan().map_err(bad)?;
         let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, mass_tri: tri, description: desc };
@@ -285,8 +284,8 @@ impl Inner {
         SCRATCH.with(|cell| {
             let mut guard = cell.borrow_mut();
             let s = &mut *guard;
-            if s.regs.len() < self.tape.registers {
-                s.regs.resize(self.tape.registers, 0.0);
+            if s.regs.len() < self.tape.registers() {
+                s.regs.resize(self.tape.registers(), 0.0);
                 s.loaded = (0, 0);
             }
             if s.work.len() < work {

@@ -238,59 +238,9 @@ impl fmt::Display for Rational {
     }
 }
 
-/// The unary functions of the expression language.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Func {
-    Sin,
-    Cos,
-    Tan,
-    Asin,
-    Acos,
-    Atan,
-    Exp,
-    Log,
-}
-
-impl Func {
-    pub fn name(self) -> &'static str {
-        match self {
-            Func::Sin => "sin",
-            Func::Cos => "cos",
-            Func::Tan => "tan",
-            Func::Asin => "asin",
-            Func::Acos => "acos",
-            Func::Atan => "atan",
-            Func::Exp => "exp",
-            Func::Log => "log",
-        }
-    }
-    pub fn from_name(s: &str) -> Option<Func> {
-        Some(match s {
-            "sin" => Func::Sin,
-            "cos" => Func::Cos,
-            "tan" => Func::Tan,
-            "asin" | "arcsin" => Func::Asin,
-            "acos" | "arccos" => Func::Acos,
-            "atan" | "arctan" => Func::Atan,
-            "exp" => Func::Exp,
-            "log" | "ln" => Func::Log,
-            _ => return None,
-        })
-    }
-    pub fn apply(self, x: f64) -> f64 {
-        match self {
-            Func::Sin => x.sin(),
-            Func::Cos => x.cos(),
-            Func::Tan => x.tan(),
-            Func::Asin => x.asin(),
-            Func::Acos => x.acos(),
-            Func::Atan => x.atan(),
-            Func::Exp => x.exp(),
-            Func::Log => x.ln(),
-        }
-    }
-}
-
+/// The unary functions of the expression language (lagrangen-ir's, so
+/// that expressions and the lowered DAG share them).
+pub use lagrangen_ir::Func;
 
 /// A symbol's name, interned: one copy of each name for the whole process,
 /// so that a `Symbol` is a pointer, copied for free and compared for

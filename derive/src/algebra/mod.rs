@@ -36,10 +36,11 @@
 //!   the oracle in tests. It runs on one engine thread behind a per-user
 //!   queue ([`sym::run`]); its atoms never leave that thread.
 //! * **Numbers:** [`expr::Expr::eval`] walks a tree with a symbol lookup
-//!   ([`expr::lookup`]: `pi` is π, unknown names NaN); [`tape::Tape`]
-//!   compiles many expressions once for many points, for the checks.
-//! * Lookup-only maps (hash-consing in [`tape`], pairs in [`trig`], and
-//!   codegen's DAG) use `rustc_hash::FxHashMap`; none is iterated to
+//!   ([`expr::lookup`]: `pi` is π, unknown names NaN), for messages and
+//!   tests; what is evaluated many times is lowered into lagrangen-ir's
+//!   DAG ([`crate::lower`]) and run on its one tape.
+//! * Lookup-only maps (pairs in [`trig`], the lowering's memo and the DAG's
+//!   hash-consing) use `rustc_hash::FxHashMap`; none is iterated to
 //!   produce output, so the hasher never decides an order.
 //!
 //! Nothing in here knows about mechanisms: the modules above it (model,
@@ -49,5 +50,4 @@ pub mod diff;
 pub mod expr;
 pub mod poly;
 pub mod sym;
-pub mod tape;
 pub mod trig;

@@ -246,12 +246,41 @@ impl Space {
 
     /// A quick numerical test: false when `e` is clearly not zero at the sample points.
     pub fn numerically_zero(&self, e: &Expr) -> bool {
-        self.points.iter().all(|env| {
-            let vals: Vec<f64> = e.terms().iter().map(|t| self.eval(t, env)).collect();
+        let terms: Vec<&Expr> = e.terms().iter().collect();
+        self.at_points(&terms).iter().all(|vals| {
             let scale: f64 = vals.iter().map(|v| v.abs()).sum();
             let v: f64 = vals.iter().sum();
             v.is_finite() && v.abs() <= 1e-9 * scale.max(1e-300)
         })
+    }
+
+    /// The value of each of `exprs` at every sample point, `[point][expr]`:
+    /// lowered once into lagrangen-ir's DAG and run on its tape, one point
+    /// after another (a symbol missing from a point is NaN, `pi` is π).
+    pub fn at_points(&self, exprs: &[&Expr]) -> Vec<Vec<f64>> {
+        let mut lowering = lagrangen_derive::lower::Lowering::plain(&[], &[]);
+        let roots: Vec<lagrangen_ir::Id> = exprs.iter().map(|e| lowering.lower(e)).collect();
+        let mut names: Vec<String> = Vec::new();
+        for n in &lowering.dag.nodes {
+            if let lagrangen_ir::Node::Var(s) = n
+                && !names.contains(s)
+            {
+                names.push(s.clone());
+            }
+        }
+        let mut tape = lagrangen_ir::Tape::new(&lowering.dag.nodes, |s| names.iter().position(|n| n == s).map(|i| lagrangen_ir::Slot::X(i as u32)));
+        let plan = tape.plan(&roots).expect("every symbol has a slot");
+        let constants = tape.constant_plan().expect("every symbol has a slot");
+        let mut regs = vec![0.0; tape.registers()];
+        tape.run(&constants, &[], &[], &[], &mut regs);
+        self.points
+            .iter()
+            .map(|env| {
+                let x: Vec<f64> = names.iter().map(|n| lookup(env, n)).collect();
+                tape.run(&plan, &x, &[], &[], &mut regs);
+                roots.iter().map(|&r| regs[r]).collect()
+            })
+            .collect()
     }
 
     /// Zero numerically and symbolically.

@@ -452,11 +452,11 @@ impl<'a> Auditor<'a> {
         let diff = sub(printed, derived);
         let zero = mc.space.zero(&diff)?;
         let mut worst: f64 = 0.0;
-        for env in &mc.space.points {
-            let p = mc.space.eval(printed, env);
-            let d = mc.space.eval(derived, env);
-            let scale: f64 = derived.terms().iter().chain(printed.terms()).map(|t| mc.space.eval(t, env).abs()).sum();
-            worst = worst.max((p - d).abs() / scale.max(1e-300));
+        let mut exprs: Vec<&Expr> = vec![printed, derived];
+        exprs.extend(derived.terms().iter().chain(printed.terms()));
+        for v in mc.space.at_points(&exprs) {
+            let scale: f64 = v[2..].iter().map(|t| t.abs()).sum();
+            worst = worst.max((v[0] - v[1]).abs() / scale.max(1e-300));
         }
         self.status.push(EquationStatus {
             id: e.id.clone(),

@@ -1,58 +1,19 @@
-//! Calculus and arithmetic on the lowered DAG itself: the value of every
-//! node at a point ([`eval`]), and exact partial derivatives of nodes by
-//! forward-mode differentiation ([`jacobian`]), which adds the derivative
-//! nodes to the same DAG so that they share its common subexpressions.
+//! Exact partial derivatives of nodes by forward-mode differentiation
+//! ([`jacobian`]), which adds the derivative nodes to the same DAG so that
+//! they share its common subexpressions.
 //!
 //! Forward mode carries, for every node, its sparse gradient with respect
 //! to the chosen variables: the cost is the DAG's size times the number of
 //! variables a node depends on, so an O(N) recursion gives O(N²)
-//! Jacobians. The generator checks the recursive form with [`eval`]; it
-//! does not emit [`jacobian`] of the recursion, which as straight-line
-//! code measured slower than the looped solves of
-//! [`crate::recursive`]'s factorization (the 50-link pendulum's
-//! `rhs_and_jacobians`: 771 µs against 148 µs for the Cholesky form of the
-//! time). The tests use it to check the recursion's derivatives against
-//! the symbolic ones.
-
-use lagrangen_derive::Func;
+//! Jacobians. The code generator does not emit [`jacobian`] of its
+//! recursive form, which as straight-line code measured slower than the
+//! looped solves of the articulated-body factorization (the 50-link
+//! pendulum's `rhs_and_jacobians`: 771 µs against 148 µs for the Cholesky
+//! form of the time); the tests use it to check the recursion's
+//! derivatives against the symbolic ones.
 
 use crate::dag::{Dag, Id, Node, reachable};
-
-/// The value of every node of `dag`, in id order, with the variables
-/// valued by `var` (SI units).
-pub fn eval(dag: &Dag, var: &dyn Fn(&str) -> f64) -> Vec<f64> {
-    eval_where(dag, &vec![true; dag.nodes.len()], var)
-}
-
-/// The values of the nodes that `roots` depend on (the others are NaN),
-/// in id order: what [`eval`] gives for them, at the cost of those nodes
-/// only.
-pub fn eval_roots(dag: &Dag, roots: &[Id], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
-    eval_where(dag, &reachable(&dag.nodes, roots), var)
-}
-
-fn eval_where(dag: &Dag, need: &[bool], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
-    let mut v: Vec<f64> = Vec::with_capacity(dag.nodes.len());
-    for (id, node) in dag.nodes.iter().enumerate() {
-        if !need[id] {
-            v.push(f64::NAN);
-            continue;
-        }
-        let x = match node {
-            Node::Const(b) => f64::from_bits(*b),
-            Node::Var(s) => var(s),
-            Node::Add(c) => c.iter().map(|&i| v[i]).sum(),
-            Node::Mul(c) => c.iter().map(|&i| v[i]).product(),
-            Node::Sub(a, b) => v[*a] - v[*b],
-            Node::Div(a, b) => v[*a] / v[*b],
-            Node::Neg(a) => -v[*a],
-            Node::Sqrt(a) => v[*a].sqrt(),
-            Node::Fun(f, a) => f.apply(v[*a]),
-        };
-        v.push(x);
-    }
-    v
-}
+use crate::func::Func;
 
 /// A sparse gradient: (variable index, derivative node), sorted by index.
 type Grad = Vec<(usize, Id)>;
