@@ -294,11 +294,11 @@ fn env_at(d: &Derivation, p: &[f64]) -> Result<BTreeMap<String, f64>> {
 }
 
 /// An operation that can leave the real domain: an even root, a negative
-/// power, `asin`, `acos`, `log`.
+/// power, `asin`, `acos`, `log`, `tan` (its poles).
 fn is_risky(e: &Expr) -> bool {
     match e {
         Expr::Pow(_, p) => p.den % 2 == 0 || p.num < 0,
-        Expr::Fun(f, _) => matches!(f, crate::algebra::expr::Func::Asin | crate::algebra::expr::Func::Acos | crate::algebra::expr::Func::Log),
+        Expr::Fun(f, _) => matches!(f, crate::algebra::expr::Func::Asin | crate::algebra::expr::Func::Acos | crate::algebra::expr::Func::Log | crate::algebra::expr::Func::Tan),
         _ => false,
     }
 }

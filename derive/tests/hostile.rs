@@ -363,3 +363,17 @@ fn a_file_that_is_not_utf8_names_the_line_column_and_byte() {
     assert!(!e.to_string().contains("stream did not contain"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A body position with a pole inside the coordinate's range (tan at
+/// θ = ±π/2, inside the crank's full turn) is refused by the domain check
+/// with the key, the expression and the angle of the pole, not by the
+/// exact arithmetic later with neither.
+#[test]
+fn a_pole_of_tan_in_a_body_position_names_the_key_and_the_angle() {
+    let e = fails(&with(PISTON, "mass = \"m4\"\nposition = [\"l2*tan(theta)\", \"0\"]"), "body[2].position[0]", "tan is infinite");
+    assert_eq!(e.kind, ErrorKind::Domain);
+    assert_eq!(e.expr.as_deref(), Some("l2*tan(theta)"));
+    let shown = e.to_string();
+    assert!(shown.contains("theta = -1.570796"), "the angle of the first pole in the sweep from -π: {shown}");
+    assert!(!shown.contains("1/(l2 - l2)"), "{shown}");
+}

@@ -21,7 +21,8 @@
 //! also refuses to leave the real domain: a square root of a negative, a
 //! division by a number of magnitude at most `f64::MIN_POSITIVE`, `asin` or
 //! `acos` beyond [−1, 1] by more than 1e-12 (within that, the argument is
-//! clamped), `log` of a non-positive number. It says only *that* some lane
+//! clamped), `log` of a non-positive number, `tan` within [`TAN_POLE`] of a
+//! pole. It says only *that* some lane
 //! left it ([`DomainLeft`]); a caller that wants the place re-evaluates the
 //! expressions, which keeps the fast path free of strings.
 
@@ -52,6 +53,11 @@ impl std::fmt::Display for UnknownVar {
 }
 
 impl std::error::Error for UnknownVar {}
+
+/// How close to a pole of `tan`, in |cos x| (about the distance to the pole
+/// in radians), a checked run counts as the pole itself: samples placed on
+/// ±π/2 give a huge finite float where the exact value is infinite.
+pub const TAN_POLE: f64 = 1e-12;
 
 /// Some lane of a checked run left the real domain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -460,6 +466,9 @@ impl Tape {
                         if f == Func::Log && a.iter().any(|&v| v <= 0.0) {
                             return Err(DomainLeft);
                         }
+                        if f == Func::Tan && a.iter().any(|v| v.cos().abs() <= TAN_POLE) {
+                            return Err(DomainLeft);
+                        }
                     }
                     let a = if CHECK && asin_like { a.map(|v| v.clamp(-1.0, 1.0)) } else { a };
                     (dst, map(a, &|v| f.apply(v)))
@@ -584,6 +593,17 @@ mod tests {
         }
         // Within 1e-12 of asin's domain the argument is clamped.
         assert_eq!(run(&mut regs, 1.0, 2.0 + 1e-13), Ok(()));
+        // tan at its poles ±π/2 (a huge finite float) is out; near them, in.
+        let mut d = Dag::new();
+        let x = d.var("x");
+        let t = d.fun(Func::Tan, x);
+        let mut tape = Tape::new(&d.nodes, |_| Some(Slot::X(0)));
+        let plan = tape.plan(&[t]).unwrap();
+        let mut regs = vec![[0.0; 1]; tape.registers()];
+        for pole in [std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 3.0 * std::f64::consts::FRAC_PI_2] {
+            assert_eq!(tape.run_checked(&plan, &[[pole]], &[], &[], &mut regs), Err(DomainLeft), "tan({pole})");
+            assert_eq!(tape.run_checked(&plan, &[[pole + 1e-6]], &[], &[], &mut regs), Ok(()));
+        }
     }
 
     /// Lanes give each point's values bit for bit, and fail exactly when

@@ -427,6 +427,10 @@ pub struct DomainViolation {
     pub subexpr: String,
 }
 
+/// How close to a pole of `tan` (in |cos x|, about the distance to the
+/// pole in radians) the checked evaluators count as the pole itself.
+pub const TAN_POLE: f64 = lagrangen_ir::tape::TAN_POLE;
+
 impl Expr {
     pub fn num(n: i64) -> Expr {
         Expr::Num(Rational::int(n))
@@ -634,6 +638,11 @@ impl Expr {
     /// Evaluates and reports the first place where the real domain is left:
     /// a square root (or other even root) of a negative number, a division by
     /// zero, `asin`/`acos` outside [−1, 1], `log` of a non-positive number.
+    ///
+    /// `tan` counts as leaving its domain within [`TAN_POLE`] of a pole
+    /// (|cos x| ≤ 1e-12): the sweeps of the domain check land on ±π/2
+    /// exactly, where the float tan is a huge finite number but the exact
+    /// one is infinite.
     pub fn eval_checked(&self, env: &dyn Fn(&str) -> f64) -> Result<f64, DomainViolation> {
         let tol = 1e-12;
         match self {
@@ -670,6 +679,12 @@ impl Expr {
                         return Err(DomainViolation {
                             what: format!("log of a non-positive number ({x:.6e})"),
                             subexpr: a.to_string(),
+                        });
+                    }
+                    Func::Tan if x.cos().abs() <= TAN_POLE => {
+                        return Err(DomainViolation {
+                            what: format!("tan is infinite (a pole: its argument is {x:.6}, an odd multiple of π/2)"),
+                            subexpr: self.to_string(),
                         });
                     }
                     _ => {}

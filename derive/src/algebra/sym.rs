@@ -331,7 +331,7 @@ fn rational_of(n: CoefficientView<'_>, atom: AtomView<'_>) -> Result<Rational, S
             // Symbolica's non-finite results, named for what they are.
             let dbg = format!("{other:?}");
             Err(if dbg.starts_with("Infinity") {
-                "the expression is infinite: it divides by zero once simplified (for example `1/(l2 - l2)`)".to_string()
+                "the expression is infinite when evaluated exactly: it divides by zero, or reaches a pole of `tan`, once simplified".to_string()
             } else if dbg.starts_with("Indeterminate") {
                 "the expression is undefined: it simplifies to 0/0 or an equivalent".to_string()
             } else if dbg.starts_with("Float") {
