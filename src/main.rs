@@ -499,7 +499,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
         }
         Command::Model { family: _, links, cart, out, force } => {
-            let text = lagrangen_derive::family::n_link_pendulum(links, cart)?;
+            let text = lagrangen_derive::model::pendulum::n_link_pendulum(links, cart)?;
             write_output(&out, &text, force)?;
             eprintln!("wrote {}", out.display());
             Ok(())

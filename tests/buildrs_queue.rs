@@ -18,6 +18,12 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The target folder of this build (the parent of `CARGO_TARGET_TMPDIR`),
+/// wherever `CARGO_TARGET_DIR` put it.
+fn target_dir() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).parent().expect("CARGO_TARGET_TMPDIR is <target>/tmp").to_path_buf()
+}
+
 fn write(path: &Path, text: &str) {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     std::fs::write(path, text).unwrap();
@@ -75,7 +81,7 @@ fn two_build_scripts_with_builder_build_in_one_cargo_build() {
     let lock = lagrangen_derive::queue::wait_for_lock(&lagrangen_derive::queue::lock_path(), Duration::from_secs(1800)).unwrap();
     let mut cargo = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args(["build", "-j", "2", "--offline", "--target-dir"])
-        .arg(root().join("target"))
+        .arg(target_dir())
         .current_dir(&ws)
         .env_remove("LAGRANGEN_QUEUE_DIR")
         .env_remove("SYMBOLICA_LICENSE")
@@ -99,7 +105,7 @@ fn two_build_scripts_with_builder_build_in_one_cargo_build() {
     assert_eq!(together, 2, "the build scripts did not run at the same time");
     // Each generated its model.
     let mut generated = 0;
-    for e in std::fs::read_dir(root().join("target/debug/build")).unwrap().flatten() {
+    for e in std::fs::read_dir(target_dir().join("debug/build")).unwrap().flatten() {
         let n = e.file_name().to_string_lossy().into_owned();
         if n.starts_with("queue-demo-") && e.path().join("out/mechanisms.rs").is_file() {
             generated += 1;

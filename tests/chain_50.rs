@@ -16,7 +16,7 @@
 //! M_ij = l_i l_j cos(θ_i − θ_j) (m_j/2 + Σ_{k>j} m_k),  i < j
 //! ```
 
-use lagrangen_derive::family::n_link_pendulum;
+use lagrangen_derive::model::pendulum::n_link_pendulum;
 use lagrangen_derive::{Model, derive};
 use lagrangen_interp::{Mechanism, Parameters, RuntimeModel};
 use lagrangen_numerics::ode::{AdaptiveOptions, dop853};

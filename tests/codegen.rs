@@ -55,6 +55,9 @@ fn printed_modules_parse_to_the_generated_tokens() {
             "{}: the module printed section by section on two threads differs from the whole printed at once",
             path.display()
         );
+        let regen = lagrangen_codegen::Regenerate::Command("lagrangen gen".into());
+        let straight = lagrangen_codegen::generate_module_with(&d, &regen, lagrangen_codegen::Strategy::Sequential).unwrap();
+        assert!(straight == text, "{}: the sequential strategy prints another module than the parallel one", path.display());
         let printed: syn::File = syn::parse_file(&text).unwrap_or_else(|e| panic!("{}: the printed module does not parse: {e}", path.display()));
         let tokens: syn::File = syn::parse2(lagrangen_codegen::module_token_stream(&d)).unwrap();
         // prettyplease as the normal form: it decides trailing commas and
@@ -78,7 +81,7 @@ fn printed_modules_parse_to_the_generated_tokens() {
 }
 
 /// `lagrangen gen`'s path, which prints most of the module while the
-/// engine linearizes, gives the module and the derivation of `derive` and
+/// symbolica thread linearizes, gives the module and the derivation of `derive` and
 /// `generate_module` done one after the other, for every model file.
 #[test]
 fn file_to_code_beside_the_linearization_is_the_module_generated_after_it() {
@@ -254,7 +257,7 @@ fn a_large_model_builds_in_debug_and_release_and_agrees() {
     let dir = root().join("target/test-large-model");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("pendulum_cart_16.toml");
-    std::fs::write(&path, lagrangen_derive::family::n_link_pendulum(16, true).unwrap()).unwrap();
+    std::fs::write(&path, lagrangen_derive::model::pendulum::n_link_pendulum(16, true).unwrap()).unwrap();
     let d = derive(&Model::load(&path).unwrap()).unwrap();
     let src = lagrangen_codegen::generate_source(&d).unwrap();
     assert!(src.contains("let [") && src.contains("linalg::tree_solve_rows"), "expected split blocks and the looped tree solve");
@@ -344,4 +347,24 @@ fn builder_does_not_derive_an_unchanged_model_again() {
     std::fs::write(&model, format!("{text}\n# a comment\n")).unwrap();
     let third = run();
     assert!(third.files.iter().any(|f| f.path == module && f.derived));
+}
+
+/// File → code by both strategies: the same derivation (its equations and
+/// linearizations) and the same bytes, for a model with a shared Jacobian
+/// (pendulum_8) and one with requirements and outputs (the slider crank).
+#[test]
+fn both_strategies_derive_and_generate_the_same_module() {
+    let regen = lagrangen_codegen::Regenerate::Command("lagrangen gen".into());
+    for file in ["pendulum_8.toml", "slider_crank.toml"] {
+        let model = Model::load(root().join("models").join(file)).unwrap();
+        let seq = lagrangen_codegen::derive_and_generate_with(&model, &regen, lagrangen_codegen::Strategy::Sequential).unwrap();
+        let par = lagrangen_codegen::derive_and_generate_with(&model, &regen, lagrangen_codegen::Strategy::Parallel).unwrap();
+        assert!(seq.source == par.source, "{file}: the strategies generate different modules");
+        assert_eq!(seq.derivation.mass_matrix, par.derivation.mass_matrix, "{file}");
+        assert_eq!(seq.derivation.bias, par.derivation.bias, "{file}");
+        assert_eq!(seq.derivation.linearizations.len(), par.derivation.linearizations.len(), "{file}");
+        for (a, b) in seq.derivation.linearizations.iter().zip(&par.derivation.linearizations) {
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{file}: the linearizations differ");
+        }
+    }
 }

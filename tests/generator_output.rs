@@ -16,6 +16,12 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The target folder of this build (the parent of `CARGO_TARGET_TMPDIR`),
+/// wherever `CARGO_TARGET_DIR` put it.
+fn target_dir() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).parent().expect("CARGO_TARGET_TMPDIR is <target>/tmp").to_path_buf()
+}
+
 fn write(path: &Path, text: &str) {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     std::fs::write(path, text).unwrap();
@@ -110,7 +116,7 @@ fn a_comment_only_change_in_the_generator_changes_no_generated_file() {
     std::fs::copy(root().join("Cargo.lock"), ws.join("Cargo.lock")).unwrap();
     let o = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args(["build", "--offline", "-p", "comment-probe", "--target-dir"])
-        .arg(root().join("target"))
+        .arg(target_dir())
         .current_dir(&ws)
         .env_remove("LAGRANGEN_QUEUE_DIR")
         .output()

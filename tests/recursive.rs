@@ -22,7 +22,7 @@ use lagrangen_codegen::dag::{Dag, Id};
 use lagrangen_codegen::recursive;
 use lagrangen_ir::forward;
 use lagrangen_derive::algebra::expr::lookup;
-use lagrangen_derive::family::n_link_pendulum;
+use lagrangen_derive::model::pendulum::n_link_pendulum;
 use lagrangen_runtime::rng::SplitMix64 as Lcg;
 use lagrangen_derive::{Derivation, Expr, JointKind, Model, derive};
 

@@ -13,13 +13,14 @@
 //!
 //! Every figure is the min / median / max over repeated runs ([`Stats`]);
 //! wall times on a shared machine are noisy, so compare ratios of figures
-//! measured in one run. Symbolica runs on its one engine thread throughout.
+//! measured in one run. Symbolica runs on its one symbolica thread throughout.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use lagrangen_derive::{Model, family};
+use lagrangen_derive::Model;
+use lagrangen_derive::model::pendulum;
 
 pub mod report;
 
@@ -61,7 +62,7 @@ pub struct Case {
 
 /// The cases of the issue: `models/slider_crank.toml`, `models/prbm.toml`
 /// and the N-link pendulum for each N in `links`, whose files are written
-/// (by [`family::n_link_pendulum`]) into `scratch`.
+/// (by [`pendulum::n_link_pendulum`]) into `scratch`.
 pub fn cases(models_dir: &Path, links: &[usize], scratch: &Path) -> Result<Vec<Case>, String> {
     let mut out = Vec::new();
     for name in ["slider_crank", "prbm"] {
@@ -69,7 +70,7 @@ pub fn cases(models_dir: &Path, links: &[usize], scratch: &Path) -> Result<Vec<C
     }
     std::fs::create_dir_all(scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
     for &n in links {
-        let text = family::n_link_pendulum(n, false)?;
+        let text = pendulum::n_link_pendulum(n, false)?;
         let path = scratch.join(format!("pendulum_{n}.toml"));
         std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
         out.push(Case { name: format!("pendulum_{n}"), path, nq: n });

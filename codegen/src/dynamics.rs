@@ -8,12 +8,12 @@ use lagrangen_derive::Derivation;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 
-use crate::body::{Args, bindings, body_block};
+use crate::function::{Args, bindings, fn_block};
 use crate::dag::{Dag, Emitted, Id, OpCount, emit};
 use crate::recursive::Lowering;
 
 /// From this many coordinates on, the Jacobian's columns are solved in a
-/// loop (see `dynamics_body`).
+/// loop (see `dynamics_block`).
 pub const LOOP_SOLVE_MIN_NQ: usize = 6;
 
 /// From this many coordinates on, `jacobian_x` calls `rhs_and_jacobians`
@@ -609,7 +609,7 @@ fn solved_input_matrix(n: usize, nu: usize) -> TokenStream {
 /// counted. With [`Form::rhs_recursive`], q̈ comes from the articulated-body
 /// algorithm instead; with [`Form::tree_solves`], so do the solves with M
 /// (and M itself is never formed).
-pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
+pub fn dynamics_block(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
     let n = d.nq();
     let nu = d.nu();
     let rec = lowered.recursive.as_ref();
@@ -720,7 +720,7 @@ pub fn dynamics_body(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStr
         Want::JacU => ju_out,
         Want::All => quote!((#rhs_out, #jx_out, #ju_out)),
     };
-    (body_block(Args::XU, body, quote!(#setup #jx_loop #ju_loop #ret)), ops)
+    (fn_block(Args::XU, body, quote!(#setup #jx_loop #ju_loop #ret)), ops)
 }
 
 /// The body of `rhs` in the recursive form: q̈ straight from the DAG
@@ -731,5 +731,5 @@ fn recursive_rhs(d: &Derivation, dag: &Dag, rec: &Lowering) -> (TokenStream, OpC
     let mut body = bindings(d, &vars, Args::XU);
     body.extend(stmts);
     let qd_idx: Vec<proc_macro2::Literal> = (n..2 * n).map(proc_macro2::Literal::usize_unsuffixed).collect();
-    (body_block(Args::XU, body, quote!([#(_x[#qd_idx],)* #(#outputs),*])), ops)
+    (fn_block(Args::XU, body, quote!([#(_x[#qd_idx],)* #(#outputs),*])), ops)
 }

@@ -1,10 +1,10 @@
-//! Printing of a module's items: the skeleton around the function bodies.
+//! Printing of a module's items: the skeleton around the function blocks.
 //!
 //! The skeleton (constants, `Params` and its impls, function signatures,
 //! the `outputs` and `definitions` modules, `Model` and its `Mechanism`
-//! impl) is printed here straight from its tokens, with the function bodies
-//! (marker identifiers `__lagrangen_body_<k>`) printed by
-//! [`crate::print::body_lines`]. No syntax tree is built: parsing the
+//! impl) is printed here straight from its tokens, with the function blocks
+//! (marker identifiers `__lagrangen_block_<k>`) printed by
+//! [`crate::print::block_lines`]. No syntax tree is built: parsing the
 //! skeleton with syn and printing it with prettyplease was most of the time
 //! of emitting a small model.
 //!
@@ -24,52 +24,52 @@
 
 use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
 
-use crate::print::{Prev, WIDTH, body_lines};
+use crate::print::{Prev, WIDTH, block_lines};
 
 /// The prefix of a body marker identifier.
-const BODY_MARKER: &str = "__lagrangen_body_";
+const BLOCK_MARKER: &str = "__lagrangen_block_";
 
 /// The marker identifier that stands for the body with index `k`.
-pub fn body_marker(k: usize) -> proc_macro2::Ident {
-    proc_macro2::Ident::new(&format!("{BODY_MARKER}{k}"), proc_macro2::Span::call_site())
+pub fn block_marker(k: usize) -> proc_macro2::Ident {
+    proc_macro2::Ident::new(&format!("{BLOCK_MARKER}{k}"), proc_macro2::Span::call_site())
 }
 
 /// The index of the body that `t` stands for, if it is a marker.
-pub fn body_index(t: &TokenTree) -> Option<usize> {
+pub fn block_index(t: &TokenTree) -> Option<usize> {
     match t {
-        TokenTree::Ident(id) => id.to_string().strip_prefix(BODY_MARKER)?.parse().ok(),
+        TokenTree::Ident(id) => id.to_string().strip_prefix(BLOCK_MARKER)?.parse().ok(),
         _ => None,
     }
 }
 
-/// The items of a module and the bodies of its functions.
+/// The items of a module and the blocks of its functions.
 ///
-/// Function bodies are not in the tokens: each body is a marker identifier
-/// `__lagrangen_body_<k>` and the k-th entry of `bodies`, which
+/// Function blocks are not in the tokens: each body is a marker identifier
+/// `__lagrangen_block_<k>` and the k-th entry of `blocks`, which
 /// [`crate::print`] prints directly.
 pub struct Items {
     pub items: Vec<TokenStream>,
-    pub bodies: Vec<TokenStream>,
+    pub blocks: Vec<TokenStream>,
 }
 
 impl Items {
     pub fn new() -> Items {
-        Items { items: Vec::new(), bodies: Vec::new() }
+        Items { items: Vec::new(), blocks: Vec::new() }
     }
 
     /// A marker for `body`, to stand where the function's block goes.
     pub fn hole(&mut self, body: TokenStream) -> TokenStream {
-        let m = body_marker(self.bodies.len());
-        self.bodies.push(body);
+        let m = block_marker(self.blocks.len());
+        self.blocks.push(body);
         quote::quote!(#m)
     }
 }
 
-/// Lines of the items in `ts`, with the bodies of the markers in `bodies`.
-pub fn file_lines(ts: TokenStream, bodies: &[TokenStream]) -> Vec<String> {
+/// Lines of the items in `ts`, with the blocks of the markers in `blocks`.
+pub fn file_lines(ts: TokenStream, blocks: &[TokenStream]) -> Vec<String> {
     let mut toks: Vec<TokenTree> = ts.into_iter().collect();
     let mut out = Vec::new();
-    render_entries(&entries(&mut toks), 0, bodies, &mut out);
+    render_entries(&entries(&mut toks), 0, blocks, &mut out);
     out
 }
 
@@ -119,7 +119,7 @@ fn entries(toks: &mut [TokenTree]) -> Vec<Entry> {
                 continue;
             }
         }
-        if let Some(k) = body_index(&toks[i]) {
+        if let Some(k) = block_index(&toks[i]) {
             out.push(Entry::Body(k));
             i += 1;
             continue;
@@ -568,7 +568,7 @@ fn flat(docs: &[Doc], out: &mut String) {
     }
 }
 
-fn render_entries(entries: &[Entry], indent: usize, bodies: &[TokenStream], out: &mut Vec<String>) {
+fn render_entries(entries: &[Entry], indent: usize, blocks: &[TokenStream], out: &mut Vec<String>) {
     for e in entries {
         match e {
             Entry::Comment(c) => {
@@ -577,10 +577,10 @@ fn render_entries(entries: &[Entry], indent: usize, bodies: &[TokenStream], out:
                 line.truncate(line.trim_end().len());
                 out.push(line);
             }
-            Entry::Body(k) => out.extend(body_lines(&bodies[*k], indent)),
+            Entry::Body(k) => out.extend(block_lines(&blocks[*k], indent)),
             Entry::Line(docs) => {
                 let mut cur = indented(indent, WIDTH);
-                render(docs, indent, 0, &mut cur, bodies, out);
+                render(docs, indent, 0, &mut cur, blocks, out);
                 push_line(out, cur);
             }
         }
@@ -604,7 +604,7 @@ fn push_line(out: &mut Vec<String>, mut line: String) {
 /// Lays `docs` out from the current line `cur` (indented by `indent`),
 /// breaking groups that do not fit.
 /// `extra` columns after the docs are taken (the comma after an element).
-fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, bodies: &[TokenStream], out: &mut Vec<String>) {
+fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, blocks: &[TokenStream], out: &mut Vec<String>) {
     for (k, d) in docs.iter().enumerate() {
         match d {
             Doc::Text(t) => cur.push_str(t),
@@ -620,7 +620,7 @@ fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, bodies: &
                 let inner = indent + 4;
                 for e in elems {
                     let mut line = indented(inner, WIDTH);
-                    render(e, inner, 1, &mut line, bodies, out);
+                    render(e, inner, 1, &mut line, blocks, out);
                     line.push(',');
                     push_line(out, line);
                 }
@@ -633,7 +633,7 @@ fn render(docs: &[Doc], indent: usize, extra: usize, cur: &mut String, bodies: &
                 }
                 cur.push('{');
                 push_line(out, std::mem::take(cur));
-                render_entries(entries, indent + 4, bodies, out);
+                render_entries(entries, indent + 4, blocks, out);
                 *cur = indented(indent, WIDTH);
                 cur.push('}');
             }
@@ -723,7 +723,7 @@ fn f(&self) -> Option<Vec<Vec<f64>>> {
     fn long_signatures_break_their_parameters() {
         let ts = quote! {
             pub fn rhs_and_jacobians_of_a_long_name(x: &[f64; NX], u: &[f64; NU], p: &Params, more: f64) -> ([f64; NX], [[f64; NX]; NX]) {
-                __lagrangen_body_0
+                __lagrangen_block_0
             }
         };
         let lines = file_lines(ts, &[quote!(let a = 1.0; (a, b))]);

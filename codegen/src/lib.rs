@@ -8,7 +8,7 @@
 //! (every generated module depends on it, as prost's output depends on
 //! `prost`). Code is built as tokens (proc-macro2 + quote) and printed
 //! straight from the tokens: `items` prints the module skeleton, `print`
-//! the function bodies.
+//! the function blocks.
 //!
 //! Use it from a `build.rs`, as prost-build is used:
 //!
@@ -38,19 +38,21 @@
 // The example in the crate doc is a build.rs, whose `main` is the point.
 #![allow(clippy::needless_doctest_main)]
 
-mod body;
 mod builder;
-mod chunk;
 pub mod dag;
+mod docs;
 mod dynamics;
 mod error;
-mod handoff;
+mod function;
 mod header;
 mod items;
 mod mechanism;
 mod module;
 mod print;
+mod promise;
 pub mod recursive;
+mod schedule;
+mod scopes;
 mod state_space;
 
 pub use builder::{Builder, GeneratedFile, Layout, Report, StaleFile, default_runtime_dir, short_diff};
@@ -78,10 +80,35 @@ pub fn generate_source(d: &Derivation) -> Result<String, CodegenError> {
     generate_module(d, &Regenerate::Command("lagrangen gen".into()))
 }
 
+/// How file → code uses the machine. Both strategies give the same
+/// derivation and the same bytes (tested for every model file).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Strategy {
+    /// The straight line: derive ([`lagrangen_derive::derive`]), then build
+    /// and print every section of the module in turn on the calling
+    /// thread (`module::module_lines`).
+    Sequential,
+    /// The same on two threads (`schedule`): the sections are printed
+    /// beside the linearization, which runs on the symbolica thread, and
+    /// then on the caller's and a helper thread.
+    #[default]
+    Parallel,
+}
+
 /// The generated Rust source of one derivation's module (the file
-/// `models/<name>.rs`, included by the crate root), formatted.
+/// `models/<name>.rs`, included by the crate root), formatted, by the
+/// parallel strategy.
 pub fn generate_module(d: &Derivation, regen: &Regenerate) -> Result<String, CodegenError> {
-    module_source(d, regen, module::module_lines(d))
+    generate_module_with(d, regen, Strategy::Parallel)
+}
+
+/// [`generate_module`] by the given strategy.
+pub fn generate_module_with(d: &Derivation, regen: &Regenerate, strategy: Strategy) -> Result<String, CodegenError> {
+    let lines = match strategy {
+        Strategy::Sequential => module::module_lines(d),
+        Strategy::Parallel => schedule::module_lines(d),
+    };
+    module_source(d, regen, lines)
 }
 
 /// A model derived and its module generated, by [`derive_and_generate`].
@@ -95,21 +122,37 @@ pub struct DerivedModule {
     pub emit_seconds: f64,
 }
 
-/// Derives `model` ([`lagrangen_derive::derive`]) and generates its module
-/// ([`generate_module`]): the same derivation and text, but the module's
-/// sections (all but the linearizations') are generated while the
-/// symbolic engine computes the linearizations, on the threads that would
-/// otherwise wait for it ([`lagrangen_derive::derive_beside`]), until it is
-/// done. The file → code path of `lagrangen gen` and `lagrangen bench`.
+/// Derives `model` and generates its module, the file → code path of
+/// `lagrangen gen`, the `Builder` and `lagrangen bench`, by the parallel
+/// strategy: the module's sections (all but the linearizations') are
+/// generated while the symbolica thread computes the linearizations, on
+/// the thread that would otherwise wait for it
+/// ([`lagrangen_derive::derive_beside`], `schedule::Partial`).
 pub fn derive_and_generate(model: &Model, regen: &Regenerate) -> Result<DerivedModule, CodegenError> {
-    let (derivation, (partial, before)) = lagrangen_derive::derive_beside(model, |d, linearized| {
-        let t = std::time::Instant::now();
-        (module::Partial::new(d, linearized), t.elapsed().as_secs_f64())
-    })?;
-    let t = std::time::Instant::now();
-    let lines = partial.finish(&derivation);
-    let source = module_source(&derivation, regen, lines)?;
-    Ok(DerivedModule { derivation, source, emit_seconds: before + t.elapsed().as_secs_f64() })
+    derive_and_generate_with(model, regen, Strategy::Parallel)
+}
+
+/// [`derive_and_generate`] by the given strategy: the same derivation and
+/// the same text either way.
+pub fn derive_and_generate_with(model: &Model, regen: &Regenerate, strategy: Strategy) -> Result<DerivedModule, CodegenError> {
+    match strategy {
+        Strategy::Sequential => {
+            let derivation = lagrangen_derive::derive(model)?;
+            let t = std::time::Instant::now();
+            let source = module_source(&derivation, regen, module::module_lines(&derivation))?;
+            Ok(DerivedModule { derivation, source, emit_seconds: t.elapsed().as_secs_f64() })
+        }
+        Strategy::Parallel => {
+            let (derivation, (partial, before)) = lagrangen_derive::derive_beside(model, |d, linearized| {
+                let t = std::time::Instant::now();
+                (schedule::Partial::new(d, linearized), t.elapsed().as_secs_f64())
+            })?;
+            let t = std::time::Instant::now();
+            let lines = partial.finish(&derivation);
+            let source = module_source(&derivation, regen, lines)?;
+            Ok(DerivedModule { derivation, source, emit_seconds: before + t.elapsed().as_secs_f64() })
+        }
+    }
 }
 
 /// The source of one derivation's module from its lines.
@@ -124,28 +167,28 @@ fn module_source(d: &Derivation, regen: &Regenerate, lines: Vec<String>) -> Resu
 }
 
 /// The text of one derivation's module (without the header) printed from
-/// its whole token stream at once, on one thread: what [`generate_module`]
-/// prints section by section on two threads must equal it, byte for byte.
+/// its whole token stream at once, on one thread: what either strategy
+/// prints section by section must equal it, byte for byte.
 #[doc(hidden)]
 pub fn module_text_one_thread(d: &Derivation) -> String {
-    let (tokens, bodies) = module::module_tokens(d);
-    items::file_lines(tokens, &bodies).iter().map(|l| format!("{l}\n")).collect()
+    let (tokens, blocks) = module::module_tokens(d);
+    items::file_lines(tokens, &blocks).iter().map(|l| format!("{l}\n")).collect()
 }
 
-/// The tokens of one derivation's module, the function bodies in place:
+/// The tokens of one derivation's module, the function blocks in place:
 /// what [`generate_module`] prints, for tests that parse both and compare.
 #[doc(hidden)]
 pub fn module_token_stream(d: &Derivation) -> proc_macro2::TokenStream {
-    fn splice(ts: proc_macro2::TokenStream, bodies: &[proc_macro2::TokenStream]) -> proc_macro2::TokenStream {
+    fn splice(ts: proc_macro2::TokenStream, blocks: &[proc_macro2::TokenStream]) -> proc_macro2::TokenStream {
         use proc_macro2::{Group, TokenTree};
         ts.into_iter()
             .flat_map(|t| -> Vec<TokenTree> {
-                if let Some(k) = items::body_index(&t) {
-                    return bodies[k].clone().into_iter().collect();
+                if let Some(k) = items::block_index(&t) {
+                    return blocks[k].clone().into_iter().collect();
                 }
                 match t {
                     TokenTree::Group(g) => {
-                        let mut n = Group::new(g.delimiter(), splice(g.stream(), bodies));
+                        let mut n = Group::new(g.delimiter(), splice(g.stream(), blocks));
                         n.set_span(g.span());
                         vec![TokenTree::Group(n)]
                     }
@@ -154,7 +197,7 @@ pub fn module_token_stream(d: &Derivation) -> proc_macro2::TokenStream {
             })
             .collect()
     }
-    let (tokens, bodies) = module::module_tokens(d);
-    splice(tokens, &bodies)
+    let (tokens, blocks) = module::module_tokens(d);
+    splice(tokens, &blocks)
 }
 

@@ -82,7 +82,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
             },
         )
     };
-    let doc = crate::body::doc_literal(&format!(" The model `{name}` as a value, for code generic over [`Mechanism`](_rt::Mechanism)."));
+    let doc = crate::docs::doc_literal(&format!(" The model `{name}` as a value, for code generic over [`Mechanism`](_rt::Mechanism)."));
     quote! {
         #[doc = #doc]
         ///

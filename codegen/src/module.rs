@@ -9,19 +9,17 @@
 //! in their own submodules. So no model name can produce a second item of
 //! one of our names.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-use lagrangen_derive::kept::KeptThread;
 use lagrangen_derive::{Derivation, Expr};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::body::{Args, body_block, doc_lines, doc_literal, equation, formula, simple_body, state_order};
+use crate::function::{Args, fn_block, simple_fn};
+use crate::docs::{doc_lines, doc_literal, equation, formula, state_order};
 use crate::dag::{ident, lit};
 
 use crate::dynamics::linear_state_space;
 use crate::items::Items;
-use crate::state_space::{Carried, Shared, jacobian_is_shared, jacobian_u, jacobian_x, rhs, rhs_and_jacobians};
+use crate::state_space::{Shared, jacobian_is_shared, jacobian_u, jacobian_x, rhs, rhs_and_jacobians};
 
 fn usize_lit(n: usize) -> Literal {
     Literal::usize_unsuffixed(n)
@@ -33,108 +31,163 @@ fn variable(name: &str, unit: &str, description: &str) -> TokenStream {
 }
 
 /// One section of the module: a run of its top-level items, with the
-/// bodies of their functions. Sections depend on each other only through
-/// [`Shared`], so [`module_lines`] builds and prints them on separate
+/// blocks of their functions. Sections depend on each other only through
+/// [`Shared`] (the dynamics' DAG, lowered by the first that needs it, and
+/// the operation count that `jacobian_x` takes from `rhs_and_jacobians`),
+/// so a strategy may build them in any order that respects
+/// [`Section::waits_for`], and on any thread ([`crate::schedule`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Section {
+    /// The imports of the runtime crate and its math shim.
+    Imports,
+    /// `NQ`, `NX`, `NU` and the name tables.
+    SizesAndNames,
+    /// `Params` and its impls.
+    Params,
+    /// The requirements' expressions.
+    Requirements,
+    /// `mass_matrix` and `energy`.
+    MassAndEnergy,
+    /// `rhs`.
+    Rhs,
+    /// `jacobian_x`.
+    JacobianX,
+    /// `jacobian_u`.
+    JacobianU,
+    /// `rhs_and_jacobians`.
+    RhsAndJacobians,
+    /// `equilibrium_<e>` and `linearize_<e>`.
+    Linearizations,
+    /// The `outputs` submodule.
+    Outputs,
+    /// The `definitions` submodule.
+    Definitions,
+    /// `Model` and its `Mechanism` impl.
+    Model,
+}
+
+impl Section {
+    /// Every section, in the order of the file: the one list that orders
+    /// the module.
+    pub const ALL: [Section; 13] = [
+        Section::Imports,
+        Section::SizesAndNames,
+        Section::Params,
+        Section::Requirements,
+        Section::MassAndEnergy,
+        Section::Rhs,
+        Section::JacobianX,
+        Section::JacobianU,
+        Section::RhsAndJacobians,
+        Section::Linearizations,
+        Section::Outputs,
+        Section::Definitions,
+        Section::Model,
+    ];
+
+    /// Adds the section's items to `it`.
+    pub fn build(self, s: &Shared, it: &mut Items) {
+        let d = s.d;
+        match self {
+            Section::Imports => imports(d, it),
+            Section::SizesAndNames => sizes_and_names(d, it),
+            Section::Params => params(d, it),
+            Section::Requirements => requirements(d, it),
+            Section::MassAndEnergy => mass_and_energy(d, it),
+            Section::Rhs => rhs(s, it),
+            Section::JacobianX => jacobian_x(s, it),
+            Section::JacobianU => jacobian_u(s, it),
+            Section::RhsAndJacobians => rhs_and_jacobians(s, it),
+            Section::Linearizations => linearizations(d, it),
+            Section::Outputs => outputs(d, it),
+            Section::Definitions => definitions(d, it),
+            Section::Model => model(d, it),
+        }
+    }
+
+    /// Whether the section reads `Derivation::linearizations` (the one that
+    /// cannot be built while the linearization is being computed).
+    pub fn needs_linearization(self) -> bool {
+        self == Section::Linearizations
+    }
+
+    /// The section whose result this one waits for: from
+    /// [`crate::SHARED_JACOBIAN_MIN_NQ`] coordinates on, `jacobian_x` is a
+    /// call of `rhs_and_jacobians` and reports its operation count.
+    pub fn waits_for(self, d: &Derivation) -> Option<Section> {
+        (self == Section::JacobianX && jacobian_is_shared(d)).then_some(Section::RhsAndJacobians)
+    }
+
+    /// The section's place in the file.
+    fn rank(self) -> usize {
+        Section::ALL.iter().position(|&s| s == self).expect("ALL lists every section")
+    }
+}
+
+/// The sections in the order a single thread builds them: file order,
+/// each after the section it waits for.
+fn build_order(d: &Derivation) -> Vec<Section> {
+    let mut order: Vec<Section> = Vec::with_capacity(Section::ALL.len());
+    for s in Section::ALL {
+        for t in s.waits_for(d).into_iter().chain([s]) {
+            if !order.contains(&t) {
+                order.push(t);
+            }
+        }
+    }
+    order
+}
+
+/// The lines of section `s`.
+pub(crate) fn print_section(shared: &Shared, s: Section) -> Vec<String> {
+    let mut it = Items::new();
+    s.build(shared, &mut it);
+    let Items { items, blocks } = it;
+    crate::items::file_lines(items.into_iter().collect(), &blocks)
+}
+
+/// Printed sections in file order.
+pub(crate) fn join(mut done: Vec<(Section, Vec<String>)>) -> Vec<String> {
+    done.sort_unstable_by_key(|(s, _)| s.rank());
+    done.into_iter().flat_map(|(_, lines)| lines).collect()
+}
+
+/// The lines of the module for one model, on the calling thread: every
+/// section built and printed in turn ([`build_order`]), joined in file
+/// order. [`crate::schedule::module_lines`] gives the same text on two
 /// threads.
-type Section = fn(&Shared, &mut Items);
-
-/// The sections of the module, in file order.
-const SECTIONS: [Section; 13] = [
-    |s, it| imports(s.d, it),
-    |s, it| sizes_and_names(s.d, it),
-    |s, it| params(s.d, it),
-    |s, it| requirements(s.d, it),
-    |s, it| mass_and_energy(s.d, it),
-    rhs,
-    jacobian_x,
-    jacobian_u,
-    rhs_and_jacobians,
-    |s, it| linearizations(s.d, it),
-    |s, it| outputs(s.d, it),
-    |s, it| definitions(s.d, it),
-    |s, it| model(s.d, it),
-];
-
-/// Where `jacobian_x` and `rhs_and_jacobians` are in [`SECTIONS`].
-const JACOBIAN_X: usize = 6;
-const RHS_AND_JACOBIANS: usize = 8;
-
-/// The order in which [`module_lines`] takes sections (indices into
-/// [`SECTIONS`]). First `rhs_and_jacobians`, the costliest, whose thread
-/// also lowers the dynamics' DAG; meanwhile the other thread takes the
-/// sections that do not need that DAG, the linearizations first; then the
-/// other three dynamics functions, `jacobian_x` last where it only calls
-/// `rhs_and_jacobians` (it waits for that function's operation count).
-/// So neither thread waits while the other has work it could share.
-fn schedule(jacobian_shared: bool) -> [usize; 13] {
-    if jacobian_shared {
-        [RHS_AND_JACOBIANS, 9, 4, 12, 2, 1, 10, 11, 3, 0, 5, 7, JACOBIAN_X]
-    } else {
-        [RHS_AND_JACOBIANS, 9, 4, 12, 2, 1, 10, 11, 3, 0, JACOBIAN_X, 5, 7]
-    }
+///
+/// Code generation never calls symbolica: the native algebra that it uses
+/// ([`lagrangen_derive::Expr`]'s arithmetic, `split_fraction`, monomials)
+/// runs on any thread.
+pub fn module_lines(d: &Derivation) -> Vec<String> {
+    let shared = Shared::new(d);
+    join(build_order(d).into_iter().map(|s| (s, print_section(&shared, s))).collect())
 }
 
-/// The stack of a section-building thread, bytes: as the main thread's
-/// (8 MiB), so that a model that prints on one thread prints on two.
-/// Virtual memory: only the pages used are committed.
-const SECTION_STACK_BYTES: usize = 8 << 20;
-
-/// The thread that builds sections beside the caller's, started by the
-/// first module and kept for the process (see [`KeptThread`]): None on a
-/// host with one core, or if it cannot start (then [`beside`] starts one
-/// per call).
-static EMIT_THREAD: KeptThread = KeptThread::new("lagrangen-emit", SECTION_STACK_BYTES);
-
-/// Runs `work` on this thread and on a second one at once, and returns
-/// both results (the second None on a host with one core, or if no thread
-/// can start). The second is [`EMIT_THREAD`] when no other
-/// module uses it, else a thread started for this call, so that modules
-/// generated at the same time never wait for each other. A panic on
-/// either thread is passed on.
-fn beside<R: Send>(work: &(impl Fn() -> R + Sync)) -> (R, Option<R>) {
-    if let Some((pool, _in_use)) = EMIT_THREAD.take() {
-        let theirs = std::sync::Mutex::new(None);
-        let mut mine = None;
-        pool.in_place_scope(|s| {
-            s.spawn(|_| *theirs.lock().unwrap_or_else(|e| e.into_inner()) = Some(work()));
-            mine = Some(work());
-        });
-        let mine = mine.expect("in_place_scope runs its closure");
-        return (mine, theirs.into_inner().unwrap_or_else(|e| e.into_inner()));
-    }
-    if !std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2) {
-        return (work(), None);
-    }
-    std::thread::scope(|s| {
-        // If the second thread cannot start, this one does all the work.
-        let other = std::thread::Builder::new().stack_size(SECTION_STACK_BYTES).spawn_scoped(s, work).ok();
-        let mine = work();
-        let theirs = other.map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-        (mine, theirs)
-    })
-}
-
-/// Tokens of the module for one model, and the bodies of its functions
-/// (see [`Items`]).
+/// Tokens of the module for one model, and the blocks of its functions
+/// (see [`Items`]): what [`module_lines`] prints, as one token stream.
 pub fn module_tokens(d: &Derivation) -> (TokenStream, Vec<TokenStream>) {
     let shared = Shared::new(d);
+    let mut parts: Vec<(Section, Items)> = build_order(d)
+        .into_iter()
+        .map(|s| {
+            let mut part = Items::new();
+            s.build(&shared, &mut part);
+            (s, part)
+        })
+        .collect();
+    parts.sort_by_key(|(s, _)| s.rank());
     let mut it = Items::new();
-    let mut parts: Vec<(usize, Items)> = Vec::new();
-    for k in schedule(jacobian_is_shared(d)) {
-        let mut part = Items::new();
-        SECTIONS[k](&shared, &mut part);
-        parts.push((k, part));
-    }
-    parts.sort_by_key(|(k, _)| *k);
     for (_, part) in parts {
         for item in part.items {
             // Renumber the part's body markers into the whole.
-            it.items.push(renumber(item, it.bodies.len()));
+            it.items.push(renumber(item, it.blocks.len()));
         }
-        it.bodies.extend(part.bodies);
+        it.blocks.extend(part.blocks);
     }
-    let Items { items, bodies } = it;
-    (quote!(#(#items)*), bodies)
+    let Items { items, blocks } = it;
+    (quote!(#(#items)*), blocks)
 }
 
 /// `ts` with each body marker k made k + `by`.
@@ -148,102 +201,12 @@ fn renumber(ts: TokenStream, by: usize) -> TokenStream {
                 n.set_span(g.span());
                 TokenTree::Group(n)
             }
-            t => match crate::items::body_index(&t) {
-                Some(k) => TokenTree::Ident(crate::items::body_marker(k + by)),
+            t => match crate::items::block_index(&t) {
+                Some(k) => TokenTree::Ident(crate::items::block_marker(k + by)),
                 None => t,
             },
         })
         .collect()
-}
-
-/// The lines of the module for one model: [`module_tokens`] printed by
-/// [`crate::items::file_lines`], the same text, but each section built and
-/// printed on its own, on up to two threads (the host's parallelism
-/// permitting; token streams stay on the thread that made them, only lines
-/// cross). The instructions executed are about the same as on one thread;
-/// the wall time is that of the busier thread.
-///
-/// Code generation never calls symbolica: the native algebra that it uses
-/// ([`lagrangen_derive::Expr`]'s arithmetic, `split_fraction`, monomials)
-/// runs on any thread, and the symbolic engine has its own thread.
-pub fn module_lines(d: &Derivation) -> Vec<String> {
-    join(section_lines(&Shared::new(d), |_| true))
-}
-
-/// Where the linearizations are in [`SECTIONS`]: the one section that
-/// needs `Derivation::linearizations`.
-const LINEARIZATIONS: usize = 9;
-
-/// Sections of a module printed from a derivation whose linearization is
-/// still being computed ([`lagrangen_derive::derive_beside`]), and what
-/// they computed on the way (the dynamics' DAG); [`Partial::finish`]
-/// prints the rest, the linearizations' among them.
-pub struct Partial {
-    done: Vec<(usize, Vec<String>)>,
-    carried: Carried,
-}
-
-impl Partial {
-    /// Sections of `d`'s module but [`LINEARIZATIONS`] (`d` may be without
-    /// its linearizations), in [`schedule`]'s order (the dynamics' DAG and
-    /// `rhs_and_jacobians` first, the longest chain), on this thread alone,
-    /// while the engine's thread has the other core, until `stop()`.
-    pub fn new(d: &Derivation, stop: &dyn Fn() -> bool) -> Partial {
-        let shared = Shared::new(d);
-        let mut done = Vec::new();
-        for k in schedule(jacobian_is_shared(d)) {
-            if k == LINEARIZATIONS {
-                continue;
-            }
-            if stop() {
-                break;
-            }
-            done.push((k, print_section(&shared, k)));
-        }
-        Partial { done, carried: shared.carry() }
-    }
-
-    /// The lines of the module: these sections and the others from `d`,
-    /// the same derivation now linearized, on up to two threads; the text
-    /// of [`module_lines`].
-    pub fn finish(self, d: &Derivation) -> Vec<String> {
-        let Partial { mut done, carried } = self;
-        let printed: Vec<usize> = done.iter().map(|(k, _)| *k).collect();
-        done.extend(section_lines(&Shared::resume(d, carried), |k| !printed.contains(&k)));
-        join(done)
-    }
-}
-
-/// The sections' lines in file order.
-fn join(mut done: Vec<(usize, Vec<String>)>) -> Vec<String> {
-    done.sort_unstable_by_key(|(k, _)| *k);
-    done.into_iter().flat_map(|(_, lines)| lines).collect()
-}
-
-/// The lines of section `k`.
-fn print_section(shared: &Shared, k: usize) -> Vec<String> {
-    let mut it = Items::new();
-    SECTIONS[k](shared, &mut it);
-    let Items { items, bodies } = it;
-    crate::items::file_lines(items.into_iter().collect(), &bodies)
-}
-
-/// The lines of the sections `k` for which `wanted(k)`, in no particular
-/// order, built on up to two threads ([`beside`]).
-fn section_lines(shared: &Shared, wanted: impl Fn(usize) -> bool) -> Vec<(usize, Vec<String>)> {
-    let d = shared.d;
-    let order: Vec<usize> = schedule(jacobian_is_shared(d)).into_iter().filter(|&k| wanted(k)).collect();
-    let next = AtomicUsize::new(0);
-    let work = || {
-        let mut done = Vec::new();
-        loop {
-            let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { return done };
-            done.push((k, print_section(shared, k)));
-        }
-    };
-    let (mut done, theirs) = beside(&work);
-    done.extend(theirs.into_iter().flatten());
-    done
 }
 
 /// The imports of the run-time crate and its maths. `::lagrangen_runtime`
@@ -464,9 +427,9 @@ fn requirements(d: &Derivation, it: &mut Items) {
         return;
     }
     let exprs: Vec<Expr> = reqs.iter().map(|r| r.src.expr.clone()).collect();
-    let s = simple_body(d, &exprs, Args::P, false);
+    let s = simple_fn(d, &exprs, Args::P, false);
     let outs = &s.outputs;
-    let blk = body_block(Args::P, s.stmts, quote!([#(#outs),*]));
+    let blk = fn_block(Args::P, s.stmts, quote!([#(#outs),*]));
     let h = it.hole(blk);
     let k = usize_lit(reqs.len());
     let pairs: Vec<TokenStream> = reqs
@@ -487,7 +450,7 @@ fn requirements(d: &Derivation, it: &mut Items) {
 fn mass_and_energy(d: &Derivation, it: &mut Items) {
     let n = d.nq();
     let mexprs: Vec<Expr> = (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| d.mass_matrix[i][j].clone()).collect();
-    let s = simple_body(d, &mexprs, Args::Q, false);
+    let s = simple_fn(d, &mexprs, Args::Q, false);
     let rows: Vec<TokenStream> = (0..n)
         .map(|i| {
             let c = &s.outputs[i * n..(i + 1) * n];
@@ -500,21 +463,21 @@ fn mass_and_energy(d: &Derivation, it: &mut Items) {
         equation("M[0][0]", &d.mass_matrix[0][0]),
         s.ops.doc()
     ));
-    let blk = body_block(Args::Q, s.stmts, quote!([#(#rows),*]));
+    let blk = fn_block(Args::Q, s.stmts, quote!([#(#rows),*]));
     let h = it.hole(blk);
     it.items.push(quote! {
         #(#doc)*
         pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] { #h }
     });
 
-    let s = simple_body(d, std::slice::from_ref(&d.energy), Args::X, true);
+    let s = simple_fn(d, std::slice::from_ref(&d.energy), Args::X, true);
     let e0 = &s.outputs[0];
     let doc = doc_lines(&format!(
         "The total energy E = T + V at x, in J: kinetic energy plus the potential of gravity and springs. {}.\n\n{}",
         state_order(d),
         s.ops.doc()
     ));
-    let blk = body_block(Args::X, s.stmts, quote!(#e0));
+    let blk = fn_block(Args::X, s.stmts, quote!(#e0));
     let h = it.hole(blk);
     it.items.push(quote! {
         #(#doc)*
@@ -530,9 +493,9 @@ fn linearizations(d: &Derivation, it: &mut Items) {
     let order = state_order(d);
     for l in &d.linearizations {
         let qstar = l.q.iter().map(|e| e.to_string()).collect::<Vec<_>>().join(", ");
-        let s = simple_body(d, &l.q, Args::P, false);
+        let s = simple_fn(d, &l.q, Args::P, false);
         let outs = &s.outputs;
-        let blk = body_block(Args::P, s.stmts, quote!([#(#outs),*]));
+        let blk = fn_block(Args::P, s.stmts, quote!([#(#outs),*]));
         let h = it.hole(blk);
         let fname = format_ident!("equilibrium_{}", l.name);
         let doc = doc_lines(&format!("The coordinates q* of the equilibrium `{}`: `q* = [{qstar}]` (with q̇ = 0, u = 0).", l.name));
@@ -544,7 +507,7 @@ fn linearizations(d: &Derivation, it: &mut Items) {
         let (blk, doc) = if let (Some(a), Some(b)) = (&l.a, &l.b) {
             let mut exprs: Vec<Expr> = a.iter().flatten().cloned().collect();
             exprs.extend(b.iter().flatten().cloned());
-            let s = simple_body(d, &exprs, Args::P, false);
+            let s = simple_fn(d, &exprs, Args::P, false);
             let arows: Vec<TokenStream> = (0..nx).map(|i| { let c = &s.outputs[i * nx..(i + 1) * nx]; quote!([#(#c),*]) }).collect();
             let off = nx * nx;
             let brows: Vec<TokenStream> = (0..nx).map(|i| { let c = &s.outputs[off + i * nu..off + (i + 1) * nu]; quote!([#(#c),*]) }).collect();
@@ -554,14 +517,14 @@ fn linearizations(d: &Derivation, it: &mut Items) {
                 equation(&format!("A[{n}][0]"), &a[n][0]),
                 s.ops.doc()
             );
-            (body_block(Args::P, s.stmts, quote!(([#(#arows),*], [#(#brows),*]))), doc)
+            (fn_block(Args::P, s.stmts, quote!(([#(#arows),*], [#(#brows),*]))), doc)
         } else {
             // Closed-form M, K, C, B_q; A and B by a Cholesky solve.
             let mut exprs: Vec<Expr> = Vec::new();
             for i in 0..n { for j in 0..=i { exprs.push(l.mass[i][j].clone()); } }
             for row in l.stiffness.iter().chain(&l.damping) { exprs.extend(row.iter().cloned()); }
             for row in &l.input { exprs.extend(row.iter().cloned()); }
-            let s = simple_body(d, &exprs, Args::P, false);
+            let s = simple_fn(d, &exprs, Args::P, false);
             let (mut body, mut ops) = (s.stmts, s.ops);
             let mut outs = s.outputs.into_iter();
             for i in 0..n {
@@ -582,7 +545,7 @@ fn linearizations(d: &Derivation, it: &mut Items) {
                 if n < crate::dynamics::LOOP_SOLVE_MIN_NQ { "unrolled" } else { "the factor unrolled, the solves in a loop" },
                 ops.doc()
             );
-            (body_block(Args::P, body, tail), doc)
+            (fn_block(Args::P, body, tail), doc)
         };
         let doc = doc_lines(&doc);
         let h = it.hole(blk);
@@ -601,7 +564,7 @@ fn outputs(d: &Derivation, it: &mut Items) {
     let mut fns = Vec::new();
     let order = state_order(d);
     for o in &d.outputs {
-        let s = simple_body(d, std::slice::from_ref(&o.expr), Args::X, true);
+        let s = simple_fn(d, std::slice::from_ref(&o.expr), Args::X, true);
         let name = ident(&o.name);
         let v = &s.outputs[0];
         let unit = o.unit.as_deref().map(|u| format!(", in `{u}`")).unwrap_or_default();
@@ -612,7 +575,7 @@ fn outputs(d: &Derivation, it: &mut Items) {
             equation(&o.name, &o.expr),
             s.ops.doc()
         ));
-        let blk = body_block(Args::X, s.stmts, quote!(#v));
+        let blk = fn_block(Args::X, s.stmts, quote!(#v));
         let h = it.hole(blk);
         fns.push(quote! {
             #(#doc)*
@@ -638,7 +601,7 @@ fn definitions(d: &Derivation, it: &mut Items) {
     }
     let mut fns = Vec::new();
     for (name, e) in &d.definitions {
-        let s = simple_body(d, std::slice::from_ref(e), Args::Q, true);
+        let s = simple_fn(d, std::slice::from_ref(e), Args::Q, true);
         let v = &s.outputs[0];
         let desc = d.model.definition(name).map(|x| x.description.clone()).unwrap_or_default();
         let written = d.model.definition(name).map(|x| x.src.text.clone()).unwrap_or_default();
@@ -648,7 +611,7 @@ fn definitions(d: &Derivation, it: &mut Items) {
             d.q.join(", "),
             formula(e),
         ));
-        let blk = body_block(Args::Q, s.stmts, quote!(#v));
+        let blk = fn_block(Args::Q, s.stmts, quote!(#v));
         let h = it.hole(blk);
         let id = ident(name);
         fns.push(quote! {
@@ -665,90 +628,4 @@ fn definitions(d: &Derivation, it: &mut Items) {
             #(#fns)*
         }
     });
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Wherever the linearization's end cuts the sections printed beside
-    /// it, [`Partial::finish`] gives the text of [`module_lines`]: before
-    /// any section, after each number of them, and never. pendulum_8 has
-    /// `jacobian_x` waiting for `rhs_and_jacobians`, which a cut after one
-    /// section leaves on the two sides; the slider crank has requirements
-    /// and outputs.
-    #[test]
-    fn sections_printed_beside_the_linearization_give_the_same_module() {
-        let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
-        for file in ["pendulum_8.toml", "slider_crank.toml"] {
-            let model = lagrangen_derive::Model::load(models.join(file)).unwrap();
-            let d = lagrangen_derive::derive(&model).unwrap();
-            let want = module_lines(&d);
-            let lin = print_section(&Shared::new(&d), LINEARIZATIONS);
-            assert!(lin.iter().any(|l| l.starts_with("pub fn linearize_")), "{file}: LINEARIZATIONS is not the linearizations' section");
-            let mut partial_d = d.clone();
-            partial_d.linearizations.clear();
-            for after in [0, 1, 2, 3, 5, 8, 12, usize::MAX] {
-                let taken = AtomicUsize::new(0);
-                let stop = || taken.fetch_add(1, Ordering::SeqCst) >= after;
-                let partial = Partial::new(&partial_d, &stop);
-                assert!(partial.done.iter().all(|(k, _)| *k != LINEARIZATIONS), "{file}: the linearizations need the linearized derivation");
-                assert_eq!(partial.done.len(), after.min(SECTIONS.len() - 1), "{file}: stopped after {after}, a section was left out before the stop or taken after it");
-                if after == 1 {
-                    assert_eq!(partial.done[0].0, RHS_AND_JACOBIANS, "{file}: the longest chain first");
-                }
-                assert!(partial.finish(&d) == want, "{file}: stopped after {after} sections, the module differs");
-            }
-        }
-    }
-
-    /// While another module holds the kept thread, a module gets a thread
-    /// of its own instead of waiting for the kept one; and panics on the
-    /// second thread reach the caller.
-    #[test]
-    fn a_busy_helper_is_not_waited_for_and_panics_pass_on() {
-        if !std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2) {
-            return;
-        }
-        let name = || std::thread::current().name().map(str::to_owned);
-        {
-            // Held here (waiting while another test holds it).
-            let _busy = loop {
-                match EMIT_THREAD.take() {
-                    Some(t) => break t,
-                    None => std::thread::sleep(std::time::Duration::from_millis(1)),
-                }
-            };
-            let (mine, theirs) = beside(&name);
-            assert_eq!(mine, name());
-            let theirs = theirs.expect("a second thread");
-            assert_ne!(theirs.as_deref(), Some("lagrangen-emit"), "waited for the kept thread");
-            assert_ne!(theirs, mine);
-        }
-        let calls = AtomicUsize::new(0);
-        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            beside(&|| {
-                if calls.fetch_add(1, Ordering::SeqCst) == 1 {
-                    panic!("second");
-                }
-            })
-        }));
-        assert!(r.is_err(), "the panic of one thread is passed on");
-        assert_eq!(calls.load(Ordering::SeqCst), 2);
-    }
-
-    #[test]
-    fn the_schedule_takes_every_section_once_and_the_awaited_one_first() {
-        for shared in [false, true] {
-            let order = schedule(shared);
-            let mut seen = order;
-            seen.sort_unstable();
-            assert_eq!(seen, std::array::from_fn(|k| k), "schedule({shared}) is not a permutation of the sections");
-            let at = |k: usize| order.iter().position(|&j| j == k).unwrap();
-            assert!(at(RHS_AND_JACOBIANS) < at(JACOBIAN_X), "jacobian_x would wait for a section not yet taken");
-            assert_eq!(order[0], RHS_AND_JACOBIANS, "the costliest section first");
-        }
-        assert_eq!(SECTIONS[JACOBIAN_X] as usize, jacobian_x as Section as usize);
-        assert_eq!(SECTIONS[RHS_AND_JACOBIANS] as usize, rhs_and_jacobians as Section as usize);
-    }
 }

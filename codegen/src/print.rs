@@ -1,6 +1,6 @@
-//! Printing of generated function bodies.
+//! Printing of generated function blocks.
 //!
-//! The module's items are printed by [`crate::items`]; their bodies, which
+//! The module's items are printed by [`crate::items`]; their blocks, which
 //! are almost all of the code (straight-line `let`s), are printed here
 //! directly from their tokens: parsing tens of thousands of statements
 //! back into a syntax tree only to print them was most of the cost of
@@ -16,7 +16,7 @@ pub const WIDTH: usize = 96;
 
 /// Lines of `body` (statements and a tail expression, as in a block),
 /// each indented by `indent` spaces.
-pub fn body_lines(body: &TokenStream, indent: usize) -> Vec<String> {
+pub fn block_lines(body: &TokenStream, indent: usize) -> Vec<String> {
     let mut p = Printer { lines: Vec::new(), line: String::new(), base: indent, depth: 0, marks: Vec::new() };
     p.stmts(body.clone());
     p.flush();
@@ -274,7 +274,7 @@ mod tests {
             m::cholesky_solve_rows(&chol_l, &mut rows);
             [t0, z]
         };
-        let lines = body_lines(&body, 4);
+        let lines = block_lines(&body, 4);
         let want = [
             "    let t0 = l1 * l1;",
             "    let (s1, c1) = m::sin_cos(theta1);",
@@ -298,7 +298,7 @@ mod tests {
     fn long_lines_break_before_operators() {
         let terms: Vec<proc_macro2::Ident> = (0..40).map(|i| quote::format_ident!("term{i}")).collect();
         let body = quote!(let s = #(#terms)+*;);
-        let lines = body_lines(&body, 4);
+        let lines = block_lines(&body, 4);
         assert!(lines.len() > 2, "{lines:?}");
         assert!(lines.iter().all(|l| l.len() <= WIDTH + 12), "{lines:?}");
         assert!(lines[1].starts_with("        + term"), "{lines:?}");

@@ -8,10 +8,10 @@ use std::sync::OnceLock;
 use lagrangen_derive::Derivation;
 use quote::quote;
 
-use crate::body::{doc_lines, equation, state_order};
+use crate::docs::{doc_lines, equation, state_order};
 use crate::dag::OpCount;
-use crate::dynamics::{Lowered, SHARED_JACOBIAN_MIN_NQ, Want, dynamics_body, lower_dynamics};
-use crate::handoff::Handoff;
+use crate::dynamics::{Lowered, SHARED_JACOBIAN_MIN_NQ, Want, dynamics_block, lower_dynamics};
+use crate::promise::Promise;
 use crate::items::Items;
 
 /// What the sections of one module share: the derivation, the DAG of the
@@ -21,20 +21,20 @@ use crate::items::Items;
 pub struct Shared<'d> {
     pub d: &'d Derivation,
     lowered: OnceLock<Lowered>,
-    all_ops: Handoff<OpCount>,
+    all_ops: Promise<OpCount>,
 }
 
 /// What [`Shared`] has computed, without the derivation: to go on with
 /// the same model's derivation once it has its linearizations, which the
-/// dynamics do not read ([`crate::module::Partial`]).
+/// dynamics do not read ([`crate::schedule::Partial`]).
 pub struct Carried {
     lowered: OnceLock<Lowered>,
-    all_ops: Handoff<OpCount>,
+    all_ops: Promise<OpCount>,
 }
 
 impl<'d> Shared<'d> {
     pub fn new(d: &'d Derivation) -> Shared<'d> {
-        Shared { d, lowered: OnceLock::new(), all_ops: Handoff::new() }
+        Shared { d, lowered: OnceLock::new(), all_ops: Promise::new() }
     }
 
     /// What was computed, for [`Shared::resume`].
@@ -73,7 +73,7 @@ pub fn rhs(s: &Shared, it: &mut Items) {
         "q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M.".into()
     };
     let q_formula = format!("{q_formula} {}", form.note);
-    let (body, ops) = dynamics_body(d, lowered, Want::Rhs);
+    let (body, ops) = dynamics_block(d, lowered, Want::Rhs);
     let hs: Vec<String> = d.bias.iter().enumerate().map(|(i, h)| equation(&format!("h[{i}]"), h)).collect();
     let qs: Vec<String> = d.gen_forces.iter().enumerate().map(|(i, q)| equation(&format!("Q[{i}]"), q)).collect();
     let doc = doc_lines(&format!(
@@ -95,7 +95,7 @@ pub fn rhs(s: &Shared, it: &mut Items) {
 pub fn jacobian_x(s: &Shared, it: &mut Items) {
     let d = s.d;
     let shared = jacobian_is_shared(d);
-    let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), s.all_ops.wait().unwrap_or_default()) } else { dynamics_body(d, s.lowered(), Want::JacX) };
+    let (body, ops) = if shared { (quote!(rhs_and_jacobians(x, u, p).1), s.all_ops.wait().unwrap_or_default()) } else { dynamics_block(d, s.lowered(), Want::JacX) };
     let doc = doc_lines(&format!(
         "The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). {}. {}{}\n\n{}",
         state_order(d),
@@ -118,7 +118,7 @@ pub fn jacobian_x(s: &Shared, it: &mut Items) {
 pub fn jacobian_u(s: &Shared, it: &mut Items) {
     let d = s.d;
     let lowered = s.lowered();
-    let (body, ops) = dynamics_body(d, lowered, Want::JacU);
+    let (body, ops) = dynamics_block(d, lowered, Want::JacU);
     let doc = doc_lines(&format!(
         "The Jacobian ∂f/∂u, row-major: `[i][j]` is ∂f_i/∂u_j; the q̈ rows are {}. {}.\n\n{}",
         if lowered.form.tree_solves { "`M⁻¹·∂Q/∂u`, by the articulated-body factorization" } else { "`M⁻¹·∂Q/∂u`" },
@@ -135,8 +135,8 @@ pub fn jacobian_u(s: &Shared, it: &mut Items) {
 /// `rhs_and_jacobians`: f, ∂f/∂x and ∂f/∂u at once.
 pub fn rhs_and_jacobians(s: &Shared, it: &mut Items) {
     // Published even if this panics, so that `jacobian_x` never waits for ever.
-    let mut publish = s.all_ops.publisher();
-    let (body, ops) = dynamics_body(s.d, s.lowered(), Want::All);
+    let mut publish = s.all_ops.fulfiller();
+    let (body, ops) = dynamics_block(s.d, s.lowered(), Want::All);
     publish.set(ops);
     drop(publish);
     let doc = doc_lines(&format!(

@@ -26,12 +26,12 @@ use crate::algebra::expr::{Expr, Rational, inline_definitions, lookup};
 use crate::algebra::sym;
 use crate::algebra::trig::{fold_trig, fold_trig_changed};
 use crate::error::{ErrorKind, ModelError, Result};
-use crate::kept::KeptThread;
+use crate::helper_thread::HelperThread;
 use crate::model::Model;
 
-/// The helper thread of [`Ctx::rows`]. Its stack is the engine thread's
-/// ([`crate::limits::ENGINE_STACK_BYTES`]): it derives the same expressions.
-static ROWS_THREAD: KeptThread = KeptThread::new("lagrangen-rows", crate::limits::ENGINE_STACK_BYTES);
+/// The helper thread of [`Ctx::rows`]. Its stack is the symbolica thread's
+/// ([`crate::limits::SYMBOLICA_STACK_BYTES`]): it derives the same expressions.
+static ROWS_THREAD: HelperThread = HelperThread::new("lagrangen-rows", crate::limits::SYMBOLICA_STACK_BYTES);
 
 fn unsupported(model: &Model, key: &str, msg: String) -> ModelError {
     ModelError::new(ErrorKind::Unsupported, &model.file, key, None, msg)
@@ -76,7 +76,7 @@ impl<'a> Ctx<'a> {
     /// `(0..n).map(|i| f(self, i)).collect()`, but with the odd rows derived
     /// on a helper thread while this one derives the even ones. The rows of
     /// the equations (M, ∂M/∂q, the Coriolis terms, the Jacobians of h) are
-    /// independent, and the other core is idle while the engine thread
+    /// independent, and the other core is idle while the symbolica thread
     /// derives them.
     ///
     /// The helper has a context of its own and no symbolica
@@ -381,7 +381,7 @@ fn sample_envs(ctx: &Ctx<'_>) -> Vec<BTreeMap<String, f64>> {
 /// The chain rule through definitions: ∂e/∂x + Σ_d ∂e/∂d · g_d, where
 /// `grad(i)` gives g_d = dd_i/dx, the total derivative of definition i.
 /// The terms of a definition that `e` does not contain, or whose total
-/// derivative is 0, are left out; nothing is expanded. Engine thread only.
+/// derivative is 0, are left out; nothing is expanded. Symbolica thread only.
 pub fn chain_rule(
     e: &Expr,
     x: &str,
@@ -423,7 +423,7 @@ fn partial(e: &Expr, x: &str) -> std::result::Result<Expr, String> {
 /// The total derivative de/dx through definitions, each definition's own
 /// total derivative found recursively (definition i may use only the ones
 /// before it): the audit's derivative of printed expressions, where no
-/// gradients are cached. Unexpanded. Engine thread only.
+/// gradients are cached. Unexpanded. Symbolica thread only.
 pub fn total_derivative(e: &Expr, x: &str, defs: &[(String, Expr)]) -> std::result::Result<Expr, String> {
     chain_rule(e, x, defs, &mut |i| total_derivative(&defs[i].1, x, &defs[..i]))
 }
@@ -557,18 +557,18 @@ mod tests {
     use super::*;
 
     /// Row `i` of a stand-in derivation: its value, and whether a
-    /// native-only helper derived it. Rows in `engine` ask for symbolica,
+    /// native-only helper derived it. Rows in `symbolic` ask for symbolica,
     /// rows in `fail` fail, and rows in `overflow` set the overflow flag.
     /// Like the derivation, a row first checks the limits, which turns an
     /// overflow flag left by an earlier row into an error; and a row that
     /// cannot have symbolica's answer goes on with a fallback value.
-    fn row(ctx: &Ctx<'_>, i: usize, engine: &[usize], fail: &[usize], overflow: &[usize]) -> Result<(Expr, bool)> {
+    fn row(ctx: &Ctx<'_>, i: usize, symbolic: &[usize], fail: &[usize], overflow: &[usize]) -> Result<(Expr, bool)> {
         ctx.at(format!("row {i}"));
         ctx.within_limits(&Expr::zero())?;
         // Long enough that both threads have rows to derive.
         std::thread::sleep(std::time::Duration::from_millis(3));
         let mut v = Expr::num(i as i64 * i as i64 + 1);
-        if engine.contains(&i) {
+        if symbolic.contains(&i) {
             v = sym::expand(&Expr::pow(Expr::add(vec![Expr::sym("x"), v]), Rational::int(2))).unwrap_or_else(|_| Expr::num(-1));
         }
         if fail.contains(&i) {
@@ -588,12 +588,12 @@ mod tests {
         let model = Model::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/slider_crank.toml")).unwrap();
         let ctx = Ctx::new(&model);
         let n = 13;
-        let sequential = |engine: &[usize], fail: &[usize], overflow: &[usize]| {
-            let r = (0..n).map(|i| row(&ctx, i, engine, fail, overflow)).collect::<Result<Vec<_>>>();
+        let sequential = |symbolic: &[usize], fail: &[usize], overflow: &[usize]| {
+            let r = (0..n).map(|i| row(&ctx, i, symbolic, fail, overflow)).collect::<Result<Vec<_>>>();
             (r.map(|v| v.into_iter().map(|(e, _)| e).collect::<Vec<_>>()).map_err(|e| format!("{}: {}", e.key, e.message)), crate::algebra::expr::take_overflow())
         };
-        let parallel = |engine: &[usize], fail: &[usize], overflow: &[usize]| {
-            let r = ctx.rows(n, |ctx, i| row(ctx, i, engine, fail, overflow));
+        let parallel = |symbolic: &[usize], fail: &[usize], overflow: &[usize]| {
+            let r = ctx.rows(n, |ctx, i| row(ctx, i, symbolic, fail, overflow));
             let helped = r.as_ref().map(|v| v.iter().enumerate().filter(|(_, (_, h))| *h).map(|(i, _)| i).collect::<Vec<_>>()).unwrap_or_default();
             let r = r.map(|v| v.into_iter().map(|(e, _)| e).collect::<Vec<_>>()).map_err(|e| format!("{}: {}", e.key, e.message));
             ((r, crate::algebra::expr::take_overflow()), helped)

@@ -141,14 +141,14 @@ pub struct Timings {
     /// Forming M, the body Jacobians and every partial derivative, s.
     pub derive: f64,
     /// Expansion and rewriting (definitions, exact trigonometric values)
-    /// on the engine thread, s. The rows that `Ctx::rows` derives on its
-    /// helper thread meanwhile are not counted here; the engine thread's
+    /// on the symbolica thread, s. The rows that `Ctx::rows` derives on its
+    /// helper thread meanwhile are not counted here; the symbolica thread's
     /// wait for them is counted in `derive`.
     pub simplify: f64,
     /// Units and domain checks, s (on the caller's thread, beside the
     /// linearization).
     pub checks: f64,
-    /// Linearization at the declared equilibria, s (on the engine thread,
+    /// Linearization at the declared equilibria, s (on the symbolica thread,
     /// beside the checks).
     pub linearize: f64,
     /// The largest bound on expanded terms met in the derivation

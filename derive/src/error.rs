@@ -35,13 +35,13 @@ pub enum ErrorKind {
     Domain,
     /// A declared requirement on the parameters does not hold.
     Requirement,
-    /// The symbolic engine produced something this tool cannot handle.
+    /// The symbolica produced something this tool cannot handle.
     Unsupported,
     /// A bound of [`crate::limits`] was reached.
     Limit,
-    /// The symbolic engine could not run: the per-user queue gave up
-    /// waiting, or the engine failed ([`crate::algebra::sym::Unavailable`]).
-    Engine,
+    /// The symbolica could not run: the per-user queue gave up
+    /// waiting, or symbolica failed ([`crate::algebra::sym::Unavailable`]).
+    Symbolica,
 }
 
 /// An error in a model file or in its derivation.

@@ -4,7 +4,7 @@
 //! derives the Euler–Lagrange equations M(q)·q̈ + h(q, q̇) = Q(q, u), the
 //! state-space right-hand side f(x, u) with x = [q, q̇], its Jacobians, and
 //! the linearization at named equilibria. [symbolica](https://symbolica.io),
-//! on a single engine thread ([`algebra::sym::run`]), parses, cancels
+//! on a single symbolica thread ([`algebra::sym::run`]), parses, cancels
 //! rational functions, and expands and differentiates what the native
 //! algebra declines; [`algebra::poly`] does the polynomial bulk natively
 //! with symbolica's forms, [`algebra::diff`] differentiates every shape but
@@ -25,9 +25,8 @@ pub mod calculus;
 pub mod checks;
 pub mod derivation;
 pub mod error;
-pub mod family;
 pub mod ident;
-pub mod kept;
+pub mod helper_thread;
 pub mod lagrange;
 pub mod limits;
 pub mod linearize;

@@ -15,7 +15,7 @@
 //! | [`MAX_EXPONENT`] | 64 | `(2 + cos θ)^-1000000` (never ends), `l2^4294967297` (wraps) |
 //! | [`MAX_LITERAL_DIGITS`] | 18 | `1e400`, numbers beyond 64-bit rationals |
 //! | [`MAX_EXPANDED_TERMS`] | 100 000 | an expansion whose result would not fit in memory or time |
-//! | [`ENGINE_STACK_BYTES`] | 256 MiB | the symbolic engine thread's stack (reserved, not committed) |
+//! | [`SYMBOLICA_STACK_BYTES`] | 256 MiB | the symbolica thread's stack (reserved, not committed) |
 //!
 //! The text check ([`check_text`]) is a small recursive-descent parser of
 //! the expression language (numbers, names, `+ - * / ^`, parentheses and
@@ -44,9 +44,9 @@ pub const MAX_LITERAL_DIGITS: usize = 18;
 /// and derives in 0.5 s, the 50-link one 44 251 in 13 s; at this bound
 /// the cost is that of a pendulum of about 75 links, tens of seconds.
 pub const MAX_EXPANDED_TERMS: f64 = 1.0e5;
-/// The stack of the symbolic engine thread, bytes. Virtual memory: only the
+/// The stack of the symbolica thread, bytes. Virtual memory: only the
 /// pages used are committed.
-pub const ENGINE_STACK_BYTES: usize = 256 << 20;
+pub const SYMBOLICA_STACK_BYTES: usize = 256 << 20;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Tok {

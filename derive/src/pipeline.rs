@@ -1,14 +1,15 @@
-//! The derivation as one straight line: definitions → body Jacobians →
-//! M(q), V → ∂M/∂q, Coriolis terms, ∂V/∂q, ∂D/∂q̇ → h, B_q, Q → energies,
-//! Jacobians, outputs, the N = 1 closed form → checks → linearization, with
-//! the wall time of each phase ([`Timings`]).
+//! The derivation as one straight line ([`derive()`]): definitions → body
+//! Jacobians → M(q), V → ∂M/∂q, Coriolis terms, ∂V/∂q, ∂D/∂q̇ → h, B_q, Q →
+//! energies, Jacobians, outputs, the N = 1 closed form → checks →
+//! linearization, with the wall time of each phase ([`Timings`]). The
+//! symbolic steps run as jobs on the symbolica thread
+//! ([`crate::algebra::sym::run`]); the checks are numeric and run on the
+//! caller's.
 //!
-//! Up to the checks it runs as one job on the symbolic engine thread
-//! ([`crate::algebra::sym::run`]). Then the linearization runs there as a
-//! second job while the checks, which are numeric and call no symbolica,
-//! run on the caller's thread beside it, and then whatever the caller
-//! gives [`derive_beside`]; the checks' errors come first, as if they had
-//! run before.
+//! [`derive_beside`] is the parallel strategy beside it, with the same
+//! result: the linearization runs on the symbolica thread while the checks,
+//! and then whatever the caller gives it (code generation), run on the
+//! caller's; the checks' errors come first, as if they had run before.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,13 +22,33 @@ use crate::error::{ErrorKind, ModelError, Result};
 use crate::lagrange::{self, OneCoordinate};
 use crate::model::Model;
 
-/// Derives the equations of motion of a validated model.
+/// Derives the equations of motion of a validated model: the equations,
+/// then the checks, then the linearizations, one after another.
 pub fn derive(model: &Model) -> Result<Derivation> {
-    derive_beside(model, |_, _| ()).map(|(d, ())| d)
+    let model = model.clone();
+    let file = model.file.clone();
+    let unavailable = |e: sym::Unavailable| ModelError::new(ErrorKind::Symbolica, &file, "", None, e.0);
+    let d = sym::run(move || equations_on_symbolica_thread(model)).map_err(unavailable)??;
+    let t = std::time::Instant::now();
+    crate::checks::check_dimensions(&d)?;
+    crate::checks::check_domain(&d)?;
+    let checks = t.elapsed().as_secs_f64();
+    let (mut d, linearized) = sym::run(move || {
+        let t = std::time::Instant::now();
+        let l = crate::linearize::linearize_all(&d);
+        (d, l, t.elapsed().as_secs_f64())
+    })
+    .map(|(d, l, secs)| (d, l.map(|l| (l, secs))))
+    .map_err(unavailable)?;
+    let (linearizations, linearize) = linearized?;
+    d.linearizations = linearizations;
+    d.timings.checks = checks;
+    d.timings.linearize = linearize;
+    Ok(d)
 }
 
-/// [`derive()`], and `beside(d, linearized)` on the caller's thread while the
-/// engine thread linearizes: `d` is the derivation with everything but its
+/// [`derive()`] by the parallel strategy, and `beside(d, linearized)` on
+/// the caller's thread while the symbolica thread linearizes: `d` is the derivation with everything but its
 /// `linearizations` (empty), after the checks have passed, and
 /// `linearized()` tells whether the linearization is done (so `beside` can
 /// stop taking work then). So a caller can start on what does not need the
@@ -36,8 +57,8 @@ pub fn derive(model: &Model) -> Result<Derivation> {
 pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &dyn Fn() -> bool) -> T) -> Result<(Derivation, T)> {
     let model = model.clone();
     let file = model.file.clone();
-    let engine = |e: sym::Unavailable| ModelError::new(ErrorKind::Engine, &file, "", None, e.0);
-    let d = Arc::new(sym::run(move || equations_on_engine(model)).map_err(engine)??);
+    let unavailable = |e: sym::Unavailable| ModelError::new(ErrorKind::Symbolica, &file, "", None, e.0);
+    let d = Arc::new(sym::run(move || equations_on_symbolica_thread(model)).map_err(unavailable)??);
     let done = Arc::new(AtomicBool::new(false));
     let linearized = {
         let (d, done) = (Arc::clone(&d), Arc::clone(&done));
@@ -48,13 +69,13 @@ pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &dyn Fn(
             done.store(true, Ordering::Release);
             (l, t.elapsed().as_secs_f64())
         })
-        .map_err(engine)?
+        .map_err(unavailable)?
     };
     let t = std::time::Instant::now();
     let checked = crate::checks::check_dimensions(&d).and_then(|()| crate::checks::check_domain(&d));
     let checks = t.elapsed().as_secs_f64();
     let besides = checked.is_ok().then(|| beside(&d, &|| done.load(Ordering::Acquire)));
-    let (linearizations, linearize) = linearized.wait().map_err(engine)?;
+    let (linearizations, linearize) = linearized.wait().map_err(unavailable)?;
     checked?;
     let mut d = Arc::try_unwrap(d).unwrap_or_else(|shared| (*shared).clone());
     d.linearizations = linearizations?;
@@ -65,7 +86,7 @@ pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &dyn Fn(
 
 /// Everything up to the checks: the equations of motion and what is
 /// derived from them, with the timings of those phases.
-fn equations_on_engine(model: Model) -> Result<Derivation> {
+fn equations_on_symbolica_thread(model: Model) -> Result<Derivation> {
     let n = model.nq();
     let q: Vec<String> = model.coordinates.iter().map(|c| c.name.clone()).collect();
     let qd: Vec<String> = model.coordinates.iter().map(|c| c.velocity()).collect();

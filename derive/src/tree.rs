@@ -42,7 +42,7 @@ fn coordinates_of(ctx: &Ctx<'_>, e: &Expr) -> BTreeSet<usize> {
 }
 
 /// The kinematic tree of the bodies of `d`, or why they do not form one
-/// (`Ok(Err(reason))`); `Err` only for a failure of the symbolic engine.
+/// (`Ok(Err(reason))`); `Err` only for a failure of symbolica.
 pub(crate) fn kinematic_tree(ctx: &Ctx<'_>, d: &Derivation) -> Result<std::result::Result<KinematicTree, String>> {
     let model = ctx.model;
     let n = model.nq();

@@ -263,7 +263,7 @@ fn derive_prints_compact_form_with_beta() {
 
 #[test]
 fn n_link_pendulum_family_derives_and_matches_the_double_pendulum() {
-    use lagrangen_derive::family::n_link_pendulum;
+    use lagrangen_derive::model::pendulum::n_link_pendulum;
     // The 2-link member is the double pendulum of models/ with unit rods.
     for (links, cart) in [(1, false), (2, false), (3, true), (5, false)] {
         let text = n_link_pendulum(links, cart).unwrap();

@@ -46,7 +46,7 @@ fn fails(text: &str, key: &str, message: &str) -> ModelError {
     assert!(shown.starts_with("hostile.toml"), "the error does not name the file: {shown}");
     assert!(e.key.contains(key), "error at key `{}`, expected `{key}`: {shown}", e.key);
     assert!(shown.contains(message), "expected `{message}` in: {shown}");
-    assert_ne!(e.kind, ErrorKind::Engine, "an internal error: {shown}");
+    assert_ne!(e.kind, ErrorKind::Symbolica, "an internal error: {shown}");
     e
 }
 
@@ -202,7 +202,7 @@ fn control_characters_and_bidi_overrides_are_rejected_in_names_and_escaped_in_te
 fn real_mechanisms_stay_far_inside_the_limits() {
     // The 20-link pendulum on a cart: every input expression and every
     // expansion of its derivation within a small fraction of the bounds.
-    let text = lagrangen_derive::family::n_link_pendulum(20, true).unwrap();
+    let text = lagrangen_derive::model::pendulum::n_link_pendulum(20, true).unwrap();
     let raw: toml::Value = toml::from_str(&text).unwrap();
     let mut exprs = Vec::new();
     collect_strings(&raw, &mut exprs);
@@ -324,7 +324,7 @@ fn seeded_mutation_fuzz() {
                 errors += 1;
                 let shown = e.to_string();
                 assert!(
-                    e.kind != ErrorKind::Engine,
+                    e.kind != ErrorKind::Symbolica,
                     "case {case} (seed {seed}, from {name}): an internal error:\n{shown}\n--- input ---\n{mutated}"
                 );
                 assert!(shown.starts_with("hostile.toml"), "case {case}: the error does not name the file: {shown}");

@@ -10,12 +10,12 @@ use std::path::Path;
 
 /// Module paths, lowest first. A module may refer to the ones before it.
 const LAYERS: &[&str] = &[
-    // Foundation: text, names, units, limits, errors, the engine queue.
+    // Foundation: text, names, units, limits, errors, the symbolica queue.
     "ident",
     "text",
     "units",
     "limits",
-    "kept",
+    "helper_thread",
     "error",
     "queue",
     // The algebra.
@@ -30,6 +30,7 @@ const LAYERS: &[&str] = &[
     "model::types",
     "model::dims",
     "model::build",
+    "model::pendulum",
     "model",
     // Derivation data, calculus, Lagrange, checks and linearization.
     "derivation",
@@ -42,7 +43,6 @@ const LAYERS: &[&str] = &[
     "report",
     // Orchestration, and what stands apart.
     "pipeline",
-    "family",
     "",
 ];
 

@@ -132,7 +132,7 @@ fn every_committed_model_agrees_with_its_generated_code() {
 #[test]
 fn the_20_link_pendulum_agrees_with_the_tree_evaluator() {
     use nalgebra::{DMatrix, DVector};
-    let text = lagrangen_derive::family::n_link_pendulum(20, true).unwrap();
+    let text = lagrangen_derive::model::pendulum::n_link_pendulum(20, true).unwrap();
     let d = derive(&Model::from_str(&text, Path::new("pendulum_cart_20.toml")).unwrap()).unwrap();
     let rt = RuntimeModel::new(&d).unwrap();
     let (n, nu) = (rt.nq(), rt.nu());

@@ -1,5 +1,5 @@
 //! A small, immutable expression tree with shared children and interned
-//! symbols: the interchange format between the symbolic engine and the
+//! symbols: the interchange format between symbolica and the
 //! code generator.
 //!
 //! Symbolica parses the model's expressions, cancels rational functions,

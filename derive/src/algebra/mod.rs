@@ -33,7 +33,7 @@
 //!   model's expressions, expands what is not within [`poly`]'s shapes,
 //!   differentiates what [`diff`] declines, cancels the rational functions
 //!   that [`poly`] does not, and serves as
-//!   the oracle in tests. It runs on one engine thread behind a per-user
+//!   the oracle in tests. It runs on one symbolica thread behind a per-user
 //!   queue ([`sym::run`]); its atoms never leave that thread.
 //! * **Numbers:** [`expr::Expr::eval`] walks a tree with a symbol lookup
 //!   ([`expr::lookup`]: `pi` is π, unknown names NaN), for messages and

@@ -2,7 +2,7 @@
 //! [`Expr`], and the single thread on which all symbolic work runs.
 //!
 //! Symbolica, unlicensed, runs restricted to one thread per user. All
-//! symbolic work in lagrangen therefore runs on one dedicated engine thread
+//! symbolic work in lagrangen therefore runs on one dedicated symbolica thread
 //! ([`run`]); callers on any thread send it a closure and wait. Atoms never
 //! leave that thread: what comes back is [`Expr`], which is `Send`.
 //!
@@ -25,7 +25,7 @@ const NAMESPACE: &str = "lagrangen";
 type Job = Box<dyn FnOnce() + Send>;
 
 /// Why symbolic work could not run: the queue gave up or could not be
-/// used, the engine thread could not start, or the work panicked (a bug in
+/// used, the symbolica thread could not start, or the work panicked (a bug in
 /// lagrangen, reported with its message instead of a crash).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Unavailable(pub String);
@@ -38,25 +38,25 @@ impl std::fmt::Display for Unavailable {
 
 impl std::error::Error for Unavailable {}
 
-/// The engine thread, started on first use after this process has taken
+/// The symbolica thread, started on first use after this process has taken
 /// the per-user symbolica queue ([`crate::queue`]). Its stack is
-/// [`crate::limits::ENGINE_STACK_BYTES`]; the input bounds of
+/// [`crate::limits::SYMBOLICA_STACK_BYTES`]; the input bounds of
 /// [`crate::limits`] keep every recursion far inside it.
-fn engine() -> Result<&'static Mutex<mpsc::Sender<Job>>, Unavailable> {
-    static ENGINE: OnceLock<Result<Mutex<mpsc::Sender<Job>>, Unavailable>> = OnceLock::new();
-    ENGINE
+fn symbolica_thread() -> Result<&'static Mutex<mpsc::Sender<Job>>, Unavailable> {
+    static SYMBOLICA_THREAD: OnceLock<Result<Mutex<mpsc::Sender<Job>>, Unavailable>> = OnceLock::new();
+    SYMBOLICA_THREAD
         .get_or_init(|| {
             crate::queue::acquire().map_err(Unavailable)?;
             let (tx, rx) = mpsc::channel::<Job>();
             std::thread::Builder::new()
-                .name("symbolica-engine".into())
-                .stack_size(crate::limits::ENGINE_STACK_BYTES)
+                .name("symbolica".into())
+                .stack_size(crate::limits::SYMBOLICA_STACK_BYTES)
                 .spawn(move || {
                     for job in rx {
                         job();
                     }
                 })
-                .map_err(|e| Unavailable(format!("cannot start the symbolic engine thread: {e}")))?;
+                .map_err(|e| Unavailable(format!("cannot start the symbolica thread: {e}")))?;
             Ok(Mutex::new(tx))
         })
         .as_ref()
@@ -64,49 +64,49 @@ fn engine() -> Result<&'static Mutex<mpsc::Sender<Job>>, Unavailable> {
 }
 
 thread_local! {
-    static ON_ENGINE: RefCell<bool> = const { RefCell::new(false) };
+    static ON_SYMBOLICA_THREAD: RefCell<bool> = const { RefCell::new(false) };
 }
 
-/// Runs `f` on the symbolic engine thread and returns its result, after
+/// Runs `f` on the symbolica thread and returns its result, after
 /// waiting in the per-user queue on first use. Re-entrant: a call from the
-/// engine thread itself runs directly. A panic in `f` comes back as
+/// symbolica thread itself runs directly. A panic in `f` comes back as
 /// [`Unavailable`] with its message.
 pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, Unavailable> {
     spawn(f)?.wait()
 }
 
-/// Work sent to the engine thread by [`spawn`], its result not yet taken.
+/// Work sent to the symbolica thread by [`spawn`], its result not yet taken.
 pub struct Pending<R>(Waiting<R>);
 
 enum Waiting<R> {
-    /// Run at once (the caller was the engine thread).
+    /// Run at once (the caller was the symbolica thread).
     Ready(R),
     Sent(mpsc::Receiver<std::thread::Result<R>>),
 }
 
-/// Sends `f` to the symbolic engine thread and returns at once, so that
+/// Sends `f` to the symbolica thread and returns at once, so that
 /// the caller can do other (native) work meanwhile; [`Pending::wait`]
-/// takes the result. From the engine thread itself, `f` runs at once.
+/// takes the result. From the symbolica thread itself, `f` runs at once.
 pub fn spawn<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<Pending<R>, Unavailable> {
     if NATIVE_ONLY.with(|w| w.get()).is_some() {
         NATIVE_ONLY.with(|w| w.set(Some(true)));
         return Err(Unavailable("symbolic work was asked for on a native-only helper thread".into()));
     }
-    if on_engine_thread() {
+    if on_symbolica_thread() {
         return Ok(Pending(Waiting::Ready(f())));
     }
     let (tx, rx) = mpsc::channel();
     let job: Job = Box::new(move || {
-        ON_ENGINE.with(|b| *b.borrow_mut() = true);
+        ON_SYMBOLICA_THREAD.with(|b| *b.borrow_mut() = true);
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
         let _ = tx.send(r);
     });
-    engine()?.lock().unwrap_or_else(|e| e.into_inner()).send(job).map_err(|_| stopped())?;
+    symbolica_thread()?.lock().unwrap_or_else(|e| e.into_inner()).send(job).map_err(|_| stopped())?;
     Ok(Pending(Waiting::Sent(rx)))
 }
 
 fn stopped() -> Unavailable {
-    Unavailable("the symbolic engine thread stopped".into())
+    Unavailable("the symbolica thread stopped".into())
 }
 
 impl<R> Pending<R> {
@@ -129,18 +129,18 @@ impl<R> Pending<R> {
 
 thread_local! {
     /// On a thread inside [`native_only`]: whether anything asked for the
-    /// engine since it began.
+    /// symbolica thread since it began.
     static NATIVE_ONLY: std::cell::Cell<Option<bool>> = const { std::cell::Cell::new(None) };
 }
 
-/// Runs `f` on this thread with the engine refused: every function of this
+/// Runs `f` on this thread with symbolica refused: every function of this
 /// module that would call symbolica ([`run`], [`spawn`] and all that go
-/// through them) fails at once, instead of sending work to the engine
-/// thread. Returns `f`'s result and whether anything asked for the engine;
+/// through them) fails at once, instead of sending work to the symbolica
+/// thread. Returns `f`'s result and whether anything asked for symbolica;
 /// if so, the result is not to be used (a caller may have turned the
 /// failure into a fallback value). Helper threads of the derivation run
 /// their work inside this, so that they never call symbolica, and never
-/// wait for an engine thread that is waiting for them. (A panic in `f`
+/// wait for an symbolica thread that is waiting for them. (A panic in `f`
 /// leaves the thread native-only; the helpers end with it.)
 pub fn native_only<R>(f: impl FnOnce() -> R) -> (R, bool) {
     let outer = NATIVE_ONLY.with(|w| w.replace(Some(false)));
@@ -157,16 +157,16 @@ pub fn is_native_only() -> bool {
     NATIVE_ONLY.with(|w| w.get()).is_some()
 }
 
-/// Whether this is the engine thread.
-fn on_engine_thread() -> bool {
-    ON_ENGINE.with(|b| *b.borrow())
+/// Whether this is the symbolica thread.
+fn on_symbolica_thread() -> bool {
+    ON_SYMBOLICA_THREAD.with(|b| *b.borrow())
 }
 
-/// Runs `f`, which calls symbolica, on the engine thread: directly if this
+/// Runs `f`, which calls symbolica, on the symbolica thread: directly if this
 /// is it, else as a job there ([`run`]). Every public function of this
 /// module that calls symbolica goes through here or [`run`], so no other
 /// thread ever calls symbolica, from wherever this module is called.
-fn on_engine<R: Send + 'static>(f: impl FnOnce() -> Result<R, String> + Send + 'static) -> Result<R, String> {
+fn on_symbolica_thread_do<R: Send + 'static>(f: impl FnOnce() -> Result<R, String> + Send + 'static) -> Result<R, String> {
     run(f).map_err(|e| e.0)?
 }
 
@@ -175,7 +175,7 @@ thread_local! {
     static FUNCS: RefCell<Option<Vec<(Func, Symbol)>>> = const { RefCell::new(None) };
 }
 
-/// The symbolica symbol of a lagrangen name (engine thread only).
+/// The symbolica symbol of a lagrangen name (symbolica thread only).
 fn symbol(name: &str) -> Symbol {
     SYMBOLS.with(|m| {
         if let Some(s) = m.borrow().get(name) {
@@ -346,7 +346,7 @@ fn rational_of(n: CoefficientView<'_>, atom: AtomView<'_>) -> Result<Rational, S
 /// Converts a symbolica atom into an [`Expr`], checking that it uses only
 /// the supported constructs.
 fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
-    debug_assert!(on_engine_thread(), "symbolica called off its engine thread");
+    debug_assert!(on_symbolica_thread(), "symbolica called off its symbolica thread");
     Ok(match a {
         AtomView::Num(n) => Expr::rat(rational_of(n.get_coeff_view(), a)?),
         AtomView::Var(v) => {
@@ -402,9 +402,9 @@ fn to_expr(a: AtomView<'_>) -> Result<Expr, String> {
     })
 }
 
-/// Converts an [`Expr`] into a symbolica atom (engine thread only).
+/// Converts an [`Expr`] into a symbolica atom (symbolica thread only).
 fn to_atom(e: &Expr) -> Atom {
-    debug_assert!(on_engine_thread(), "symbolica called off its engine thread");
+    debug_assert!(on_symbolica_thread(), "symbolica called off its symbolica thread");
     match e {
         Expr::Num(r) => number(*r),
         Expr::Sym(s) if s == "pi" => Atom::parse("pi", NAMESPACE, ParseSettings::default()).expect("pi"),
@@ -438,7 +438,7 @@ fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
 /// ∂e/∂x by symbolica, as it returns it (not expanded).
 pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
     let (e, x) = (e.clone(), x.to_owned());
-    on_engine(move || {
+    on_symbolica_thread_do(move || {
         let d = to_atom(&e).derivative(symbol(&x));
         to_expr(d.as_view())
     })
@@ -449,7 +449,7 @@ pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
 pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), String> {
     let e = e.clone();
     let xs: Vec<String> = xs.iter().map(|x| x.to_string()).collect();
-    on_engine(move || {
+    on_symbolica_thread_do(move || {
         let a = to_atom(&e);
         let mut expand_secs = 0.0;
         let mut out = Vec::with_capacity(xs.len());
@@ -467,20 +467,20 @@ pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), S
 /// Expands products and integer powers of sums (symbolica's `expand`).
 pub fn expand(e: &Expr) -> Result<Expr, String> {
     let e = e.clone();
-    on_engine(move || to_expr(to_atom(&e).expand().as_view()))
+    on_symbolica_thread_do(move || to_expr(to_atom(&e).expand().as_view()))
 }
 
 /// Puts a rational expression over a common denominator and cancels
 /// (symbolica's `together` and `cancel`).
 pub fn cancel(e: &Expr) -> Result<Expr, String> {
     let e = e.clone();
-    on_engine(move || to_expr(to_atom(&e).together().cancel().as_view()))
+    on_symbolica_thread_do(move || to_expr(to_atom(&e).together().cancel().as_view()))
 }
 
 /// Symbolica's own printed form (for diagnostics).
 pub fn symbolica_string(e: &Expr) -> String {
     let e = e.clone();
-    on_engine(move || Ok(to_atom(&e).to_string())).unwrap_or_else(|err| format!("(symbolica's form unavailable: {err})"))
+    on_symbolica_thread_do(move || Ok(to_atom(&e).to_string())).unwrap_or_else(|err| format!("(symbolica's form unavailable: {err})"))
 }
 
 /// Evaluates an expression numerically with symbolica's own evaluator
@@ -570,14 +570,14 @@ mod tests {
         assert!(parse_expr("foo(x)").is_err());
     }
 
-    /// Every public entry point runs symbolica on the engine thread only,
+    /// Every public entry point runs symbolica on the symbolica thread only,
     /// whichever thread calls it: `to_atom` and `to_expr`, which every use
     /// of symbolica passes through, assert it (in debug builds, as tests
-    /// run), and these calls come from threads that are not the engine.
+    /// run), and these calls come from threads that are not the symbolica thread.
     #[test]
-    fn every_entry_point_runs_symbolica_on_the_engine_thread_only() {
+    fn every_entry_point_runs_symbolica_on_the_symbolica_thread_only() {
         let calls = std::thread::spawn(|| {
-            assert!(!on_engine_thread());
+            assert!(!on_symbolica_thread());
             let e = parse_expr("(a + b)^2/(a + b) + sin(a)").unwrap();
             let c = cancel(&e).unwrap();
             assert_eq!(cancel(&Expr::add(vec![c.clone(), Expr::mul(vec![Expr::num(-1), e.clone()])])), Ok(Expr::zero()));

@@ -12,6 +12,7 @@ use crate::error::{ErrorKind, ModelError, Result};
 
 mod build;
 pub mod dims;
+pub mod pendulum;
 mod raw;
 mod types;
 
@@ -52,7 +53,7 @@ impl Model {
 
     /// The model's name as the file declares it (`name = "…"`, else the
     /// file stem), read without validating the file or starting the
-    /// symbolic engine; `None` when the text is not TOML or the name is not
+    /// symbolica; `None` when the text is not TOML or the name is not
     /// a valid model name (then [`Model::from_str`] gives the error).
     /// Code generation uses it to name output files before deriving.
     pub fn declared_name(text: &str, path: &Path) -> Option<String> {
@@ -66,16 +67,16 @@ impl Model {
 
     /// Parses and validates a mechanism given as text; `path` names it in errors.
     ///
-    /// Runs on the symbolic engine thread as one job, so that its many
+    /// Runs on the symbolica thread as one job, so that its many
     /// expression parses do not each cross threads.
     pub fn from_str(text: &str, path: &Path) -> Result<Model> {
         let (text, path) = (text.to_string(), path.to_path_buf());
         let file = path.clone();
-        crate::algebra::sym::run(move || Model::from_str_on_engine(&text, &path))
-            .map_err(|e| ModelError::new(ErrorKind::Engine, &file, "", None, e.0))?
+        crate::algebra::sym::run(move || Model::from_str_on_symbolica_thread(&text, &path))
+            .map_err(|e| ModelError::new(ErrorKind::Symbolica, &file, "", None, e.0))?
     }
 
-    fn from_str_on_engine(text: &str, path: &Path) -> Result<Model> {
+    fn from_str_on_symbolica_thread(text: &str, path: &Path) -> Result<Model> {
         let raw: raw::RawModel = toml::from_str(text).map_err(|e| {
             let at = e
                 .span()

@@ -1,6 +1,6 @@
 //! A helper thread kept for the process and lent by turns: the derivation
 //! shares its rows with one (`calculus::Ctx::rows`), and code
-//! generation prints sections on another (`lagrangen_codegen::module`).
+//! generation prints sections on another (`lagrangen_codegen::schedule`).
 //!
 //! Kept rather than spawned per call, because a new thread took 0.05 to
 //! over 1 ms to start, and began with a cold heap: for the smallest models
@@ -9,19 +9,19 @@
 use std::sync::{Mutex, MutexGuard, OnceLock, TryLockError};
 
 /// One named helper thread (a one-thread rayon pool), started on the first
-/// [`KeptThread::take`].
-pub struct KeptThread {
+/// [`HelperThread::take`].
+pub struct HelperThread {
     name: &'static str,
     stack_bytes: usize,
     pool: OnceLock<Option<rayon_core::ThreadPool>>,
     in_use: Mutex<()>,
 }
 
-impl KeptThread {
+impl HelperThread {
     /// A thread named `name` with a stack of `stack_bytes` (virtual memory:
     /// only the pages used are committed), not started yet.
-    pub const fn new(name: &'static str, stack_bytes: usize) -> KeptThread {
-        KeptThread { name, stack_bytes, pool: OnceLock::new(), in_use: Mutex::new(()) }
+    pub const fn new(name: &'static str, stack_bytes: usize) -> HelperThread {
+        HelperThread { name, stack_bytes, pool: OnceLock::new(), in_use: Mutex::new(()) }
     }
 
     /// The thread, and a guard that keeps it for the caller until dropped.

@@ -1,4 +1,5 @@
-//! Parametric mechanism families, written as ordinary mechanism files.
+//! The mechanism file of the N-link pendulum (`lagrangen model pendulum`),
+//! written as an ordinary mechanism file, for tests and benchmarks.
 //!
 //! [`n_link_pendulum`] is the classic benchmark of symbolic multibody tools
 //! (PyDy's n-link pendulum): N uniform rods on revolute joints, optionally
