@@ -1,9 +1,66 @@
-//! Where the legend of a line panel goes: the corner or edge middle where
-//! its box covers the fewest curves.
+//! The legend of a line panel: the size of its box in pixels, where it goes
+//! (the corner or edge middle where it covers the fewest curves), and its
+//! drawing.
 
 use plotters::prelude::*;
 
+use crate::error::{PlotError, render_err};
 use crate::figure::Series;
+use crate::font::FONT;
+use crate::panel::PanelChart;
+use crate::style::LEGEND_SIZE;
+
+/// Space between the legend box and the plot frame, and inside the box, in pixels.
+const LEGEND_MARGIN: u32 = 8;
+/// Width of the line sample in front of each label, in pixels.
+const LEGEND_SAMPLE: u32 = 34;
+
+/// Draws the legend of the labelled `series` (none if no series has a
+/// label) where it covers the least of the curves; `x` and `y` are the
+/// chart's ranges in data units.
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut PanelChart<'a, DB>,
+    series: &[Series],
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<(), PlotError> {
+    if series.iter().all(|s| s.label.is_empty()) {
+        return Ok(());
+    }
+    let box_frac = legend_box_fraction(chart.plotting_area(), series)?;
+    chart
+        .configure_series_labels()
+        .position(legend_position(series, x, y, box_frac))
+        .margin(LEGEND_MARGIN)
+        .legend_area_size(LEGEND_SAMPLE)
+        .label_font((FONT, LEGEND_SIZE))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.35))
+        .draw()
+        .map_err(render_err)
+}
+
+/// The legend box's width and height as fractions of the plotting area
+/// `plot`: its size as plotters lays it out (label text, sample area,
+/// inner margins), plus its offset from the frame.
+fn legend_box_fraction<DB: DrawingBackend, CT: CoordTranslate>(
+    plot: &DrawingArea<DB, CT>,
+    series: &[Series],
+) -> Result<(f64, f64), PlotError> {
+    let font = (FONT, LEGEND_SIZE).into_font();
+    let (mut text_w, mut text_h) = (0u32, 0u32);
+    for s in series.iter().filter(|s| !s.label.is_empty()) {
+        let (w, h) = plot
+            .estimate_text_size(&s.label, &font.clone().into())
+            .map_err(render_err)?;
+        text_w = text_w.max(w);
+        text_h += h + h / 4;
+    }
+    let (pw, ph) = plot.dim_in_pixel();
+    let box_w = f64::from(text_w + LEGEND_SAMPLE + 2 * LEGEND_MARGIN + 15);
+    let box_h = f64::from(text_h + 2 * LEGEND_MARGIN + 15);
+    Ok((box_w / f64::from(pw.max(1)), box_h / f64::from(ph.max(1))))
+}
 
 /// Where the legend of a panel covers the least data.
 ///
@@ -11,7 +68,7 @@ use crate::figure::Series;
 /// area; each candidate legend position is scored by the occupied cells under
 /// a box of the legend's estimated size (`box_frac`, as fractions of the plot
 /// area). Ties go to the earlier position in the list (upper right first).
-pub(crate) fn legend_position(
+fn legend_position(
     series: &[Series],
     x: (f64, f64),
     y: (f64, f64),

@@ -1,18 +1,23 @@
 //! Drawing one panel of a line figure: its axis ranges, its axes (caption,
-//! tick labels, axis labels, grid), its curves with their legend samples, and
-//! its legend. Ranges are in the data's units; sizes in pixels.
+//! tick labels, axis labels, grid) and its curves, each with its legend
+//! sample. Ranges are in the data's units; sizes in pixels.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::axis::{axis_range, min_max, tick_formatter};
 use crate::error::{PlotError, render_err};
-use crate::figure::{LineStyle, Panel};
+use crate::figure::{LineStyle, Panel, Series};
 use crate::font::FONT;
-use crate::legend::legend_position;
+use crate::legend::draw_legend;
 use crate::style::{
-    AXIS_DESC_SIZE, LEGEND_SIZE, LINE_WIDTH, PANEL_TITLE_SIZE, TICK_LABEL_SIZE, rgb, series_colour,
+    AXIS_DESC_SIZE, LINE_WIDTH, PANEL_TITLE_SIZE, TICK_LABEL_SIZE, rgb, series_colour,
 };
+
+/// A panel's chart: the plotting area with `x` and `y` in data units.
+pub(crate) type PanelChart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// The axis ranges of a panel: `x` tight, `y` padded by 5 %.
 pub(crate) fn panel_ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
@@ -27,7 +32,19 @@ pub(crate) fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), PlotError> {
     let (x_range, y_range) = panel_ranges(panel);
+    let mut chart = draw_axes(panel, area, x_range, y_range)?;
+    draw_curves(&mut chart, &panel.series)?;
+    draw_legend(&mut chart, &panel.series, x_range, y_range)
+}
 
+/// The chart of `panel` on `area` for the given ranges, with its caption,
+/// tick labels, axis labels and grid drawn.
+fn draw_axes<'a, DB: DrawingBackend>(
+    panel: &Panel,
+    area: &'a DrawingArea<DB, Shift>,
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+) -> Result<PanelChart<'a, DB>, PlotError> {
     let mut builder = ChartBuilder::on(area);
     builder
         .margin(12)
@@ -58,8 +75,16 @@ pub(crate) fn draw_panel<DB: DrawingBackend>(
         .light_line_style(BLACK.mix(0.04))
         .draw()
         .map_err(render_err)?;
+    Ok(chart)
+}
 
-    for (i, series) in panel.series.iter().enumerate() {
+/// Draws each series in its palette colour, solid or dashed (8 px dashes,
+/// 5 px gaps), and gives every labelled one its legend entry.
+fn draw_curves<'a, DB: DrawingBackend + 'a>(
+    chart: &mut PanelChart<'a, DB>,
+    series: &[Series],
+) -> Result<(), PlotError> {
+    for (i, series) in series.iter().enumerate() {
         let colour = rgb(series_colour(i));
         let stroke = colour.stroke_width(LINE_WIDTH);
         let points = series.x.iter().copied().zip(series.y.iter().copied());
@@ -83,37 +108,6 @@ pub(crate) fn draw_panel<DB: DrawingBackend>(
                 EmptyElement::at((x, y)) + seg(segs[0]) + seg(segs[1]) + seg(segs[2])
             });
         }
-    }
-
-    if panel.series.iter().any(|s| !s.label.is_empty()) {
-        // The legend box's size as plotters lays it out (text, sample
-        // area, inner margins), plus its offset from the frame.
-        const LEGEND_MARGIN: u32 = 8;
-        const LEGEND_SAMPLE: u32 = 34;
-        let font = (FONT, LEGEND_SIZE).into_font();
-        let plot = chart.plotting_area();
-        let (mut text_w, mut text_h) = (0u32, 0u32);
-        for s in panel.series.iter().filter(|s| !s.label.is_empty()) {
-            let (w, h) = plot
-                .estimate_text_size(&s.label, &font.clone().into())
-                .map_err(render_err)?;
-            text_w = text_w.max(w);
-            text_h += h + h / 4;
-        }
-        let (pw, ph) = plot.dim_in_pixel();
-        let box_w = f64::from(text_w + LEGEND_SAMPLE + 2 * LEGEND_MARGIN + 15);
-        let box_h = f64::from(text_h + 2 * LEGEND_MARGIN + 15);
-        let box_frac = (box_w / f64::from(pw.max(1)), box_h / f64::from(ph.max(1)));
-        chart
-            .configure_series_labels()
-            .position(legend_position(&panel.series, x_range, y_range, box_frac))
-            .margin(LEGEND_MARGIN)
-            .legend_area_size(LEGEND_SAMPLE)
-            .label_font((FONT, LEGEND_SIZE))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.35))
-            .draw()
-            .map_err(render_err)?;
     }
     Ok(())
 }
