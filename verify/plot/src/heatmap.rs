@@ -11,6 +11,13 @@ use crate::font::FONT;
 use crate::render::Drawable;
 use crate::style::{AXIS_DESC_SIZE, FIGURE_TITLE_SIZE, TICK_LABEL_SIZE, rgb, viridis};
 
+/// Margin around the map and the colour bar, in pixels.
+const MARGIN: u32 = 15;
+/// Height of the map's `x` label area (ticks and axis label), in pixels.
+const X_AREA: u32 = 55;
+/// Width of the colour bar with its labels, in pixels.
+const BAR_WIDTH: u32 = 160;
+
 /// A 2-D grid of values drawn as a colour map (viridis) with a colour bar.
 ///
 /// `z[i][j]` is the value at `(x[i], y[j])`: one row of `z` per `x` value, each
@@ -94,6 +101,101 @@ impl Heatmap {
         let (lo, hi) = min_max(self.z.iter().flatten().map(|&v| self.shown(v)));
         axis_range(lo, hi, 0.0)
     }
+
+    /// The map itself on `area`: axes with tick and axis labels, and one
+    /// cell per value, coloured by where its shown value lies in `z_range`.
+    fn draw_map<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        z_range: (f64, f64),
+    ) -> Result<(), PlotError> {
+        let colour_of = |v: f64| {
+            let t = (self.shown(v) - z_range.0) / (z_range.1 - z_range.0);
+            rgb(viridis(t))
+        };
+        let xe = cell_edges(&self.x);
+        let ye = cell_edges(&self.y);
+        let mut chart = ChartBuilder::on(area)
+            .margin(MARGIN)
+            .x_label_area_size(X_AREA)
+            .y_label_area_size(85)
+            .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+            .map_err(render_err)?;
+        let fx = tick_formatter(xe[0], xe[xe.len() - 1], 8);
+        let fy = tick_formatter(ye[0], ye[ye.len() - 1], 8);
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .x_labels(8)
+            .y_labels(8)
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style((FONT, TICK_LABEL_SIZE))
+            .axis_desc_style((FONT, AXIS_DESC_SIZE))
+            .draw()
+            .map_err(render_err)?;
+        let cells = self.z.iter().enumerate().flat_map(|(i, row)| {
+            let (xe, ye) = (&xe, &ye);
+            row.iter().enumerate().map(move |(j, &v)| {
+                Rectangle::new(
+                    [(xe[i], ye[j]), (xe[i + 1], ye[j + 1])],
+                    colour_of(v).filled(),
+                )
+            })
+        });
+        chart.draw_series(cells).map_err(render_err)?;
+        Ok(())
+    }
+
+    /// The colour bar on `area` for shown values in `z_range`, its plotting
+    /// area level with the map's: 128 bands of viridis in a thin frame, with
+    /// tick labels and the `z` label.
+    fn draw_colour_bar<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        z_range: (f64, f64),
+    ) -> Result<(), PlotError> {
+        let z_desc = if self.log_z {
+            format!("log10({})", self.z_label)
+        } else {
+            self.z_label.clone()
+        };
+        let mut cbar = ChartBuilder::on(area)
+            .margin_top(MARGIN)
+            .margin_bottom(MARGIN + X_AREA)
+            .margin_left(10)
+            .margin_right(MARGIN)
+            .set_label_area_size(LabelAreaPosition::Right, 100)
+            .build_cartesian_2d(0.0..1.0, z_range.0..z_range.1)
+            .map_err(render_err)?;
+        let fz = tick_formatter(z_range.0, z_range.1, 8);
+        cbar.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(z_desc)
+            .y_labels(8)
+            .y_label_formatter(&fz)
+            .label_style((FONT, TICK_LABEL_SIZE))
+            .axis_desc_style((FONT, AXIS_DESC_SIZE))
+            .draw()
+            .map_err(render_err)?;
+        const STEPS: usize = 128;
+        let dz = (z_range.1 - z_range.0) / STEPS as f64;
+        cbar.draw_series((0..STEPS).map(|k| {
+            let z0 = z_range.0 + dz * k as f64;
+            let t = (k as f64 + 0.5) / STEPS as f64;
+            Rectangle::new([(0.0, z0), (1.0, z0 + dz)], rgb(viridis(t)).filled())
+        }))
+        .map_err(render_err)?;
+        cbar.draw_series(std::iter::once(Rectangle::new(
+            [(0.0, z_range.0), (1.0, z_range.1)],
+            BLACK.mix(0.6).stroke_width(1),
+        )))
+        .map_err(render_err)?;
+        Ok(())
+    }
 }
 
 impl Drawable for Heatmap {
@@ -170,92 +272,10 @@ impl Drawable for Heatmap {
             root.titled(&self.title, (FONT, FIGURE_TITLE_SIZE))
                 .map_err(render_err)?
         };
-
         let z_range = self.z_range();
-        let colour_of = |v: f64| {
-            let t = (self.shown(v) - z_range.0) / (z_range.1 - z_range.0);
-            rgb(viridis(t))
-        };
-
-        const MARGIN: u32 = 15;
-        const X_AREA: u32 = 55;
-        const BAR_WIDTH: u32 = 160;
         let (w, _) = body.dim_in_pixel();
         let (main, bar) = body.split_horizontally(w.saturating_sub(BAR_WIDTH) as i32);
-
-        // The map itself.
-        let xe = cell_edges(&self.x);
-        let ye = cell_edges(&self.y);
-        let mut chart = ChartBuilder::on(&main)
-            .margin(MARGIN)
-            .x_label_area_size(X_AREA)
-            .y_label_area_size(85)
-            .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
-            .map_err(render_err)?;
-        let fx = tick_formatter(xe[0], xe[xe.len() - 1], 8);
-        let fy = tick_formatter(ye[0], ye[ye.len() - 1], 8);
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(&self.x_label)
-            .y_desc(&self.y_label)
-            .x_labels(8)
-            .y_labels(8)
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style((FONT, TICK_LABEL_SIZE))
-            .axis_desc_style((FONT, AXIS_DESC_SIZE))
-            .draw()
-            .map_err(render_err)?;
-        let cells = self.z.iter().enumerate().flat_map(|(i, row)| {
-            let (xe, ye) = (&xe, &ye);
-            row.iter().enumerate().map(move |(j, &v)| {
-                Rectangle::new(
-                    [(xe[i], ye[j]), (xe[i + 1], ye[j + 1])],
-                    colour_of(v).filled(),
-                )
-            })
-        });
-        chart.draw_series(cells).map_err(render_err)?;
-
-        // The colour bar, its plotting area level with the map's.
-        let z_desc = if self.log_z {
-            format!("log10({})", self.z_label)
-        } else {
-            self.z_label.clone()
-        };
-        let mut cbar = ChartBuilder::on(&bar)
-            .margin_top(MARGIN)
-            .margin_bottom(MARGIN + X_AREA)
-            .margin_left(10)
-            .margin_right(MARGIN)
-            .set_label_area_size(LabelAreaPosition::Right, 100)
-            .build_cartesian_2d(0.0..1.0, z_range.0..z_range.1)
-            .map_err(render_err)?;
-        let fz = tick_formatter(z_range.0, z_range.1, 8);
-        cbar.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(z_desc)
-            .y_labels(8)
-            .y_label_formatter(&fz)
-            .label_style((FONT, TICK_LABEL_SIZE))
-            .axis_desc_style((FONT, AXIS_DESC_SIZE))
-            .draw()
-            .map_err(render_err)?;
-        const STEPS: usize = 128;
-        let dz = (z_range.1 - z_range.0) / STEPS as f64;
-        cbar.draw_series((0..STEPS).map(|k| {
-            let z0 = z_range.0 + dz * k as f64;
-            let t = (k as f64 + 0.5) / STEPS as f64;
-            Rectangle::new([(0.0, z0), (1.0, z0 + dz)], rgb(viridis(t)).filled())
-        }))
-        .map_err(render_err)?;
-        cbar.draw_series(std::iter::once(Rectangle::new(
-            [(0.0, z_range.0), (1.0, z_range.1)],
-            BLACK.mix(0.6).stroke_width(1),
-        )))
-        .map_err(render_err)?;
-        Ok(())
+        self.draw_map(&main, z_range)?;
+        self.draw_colour_bar(&bar, z_range)
     }
 }
