@@ -5,11 +5,9 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::error::{PlotError, invalid, render_err};
-use crate::font::FONT;
+use crate::error::{PlotError, invalid};
 use crate::panel::{draw_panel, panel_ranges};
-use crate::render::Drawable;
-use crate::style::FIGURE_TITLE_SIZE;
+use crate::render::{Drawable, titled_page};
 
 /// How a series' line is drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -185,13 +183,7 @@ impl Drawable for Figure {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
-        root.fill(&WHITE).map_err(render_err)?;
-        let body = if self.title.is_empty() {
-            root.clone()
-        } else {
-            root.titled(&self.title, (FONT, FIGURE_TITLE_SIZE))
-                .map_err(render_err)?
-        };
+        let body = titled_page(root, &self.title)?;
         let columns = self.columns.min(self.panels.len());
         let rows = self.panels.len().div_ceil(columns);
         let cells = body.split_evenly((rows, columns));

@@ -8,8 +8,8 @@ use plotters::prelude::*;
 use crate::axis::{axis_range, min_max, tick_formatter};
 use crate::error::{PlotError, invalid, render_err};
 use crate::font::FONT;
-use crate::render::Drawable;
-use crate::style::{AXIS_DESC_SIZE, FIGURE_TITLE_SIZE, TICK_LABEL_SIZE, rgb, viridis};
+use crate::render::{Drawable, titled_page};
+use crate::style::{AXIS_DESC_SIZE, TICK_LABEL_SIZE, rgb, viridis};
 
 /// Margin around the map and the colour bar, in pixels.
 const MARGIN: u32 = 15;
@@ -265,13 +265,7 @@ impl Drawable for Heatmap {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
-        root.fill(&WHITE).map_err(render_err)?;
-        let body = if self.title.is_empty() {
-            root.clone()
-        } else {
-            root.titled(&self.title, (FONT, FIGURE_TITLE_SIZE))
-                .map_err(render_err)?
-        };
+        let body = titled_page(root, &self.title)?;
         let z_range = self.z_range();
         let (w, _) = body.dim_in_pixel();
         let (main, bar) = body.split_horizontally(w.saturating_sub(BAR_WIDTH) as i32);

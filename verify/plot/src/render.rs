@@ -9,9 +9,10 @@ use plotters::prelude::*;
 
 use crate::error::{PlotError, invalid, render_err};
 use crate::figure::Figure;
-use crate::font::ensure_font;
+use crate::font::{FONT, ensure_font};
 use crate::heatmap::Heatmap;
 use crate::png_backend::PngBackend;
+use crate::style::FIGURE_TITLE_SIZE;
 
 /// The figure as an SVG document.
 pub fn render_svg(fig: &Figure) -> Result<String, PlotError> {
@@ -57,6 +58,21 @@ pub(crate) trait Drawable {
     fn validate(&self) -> Result<(), PlotError>;
     /// Draws the picture onto `root`, which is [`Drawable::size`] large.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>;
+}
+
+/// Fills `root` white and writes `title` across its top (nothing for an
+/// empty title); the area below the title.
+pub(crate) fn titled_page<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, PlotError> {
+    root.fill(&WHITE).map_err(render_err)?;
+    if title.is_empty() {
+        Ok(root.clone())
+    } else {
+        root.titled(title, (FONT, FIGURE_TITLE_SIZE))
+            .map_err(render_err)
+    }
 }
 
 /// Accepts picture sizes of at least 100 × 100 px and at most 10⁸ px.
