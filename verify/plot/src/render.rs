@@ -115,6 +115,11 @@ fn png_of<D: Drawable>(item: &D) -> Result<Vec<u8>, PlotError> {
         item.draw(&root)?;
         root.present().map_err(render_err)?;
     }
+    encode_png(&rgb, w, h)
+}
+
+/// The PNG file of a `w` × `h` px picture given as 8-bit RGB rows, top to bottom.
+fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, PlotError> {
     let mut bytes = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut bytes, w, h);
@@ -124,7 +129,7 @@ fn png_of<D: Drawable>(item: &D) -> Result<Vec<u8>, PlotError> {
             .write_header()
             .map_err(|e| PlotError::Png(e.to_string()))?;
         writer
-            .write_image_data(&rgb)
+            .write_image_data(rgb)
             .map_err(|e| PlotError::Png(e.to_string()))?;
         writer.finish().map_err(|e| PlotError::Png(e.to_string()))?;
     }
