@@ -10,7 +10,7 @@ use crate::font::FONT;
 use crate::panel::PanelChart;
 use crate::style::LEGEND_SIZE;
 
-/// Space between the legend box and the plot frame, and inside the box, in pixels.
+/// Inner margin of the legend box (around the samples and labels), in pixels.
 const LEGEND_MARGIN: u32 = 8;
 /// Width of the line sample in front of each label, in pixels.
 const LEGEND_SAMPLE: u32 = 34;
