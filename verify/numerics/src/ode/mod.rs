@@ -503,6 +503,35 @@ where
         self.fault.borrow().is_some()
     }
 
+    /// `Err` with the recorded non-finite value, if there is one.
+    fn check_fault(&self) -> Result<(), OdeErrorKind> {
+        match self.fault.borrow().as_ref() {
+            Some(fl) => Err(OdeErrorKind::NonFinite {
+                quantity: fl.quantity,
+                t: fl.t,
+                x: fl.x.clone(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Copies the numbers of calls of `f` and of the Jacobian into `stats`.
+    fn count_calls(&self, stats: &mut OdeStats) {
+        stats.rhs_evals = self.rhs_evals.get();
+        stats.jacobian_evals = self.jac_evals.get();
+    }
+
+    /// The error that ends an integration, keeping `partial` with the call
+    /// counts: a recorded non-finite value takes precedence over `kind`.
+    fn failure(&self, kind: OdeErrorKind, mut partial: OdeSolution) -> OdeError {
+        self.count_calls(&mut partial.stats);
+        let kind = self.check_fault().err().unwrap_or(kind);
+        OdeError {
+            kind,
+            partial: Box::new(partial),
+        }
+    }
+
     /// `dy = f(t, y)`; after a fault it only writes zeros (the caller stops).
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         dy.iter_mut().for_each(|v| *v = 0.0);
@@ -593,7 +622,9 @@ fn snap_distance(a: f64, b: f64) -> f64 {
     64.0 * f64::EPSILON * a.abs().max(b.abs()).max(1.0)
 }
 
-/// Integrates segment by segment, recording steps and grid samples.
+/// Integrates from `x0` at `t0` to `t1` with `stepper`, segment by segment
+/// between the breakpoints, recording the samples `opts.output` asks for, the
+/// step times and the statistics.
 fn drive<F, J, S>(
     sys: &System<F, J>,
     t0: f64,
@@ -607,190 +638,242 @@ where
     J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
     S: Stepper<F, J>,
 {
-    let mut sol = OdeSolution::default();
-    let n = x0.len();
-    // ---- validation ----
-    if n == 0 {
-        return Err(invalid("empty initial state", sol));
+    let grid =
+        check_inputs(t0, x0, t1, opts).map_err(|msg| invalid(msg, OdeSolution::default()))?;
+    let snap = snap_distance(t0, t1);
+    let bounds = segment_bounds(t0, t1, &opts.breakpoints, snap);
+    let mut rec = Recorder::new(&opts.output, grid);
+
+    if x0.iter().any(|v| !v.is_finite()) {
+        sys.set_fault(NonFiniteQuantity::State, t0, x0);
+    }
+    if let Err(kind) = sys.check_fault() {
+        return Err(sys.failure(kind, rec.sol));
+    }
+    rec.start(t0, x0);
+    let mut x = x0.to_vec();
+    for (index, w) in bounds.windows(2).enumerate() {
+        let segment = Segment {
+            index,
+            t_start: w[0],
+            t_end: w[1],
+        };
+        match integrate_segment(sys, stepper, segment, &x, snap, opts.max_steps, &mut rec) {
+            Ok(x_end) => x = x_end,
+            Err(kind) => return Err(sys.failure(kind, rec.sol)),
+        }
+    }
+    let mut sol = rec.finish(&x);
+    sys.count_calls(&mut sol.stats);
+    Ok(sol)
+}
+
+/// Checks the arguments of an adaptive integration and returns the output
+/// grid (empty for [`Output::Steps`]), or says what is wrong: `x0` must not
+/// be empty, `t0 < t1` finite, the tolerances finite and positive, `h0`
+/// finite and positive and `h_max` positive if given, the breakpoints
+/// finite, and the grid finite, sorted and inside `[t0, t1]` (up to the snap
+/// distance).
+fn check_inputs<'o>(
+    t0: f64,
+    x0: &[f64],
+    t1: f64,
+    opts: &'o AdaptiveOptions,
+) -> Result<&'o [f64], String> {
+    if x0.is_empty() {
+        return Err("empty initial state".into());
     }
     if !(t0.is_finite() && t1.is_finite()) || t1 <= t0 {
-        return Err(invalid(
-            format!("need finite t0 < t1, got t0 = {t0}, t1 = {t1}"),
-            sol,
-        ));
+        return Err(format!("need finite t0 < t1, got t0 = {t0}, t1 = {t1}"));
     }
     if !(opts.rtol.is_finite() && opts.rtol > 0.0 && opts.atol.is_finite() && opts.atol > 0.0) {
-        return Err(invalid("rtol and atol must be finite and positive", sol));
+        return Err("rtol and atol must be finite and positive".into());
     }
     if let Some(h) = opts.h0
         && !(h.is_finite() && h > 0.0)
     {
-        return Err(invalid("h0 must be finite and positive", sol));
+        return Err("h0 must be finite and positive".into());
     }
     if opts.h_max.is_some_and(|h| h.is_nan() || h <= 0.0) {
-        return Err(invalid("h_max must be positive", sol));
+        return Err("h_max must be positive".into());
     }
     if opts.breakpoints.iter().any(|b| !b.is_finite()) {
-        return Err(invalid("breakpoints must be finite", sol));
+        return Err("breakpoints must be finite".into());
     }
     let snap = snap_distance(t0, t1);
-    let grid: &[f64] = match &opts.output {
-        Output::Steps => &[],
+    match &opts.output {
+        Output::Steps => Ok(&[]),
         Output::Grid(g) => {
             if g.iter().any(|v| !v.is_finite()) || g.windows(2).any(|w| w[1] < w[0]) {
-                return Err(invalid("output grid must be finite and sorted", sol));
+                return Err("output grid must be finite and sorted".into());
             }
             if g.first().is_some_and(|&v| v < t0 - snap) || g.last().is_some_and(|&v| v > t1 + snap)
             {
-                return Err(invalid("output grid must lie within [t0, t1]", sol));
+                return Err("output grid must lie within [t0, t1]".into());
             }
-            g
+            Ok(g)
         }
-    };
-    let record_steps = matches!(opts.output, Output::Steps);
+    }
+}
 
-    // ---- segments ----
+/// The segment ends from `t0` to `t1`: `t0`, the breakpoints farther than
+/// `snap` inside `(t0, t1)` in increasing order, and `t1`. A breakpoint
+/// within `snap` of the previous end is dropped, so no segment is a sliver
+/// of `snap` or less.
+fn segment_bounds(t0: f64, t1: f64, breakpoints: &[f64], snap: f64) -> Vec<f64> {
     let mut bounds = vec![t0];
-    let mut bps: Vec<f64> = opts
-        .breakpoints
+    let mut bps: Vec<f64> = breakpoints
         .iter()
         .copied()
         .filter(|&b| b > t0 + snap && b < t1 - snap)
         .collect();
     bps.sort_by(f64::total_cmp);
-    // Merge breakpoints closer than the snap distance (no sliver segments).
     for b in bps {
         if b - bounds[bounds.len() - 1] > snap {
             bounds.push(b);
         }
     }
     bounds.push(t1);
+    bounds
+}
 
-    let finish = |sol: &mut OdeSolution| {
-        sol.stats.rhs_evals = sys.rhs_evals.get();
-        sol.stats.jacobian_evals = sys.jac_evals.get();
-    };
-    let fail = |kind: OdeErrorKind, mut sol: OdeSolution| -> OdeError {
-        finish(&mut sol);
-        // A recorded fault takes precedence over whatever the method reported.
-        let kind = match sys.fault.borrow().as_ref() {
-            Some(fl) => OdeErrorKind::NonFinite {
-                quantity: fl.quantity,
-                t: fl.t,
-                x: fl.x.clone(),
-            },
-            None => kind,
-        };
-        OdeError {
-            kind,
-            partial: Box::new(sol),
+/// Steps `stepper` across `segment` from the state `x` at its start, until a
+/// step ends within `snap` of the segment end; the last step is shortened
+/// (or stretched by up to 1 %) to land on the end. Every attempt is counted
+/// and every accepted step recorded in `rec`. Returns the state at the
+/// segment end.
+fn integrate_segment<F, J, S>(
+    sys: &System<F, J>,
+    stepper: &mut S,
+    segment: Segment,
+    x: &[f64],
+    snap: f64,
+    max_steps: usize,
+    rec: &mut Recorder<'_>,
+) -> Result<Vec<f64>, OdeErrorKind>
+where
+    F: FnMut(&Segment, f64, &[f64], &mut [f64]),
+    J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
+    S: Stepper<F, J>,
+{
+    let (a, b) = (segment.t_start, segment.t_end);
+    sys.segment.set(segment);
+    rec.sol.stats.segments += 1;
+    let started = stepper.start(sys, a, b, x);
+    sys.check_fault()?;
+    rec.sol.stats.lu_decompositions += started?;
+    loop {
+        let stats = &mut rec.sol.stats;
+        // Every attempt so far was accepted or rejected: the others end the integration.
+        if stats.accepted_steps + stats.rejected_steps >= max_steps {
+            return Err(OdeErrorKind::MaxSteps {
+                t: stepper.t(),
+                max_steps,
+            });
         }
-    };
-    let fault_kind = || OdeErrorKind::Method {
-        t: f64::NAN,
-        message: "non-finite value".into(),
-    };
+        let t = stepper.t();
+        let h = stepper.h();
+        // Land exactly on the segment end; stretch a step that would leave a sliver.
+        if t + 1.01 * h >= b {
+            stepper.set_h(b - t);
+        }
+        let attempt = stepper.attempt(sys);
+        sys.check_fault()?;
+        let attempt = attempt?;
+        stats.lu_decompositions += attempt.lu;
+        if !attempt.accepted {
+            stats.rejected_steps += 1;
+            continue;
+        }
+        stats.accepted_steps += 1;
+        let t_method = stepper.t();
+        let done = b - t_method <= snap;
+        let t_rec = if done { b } else { t_method };
+        let y = stepper.y().to_vec();
+        if y.iter().any(|v| !v.is_finite()) {
+            sys.set_fault(NonFiniteQuantity::State, t_rec, &y);
+        }
+        sys.check_fault()?;
+        let t_prev = stepper.t_prev();
+        rec.accepted_step(t_method, t_rec, &y, t_prev, |t| stepper.dense(t))?;
+        if done {
+            return Ok(y);
+        }
+    }
+}
 
-    if x0.iter().any(|v| !v.is_finite()) {
-        sys.set_fault(NonFiniteQuantity::State, t0, x0);
-        return Err(fail(fault_kind(), sol));
-    }
-    sol.step_times.push(t0);
-    if record_steps {
-        sol.push(t0, x0);
-    }
-    let mut gi = 0usize;
-    while gi < grid.len() && grid[gi] <= t0 {
-        sol.push(grid[gi], x0);
-        gi += 1;
+/// The solution being recorded: the samples [`Output`] asks for, the step
+/// end times and the step statistics.
+struct Recorder<'g> {
+    sol: OdeSolution,
+    /// The output grid (empty for [`Output::Steps`]).
+    grid: &'g [f64],
+    /// Index of the first grid time not sampled yet.
+    next: usize,
+    /// Every accepted step is a sample ([`Output::Steps`]).
+    every_step: bool,
+}
+
+impl<'g> Recorder<'g> {
+    fn new(output: &Output, grid: &'g [f64]) -> Self {
+        Self {
+            sol: OdeSolution::default(),
+            grid,
+            next: 0,
+            every_step: matches!(output, Output::Steps),
+        }
     }
 
-    let mut x = x0.to_vec();
-    let mut attempts = 0usize;
-    for (index, w) in bounds.windows(2).enumerate() {
-        let (a, b) = (w[0], w[1]);
-        sys.segment.set(Segment {
-            index,
-            t_start: a,
-            t_end: b,
-        });
-        sol.stats.segments += 1;
-        let started = stepper.start(sys, a, b, &x);
-        if sys.faulted() {
-            return Err(fail(fault_kind(), sol));
+    /// Records the initial state: `t0` is the first step time, and a sample
+    /// for step output and for every grid time at or before `t0`.
+    fn start(&mut self, t0: f64, x0: &[f64]) {
+        self.sol.step_times.push(t0);
+        if self.every_step {
+            self.sol.push(t0, x0);
         }
-        match started {
-            Ok(lu) => sol.stats.lu_decompositions += lu,
-            Err(kind) => return Err(fail(kind, sol)),
-        }
-        loop {
-            if attempts >= opts.max_steps {
-                let kind = OdeErrorKind::MaxSteps {
-                    t: stepper.t(),
-                    max_steps: opts.max_steps,
-                };
-                return Err(fail(kind, sol));
-            }
-            let t = stepper.t();
-            let h = stepper.h();
-            // Land exactly on the segment end; stretch a step that would leave a sliver.
-            if t + 1.01 * h >= b {
-                stepper.set_h(b - t);
-            }
-            attempts += 1;
-            let res = stepper.attempt(sys);
-            if sys.faulted() {
-                return Err(fail(fault_kind(), sol));
-            }
-            let attempt = match res {
-                Ok(at) => at,
-                Err(kind) => return Err(fail(kind, sol)),
-            };
-            sol.stats.lu_decompositions += attempt.lu;
-            if !attempt.accepted {
-                sol.stats.rejected_steps += 1;
-                continue;
-            }
-            sol.stats.accepted_steps += 1;
-            let t_method = stepper.t();
-            let done = b - t_method <= snap;
-            let t_rec = if done { b } else { t_method };
-            let y = stepper.y().to_vec();
-            if y.iter().any(|v| !v.is_finite()) {
-                sys.set_fault(NonFiniteQuantity::State, t_rec, &y);
-                return Err(fail(fault_kind(), sol));
-            }
-            // Dense output on the requested grid.
-            while gi < grid.len() && grid[gi] <= t_rec {
-                let tg = grid[gi];
-                if tg >= t_method {
-                    sol.push(tg, &y);
-                } else {
-                    let tc = tg.max(stepper.t_prev());
-                    match stepper.dense(tc) {
-                        Ok(yg) => sol.push(tg, &yg),
-                        Err(kind) => return Err(fail(kind, sol)),
-                    }
-                }
-                gi += 1;
-            }
-            sol.step_times.push(t_rec);
-            if record_steps {
-                sol.push(t_rec, &y);
-            }
-            if done {
-                x = y;
-                break;
-            }
+        while self.next < self.grid.len() && self.grid[self.next] <= t0 {
+            self.sol.push(self.grid[self.next], x0);
+            self.next += 1;
         }
     }
-    // Grid points within rounding above t1.
-    while gi < grid.len() {
-        sol.push(grid[gi], &x);
-        gi += 1;
+
+    /// Records an accepted step from `t_prev` that the method ended at
+    /// `t_method` with state `y`, recorded as ending at `t_end` (`t_method`,
+    /// or the segment end it lies within the snap distance of). Grid times up
+    /// to `t_end` are sampled first: from `dense` inside the step, as `y` at
+    /// and after `t_method`.
+    fn accepted_step(
+        &mut self,
+        t_method: f64,
+        t_end: f64,
+        y: &[f64],
+        t_prev: f64,
+        mut dense: impl FnMut(f64) -> Result<Vec<f64>, OdeErrorKind>,
+    ) -> Result<(), OdeErrorKind> {
+        while self.next < self.grid.len() && self.grid[self.next] <= t_end {
+            let tg = self.grid[self.next];
+            if tg >= t_method {
+                self.sol.push(tg, y);
+            } else {
+                self.sol.push(tg, &dense(tg.max(t_prev))?);
+            }
+            self.next += 1;
+        }
+        self.sol.step_times.push(t_end);
+        if self.every_step {
+            self.sol.push(t_end, y);
+        }
+        Ok(())
     }
-    finish(&mut sol);
-    Ok(sol)
+
+    /// The recorded solution, with the grid times left after the last step
+    /// (within rounding above `t1`) sampled as the final state `x`.
+    fn finish(mut self, x: &[f64]) -> OdeSolution {
+        for &tg in &self.grid[self.next..] {
+            self.sol.push(tg, x);
+        }
+        self.sol
+    }
 }
 
 // ----------------------------------------------------------------------------------
