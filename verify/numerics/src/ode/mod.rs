@@ -929,3 +929,49 @@ where
     (100.0 * h).min(h1).min(h_max)
 }
 
+#[cfg(test)]
+mod tests {
+    use super::{segment_bounds, snap_distance};
+
+    /// Bounds worked out by hand from the rule: keep the breakpoints
+    /// farther than the snap distance (64 ε · max(|t0|, |t1|, 1)) inside
+    /// `(t0, t1)`, sorted, each farther than it from the last one kept.
+    #[test]
+    fn segment_bounds_sort_drop_and_merge_breakpoints() {
+        let snap = snap_distance(0.0, 1.0);
+        assert_eq!(snap, 64.0 * f64::EPSILON);
+        assert_eq!(segment_bounds(0.0, 1.0, &[], snap), [0.0, 1.0]);
+        // Unsorted; outside or at the ends; within d < snap of 0.5, of t0
+        // and of t1.
+        let d = 1e-15;
+        let bps = [
+            0.75,
+            -1.0,
+            0.25,
+            0.5,
+            0.5 + d,
+            1.0,
+            0.0,
+            2.0,
+            d / 10.0,
+            1.0 - d,
+        ];
+        assert_eq!(
+            segment_bounds(0.0, 1.0, &bps, snap),
+            [0.0, 0.25, 0.5, 0.75, 1.0]
+        );
+        // 0.3 + 1e-14 is within snap ≈ 1.42e-14 of 0.3 and dropped;
+        // 0.3 + 2e-14 is compared with 0.3, the last one kept, and stays.
+        let cluster = [0.3 + 2e-14, 0.3, 0.3 + 1e-14];
+        assert_eq!(
+            segment_bounds(0.0, 1.0, &cluster, snap),
+            [0.0, 0.3, 0.3 + 2e-14, 1.0]
+        );
+        // The snap distance grows with |t|: 1e-12 is within 64 ε · 200 ≈ 2.8e-12.
+        let snap = snap_distance(100.0, 200.0);
+        assert_eq!(
+            segment_bounds(100.0, 200.0, &[150.0 + 1e-12, 150.0, 199.0], snap),
+            [100.0, 150.0, 199.0, 200.0]
+        );
+    }
+}
