@@ -114,17 +114,8 @@ where
     fn attempt(&mut self, sys: &System<F, J>) -> Result<Attempt, OdeErrorKind> {
         let n = self.y.len();
         let (t, h) = (self.t, self.h);
-        if h.is_nan()
-            || h <= 0.0
-            || (h < 10.0 * f64::EPSILON * t.abs().max(1.0) && t + h < self.t_end)
-        {
-            return Err(OdeErrorKind::StepSizeTooSmall { t });
-        }
-        let t_new = if (t + h - self.t_end).abs() <= snap_distance(t, self.t_end) {
-            self.t_end
-        } else {
-            t + h
-        };
+        check_step_size(t, h, self.t_end)?;
+        let t_new = step_end(t, h, self.t_end);
         for i in 1..12 {
             self.stage_state(i, h);
             let ti = if i == 11 {

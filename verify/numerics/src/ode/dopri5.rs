@@ -139,12 +139,7 @@ where
         use dp5::*;
         let n = self.y.len();
         let (t, h) = (self.t, self.h);
-        if h.is_nan()
-            || h <= 0.0
-            || (h < 10.0 * f64::EPSILON * t.abs().max(1.0) && t + h < self.t_end)
-        {
-            return Err(OdeErrorKind::StepSizeTooSmall { t });
-        }
+        check_step_size(t, h, self.t_end)?;
         let y = &self.y;
         let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
         let ys = &mut self.ys;
@@ -168,11 +163,7 @@ where
             ys[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        let t_new = if (t + h - self.t_end).abs() <= snap_distance(t, self.t_end) {
-            self.t_end
-        } else {
-            t + h
-        };
+        let t_new = step_end(t, h, self.t_end);
         sys.rhs(t_new, ys, k6);
         let y1 = &mut self.y1;
         for i in 0..n {

@@ -622,6 +622,26 @@ fn snap_distance(a: f64, b: f64) -> f64 {
     64.0 * f64::EPSILON * a.abs().max(b.abs()).max(1.0)
 }
 
+/// End time of a step of size `h` from `t`: `t + h`, or exactly the segment
+/// end `t_end` when it lies within the snap distance of it.
+fn step_end(t: f64, h: f64, t_end: f64) -> f64 {
+    if (t + h - t_end).abs() <= snap_distance(t, t_end) {
+        t_end
+    } else {
+        t + h
+    }
+}
+
+/// Fails with [`OdeErrorKind::StepSizeTooSmall`] for a step size `h` at `t`
+/// that is NaN, not positive, or below 10 ulps of `t` without reaching the
+/// segment end `t_end`.
+fn check_step_size(t: f64, h: f64, t_end: f64) -> Result<(), OdeErrorKind> {
+    if h.is_nan() || h <= 0.0 || (h < 10.0 * f64::EPSILON * t.abs().max(1.0) && t + h < t_end) {
+        return Err(OdeErrorKind::StepSizeTooSmall { t });
+    }
+    Ok(())
+}
+
 /// Integrates from `x0` at `t0` to `t1` with `stepper`, segment by segment
 /// between the breakpoints, recording the samples `opts.output` asks for, the
 /// step times and the statistics.

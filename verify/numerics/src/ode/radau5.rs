@@ -435,11 +435,7 @@ impl Radau5 {
         self.first = false;
         self.n_accepted += 1;
         let h_new = self.predictive_step(err, quot);
-        let t_new = if (t + h - self.t_end).abs() <= snap_distance(t, self.t_end) {
-            self.t_end
-        } else {
-            t + h
-        };
+        let t_new = step_end(t, h, self.t_end);
         self.update_solution();
         self.has_cont = true;
         self.h_old = h;
@@ -591,12 +587,7 @@ where
     /// rejection with the next step size.
     fn attempt(&mut self, sys: &System<F, J>) -> Result<Attempt, OdeErrorKind> {
         let t = self.t;
-        if self.h.is_nan()
-            || self.h <= 0.0
-            || (self.h < 10.0 * f64::EPSILON * t.abs().max(1.0) && t + self.h < self.t_end)
-        {
-            return Err(OdeErrorKind::StepSizeTooSmall { t });
-        }
+        check_step_size(t, self.h, self.t_end)?;
         let lu = match self.update_iteration_matrices(sys)? {
             Ok(lu) => lu,
             Err(attempt) => return Ok(attempt),
