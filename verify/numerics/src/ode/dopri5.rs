@@ -2,6 +2,7 @@
 //! order 4, after Hairer, Nørsett & Wanner, *Solving ODEs I*, and their code
 //! DOPRI5.
 
+use super::explicit::{ACCEPTED, ExplicitState, REJECTED, finite_error};
 use super::*;
 
 // ----------------------------------------------------------------------------------
@@ -47,24 +48,17 @@ mod dp5 {
     pub const D7: f64 = 69997945.0 / 29380423.0;
 }
 
+/// DOPRI5's stepper: the shared explicit state, the seven stages and the
+/// dense-output coefficients of the last accepted step.
 pub(super) struct Dopri5 {
-    rtol: f64,
-    atol: f64,
-    h0: Option<f64>,
-    h_max_opt: Option<f64>,
-    h_max: f64,
-    t_end: f64,
-    t: f64,
-    t_prev: f64,
-    h: f64,
-    h_last: f64,
-    y: Vec<f64>,
+    state: ExplicitState,
+    /// Stage derivatives `k1..k7` (`k7 = f(t + h, y1)`, the next step's `k1`).
     k: [Vec<f64>; 7],
-    ys: Vec<f64>,
-    y1: Vec<f64>,
+    /// Coefficients of the order-4 continuous extension (CONTD5).
     cont: [Vec<f64>; 5],
+    /// The previous accepted error (at least 1e-4), the memory of the PI
+    /// controller.
     facold: f64,
-    reject: bool,
 }
 
 impl Dopri5 {
@@ -75,74 +69,26 @@ impl Dopri5 {
 
     pub(super) fn new(opts: &AdaptiveOptions) -> Self {
         Self {
-            rtol: opts.rtol,
-            atol: opts.atol,
-            h0: opts.h0,
-            h_max_opt: opts.h_max,
-            h_max: f64::INFINITY,
-            t_end: 0.0,
-            t: 0.0,
-            t_prev: 0.0,
-            h: 0.0,
-            h_last: 0.0,
-            y: Vec::new(),
+            state: ExplicitState::new(opts),
             k: Default::default(),
-            ys: Vec::new(),
-            y1: Vec::new(),
             cont: Default::default(),
             facold: 1e-4,
-            reject: false,
         }
     }
-}
 
-impl<F, J> Stepper<F, J> for Dopri5
-where
-    F: FnMut(&Segment, f64, &[f64], &mut [f64]),
-    J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
-{
-    fn start(
-        &mut self,
-        sys: &System<F, J>,
-        a: f64,
-        b: f64,
-        x: &[f64],
-    ) -> Result<usize, OdeErrorKind> {
-        let n = x.len();
-        self.t = a;
-        self.t_prev = a;
-        self.t_end = b;
-        self.y = x.to_vec();
-        for k in &mut self.k {
-            *k = vec![0.0; n];
-        }
-        for c in &mut self.cont {
-            *c = vec![0.0; n];
-        }
-        self.ys = vec![0.0; n];
-        self.y1 = vec![0.0; n];
-        self.facold = 1e-4;
-        self.reject = false;
-        self.h_max = self.h_max_opt.unwrap_or(f64::INFINITY).min(b - a);
-        let mut k1 = std::mem::take(&mut self.k[0]);
-        sys.rhs(a, x, &mut k1);
-        self.k[0] = k1;
-        self.h = match self.h0 {
-            Some(h) => h.min(self.h_max),
-            None => initial_step(sys, a, x, &self.k[0], 5.0, self.rtol, self.atol, self.h_max),
-        };
-        self.h_last = self.h;
-        Ok(0)
-    }
-
-    fn attempt(&mut self, sys: &System<F, J>) -> Result<Attempt, OdeErrorKind> {
+    /// Stages 2 to 7 of a step of size `h` from `(t, y)`, `y1` (the order-5
+    /// solution) and `k7 = f(t_new, y1)`; the step ends at `t_new`.
+    fn stages<F, J>(&mut self, sys: &System<F, J>, t_new: f64)
+    where
+        F: FnMut(&Segment, f64, &[f64], &mut [f64]),
+        J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
+    {
         use dp5::*;
-        let n = self.y.len();
-        let (t, h) = (self.t, self.h);
-        check_step_size(t, h, self.t_end)?;
-        let y = &self.y;
+        let n = self.state.y.len();
+        let (t, h) = (self.state.t, self.state.h);
+        let y = &self.state.y;
         let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
-        let ys = &mut self.ys;
+        let ys = &mut self.state.ys;
         for i in 0..n {
             ys[i] = y[i] + h * A21 * k1[i];
         }
@@ -163,102 +109,129 @@ where
             ys[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        let t_new = step_end(t, h, self.t_end);
         sys.rhs(t_new, ys, k6);
-        let y1 = &mut self.y1;
+        let y1 = &mut self.state.y1;
         for i in 0..n {
             y1[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
         sys.rhs(t_new, y1, k7);
-        if sys.faulted() {
-            return Ok(Attempt {
-                accepted: false,
-                lu: 0,
-            });
-        }
-        // Error estimate (RMS over components).
+    }
+
+    /// The RMS over components of the embedded error estimate
+    /// `h Σ e_j k_j`, each scaled by its error scale.
+    fn error_norm(&self) -> f64 {
+        use dp5::*;
+        let n = self.state.y.len();
+        let h = self.state.h;
+        let [k1, _, k3, k4, k5, k6, k7] = &self.k;
         let mut err = 0.0;
         for i in 0..n {
-            let sk = self.atol + self.rtol * y[i].abs().max(y1[i].abs());
+            let sk = self.state.error_scale(i);
             let e =
                 h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             err += (e / sk).powi(2);
         }
-        let err = (err / n as f64).sqrt();
-        if !err.is_finite() {
-            return Err(OdeErrorKind::Method {
-                t,
-                message: "non-finite error estimate".into(),
-            });
+        (err / n as f64).sqrt()
+    }
+
+    /// The coefficients of the continuous extension of the step from `y` to
+    /// `y1` (before they are swapped).
+    fn dense_coefficients(&mut self) {
+        use dp5::*;
+        let h = self.state.h;
+        let (y, y1) = (&self.state.y, &self.state.y1);
+        let [k1, _, k3, k4, k5, k6, k7] = &self.k;
+        for i in 0..y.len() {
+            let ydiff = y1[i] - y[i];
+            let bspl = h * k1[i] - ydiff;
+            self.cont[0][i] = y[i];
+            self.cont[1][i] = ydiff;
+            self.cont[2][i] = bspl;
+            self.cont[3][i] = ydiff - h * k7[i] - bspl;
+            self.cont[4][i] =
+                h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
         }
+    }
+}
+
+impl<F, J> Stepper<F, J> for Dopri5
+where
+    F: FnMut(&Segment, f64, &[f64], &mut [f64]),
+    J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
+{
+    fn start(
+        &mut self,
+        sys: &System<F, J>,
+        a: f64,
+        b: f64,
+        x: &[f64],
+    ) -> Result<usize, OdeErrorKind> {
+        let n = x.len();
+        self.state.start(a, b, x);
+        for k in &mut self.k {
+            *k = vec![0.0; n];
+        }
+        for c in &mut self.cont {
+            *c = vec![0.0; n];
+        }
+        self.facold = 1e-4;
+        sys.rhs(a, x, &mut self.k[0]);
+        self.state.first_step(sys, &self.k[0], 5.0);
+        Ok(0)
+    }
+
+    /// One step of size `h` from `(t, y)`: the stages, the error estimate,
+    /// then acceptance (with the dense-output coefficients) or rejection,
+    /// and the next step size from the PI controller.
+    fn attempt(&mut self, sys: &System<F, J>) -> Result<Attempt, OdeErrorKind> {
+        let (t, h) = (self.state.t, self.state.h);
+        check_step_size(t, h, self.state.t_end)?;
+        let t_new = step_end(t, h, self.state.t_end);
+        self.stages(sys, t_new);
+        if sys.faulted() {
+            return Ok(REJECTED);
+        }
+        let err = finite_error(self.error_norm(), t)?;
         // PI step-size control (Hairer's DOPRI5 defaults).
         let expo1 = 0.2 - Self::BETA * 0.75;
         let fac11 = err.powf(expo1);
         let fac = (fac11 / self.facold.powf(Self::BETA) / Self::SAFE)
             .clamp(1.0 / Self::FAC_MAX, 1.0 / Self::FAC_MIN);
-        let mut h_new = h / fac;
         if err <= 1.0 {
             self.facold = err.max(1e-4);
-            // Dense output coefficients.
-            for i in 0..n {
-                let ydiff = y1[i] - y[i];
-                let bspl = h * k1[i] - ydiff;
-                self.cont[0][i] = y[i];
-                self.cont[1][i] = ydiff;
-                self.cont[2][i] = bspl;
-                self.cont[3][i] = ydiff - h * k7[i] - bspl;
-                self.cont[4][i] = h
-                    * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
-            }
-            std::mem::swap(k1, k7);
-            std::mem::swap(&mut self.y, &mut self.y1);
-            self.t_prev = t;
-            self.t = t_new;
-            self.h_last = h;
-            h_new = h_new.min(self.h_max);
-            if self.reject {
-                h_new = h_new.min(h);
-            }
-            self.reject = false;
-            self.h = h_new;
-            Ok(Attempt {
-                accepted: true,
-                lu: 0,
-            })
+            self.dense_coefficients();
+            self.k.swap(0, 6);
+            self.state.accept(t_new, h / fac);
+            Ok(ACCEPTED)
         } else {
-            h_new = h / (fac11 / Self::SAFE).min(1.0 / Self::FAC_MIN);
-            self.reject = true;
-            self.h = h_new;
-            Ok(Attempt {
-                accepted: false,
-                lu: 0,
-            })
+            let h_new = h / (fac11 / Self::SAFE).min(1.0 / Self::FAC_MIN);
+            self.state.reject(h_new);
+            Ok(REJECTED)
         }
     }
 
     fn t(&self) -> f64 {
-        self.t
+        self.state.t
     }
     fn y(&self) -> &[f64] {
-        &self.y
+        &self.state.y
     }
     fn t_prev(&self) -> f64 {
-        self.t_prev
+        self.state.t_prev
     }
     fn h(&self) -> f64 {
-        self.h
+        self.state.h
     }
     fn set_h(&mut self, h: f64) {
-        self.h = h;
+        self.state.h = h;
     }
     fn dense(&mut self, t: f64) -> Result<Vec<f64>, OdeErrorKind> {
-        let s = ((t - self.t_prev) / self.h_last).clamp(0.0, 1.0);
+        let s = ((t - self.state.t_prev) / self.state.h_last).clamp(0.0, 1.0);
         let s1 = 1.0 - s;
         let c = &self.cont;
-        Ok((0..self.y.len())
+        Ok((0..self.state.y.len())
             .map(|i| c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i]))))
             .collect())
     }
 }
-

@@ -441,6 +441,7 @@ where
 mod dop853;
 mod dop853_tableau;
 mod dopri5;
+mod explicit;
 mod radau5;
 mod rk4;
 
