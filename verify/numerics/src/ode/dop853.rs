@@ -2,33 +2,24 @@
 //! Nørsett & Wanner, *Solving ODEs I*, and their code DOP853.
 
 use super::dop853_tableau::{DOP853, Dop853Tableau};
+use super::explicit::{ACCEPTED, ExplicitState, REJECTED, finite_error};
 use super::*;
 
 // ----------------------------------------------------------------------------------
 // DOP853 (after Hairer's DOP853; coefficients transcribed from dop853.f, see dop853_tableau)
 // ----------------------------------------------------------------------------------
 
+/// DOP853's stepper: the shared explicit state, the tableau, the stages and
+/// the dense-output coefficients of the last accepted step.
 pub(super) struct Dop853 {
+    state: ExplicitState,
     tab: &'static Dop853Tableau,
-    rtol: f64,
-    atol: f64,
-    h0: Option<f64>,
-    h_max_opt: Option<f64>,
-    h_max: f64,
+    /// Grid output was requested: accepted steps prepare the dense output.
     dense_wanted: bool,
-    t_end: f64,
-    t: f64,
-    t_prev: f64,
-    h: f64,
-    h_last: f64,
-    y: Vec<f64>,
     /// 12 stages, f at the new point (index 12), 3 dense-output stages (13..16).
     k: Vec<Vec<f64>>,
-    ys: Vec<f64>,
-    y1: Vec<f64>,
+    /// Coefficients of the order-7 continuous extension (CONTD8).
     cont: [Vec<f64>; 8],
-    facold: f64,
-    reject: bool,
 }
 
 impl Dop853 {
@@ -38,32 +29,18 @@ impl Dop853 {
 
     pub(super) fn new(opts: &AdaptiveOptions) -> Self {
         Self {
+            state: ExplicitState::new(opts),
             tab: &DOP853,
-            rtol: opts.rtol,
-            atol: opts.atol,
-            h0: opts.h0,
-            h_max_opt: opts.h_max,
-            h_max: f64::INFINITY,
             dense_wanted: matches!(opts.output, Output::Grid(_)),
-            t_end: 0.0,
-            t: 0.0,
-            t_prev: 0.0,
-            h: 0.0,
-            h_last: 0.0,
-            y: Vec::new(),
             k: Vec::new(),
-            ys: Vec::new(),
-            y1: Vec::new(),
             cont: Default::default(),
-            facold: 1e-4,
-            reject: false,
         }
     }
 
     /// `ys = y + h Σ_{j<i} a[i][j] k[j]`.
     fn stage_state(&mut self, i: usize, h: f64) {
-        let n = self.y.len();
-        for (m, v) in self.ys.iter_mut().enumerate().take(n) {
+        let n = self.state.y.len();
+        for (m, v) in self.state.ys.iter_mut().enumerate().take(n) {
             let mut acc = 0.0;
             for j in 0..i {
                 let aij = self.tab.a[i][j];
@@ -71,7 +48,90 @@ impl Dop853 {
                     acc += aij * self.k[j][m];
                 }
             }
-            *v = self.y[m] + h * acc;
+            *v = self.state.y[m] + h * acc;
+        }
+    }
+
+    /// Stages 2 to 12 of a step of size `h` from `(t, y)` ending at `t_new`,
+    /// the order-8 solution `y1` and `k[12] = f(t_new, y1)`. Returns the
+    /// increment direction `Σ b_j k_j` (`y1 = y + h Σ b_j k_j`).
+    fn stages<F, J>(&mut self, sys: &System<F, J>, t_new: f64) -> Vec<f64>
+    where
+        F: FnMut(&Segment, f64, &[f64], &mut [f64]),
+        J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
+    {
+        let n = self.state.y.len();
+        let (t, h) = (self.state.t, self.state.h);
+        for i in 1..12 {
+            self.stage_state(i, h);
+            let ti = if i == 11 {
+                t_new
+            } else {
+                t + self.tab.c[i] * h
+            };
+            sys.rhs(ti, &self.state.ys, &mut self.k[i]);
+        }
+        let mut yseg = vec![0.0; n];
+        for (m, v) in yseg.iter_mut().enumerate() {
+            *v = (0..12).map(|j| self.tab.b[j] * self.k[j][m]).sum();
+            self.state.y1[m] = self.state.y[m] + h * *v;
+        }
+        sys.rhs(t_new, &self.state.y1, &mut self.k[12]);
+        yseg
+    }
+
+    /// DOP853's error measure for a step of size `h` with increment
+    /// direction `yseg`: the 5th-order estimate (`er`) damped by the
+    /// 3rd-order one (`bh`), `h·S₅ / √(n (S₅ + 0.01 S₃))` with `S₅`, `S₃`
+    /// the sums over components of their squared scaled errors (a zero
+    /// denominator taken as `n`).
+    fn error_norm(&self, yseg: &[f64]) -> f64 {
+        let n = self.state.y.len();
+        let h = self.state.h;
+        let (er, bh) = (&self.tab.er, &self.tab.bh);
+        let (mut err, mut err2) = (0.0, 0.0);
+        for (m, &seg) in yseg.iter().enumerate() {
+            let sk = self.state.error_scale(m);
+            let e3 = seg - (0..12).map(|j| bh[j] * self.k[j][m]).sum::<f64>();
+            let e5: f64 = (0..12).map(|j| er[j] * self.k[j][m]).sum();
+            err2 += (e3 / sk).powi(2);
+            err += (e5 / sk).powi(2);
+        }
+        let mut deno = err + 0.01 * err2;
+        if deno <= 0.0 {
+            deno = 1.0;
+        }
+        h * err * (1.0 / (n as f64 * deno)).sqrt()
+    }
+
+    /// The three extra stages of the 7th-order continuous extension, and
+    /// its coefficients for the step from `y` to `y1` (before they are
+    /// swapped). Leaves the coefficients alone if a stage faulted.
+    fn dense_output<F, J>(&mut self, sys: &System<F, J>)
+    where
+        F: FnMut(&Segment, f64, &[f64], &mut [f64]),
+        J: FnMut(&Segment, f64, &[f64], &mut DMatrix<f64>),
+    {
+        let (t, h) = (self.state.t, self.state.h);
+        for i in 13..16 {
+            self.stage_state(i, h);
+            sys.rhs(t + self.tab.c[i] * h, &self.state.ys, &mut self.k[i]);
+        }
+        if sys.faulted() {
+            return;
+        }
+        let d = &self.tab.d;
+        let (y, y1) = (&self.state.y, &self.state.y1);
+        for m in 0..y.len() {
+            let ydiff = y1[m] - y[m];
+            let bspl = h * self.k[0][m] - ydiff;
+            self.cont[0][m] = y[m];
+            self.cont[1][m] = ydiff;
+            self.cont[2][m] = bspl;
+            self.cont[3][m] = ydiff - h * self.k[12][m] - bspl;
+            for (r, row) in d.iter().enumerate() {
+                self.cont[4 + r][m] = h * (0..16).map(|j| row[j] * self.k[j][m]).sum::<f64>();
+            }
         }
     }
 }
@@ -89,152 +149,61 @@ where
         x: &[f64],
     ) -> Result<usize, OdeErrorKind> {
         let n = x.len();
-        self.t = a;
-        self.t_prev = a;
-        self.t_end = b;
-        self.y = x.to_vec();
+        self.state.start(a, b, x);
         self.k = vec![vec![0.0; n]; 16];
         for c in &mut self.cont {
             *c = vec![0.0; n];
         }
-        self.ys = vec![0.0; n];
-        self.y1 = vec![0.0; n];
-        self.facold = 1e-4;
-        self.reject = false;
-        self.h_max = self.h_max_opt.unwrap_or(f64::INFINITY).min(b - a);
         sys.rhs(a, x, &mut self.k[0]);
-        self.h = match self.h0 {
-            Some(h) => h.min(self.h_max),
-            None => initial_step(sys, a, x, &self.k[0], 8.0, self.rtol, self.atol, self.h_max),
-        };
-        self.h_last = self.h;
+        self.state.first_step(sys, &self.k[0], 8.0);
         Ok(0)
     }
 
+    /// One step of size `h` from `(t, y)`: the stages, the error estimate,
+    /// then acceptance (with the dense output if a grid is wanted) or
+    /// rejection, and the next step size.
     fn attempt(&mut self, sys: &System<F, J>) -> Result<Attempt, OdeErrorKind> {
-        let n = self.y.len();
-        let (t, h) = (self.t, self.h);
-        check_step_size(t, h, self.t_end)?;
-        let t_new = step_end(t, h, self.t_end);
-        for i in 1..12 {
-            self.stage_state(i, h);
-            let ti = if i == 11 {
-                t_new
-            } else {
-                t + self.tab.c[i] * h
-            };
-            let mut ki = std::mem::take(&mut self.k[i]);
-            sys.rhs(ti, &self.ys, &mut ki);
-            self.k[i] = ki;
-        }
-        // 8th-order solution and its increment direction Σ b_j k_j.
-        let mut yseg = vec![0.0; n];
-        for (m, v) in yseg.iter_mut().enumerate() {
-            *v = (0..12).map(|j| self.tab.b[j] * self.k[j][m]).sum();
-            self.y1[m] = self.y[m] + h * *v;
-        }
-        let mut k12 = std::mem::take(&mut self.k[12]);
-        sys.rhs(t_new, &self.y1, &mut k12);
-        self.k[12] = k12;
+        let (t, h) = (self.state.t, self.state.h);
+        check_step_size(t, h, self.state.t_end)?;
+        let t_new = step_end(t, h, self.state.t_end);
+        let yseg = self.stages(sys, t_new);
         if sys.faulted() {
-            return Ok(Attempt {
-                accepted: false,
-                lu: 0,
-            });
+            return Ok(REJECTED);
         }
-        // Error estimate: 5th-order (er) and 3rd-order (bh) embedded estimates.
-        let (er, bh) = (&self.tab.er, &self.tab.bh);
-        let (mut err, mut err2) = (0.0, 0.0);
-        for (m, &seg) in yseg.iter().enumerate() {
-            let sk = self.atol + self.rtol * self.y[m].abs().max(self.y1[m].abs());
-            let e3 = seg - (0..12).map(|j| bh[j] * self.k[j][m]).sum::<f64>();
-            let e5: f64 = (0..12).map(|j| er[j] * self.k[j][m]).sum();
-            err2 += (e3 / sk).powi(2);
-            err += (e5 / sk).powi(2);
-        }
-        let mut deno = err + 0.01 * err2;
-        if deno <= 0.0 {
-            deno = 1.0;
-        }
-        let err = h * err * (1.0 / (n as f64 * deno)).sqrt();
-        if !err.is_finite() {
-            return Err(OdeErrorKind::Method {
-                t,
-                message: "non-finite error estimate".into(),
-            });
-        }
+        let err = finite_error(self.error_norm(&yseg), t)?;
         let fac11 = err.powf(1.0 / 8.0);
         let fac = (fac11 / Self::SAFE).clamp(1.0 / Self::FAC_MAX, 1.0 / Self::FAC_MIN);
-        let mut h_new = h / fac;
         if err <= 1.0 {
-            self.facold = err.max(1e-4);
             if self.dense_wanted {
-                // Three extra stages for the 7th-order continuous extension.
-                for i in 13..16 {
-                    self.stage_state(i, h);
-                    let mut ki = std::mem::take(&mut self.k[i]);
-                    sys.rhs(t + self.tab.c[i] * h, &self.ys, &mut ki);
-                    self.k[i] = ki;
-                }
+                self.dense_output(sys);
                 if sys.faulted() {
-                    return Ok(Attempt {
-                        accepted: false,
-                        lu: 0,
-                    });
-                }
-                let d = &self.tab.d;
-                for m in 0..n {
-                    let ydiff = self.y1[m] - self.y[m];
-                    let bspl = h * self.k[0][m] - ydiff;
-                    self.cont[0][m] = self.y[m];
-                    self.cont[1][m] = ydiff;
-                    self.cont[2][m] = bspl;
-                    self.cont[3][m] = ydiff - h * self.k[12][m] - bspl;
-                    for (r, row) in d.iter().enumerate() {
-                        self.cont[4 + r][m] = h * (0..16).map(|j| row[j] * self.k[j][m]).sum::<f64>();
-                    }
+                    return Ok(REJECTED);
                 }
             }
             self.k.swap(0, 12);
-            std::mem::swap(&mut self.y, &mut self.y1);
-            self.t_prev = t;
-            self.t = t_new;
-            self.h_last = h;
-            h_new = h_new.min(self.h_max);
-            if self.reject {
-                h_new = h_new.min(h);
-            }
-            self.reject = false;
-            self.h = h_new;
-            Ok(Attempt {
-                accepted: true,
-                lu: 0,
-            })
+            self.state.accept(t_new, h / fac);
+            Ok(ACCEPTED)
         } else {
-            h_new = h / (fac11 / Self::SAFE).min(1.0 / Self::FAC_MIN);
-            self.reject = true;
-            self.h = h_new;
-            Ok(Attempt {
-                accepted: false,
-                lu: 0,
-            })
+            let h_new = h / (fac11 / Self::SAFE).min(1.0 / Self::FAC_MIN);
+            self.state.reject(h_new);
+            Ok(REJECTED)
         }
     }
 
     fn t(&self) -> f64 {
-        self.t
+        self.state.t
     }
     fn y(&self) -> &[f64] {
-        &self.y
+        &self.state.y
     }
     fn t_prev(&self) -> f64 {
-        self.t_prev
+        self.state.t_prev
     }
     fn h(&self) -> f64 {
-        self.h
+        self.state.h
     }
     fn set_h(&mut self, h: f64) {
-        self.h = h;
+        self.state.h = h;
     }
     fn dense(&mut self, t: f64) -> Result<Vec<f64>, OdeErrorKind> {
         if !self.dense_wanted {
@@ -243,10 +212,10 @@ where
                 message: "dense output was not prepared".into(),
             });
         }
-        let s = ((t - self.t_prev) / self.h_last).clamp(0.0, 1.0);
+        let s = ((t - self.state.t_prev) / self.state.h_last).clamp(0.0, 1.0);
         let s1 = 1.0 - s;
         let c = &self.cont;
-        Ok((0..self.y.len())
+        Ok((0..self.state.y.len())
             .map(|i| {
                 let conpar = c[4][i] + s * (c[5][i] + s1 * (c[6][i] + s * c[7][i]));
                 c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * conpar)))
@@ -254,4 +223,3 @@ where
             .collect())
     }
 }
-
