@@ -454,10 +454,23 @@ pub use rk4::{SampledSolution, rk4, rk4_sampled};
 // The right-hand side wrapper (counting, fault detection)
 // ----------------------------------------------------------------------------------
 
+/// A non-finite value: which quantity, and the time and state of the
+/// evaluation where it appeared.
+#[derive(Clone)]
 struct Fault {
     quantity: NonFiniteQuantity,
     t: f64,
     x: Vec<f64>,
+}
+
+impl From<Fault> for OdeErrorKind {
+    fn from(fl: Fault) -> Self {
+        OdeErrorKind::NonFinite {
+            quantity: fl.quantity,
+            t: fl.t,
+            x: fl.x,
+        }
+    }
 }
 
 struct System<F, J> {
@@ -507,11 +520,7 @@ where
     /// `Err` with the recorded non-finite value, if there is one.
     fn check_fault(&self) -> Result<(), OdeErrorKind> {
         match self.fault.borrow().as_ref() {
-            Some(fl) => Err(OdeErrorKind::NonFinite {
-                quantity: fl.quantity,
-                t: fl.t,
-                x: fl.x.clone(),
-            }),
+            Some(fl) => Err(fl.clone().into()),
             None => Ok(()),
         }
     }
