@@ -1,0 +1,78 @@
+//! A printed state-space row q̈ = f(q, q̇) (`kind = "state_space"`), against
+//! the derivation solved for the acceleration and against the printed
+//! equation of motion it claims to solve (one coordinate, the mass as at
+//! most one atom).
+
+use lagrangen_derive::algebra::expr::{Expr, Rational};
+use lagrangen_derive::algebra::sym;
+use lagrangen_derive::units::Dim;
+
+use super::consequence::effect_fn;
+use super::model::{ModelCtx, derived_residual, q_sym};
+use super::printed::{PGroup, derived_groups, printed_groups, sum};
+use super::{Auditor, R};
+use crate::algebra::{neg, sub};
+use crate::format::Equation;
+use crate::{CheckKind, Severity};
+
+impl<'a> Auditor<'a> {
+    /// A printed q̈ = f(q, q̇) against the derivation solved for the
+    /// acceleration, (Q − h)/M, with the printed mass M as an atom on both
+    /// sides: the printed M against the derived one, the right-hand side
+    /// term by term, units (of an acceleration), the structure against the
+    /// printed equation of motion it `solves`, and the A it implies.
+    pub(super) fn state_space(&mut self, e: &Equation) -> R<()> {
+        let mc: &'a ModelCtx = self.model(e)?;
+        if mc.d.nq() != 1 || e.atoms.len() > 1 {
+            return Err("state_space entries are supported for one coordinate and at most one atom (the mass)".into());
+        }
+        let m_atom = e.atoms.first().cloned();
+        let minv = match &m_atom {
+            Some(a) => Expr::pow(Expr::sym(a), Rational::int(-1)),
+            None => Expr::pow(mc.d.mass_matrix[0][0].clone(), Rational::int(-1)),
+        };
+        let q_gen = Expr::sym(&q_sym(&mc.d.q[0]));
+        let derived = sym::expand(&Expr::mul(vec![sub(&q_gen, &mc.d.bias[0]), minv.clone()]))?;
+        let rhs_groups = printed_groups(mc, e, true, None)?;
+        let printed: Vec<Expr> = rhs_groups.iter().flat_map(|g| g.values.clone()).collect();
+        let mut tmp = Auditor { file: self.file, models: self.models, findings: vec![], status: vec![] };
+        // The mass under 1/( ).
+        if let Some(a) = &m_atom {
+            let mg = printed_groups(mc, e, false, Some(a))?;
+            let dm = derived_groups(mc, &mc.d.mass_matrix[0][0])?;
+            let base = derived_residual(mc);
+            let eff = effect_fn(self.file, e, mc, base, true);
+            let eff2 = |delta: &Expr| eff(&Expr::mul(vec![delta.clone(), Expr::sym(mc.qdd())]));
+            tmp.compare_groups(e, mc, &mg, &dm, CheckKind::Term, "the derivation's M (lagrangen)", &eff2)?;
+            tmp.units(e, mc, &mg, mc.dims[a], "the mass M");
+        }
+        // The right-hand side, with M as an atom on both sides.
+        self.status(e, mc, &sum(&printed), &derived)?;
+        let dg = derived_groups(mc, &derived)?;
+        let eff = effect_fn(self.file, e, mc, derived.clone(), false);
+        tmp.compare_groups(e, mc, &rhs_groups, &dg, CheckKind::Term, "the derivation solved for the acceleration (lagrangen)", &eff)?;
+        let cd = mc.d.model.coordinates[0].dim;
+        tmp.units(e, mc, &rhs_groups, cd / Dim::TIME.powi(2), &format!("the acceleration {}", e.lhs.clone().unwrap_or_default()));
+        // Structure: the printed equation of motion solved for the highest derivative.
+        if let Some(sid) = &e.solves {
+            let se = self.file.equation(sid).ok_or_else(|| format!("solves: no equation `{sid}`"))?;
+            let sg = printed_groups(mc, se, false, None)?;
+            let qdd = mc.qdd().to_string();
+            let (inertia, rest): (Vec<&PGroup>, Vec<&PGroup>) = sg.iter().partition(|g| g.key.get(&qdd) == Some(&1));
+            let rest_sum = sum(&rest.iter().flat_map(|g| g.values.clone()).collect::<Vec<_>>());
+            let solved = sym::expand(&Expr::mul(vec![neg(&rest_sum), minv.clone()]))?;
+            let sgd = derived_groups(mc, &solved)?;
+            let none = |_: &Expr| (Severity::Inconsistency, format!("eq. {} is not eq. {sid} solved for the highest derivative", e.id));
+            tmp.compare_groups(e, mc, &rhs_groups, &sgd, CheckKind::Structure, &format!("the printed eq. {sid} solved for {}", mc.show(&Expr::sym(&qdd), se)), &none)?;
+            if let Some(a) = &m_atom {
+                let mg = printed_groups(mc, e, false, Some(a))?;
+                let inertia_m = sym::expand(&Expr::mul(vec![sum(&inertia.iter().flat_map(|g| g.values.clone()).collect::<Vec<_>>()), Expr::pow(Expr::sym(&qdd), Rational::int(-1))]))?;
+                let img = derived_groups(mc, &inertia_m)?;
+                tmp.compare_groups(e, mc, &mg, &img, CheckKind::Structure, &format!("the printed inertia of eq. {sid}"), &none)?;
+            }
+        }
+        self.findings.extend(tmp.findings);
+        self.consequence(e, mc, &sum(&printed), false)?;
+        Ok(())
+    }
+}
