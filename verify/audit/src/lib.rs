@@ -2,7 +2,7 @@
 //! lagrangen derives and reports every disagreement with its evidence
 //! (issue 5).
 //!
-//! The printed equations are data (`verify/audit/papers/*.toml`, [`format`]),
+//! The printed equations are data (`verify/audit/papers/*.toml`, [`mod@format`]),
 //! transcribed exactly as printed. For each entry the audit derives the
 //! counterpart with lagrangen itself (the mechanism files named in the
 //! transcription) and runs, where they apply:
