@@ -34,10 +34,9 @@ impl<'a> Auditor<'a> {
             }
             _ => None,
         };
-        let mut tmp = Auditor { file: self.file, models: self.models, findings: vec![], status: vec![] };
         if let Some(w) = want {
-            tmp.units(e, mc, &groups, w, &format!("the left-hand side {}", e.lhs.clone().unwrap_or_default()));
-            tmp.table_literals(e, mc, w)?;
+            self.units(e, mc, &groups, w, &format!("the left-hand side {}", e.lhs.clone().unwrap_or_default()));
+            self.table_literals(e, mc, w)?;
         }
         if let Some(c) = &e.counterpart {
             let derived = counterpart_expr(mc, c)?;
@@ -50,10 +49,10 @@ impl<'a> Auditor<'a> {
             };
             let o = analyze(&mc.space, &all.values, &derived)?;
             if let Outcome::Unexplained(diff) = &o {
-                tmp.approximation(e, mc, &all, &derived, diff, c)?;
+                self.approximation(e, mc, &all, &derived, diff, c)?;
             } else {
                 let none = |_: &Expr| (Severity::Typo, String::new());
-                tmp.report_outcome(e, mc, &all, &derived, None, &o, CheckKind::Term, c, &none)?;
+                self.report_outcome(e, mc, &all, &derived, None, &o, CheckKind::Term, c, &none)?;
             }
         } else {
             self.status.push(EquationStatus {
@@ -65,7 +64,6 @@ impl<'a> Auditor<'a> {
                 findings: 0,
             });
         }
-        self.findings.extend(tmp.findings);
         Ok(())
     }
 

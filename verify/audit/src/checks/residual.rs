@@ -25,12 +25,10 @@ impl<'a> Auditor<'a> {
         self.status(e, mc, &sum(&printed), &derived)?;
         let dg = derived_groups(mc, &derived)?;
         let effect = effect_fn(self.file, e, mc, derived.clone(), true);
-        let mut tmp = Auditor { file: self.file, models: self.models, findings: vec![], status: vec![] };
-        tmp.compare_groups(e, mc, &groups, &dg, CheckKind::Term, "the derivation (lagrangen)", &effect)?;
+        self.compare_groups(e, mc, &groups, &dg, CheckKind::Term, "the derivation (lagrangen)", &effect)?;
         let want = mc.dims[&q_sym(&mc.d.q[0])];
-        tmp.units(e, mc, &groups, want, "the generalized force");
-        tmp.velocity_consistency(e, mc, &groups)?;
-        self.findings.extend(tmp.findings);
+        self.units(e, mc, &groups, want, "the generalized force");
+        self.velocity_consistency(e, mc, &groups)?;
         self.consequence(e, mc, &sum(&printed), true)?;
         Ok(())
     }

@@ -35,7 +35,6 @@ impl<'a> Auditor<'a> {
         let derived = sym::expand(&Expr::mul(vec![sub(&q_gen, &mc.d.bias[0]), minv.clone()]))?;
         let rhs_groups = printed_groups(mc, e, true, None)?;
         let printed: Vec<Expr> = rhs_groups.iter().flat_map(|g| g.values.clone()).collect();
-        let mut tmp = Auditor { file: self.file, models: self.models, findings: vec![], status: vec![] };
         // The mass under 1/( ).
         if let Some(a) = &m_atom {
             let mg = printed_groups(mc, e, false, Some(a))?;
@@ -43,16 +42,16 @@ impl<'a> Auditor<'a> {
             let base = derived_residual(mc);
             let eff = effect_fn(self.file, e, mc, base, true);
             let eff2 = |delta: &Expr| eff(&Expr::mul(vec![delta.clone(), Expr::sym(mc.qdd())]));
-            tmp.compare_groups(e, mc, &mg, &dm, CheckKind::Term, "the derivation's M (lagrangen)", &eff2)?;
-            tmp.units(e, mc, &mg, mc.dims[a], "the mass M");
+            self.compare_groups(e, mc, &mg, &dm, CheckKind::Term, "the derivation's M (lagrangen)", &eff2)?;
+            self.units(e, mc, &mg, mc.dims[a], "the mass M");
         }
         // The right-hand side, with M as an atom on both sides.
         self.status(e, mc, &sum(&printed), &derived)?;
         let dg = derived_groups(mc, &derived)?;
         let eff = effect_fn(self.file, e, mc, derived.clone(), false);
-        tmp.compare_groups(e, mc, &rhs_groups, &dg, CheckKind::Term, "the derivation solved for the acceleration (lagrangen)", &eff)?;
+        self.compare_groups(e, mc, &rhs_groups, &dg, CheckKind::Term, "the derivation solved for the acceleration (lagrangen)", &eff)?;
         let cd = mc.d.model.coordinates[0].dim;
-        tmp.units(e, mc, &rhs_groups, cd / Dim::TIME.powi(2), &format!("the acceleration {}", e.lhs.clone().unwrap_or_default()));
+        self.units(e, mc, &rhs_groups, cd / Dim::TIME.powi(2), &format!("the acceleration {}", e.lhs.clone().unwrap_or_default()));
         // Structure: the printed equation of motion solved for the highest derivative.
         if let Some(sid) = &e.solves {
             let se = self.file.equation(sid).ok_or_else(|| format!("solves: no equation `{sid}`"))?;
@@ -63,15 +62,14 @@ impl<'a> Auditor<'a> {
             let solved = sym::expand(&Expr::mul(vec![neg(&rest_sum), minv.clone()]))?;
             let sgd = derived_groups(mc, &solved)?;
             let none = |_: &Expr| (Severity::Inconsistency, format!("eq. {} is not eq. {sid} solved for the highest derivative", e.id));
-            tmp.compare_groups(e, mc, &rhs_groups, &sgd, CheckKind::Structure, &format!("the printed eq. {sid} solved for {}", mc.show(&Expr::sym(&qdd), se)), &none)?;
+            self.compare_groups(e, mc, &rhs_groups, &sgd, CheckKind::Structure, &format!("the printed eq. {sid} solved for {}", mc.show(&Expr::sym(&qdd), se)), &none)?;
             if let Some(a) = &m_atom {
                 let mg = printed_groups(mc, e, false, Some(a))?;
                 let inertia_m = sym::expand(&Expr::mul(vec![sum(&inertia.iter().flat_map(|g| g.values.clone()).collect::<Vec<_>>()), Expr::pow(Expr::sym(&qdd), Rational::int(-1))]))?;
                 let img = derived_groups(mc, &inertia_m)?;
-                tmp.compare_groups(e, mc, &mg, &img, CheckKind::Structure, &format!("the printed inertia of eq. {sid}"), &none)?;
+                self.compare_groups(e, mc, &mg, &img, CheckKind::Structure, &format!("the printed inertia of eq. {sid}"), &none)?;
             }
         }
-        self.findings.extend(tmp.findings);
         self.consequence(e, mc, &sum(&printed), false)?;
         Ok(())
     }
