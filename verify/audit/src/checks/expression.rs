@@ -11,6 +11,7 @@ use lagrangen_derive::algebra::sym;
 use lagrangen_derive::model::dims::dim_of;
 
 use super::display::fmt_num;
+use super::groups::Comparison;
 use super::model::{ModelCtx, table_values};
 use super::printed::{PGroup, printed_groups, sum};
 use super::relation::{Outcome, analyze};
@@ -52,7 +53,8 @@ impl<'a> Auditor<'a> {
                 self.approximation(e, mc, &all, &derived, diff, c)?;
             } else {
                 let none = |_: &Expr| (Severity::Typo, String::new());
-                self.report_outcome(e, mc, &all, &derived, None, &o, CheckKind::Term, c, &none)?;
+                let cmp = Comparison { e, mc, check: CheckKind::Term, against: c, effect: &none };
+                self.report_outcome(&cmp, &all, &derived, None, &o)?;
             }
         } else {
             self.status.push(EquationStatus {

@@ -4,6 +4,7 @@
 use lagrangen_derive::algebra::expr::Expr;
 
 use super::consequence::effect_fn;
+use super::groups::Comparison;
 use super::model::{ModelCtx, derived_residual, q_sym};
 use super::printed::{derived_groups, printed_groups, sum};
 use super::{Auditor, R};
@@ -25,7 +26,8 @@ impl<'a> Auditor<'a> {
         self.status(e, mc, &sum(&printed), &derived)?;
         let dg = derived_groups(mc, &derived)?;
         let effect = effect_fn(self.file, e, mc, derived.clone(), true);
-        self.compare_groups(e, mc, &groups, &dg, CheckKind::Term, "the derivation (lagrangen)", &effect)?;
+        let cmp = Comparison { e, mc, check: CheckKind::Term, against: "the derivation (lagrangen)", effect: &effect };
+        self.compare_groups(&cmp, &groups, &dg)?;
         let want = mc.dims[&q_sym(&mc.d.q[0])];
         self.units(e, mc, &groups, want, "the generalized force");
         self.velocity_consistency(e, mc, &groups)?;

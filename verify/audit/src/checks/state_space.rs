@@ -8,6 +8,7 @@ use lagrangen_derive::algebra::sym;
 use lagrangen_derive::units::Dim;
 
 use super::consequence::effect_fn;
+use super::groups::Comparison;
 use super::model::{ModelCtx, derived_residual, q_sym};
 use super::printed::{PGroup, derived_groups, printed_groups, sum};
 use super::{Auditor, R};
@@ -42,14 +43,16 @@ impl<'a> Auditor<'a> {
             let base = derived_residual(mc);
             let eff = effect_fn(self.file, e, mc, base, true);
             let eff2 = |delta: &Expr| eff(&Expr::mul(vec![delta.clone(), Expr::sym(mc.qdd())]));
-            self.compare_groups(e, mc, &mg, &dm, CheckKind::Term, "the derivation's M (lagrangen)", &eff2)?;
+            let cmp = Comparison { e, mc, check: CheckKind::Term, against: "the derivation's M (lagrangen)", effect: &eff2 };
+            self.compare_groups(&cmp, &mg, &dm)?;
             self.units(e, mc, &mg, mc.dims[a], "the mass M");
         }
         // The right-hand side, with M as an atom on both sides.
         self.status(e, mc, &sum(&printed), &derived)?;
         let dg = derived_groups(mc, &derived)?;
         let eff = effect_fn(self.file, e, mc, derived.clone(), false);
-        self.compare_groups(e, mc, &rhs_groups, &dg, CheckKind::Term, "the derivation solved for the acceleration (lagrangen)", &eff)?;
+        let cmp = Comparison { e, mc, check: CheckKind::Term, against: "the derivation solved for the acceleration (lagrangen)", effect: &eff };
+        self.compare_groups(&cmp, &rhs_groups, &dg)?;
         let cd = mc.d.model.coordinates[0].dim;
         self.units(e, mc, &rhs_groups, cd / Dim::TIME.powi(2), &format!("the acceleration {}", e.lhs.clone().unwrap_or_default()));
         // Structure: the printed equation of motion solved for the highest derivative.
@@ -62,12 +65,16 @@ impl<'a> Auditor<'a> {
             let solved = sym::expand(&Expr::mul(vec![neg(&rest_sum), minv.clone()]))?;
             let sgd = derived_groups(mc, &solved)?;
             let none = |_: &Expr| (Severity::Inconsistency, format!("eq. {} is not eq. {sid} solved for the highest derivative", e.id));
-            self.compare_groups(e, mc, &rhs_groups, &sgd, CheckKind::Structure, &format!("the printed eq. {sid} solved for {}", mc.show(&Expr::sym(&qdd), se)), &none)?;
+            let against = format!("the printed eq. {sid} solved for {}", mc.show(&Expr::sym(&qdd), se));
+            let cmp = Comparison { e, mc, check: CheckKind::Structure, against: &against, effect: &none };
+            self.compare_groups(&cmp, &rhs_groups, &sgd)?;
             if let Some(a) = &m_atom {
                 let mg = printed_groups(mc, e, false, Some(a))?;
                 let inertia_m = sym::expand(&Expr::mul(vec![sum(&inertia.iter().flat_map(|g| g.values.clone()).collect::<Vec<_>>()), Expr::pow(Expr::sym(&qdd), Rational::int(-1))]))?;
                 let img = derived_groups(mc, &inertia_m)?;
-                self.compare_groups(e, mc, &mg, &img, CheckKind::Structure, &format!("the printed inertia of eq. {sid}"), &none)?;
+                let against = format!("the printed inertia of eq. {sid}");
+                let cmp = Comparison { e, mc, check: CheckKind::Structure, against: &against, effect: &none };
+                self.compare_groups(&cmp, &mg, &img)?;
             }
         }
         self.consequence(e, mc, &sum(&printed), false)?;
