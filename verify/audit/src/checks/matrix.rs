@@ -15,44 +15,32 @@ use super::{Auditor, R};
 use crate::format::Equation;
 use crate::{CheckKind, EquationStatus, Finding, Severity};
 
+/// What the entries of a printed matrix are compared with.
+struct Reference {
+    /// The reference matrix.
+    values: Vec<Vec<f64>>,
+    /// A matrix an entry may agree with instead (the Riccati solution with
+    /// the derivation's unrounded A).
+    alternative: Option<Vec<Vec<f64>>>,
+    /// What the reference is, for the evidence.
+    what: String,
+    /// Evidence added to the finding of every entry.
+    extra_evidence: Vec<String>,
+}
+
+/// A dense matrix as rows.
+fn rows_of(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
+}
+
 impl<'a> Auditor<'a> {
     /// A printed matrix entry by entry against its reference, at the
     /// printed precision.
     pub(super) fn matrix(&mut self, e: &Equation) -> R<()> {
         let (pv, dec) = printed_matrix(self.file, &e.id)?;
         let Some(c) = e.counterpart.clone() else { return Ok(()) };
-        let reference: Vec<Vec<f64>>;
-        let mut alternative: Option<Vec<Vec<f64>>> = None;
-        let what: String;
-        let mut extra_evidence = Vec::new();
-        if let Some(rest) = c.strip_prefix("linearization:") {
-            let mc: &'a ModelCtx = self.model(e)?;
-            let (name, which) = rest.split_once(':').ok_or("counterpart linearization:<equilibrium>:A|B")?;
-            let l = lin(mc, name)?;
-            reference = match which {
-                "A" => l.a_values.clone(),
-                "B" => {
-                    let cols: Vec<usize> = e
-                        .input
-                        .iter()
-                        .map(|u| {
-                            let m = mc.translate(u)?;
-                            mc.d.u.iter().position(|x| Expr::sym(x) == m).ok_or_else(|| format!("input `{u}` is not an input of the model"))
-                        })
-                        .collect::<R<_>>()?;
-                    l.b_values.iter().map(|r| cols.iter().map(|&j| r[j]).collect()).collect()
-                }
-                other => return Err(format!("unknown matrix `{other}`")),
-            };
-            what = format!("the derivation's linearization at {name} ({})", fmt_num(l.q_values[0]));
-            if which == "B" {
-                extra_evidence.push(format!(
-                    "the derived column is ∂(q̈)/∂{} = 1/M at {name}; B = [0, 1]ᵀ holds only if {} is an acceleration (the torque divided by M = {})",
-                    mc.translate(&e.input[0])?,
-                    e.input[0],
-                    fmt_num(1.0 / l.b_values[1][mc.d.u.iter().position(|x| Expr::sym(x) == mc.translate(&e.input[0]).unwrap_or(Expr::zero())).unwrap_or(0)])
-                ));
-            }
+        let reference = if let Some(rest) = c.strip_prefix("linearization:") {
+            self.linearization_reference(e, rest)?
         } else if c == "riccati" {
             let get = |k: &str| -> R<DMatrix<f64>> {
                 let id = e.matrices.get(k).ok_or_else(|| format!("riccati needs matrices.{k}"))?;
@@ -60,53 +48,14 @@ impl<'a> Auditor<'a> {
                 Ok(DMatrix::from_fn(m.len(), m[0].len(), |i, j| m[i][j]))
             };
             let (a, b, q, r) = (get("a")?, get("b")?, get("q")?, get("r")?);
-            let lqr = lagrangen_numerics::riccati::care(&a, &b, &q, &r).map_err(|x| format!("{x:?}"))?;
-            reference = (0..lqr.p.nrows()).map(|i| (0..lqr.p.ncols()).map(|j| lqr.p[(i, j)]).collect()).collect();
-            what = format!("the stabilizing solution of eq. 16 with the printed A, B, Q, R (eqs. {})", ["a", "b", "q", "r"].iter().filter_map(|k| e.matrices.get(*k).cloned()).collect::<Vec<_>>().join(", "));
-            // The same with the unrounded A of the derivation, if the printed A has one.
-            if let Some(ad) = self.derived_a(&e.matrices["a"])
-                && let Ok(l2) = lagrangen_numerics::riccati::care(&ad, &b, &q, &r)
-            {
-                alternative = Some((0..l2.p.nrows()).map(|i| (0..l2.p.ncols()).map(|j| l2.p[(i, j)]).collect()).collect());
-            }
-            self.riccati_residual(e, &pv, &dec, &a, &b, &q, &r, &reference)?;
+            let reference = self.riccati_reference(e, &a, &b, &q, &r)?;
+            self.riccati_residual(e, &pv, &dec, &a, &b, &q, &r, &reference.values)?;
+            reference
         } else {
             return Err(format!("unknown counterpart `{c}`"));
-        }
+        };
         let before = self.findings.len();
-        for (i, row) in pv.iter().enumerate() {
-            for (j, v) in row.iter().enumerate() {
-                let want = reference[i][j];
-                if entry_matches(*v, dec[i][j], want) || alternative.as_ref().is_some_and(|alt| entry_matches(*v, dec[i][j], alt[i][j])) {
-                    continue;
-                }
-                // A symmetric matrix: the lower triangle repeats the upper one.
-                let symmetric = pv.len() == row.len() && (0..pv.len()).all(|a| (0..pv.len()).all(|b| e.rows[a][b] == e.rows[b][a]));
-                if symmetric && i > j {
-                    continue;
-                }
-                let printed = e.rows[i][j].clone();
-                let kind = if dec[i][j] == 0 { "differs from the derivation".to_string() } else { digit_kind(&printed, dec[i][j], want) };
-                let mut evidence = vec![format!("{what}: {}; printed {printed} differs by {} (precision of the print: ±{})", fmt_full(want), fmt_num(v - want), half_unit(dec[i][j]))];
-                if let Some(alt) = &alternative {
-                    evidence.push(format!("with the unrounded A of the derivation instead: {}", fmt_full(alt[i][j])));
-                }
-                evidence.extend(extra_evidence.iter().cloned());
-                self.push(Finding {
-                    number: 0,
-                    equation: e.id.clone(),
-                    group: Some(if symmetric && i != j { format!("[{}][{}] and [{}][{}]", i + 1, j + 1, j + 1, i + 1) } else { format!("[{}][{}]", i + 1, j + 1) }),
-                    position: None,
-                    check: CheckKind::Digits,
-                    kind,
-                    printed,
-                    derived: format!("{:.*}", dec[i][j].max(4) as usize, want),
-                    evidence,
-                    severity: if (v - want).abs() <= 1e-3 * want.abs() { Severity::Typo } else { Severity::WrongResult },
-                    consequence: String::new(),
-                });
-            }
-        }
+        self.entries(e, &pv, &dec, &reference);
         // Consequences of the printed P: its gains do not depend on every entry.
         if c == "riccati" {
             for f in &mut self.findings[before..] {
@@ -125,11 +74,103 @@ impl<'a> Auditor<'a> {
             counterpart: c,
             symbolic_zero: None,
             max_relative_difference: Some(
-                pv.iter().flatten().zip(reference.iter().flatten()).map(|(a, b)| (a - b).abs() / b.abs().max(1e-300)).fold(0.0, f64::max),
+                pv.iter().flatten().zip(reference.values.iter().flatten()).map(|(a, b)| (a - b).abs() / b.abs().max(1e-300)).fold(0.0, f64::max),
             ),
             findings: 0,
         });
         Ok(())
+    }
+
+    /// The derivation's A, or the columns of its B for the entry's inputs,
+    /// at the equilibrium of `counterpart = "linearization:<equilibrium>:A|B"`
+    /// (`rest` is `<equilibrium>:A|B`).
+    fn linearization_reference(&self, e: &Equation, rest: &str) -> R<Reference> {
+        let mc: &'a ModelCtx = self.model(e)?;
+        let (name, which) = rest.split_once(':').ok_or("counterpart linearization:<equilibrium>:A|B")?;
+        let l = lin(mc, name)?;
+        let values = match which {
+            "A" => l.a_values.clone(),
+            "B" => {
+                let cols: Vec<usize> = e
+                    .input
+                    .iter()
+                    .map(|u| {
+                        let m = mc.translate(u)?;
+                        mc.d.u.iter().position(|x| Expr::sym(x) == m).ok_or_else(|| format!("input `{u}` is not an input of the model"))
+                    })
+                    .collect::<R<_>>()?;
+                l.b_values.iter().map(|r| cols.iter().map(|&j| r[j]).collect()).collect()
+            }
+            other => return Err(format!("unknown matrix `{other}`")),
+        };
+        let what = format!("the derivation's linearization at {name} ({})", fmt_num(l.q_values[0]));
+        let mut extra_evidence = Vec::new();
+        if which == "B" {
+            extra_evidence.push(format!(
+                "the derived column is ∂(q̈)/∂{} = 1/M at {name}; B = [0, 1]ᵀ holds only if {} is an acceleration (the torque divided by M = {})",
+                mc.translate(&e.input[0])?,
+                e.input[0],
+                fmt_num(1.0 / l.b_values[1][mc.d.u.iter().position(|x| Expr::sym(x) == mc.translate(&e.input[0]).unwrap_or(Expr::zero())).unwrap_or(0)])
+            ));
+        }
+        Ok(Reference { values, alternative: None, what, extra_evidence })
+    }
+
+    /// The stabilizing solution P of the Riccati equation (16) with the
+    /// printed A, B, Q, R; the alternative is the same with the
+    /// derivation's unrounded A, if the printed A has one.
+    fn riccati_reference(&self, e: &Equation, a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> R<Reference> {
+        let lqr = lagrangen_numerics::riccati::care(a, b, q, r).map_err(|x| format!("{x:?}"))?;
+        let values = rows_of(&lqr.p);
+        let what = format!("the stabilizing solution of eq. 16 with the printed A, B, Q, R (eqs. {})", ["a", "b", "q", "r"].iter().filter_map(|k| e.matrices.get(*k).cloned()).collect::<Vec<_>>().join(", "));
+        let mut alternative = None;
+        // The same with the unrounded A of the derivation, if the printed A has one.
+        if let Some(ad) = self.derived_a(&e.matrices["a"])
+            && let Ok(l2) = lagrangen_numerics::riccati::care(&ad, b, q, r)
+        {
+            alternative = Some(rows_of(&l2.p));
+        }
+        Ok(Reference { values, alternative, what, extra_evidence: Vec::new() })
+    }
+
+    /// A finding for every printed entry that agrees with neither the
+    /// reference nor its alternative at the printed precision; of a
+    /// symmetric printed matrix, the upper triangle only.
+    fn entries(&mut self, e: &Equation, pv: &[Vec<f64>], dec: &[Vec<u32>], reference: &Reference) {
+        let Reference { values, alternative, what, extra_evidence } = reference;
+        for (i, row) in pv.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                let want = values[i][j];
+                if entry_matches(*v, dec[i][j], want) || alternative.as_ref().is_some_and(|alt| entry_matches(*v, dec[i][j], alt[i][j])) {
+                    continue;
+                }
+                // A symmetric matrix: the lower triangle repeats the upper one.
+                let symmetric = pv.len() == row.len() && (0..pv.len()).all(|a| (0..pv.len()).all(|b| e.rows[a][b] == e.rows[b][a]));
+                if symmetric && i > j {
+                    continue;
+                }
+                let printed = e.rows[i][j].clone();
+                let kind = if dec[i][j] == 0 { "differs from the derivation".to_string() } else { digit_kind(&printed, dec[i][j], want) };
+                let mut evidence = vec![format!("{what}: {}; printed {printed} differs by {} (precision of the print: ±{})", fmt_full(want), fmt_num(v - want), half_unit(dec[i][j]))];
+                if let Some(alt) = alternative {
+                    evidence.push(format!("with the unrounded A of the derivation instead: {}", fmt_full(alt[i][j])));
+                }
+                evidence.extend(extra_evidence.iter().cloned());
+                self.push(Finding {
+                    number: 0,
+                    equation: e.id.clone(),
+                    group: Some(if symmetric && i != j { format!("[{}][{}] and [{}][{}]", i + 1, j + 1, j + 1, i + 1) } else { format!("[{}][{}]", i + 1, j + 1) }),
+                    position: None,
+                    check: CheckKind::Digits,
+                    kind,
+                    printed,
+                    derived: format!("{:.*}", dec[i][j].max(4) as usize, want),
+                    evidence,
+                    severity: if (v - want).abs() <= 1e-3 * want.abs() { Severity::Typo } else { Severity::WrongResult },
+                    consequence: String::new(),
+                });
+            }
+        }
     }
 
     /// The derived A behind a printed A entry (`counterpart = "linearization:<eq>:A"`).
