@@ -14,31 +14,39 @@ use crate::algebra::sub;
 use crate::format::Equation;
 use crate::{CheckKind, EquationStatus, Finding, Severity};
 
+/// The class of each member (members whose difference is zero share one,
+/// numbered in order of first appearance) and the number of classes.
+fn equal_classes(mc: &ModelCtx, members: &[Expr]) -> R<(Vec<usize>, usize)> {
+    let mut class = vec![usize::MAX; members.len()];
+    let mut next = 0;
+    for i in 0..members.len() {
+        if class[i] != usize::MAX {
+            continue;
+        }
+        class[i] = next;
+        for j in i + 1..members.len() {
+            if class[j] == usize::MAX && mc.space.zero(&sub(&members[i], &members[j]))? {
+                class[j] = next;
+            }
+        }
+        next += 1;
+    }
+    Ok((class, next))
+}
+
 impl<'a> Auditor<'a> {
     /// A printed chain `lhs = member 1 = member 2 = …`: the members that
-    /// agree symbolically form classes, the largest is the reference, every
-    /// other member is a finding with its relation to the reference; every
-    /// member's unit against that of `lhs`.
+    /// agree symbolically form classes, the first member of the largest
+    /// (the first of equals) is the reference, every member outside it is a
+    /// finding with its relation to the reference; every member's unit
+    /// against that of `lhs`.
     pub(super) fn chain(&mut self, e: &Equation) -> R<()> {
         let mc: &'a ModelCtx = self.model(e)?;
         let lhs = e.lhs.as_deref().ok_or("a chain needs `lhs`")?;
         let want = dim_of(&mc.translate(lhs)?, &mc.dims)?;
         let members: Vec<Expr> = e.members.iter().map(|m| mc.translate(m)).collect::<R<_>>()?;
         // Classes of equal members; the largest is the reference.
-        let mut class = vec![usize::MAX; members.len()];
-        let mut next = 0;
-        for i in 0..members.len() {
-            if class[i] != usize::MAX {
-                continue;
-            }
-            class[i] = next;
-            for j in i + 1..members.len() {
-                if class[j] == usize::MAX && mc.space.zero(&sub(&members[i], &members[j]))? {
-                    class[j] = next;
-                }
-            }
-            next += 1;
-        }
+        let (class, next) = equal_classes(mc, &members)?;
         let best = (0..next).max_by_key(|c| (class.iter().filter(|x| *x == c).count(), usize::MAX - c)).unwrap_or(0);
         let reference = class.iter().position(|c| *c == best).unwrap_or(0);
         let units_of: Vec<Result<Dim, String>> = members.iter().map(|m| dim_of(m, &mc.dims)).collect();
