@@ -70,7 +70,8 @@ impl Auditor<'_> {
     /// The printed P in its own Riccati equation (16),
     /// AᵀP + PA − PBR⁻¹BᵀP + Q = 0 with the printed A, B, Q, R: a finding
     /// when its relative residual is more than ten times that of the true
-    /// solution `p_true` rounded to the printed decimals.
+    /// solution `p_true` rounded to the printed decimals (or than 10⁻¹¹,
+    /// whichever is larger).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn riccati_residual(
         &mut self,

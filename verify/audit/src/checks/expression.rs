@@ -1,7 +1,7 @@
 //! A printed expression `lhs = …` (`kind = "expression"`): its units, and
 //! its value against a derived output or definition of the model; a
-//! difference of more than one term is measured as an approximation over
-//! the coordinate's range.
+//! difference with no single-term explanation is measured as an
+//! approximation over the coordinate's range.
 
 use std::collections::BTreeSet;
 use std::f64::consts::PI;

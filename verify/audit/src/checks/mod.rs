@@ -1,8 +1,8 @@
 //! The checks of the audit (see the module documentation of [`super`]),
 //! one family a module. Everything here runs on symbolica's engine thread.
 //!
-//! - The ground truth: [`model`] derives each model of the transcription
-//!   with lagrangen and maps the paper's names onto it.
+//! - [`model`]: each model of the transcription derived by lagrangen, with
+//!   the paper's names mapped onto it (the ground truth of most checks).
 //! - One module per kind of printed equation ([`crate::format::Kind`]):
 //!   [`residual`], [`state_space`], [`expression`], [`chain`], [`matrix`],
 //!   [`linear_model`], [`gains`]; the tables in [`table`].
@@ -14,7 +14,7 @@
 //!
 //! This module assembles the audit: findings keep the order in which the
 //! checks produce them (tables first, then the equations in transcription
-//! order), a unit finding takes the severity of a term finding at the same
+//! order), a unit finding takes the severity of another finding at the same
 //! place ([`Auditor::units_severity`]), and they are numbered from 1.
 
 mod chain;

@@ -25,7 +25,8 @@ pub(super) struct ModelCtx {
     /// Units of the paper's own symbols (`[models.<id>.units]`).
     pub(super) paper_units: BTreeMap<String, Dim>,
     /// The unit of every symbol: the model's, `Q_<q>` (energy over the
-    /// coordinate's unit), the atoms (the unit of M), the paper's own.
+    /// coordinate's unit), the atoms (the unit of M, for one coordinate),
+    /// the paper's own.
     pub(super) dims: BTreeMap<String, Dim>,
     /// The symbols whose powers key a group (masses, velocities,
     /// accelerations, inputs, `Q_<q>`, atoms).

@@ -1,7 +1,8 @@
 //! Printed numbers against computed ones, at the precision of the print:
 //! a number printed with k decimals stands for anything within half a unit
-//! of its last decimal, an integer for itself; and, when it does not, what
-//! kind of misprint it is (truncated, a digit dropped, one digit wrong).
+//! of its last decimal, an integer for itself (to 10⁻⁹, relative); and,
+//! when it does not agree, what kind of misprint it is (truncated, a digit
+//! dropped, one digit wrong).
 
 /// Half a unit of the last printed decimal (the precision of a print).
 pub(super) fn half_unit(dec: u32) -> String {

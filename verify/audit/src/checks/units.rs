@@ -1,8 +1,9 @@
-//! Units of the printed terms, against the unit the equation's left-hand
-//! side must have: the ground truth is the unit of every symbol in the
-//! model file, the units the transcription gives the paper's own symbols,
-//! and the paper's table (a printed number that is a table's value is read
-//! as that quantity).
+//! Units of the printed terms, against the unit the equation requires (a
+//! generalized force, an acceleration, the mass, its left-hand side). The
+//! ground truth is the unit of every symbol in the model file and the units
+//! the transcription gives the paper's own symbols; a printed number that
+//! is one of the table's values is read as that quantity, in the table's
+//! unit. A unit finding takes the severity of another finding at its place.
 
 use std::collections::BTreeMap;
 
@@ -59,7 +60,9 @@ impl Auditor<'_> {
         }
     }
 
-    /// A unit finding takes the severity of a term finding at the same place.
+    /// A unit finding takes the severity of the first finding of another
+    /// check at the same place: the same equation and group, and the same
+    /// term or the whole group.
     pub(super) fn units_severity(&mut self) {
         let others: Vec<(String, Option<String>, Option<usize>, Severity)> = self
             .findings
