@@ -42,7 +42,11 @@ fn err(d: &Derivation, key: String, expr: Option<&str>, kind: ErrorKind, m: Stri
 /// point makes zero (q̇_k, u_j, or their positive powers) are dropped before
 /// anything is substituted: 0·t = 0 exactly, and most terms of ∂h/∂q hold a
 /// q̇.
-fn at_point(d: &Derivation, e: &Expr, point: &FxHashMap<String, Expr>) -> Result<Expr> {
+///
+/// `at` names the equilibrium (its key and declaration) and `what` the
+/// quantity, for the error when exact arithmetic fails there (a division by
+/// zero, a pole of `tan` at the equilibrium).
+fn at_point(d: &Derivation, e: &Expr, point: &FxHashMap<String, Expr>, at: &At, what: &dyn Fn() -> String) -> Result<Expr> {
     let vanishes = |f: &Expr| {
         let s = match f {
             Expr::Sym(s) => s,
@@ -61,7 +65,17 @@ fn at_point(d: &Derivation, e: &Expr, point: &FxHashMap<String, Expr>) -> Result
     if let Some(c) = crate::algebra::poly::cancel_polynomial(&e) {
         return Ok(c);
     }
-    sym::cancel(&e).map_err(|m| err(d, String::new(), None, ErrorKind::Unsupported, m))
+    sym::cancel(&e).map_err(|m| {
+        let q: Vec<&str> = at.eq.q.iter().map(|s| s.text.as_str()).collect();
+        err(d, format!("{}.q", at.key), Some(&format!("{q:?}")), ErrorKind::Unsupported, format!("{} at the equilibrium `{}`: {m}", what(), at.eq.name))
+    })
+}
+
+/// The equilibrium a closed form is evaluated at, for errors.
+struct At<'a> {
+    /// `equilibrium[i]`.
+    key: &'a str,
+    eq: &'a Equilibrium,
 }
 
 /// The linearization at every equilibrium of the model, in file order; the
@@ -77,7 +91,7 @@ fn linearize_at(d: &Derivation, key: &str, eq: &Equilibrium) -> Result<Lineariza
     let params = d.model.param_values();
     let q_values: Vec<f64> = eq.q.iter().map(|s| s.expr.eval(&|n| lookup(&params, n))).collect();
     check_equilibrium(d, key, eq, &point, &q_values)?;
-    let closed = ClosedForms::at(d, &point)?;
+    let closed = ClosedForms::at(d, &point, &At { key, eq })?;
     let (a_values, b_values) = state_matrices(d, key, eq, &closed, &params)?;
     let (eigenvalues, stability) = stability(&a_values);
     let ClosedForms { mass, stiffness, damping, input } = closed;
@@ -142,7 +156,7 @@ fn check_equilibrium(d: &Derivation, key: &str, eq: &Equilibrium, point: &FxHash
         let tol = residual_tolerance(d, i, &r, &env, q_values);
         if !(val.abs() <= tol) {
             // The exact residual decides where floating point cannot.
-            let closed = at_point(d, &r, point)?;
+            let closed = at_point(d, &r, point, &At { key, eq }, &|| format!("the residual h − Q of `{}`", d.q[i]))?;
             if closed.is_zero() {
                 continue;
             }
@@ -195,18 +209,24 @@ struct ClosedForms {
 impl ClosedForms {
     /// Substitutes the point into the derived M, ∂Q/∂q − ∂h/∂q, −∂h/∂q̇
     /// and ∂Q/∂u ([`at_point`]), in that order.
-    fn at(d: &Derivation, point: &FxHashMap<String, Expr>) -> Result<ClosedForms> {
+    fn at(d: &Derivation, point: &FxHashMap<String, Expr>, at: &At) -> Result<ClosedForms> {
         let n = d.nq();
-        let mass = (0..n).map(|i| (0..n).map(|j| at_point(d, &d.mass_matrix[i][j], point)).collect::<Result<Vec<_>>>()).collect::<Result<Vec<_>>>()?;
+        let mass = (0..n)
+            .map(|i| (0..n).map(|j| at_point(d, &d.mass_matrix[i][j], point, at, &|| format!("M[{i}][{j}]"))).collect::<Result<Vec<_>>>())
+            .collect::<Result<Vec<_>>>()?;
         let neg = |e: &Expr| Expr::mul(vec![Expr::num(-1), e.clone()]);
         let stiffness = (0..n)
-            .map(|i| (0..n).map(|k| at_point(d, &Expr::add(vec![d.dforce_dq[i][k].clone(), neg(&d.dbias_dq[i][k])]), point)).collect::<Result<Vec<_>>>())
+            .map(|i| {
+                (0..n)
+                    .map(|k| at_point(d, &Expr::add(vec![d.dforce_dq[i][k].clone(), neg(&d.dbias_dq[i][k])]), point, at, &|| format!("∂(Q − h)[{i}]/∂{}", d.q[k])))
+                    .collect::<Result<Vec<_>>>()
+            })
             .collect::<Result<Vec<_>>>()?;
         let damping = (0..n)
-            .map(|i| (0..n).map(|k| at_point(d, &neg(&d.dbias_dqd[i][k]), point)).collect::<Result<Vec<_>>>())
+            .map(|i| (0..n).map(|k| at_point(d, &neg(&d.dbias_dqd[i][k]), point, at, &|| format!("−∂h[{i}]/∂{}", d.qd[k]))).collect::<Result<Vec<_>>>())
             .collect::<Result<Vec<_>>>()?;
         let input = (0..n)
-            .map(|i| (0..d.nu()).map(|j| at_point(d, &d.input_matrix[i][j], point)).collect::<Result<Vec<_>>>())
+            .map(|i| (0..d.nu()).map(|j| at_point(d, &d.input_matrix[i][j], point, at, &|| format!("∂Q[{i}]/∂{}", d.u[j]))).collect::<Result<Vec<_>>>())
             .collect::<Result<Vec<_>>>()?;
         Ok(ClosedForms { mass, stiffness, damping, input })
     }

@@ -376,4 +376,11 @@ fn a_pole_of_tan_in_a_body_position_names_the_key_and_the_angle() {
     let shown = e.to_string();
     assert!(shown.contains("theta = -1.570796"), "the angle of the first pole in the sweep from -π: {shown}");
     assert!(!shown.contains("1/(l2 - l2)"), "{shown}");
+    // With the range short of the poles, the domain check passes, and the
+    // equilibrium P at θ = −π/2 sits on one: the exact arithmetic there is
+    // refused at the equilibrium's key, naming the quantity.
+    let limited = with(PISTON, "mass = \"m4\"\nposition = [\"l2*tan(theta)\", \"0\"]").replacen("name = \"theta\"\n", "name = \"theta\"\nrange = [\"-1\", \"1\"]\n", 1);
+    let e = fails(&limited, "equilibrium[0].q", "at the equilibrium `p`");
+    assert_eq!(e.expr.as_deref(), Some("[\"-pi/2\"]"));
+    assert!(e.message.contains("M[0][0]") && e.message.contains("infinite"), "{e}");
 }

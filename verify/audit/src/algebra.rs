@@ -10,7 +10,7 @@
 //! two rules have coprime leading terms, so they form a Gröbner basis and the
 //! reduced form is unique: an expression is identically zero iff its reduced
 //! numerator is 0. Every symbolic call goes through `lagrangen_derive::algebra::sym`
-//! and must run on the engine thread ([`sym::run`]).
+//! and must run on the symbolica thread ([`sym::run`]).
 //!
 //! Parameters and definitions are taken as positive (lengths, masses, β > 0
 //! in the mechanism's domain), so (a·b)^p = a^p·b^p and (a^e)^p = a^(e·p).
@@ -161,7 +161,7 @@ impl Space {
         self.defs.iter().find(|(n, _)| n == name).map(|(_, e)| e)
     }
 
-    /// The reduced numerator (see the module documentation). Engine thread only.
+    /// The reduced numerator (see the module documentation). Symbolica thread only.
     pub fn normal(&self, e: &Expr) -> Result<Expr, String> {
         let x = sym::expand(&self.prepare(e))?;
         // Clear the monomial denominators.
@@ -239,7 +239,7 @@ impl Space {
         (Expr::add(new_terms), changed)
     }
 
-    /// Is `e` identically zero (symbolically)? Engine thread only.
+    /// Is `e` identically zero (symbolically)? Symbolica thread only.
     pub fn is_zero(&self, e: &Expr) -> Result<bool, String> {
         Ok(self.normal(e)?.is_zero())
     }
@@ -299,7 +299,7 @@ impl Space {
     }
 
     /// The total derivative ∂e/∂q through the definitions
-    /// ([`total_derivative`]), expanded. Engine thread only.
+    /// ([`total_derivative`]), expanded. Symbolica thread only.
     pub fn dq(&self, e: &Expr, q: &str) -> Result<Expr, String> {
         sym::expand(&total_derivative(e, q, &self.defs)?)
     }

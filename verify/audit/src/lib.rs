@@ -23,7 +23,7 @@
 //!   stability, the gains, the steady offset of a printed linear model).
 //!
 //! Every finding is produced by these comparisons; none is written in the
-//! code. All symbolic work runs on symbolica's engine thread
+//! code. All symbolic work runs on the symbolica thread
 //! (`lagrangen_derive::algebra::sym::run`).
 //!
 //! ```no_run
@@ -224,7 +224,7 @@ pub fn audit(file: &PaperFile, root: &Path, name: &str) -> Result<Audit, AuditEr
     let file = file.clone();
     let root = root.to_path_buf();
     let name = name.to_string();
-    lagrangen_derive::algebra::sym::run(move || checks::audit_on_engine(&file, &root, &name)).map_err(|e| AuditError(e.0))?.map_err(AuditError)
+    lagrangen_derive::algebra::sym::run(move || checks::audit_on_symbolica_thread(&file, &root, &name)).map_err(|e| AuditError(e.0))?.map_err(AuditError)
 }
 
 /// Audits a transcription given as TOML text.

@@ -1,5 +1,5 @@
 //! The checks of the audit (see the module documentation of [`super`]),
-//! one family a module. Everything here runs on symbolica's engine thread.
+//! one family a module. Everything here runs on the symbolica thread.
 //!
 //! - [`model`]: each model of the transcription derived by lagrangen, with
 //!   the paper's names mapped onto it (the ground truth of most checks).
@@ -58,7 +58,7 @@ struct Auditor<'a> {
 
 /// Derives every model of the transcription, checks the tables and then
 /// each equation in transcription order, and numbers the findings.
-pub(super) fn audit_on_engine(file: &PaperFile, root: &Path, name: &str) -> R<Audit> {
+pub(super) fn audit_on_symbolica_thread(file: &PaperFile, root: &Path, name: &str) -> R<Audit> {
     let mut models = BTreeMap::new();
     for id in file.models.keys() {
         models.insert(id.clone(), ModelCtx::new(file, id, root)?);
