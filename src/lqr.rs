@@ -155,11 +155,16 @@ pub fn run(o: &Options) -> Result<(), String> {
         );
         json["monte_carlo"] = serde_json::json!({"plants": mc.len(), "spread_percent": o.spread, "seed": o.seed, "stable": stable_n,
             "steady_error_p5": pct(0.05), "steady_error_p50": pct(0.5), "steady_error_p95": pct(0.95)});
-        let mut csv = names(Kind::Parameter).join(",") + ",stable,steady_error\n";
+        // max |q − q_ref| over the coordinates: their unit when they share
+        // one, else each in its own SI unit.
+        let units: Vec<&str> = (0..rt.nq()).filter_map(|i| rt.variable(Kind::Coordinate, i)).map(|v| v.unit).collect();
+        let steady_unit = if units.windows(2).all(|w| w[0] == w[1]) { units.first().copied().unwrap_or("1").to_string() } else { "SI".to_string() };
+        let columns = lagrangen_study::simulate::columns(&rt, Kind::Parameter).into_iter().chain([("stable".to_string(), "1".to_string()), ("steady_error".to_string(), steady_unit)]);
+        let mut table = lagrangen_report::Table::new(columns);
         for smp in &mc {
-            let _ = writeln!(csv, "{},{},{:e}", join(&smp.params), u8::from(smp.stable), smp.steady_error);
+            table.push_numbers(smp.params.iter().copied().chain([f64::from(u8::from(smp.stable)), smp.steady_error]));
         }
-        std::fs::write(o.out.join("montecarlo.csv"), csv).map_err(|e| format!("{}: {e}", o.out.display()))?;
+        std::fs::write(o.out.join("montecarlo.csv"), table.to_csv()).map_err(|e| format!("{}: {e}", o.out.display()))?;
     }
     std::fs::write(o.out.join("lqr.json"), serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n").map_err(|e| format!("{}: {e}", o.out.display()))?;
     std::fs::write(o.out.join("report.md"), format!("# LQR of `{}`\n\n```text\n{s}```\n\n![closed loop](closed_loop.svg)\n", rt.name())).map_err(|e| format!("{}: {e}", o.out.display()))?;
@@ -171,26 +176,14 @@ pub fn run(o: &Options) -> Result<(), String> {
 fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), String> {
     let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
     let var = |k: Kind, i: usize| rt.variable(k, i).expect("in range");
-    let mut csv = String::from("t [s]");
-    for i in 0..nx {
-        let v = var(Kind::State, i);
-        let _ = write!(csv, ",{} [{}]", v.name, v.unit);
-    }
-    for i in 0..nx {
-        let v = var(Kind::State, i);
-        let _ = write!(csv, ",{}_ref [{}]", v.name, v.unit);
-    }
-    for j in 0..nu {
-        let v = var(Kind::Input, j);
-        let _ = write!(csv, ",{} [{}]", v.name, v.unit);
-    }
-    csv.push('\n');
+    let states = lagrangen_study::simulate::columns(rt, Kind::State);
+    let refs: Vec<(String, String)> = states.iter().map(|(n, u)| (format!("{n}_ref"), u.clone())).collect();
+    let columns = std::iter::once(("t".to_string(), "s".to_string())).chain(states).chain(refs).chain(lagrangen_study::simulate::columns(rt, Kind::Input));
+    let mut table = lagrangen_report::Table::new(columns);
     for k in 0..run.t.len() {
-        let row: Vec<String> = std::iter::once(run.t[k]).chain(run.x[k].iter().copied()).chain(run.x_ref[k].iter().copied()).chain(run.u[k].iter().copied()).map(|v| format!("{v:e}")).collect();
-        csv.push_str(&row.join(","));
-        csv.push('\n');
+        table.push_numbers(std::iter::once(run.t[k]).chain(run.x[k].iter().copied()).chain(run.x_ref[k].iter().copied()).chain(run.u[k].iter().copied()));
     }
-    std::fs::write(out.join("closed_loop.csv"), csv).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("closed_loop.csv"), table.to_csv()).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut states = Panel::new("states", "time t [s]", "x");
     let mut errors = Panel::new("errors x − x_ref", "time t [s]", "error");
     for i in 0..nx {

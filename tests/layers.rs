@@ -26,8 +26,9 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-interp", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),
     ("lagrangen-numerics", &[]),
     ("lagrangen-plot", &[]),
-    ("lagrangen-study", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-runtime"]),
-    ("lagrangen-paper", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-runtime"]),
+    ("lagrangen-report", &[]),
+    ("lagrangen-study", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-runtime"]),
+    ("lagrangen-paper", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-runtime"]),
     ("lagrangen-audit", &["lagrangen-derive", "lagrangen-ir", "lagrangen-numerics", "lagrangen-runtime"]),
     ("lagrangen-bench", &["lagrangen-derive", "lagrangen-codegen", "lagrangen-paper", "lagrangen-generated", "lagrangen-runtime"]),
     ("lagrangen-buildrs-demo", &["lagrangen-runtime", "lagrangen-codegen"]),
@@ -35,7 +36,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
         "lagrangen",
         &[
             "lagrangen-runtime", "lagrangen-ir", "lagrangen-derive", "lagrangen-codegen", "lagrangen-generated", "lagrangen-interp",
-            "lagrangen-numerics", "lagrangen-plot", "lagrangen-study", "lagrangen-paper", "lagrangen-audit", "lagrangen-bench",
+            "lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-study", "lagrangen-paper", "lagrangen-audit", "lagrangen-bench",
         ],
     ),
 ];

@@ -86,7 +86,9 @@ fn triple_pendulum_upright_is_stabilized_and_robust() {
     // with the generated code and RK4, under the same fixed gain.
     let mc = std::fs::read_to_string(out.join("montecarlo.csv")).unwrap();
     let mut lines = mc.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    // `name [unit]` cells (lagrangen-report): the names.
+    let header: Vec<&str> = lines.next().unwrap().split(',').map(|h| h.split(" [").next().unwrap()).collect();
+    assert!(mc.lines().next().unwrap().contains("m1 [kg]"), "the header has no units: {}", mc.lines().next().unwrap());
     let mut mine = 0;
     let mut plants = 0;
     for l in lines {

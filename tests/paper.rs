@@ -259,11 +259,9 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap_or_else(|| panic!("{}: empty", path.display())).split(',').map(str::to_string).collect();
-    for h in &header {
-        assert!(h.contains('[') && h.ends_with(']'), "{}: column `{h}` has no unit", path.display());
-    }
-    // Columns with the unit `[name]` hold identifiers; the others numbers.
-    let names: Vec<bool> = header.iter().map(|h| h.ends_with("[name]")).collect();
+    // A column of numbers names its unit in brackets; a column without one
+    // holds identifiers (the parameter of the sweep), which must not be numbers.
+    let names: Vec<bool> = header.iter().map(|h| !(h.contains(" [") && h.ends_with(']'))).collect();
     let mut rows = Vec::new();
     for (i, l) in lines.enumerate() {
         let cells: Vec<&str> = l.split(',').collect();
@@ -274,6 +272,7 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
             .map(|(v, &is_name)| {
                 if is_name {
                     assert!(!v.is_empty() && v.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'), "{}: row {}: bad name `{v}`", path.display(), i + 2);
+                    assert!(v.parse::<f64>().is_err(), "{}: row {}: `{v}` is a number in a column without a unit", path.display(), i + 2);
                     0.0
                 } else {
                     v.parse::<f64>().unwrap_or_else(|e| panic!("{}: row {}: `{v}`: {e}", path.display(), i + 2))

@@ -353,9 +353,12 @@ fn sim_or_save<M: Mechanism>(m: &M, out: &mut report::Out, spec: &RunSpec<M::Par
 fn save_partial(out: &mut report::Out, e: &SimError) -> String {
     let file = format!("{}.partial.csv", report::file_key(&e.run));
     let p = &e.error.partial;
-    let rows: Vec<Vec<f64>> = p.t.iter().zip(&p.x).map(|(t, x)| vec![*t, x[0], x[1]]).collect();
-    let note = match out.csv(&file, &["t [s]", "theta [rad]", "theta_dot [rad/s]"], &rows) {
-        Ok(()) => format!("; the {} samples computed before are in {}", rows.len(), out.dir.join(&file).display()),
+    let mut table = lagrangen_report::Table::new([("t", "s"), ("theta", "rad"), ("theta_dot", "rad/s")]);
+    for (t, x) in p.t.iter().zip(&p.x) {
+        table.push_numbers([*t, x[0], x[1]]);
+    }
+    let note = match out.csv(&file, &table) {
+        Ok(()) => format!("; the {} samples computed before are in {}", table.rows().len(), out.dir.join(&file).display()),
         Err(w) => format!("; the partial trajectory could not be written: {w}"),
     };
     format!("{e}{note}")

@@ -22,6 +22,7 @@ use nalgebra::DMatrix;
 use lagrangen_numerics::ode::{self, AdaptiveOptions};
 use lagrangen_plot::{Figure, Panel, Series};
 use lagrangen_numerics::timefn::TimeFn;
+use lagrangen_report::Table;
 
 /// The integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -175,22 +176,18 @@ pub fn simulate<M: Mechanism + Sync>(
     Ok(Trajectory { t: sol.t, x: sol.x, u, outputs, energy, input_power, energy_rate, stats: sol.stats })
 }
 
-fn header<M: Mechanism>(model: &M, kind: Kind) -> Vec<String> {
+/// The (name, unit) columns of a kind of the model's variables (a unit
+/// the model leaves empty is `1`).
+pub fn columns<M: Mechanism>(model: &M, kind: Kind) -> Vec<(String, String)> {
     (0..model.count(kind))
         .filter_map(|i| model.variable(kind, i))
-        .map(|v| if v.unit.is_empty() { v.name.to_string() } else { format!("{} [{}]", v.name, v.unit) })
+        .map(|v| (v.name.to_string(), if v.unit.is_empty() { "1".to_string() } else { v.unit.to_string() }))
         .collect()
 }
 
-fn csv(header: &[String], rows: impl Iterator<Item = Vec<f64>>) -> String {
-    let mut s = header.join(",");
-    s.push('\n');
-    for r in rows {
-        let cells: Vec<String> = r.iter().map(|v| format!("{v:.17e}")).collect();
-        s.push_str(&cells.join(","));
-        s.push('\n');
-    }
-    s
+/// A table whose first column is the time, s, then `rest`.
+fn timed(rest: Vec<(String, String)>) -> Table {
+    Table::new(std::iter::once(("t".to_string(), "s".to_string())).chain(rest))
 }
 
 /// What [`write`] wrote.
@@ -209,25 +206,17 @@ pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setu
         files.push(path);
         Ok(())
     };
-    let mut h = vec!["t [s]".to_string()];
-    h.extend(header(model, Kind::State));
-    h.extend(header(model, Kind::Input));
-    let rows = (0..traj.t.len()).map(|k| {
-        let mut r = vec![traj.t[k]];
-        r.extend(&traj.x[k]);
-        r.extend(&traj.u[k]);
-        r
-    });
-    put("trajectory.csv", csv(&h, rows).as_bytes())?;
-    let mut ho = vec!["t [s]".to_string()];
-    ho.extend(header(model, Kind::Output));
-    put("outputs.csv", csv(&ho, (0..traj.t.len()).map(|k| std::iter::once(traj.t[k]).chain(traj.outputs[k].iter().copied()).collect())).as_bytes())?;
-    let he = ["t [s]", "energy [J]", "input power [W]", "dE/dt [W]", "dissipated power [W]"].map(String::from);
-    put(
-        "energy.csv",
-        csv(&he, (0..traj.t.len()).map(|k| vec![traj.t[k], traj.energy[k], traj.input_power[k], traj.energy_rate[k], traj.input_power[k] - traj.energy_rate[k]]))
-            .as_bytes(),
-    )?;
+    let mut trajectory = timed(columns(model, Kind::State).into_iter().chain(columns(model, Kind::Input)).collect());
+    let mut outputs = timed(columns(model, Kind::Output));
+    let mut energy = timed(["energy", "input power", "dE/dt", "dissipated power"].iter().zip(["J", "W", "W", "W"]).map(|(n, u)| (n.to_string(), u.to_string())).collect());
+    for k in 0..traj.t.len() {
+        trajectory.push_numbers(std::iter::once(traj.t[k]).chain(traj.x[k].iter().copied()).chain(traj.u[k].iter().copied()));
+        outputs.push_numbers(std::iter::once(traj.t[k]).chain(traj.outputs[k].iter().copied()));
+        energy.push_numbers([traj.t[k], traj.energy[k], traj.input_power[k], traj.energy_rate[k], traj.input_power[k] - traj.energy_rate[k]]);
+    }
+    put("trajectory.csv", trajectory.to_csv().as_bytes())?;
+    put("outputs.csv", outputs.to_csv().as_bytes())?;
+    put("energy.csv", energy.to_csv().as_bytes())?;
     // Figures.
     let n = model.nq();
     let series = |kind: Kind, col: &dyn Fn(usize, usize) -> f64, count: usize, offset: usize| -> Vec<Series> {

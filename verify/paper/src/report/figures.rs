@@ -3,6 +3,7 @@
 //! comparison. Units: s, rad, rad/s, N; U in rad/s² (an angular
 //! acceleration) or N·m (a torque), as the column header says.
 
+use lagrangen_report::{Cell, Table};
 use std::f64::consts::PI;
 
 use lagrangen_runtime::Parameters;
@@ -32,7 +33,15 @@ fn trajectory_csv<P: Parameters>(out: &mut Out, run: &Run<P>, every: usize, u_un
     let u = run.control();
     let fg = run.gas_force();
     let controlled = run.spec.lp.k.is_some();
-    let mut rows = Vec::new();
+    let mut columns = vec![("t", "s"), ("theta", "rad"), ("theta_dot", "rad/s")];
+    if controlled {
+        columns.extend([("theta_ref", "rad"), ("theta_dot_ref", "rad/s"), ("e1", "rad"), ("e2", "rad/s"), ("U", u_unit)]);
+    }
+    columns.push(match run.spec.lp.gas {
+        GasMode::Torque => ("F_g as torque", "N*m"),
+        _ => ("F_g", "N"),
+    });
+    let mut table = Table::new(columns);
     for i in (0..run.t.len()).step_by(every.max(1)) {
         let t = run.t[i];
         let x = run.x[i];
@@ -42,19 +51,9 @@ fn trajectory_csv<P: Parameters>(out: &mut Out, run: &Run<P>, every: usize, u_un
             r.extend([xr[0], xr[1], x[0] - xr[0], x[1] - xr[1], u[i]]);
         }
         r.push(fg[i]);
-        rows.push(r);
+        table.push_numbers(r);
     }
-    let u_col = format!("U [{u_unit}]");
-    let mut header = vec!["t [s]", "theta [rad]", "theta_dot [rad/s]"];
-    if controlled {
-        header.extend(["theta_ref [rad]", "theta_dot_ref [rad/s]", "e1 [rad]", "e2 [rad/s]", u_col.as_str()]);
-    }
-    let fg_col = match run.spec.lp.gas {
-        GasMode::Torque => "F_g as torque [N*m]",
-        _ => "F_g [N]",
-    };
-    header.push(fg_col);
-    out.csv(&name, &header, &rows)?;
+    out.csv(&name, &table)?;
     Ok(name)
 }
 
@@ -161,19 +160,28 @@ pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, St
     Ok(figures)
 }
 
-/// The rows of a one-at-a-time CSV file: parameter, change (%), value (SI),
-/// steady mean, amplitude, max |e₁| over 5–10 s and steady peak (rad).
-fn one_at_a_time_rows<P: Parameters>(study: &[OneAtATime<P>]) -> Vec<Vec<String>> {
-    let mut rows = Vec::new();
+/// A one-at-a-time CSV table: parameter, change (%), value (SI, the
+/// parameter's unit), steady mean, amplitude, max |e₁| over 5–10 s and
+/// steady peak (rad).
+fn one_at_a_time_table<P: Parameters>(study: &[OneAtATime<P>]) -> Table {
+    let mut table = Table::new([
+        ("parameter", ""),
+        ("change", "%"),
+        ("value", "kg or m or N*m*s"),
+        ("steady mean e1", "rad"),
+        ("steady amplitude e1", "rad"),
+        ("max |e1| over 5-10 s", "rad"),
+        ("steady peak |e1|", "rad"),
+    ]);
     for row_ in study {
         for c in &row_.results {
             let val = engine::param(&c.case.params, row_.parameter);
-            let mut cells = vec![row_.parameter.to_string()];
-            cells.extend([c.case.change_a * 100.0, val, c.metrics.steady_mean_e1, c.metrics.steady_amp_e1, c.metrics.max_e1_5_10, c.metrics.steady_peak_e1].map(|v| format!("{v:.12e}")));
-            rows.push(cells);
+            let mut cells = vec![Cell::from(row_.parameter)];
+            cells.extend([c.case.change_a * 100.0, val, c.metrics.steady_mean_e1, c.metrics.steady_amp_e1, c.metrics.max_e1_5_10, c.metrics.steady_peak_e1].map(Cell::Number));
+            table.push(cells);
         }
     }
-    rows
+    table
 }
 
 /// The one-at-a-time study (both conventions of τ_u) and the l2 × m3 grid:
@@ -193,9 +201,8 @@ pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView
         let xs: Vec<f64> = row_.results.iter().map(|c| c.case.change_a * 100.0).collect();
         pc = pc.with(Series::new(row_.parameter, xs, row_.results.iter().map(|c| c.metrics.steady_amp_e1 * 1e3).collect()));
     }
-    let header = ["parameter [name]", "change [%]", "value [kg or m or N*m*s]", "steady mean e1 [rad]", "steady amplitude e1 [rad]", "max |e1| over 5-10 s [rad]", "steady peak |e1| [rad]"];
-    out.csv_text("sweep_one_at_a_time.csv", &header, &one_at_a_time_rows(&sw.one_at_a_time))?;
-    out.csv_text("sweep_one_at_a_time_true_mass.csv", &header, &one_at_a_time_rows(&sw.one_at_a_time_true_mass))?;
+    out.csv("sweep_one_at_a_time.csv", &one_at_a_time_table(&sw.one_at_a_time))?;
+    out.csv("sweep_one_at_a_time_true_mass.csv", &one_at_a_time_table(&sw.one_at_a_time_true_mass))?;
     let svg = out.figure("sweep_one_at_a_time", &Figure::new("Parametric error: one parameter at a time, gains fixed at the nominal design", vec![pa, pb, pc]))?;
     figures.push(fig_view(
         "sweep_one_at_a_time",
@@ -204,13 +211,13 @@ pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView
         svg,
     ));
     let z: Vec<Vec<f64>> = sw.grid.iter().map(|r| r.iter().map(|c| c.metrics.steady_amp_e1 * 1e3).collect()).collect();
-    let mut grows = Vec::new();
+    let mut grid = Table::new([("l2", "m"), ("m3", "kg"), ("steady mean e1", "rad"), ("steady amplitude e1", "rad")]);
     for (i, r_) in sw.grid.iter().enumerate() {
         for (j, c) in r_.iter().enumerate() {
-            grows.push(vec![sw.grid_l2[i], sw.grid_m3[j], c.metrics.steady_mean_e1, c.metrics.steady_amp_e1]);
+            grid.push_numbers([sw.grid_l2[i], sw.grid_m3[j], c.metrics.steady_mean_e1, c.metrics.steady_amp_e1]);
         }
     }
-    out.csv("sweep_l2_m3.csv", &["l2 [m]", "m3 [kg]", "steady mean e1 [rad]", "steady amplitude e1 [rad]"], &grows)?;
+    out.csv("sweep_l2_m3.csv", &grid)?;
     let map = Heatmap::new("Steady error amplitude over l2 × m3 (±20 %)", "crank length l2 [m]", "rod mass m3 [kg]", "amplitude of e1 [mrad]", sw.grid_l2.clone(), sw.grid_m3.clone(), z);
     let svg = out.heatmap("sweep_l2_m3", &map)?;
     let caption = format!("{}×{} grid over ±20 % of l2 and m3, the other parameters nominal; τ_u = M_nominal(θ)·U.", sw.grid_l2.len(), sw.grid_m3.len());
@@ -220,18 +227,19 @@ pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView
 
 /// `stiffness.csv`: the work of every run of the stiffness comparison.
 pub fn stiffness_csv<P>(out: &mut Out, r: &Results<P>) -> Result<(), String> {
-    let rows: Vec<Vec<f64>> = r
-        .stiff
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let st = s.run.stats;
-            vec![i as f64, st.accepted_steps as f64, st.rejected_steps as f64, st.rhs_evals as f64, st.jacobian_evals as f64, st.lu_decompositions as f64, s.run.wall.as_secs_f64() * 1e3, s.max_dtheta]
-        })
-        .collect();
-    out.csv(
-        "stiffness.csv",
-        &["row (see report) [-]", "accepted steps [-]", "rejected steps [-]", "RHS evaluations [-]", "Jacobian evaluations [-]", "LU decompositions [-]", "wall time [ms]", "max |dtheta| vs Radau [rad]"],
-        &rows,
-    )
+    let mut table = Table::new([
+        ("row (see report)", "1"),
+        ("accepted steps", "1"),
+        ("rejected steps", "1"),
+        ("RHS evaluations", "1"),
+        ("Jacobian evaluations", "1"),
+        ("LU decompositions", "1"),
+        ("wall time", "ms"),
+        ("max |dtheta| vs Radau", "rad"),
+    ]);
+    for (i, s) in r.stiff.iter().enumerate() {
+        let st = s.run.stats;
+        table.push_numbers([i as f64, st.accepted_steps as f64, st.rejected_steps as f64, st.rhs_evals as f64, st.jacobian_evals as f64, st.lu_decompositions as f64, s.run.wall.as_secs_f64() * 1e3, s.max_dtheta]);
+    }
+    out.csv("stiffness.csv", &table)
 }

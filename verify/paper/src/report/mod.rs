@@ -3,6 +3,7 @@
 //! self-contained `report.html` (SVGs inline, no scripts, no network), both
 //! rendered with askama from `verify/paper/templates/`.
 
+use lagrangen_report::Table;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -56,29 +57,13 @@ impl Out {
         Ok(())
     }
 
-    /// Writes a CSV file of numbers with the given header (one column name
-    /// with its unit per column).
+    /// Writes a table as a CSV file (lagrangen-report: full precision, a
+    /// unit for every column).
     ///
     /// # Errors
     /// When it cannot be written.
-    pub fn csv(&mut self, name: &str, header: &[&str], rows: &[Vec<f64>]) -> Result<(), String> {
-        let rows: Vec<Vec<String>> = rows.iter().map(|r| r.iter().map(|v| format!("{v:.12e}")).collect()).collect();
-        self.csv_text(name, header, &rows)
-    }
-
-    /// Writes a CSV file of preformatted cells (no commas or quotes inside).
-    ///
-    /// # Errors
-    /// When it cannot be written.
-    pub fn csv_text(&mut self, name: &str, header: &[&str], rows: &[Vec<String>]) -> Result<(), String> {
-        let mut s = String::with_capacity(rows.len() * 16 * header.len());
-        s.push_str(&header.join(","));
-        s.push('\n');
-        for r in rows {
-            s.push_str(&r.join(","));
-            s.push('\n');
-        }
-        self.text(name, &s)
+    pub fn csv(&mut self, name: &str, table: &Table) -> Result<(), String> {
+        self.text(name, &table.to_csv())
     }
 
     /// Writes a figure as `<key>.svg` and `<key>.png`; returns the SVG text.
