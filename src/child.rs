@@ -19,7 +19,7 @@ use serde_json::{Value, json};
 
 /// A new, empty scratch file for a child's answer, created here (never an
 /// existing file or link that someone else put in the temporary folder).
-fn answer_file(what: &str) -> Result<PathBuf, String> {
+fn answer_file(what: &str) -> Result<PathBuf, crate::Error> {
     use std::sync::atomic::{AtomicU32, Ordering};
     static N: AtomicU32 = AtomicU32::new(0);
     let dir = std::env::temp_dir();
@@ -29,13 +29,13 @@ fn answer_file(what: &str) -> Result<PathBuf, String> {
         match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
             Ok(_) => return Ok(path),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => continue,
-            Err(e) => return Err(format!("{}: cannot create a scratch file for the symbolic part: {e}", path.display())),
+            Err(e) => return Err(format!("{}: cannot create a scratch file for the symbolic part: {e}", path.display()).into()),
         }
     }
 }
 
 /// Runs `lagrangen ARGS --out FILE` and returns what it wrote.
-fn run(args: &[&std::ffi::OsStr], what: &str) -> Result<Value, String> {
+fn run(args: &[&std::ffi::OsStr], what: &str) -> Result<Value, crate::Error> {
     let file = answer_file(what)?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to run its symbolic part: {e}"))?;
     let status = std::process::Command::new(exe)
@@ -48,17 +48,17 @@ fn run(args: &[&std::ffi::OsStr], what: &str) -> Result<Value, String> {
     let _ = std::fs::remove_file(&file);
     let v: Option<Value> = text.ok().and_then(|t| serde_json::from_str(&t).ok());
     match v {
-        Some(v) if v.get("error").is_some() => Err(v["error"].as_str().unwrap_or("the symbolic part failed").to_string()),
+        Some(v) if v.get("error").is_some() => Err(v["error"].as_str().unwrap_or("the symbolic part failed").into()),
         Some(v) if status.success() => Ok(v),
-        _ => Err(format!("the symbolic part ({what}) failed ({status}); see the messages above")),
+        _ => Err(format!("the symbolic part ({what}) failed ({status}); see the messages above").into()),
     }
 }
 
 /// Writes the child's answer: `result`'s value, or `{"error": …}`.
-pub fn answer(out: &Path, result: Result<Value, String>) -> Result<(), String> {
+pub fn answer(out: &Path, result: Result<Value, crate::Error>) -> Result<(), crate::Error> {
     let (v, outcome) = match result {
         Ok(v) => (v, Ok(())),
-        Err(e) => (json!({ "error": e }), Err(e)),
+        Err(e) => (json!({ "error": e.to_string() }), Err(e)),
     };
     std::fs::write(out, v.to_string() + "\n").map_err(|e| format!("{}: cannot write: {e}", out.display()))?;
     outcome
@@ -66,11 +66,11 @@ pub fn answer(out: &Path, result: Result<Value, String>) -> Result<(), String> {
 
 /// The child of [`runtime_model`]: derives `model` and returns the
 /// run-time model as JSON (`lagrangen_interp::file`).
-pub fn derive_runtime_model(model: &Path) -> Result<Value, String> {
-    let m = lagrangen_derive::Model::load(model).map_err(|e| e.to_string())?;
-    let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+pub fn derive_runtime_model(model: &Path) -> Result<Value, crate::Error> {
+    let m = lagrangen_derive::Model::load(model).map_err(|e| crate::Error::from(e.to_string()))?;
+    let d = lagrangen_derive::derive(&m).map_err(|e| crate::Error::from(e.to_string()))?;
     let rt = RuntimeModel::new(&d)?;
-    serde_json::from_str(&rt.to_json()).map_err(|e| e.to_string())
+    serde_json::from_str(&rt.to_json()).map_err(|e| crate::Error::from(e.to_string()))
 }
 
 /// The run-time model of the mechanism file `model`, derived in a child.
@@ -78,9 +78,9 @@ pub fn derive_runtime_model(model: &Path) -> Result<Value, String> {
 /// # Errors
 /// The child's error (a bad model file names the file, the key and the
 /// expression), or a failure to start it.
-pub fn runtime_model(model: &Path) -> Result<RuntimeModel, String> {
+pub fn runtime_model(model: &Path) -> Result<RuntimeModel, crate::Error> {
     let v = run(&[std::ffi::OsStr::new("__derive"), model.as_os_str()], "derive")?;
-    RuntimeModel::from_json(&v.to_string())
+    Ok(RuntimeModel::from_json(&v.to_string())?)
 }
 
 /// What the paper job's symbolic part returns.
@@ -96,7 +96,7 @@ pub struct PaperSymbolic {
 /// Runs `__paper-symbolic` for the model file `model` (the built-in model
 /// when `None`) with the parameter values `sets` (`NAME=VALUE`, already
 /// validated by the parent).
-pub fn paper_symbolic(model: Option<&Path>, sets: &[String], quiet: bool) -> Result<PaperSymbolic, String> {
+pub fn paper_symbolic(model: Option<&Path>, sets: &[String], quiet: bool) -> Result<PaperSymbolic, crate::Error> {
     use std::ffi::OsStr;
     let mut args: Vec<&OsStr> = vec![OsStr::new("__paper-symbolic")];
     if let Some(m) = model {

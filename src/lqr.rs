@@ -29,15 +29,15 @@ pub struct Options<'a> {
     pub out: &'a Path,
 }
 
-fn diag(flag: &str, v: &[f64], n: usize, what: &str) -> Result<DMatrix<f64>, String> {
+fn diag(flag: &str, v: &[f64], n: usize, what: &str) -> Result<DMatrix<f64>, crate::Error> {
     if v.is_empty() {
         return Ok(DMatrix::identity(n, n));
     }
     if v.len() != n {
-        return Err(format!("{flag} {}: expected {n} diagonal entries ({what}), found {}", join(v), v.len()));
+        return Err(format!("{flag} {}: expected {n} diagonal entries ({what}), found {}", join(v), v.len()).into());
     }
     if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
-        return Err(format!("{flag} {}: the weights must be finite and non-negative, found {x}", join(v)));
+        return Err(format!("{flag} {}: the weights must be finite and non-negative, found {x}", join(v)).into());
     }
     Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(v)))
 }
@@ -59,7 +59,7 @@ fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
     serde_json::Value::Array((0..m.nrows()).map(|i| serde_json::json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>())).collect())
 }
 
-pub fn run(o: &Options) -> Result<(), String> {
+pub fn run(o: &Options) -> Result<(), crate::Error> {
     let rt = crate::child::runtime_model(o.model)?;
     let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
     let mut p = rt.default_params();
@@ -74,12 +74,12 @@ pub fn run(o: &Options) -> Result<(), String> {
             .collect::<Result<_, _>>()?
     };
     if inputs.is_empty() {
-        return Err(format!("`{}` has no inputs: there is nothing to control", rt.name()));
+        return Err(format!("`{}` has no inputs: there is nothing to control", rt.name()).into());
     }
     let q = diag("--q", o.q, nx, "one per state")?;
     let r = diag("--r", o.r, inputs.len(), "one per controlled input")?;
     if r.diagonal().iter().any(|x| *x <= 0.0) {
-        return Err(format!("--r {}: the input weights must be positive", join(o.r)));
+        return Err(format!("--r {}: the input weights must be positive", join(o.r)).into());
     }
     let design = lqr::design(&rt, &p, o.at, &inputs, q, r).map_err(|e| format!("--at {}: {e}", o.at))?;
     // The initial state: the equilibrium plus the perturbation (default +0.05 on the first coordinate).
@@ -101,7 +101,7 @@ pub fn run(o: &Options) -> Result<(), String> {
     let tracking = !tracks.is_empty();
     let reference = Reference::new(design.x_eq.clone(), tracks);
     if !(o.t_end > 0.0 && o.t_end.is_finite()) {
-        return Err(format!("--t-end {}: the end time must be positive and finite", o.t_end));
+        return Err(format!("--t-end {}: the end time must be positive and finite", o.t_end).into());
     }
     crate::out_dir::claim(o.out)?;
     let x0_error = x0.iter().zip(&reference.at(0.0)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -166,14 +166,14 @@ pub fn run(o: &Options) -> Result<(), String> {
         }
         std::fs::write(o.out.join("montecarlo.csv"), table.to_csv()).map_err(|e| format!("{}: {e}", o.out.display()))?;
     }
-    std::fs::write(o.out.join("lqr.json"), serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n").map_err(|e| format!("{}: {e}", o.out.display()))?;
+    std::fs::write(o.out.join("lqr.json"), serde_json::to_string_pretty(&json).map_err(|e| crate::Error::from(e.to_string()))? + "\n").map_err(|e| format!("{}: {e}", o.out.display()))?;
     std::fs::write(o.out.join("report.md"), format!("# LQR of `{}`\n\n```text\n{s}```\n\n![closed loop](closed_loop.svg)\n", rt.name())).map_err(|e| format!("{}: {e}", o.out.display()))?;
     print!("{s}");
     eprintln!("wrote lqr.json, closed_loop.csv, closed_loop.svg/png, report.md{} in {}", if o.monte_carlo > 0 { ", montecarlo.csv" } else { "" }, o.out.display());
     Ok(())
 }
 
-fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), String> {
+fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), crate::Error> {
     let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
     let var = |k: Kind, i: usize| rt.variable(k, i).expect("in range");
     let states = lagrangen_study::simulate::columns(rt, Kind::State);
@@ -199,15 +199,15 @@ fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), String> {
         effort.series.push(Series::new(format!("{} [{}]", v.name, v.unit), run.t.clone(), run.u.iter().map(|u| u[j]).collect()));
     }
     let fig = Figure::new(format!("{}: LQR closed loop", rt.name()), vec![states, errors, effort]);
-    lagrangen_plot::write_svg_and_png(&fig, &out.join("closed_loop.svg"), &out.join("closed_loop.png")).map_err(|e| e.to_string())
+    lagrangen_plot::write_svg_and_png(&fig, &out.join("closed_loop.svg"), &out.join("closed_loop.png")).map_err(|e| crate::Error::from(e.to_string()))
 }
 
 #[allow(clippy::too_many_arguments)]
-fn monte_carlo(rt: &RuntimeModel, nominal: &lagrangen_interp::RuntimeParams, design: &Design, x0: &[f64], reference: &Reference, o: &Options, x0_error: f64, nominal_steady: f64, tracking: bool) -> Result<Vec<lqr::Sample>, String> {
+fn monte_carlo(rt: &RuntimeModel, nominal: &lagrangen_interp::RuntimeParams, design: &Design, x0: &[f64], reference: &Reference, o: &Options, x0_error: f64, nominal_steady: f64, tracking: bool) -> Result<Vec<lqr::Sample>, crate::Error> {
     use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
     use rayon::prelude::*;
     if !(o.spread >= 0.0 && o.spread < 100.0) {
-        return Err(format!("--spread {}: a percentage in [0, 100)", o.spread));
+        return Err(format!("--spread {}: a percentage in [0, 100)", o.spread).into());
     }
     let names: Vec<String> = (0..rt.count(Kind::Parameter)).filter_map(|i| rt.variable(Kind::Parameter, i)).map(|v| v.name.to_string()).collect();
     let draws = lqr::draw(nominal, &names, o.monte_carlo, o.spread / 100.0, o.seed);

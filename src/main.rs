@@ -4,6 +4,11 @@
 //! `-o`/`--out`, never to stdout: symbolica prints its licence notice on
 //! stdout at first use.
 
+
+/// The CLI's errors: any library error or a message, printed by `main`
+/// as `error: …`.
+pub(crate) type Error = Box<dyn std::error::Error>;
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -283,23 +288,23 @@ enum Command {
     },
 }
 
-pub(crate) fn load(model: Option<&Path>) -> Result<lagrangen_derive::Model, String> {
+pub(crate) fn load(model: Option<&Path>) -> Result<lagrangen_derive::Model, crate::Error> {
     match model {
-        Some(p) => lagrangen_derive::Model::load(p).map_err(|e| e.to_string()),
+        Some(p) => lagrangen_derive::Model::load(p).map_err(|e| crate::Error::from(e.to_string())),
         None => lagrangen_derive::Model::from_str(DEFAULT_MODEL, Path::new("models/slider_crank.toml (built in)"))
-            .map_err(|e| e.to_string()),
+            .map_err(|e| crate::Error::from(e.to_string())),
     }
 }
 
 /// Writes `text` to `path`, refusing to replace an existing file unless `force`.
-fn write_output(path: &Path, text: &str, force: bool) -> Result<(), String> {
+fn write_output(path: &Path, text: &str, force: bool) -> Result<(), crate::Error> {
     if path.exists() && !force {
-        return Err(format!("{}: the file exists; pass --force to overwrite it", path.display()));
+        return Err(format!("{}: the file exists; pass --force to overwrite it", path.display()).into());
     }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
     }
-    std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()).into())
 }
 
 /// A path as typed, for the command recorded in headers (`./x` → `x`).
@@ -311,7 +316,7 @@ fn typed(p: &Path) -> String {
 }
 
 /// A valid package name from a folder name: `[a-z0-9_-]`, starting with a letter.
-fn package_name(dir: &Path) -> Result<String, String> {
+fn package_name(dir: &Path) -> Result<String, crate::Error> {
     let base = std::fs::canonicalize(dir).ok().and_then(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()))
         .or_else(|| dir.file_name().map(|f| f.to_string_lossy().into_owned()))
         .unwrap_or_default();
@@ -319,13 +324,13 @@ fn package_name(dir: &Path) -> Result<String, String> {
     if name.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) {
         Ok(name)
     } else {
-        Err(format!("--crate {}: cannot make a package name from the folder's name; pass --crate-name NAME", dir.display()))
+        Err(format!("--crate {}: cannot make a package name from the folder's name; pass --crate-name NAME", dir.display()).into())
     }
 }
 
 /// `lagrangen gen`: write, or with `--check` compare, the generated code.
 #[allow(clippy::too_many_arguments)]
-fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathBuf>, crate_dir: Option<PathBuf>, crate_name: Option<String>, runtime: Option<PathBuf>, check: bool, force: bool) -> Result<(), String> {
+fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathBuf>, crate_dir: Option<PathBuf>, crate_name: Option<String>, runtime: Option<PathBuf>, check: bool, force: bool) -> Result<(), crate::Error> {
     let models = if files.is_empty() && models.is_none() { Some(PathBuf::from("models")) } else { models };
     // The command recorded in headers: what was run, with the defaults
     // spelled out, so that `gen` and `gen --check` agree however they were typed.
@@ -341,14 +346,14 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
         builder = builder.model(f);
     }
     if let Some(m) = &models {
-        builder = builder.models_in(m).map_err(|e| e.to_string())?;
+        builder = builder.models_in(m).map_err(|e| crate::Error::from(e.to_string()))?;
     }
     builder = match &crate_dir {
         Some(dir) => {
             let name = match crate_name {
                 Some(n) => {
                     if !(n.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')) {
-                        return Err(format!("--crate-name {n}: a package name is letters, digits, `-` and `_`, starting with a letter"));
+                        return Err(format!("--crate-name {n}: a package name is letters, digits, `-` and `_`, starting with a letter").into());
                     }
                     cmd.push_str(&format!(" --crate {} --crate-name {n}", typed(dir)));
                     n
@@ -375,7 +380,7 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
     };
     let builder = builder.command(cmd.clone()).force(force).skip_unchanged(false).cargo_directives(false);
     if check {
-        let stale = builder.check().map_err(|e| e.to_string())?;
+        let stale = builder.check().map_err(|e| crate::Error::from(e.to_string()))?;
         if stale.is_empty() {
             eprintln!("generated code is up to date");
             return Ok(());
@@ -383,9 +388,9 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
         for s in &stale {
             eprintln!("stale: {}\n{}", s.path.display(), s.diff);
         }
-        return Err(format!("{} generated file(s) are stale; run `{cmd}` and commit the result", stale.len()));
+        return Err(format!("{} generated file(s) are stale; run `{cmd}` and commit the result", stale.len()).into());
     }
-    let report = builder.generate().map_err(|e| e.to_string())?;
+    let report = builder.generate().map_err(|e| crate::Error::from(e.to_string()))?;
     for f in &report.files {
         eprintln!("generated {}", f.path.display());
     }
@@ -399,7 +404,7 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
 }
 
 #[allow(clippy::too_many_arguments)]
-fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, out: &Path) -> Result<(), String> {
+fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, out: &Path) -> Result<(), crate::Error> {
     use lagrangen_runtime::{Kind, Mechanism};
     let rt = child::runtime_model(model)?;
     let mut p = rt.default_params();
@@ -424,11 +429,11 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
         signals[j] = lagrangen_numerics::timefn::TimeFn::parse(text).map_err(|e| format!("--input {s}: {e}"))?;
     }
     if !(t_end > 0.0 && t_end.is_finite()) {
-        return Err(format!("--t-end {t_end}: the end time must be positive and finite"));
+        return Err(format!("--t-end {t_end}: the end time must be positive and finite").into());
     }
     for (flag, v) in [("--rtol", rtol), ("--atol", atol)] {
         if !(v > 0.0 && v.is_finite()) {
-            return Err(format!("{flag} {v}: a tolerance must be positive and finite"));
+            return Err(format!("{flag} {v}: a tolerance must be positive and finite").into());
         }
     }
     use lagrangen_study::simulate as sim;
@@ -452,7 +457,7 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
     Ok(())
 }
 
-fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out: &Path) -> Result<(), String> {
+fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out: &Path) -> Result<(), crate::Error> {
     use lagrangen_bench as b;
     out_dir::claim(out)?;
     let cases = b::cases(models, links, &out.join("scratch").join("models"))?;
@@ -482,13 +487,13 @@ fn bench(links: &[usize], repeat: usize, build_repeat: usize, models: &Path, out
         "build": b::report::build_json(&builds),
     });
     write_output(&out.join("lagrangen.md"), &md, true)?;
-    write_output(&out.join("lagrangen.json"), &(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"), true)?;
+    write_output(&out.join("lagrangen.json"), &(serde_json::to_string_pretty(&json).map_err(|e| crate::Error::from(e.to_string()))? + "\n"), true)?;
     print!("{md}");
     eprintln!("wrote {} and {}", out.join("lagrangen.md").display(), out.join("lagrangen.json").display());
     Ok(())
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<(), crate::Error> {
     let command = cli.command.unwrap_or(Command::Paper { out: PathBuf::from("out"), model: None, set: Vec::new(), force_as_torque: false, sweep_grid: 9, quiet: false });
     match command {
         Command::Paper { out, model, set, force_as_torque, sweep_grid, quiet } => {
@@ -507,7 +512,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Gen { files, models, out, crate_dir, crate_name, runtime, check, force } => generate_code(files, models, out, crate_dir, crate_name, runtime, check, force),
         Command::Derive { model, format, out, force } => {
             let m = load(model.as_deref())?;
-            let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+            let d = lagrangen_derive::derive(&m).map_err(|e| crate::Error::from(e.to_string()))?;
             let text = match format {
                 Format::Text => lagrangen_derive::report::text(&d),
                 Format::Latex => lagrangen_derive::report::latex(&d),
@@ -515,7 +520,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     let Some(_) = &out else {
                         return Err("--format json needs -o FILE: symbolica prints its licence notice on stdout, so JSON is only written to a file".into());
                     };
-                    serde_json::to_string_pretty(&lagrangen_derive::report::json(&d)).map_err(|e| e.to_string())? + "\n"
+                    serde_json::to_string_pretty(&lagrangen_derive::report::json(&d)).map_err(|e| crate::Error::from(e.to_string()))? + "\n"
                 }
             };
             match out {
@@ -548,7 +553,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Simulate { model, set, x0, input, t_end, method, rtol, atol, samples, out } => simulate(&model, &set, &x0, &input, t_end, method, rtol, atol, samples, &out),
         Command::Audit { paper, out, report_only } => {
             out_dir::claim(&out)?;
-            lagrangen_audit::cli(paper, &out, report_only)
+            Ok(lagrangen_audit::cli(paper, &out, report_only)?)
         }
     }
 }

@@ -29,7 +29,7 @@ pub struct Options<'a> {
 }
 
 /// Runs the paper job; `Ok(false)` when it finished but a check failed.
-pub fn run(o: &Options) -> Result<bool, String> {
+pub fn run(o: &Options) -> Result<bool, crate::Error> {
     // The built-in model's parameters are checked before anything is
     // written or derived; another file's once its model exists.
     let mut builtin = lagrangen_generated::slider_crank::Model.default_params();
@@ -48,7 +48,7 @@ pub fn run(o: &Options) -> Result<bool, String> {
     }
 }
 
-fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::DerivationInfo, audit: Vec<lagrangen_paper::AuditFinding>, o: &Options) -> Result<bool, String> {
+fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::DerivationInfo, audit: Vec<lagrangen_paper::AuditFinding>, o: &Options) -> Result<bool, crate::Error> {
     let opts = lagrangen_paper::Options {
         force_as_torque: o.force_as_torque,
         derivation: Some(derivation),
@@ -57,7 +57,7 @@ fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::
         progress: !o.quiet,
         ..lagrangen_paper::Options::new(o.out.clone(), params)
     };
-    let outcome = lagrangen_paper::run(engine, &opts).map_err(|e| e.to_string())?;
+    let outcome = lagrangen_paper::run(engine, &opts).map_err(|e| crate::Error::from(e.to_string()))?;
     print!("{}", outcome.summary);
     Ok(outcome.all_passed())
 }
@@ -65,7 +65,7 @@ fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::
 /// The audit of the paper's printed equations, for the report. The
 /// transcription and models are read from the workspace (the current folder
 /// when run from it, else the source tree this binary was built from).
-fn audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, String> {
+fn audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, crate::Error> {
     let mut opts = lagrangen_audit::AuditOptions::default();
     if !opts.paper.exists() {
         let src = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -75,7 +75,7 @@ fn audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, String> {
     if !quiet {
         eprintln!("auditing the paper's printed equations ({})", opts.paper.display());
     }
-    let audit = lagrangen_audit::run(&opts).map_err(|e| e.to_string())?;
+    let audit = lagrangen_audit::run(&opts).map_err(|e| crate::Error::from(e.to_string()))?;
     Ok(audit
         .report_findings()
         .into_iter()
@@ -85,7 +85,7 @@ fn audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, String> {
 
 /// Sets the model's parameter values (`NAME=VALUE`) before the derivation,
 /// so that its numerical A is at the study's geometry.
-fn set_values(m: &mut lagrangen_derive::Model, sets: &[String]) -> Result<(), String> {
+fn set_values(m: &mut lagrangen_derive::Model, sets: &[String]) -> Result<(), crate::Error> {
     for s in sets {
         let (name, value) = name_value("--set", s)?;
         let v = number("--set", s, value)?;
@@ -99,15 +99,15 @@ fn set_values(m: &mut lagrangen_derive::Model, sets: &[String]) -> Result<(), St
 /// The symbolic part (`lagrangen __paper-symbolic`): the derivation for the
 /// report's equations and its A at P, the audit, and for `--model FILE` the
 /// run-time model; written to `out` as JSON for the parent.
-pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) -> Result<(), String> {
-    let result = (|| -> Result<Value, String> {
+pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) -> Result<(), crate::Error> {
+    let result = (|| -> Result<Value, crate::Error> {
         if !quiet {
             eprintln!("deriving {} (symbolica) for the report's equations", model.map_or("the built-in model".into(), |p| p.display().to_string()));
         }
         let t0 = std::time::Instant::now();
         let mut m = crate::load(model)?;
         set_values(&mut m, sets)?;
-        let d = lagrangen_derive::derive(&m).map_err(|e| e.to_string())?;
+        let d = lagrangen_derive::derive(&m).map_err(|e| crate::Error::from(e.to_string()))?;
         let a = d.linearizations.iter().find(|l| l.name == lagrangen_paper::engine::EQUILIBRIUM).and_then(|l| {
             (l.a_values.len() == 2 && l.a_values.iter().all(|r| r.len() == 2)).then(|| [[l.a_values[0][0], l.a_values[0][1]], [l.a_values[1][0], l.a_values[1][1]]])
         });
@@ -116,7 +116,7 @@ pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) 
                 let rt = lagrangen_interp::RuntimeModel::new(&d)?;
                 // A file that is not a slider-crank is refused before the audit runs.
                 lagrangen_paper::engine::check(&rt)?;
-                serde_json::from_str::<Value>(&rt.to_json()).map_err(|e| e.to_string())?
+                serde_json::from_str::<Value>(&rt.to_json()).map_err(|e| crate::Error::from(e.to_string()))?
             }
             None => Value::Null,
         };

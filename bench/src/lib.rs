@@ -15,6 +15,18 @@
 //! wall times on a shared machine are noisy, so compare ratios of figures
 //! measured in one run. Symbolica runs on its one symbolica thread throughout.
 
+/// Why a benchmark could not run: a model that does not derive, a scratch
+/// crate that does not build, a harness whose output cannot be read.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct BenchError(pub String);
+
+impl From<String> for BenchError {
+    fn from(m: String) -> BenchError {
+        BenchError(m)
+    }
+}
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -63,14 +75,14 @@ pub struct Case {
 /// The cases of the issue: `models/slider_crank.toml`, `models/prbm.toml`
 /// and the N-link pendulum for each N in `links`, whose files are written
 /// (by [`pendulum::n_link_pendulum`]) into `scratch`.
-pub fn cases(models_dir: &Path, links: &[usize], scratch: &Path) -> Result<Vec<Case>, String> {
+pub fn cases(models_dir: &Path, links: &[usize], scratch: &Path) -> Result<Vec<Case>, BenchError> {
     let mut out = Vec::new();
     for name in ["slider_crank", "prbm"] {
         out.push(Case { name: name.into(), path: models_dir.join(format!("{name}.toml")), nq: 1 });
     }
     std::fs::create_dir_all(scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
     for &n in links {
-        let text = pendulum::n_link_pendulum(n, false)?;
+        let text = pendulum::n_link_pendulum(n, false).map_err(|e| BenchError(e.to_string()))?;
         let path = scratch.join(format!("pendulum_{n}.toml"));
         std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
         out.push(Case { name: format!("pendulum_{n}"), path, nq: n });
@@ -156,7 +168,7 @@ impl CodeSize {
 }
 
 /// One run of the pipeline on `path`: the phases and the generated source.
-pub fn pipeline(path: &Path) -> Result<(Phases, String), String> {
+pub fn pipeline(path: &Path) -> Result<(Phases, String), BenchError> {
     let t0 = Instant::now();
     let model = Model::load(path).map_err(|e| e.to_string())?;
     let parse = t0.elapsed().as_secs_f64();
@@ -190,13 +202,13 @@ pub struct PipelineResult {
 
 /// [`pipeline`] `repeat` times (after one warm-up run, which also checks
 /// that the output is deterministic).
-pub fn pipeline_stats(case: &Case, repeat: usize) -> Result<PipelineResult, String> {
+pub fn pipeline_stats(case: &Case, repeat: usize) -> Result<PipelineResult, BenchError> {
     let (_, source) = pipeline(&case.path)?;
     let mut runs = Vec::new();
     for _ in 0..repeat.max(1) {
         let (p, s) = pipeline(&case.path)?;
         if s != source {
-            return Err(format!("{}: two runs generated different code", case.name));
+            return Err(BenchError(format!("{}: two runs generated different code", case.name)));
         }
         runs.push(p);
     }
@@ -312,7 +324,7 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<f64, String> {
 /// builds it `repeat` times in debug and in release from a clean target
 /// folder (`cargo build --lib --offline`; the only dependency is lagrangen-runtime, by path), then times its
 /// functions with `samples` samples.
-pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, samples: usize) -> Result<BuildResult, String> {
+pub fn build_and_call(name: &str, source: &str, dir: &Path, repeat: usize, samples: usize) -> Result<BuildResult, BenchError> {
     // Absolute: cargo runs in the crate's folder, and CARGO_TARGET_DIR and
     // the harness path must not be read relative to two different folders.
     let dir = std::path::absolute(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -426,7 +438,7 @@ pub struct LoopResult {
 /// The nonlinear closed loop of Fig. 6 (LQR gains designed on the derived
 /// A, U as the paper's angular acceleration, no air force) over 10 s at
 /// rtol 1e-9 / atol 1e-12, with Radau IIA and DOPRI5, `repeat` times each.
-pub fn closed_loop(repeat: usize) -> Result<Vec<LoopResult>, String> {
+pub fn closed_loop(repeat: usize) -> Result<Vec<LoopResult>, BenchError> {
     use lagrangen_paper::{control, sim};
     let engine = lagrangen_generated::slider_crank::Model;
     let nominal = lagrangen_generated::slider_crank::Params::default();

@@ -27,6 +27,47 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+/// Why the queue could not be joined.
+#[derive(Debug, thiserror::Error)]
+pub enum QueueError {
+    /// `LAGRANGEN_QUEUE_TIMEOUT` is not a whole number of seconds.
+    #[error("LAGRANGEN_QUEUE_TIMEOUT={value}: expected a whole number of seconds")]
+    BadTimeout {
+        /// The variable's value.
+        value: String,
+    },
+    /// The lock file could not be opened.
+    #[error("{}: cannot open the symbolica queue's lock file: {source}", path.display())]
+    Open {
+        /// The lock file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The lock could not be taken for another reason than a holder.
+    #[error("{}: cannot lock the symbolica queue's lock file: {source}", path.display())]
+    Lock {
+        /// The lock file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// Another process held the lock for the whole wait.
+    #[error(
+        "gave up after waiting {} s for another lagrangen ({holder}) that holds symbolica (unlicensed, one instance at a time per user; queue {}). Let it finish, raise LAGRANGEN_QUEUE_TIMEOUT, or set SYMBOLICA_LICENSE if you hold a licence",
+        waited.as_secs(),
+        path.display()
+    )]
+    GaveUp {
+        /// The lock file.
+        path: PathBuf,
+        /// How long it waited.
+        waited: Duration,
+        /// The holder, as `pid N` or `pid unknown`.
+        holder: String,
+    },
+}
+
 /// The lock, held for the rest of the process once taken.
 static HELD: Mutex<Option<File>> = Mutex::new(None);
 
@@ -53,13 +94,9 @@ fn user_id() -> String {
 }
 
 /// The wait before giving up: `LAGRANGEN_QUEUE_TIMEOUT` seconds, or the default.
-pub fn timeout() -> Result<Duration, String> {
+pub fn timeout() -> Result<Duration, QueueError> {
     match std::env::var("LAGRANGEN_QUEUE_TIMEOUT") {
-        Ok(s) => s
-            .trim()
-            .parse::<u64>()
-            .map(Duration::from_secs)
-            .map_err(|_| format!("LAGRANGEN_QUEUE_TIMEOUT={s}: expected a whole number of seconds")),
+        Ok(s) => s.trim().parse::<u64>().map(Duration::from_secs).map_err(|_| QueueError::BadTimeout { value: s }),
         Err(_) => Ok(Duration::from_secs(DEFAULT_TIMEOUT_SECS)),
     }
 }
@@ -72,7 +109,7 @@ pub fn licensed() -> bool {
 
 /// Takes this user's symbolica lock for the rest of the process, waiting
 /// for another holder if there is one. Idempotent; a no-op when licensed.
-pub fn acquire() -> Result<(), String> {
+pub fn acquire() -> Result<(), QueueError> {
     if licensed() {
         return Ok(());
     }
@@ -88,14 +125,14 @@ pub fn acquire() -> Result<(), String> {
 /// Opens `path` and locks it exclusively, waiting up to `limit`; on success
 /// the file holds this process's pid. For [`acquire`], and for tests that
 /// hold the queue themselves.
-pub fn wait_for_lock(path: &std::path::Path, limit: Duration) -> Result<File, String> {
+pub fn wait_for_lock(path: &std::path::Path, limit: Duration) -> Result<File, QueueError> {
     let mut file = OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
         .truncate(false)
         .open(path)
-        .map_err(|e| format!("{}: cannot open the symbolica queue's lock file: {e}", path.display()))?;
+        .map_err(|source| QueueError::Open { path: path.to_path_buf(), source })?;
     let start = Instant::now();
     let mut told = false;
     loop {
@@ -124,18 +161,12 @@ pub fn wait_for_lock(path: &std::path::Path, limit: Duration) -> Result<File, St
                 }
                 if start.elapsed() >= limit {
                     let holder = holder_pid(&mut file).map_or_else(|| "pid unknown".to_string(), |p| format!("pid {p}"));
-                    return Err(format!(
-                        "gave up after waiting {} s for another lagrangen ({holder}) that holds symbolica \
-                         (unlicensed, one instance at a time per user; queue {}). Let it finish, raise \
-                         LAGRANGEN_QUEUE_TIMEOUT, or set SYMBOLICA_LICENSE if you hold a licence",
-                        limit.as_secs(),
-                        path.display()
-                    ));
+                    return Err(QueueError::GaveUp { path: path.to_path_buf(), waited: limit, holder });
                 }
                 std::thread::sleep(Duration::from_millis(50));
             }
             Err(TryLockError::Error(e)) => {
-                return Err(format!("{}: cannot lock the symbolica queue's lock file: {e}", path.display()));
+                return Err(QueueError::Lock { path: path.to_path_buf(), source: e });
             }
         }
     }

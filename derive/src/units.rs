@@ -103,11 +103,22 @@ fn unit_symbol(sym: &str) -> Option<Dim> {
     })
 }
 
+/// A unit string that is not a product of powers of known units.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct UnitError(pub String);
+
+impl From<UnitError> for String {
+    fn from(e: UnitError) -> String {
+        e.0
+    }
+}
+
 /// Parses a unit string into its dimension.
 ///
 /// Grammar: `factor (('*' | '.' | '·' | '/') factor)*`, `factor = symbol ('^' int)?`,
 /// with `/` applying to the next factor only (`N*m/s^2` is N·m·s⁻²).
-pub fn parse_unit(s: &str) -> Result<Dim, String> {
+pub fn parse_unit(s: &str) -> Result<Dim, UnitError> {
     let s = s.trim();
     if s.is_empty() || s == "1" || s == "-" {
         return Ok(Dim::ONE);
@@ -115,28 +126,26 @@ pub fn parse_unit(s: &str) -> Result<Dim, String> {
     let mut dim = Dim::ONE;
     let mut divide = false;
     let mut token = String::new();
-    let flush = |token: &mut String, divide: bool, dim: &mut Dim| -> Result<(), String> {
+    let flush = |token: &mut String, divide: bool, dim: &mut Dim| -> Result<(), UnitError> {
         let t = token.trim();
         if t.is_empty() {
-            return Err(format!("unit `{s}`: missing unit symbol"));
+            return Err(UnitError(format!("unit `{s}`: missing unit symbol")));
         }
         let (sym, pow) = match t.split_once('^') {
             Some((a, b)) => {
                 let b = b.trim().trim_start_matches('(').trim_end_matches(')');
                 let p: i32 = b
                     .parse()
-                    .map_err(|_| format!("unit `{s}`: `{b}` is not an integer power"))?;
+                    .map_err(|_| UnitError(format!("unit `{s}`: `{b}` is not an integer power")))?;
                 if p.abs() > 64 {
-                    return Err(format!("unit `{s}`: the power {p} is out of range (|power| ≤ 64)"));
+                    return Err(UnitError(format!("unit `{s}`: the power {p} is out of range (|power| ≤ 64)")));
                 }
                 (a.trim(), p)
             }
             None => (t, 1),
         };
         let d = unit_symbol(sym).ok_or_else(|| {
-            format!(
-                "unit `{s}`: unknown unit `{sym}` (use unprefixed SI units: kg, m, s, N, J, W, Pa, Hz, rad)"
-            )
+            UnitError(format!("unit `{s}`: unknown unit `{sym}` (use unprefixed SI units: kg, m, s, N, J, W, Pa, Hz, rad)"))
         })?;
         let d = d.powi(pow);
         *dim = if divide { *dim / d } else { *dim * d };

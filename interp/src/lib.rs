@@ -151,7 +151,7 @@ impl RuntimeModel {
     /// # Errors
     /// When a derived expression names something that is not a state,
     /// input or parameter (an internal inconsistency).
-    pub fn new(d: &Derivation) -> Result<RuntimeModel, String> {
+    pub fn new(d: &Derivation) -> Result<RuntimeModel, RuntimeModelError> {
         Self::build(Description::of(d))
     }
 
@@ -166,8 +166,8 @@ impl RuntimeModel {
     ///
     /// # Errors
     /// A message naming what is missing or malformed.
-    pub fn from_json(text: &str) -> Result<RuntimeModel, String> {
-        Self::build(file::read(text)?)
+    pub fn from_json(text: &str) -> Result<RuntimeModel, RuntimeModelError> {
+        Self::build(file::read(text).map_err(RuntimeModelError::File)?)
     }
 
     /// The number of tape operations (and loads) a call of `rhs` and of
@@ -177,13 +177,13 @@ impl RuntimeModel {
         [self.inner.rhs.len(), self.inner.all.len()]
     }
 
-    fn build(desc: Description) -> Result<RuntimeModel, String> {
+    fn build(desc: Description) -> Result<RuntimeModel, RuntimeModelError> {
         let (nq, nu) = (desc.nq, desc.nu);
         let prog = &desc.program;
         let names = |k: usize| -> Vec<String> { desc.vars[k].iter().map(|v| v.name.clone()).collect() };
         let (x_names, u_names, p_names) = (names(1), names(2), names(3));
         if x_names.len() != 2 * nq || u_names.len() != nu || p_names.len() != desc.defaults.len() || prog.mass_matrix.len() != nq || prog.r.len() != nq || prog.input_matrix.len() != nq {
-            return Err(format!("model `{}`: the sizes of its states, inputs, parameters and equations disagree", desc.name));
+            return Err(RuntimeModelError::Sizes { model: desc.name.clone() });
         }
         let slot = move |s: &str| -> Option<Slot> {
             let idx = |v: &[String]| v.iter().position(|n| n == s).and_then(|i| u32::try_from(i).ok());
@@ -197,7 +197,7 @@ impl RuntimeModel {
         for v in prog.dmass_dq.iter().flatten().chain(&prog.dr_dq).chain(&prog.dr_dqd).chain(&prog.input_matrix) {
             all_roots.extend(v);
         }
-        let bad = |e: lagrangen_ir::UnknownVar| e.to_string();
+        let bad = RuntimeModelError::UnknownName;
         let rhs = tape.plan(&rhs_roots).map_err(bad)?;
         let all = tape.plan(&all_roots).map_err(bad)?;
         let mass = tape.plan(&tri).map_err(bad)?;
@@ -371,6 +371,25 @@ impl Inner {
             }
         });
     }
+}
+
+/// Why a run-time model could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeModelError {
+    /// A lowered expression names something that is not a state, an input
+    /// or a parameter (an inconsistency of the derivation).
+    #[error(transparent)]
+    UnknownName(#[from] lagrangen_ir::UnknownVar),
+    /// The sizes of the states, inputs, parameters and equations disagree.
+    #[error("model `{model}`: the sizes of its states, inputs, parameters and equations disagree")]
+    Sizes {
+        /// The model's name.
+        model: String,
+    },
+    /// A run-time model file ([`RuntimeModel::from_json`]) is malformed:
+    /// the message names the key.
+    #[error("{0}")]
+    File(String),
 }
 
 /// Why parameter values were refused.

@@ -300,9 +300,9 @@ fn the_model_file_reads_back_bit_for_bit_and_damage_is_refused() {
         damaged.push((d, "name"));
         for (d, key) in damaged {
             let e = RuntimeModel::from_json(&d.to_string()).expect_err(key);
-            assert!(e.contains(key), "{file}: damaging `{key}` gave `{e}`");
+            assert!(matches!(&e, lagrangen_interp::RuntimeModelError::File(m) if m.contains(key)), "{file}: damaging `{key}` gave `{e}`");
         }
-        assert!(RuntimeModel::from_json(&text[..text.len() / 2]).unwrap_err().contains("not JSON"));
+        assert!(RuntimeModel::from_json(&text[..text.len() / 2]).unwrap_err().to_string().contains("not JSON"));
         let mut d = v.clone();
         d["vars"][0][0][2] = "crank\u{1b}[31m angle \u{202e}".into();
         let inert = RuntimeModel::from_json(&d.to_string()).unwrap();

@@ -46,7 +46,7 @@ fn symbolica_thread() -> Result<&'static Mutex<mpsc::Sender<Job>>, Unavailable> 
     static SYMBOLICA_THREAD: OnceLock<Result<Mutex<mpsc::Sender<Job>>, Unavailable>> = OnceLock::new();
     SYMBOLICA_THREAD
         .get_or_init(|| {
-            crate::queue::acquire().map_err(Unavailable)?;
+            crate::queue::acquire().map_err(|e| Unavailable(e.to_string()))?;
             let (tx, rx) = mpsc::channel::<Job>();
             std::thread::Builder::new()
                 .name("symbolica".into())

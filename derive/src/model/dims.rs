@@ -36,11 +36,23 @@ pub fn symbol_dims(model: &Model) -> BTreeMap<String, Dim> {
     m
 }
 
+/// An expression whose terms disagree in their units, or that uses a
+/// name without one: the message names the inconsistent part.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct DimError(pub String);
+
+impl From<DimError> for String {
+    fn from(e: DimError) -> String {
+        e.0
+    }
+}
+
 /// The dimension of `e`, or a message naming the inconsistent part.
-pub fn dim_of(e: &Expr, dims: &BTreeMap<String, Dim>) -> Result<Dim, String> {
+pub fn dim_of(e: &Expr, dims: &BTreeMap<String, Dim>) -> Result<Dim, DimError> {
     match e {
         Expr::Num(_) => Ok(Dim::ONE),
-        Expr::Sym(s) => dims.get(s.as_str()).copied().ok_or_else(|| format!("`{s}` has no known unit")),
+        Expr::Sym(s) => dims.get(s.as_str()).copied().ok_or_else(|| DimError(format!("`{s}` has no known unit"))),
         Expr::Add(v) => {
             let mut first: Option<(Dim, &Expr)> = None;
             for t in v.iter() {
@@ -48,9 +60,9 @@ pub fn dim_of(e: &Expr, dims: &BTreeMap<String, Dim>) -> Result<Dim, String> {
                 match first {
                     None => first = Some((d, t)),
                     Some((d0, t0)) if d0 != d => {
-                        return Err(format!(
+                        return Err(DimError(format!(
                             "the term `{t}` has unit {d} but the term `{t0}` has unit {d0}; they cannot be added"
-                        ));
+                        )));
                     }
                     _ => {}
                 }
@@ -61,15 +73,15 @@ pub fn dim_of(e: &Expr, dims: &BTreeMap<String, Dim>) -> Result<Dim, String> {
         Expr::Pow(b, p) => {
             let d = dim_of(b, dims)?;
             d.pow_rational(p.num, p.den)
-                .ok_or_else(|| format!("`{b}` with unit {d} cannot be raised to the power {p}"))
+                .ok_or_else(|| DimError(format!("`{b}` with unit {d} cannot be raised to the power {p}")))
         }
         Expr::Fun(f, a) => {
             let d = dim_of(a, dims)?;
             if !d.is_dimensionless() {
-                return Err(format!(
+                return Err(DimError(format!(
                     "the argument of {} must be dimensionless, but `{a}` has unit {d}",
                     f.name()
-                ));
+                )));
             }
             Ok(Dim::ONE)
         }
@@ -95,7 +107,7 @@ pub fn expect_dim(
         if t.is_zero() {
             continue;
         }
-        let d = dim_of(t, dims).map_err(&fail)?;
+        let d = dim_of(t, dims).map_err(|e| fail(e.0))?;
         if d != want {
             return Err(fail(format!("{what} must have unit {want}, but the term `{t}` has unit {d}")));
         }

@@ -7,15 +7,23 @@
 
 use std::fmt::Write;
 
+/// A number of links outside 1..=64.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("--links must be between 1 and 64, got {links}")]
+pub struct PendulumError {
+    /// The number asked for.
+    pub links: usize,
+}
+
 /// The mechanism file (TOML text) of a planar pendulum of `links` uniform
 /// rods, angles absolute from the downward vertical, y up, gravity along −y.
 /// Rod i has mass `m<i>` = 1 kg, length `l<i>` = 1 m, CG at its midpoint and
 /// J = m·l²/12. Without a cart a torque `tau1` acts on rod 1; with a cart
 /// (mass `mc`, coordinate `s` on the rail) a force `f` pushes the cart and
 /// the rods hang from it.
-pub fn n_link_pendulum(links: usize, cart: bool) -> Result<String, String> {
+pub fn n_link_pendulum(links: usize, cart: bool) -> Result<String, PendulumError> {
     if !(1..=64).contains(&links) {
-        return Err(format!("--links must be between 1 and 64, got {links}"));
+        return Err(PendulumError { links });
     }
     let mut s = String::new();
     let name = if cart { format!("pendulum_cart_{links}") } else { format!("pendulum_{links}") };

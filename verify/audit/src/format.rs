@@ -144,27 +144,34 @@ fn one() -> String {
     "1".into()
 }
 
+/// A transcription file that cannot be read, is not valid TOML for the
+/// format, or refers to what it does not declare: the message names the
+/// file and the equation.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct FormatError(pub String);
+
 impl PaperFile {
-    pub fn load(path: &Path) -> Result<PaperFile, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        PaperFile::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<PaperFile, FormatError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FormatError(format!("{}: cannot read: {e}", path.display())))?;
+        PaperFile::parse(&text).map_err(|e| FormatError(format!("{}: {e}", path.display())))
     }
 
-    pub fn parse(text: &str) -> Result<PaperFile, String> {
-        let f: PaperFile = toml::from_str(text).map_err(|e| e.to_string())?;
+    pub fn parse(text: &str) -> Result<PaperFile, FormatError> {
+        let f: PaperFile = toml::from_str(text).map_err(|e| FormatError(e.to_string()))?;
         let mut seen = std::collections::BTreeSet::new();
         for e in &f.equation {
             if !seen.insert(e.id.clone()) {
-                return Err(format!("equation `{}` appears twice", e.id));
+                return Err(FormatError(format!("equation `{}` appears twice", e.id)));
             }
             if let Some(m) = &e.model
                 && !f.models.contains_key(m)
             {
-                return Err(format!("equation `{}`: unknown model `{m}`", e.id));
+                return Err(FormatError(format!("equation `{}`: unknown model `{m}`", e.id)));
             }
             for r in e.matrices.values() {
                 if !f.equation.iter().any(|x| &x.id == r) {
-                    return Err(format!("equation `{}`: refers to unknown equation `{r}`", e.id));
+                    return Err(FormatError(format!("equation `{}`: refers to unknown equation `{r}`", e.id)));
                 }
             }
         }

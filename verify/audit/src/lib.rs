@@ -211,7 +211,7 @@ impl std::error::Error for AuditError {}
 
 /// Runs the audit of `opts.paper` and writes the reports if `opts.out` is set.
 pub fn run(opts: &AuditOptions) -> Result<Audit, AuditError> {
-    let file = PaperFile::load(&opts.paper).map_err(AuditError)?;
+    let file = PaperFile::load(&opts.paper).map_err(|e| AuditError(e.0))?;
     let audit = audit(&file, &opts.root, &opts.paper.display().to_string())?;
     if let Some(out) = &opts.out {
         audit.write(out)?;
@@ -229,7 +229,7 @@ pub fn audit(file: &PaperFile, root: &Path, name: &str) -> Result<Audit, AuditEr
 
 /// Audits a transcription given as TOML text.
 pub fn audit_str(text: &str, root: &Path) -> Result<Audit, AuditError> {
-    let file = PaperFile::parse(text).map_err(AuditError)?;
+    let file = PaperFile::parse(text).map_err(|e| AuditError(e.0))?;
     audit(&file, root, "(text)")
 }
 
@@ -316,23 +316,40 @@ impl Audit {
     }
 }
 
+/// How `lagrangen audit` ends when it does not end well.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The audit could not run.
+    #[error(transparent)]
+    Audit(#[from] AuditError),
+    /// It ran and found disagreements (the exit status says so unless
+    /// `--report-only`).
+    #[error("{count} findings (see {})", report.display())]
+    Findings {
+        /// How many.
+        count: usize,
+        /// `audit.md`.
+        report: PathBuf,
+    },
+}
+
 /// `lagrangen audit`: runs the audit, prints the numbered findings on stdout,
 /// writes `audit.md` and `audit.json` into `out` (which the caller has
 /// claimed); an error when there are findings, unless `report_only`.
-pub fn cli(paper: Option<PathBuf>, out: &Path, report_only: bool) -> Result<(), String> {
+pub fn cli(paper: Option<PathBuf>, out: &Path, report_only: bool) -> Result<(), CliError> {
     let opts = AuditOptions {
         paper: paper.unwrap_or_else(|| PathBuf::from(DEFAULT_PAPER)),
         out: Some(out.to_path_buf()),
         ..Default::default()
     };
     eprintln!("auditing {} (deriving its models with symbolica)", opts.paper.display());
-    let audit = run(&opts).map_err(|e| e.to_string())?;
+    let audit = run(&opts)?;
     print!("{}", audit.text());
     eprintln!("wrote {} and {}", out.join("audit.md").display(), out.join("audit.json").display());
     if audit.findings.is_empty() || report_only {
         Ok(())
     } else {
-        Err(format!("{} findings (see {})", audit.findings.len(), out.join("audit.md").display()))
+        Err(CliError::Findings { count: audit.findings.len(), report: out.join("audit.md") })
     }
 }
 

@@ -25,30 +25,39 @@ pub const SWEPT: [&str; 6] = ["m2", "m3", "m4", "l2", "l3", "b"];
 /// The equilibrium the paper linearizes at, P = (−π/2, 0).
 pub const EQUILIBRIUM: &str = "p";
 
+/// A model that is not the paper's engine: what it lacks.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("model `{model}` {lacks}")]
+pub struct NotTheEngine {
+    /// The model's name.
+    pub model: String,
+    /// What it has instead of what the study needs, as a phrase after the name.
+    pub lacks: String,
+}
+
 /// Checks that `m` has what the study needs (see the module documentation).
 ///
 /// # Errors
-/// A message naming the model and what it lacks.
-pub fn check<M: Mechanism>(m: &M) -> Result<(), String> {
-    let name = m.name();
+/// The model and what it lacks.
+pub fn check<M: Mechanism>(m: &M) -> Result<(), NotTheEngine> {
+    let lacks = |lacks: String| NotTheEngine { model: m.name().to_string(), lacks };
     if m.nq() != 1 {
-        return Err(format!("model `{name}` has {} coordinates; the paper study needs one, the crank angle", m.nq()));
+        return Err(lacks(format!("has {} coordinates; the paper study needs one, the crank angle", m.nq())));
     }
     let inputs: Vec<&str> = (0..m.nu()).filter_map(|i| m.variable(Kind::Input, i)).map(|v| v.name).collect();
     if inputs != INPUTS {
-        return Err(format!("model `{name}` has the inputs [{}]; the paper study needs [{}], in this order", inputs.join(", "), INPUTS.join(", ")));
+        return Err(lacks(format!("has the inputs [{}]; the paper study needs [{}], in this order", inputs.join(", "), INPUTS.join(", "))));
     }
     let p = m.default_params();
     for s in SWEPT {
         if p.get(s).is_none() {
-            return Err(format!("model `{name}` has no parameter `{s}`, which the parametric study varies"));
+            return Err(lacks(format!("has no parameter `{s}`, which the parametric study varies")));
         }
     }
     let mut q = [0.0];
-    m.equilibrium(EQUILIBRIUM, &p, &mut q)
-        .map_err(|_| format!("model `{name}` has no equilibrium `{EQUILIBRIUM}`; the paper linearizes at P = (-pi/2, 0)"))?;
+    m.equilibrium(EQUILIBRIUM, &p, &mut q).map_err(|_| lacks(format!("has no equilibrium `{EQUILIBRIUM}`; the paper linearizes at P = (-pi/2, 0)")))?;
     if (q[0] + PI / 2.0).abs() > 1e-12 {
-        return Err(format!("model `{name}`: its equilibrium `{EQUILIBRIUM}` is at theta = {}, not at -pi/2 as the paper's P", q[0]));
+        return Err(lacks(format!("has its equilibrium `{EQUILIBRIUM}` at theta = {}, not at -pi/2 as the paper's P", q[0])));
     }
     Ok(())
 }

@@ -328,15 +328,15 @@ impl Progress {
 /// leaves the model's domain (the message names the run, the time and the
 /// state), or a file cannot be written. Files already written are kept.
 pub fn run<M: Engine>(engine: &M, opts: &Options<M::Params>) -> Result<Outcome, PaperError> {
-    engine::check(engine).map_err(|message| PaperError { message, files: Vec::new() })?;
-    let mut out = report::Out::new(&opts.out).map_err(|e| PaperError { message: e, files: Vec::new() })?;
+    engine::check(engine).map_err(|e| PaperError { message: e.to_string(), files: Vec::new() })?;
+    let mut out = report::Out::new(&opts.out).map_err(|e| PaperError { message: e.to_string(), files: Vec::new() })?;
     let progress = Progress { on: opts.progress, start: Instant::now() };
     match compute(engine, opts, &mut out, &progress) {
         Ok(results) => {
             progress.say("writing figures, CSV files and the report");
             let t = Instant::now();
             let mut results = results;
-            report::write_all(&mut out, &mut results, t).map_err(|message| PaperError { message, files: out.files.clone() })?;
+            report::write_all(&mut out, &mut results, t).map_err(|e| PaperError { message: e.to_string(), files: out.files.clone() })?;
             progress.say(&format!("done: {} files in {}", out.files.len(), opts.out.display()));
             Ok(Outcome { checks: results.checks.clone(), files: out.files.clone(), summary: report::summary(&results) })
         }

@@ -10,5 +10,8 @@
 //!
 //! The numerics are `lagrangen-numerics`, the figures `lagrangen-plot`.
 
+mod error;
 pub mod lqr;
 pub mod simulate;
+
+pub use error::StudyError;

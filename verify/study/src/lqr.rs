@@ -14,6 +14,8 @@
 //! the effort reported is the actuator's torque or force itself.
 
 use lagrangen_runtime::{Kind, Mechanism, Parameters};
+
+use crate::StudyError;
 use nalgebra::DMatrix;
 
 use lagrangen_numerics::ode::{self, AdaptiveOptions};
@@ -43,20 +45,21 @@ pub struct Design {
 
 /// Designs the LQR of `model` at equilibrium `at` for `inputs` with
 /// weights `q` (nx × nx) and `r` (m × m).
-pub fn design<M: Mechanism>(model: &M, p: &M::Params, at: &str, inputs: &[usize], q: DMatrix<f64>, r: DMatrix<f64>) -> Result<Design, String> {
+pub fn design<M: Mechanism>(model: &M, p: &M::Params, at: &str, inputs: &[usize], q: DMatrix<f64>, r: DMatrix<f64>) -> Result<Design, StudyError> {
     let (n, nx, nu) = (model.nq(), model.nx(), model.nu());
     let mut qs = vec![0.0; n];
-    model.equilibrium(at, p, &mut qs).map_err(|_| {
+    let unknown = || {
         let names: Vec<&str> = (0..model.count(Kind::Equilibrium)).filter_map(|i| model.variable(Kind::Equilibrium, i)).map(|v| v.name).collect();
-        format!("`{at}` is not an equilibrium of `{}`; its equilibria are {}", model.name(), if names.is_empty() { "none".into() } else { names.join(", ") })
-    })?;
+        StudyError::UnknownEquilibrium { name: at.to_string(), model: model.name().to_string(), known: if names.is_empty() { "none".into() } else { names.join(", ") } }
+    };
+    model.equilibrium(at, p, &mut qs).map_err(|_| unknown())?;
     let (mut a, mut b) = (vec![0.0; nx * nx], vec![0.0; nx * nu]);
-    model.linearize(at, p, &mut a, &mut b).map_err(|e| e.to_string())?;
+    model.linearize(at, p, &mut a, &mut b).map_err(|_| unknown())?;
     let a = DMatrix::from_row_slice(nx, nx, &a);
     let b_all = DMatrix::from_row_slice(nx, nu, &b);
     let b = DMatrix::from_fn(nx, inputs.len(), |i, j| b_all[(i, inputs[j])]);
     let rank = riccati::controllability_rank(&a, &b, 1e-9);
-    let lqr = riccati::care(&a, &b, &q, &r).map_err(|e| format!("no stabilizing LQR at `{at}`: {e} (controllability rank {rank} of {nx})"))?;
+    let lqr = riccati::care(&a, &b, &q, &r).map_err(|source| StudyError::NoLqr { at: at.to_string(), source, rank, states: nx })?;
     let mut x_eq = qs;
     x_eq.extend(std::iter::repeat_n(0.0, n));
     Ok(Design { at: at.to_string(), x_eq, inputs: inputs.to_vec(), a, b, q, r, controllability_rank: rank, lqr })
@@ -117,7 +120,7 @@ impl Reference {
 
 /// Runs the nonlinear closed loop of `model` (parameters `p`, which may
 /// differ from the design's) under the fixed gain of `design`.
-pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: &[f64], reference: &Reference, t_end: f64, samples: usize) -> Result<Run, String> {
+pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: &[f64], reference: &Reference, t_end: f64, samples: usize) -> Result<Run, StudyError> {
     let (nx, nu) = (model.nx(), model.nu());
     let k = &design.lqr.k;
     let control = move |t: f64, x: &[f64]| -> Vec<f64> {
@@ -160,7 +163,7 @@ pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: 
         t_end,
         &opts,
     )
-    .map_err(|e| e.to_string())?;
+    ?;
     let x_ref = sol.t.iter().map(|&t| reference.at(t)).collect();
     let u = sol.t.iter().zip(&sol.x).map(|(&t, x)| control(t, x)).collect();
     Ok(Run { t: sol.t, x: sol.x, x_ref, u, stats: sol.stats })

@@ -24,6 +24,8 @@ use lagrangen_plot::{Figure, Panel, Series};
 use lagrangen_numerics::timefn::TimeFn;
 use lagrangen_report::Table;
 
+use crate::StudyError;
+
 /// The integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -102,16 +104,16 @@ pub fn simulate<M: Mechanism + Sync>(
     x0: &[f64],
     inputs: &[TimeFn],
     opts: &SimOptions,
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, StudyError> {
     let (n, nx, nu) = (model.nq(), model.nx(), model.nu());
     if x0.len() != nx {
-        return Err(format!("the initial state has {} entries, the model has {nx} states", x0.len()));
+        return Err(StudyError::InitialState { got: x0.len(), want: nx });
     }
     if inputs.len() != nu {
-        return Err(format!("{} input signals for a model with {nu} inputs", inputs.len()));
+        return Err(StudyError::Inputs { got: inputs.len(), want: nu });
     }
     if !(opts.t_end > 0.0 && opts.t_end.is_finite()) {
-        return Err(format!("the end time must be positive and finite, not {}", opts.t_end));
+        return Err(StudyError::EndTime(opts.t_end));
     }
     let samples = opts.samples.max(2);
     let grid: Vec<f64> = (0..samples).map(|k| opts.t_end * k as f64 / (samples - 1) as f64).collect();
@@ -143,7 +145,7 @@ pub fn simulate<M: Mechanism + Sync>(
             ode::radau5_segmented(rhs, jac, 0.0, x0, opts.t_end, &aopts)
         }
     }
-    .map_err(|e| e.to_string())?;
+    ?;
     // The signals on the grid (at a switching time, the value after it).
     let u: Vec<Vec<f64>> = sol.t.iter().map(|&t| inputs.iter().map(|f| f.at(t)).collect()).collect();
     let no = model.count(Kind::Output);
@@ -198,11 +200,11 @@ pub struct Written {
 /// Writes the trajectory (CSV with units), the outputs, the energy and the
 /// power balance, figures (SVG and PNG) and a short report (md and html)
 /// into `out`.
-pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setup: &[String], out: &Path) -> Result<Written, String> {
+pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setup: &[String], out: &Path) -> Result<Written, StudyError> {
     let mut files = Vec::new();
-    let mut put = |name: &str, bytes: &[u8]| -> Result<(), String> {
+    let mut put = |name: &str, bytes: &[u8]| -> Result<(), StudyError> {
         let path = out.join(name);
-        std::fs::write(&path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        std::fs::write(&path, bytes).map_err(|source| StudyError::Write { path: path.clone(), source })?;
         files.push(path);
         Ok(())
     };
@@ -251,8 +253,8 @@ pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setu
             .with(Series::new("dE/dt", traj.t.clone(), traj.energy_rate.clone()).dashed()),
     );
     let fig = Figure::new(format!("{}: simulation over {} s ({})", model.name(), opts.t_end, opts.method.name()), panels);
-    let svg = lagrangen_plot::render_svg(&fig).map_err(|e| e.to_string())?;
-    let png = lagrangen_plot::render_png(&fig).map_err(|e| e.to_string())?;
+    let svg = lagrangen_plot::render_svg(&fig)?;
+    let png = lagrangen_plot::render_png(&fig)?;
     put("simulation.svg", svg.as_bytes())?;
     put("simulation.png", &png)?;
     // Report.

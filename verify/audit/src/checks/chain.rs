@@ -49,7 +49,7 @@ impl<'a> Auditor<'a> {
         let (class, next) = equal_classes(mc, &members)?;
         let best = (0..next).max_by_key(|c| (class.iter().filter(|x| *x == c).count(), usize::MAX - c)).unwrap_or(0);
         let reference = class.iter().position(|c| *c == best).unwrap_or(0);
-        let units_of: Vec<Result<Dim, String>> = members.iter().map(|m| dim_of(m, &mc.dims)).collect();
+        let units_of: Vec<Result<Dim, String>> = members.iter().map(|m| dim_of(m, &mc.dims).map_err(String::from)).collect();
         for (i, m) in members.iter().enumerate() {
             let unit_ok = units_of[i].as_ref().is_ok_and(|d| *d == want);
             if !unit_ok {

@@ -33,7 +33,7 @@ impl Auditor<'_> {
                 match dim_of(v, &mc.dims) {
                     Ok(d) if d == want => {}
                     Ok(d) => bad.push((i, d.to_string())),
-                    Err(m) => bad.push((i, m)),
+                    Err(m) => bad.push((i, m.0)),
                 }
             }
             let whole = bad.len() > 1 && bad.len() == g.values.len() && bad.iter().all(|b| b.1 == bad[0].1);
@@ -115,7 +115,7 @@ impl Auditor<'_> {
                     if d.as_ref().is_ok_and(|d| *d == want) {
                         continue;
                     }
-                    let got = d.map(|d| d.to_string()).unwrap_or_else(|m| m);
+                    let got = d.map(|d| d.to_string()).unwrap_or_else(|m| m.0);
                     let entry = found.entry((g.name.clone(), lit.clone())).or_insert_with(|| (vec![], vec![], sy.clone(), unit.clone(), tid.clone(), got.clone()));
                     entry.0.push(i + 1);
                     entry.1.push(t.clone());

@@ -4,6 +4,8 @@
 //! acceleration) or N·m (a torque), as the column header says.
 
 use lagrangen_report::{Cell, Table};
+
+use super::ReportError;
 use std::f64::consts::PI;
 
 use lagrangen_runtime::Parameters;
@@ -28,7 +30,7 @@ fn u_unit<P>(run: &Run<P>) -> &'static str {
 
 /// Writes `<run>.csv`: t, θ, θ̇, and for a closed loop the reference, the
 /// errors and U; then F_g. Every `every`-th grid sample.
-fn trajectory_csv<P: Parameters>(out: &mut Out, run: &Run<P>, every: usize, u_unit: &str) -> Result<String, String> {
+fn trajectory_csv<P: Parameters>(out: &mut Out, run: &Run<P>, every: usize, u_unit: &str) -> Result<String, ReportError> {
     let name = format!("{}.csv", file_key(&run.name));
     let u = run.control();
     let fg = run.gas_force();
@@ -58,7 +60,7 @@ fn trajectory_csv<P: Parameters>(out: &mut Out, run: &Run<P>, every: usize, u_un
 }
 
 /// Every run's trajectory as CSV (the long explicit stiffness runs thinned).
-pub fn trajectories<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<(), String> {
+pub fn trajectories<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<(), ReportError> {
     for f4 in &r.fig4 {
         trajectory_csv(out, &f4.run, 1, "-")?;
     }
@@ -77,7 +79,7 @@ fn fig_view(key: &str, title: &str, caption: String, svg: String) -> FigView {
 }
 
 /// Fig. 4: the uncontrolled engine, in both ways of applying F_g.
-pub fn fig4<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<FigView, String> {
+pub fn fig4<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<FigView, ReportError> {
     let lim = |label: &str, v: f64| Series::new(label, vec![0.0, T_FIG], vec![v, v]).dashed();
     let p = &r.fig4[0];
     let o = &r.fig4[1];
@@ -131,7 +133,7 @@ fn closed_fig<P>(title: &str, vs: &[&Variant<P>]) -> Figure {
 }
 
 /// Figs. 5 and 6, and the steady error of every closed loop.
-pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, String> {
+pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, ReportError> {
     let mut figures = Vec::new();
     let fig5 = [r.variant("fig5_printed"), r.variant("fig5_deviation"), r.variant("fig5_deviation_gas")];
     let svg = out.figure("fig5", &closed_fig("Fig. 5: linear closed loop, U of eq. 23, x(0) = (0, 0)", &fig5))?;
@@ -186,7 +188,7 @@ fn one_at_a_time_table<P: Parameters>(study: &[OneAtATime<P>]) -> Table {
 
 /// The one-at-a-time study (both conventions of τ_u) and the l2 × m3 grid:
 /// CSV files and figures.
-pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, String> {
+pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, ReportError> {
     let sw = &r.sweep;
     let mut figures = Vec::new();
     let mut pa = Panel::new("(a) steady amplitude of e1 (half peak-to-peak), τ = M_nominal·U", "parameter change [%]", "amplitude of e1 [mrad]");
@@ -226,7 +228,7 @@ pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView
 }
 
 /// `stiffness.csv`: the work of every run of the stiffness comparison.
-pub fn stiffness_csv<P>(out: &mut Out, r: &Results<P>) -> Result<(), String> {
+pub fn stiffness_csv<P>(out: &mut Out, r: &Results<P>) -> Result<(), ReportError> {
     let mut table = Table::new([
         ("row (see report)", "1"),
         ("accepted steps", "1"),

@@ -21,6 +21,52 @@ mod view;
 pub use json::summary;
 pub use view::View;
 
+/// Why an output file could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// The output folder could not be created.
+    #[error("{}: cannot create the output folder: {source}", path.display())]
+    CreateFolder {
+        /// The folder.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// A file could not be written, or read back.
+    #[error("{}: cannot write: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// A figure could not be drawn (its data are invalid) or written.
+    #[error("figure {key}: {source}")]
+    Figure {
+        /// The figure's file key.
+        key: String,
+        /// What the plotting library said.
+        source: lagrangen_plot::PlotError,
+    },
+    /// A report template failed to render (a bug of lagrangen).
+    #[error("{file}: {message}")]
+    Template {
+        /// `report.md` or `report.html`.
+        file: &'static str,
+        /// What askama said.
+        message: String,
+    },
+    /// results.json could not be serialized (a bug of lagrangen).
+    #[error("results.json: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+impl From<ReportError> for String {
+    fn from(e: ReportError) -> String {
+        e.to_string()
+    }
+}
+
 /// The output folder and the files written into it.
 #[derive(Debug)]
 pub struct Out {
@@ -35,8 +81,8 @@ impl Out {
     ///
     /// # Errors
     /// When it cannot be created.
-    pub fn new(dir: &Path) -> Result<Out, String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the output folder: {e}", dir.display()))?;
+    pub fn new(dir: &Path) -> Result<Out, ReportError> {
+        std::fs::create_dir_all(dir).map_err(|source| ReportError::CreateFolder { path: dir.to_path_buf(), source })?;
         Ok(Out { dir: dir.to_path_buf(), files: Vec::new() })
     }
 
@@ -50,9 +96,9 @@ impl Out {
     ///
     /// # Errors
     /// When it cannot be written.
-    pub fn text(&mut self, name: &str, text: &str) -> Result<(), String> {
+    pub fn text(&mut self, name: &str, text: &str) -> Result<(), ReportError> {
         let p = self.dir.join(name);
-        std::fs::write(&p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+        std::fs::write(&p, text).map_err(|source| ReportError::Write { path: p.clone(), source })?;
         self.record(p);
         Ok(())
     }
@@ -62,7 +108,7 @@ impl Out {
     ///
     /// # Errors
     /// When it cannot be written.
-    pub fn csv(&mut self, name: &str, table: &Table) -> Result<(), String> {
+    pub fn csv(&mut self, name: &str, table: &Table) -> Result<(), ReportError> {
         self.text(name, &table.to_csv())
     }
 
@@ -70,24 +116,24 @@ impl Out {
     ///
     /// # Errors
     /// When the data are invalid or a file cannot be written.
-    pub fn figure(&mut self, key: &str, fig: &Figure) -> Result<String, String> {
+    pub fn figure(&mut self, key: &str, fig: &Figure) -> Result<String, ReportError> {
         let (svg, png) = (self.dir.join(format!("{key}.svg")), self.dir.join(format!("{key}.png")));
-        lagrangen_plot::write_svg_and_png(fig, &svg, &png).map_err(|e| format!("figure {key}: {e}"))?;
+        lagrangen_plot::write_svg_and_png(fig, &svg, &png).map_err(|source| ReportError::Figure { key: key.to_string(), source })?;
         self.record(svg.clone());
         self.record(png);
-        std::fs::read_to_string(&svg).map_err(|e| format!("{}: {e}", svg.display()))
+        std::fs::read_to_string(&svg).map_err(|source| ReportError::Write { path: svg, source })
     }
 
     /// Writes a heat map as `<key>.svg` and `<key>.png`; returns the SVG text.
     ///
     /// # Errors
     /// When the data are invalid or a file cannot be written.
-    pub fn heatmap(&mut self, key: &str, map: &Heatmap) -> Result<String, String> {
+    pub fn heatmap(&mut self, key: &str, map: &Heatmap) -> Result<String, ReportError> {
         let (svg, png) = (self.dir.join(format!("{key}.svg")), self.dir.join(format!("{key}.png")));
-        lagrangen_plot::write_heatmap_svg_and_png(map, &svg, &png).map_err(|e| format!("figure {key}: {e}"))?;
+        lagrangen_plot::write_heatmap_svg_and_png(map, &svg, &png).map_err(|source| ReportError::Figure { key: key.to_string(), source })?;
         self.record(svg.clone());
         self.record(png);
-        std::fs::read_to_string(&svg).map_err(|e| format!("{}: {e}", svg.display()))
+        std::fs::read_to_string(&svg).map_err(|source| ReportError::Write { path: svg, source })
     }
 }
 
@@ -138,14 +184,14 @@ fn gas_label(g: GasMode) -> &'static str {
 ///
 /// # Errors
 /// The first file that cannot be written or figure that cannot be drawn.
-pub fn write_all<P: Parameters>(out: &mut Out, r: &mut Results<P>, t_start: Instant) -> Result<(), String> {
+pub fn write_all<P: Parameters>(out: &mut Out, r: &mut Results<P>, t_start: Instant) -> Result<(), ReportError> {
     figures::trajectories(out, r)?;
     let mut figs = vec![figures::fig4(out, r)?];
     figs.extend(figures::closed_loops(out, r)?);
     figs.extend(figures::sweep(out, r)?);
     figures::stiffness_csv(out, r)?;
     r.timings.push(("figures and CSV files".into(), t_start.elapsed()));
-    out.text("results.json", &(serde_json::to_string_pretty(&json::results_json(r)).map_err(|e| e.to_string())? + "\n"))?;
+    out.text("results.json", &(serde_json::to_string_pretty(&json::results_json(r))? + "\n"))?;
     // The reports list themselves among the files.
     let mut files: Vec<String> = out.files.iter().filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect();
     for n in ["results.json", "report.md", "report.html"] {
@@ -154,9 +200,9 @@ pub fn write_all<P: Parameters>(out: &mut Out, r: &mut Results<P>, t_start: Inst
         }
     }
     let view = view::build(r, figs, files);
-    let md = MdReport { v: &view }.render().map_err(|e| format!("report.md: {e}"))?;
+    let md = MdReport { v: &view }.render().map_err(|e| ReportError::Template { file: "report.md", message: e.to_string() })?;
     out.text("report.md", &md)?;
-    let html = HtmlReport { v: &view }.render().map_err(|e| format!("report.html: {e}"))?;
+    let html = HtmlReport { v: &view }.render().map_err(|e| ReportError::Template { file: "report.html", message: e.to_string() })?;
     out.text("report.html", &html)
 }
 
