@@ -339,7 +339,7 @@ const CHECK_TOLERANCE: f64 = 1e-9;
 /// [0.8, 1.2] (so that equal default masses or lengths cannot hide a
 /// swapped index); `Err` says why it does not apply.
 pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -> Result<Lowering, String> {
-    let tree = d.tree.as_ref().map_err(|why| why.clone())?;
+    let tree = d.tree.as_ref().map_err(|why| why.to_string())?;
     let lowering = lower_recursive(d, tree, dag);
     check(d, dag, m, r, &lowering.qdd)?;
     Ok(lowering)

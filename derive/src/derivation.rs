@@ -81,7 +81,7 @@ pub struct Derivation {
     pub linearizations: Vec<Linearization>,
     /// The bodies as a tree of one-degree-of-freedom joints, for the
     /// recursive form of q̈ ([`crate::tree`]), or why they are not one.
-    pub tree: std::result::Result<KinematicTree, String>,
+    pub tree: std::result::Result<KinematicTree, NotATree>,
     /// Where the derivation spent its time.
     pub timings: Timings,
 }
@@ -130,6 +130,39 @@ pub struct KinematicTree {
     /// The generalized forces the tree's dynamics does not produce: Q − ∂V_s/∂q − ∂D/∂q̇,
     /// with V_s the potentials other than gravity (per coordinate unit: N or N·m).
     pub applied: Vec<Expr>,
+}
+
+/// Why the bodies do not form a [`KinematicTree`] ([`crate::tree`]): the
+/// first test of the recovery that they fail, with the names it concerns.
+/// Not an error: such a mechanism keeps the mass-matrix form. Its
+/// `Display`, beside the tests in [`crate::tree`], is the sentence that
+/// the generated docs quote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum NotATree {
+    /// Not one body per coordinate.
+    BodyCount { bodies: usize, coordinates: usize },
+    /// A body's mass or inertia depends on the coordinates.
+    VariableInertia { body: String },
+    /// Two bodies move with the same set of coordinates.
+    SameCoordinates { first: String, second: String },
+    /// No body moves with all of this body's coordinates but one.
+    NoParent { body: String },
+    /// More than one body does (a closed loop).
+    SeveralParents { body: String },
+    /// The body adds no coordinate, or more than one, to its parent's.
+    NoOwnCoordinate { body: String },
+    /// A coordinate is the own coordinate of two bodies.
+    SharedCoordinate { coordinate: String, first: String, second: String },
+    /// The angle relative to the parent is not linear in the coordinates
+    /// with rational coefficients.
+    NonlinearAngle { body: String },
+    /// The joint variable does not use the body's own coordinate.
+    JointWithoutOwn { body: String, coordinate: String },
+    /// The joint variable uses a coordinate that is not an ancestor's.
+    NotAnAncestor { body: String, coordinate: String },
+    /// The own coordinate's coefficient in the joint variable has no
+    /// reciprocal in 64-bit rationals.
+    NoReciprocal { body: String, coefficient: Rational, coordinate: String },
 }
 
 /// Wall time of the phases of [`crate::derive()`], for benchmarks (`lagrangen bench`).

@@ -135,6 +135,8 @@ fn equations_on_symbolica_thread(model: Model) -> Result<Derivation> {
         })
     });
 
+    let tree = crate::tree::kinematic_tree(&ctx, &gen_forces, &dissipative_forces)?;
+
     let mut d = Derivation {
         model: model.clone(),
         q,
@@ -162,10 +164,9 @@ fn equations_on_symbolica_thread(model: Model) -> Result<Derivation> {
         outputs,
         closed_form,
         linearizations: vec![],
-        tree: Err(String::new()),
+        tree,
         timings: Timings::default(),
     };
-    d.tree = crate::tree::kinematic_tree(&ctx, &d)?;
     ctx.within_limits(&Expr::zero())?;
     let simplify = ctx.simplify_time.get();
     d.timings = Timings {
