@@ -230,7 +230,7 @@ fn a_wrong_joint_fails_the_generators_check() {
             dag.lower(&rhs)
         })
         .collect();
-    let err = recursive::recursive_roots(&d, &mut dag, &m, &r).err().expect("the check refuses the wrong joint");
+    let err = recursive::recursive_roots(&d, &mut dag, &m, &r).err().expect("the check refuses the wrong joint").to_string();
     assert!(err.contains("disagrees with M⁻¹(Q − h)"), "{err}");
 }
 

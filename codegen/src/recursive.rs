@@ -30,6 +30,7 @@
 //! ([`KinematicTree::applied`]), and q̈ = A⁻¹ σ̈, both by substitution along
 //! the tree (A is triangular in tree order).
 
+use lagrangen_derive::derivation::NotATree;
 use lagrangen_derive::{Derivation, JointKind, KinematicTree};
 
 use crate::dag::{Dag, Id};
@@ -325,6 +326,34 @@ pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> L
     Lowering { qdd, s, ud, inv_d: inv_ds, offset: offs }
 }
 
+/// Why [`recursive_roots`] gives no recursive form; `Display` is the
+/// sentence that the doc comment of `rhs` quotes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NotApplicable {
+    /// The bodies do not form a kinematic tree.
+    NotATree(NotATree),
+    /// At a test state, entry `index` of the recursive q̈ (`recursive`)
+    /// disagrees with M⁻¹(Q − h) (`mass_matrix`).
+    Disagrees { index: usize, recursive: f64, mass_matrix: f64 },
+    /// M was not positive definite at any test state, so nothing was
+    /// compared.
+    NoTestState,
+}
+
+impl std::fmt::Display for NotApplicable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NotApplicable::NotATree(why) => write!(f, "{why}"),
+            NotApplicable::Disagrees { index, recursive, mass_matrix } => {
+                write!(f, "at a test state, its q̈[{index}] = {recursive:e} disagrees with M⁻¹(Q − h) = {mass_matrix:e}")
+            }
+            NotApplicable::NoTestState => f.write_str("M was not positive definite at any test state, so it could not be checked"),
+        }
+    }
+}
+
+impl std::error::Error for NotApplicable {}
+
 /// States at which the recursive form is checked against M⁻¹(Q − h).
 const CHECK_STATES: usize = 6;
 
@@ -338,8 +367,8 @@ const CHECK_TOLERANCE: f64 = 1e-9;
 /// values and the others with each parameter scaled by a random factor in
 /// [0.8, 1.2] (so that equal default masses or lengths cannot hide a
 /// swapped index); `Err` says why it does not apply.
-pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -> Result<Lowering, String> {
-    let tree = d.tree.as_ref().map_err(|why| why.to_string())?;
+pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -> Result<Lowering, NotApplicable> {
+    let tree = d.tree.as_ref().map_err(|why| NotApplicable::NotATree(why.clone()))?;
     let lowering = lower_recursive(d, tree, dag);
     check(d, dag, m, r, &lowering.qdd)?;
     Ok(lowering)
@@ -350,7 +379,7 @@ pub fn recursive_roots(d: &Derivation, dag: &mut Dag, m: &[Vec<Id>], r: &[Id]) -
 /// [−1, 1] per SI unit).
 // `!(err <= tol)` so that NaN fails the check.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Result<(), String> {
+fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Result<(), NotApplicable> {
     let n = d.nq();
     let params = d.model.param_values();
     let mut rng = lagrangen_runtime::rng::SplitMix64::new(0x5eed_ab1e);
@@ -396,16 +425,13 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
         for i in 0..n {
             let err = (v[qdd[i]] - z[i]).abs();
             if !(err <= CHECK_TOLERANCE * scale) {
-                return Err(format!(
-                    "at a test state, its q̈[{i}] = {:e} disagrees with M⁻¹(Q − h) = {:e}",
-                    v[qdd[i]], z[i]
-                ));
+                return Err(NotApplicable::Disagrees { index: i, recursive: v[qdd[i]], mass_matrix: z[i] });
             }
         }
         checked += 1;
     }
     if checked == 0 {
-        return Err("M was not positive definite at any test state, so it could not be checked".into());
+        return Err(NotApplicable::NoTestState);
     }
     Ok(())
 }
@@ -458,4 +484,29 @@ pub fn cholesky_solve_cost(n: usize) -> usize {
 /// and the acceleration (18).
 pub fn tree_solve_cost(n: usize) -> usize {
     39 * n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each reason reads as the sentence that the doc comment of `rhs`
+    /// quotes after "does not apply: ".
+    #[test]
+    fn reasons_read_as_sentences() {
+        let cases = [
+            (
+                NotApplicable::NotATree(NotATree::SeveralParents { body: "rod".into() }),
+                "body `rod` has several parents (a closed loop)",
+            ),
+            (
+                NotApplicable::Disagrees { index: 2, recursive: 1.5, mass_matrix: -0.25 },
+                "at a test state, its q̈[2] = 1.5e0 disagrees with M⁻¹(Q − h) = -2.5e-1",
+            ),
+            (NotApplicable::NoTestState, "M was not positive definite at any test state, so it could not be checked"),
+        ];
+        for (why, text) in cases {
+            assert_eq!(why.to_string(), text);
+        }
+    }
 }
