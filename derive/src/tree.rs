@@ -28,7 +28,8 @@ use std::collections::BTreeSet;
 use crate::algebra::expr::{Expr, Rational, inline_definitions};
 use crate::calculus::Ctx;
 use crate::derivation::{Joint, JointKind, KinematicTree, NotATree};
-use crate::error::Result;
+use crate::error::{ModelError, Result};
+use crate::model::Body;
 
 /// −e.
 fn neg(e: &Expr) -> Expr {
@@ -50,15 +51,55 @@ pub(crate) fn kinematic_tree(
     gen_forces: &[Expr],
     dissipative_forces: &[Expr],
 ) -> Result<std::result::Result<KinematicTree, NotATree>> {
-    let model = ctx.model;
-    let n = model.nq();
-    let bodies = &model.bodies;
+    match recover(ctx, gen_forces, dissipative_forces) {
+        Ok(tree) => Ok(Ok(tree)),
+        Err(Stop::NotATree(why)) => Ok(Err(why)),
+        Err(Stop::Failed(e)) => Err(e),
+    }
+}
+
+/// Why the recovery stops early: the first test that the bodies fail, or
+/// a failure of symbolica. One error type, so that `?` serves both.
+enum Stop {
+    NotATree(NotATree),
+    Failed(ModelError),
+}
+
+impl From<NotATree> for Stop {
+    fn from(why: NotATree) -> Stop {
+        Stop::NotATree(why)
+    }
+}
+
+impl From<ModelError> for Stop {
+    fn from(e: ModelError) -> Stop {
+        Stop::Failed(e)
+    }
+}
+
+/// [`kinematic_tree`], stopping at the first test that fails: one body per
+/// coordinate, rigid and distinct bodies ([`rigid_and_distinct`]), then
+/// the joints parents first ([`joints`]) and the forces the tree does not
+/// produce ([`applied_forces`]).
+fn recover(ctx: &Ctx<'_>, gen_forces: &[Expr], dissipative_forces: &[Expr]) -> Result<KinematicTree, Stop> {
+    let n = ctx.model.nq();
+    let bodies = &ctx.model.bodies;
     if bodies.len() != n {
-        return Ok(Err(NotATree::BodyCount { bodies: bodies.len(), coordinates: n }));
+        return Err(NotATree::BodyCount { bodies: bodies.len(), coordinates: n }.into());
     }
     ctx.at("body (the kinematic tree)");
-    // Coordinates each body moves with.
-    let sets: Vec<BTreeSet<usize>> = bodies
+    let sets = moved_coordinates(ctx);
+    rigid_and_distinct(ctx, &sets)?;
+    let joints = joints(ctx, &sets)?;
+    let applied = applied_forces(ctx, gen_forces, dissipative_forces)?;
+    Ok(KinematicTree { joints, applied })
+}
+
+/// The coordinates each body moves with: those its position and angle
+/// depend on (through definitions), by body.
+fn moved_coordinates(ctx: &Ctx<'_>) -> Vec<BTreeSet<usize>> {
+    ctx.model
+        .bodies
         .iter()
         .map(|b| {
             let mut s = coordinates_of(ctx, &b.position[0].expr);
@@ -66,17 +107,34 @@ pub(crate) fn kinematic_tree(
             s.extend(coordinates_of(ctx, &b.angle.expr));
             s
         })
-        .collect();
+        .collect()
+}
+
+/// Checks that every body's mass and inertia are free of the coordinates
+/// and that no two bodies move with the same coordinates (`sets`, by
+/// body); `Err` for the first body, in file order, that fails either.
+fn rigid_and_distinct(ctx: &Ctx<'_>, sets: &[BTreeSet<usize>]) -> std::result::Result<(), NotATree> {
+    let bodies = &ctx.model.bodies;
     for (b, body) in bodies.iter().enumerate() {
         let params_only = coordinates_of(ctx, &body.mass.expr).is_empty() && coordinates_of(ctx, &body.inertia.expr).is_empty();
         if !params_only {
-            return Ok(Err(NotATree::VariableInertia { body: body.name.clone() }));
+            return Err(NotATree::VariableInertia { body: body.name.clone() });
         }
         if let Some(o) = (0..b).find(|&o| sets[o] == sets[b]) {
-            return Ok(Err(NotATree::SameCoordinates { first: bodies[o].name.clone(), second: body.name.clone() }));
+            return Err(NotATree::SameCoordinates { first: bodies[o].name.clone(), second: body.name.clone() });
         }
     }
-    // Parents first: by the number of coordinates a body moves with.
+    Ok(())
+}
+
+/// The joints of the tree, parents first (the bodies by the number of
+/// coordinates they move with, `sets`): for each body its parent
+/// ([`parent_body`]), the one coordinate it adds to the parent's (its own,
+/// which no other body may own), its joint variable ([`joint_variable`])
+/// and its offset and axis ([`offset_and_axis`]).
+fn joints(ctx: &Ctx<'_>, sets: &[BTreeSet<usize>]) -> Result<Vec<Joint>, Stop> {
+    let bodies = &ctx.model.bodies;
+    let n = ctx.model.nq();
     let mut order: Vec<usize> = (0..bodies.len()).collect();
     order.sort_by_key(|&b| (sets[b].len(), b));
     let mut joint_of_body: Vec<Option<usize>> = vec![None; bodies.len()];
@@ -84,63 +142,24 @@ pub(crate) fn kinematic_tree(
     let mut joints: Vec<Joint> = Vec::with_capacity(n);
     for &b in &order {
         let body = &bodies[b];
-        let parent_body = if sets[b].len() == 1 {
-            None
-        } else {
-            let cands: Vec<usize> =
-                (0..bodies.len()).filter(|&p| sets[p].len() + 1 == sets[b].len() && sets[p].is_subset(&sets[b])).collect();
-            match cands.as_slice() {
-                [p] => Some(*p),
-                [] => return Ok(Err(NotATree::NoParent { body: body.name.clone() })),
-                _ => return Ok(Err(NotATree::SeveralParents { body: body.name.clone() })),
-            }
-        };
+        let parent_body = parent_body(bodies, sets, b)?;
         let parent = parent_body.map(|p| joint_of_body[p].expect("parents come first"));
         let inherited = parent_body.map(|p| sets[p].clone()).unwrap_or_default();
         let own = match sets[b].difference(&inherited).collect::<Vec<_>>().as_slice() {
             [k] => **k,
-            _ => return Ok(Err(NotATree::NoOwnCoordinate { body: body.name.clone() })),
+            _ => return Err(NotATree::NoOwnCoordinate { body: body.name.clone() }.into()),
         };
         if let Some(o) = owner[own] {
-            return Ok(Err(NotATree::SharedCoordinate {
+            return Err(NotATree::SharedCoordinate {
                 coordinate: ctx.q[own].clone(),
                 first: bodies[joints[o].body].name.clone(),
                 second: body.name.clone(),
-            }));
-        }
-        let (parent_angle, parent_pos) = match parent_body {
-            Some(p) => (bodies[p].angle.expr.clone(), [bodies[p].position[0].expr.clone(), bodies[p].position[1].expr.clone()]),
-            None => (Expr::zero(), [Expr::zero(), Expr::zero()]),
-        };
-        let rel_angle = ctx.simplify(&Expr::add(vec![body.angle.expr.clone(), neg(&parent_angle)]))?;
-        let grad = ctx.grad_q(&rel_angle)?;
-        let mut row: Vec<(usize, Rational)> = Vec::new();
-        for (k, g) in grad.iter().enumerate() {
-            match g.as_num() {
-                Some(r) if r.is_zero() => {}
-                Some(r) => row.push((k, r)),
-                None => return Ok(Err(NotATree::NonlinearAngle { body: body.name.clone() })),
             }
+            .into());
         }
-        let kind = if row.is_empty() { JointKind::Prismatic } else { JointKind::Revolute };
-        if row.is_empty() {
-            row.push((own, Rational::int(1)));
-        }
-        // σ_b may use b's own coordinate and its ancestors' only, and must use its own.
-        let a_own = match row.iter().find(|(k, _)| *k == own) {
-            Some((_, a)) => *a,
-            None => return Ok(Err(NotATree::JointWithoutOwn { body: body.name.clone(), coordinate: ctx.q[own].clone() })),
-        };
-        if let Some((k, _)) = row.iter().find(|(k, _)| *k != own && !inherited.contains(k)) {
-            return Ok(Err(NotATree::NotAnAncestor { body: body.name.clone(), coordinate: ctx.q[*k].clone() }));
-        }
-        let rel = |c: usize| ctx.simplify_sum(vec![body.position[c].expr.clone(), neg(&parent_pos[c])]);
-        let offset = [rel(0)?, rel(1)?];
-        let Some(inv) = a_own.recip().map(Expr::rat) else {
-            return Ok(Err(NotATree::NoReciprocal { body: body.name.clone(), coefficient: a_own, coordinate: ctx.q[own].clone() }));
-        };
-        let axis_of = |c: usize| ctx.dq(&offset[c], own).and_then(|g| ctx.simplify(&Expr::mul(vec![inv.clone(), g])));
-        let axis = [axis_of(0)?, axis_of(1)?];
+        let parent_body = parent_body.map(|p| &bodies[p]);
+        let JointVariable { kind, row, a_own } = joint_variable(ctx, body, parent_body, own, &inherited)?;
+        let (offset, axis) = offset_and_axis(ctx, body, parent_body, own, a_own)?;
         owner[own] = Some(joints.len());
         joint_of_body[b] = Some(joints.len());
         joints.push(Joint {
@@ -155,15 +174,98 @@ pub(crate) fn kinematic_tree(
             inertia: body.inertia.expr.clone(),
         });
     }
-    // The generalized forces that the tree does not produce itself: inputs,
-    // springs (−∂V_s/∂q) and damping (−∂D/∂q̇); gravity enters as the
-    // acceleration of the ground.
-    let springs = Expr::add(model.potentials.iter().map(|(_, p)| p.expr.clone()).collect());
+    Ok(joints)
+}
+
+/// The parent of body `b`: `None` (the ground) when it moves with one
+/// coordinate, else the one body that moves with all of its coordinates
+/// (`sets`, by body) but one.
+fn parent_body(bodies: &[Body], sets: &[BTreeSet<usize>], b: usize) -> std::result::Result<Option<usize>, NotATree> {
+    if sets[b].len() == 1 {
+        return Ok(None);
+    }
+    let cands: Vec<usize> = (0..bodies.len()).filter(|&p| sets[p].len() + 1 == sets[b].len() && sets[p].is_subset(&sets[b])).collect();
+    match cands.as_slice() {
+        [p] => Ok(Some(*p)),
+        [] => Err(NotATree::NoParent { body: bodies[b].name.clone() }),
+        _ => Err(NotATree::SeveralParents { body: bodies[b].name.clone() }),
+    }
+}
+
+/// A joint variable σ = Σ a_k q_k (see [`Joint::row`]).
+struct JointVariable {
+    kind: JointKind,
+    row: Vec<(usize, Rational)>,
+    /// The coefficient of the joint's own coordinate.
+    a_own: Rational,
+}
+
+/// The joint variable of `body` on `parent` (`None`: the ground), whose
+/// own coordinate is `own` and whose ancestors own `inherited`: σ = φ_b −
+/// φ_P, revolute, when that is linear in q with rational coefficients and
+/// not constant; σ = q_own, prismatic, when it is constant. σ must use the
+/// own coordinate, and no coordinate but the ancestors'.
+fn joint_variable(
+    ctx: &Ctx<'_>,
+    body: &Body,
+    parent: Option<&Body>,
+    own: usize,
+    inherited: &BTreeSet<usize>,
+) -> Result<JointVariable, Stop> {
+    let parent_angle = parent.map_or_else(Expr::zero, |p| p.angle.expr.clone());
+    let rel_angle = ctx.simplify(&Expr::add(vec![body.angle.expr.clone(), neg(&parent_angle)]))?;
+    let grad = ctx.grad_q(&rel_angle)?;
+    let mut row: Vec<(usize, Rational)> = Vec::new();
+    for (k, g) in grad.iter().enumerate() {
+        match g.as_num() {
+            Some(r) if r.is_zero() => {}
+            Some(r) => row.push((k, r)),
+            None => return Err(NotATree::NonlinearAngle { body: body.name.clone() }.into()),
+        }
+    }
+    let kind = if row.is_empty() { JointKind::Prismatic } else { JointKind::Revolute };
+    if row.is_empty() {
+        row.push((own, Rational::int(1)));
+    }
+    // σ_b may use b's own coordinate and its ancestors' only, and must use its own.
+    let a_own = match row.iter().find(|(k, _)| *k == own) {
+        Some((_, a)) => *a,
+        None => return Err(NotATree::JointWithoutOwn { body: body.name.clone(), coordinate: ctx.q[own].clone() }.into()),
+    };
+    if let Some((k, _)) = row.iter().find(|(k, _)| *k != own && !inherited.contains(k)) {
+        return Err(NotATree::NotAnAncestor { body: body.name.clone(), coordinate: ctx.q[*k].clone() }.into());
+    }
+    Ok(JointVariable { kind, row, a_own })
+}
+
+/// The offset r_b − r_P of `body` from `parent` (`None`: the ground's
+/// origin) and its axis ∂(r_b − r_P)/∂q_own / a_own ([`Joint::axis`]), for
+/// the own coordinate `own` with coefficient `a_own` in the joint variable.
+fn offset_and_axis(ctx: &Ctx<'_>, body: &Body, parent: Option<&Body>, own: usize, a_own: Rational) -> Result<([Expr; 2], [Expr; 2]), Stop> {
+    let parent_pos = match parent {
+        Some(p) => [p.position[0].expr.clone(), p.position[1].expr.clone()],
+        None => [Expr::zero(), Expr::zero()],
+    };
+    let rel = |c: usize| ctx.simplify_sum(vec![body.position[c].expr.clone(), neg(&parent_pos[c])]);
+    let offset = [rel(0)?, rel(1)?];
+    let Some(inv) = a_own.recip().map(Expr::rat) else {
+        return Err(NotATree::NoReciprocal { body: body.name.clone(), coefficient: a_own, coordinate: ctx.q[own].clone() }.into());
+    };
+    let axis_of = |c: usize| ctx.dq(&offset[c], own).and_then(|g| ctx.simplify(&Expr::mul(vec![inv.clone(), g])));
+    let axis = [axis_of(0)?, axis_of(1)?];
+    Ok((offset, axis))
+}
+
+/// The generalized forces that the tree does not produce itself, per
+/// coordinate: inputs Q (`gen_forces`), springs (−∂V_s/∂q) and damping
+/// (−∂D/∂q̇, `dissipative_forces`); gravity enters as the acceleration of
+/// the ground.
+fn applied_forces(ctx: &Ctx<'_>, gen_forces: &[Expr], dissipative_forces: &[Expr]) -> Result<Vec<Expr>> {
+    let springs = Expr::add(ctx.model.potentials.iter().map(|(_, p)| p.expr.clone()).collect());
     let spring_forces = ctx.grad_q(&springs)?;
-    let applied = (0..n)
+    (0..ctx.model.nq())
         .map(|i| ctx.simplify(&Expr::add(vec![gen_forces[i].clone(), neg(&spring_forces[i]), neg(&dissipative_forces[i])])))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(Ok(KinematicTree { joints, applied }))
+        .collect()
 }
 
 impl std::fmt::Display for NotATree {
