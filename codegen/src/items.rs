@@ -303,172 +303,226 @@ impl Conv {
     fn token(&mut self, toks: &mut [TokenTree], top: bool) -> usize {
         match &toks[0] {
             TokenTree::Ident(id) => {
-                let w = id.to_string();
-                self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
-                self.text(&w);
-                self.prev = if KEYWORDS.contains(&w.as_str()) { Prev::Keyword } else { Prev::Operand };
-                self.last_word = w;
+                self.word(id.to_string());
                 1
             }
             TokenTree::Literal(l) => {
-                self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
-                self.text(&l.to_string());
-                self.prev = Prev::Operand;
-                self.last_word.clear();
+                self.literal(&l.to_string());
                 1
             }
-            TokenTree::Group(g) => {
-                let before = self.prev;
-                let word = std::mem::take(&mut self.last_word);
-                let delimiter = g.delimiter();
-                let mut inner = take_group(&mut toks[0]);
-                if delimiter == Delimiter::Brace && top && !(before == Prev::Tight && word.is_empty()) {
-                    self.space_if(true);
-                    self.docs.push(Doc::Block(entries(&mut inner)));
-                } else {
-                    let use_tree = before == Prev::Tight && self.docs_end_with("::");
-                    let (open, close) = match delimiter {
-                        Delimiter::Parenthesis => ("(", ")"),
-                        Delimiter::Bracket => ("[", "]"),
-                        Delimiter::Brace if use_tree => ("{", "}"),
-                        Delimiter::Brace => ("{ ", " }"),
-                        Delimiter::None => ("", ""),
-                    };
-                    let brace = delimiter == Delimiter::Brace;
-                    self.space_if(before == Prev::Keyword || (brace && before == Prev::Operand));
-                    let elems = elements(&mut inner);
-                    let trailing = matches!(inner.last(), Some(TokenTree::Punct(p)) if p.as_char() == ',');
-                    // Broken, every element gets a comma: not for a block of
-                    // statements or `[x; n]`, and one parenthesized element
-                    // only if it is a one-tuple already.
-                    let breakable = !has_semicolon(&inner)
-                        && match elems.len() {
-                            0 => false,
-                            1 => delimiter != Delimiter::Parenthesis || trailing,
-                            _ => true,
-                        };
-                    if brace && inner.is_empty() {
-                        self.text("{}");
-                    } else {
-                        self.docs.push(Doc::Group { open, close, elems, breakable, trailing });
-                    }
-                }
-                self.prev = Prev::Operand;
+            TokenTree::Group(_) => {
+                self.group(&mut toks[0], top);
                 1
             }
-            TokenTree::Punct(p) => {
-                let c = p.as_char();
-                // A lifetime: `'static`.
-                if c == '\''
-                    && let Some(TokenTree::Ident(id)) = toks.get(1)
-                {
-                    self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
-                    self.text(&format!("'{id}"));
-                    self.prev = Prev::Operand;
-                    self.last_word.clear();
-                    return 2;
-                }
-                // Generic angle brackets.
-                if c == '<' && self.opens_generic() {
-                    self.generic += 1;
-                    self.text("<");
-                    self.prev = Prev::Tight;
-                    self.last_word.clear();
-                    return 1;
-                }
-                if c == '>' && self.generic > 0 {
-                    self.generic -= 1;
-                    if self.ends_with_space() {
-                        self.trim_space();
-                    }
-                    self.text(">");
-                    self.prev = Prev::Operand;
-                    self.last_word.clear();
-                    return 1;
-                }
-                let mut op = String::new();
-                let mut used = 0;
-                for t in toks {
-                    let TokenTree::Punct(p) = t else { break };
-                    // `>` inside generics closes one level at a time.
-                    if used > 0 && self.generic > 0 && p.as_char() == '>' && !matches!(op.as_str(), "-" | "=") {
-                        break;
-                    }
-                    op.push(p.as_char());
-                    used += 1;
-                    if p.spacing() == Spacing::Alone {
-                        break;
-                    }
-                }
-                let operand_before = self.prev == Prev::Operand;
-                let word = std::mem::take(&mut self.last_word);
-                let after_word = !word.is_empty();
-                match op.as_str() {
-                    "," | ";" => {
-                        self.text(&op);
-                        self.text(" ");
-                        self.prev = Prev::Open;
-                    }
-                    "::" => {
-                        // A path that starts with `::` after a keyword
-                        // (`use ::lagrangen_runtime`) keeps its space.
-                        self.space_if(self.prev == Prev::Keyword || word == "use");
-                        self.text(&op);
-                        self.prev = Prev::Tight;
-                    }
-                    "." | ".." | "..=" => {
-                        self.text(&op);
-                        self.prev = Prev::Tight;
-                    }
-                    "?" => {
-                        self.text("?");
-                        self.prev = Prev::Operand;
-                    }
-                    "!" if operand_before && after_word => {
-                        // A macro call.
-                        self.text("!");
-                        self.prev = Prev::Tight;
-                    }
-                    ":" => {
-                        self.text(": ");
-                        self.prev = Prev::Spaced;
-                    }
-                    "|" | "||" if self.closure || !operand_before => {
-                        if self.closure {
-                            // The end of a closure's parameters.
-                            self.trim_space();
-                            self.closure = false;
-                            self.text("| ");
-                            self.prev = Prev::Spaced;
-                        } else if op == "||" {
-                            self.space_if(self.prev == Prev::Keyword);
-                            self.text("|| ");
-                            self.prev = Prev::Spaced;
-                        } else {
-                            self.space_if(self.prev == Prev::Keyword);
-                            self.text("|");
-                            self.closure = true;
-                            self.prev = Prev::Tight;
-                        }
-                    }
-                    "-" | "&" | "!" | "*" | "&&" if !operand_before => {
-                        self.space_if(self.prev == Prev::Keyword);
-                        self.text(&op);
-                        self.prev = Prev::Tight;
-                    }
-                    "#" => {
-                        self.text("#");
-                        self.prev = Prev::Tight;
-                    }
-                    _ => {
-                        self.space_if(true);
-                        self.text(&op);
-                        self.text(" ");
-                        self.prev = Prev::Spaced;
-                    }
-                }
-                used
+            TokenTree::Punct(_) => self.punct(toks),
+        }
+    }
+
+    /// An identifier or keyword `w`, a space before it after an operand or
+    /// keyword.
+    fn word(&mut self, w: String) {
+        self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
+        self.text(&w);
+        self.prev = if KEYWORDS.contains(&w.as_str()) { Prev::Keyword } else { Prev::Operand };
+        self.last_word = w;
+    }
+
+    /// A literal, or a lifetime (`'static`): an operand, spaced as a word.
+    fn literal(&mut self, text: &str) {
+        self.space_if(matches!(self.prev, Prev::Operand | Prev::Keyword));
+        self.text(text);
+        self.prev = Prev::Operand;
+        self.last_word.clear();
+    }
+
+    /// The group `t`, whose tokens it takes ([`take_group`]): a brace group
+    /// at statement level (`top`) is a block of entries, unless it follows
+    /// tight punctuation (the `::` of a use tree, a macro's `!`); any other
+    /// group is a [`Doc::Group`] of its comma-separated elements
+    /// ([`Conv::delimited`]).
+    fn group(&mut self, t: &mut TokenTree, top: bool) {
+        let TokenTree::Group(g) = &*t else { unreachable!("group is called for a group") };
+        let delimiter = g.delimiter();
+        let before = self.prev;
+        let word = std::mem::take(&mut self.last_word);
+        let mut inner = take_group(t);
+        if delimiter == Delimiter::Brace && top && !(before == Prev::Tight && word.is_empty()) {
+            self.space_if(true);
+            self.docs.push(Doc::Block(entries(&mut inner)));
+        } else {
+            self.delimited(delimiter, before, &mut inner);
+        }
+        self.prev = Prev::Operand;
+    }
+
+    /// A group with `delimiter` and tokens `inner`, laid out inline, after
+    /// a token of kind `before`: spaced after a keyword (and a brace group
+    /// after an operand), `{ … }` with inner spaces except in a use tree,
+    /// and breakable when it has elements to break ([`Doc::Group`]).
+    fn delimited(&mut self, delimiter: Delimiter, before: Prev, inner: &mut [TokenTree]) {
+        let use_tree = before == Prev::Tight && self.docs_end_with("::");
+        let (open, close) = match delimiter {
+            Delimiter::Parenthesis => ("(", ")"),
+            Delimiter::Bracket => ("[", "]"),
+            Delimiter::Brace if use_tree => ("{", "}"),
+            Delimiter::Brace => ("{ ", " }"),
+            Delimiter::None => ("", ""),
+        };
+        let brace = delimiter == Delimiter::Brace;
+        self.space_if(before == Prev::Keyword || (brace && before == Prev::Operand));
+        let elems = elements(inner);
+        let trailing = matches!(inner.last(), Some(TokenTree::Punct(p)) if p.as_char() == ',');
+        // Broken, every element gets a comma: not for a block of
+        // statements or `[x; n]`, and one parenthesized element
+        // only if it is a one-tuple already.
+        let breakable = !has_semicolon(inner)
+            && match elems.len() {
+                0 => false,
+                1 => delimiter != Delimiter::Parenthesis || trailing,
+                _ => true,
+            };
+        if brace && inner.is_empty() {
+            self.text("{}");
+        } else {
+            self.docs.push(Doc::Group { open, close, elems, breakable, trailing });
+        }
+    }
+
+    /// The punctuation at `toks[0]`: a lifetime (two tokens), a generic
+    /// angle bracket, or an operator of one or more joint characters
+    /// ([`Conv::joint_operator`], [`Conv::operator`]); returns the number of
+    /// tokens used.
+    fn punct(&mut self, toks: &[TokenTree]) -> usize {
+        let TokenTree::Punct(p) = &toks[0] else { unreachable!("punct is called for punctuation") };
+        let c = p.as_char();
+        // A lifetime: `'static`.
+        if c == '\''
+            && let Some(TokenTree::Ident(id)) = toks.get(1)
+        {
+            self.literal(&format!("'{id}"));
+            return 2;
+        }
+        // Generic angle brackets.
+        if c == '<' && self.opens_generic() {
+            self.generic += 1;
+            self.text("<");
+            self.prev = Prev::Tight;
+            self.last_word.clear();
+            return 1;
+        }
+        if c == '>' && self.generic > 0 {
+            self.generic -= 1;
+            if self.ends_with_space() {
+                self.trim_space();
             }
+            self.text(">");
+            self.prev = Prev::Operand;
+            self.last_word.clear();
+            return 1;
+        }
+        let (op, used) = self.joint_operator(toks);
+        self.operator(&op);
+        used
+    }
+
+    /// The operator that starts at `toks[0]`: joint punctuation up to the
+    /// first that stands alone, except that inside generics a `>` closes
+    /// one level at a time (`>>` is two). Returns it and the number of
+    /// tokens it takes.
+    fn joint_operator(&self, toks: &[TokenTree]) -> (String, usize) {
+        let mut op = String::new();
+        let mut used = 0;
+        for t in toks {
+            let TokenTree::Punct(p) = t else { break };
+            // `>` inside generics closes one level at a time.
+            if used > 0 && self.generic > 0 && p.as_char() == '>' && !matches!(op.as_str(), "-" | "=") {
+                break;
+            }
+            op.push(p.as_char());
+            used += 1;
+            if p.spacing() == Spacing::Alone {
+                break;
+            }
+        }
+        (op, used)
+    }
+
+    /// The operator `op`, spaced by what it is: `,` and `;`, `::`, `.` and
+    /// the ranges, `?`, a macro's `!`, the `:` before a type or value, a
+    /// closure's bars ([`Conv::closure_bar`]), a prefix operator, an
+    /// attribute's `#`, or else a binary operator with a space either side.
+    fn operator(&mut self, op: &str) {
+        let operand_before = self.prev == Prev::Operand;
+        let word = std::mem::take(&mut self.last_word);
+        let after_word = !word.is_empty();
+        match op {
+            "," | ";" => {
+                self.text(op);
+                self.text(" ");
+                self.prev = Prev::Open;
+            }
+            "::" => {
+                // A path that starts with `::` after a keyword
+                // (`use ::lagrangen_runtime`) keeps its space.
+                self.space_if(self.prev == Prev::Keyword || word == "use");
+                self.text(op);
+                self.prev = Prev::Tight;
+            }
+            "." | ".." | "..=" => {
+                self.text(op);
+                self.prev = Prev::Tight;
+            }
+            "?" => {
+                self.text("?");
+                self.prev = Prev::Operand;
+            }
+            "!" if operand_before && after_word => {
+                // A macro call.
+                self.text("!");
+                self.prev = Prev::Tight;
+            }
+            ":" => {
+                self.text(": ");
+                self.prev = Prev::Spaced;
+            }
+            "|" | "||" if self.closure || !operand_before => self.closure_bar(op),
+            "-" | "&" | "!" | "*" | "&&" if !operand_before => {
+                self.space_if(self.prev == Prev::Keyword);
+                self.text(op);
+                self.prev = Prev::Tight;
+            }
+            "#" => {
+                self.text("#");
+                self.prev = Prev::Tight;
+            }
+            _ => {
+                self.space_if(true);
+                self.text(op);
+                self.text(" ");
+                self.prev = Prev::Spaced;
+            }
+        }
+    }
+
+    /// A `|` or `||` of a closure (not after an operand, or inside a
+    /// closure's parameters): the end of the parameters, a closure without
+    /// parameters (`|| `), or the start of the parameters.
+    fn closure_bar(&mut self, op: &str) {
+        if self.closure {
+            // The end of a closure's parameters.
+            self.trim_space();
+            self.closure = false;
+            self.text("| ");
+            self.prev = Prev::Spaced;
+        } else if op == "||" {
+            self.space_if(self.prev == Prev::Keyword);
+            self.text("|| ");
+            self.prev = Prev::Spaced;
+        } else {
+            self.space_if(self.prev == Prev::Keyword);
+            self.text("|");
+            self.closure = true;
+            self.prev = Prev::Tight;
         }
     }
 
