@@ -31,7 +31,7 @@
 //! the tree (A is triangular in tree order).
 
 use lagrangen_derive::derivation::NotATree;
-use lagrangen_derive::{Derivation, JointKind, KinematicTree};
+use lagrangen_derive::{Derivation, Joint, JointKind, KinematicTree};
 
 use crate::dag::{Dag, Id};
 
@@ -179,151 +179,237 @@ impl Lowering {
 
 /// The articulated-body algorithm for `tree`, lowered into `dag`. The
 /// variables are the coordinate, velocity, input and parameter names, as
-/// in [`Dag::lower`].
+/// in [`Dag::lower`]. The passes of the module doc, in order: τ from the
+/// applied forces, the velocities from the root, the articulated inertias
+/// from the leaves, σ̈ from the root, and q̈ = A⁻¹ σ̈.
 pub fn lower_recursive(d: &Derivation, tree: &KinematicTree, dag: &mut Dag) -> Lowering {
-    let n = d.nq();
-    let joints = &tree.joints;
     let qd: Vec<Id> = d.qd.iter().map(|s| dag.var(s)).collect();
     let applied: Vec<Id> = tree.applied.iter().map(|f| dag.lower(f)).collect();
     let gravity = d.model.gravity.as_ref().map(|(g, dir)| (dag.var(g), *dir));
     let mut o = Ops { dag };
     let zero = o.c(0.0);
+    let mut passes = Passes { o, joints: &tree.joints, zero };
+    let tau = passes.joint_forces(&applied);
+    let mut bodies = passes.velocities(&qd);
+    let art = passes.articulated(&mut bodies, &tau);
+    let sigma_dd = passes.joint_accelerations(gravity, &bodies, &art);
+    let qdd = passes.coordinate_accelerations(&sigma_dd);
+    Lowering { qdd, s: bodies.s, ud: art.ud, inv_d: art.inv_d, offset: bodies.offset }
+}
 
-    // Joint forces τ = A⁻ᵀ F, from the leaves: Aᵀ τ = F row by row.
-    let mut tau: Vec<Id> = vec![zero; n];
-    for j in (0..n).rev() {
-        let own = joints[j].own;
-        let mut acc = applied[own];
-        for i in j + 1..n {
-            if let Some((_, a)) = joints[i].row.iter().find(|(k, _)| *k == own) {
-                acc = o.sub_times(acc, *a, tau[i]);
-            }
-        }
-        let a_own = joints[j].row.iter().find(|(k, _)| *k == own).expect("own coordinate in row").1;
-        tau[j] = o.times(a_own.recip().expect("tree recovery inverted a_own"), acc);
-    }
+/// The passes of the articulated-body algorithm over one tree's `joints`
+/// (parents first), adding their nodes to the DAG; `zero` is its 0.
+struct Passes<'t, 'd> {
+    o: Ops<'d>,
+    joints: &'t [Joint],
+    zero: Id,
+}
 
-    // Root to leaves: offsets, motion subspaces, velocities, bias terms.
-    let mut offs: Vec<[Id; 2]> = Vec::with_capacity(n);
-    let mut s: Vec<Motion> = Vec::with_capacity(n);
-    let mut vel: Vec<Motion> = Vec::with_capacity(n);
-    let mut c: Vec<Motion> = Vec::with_capacity(n);
-    let mut ia: Vec<Inertia> = Vec::with_capacity(n);
-    let mut pa: Vec<Motion> = Vec::with_capacity(n);
-    for jt in joints {
-        let off = [o.dag.lower(&jt.offset[0]), o.dag.lower(&jt.offset[1])];
-        let axis = [o.dag.lower(&jt.axis[0]), o.dag.lower(&jt.axis[1])];
-        let sj = match jt.kind {
-            JointKind::Revolute => [o.c(1.0), axis[0], axis[1]],
-            JointKind::Prismatic => [zero, axis[0], axis[1]],
-        };
-        let mut sigma_dot = zero;
-        for (k, a) in &jt.row {
-            sigma_dot = o.sub_times(sigma_dot, -*a, qd[*k]);
-        }
-        let rel = o.scale(sj, sigma_dot);
-        // A root's velocity is its joint's: c = V ×ₘ V = 0.
-        let (v, cj) = match jt.parent {
-            Some(p) => {
-                let vp = o.move_motion(vel[p], off);
-                let v = o.vadd(vp, rel);
-                let cj = o.cross_m(v, rel);
-                (v, cj)
-            }
-            None => (rel, [zero; 3]),
-        };
-        let m = o.dag.lower(&jt.mass);
-        let jz = o.dag.lower(&jt.inertia);
-        let inertia = [[jz, zero, zero], [zero, m, zero], [zero, zero, m]];
-        let h = [o.mul(jz, v[0]), o.mul(m, v[1]), o.mul(m, v[2])];
-        let p = o.cross_f(v, h);
-        offs.push(off);
-        s.push(sj);
-        vel.push(v);
-        c.push(cj);
-        ia.push(inertia);
-        pa.push(p);
-    }
+/// Per joint, from the pass from the root ([`Passes::velocities`]), in
+/// the body's frame.
+struct Bodies {
+    /// d, from the parent's frame (m).
+    offset: Vec<[Id; 2]>,
+    /// The motion subspace S.
+    s: Vec<Motion>,
+    /// The velocity-product acceleration c = V ×ₘ S σ̇.
+    c: Vec<Motion>,
+    /// The inertia I = diag(J, m, m), made the articulated Iᴬ by
+    /// [`Passes::articulated`].
+    ia: Vec<Inertia>,
+    /// The bias force p = V ×* I V, made the articulated pᴬ by
+    /// [`Passes::articulated`].
+    pa: Vec<Motion>,
+}
 
-    // Leaves to root: articulated inertias and bias forces, with U/D and
-    // u/D formed once (they serve both passes), moved to the parent's
-    // frame by the force transform Xᵀ.
-    let mut ud: Vec<Motion> = vec![[zero; 3]; n];
-    let mut u_d: Vec<Id> = vec![zero; n];
-    let mut inv_ds: Vec<Id> = vec![zero; n];
-    for j in (0..n).rev() {
-        let u = o.mat_vec(&ia[j], s[j]);
-        let dj = o.dot(s[j], u);
-        let sp = o.dot(s[j], pa[j]);
-        let uj = o.sub(tau[j], sp);
-        let inv_d = {
-            let one = o.c(1.0);
-            o.dag.div(one, dj)
-        };
-        inv_ds[j] = inv_d;
-        ud[j] = o.scale(u, inv_d);
-        u_d[j] = o.mul(uj, inv_d);
-        if let Some(p) = joints[j].parent {
-            let mut ia_child = ia[j];
-            for a in 0..3 {
-                for b in a..3 {
-                    let t = o.mul(u[a], ud[j][b]);
-                    ia_child[a][b] = o.sub(ia[j][a][b], t);
-                    ia_child[b][a] = ia_child[a][b];
+/// Per joint, from the pass from the leaves ([`Passes::articulated`]).
+struct Articulated {
+    /// U/D, with U = Iᴬ S and D = Sᵀ U.
+    ud: Vec<Motion>,
+    /// u/D, with u = τ − Sᵀ pᴬ.
+    u_d: Vec<Id>,
+    /// 1/D.
+    inv_d: Vec<Id>,
+}
+
+impl Passes<'_, '_> {
+    /// The joint forces τ = A⁻ᵀ F for the applied generalized forces F
+    /// (by coordinate), from the leaves: Aᵀ τ = F row by row.
+    fn joint_forces(&mut self, applied: &[Id]) -> Vec<Id> {
+        let (o, joints) = (&mut self.o, self.joints);
+        let n = joints.len();
+        let mut tau: Vec<Id> = vec![self.zero; n];
+        for j in (0..n).rev() {
+            let own = joints[j].own;
+            let mut acc = applied[own];
+            for i in j + 1..n {
+                if let Some((_, a)) = joints[i].row.iter().find(|(k, _)| *k == own) {
+                    acc = o.sub_times(acc, *a, tau[i]);
                 }
             }
-            let ic = o.mat_vec(&ia_child, c[j]);
-            let uu_d = o.scale(u, u_d[j]);
-            let t = o.vadd(pa[j], ic);
-            let pa_child = o.vadd(t, uu_d);
-            let ia_moved = o.move_inertia(&ia_child, offs[j]);
-            let pa_moved = o.move_force(pa_child, offs[j]);
-            ia[p] = o.mat_add(&ia[p], &ia_moved);
-            pa[p] = o.vadd(pa[p], pa_moved);
+            let a_own = joints[j].row.iter().find(|(k, _)| *k == own).expect("own coordinate in row").1;
+            tau[j] = o.times(a_own.recip().expect("tree recovery inverted a_own"), acc);
         }
+        tau
     }
 
-    // Root to leaves: accelerations (gravity as the ground's acceleration,
-    // the same at every point).
-    let a0 = match gravity {
-        Some((g, [dx, dy])) => {
-            let (cx, cy) = (o.c(-dx), o.c(-dy));
-            [zero, o.mul(cx, g), o.mul(cy, g)]
+    /// From the root to the leaves, for the velocities `qd` (by
+    /// coordinate): each joint's offset and motion subspace, V = X V_P + S
+    /// σ̇ with σ̇ = Σ a_k q̇_k, c = V ×ₘ S σ̇ (0 for a root, whose velocity is
+    /// its joint's), and its body's inertia and bias force.
+    fn velocities(&mut self, qd: &[Id]) -> Bodies {
+        let (o, zero) = (&mut self.o, self.zero);
+        let n = self.joints.len();
+        let mut offs: Vec<[Id; 2]> = Vec::with_capacity(n);
+        let mut s: Vec<Motion> = Vec::with_capacity(n);
+        let mut vel: Vec<Motion> = Vec::with_capacity(n);
+        let mut c: Vec<Motion> = Vec::with_capacity(n);
+        let mut ia: Vec<Inertia> = Vec::with_capacity(n);
+        let mut pa: Vec<Motion> = Vec::with_capacity(n);
+        for jt in self.joints {
+            let off = [o.dag.lower(&jt.offset[0]), o.dag.lower(&jt.offset[1])];
+            let axis = [o.dag.lower(&jt.axis[0]), o.dag.lower(&jt.axis[1])];
+            let sj = match jt.kind {
+                JointKind::Revolute => [o.c(1.0), axis[0], axis[1]],
+                JointKind::Prismatic => [zero, axis[0], axis[1]],
+            };
+            let mut sigma_dot = zero;
+            for (k, a) in &jt.row {
+                sigma_dot = o.sub_times(sigma_dot, -*a, qd[*k]);
+            }
+            let rel = o.scale(sj, sigma_dot);
+            // A root's velocity is its joint's: c = V ×ₘ V = 0.
+            let (v, cj) = match jt.parent {
+                Some(p) => {
+                    let vp = o.move_motion(vel[p], off);
+                    let v = o.vadd(vp, rel);
+                    let cj = o.cross_m(v, rel);
+                    (v, cj)
+                }
+                None => (rel, [zero; 3]),
+            };
+            let m = o.dag.lower(&jt.mass);
+            let jz = o.dag.lower(&jt.inertia);
+            let inertia = [[jz, zero, zero], [zero, m, zero], [zero, zero, m]];
+            let h = [o.mul(jz, v[0]), o.mul(m, v[1]), o.mul(m, v[2])];
+            let p = o.cross_f(v, h);
+            offs.push(off);
+            s.push(sj);
+            vel.push(v);
+            c.push(cj);
+            ia.push(inertia);
+            pa.push(p);
         }
-        None => [zero; 3],
-    };
-    let mut acc: Vec<Motion> = Vec::with_capacity(n);
-    let mut sigma_dd: Vec<Id> = Vec::with_capacity(n);
-    for (j, jt) in joints.iter().enumerate() {
-        let base = match jt.parent {
-            Some(p) => o.move_motion(acc[p], offs[j]),
-            None => a0,
-        };
-        let a1 = o.vadd(base, c[j]);
-        // σ̈ = (u − Uᵀa')/D.
-        let ua = o.dot(ud[j], a1);
-        let sdd = o.sub(u_d[j], ua);
-        let ss = o.scale(s[j], sdd);
-        acc.push(o.vadd(a1, ss));
-        sigma_dd.push(sdd);
+        Bodies { offset: offs, s, c, ia, pa }
     }
 
-    // q̈ = A⁻¹ σ̈, from the root: row j of A q̈ = σ̈ gives q̈ of j's own coordinate.
-    let mut qdd: Vec<Id> = vec![zero; n];
-    for (j, jt) in joints.iter().enumerate() {
-        let mut acc = sigma_dd[j];
-        let mut a_own = None;
-        for (k, a) in &jt.row {
-            if *k == jt.own {
-                a_own = Some(*a);
-            } else {
-                acc = o.sub_times(acc, *a, qdd[*k]);
+    /// From the leaves to the root, for the joint forces `tau`: U = Iᴬ S,
+    /// D = Sᵀ U and u = τ − Sᵀ pᴬ of each joint, with U/D and u/D formed
+    /// once (they serve both this pass and the next), and its articulated
+    /// inertia and bias force added to its parent's
+    /// ([`Passes::add_to_parent`]).
+    fn articulated(&mut self, b: &mut Bodies, tau: &[Id]) -> Articulated {
+        let n = self.joints.len();
+        let zero = self.zero;
+        let mut ud: Vec<Motion> = vec![[zero; 3]; n];
+        let mut u_d: Vec<Id> = vec![zero; n];
+        let mut inv_ds: Vec<Id> = vec![zero; n];
+        for j in (0..n).rev() {
+            let o = &mut self.o;
+            let u = o.mat_vec(&b.ia[j], b.s[j]);
+            let dj = o.dot(b.s[j], u);
+            let sp = o.dot(b.s[j], b.pa[j]);
+            let uj = o.sub(tau[j], sp);
+            let inv_d = {
+                let one = o.c(1.0);
+                o.dag.div(one, dj)
+            };
+            inv_ds[j] = inv_d;
+            ud[j] = o.scale(u, inv_d);
+            u_d[j] = o.mul(uj, inv_d);
+            if let Some(p) = self.joints[j].parent {
+                self.add_to_parent(b, j, p, u, ud[j], u_d[j]);
             }
         }
-        let a_own = a_own.expect("own coordinate in row");
-        qdd[jt.own] = o.times(a_own.recip().expect("tree recovery inverted a_own"), acc);
+        Articulated { ud, u_d, inv_d: inv_ds }
     }
-    Lowering { qdd, s, ud, inv_d: inv_ds, offset: offs }
+
+    /// Joint `j`'s share of its parent `p`'s articulated inertia and bias
+    /// force, moved to the parent's frame by the force transform Xᵀ:
+    /// Iᴬ_P += Xᵀ(Iᴬ − U Uᵀ/D)X, pᴬ_P += Xᵀ(pᴬ + (Iᴬ − U Uᵀ/D) c + U u/D),
+    /// for U (`u`), U/D (`ud`) and u/D (`u_d`).
+    fn add_to_parent(&mut self, b: &mut Bodies, j: usize, p: usize, u: Motion, ud: Motion, u_d: Id) {
+        let o = &mut self.o;
+        let mut ia_child = b.ia[j];
+        for x in 0..3 {
+            for y in x..3 {
+                let t = o.mul(u[x], ud[y]);
+                ia_child[x][y] = o.sub(b.ia[j][x][y], t);
+                ia_child[y][x] = ia_child[x][y];
+            }
+        }
+        let ic = o.mat_vec(&ia_child, b.c[j]);
+        let uu_d = o.scale(u, u_d);
+        let t = o.vadd(b.pa[j], ic);
+        let pa_child = o.vadd(t, uu_d);
+        let ia_moved = o.move_inertia(&ia_child, b.offset[j]);
+        let pa_moved = o.move_force(pa_child, b.offset[j]);
+        b.ia[p] = o.mat_add(&b.ia[p], &ia_moved);
+        b.pa[p] = o.vadd(b.pa[p], pa_moved);
+    }
+
+    /// From the root to the leaves: a' = X a_P + c, σ̈ = (u − Uᵀ a')/D and
+    /// a = a' + S σ̈ of each joint, with gravity (its symbol and unit
+    /// direction) as the ground's acceleration a_0 = (0, −g d), the same at
+    /// every point. Returns σ̈, by joint.
+    fn joint_accelerations(&mut self, gravity: Option<(Id, [f64; 2])>, b: &Bodies, art: &Articulated) -> Vec<Id> {
+        let (o, zero) = (&mut self.o, self.zero);
+        let a0 = match gravity {
+            Some((g, [dx, dy])) => {
+                let (cx, cy) = (o.c(-dx), o.c(-dy));
+                [zero, o.mul(cx, g), o.mul(cy, g)]
+            }
+            None => [zero; 3],
+        };
+        let n = self.joints.len();
+        let mut acc: Vec<Motion> = Vec::with_capacity(n);
+        let mut sigma_dd: Vec<Id> = Vec::with_capacity(n);
+        for (j, jt) in self.joints.iter().enumerate() {
+            let base = match jt.parent {
+                Some(p) => o.move_motion(acc[p], b.offset[j]),
+                None => a0,
+            };
+            let a1 = o.vadd(base, b.c[j]);
+            // σ̈ = (u − Uᵀa')/D.
+            let ua = o.dot(art.ud[j], a1);
+            let sdd = o.sub(art.u_d[j], ua);
+            let ss = o.scale(b.s[j], sdd);
+            acc.push(o.vadd(a1, ss));
+            sigma_dd.push(sdd);
+        }
+        sigma_dd
+    }
+
+    /// q̈ = A⁻¹ σ̈, in the model's coordinate order, from the root: row j
+    /// of A q̈ = σ̈ gives q̈ of j's own coordinate.
+    fn coordinate_accelerations(&mut self, sigma_dd: &[Id]) -> Vec<Id> {
+        let o = &mut self.o;
+        let mut qdd: Vec<Id> = vec![self.zero; self.joints.len()];
+        for (j, jt) in self.joints.iter().enumerate() {
+            let mut acc = sigma_dd[j];
+            let mut a_own = None;
+            for (k, a) in &jt.row {
+                if *k == jt.own {
+                    a_own = Some(*a);
+                } else {
+                    acc = o.sub_times(acc, *a, qdd[*k]);
+                }
+            }
+            let a_own = a_own.expect("own coordinate in row");
+            qdd[jt.own] = o.times(a_own.recip().expect("tree recovery inverted a_own"), acc);
+        }
+        qdd
+    }
 }
 
 /// Why [`recursive_roots`] gives no recursive form; `Display` is the
