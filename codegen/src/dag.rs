@@ -107,8 +107,25 @@ pub fn emit_inline(dag: &lagrangen_ir::Dag, roots: &[Id]) -> Emitted {
     emit_with(dag, roots, false)
 }
 
+/// [`emit`] (`bind_roots`: every root gets a `let`) or [`emit_inline`]:
+/// the nodes reachable from `roots` in id order, which is dependency
+/// order, each a leaf, half of a `sin_cos` pair, or an expression of its
+/// children.
 fn emit_with(dag: &lagrangen_ir::Dag, roots: &[Id], bind_roots: bool) -> Emitted {
-    let n = dag.nodes.len();
+    let (uses, live) = use_counts(&dag.nodes, roots, bind_roots);
+    let trig_pairs = sin_cos_pairs(&dag.nodes, &live);
+    let mut e = Emitter::new(&dag.nodes, uses, trig_pairs);
+    for id in (0..dag.nodes.len()).filter(|&id| live[id]) {
+        e.node(id);
+    }
+    e.finish(roots)
+}
+
+/// How many times each node is used by the nodes reachable from `roots`
+/// (and once more per root when `bind_roots`), and whether it is
+/// reachable: a node used more than once is bound to a `let`.
+fn use_counts(nodes: &[Node], roots: &[Id], bind_roots: bool) -> (Vec<usize>, Vec<bool>) {
+    let n = nodes.len();
     let mut uses = vec![0usize; n];
     let mut live = vec![false; n];
     let mut stack: Vec<Id> = roots.to_vec();
@@ -118,133 +135,205 @@ fn emit_with(dag: &lagrangen_ir::Dag, roots: &[Id], bind_roots: bool) -> Emitted
             continue;
         }
         live[id] = true;
-        for_children(&dag.nodes[id], |c| stack.push(c));
+        for_children(&nodes[id], |c| stack.push(c));
     }
     if bind_roots {
         for &r in roots {
             uses[r] += 1;
         }
     }
-    // sin/cos pairs on the same argument, by argument.
-    let mut trig_pairs: Vec<(Option<Id>, Option<Id>)> = vec![(None, None); n];
+    (uses, live)
+}
+
+/// The reachable (`live`) `sin` and `cos` nodes, by argument: `[a]` is
+/// (sin a, cos a), each if there is one. A pair is emitted as one
+/// `sin_cos` call.
+fn sin_cos_pairs(nodes: &[Node], live: &[bool]) -> Vec<(Option<Id>, Option<Id>)> {
+    let mut pairs: Vec<(Option<Id>, Option<Id>)> = vec![(None, None); nodes.len()];
     for (id, _) in live.iter().enumerate().filter(|(_, l)| **l) {
-        match dag.nodes[id] {
-            Node::Fun(Func::Sin, a) => trig_pairs[a].0 = Some(id),
-            Node::Fun(Func::Cos, a) => trig_pairs[a].1 = Some(id),
+        match nodes[id] {
+            Node::Fun(Func::Sin, a) => pairs[a].0 = Some(id),
+            Node::Fun(Func::Cos, a) => pairs[a].1 = Some(id),
             _ => {}
         }
     }
-    let mut ops = OpCount::default();
-    // The tokens of each emitted node. A node used once is moved into its
-    // user; a node used more than once is bound to a `let` (or is a leaf),
-    // so its tokens are one identifier or literal and cheap to clone.
-    // Expressions are concatenated by moving streams, never by
-    // interpolating them into `quote!` (which copies every token of the
-    // interpolated stream, quadratic in the nesting depth).
-    let mut bound: Vec<Option<TokenStream>> = vec![None; n];
-    let mut stmts = Vec::new();
-    let mut vars = Vec::new();
-    let mut counter = 0usize;
-    let mut done_pairs = vec![false; n];
-    let (plus, minus, times, over) = (quote!(+), quote!(-), quote!(*), quote!(/));
-    for id in 0..n {
-        if !live[id] {
-            continue;
+    pairs
+}
+
+/// The state of one emission: the tokens of each emitted node, the `let`
+/// statements so far and the operations counted.
+///
+/// A node used once is moved into its user; a node used more than once is
+/// bound to a `let` (or is a leaf), so its tokens are one identifier or
+/// literal and cheap to clone. Expressions are concatenated by moving
+/// streams, never by interpolating them into `quote!` (which copies every
+/// token of the interpolated stream, quadratic in the nesting depth).
+struct Emitter<'a> {
+    nodes: &'a [Node],
+    uses: Vec<usize>,
+    trig_pairs: Vec<(Option<Id>, Option<Id>)>,
+    /// Per argument, whether its `sin_cos` pair has been emitted.
+    done_pairs: Vec<bool>,
+    bound: Vec<Option<TokenStream>>,
+    stmts: Vec<TokenStream>,
+    vars: Vec<String>,
+    /// The number of names introduced (`_t{k}`, `_s{k}`/`_c{k}`).
+    counter: usize,
+    ops: OpCount,
+    plus: TokenStream,
+    minus: TokenStream,
+    times: TokenStream,
+    over: TokenStream,
+}
+
+impl<'a> Emitter<'a> {
+    fn new(nodes: &'a [Node], uses: Vec<usize>, trig_pairs: Vec<(Option<Id>, Option<Id>)>) -> Emitter<'a> {
+        let n = nodes.len();
+        Emitter {
+            nodes,
+            uses,
+            trig_pairs,
+            done_pairs: vec![false; n],
+            bound: vec![None; n],
+            stmts: Vec::new(),
+            vars: Vec::new(),
+            counter: 0,
+            ops: OpCount::default(),
+            plus: quote!(+),
+            minus: quote!(-),
+            times: quote!(*),
+            over: quote!(/),
         }
-        let node = &dag.nodes[id];
-        match node {
+    }
+
+    /// Emits node `id`, whose children are emitted: a variable or constant
+    /// stands for itself, a `sin` or `cos` with a partner on the same
+    /// argument is one of the pair's names ([`Emitter::sin_cos`]), anything
+    /// else is its expression ([`Emitter::expression`]), bound to a `let`
+    /// when it is used more than once.
+    fn node(&mut self, id: Id) {
+        let nodes = self.nodes;
+        match &nodes[id] {
             Node::Var(s) => {
-                vars.push(s.clone());
+                self.vars.push(s.clone());
                 let i = ident(s);
-                bound[id] = Some(quote!(#i));
-                continue;
+                self.bound[id] = Some(quote!(#i));
+                return;
             }
             Node::Const(b) => {
-                bound[id] = Some(lit(f64::from_bits(*b)));
-                continue;
+                self.bound[id] = Some(lit(f64::from_bits(*b)));
+                return;
             }
             Node::Fun(Func::Sin | Func::Cos, a) => {
-                if let (Some(s), Some(c)) = trig_pairs[*a] {
-                    if !done_pairs[*a] {
-                        done_pairs[*a] = true;
-                        let arg = take(&mut bound, &uses, *a);
-                        let (si, ci) = (ident(&format!("_s{counter}")), ident(&format!("_c{counter}")));
-                        counter += 1;
-                        stmts.push(quote!(let (#si, #ci) = _m::sin_cos(#arg);));
-                        ops.trig += 1;
-                        bound[s] = Some(quote!(#si));
-                        bound[c] = Some(quote!(#ci));
-                    }
-                    continue;
+                if let (Some(s), Some(c)) = self.trig_pairs[*a] {
+                    self.sin_cos(*a, s, c);
+                    return;
                 }
             }
             _ => {}
         }
-        let mut b = |c: &Id| take(&mut bound, &uses, *c);
-        let paren = |c: &Id, t: TokenStream| -> TokenStream {
-            match dag.nodes[*c] {
-                Node::Add(_) | Node::Sub(..) | Node::Neg(_) if uses[*c] <= 1 => parenthesized(t),
-                Node::Mul(_) | Node::Div(..) if uses[*c] <= 1 => parenthesized(t),
-                Node::Const(bits) if f64::from_bits(bits) < 0.0 => parenthesized(t),
-                _ => t,
-            }
-        };
-        let expr = match node {
+        let expr = self.expression(&nodes[id]);
+        if self.uses[id] > 1 {
+            let t = ident(&format!("_t{}", self.counter));
+            self.counter += 1;
+            let mut stmt = quote!(let #t =);
+            stmt.extend([expr, quote!(;)]);
+            self.stmts.push(stmt);
+            self.bound[id] = Some(quote!(#t));
+        } else {
+            self.bound[id] = Some(expr);
+        }
+    }
+
+    /// `let (_s{k}, _c{k}) = _m::sin_cos(a);` for the nodes `s` = sin a and
+    /// `c` = cos a, the first time either is met.
+    fn sin_cos(&mut self, a: Id, s: Id, c: Id) {
+        if self.done_pairs[a] {
+            return;
+        }
+        self.done_pairs[a] = true;
+        let arg = self.child(a);
+        let (si, ci) = (ident(&format!("_s{}", self.counter)), ident(&format!("_c{}", self.counter)));
+        self.counter += 1;
+        self.stmts.push(quote!(let (#si, #ci) = _m::sin_cos(#arg);));
+        self.ops.trig += 1;
+        self.bound[s] = Some(quote!(#si));
+        self.bound[c] = Some(quote!(#ci));
+    }
+
+    /// The expression of an operation `node` on its emitted children, with
+    /// its operations counted.
+    fn expression(&mut self, node: &Node) -> TokenStream {
+        match node {
             Node::Add(v) => {
-                ops.adds += v.len() - 1;
-                let parts: Vec<TokenStream> = v.iter().map(&mut b).collect();
-                joined(parts, &plus)
+                self.ops.adds += v.len() - 1;
+                let parts: Vec<TokenStream> = v.iter().map(|&c| self.child(c)).collect();
+                joined(parts, &self.plus)
             }
             Node::Sub(a, c) => {
-                ops.adds += 1;
-                let x = b(a);
-                let y = paren(c, b(c));
-                joined([x, y], &minus)
+                self.ops.adds += 1;
+                let x = self.child(*a);
+                let y = self.operand(*c);
+                joined([x, y], &self.minus)
             }
             Node::Mul(v) => {
-                ops.muls += v.len() - 1;
-                let parts: Vec<TokenStream> = v.iter().map(|c| paren(c, b(c))).collect();
-                joined(parts, &times)
+                self.ops.muls += v.len() - 1;
+                let parts: Vec<TokenStream> = v.iter().map(|&c| self.operand(c)).collect();
+                joined(parts, &self.times)
             }
             Node::Div(a, c) => {
-                ops.divs += 1;
-                let x = paren(a, b(a));
-                let y = paren(c, b(c));
-                joined([x, y], &over)
+                self.ops.divs += 1;
+                let x = self.operand(*a);
+                let y = self.operand(*c);
+                joined([x, y], &self.over)
             }
             Node::Neg(a) => {
-                let mut t = minus.clone();
-                t.extend(paren(a, b(a)));
+                let mut t = self.minus.clone();
+                t.extend(self.operand(*a));
                 t
             }
             Node::Sqrt(a) => {
-                ops.sqrts += 1;
-                let x = b(a);
+                self.ops.sqrts += 1;
+                let x = self.child(*a);
                 call(quote!(_m::sqrt), x)
             }
             Node::Fun(f, a) => {
-                ops.trig += 1;
-                let x = b(a);
+                self.ops.trig += 1;
+                let x = self.child(*a);
                 let name = ident(f.name());
                 call(quote!(_m::#name), x)
             }
-            Node::Var(_) | Node::Const(_) => unreachable!(),
-        };
-        if uses[id] > 1 {
-            let t = ident(&format!("_t{counter}"));
-            counter += 1;
-            let mut stmt = quote!(let #t =);
-            stmt.extend([expr, quote!(;)]);
-            stmts.push(stmt);
-            bound[id] = Some(quote!(#t));
-        } else {
-            bound[id] = Some(expr);
+            Node::Var(_) | Node::Const(_) => unreachable!("leaves are emitted by `node`"),
         }
     }
-    vars.sort();
-    vars.dedup();
-    let outputs = roots.iter().map(|r| bound[*r].clone().expect("every root is emitted")).collect();
-    Emitted { stmts, outputs, ops, vars }
+
+    /// The tokens of child `c` ([`take`]).
+    fn child(&mut self, c: Id) -> TokenStream {
+        take(&mut self.bound, &self.uses, c)
+    }
+
+    /// The tokens of child `c` as an operand of `*`, `/`, `-` (right) or
+    /// unary minus: parenthesized when it is an inlined sum, difference,
+    /// negation, product or quotient, or a negative constant.
+    fn operand(&mut self, c: Id) -> TokenStream {
+        let t = self.child(c);
+        match self.nodes[c] {
+            Node::Add(_) | Node::Sub(..) | Node::Neg(_) if self.uses[c] <= 1 => parenthesized(t),
+            Node::Mul(_) | Node::Div(..) if self.uses[c] <= 1 => parenthesized(t),
+            Node::Const(bits) if f64::from_bits(bits) < 0.0 => parenthesized(t),
+            _ => t,
+        }
+    }
+
+    /// The result: the statements, one expression per root, the operation
+    /// count and the names of the variables used (sorted, once each).
+    fn finish(self, roots: &[Id]) -> Emitted {
+        let Emitter { stmts, mut vars, ops, bound, .. } = self;
+        vars.sort();
+        vars.dedup();
+        let outputs = roots.iter().map(|r| bound[*r].clone().expect("every root is emitted")).collect();
+        Emitted { stmts, outputs, ops, vars }
+    }
 }
 
 /// The tokens of an emitted child: moved out when the child is used once,
