@@ -280,9 +280,56 @@ fn sizes_and_names(d: &Derivation, it: &mut Items) {
     });
 }
 
-/// `Params`: the struct, `Default`, by-name `get`/`set`, `validate`, and
-/// the `Parameters` impl.
+/// `Params`: the struct and `Default` ([`params_struct`]), the ranges of
+/// the domain check, the inherent `get`, `set` ([`get_and_set`]) and
+/// `validate` ([`validate_fn`]), and the `Parameters` impl, which calls
+/// them.
 fn params(d: &Derivation, it: &mut Items) {
+    let params_struct = params_struct(d);
+    let ranges: Vec<TokenStream> = d
+        .model
+        .coordinates
+        .iter()
+        .map(|c| {
+            let (lo, hi) = c.sample_range();
+            let (lo, hi) = (lit(lo), lit(hi));
+            quote!([#lo, #hi])
+        })
+        .collect();
+    let (get_body, set_body) = get_and_set(d);
+    let validate = validate_fn(d);
+    it.items.push(quote! {
+        #params_struct
+
+        /// The coordinates' ranges `[low, high]` of the domain check (a full
+        /// turn for an angle without a declared range; 0 for a length
+        /// without one).
+        const _RANGES: [[f64; 2]; NQ] = [#(#ranges),*];
+
+        impl Params {
+            /// The value of parameter `name`, in its SI unit; `None` if the model has no such parameter.
+            pub fn get(&self, name: &str) -> Option<f64> { #get_body }
+
+            /// Sets parameter `name` to `value` (SI units). Refuses an unknown name
+            /// ([`ParamError::Unknown`](_rt::ParamError::Unknown)) and a value that
+            /// is not finite; [`Params::validate`] checks the values together.
+            pub fn set(&mut self, name: &str, value: f64) -> Result<(), _rt::ParamError<NQ>> { #set_body }
+
+            #validate
+        }
+
+        impl _rt::Parameters for Params {
+            type Error = _rt::ParamError<NQ>;
+            fn get(&self, name: &str) -> Option<f64> { Params::get(self, name) }
+            fn set(&mut self, name: &str, value: f64) -> Result<(), Self::Error> { Params::set(self, name, value) }
+            fn validate(&self) -> Result<(), Self::Error> { Params::validate(self) }
+        }
+    });
+}
+
+/// The struct `Params`, one documented `f64` field per parameter in the
+/// model file's order, and its `Default`, the model file's values.
+fn params_struct(d: &Derivation) -> TokenStream {
     let m = &d.model;
     let fields: Vec<TokenStream> = m
         .parameters
@@ -303,38 +350,73 @@ fn params(d: &Derivation, it: &mut Items) {
             quote!(#name: #v,)
         })
         .collect();
-    let names: Vec<&str> = m.parameters.iter().map(|p| p.name.as_str()).collect();
+    quote! {
+        /// The model parameters, in SI units. `Default` gives the model file's
+        /// values. Changing them needs no regeneration: `Params` is a run-time
+        /// value; only a change of structure (bodies, coordinates,
+        /// expressions) does.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Params { #(#fields)* }
+
+        impl Default for Params {
+            fn default() -> Self { Params { #(#defaults)* } }
+        }
+    }
+}
+
+/// The parameters' names, as string literals and as field names.
+fn param_names(d: &Derivation) -> (Vec<&str>, Vec<proc_macro2::Ident>) {
+    let names: Vec<&str> = d.model.parameters.iter().map(|p| p.name.as_str()).collect();
     let fids: Vec<proc_macro2::Ident> = names.iter().map(|n| ident(n)).collect();
-    let (get_body, set_body, finite) = if names.is_empty() {
-        (
+    (names, fids)
+}
+
+/// The blocks of `Params::get` and `Params::set`: a match on the name,
+/// `None` or `ParamError::Unknown` for a name that is not a parameter's
+/// (every name, for a model without parameters), and `set` refuses a value
+/// that is not finite.
+fn get_and_set(d: &Derivation) -> (TokenStream, TokenStream) {
+    let (names, fids) = param_names(d);
+    if names.is_empty() {
+        return (
             quote!(let _ = name; None),
             quote!(let _ = (name, value); Err(_rt::ParamError::Unknown { valid: &_PARAMETER_NAMES })),
-            quote!(),
-        )
+        );
+    }
+    (
+        quote!(match name { #(#names => Some(self.#fids),)* _ => None }),
+        quote! {
+            let (name, slot): (&'static str, &mut f64) = match name {
+                #(#names => (#names, &mut self.#fids),)*
+                _ => return Err(_rt::ParamError::Unknown { valid: &_PARAMETER_NAMES }),
+            };
+            if !value.is_finite() {
+                return Err(_rt::ParamError::NotFinite { name, value });
+            }
+            *slot = value;
+            Ok(())
+        },
+    )
+}
+
+/// `Params::validate`: every parameter finite, then each requirement of
+/// the model file (`_requirements` > 0), then the domain of the equations
+/// at the samples of `_RANGES` (`_rt::domain::check`); the first failure
+/// is its error.
+fn validate_fn(d: &Derivation) -> TokenStream {
+    let (names, fids) = param_names(d);
+    let finite = if names.is_empty() {
+        quote!()
     } else {
-        (
-            quote!(match name { #(#names => Some(self.#fids),)* _ => None }),
-            quote! {
-                let (name, slot): (&'static str, &mut f64) = match name {
-                    #(#names => (#names, &mut self.#fids),)*
-                    _ => return Err(_rt::ParamError::Unknown { valid: &_PARAMETER_NAMES }),
-                };
+        quote! {
+            for (name, value) in [#((#names, self.#fids)),*] {
                 if !value.is_finite() {
                     return Err(_rt::ParamError::NotFinite { name, value });
                 }
-                *slot = value;
-                Ok(())
-            },
-            quote! {
-                for (name, value) in [#((#names, self.#fids)),*] {
-                    if !value.is_finite() {
-                        return Err(_rt::ParamError::NotFinite { name, value });
-                    }
-                }
-            },
-        )
+            }
+        }
     };
-    let reqs = if m.requirements.is_empty() {
+    let reqs = if d.model.requirements.is_empty() {
         quote!()
     } else {
         quote! {
@@ -346,64 +428,22 @@ fn params(d: &Derivation, it: &mut Items) {
             }
         }
     };
-    let ranges: Vec<TokenStream> = m
-        .coordinates
-        .iter()
-        .map(|c| {
-            let (lo, hi) = c.sample_range();
-            let (lo, hi) = (lit(lo), lit(hi));
-            quote!([#lo, #hi])
-        })
-        .collect();
     let state = doc_lines(&format!("At the model file's values it passes. The domain samples are those of the derivation's own check, over the ranges in [`COORDINATES`] order: {}.", ranges_doc(d)));
-    it.items.push(quote! {
-        /// The model parameters, in SI units. `Default` gives the model file's
-        /// values. Changing them needs no regeneration: `Params` is a run-time
-        /// value; only a change of structure (bodies, coordinates,
-        /// expressions) does.
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        pub struct Params { #(#fields)* }
-
-        impl Default for Params {
-            fn default() -> Self { Params { #(#defaults)* } }
+    quote! {
+        /// Checks the values together: every parameter finite, each
+        /// `[[requirement]]` of the model file (with its message), and the
+        /// real domain of the equations over the coordinates' ranges: a
+        /// finite, positive definite mass matrix and a finite right-hand
+        /// side (at q̇ = 0.7, u = 0) at every sample. The dynamics functions
+        /// never check; outside the domain they return NaN.
+        ///
+        #(#state)*
+        pub fn validate(&self) -> Result<(), _rt::ParamError<NQ>> {
+            #finite
+            #reqs
+            _rt::domain::check(_RANGES, &_COORDINATE_NAMES, |q| mass_matrix(q, self), |x| rhs(x, &[0.0; NU], self))
         }
-
-        /// The coordinates' ranges `[low, high]` of the domain check (a full
-        /// turn for an angle without a declared range; 0 for a length
-        /// without one).
-        const _RANGES: [[f64; 2]; NQ] = [#(#ranges),*];
-
-        impl Params {
-            /// The value of parameter `name`, in its SI unit; `None` if the model has no such parameter.
-            pub fn get(&self, name: &str) -> Option<f64> { #get_body }
-
-            /// Sets parameter `name` to `value` (SI units). Refuses an unknown name
-            /// ([`ParamError::Unknown`](_rt::ParamError::Unknown)) and a value that
-            /// is not finite; [`Params::validate`] checks the values together.
-            pub fn set(&mut self, name: &str, value: f64) -> Result<(), _rt::ParamError<NQ>> { #set_body }
-
-            /// Checks the values together: every parameter finite, each
-            /// `[[requirement]]` of the model file (with its message), and the
-            /// real domain of the equations over the coordinates' ranges: a
-            /// finite, positive definite mass matrix and a finite right-hand
-            /// side (at q̇ = 0.7, u = 0) at every sample. The dynamics functions
-            /// never check; outside the domain they return NaN.
-            ///
-            #(#state)*
-            pub fn validate(&self) -> Result<(), _rt::ParamError<NQ>> {
-                #finite
-                #reqs
-                _rt::domain::check(_RANGES, &_COORDINATE_NAMES, |q| mass_matrix(q, self), |x| rhs(x, &[0.0; NU], self))
-            }
-        }
-
-        impl _rt::Parameters for Params {
-            type Error = _rt::ParamError<NQ>;
-            fn get(&self, name: &str) -> Option<f64> { Params::get(self, name) }
-            fn set(&mut self, name: &str, value: f64) -> Result<(), Self::Error> { Params::set(self, name, value) }
-            fn validate(&self) -> Result<(), Self::Error> { Params::validate(self) }
-        }
-    });
+    }
 }
 
 /// The ranges of the domain check, for the doc of `validate`.
