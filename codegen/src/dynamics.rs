@@ -492,11 +492,7 @@ pub fn linear_state_space(
     bq: Vec<Vec<TokenStream>>,
     ops: &mut OpCount,
 ) -> (Vec<TokenStream>, TokenStream) {
-    let mref = |i: usize, j: usize| {
-        let name = format_ident!("_m{}_{}", i.max(j), i.min(j));
-        quote!(#name)
-    };
-    let mut chol = Chol::new(n, &mref, ops);
+    let mut chol = Chol::new(n, &mass_entry, ops);
     let nu = bq.first().map_or(0, Vec::len);
     if n < LOOP_SOLVE_MIN_NQ {
         let column = |m: &[Vec<TokenStream>], j: usize| -> Vec<TokenStream> { m.iter().map(|row| row[j].clone()).collect() };
@@ -608,39 +604,15 @@ fn solved_input_matrix(n: usize, nu: usize) -> TokenStream {
 /// ∂q̈/∂q̇_k = M⁻¹ ∂r/∂q̇_k and ∂q̈/∂u_j = M⁻¹ B_j, with the operations
 /// counted. With [`Form::rhs_recursive`], q̈ comes from the articulated-body
 /// algorithm instead; with [`Form::tree_solves`], so do the solves with M
-/// (and M itself is never formed).
+/// (and M itself is never formed). What is computed how: [`Plan`].
 pub fn dynamics_block(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenStream, OpCount) {
     let n = d.nq();
     let nu = d.nu();
-    let rec = lowered.recursive.as_ref();
-    if let (Want::Rhs, true, Some(rec)) = (want, lowered.form.rhs_recursive, rec) {
+    if let (Want::Rhs, true, Some(rec)) = (want, lowered.form.rhs_recursive, lowered.recursive.as_ref()) {
         return recursive_rhs(d, &lowered.dag, rec);
     }
-    let need_jx = matches!(want, Want::JacX | Want::All);
-    let need_ju = matches!(want, Want::JacU | Want::All);
-    let tree = lowered.form.tree_solves && (need_jx || need_ju) && rec.is_some();
-    // When `rhs` is recursive, q̈ here is too, so that f is the same to
-    // the bit in `rhs` and `rhs_and_jacobians`; the Jacobians use it.
-    let rec_qdd = want != Want::JacU && (lowered.form.rhs_recursive || tree);
-    let mut extra: Vec<Id> = Vec::new();
-    if let Some(rec) = rec {
-        if rec_qdd {
-            extra.extend(&rec.qdd);
-        }
-        if tree {
-            extra.extend(rec.factor_roots());
-        }
-    }
-    // q̈ by solving M q̈ = r: for f, and for the state Jacobian's −(∂M/∂q)q̈;
-    // not when it comes from the recursion, and not for the input Jacobian.
-    let with_r = !rec_qdd && (want == Want::Rhs || need_jx);
-    let mut roots = wanted_roots(&lowered.roots, !tree, with_r, need_jx, need_ju);
-    roots.extend(&extra);
-    let Emitted { stmts, mut outputs, mut ops, vars } = emit(&lowered.dag, &roots);
-    let mut extra_tokens = outputs.split_off(outputs.len() - extra.len()).into_iter();
-    let rec_tokens: Vec<TokenStream> = extra_tokens.by_ref().take(if rec_qdd { n } else { 0 }).collect();
-    let factor_tokens: Vec<TokenStream> = extra_tokens.collect();
-    let t = Taken::new(outputs, n, nu, !tree, with_r, need_jx, need_ju);
+    let plan = Plan::new(lowered, want);
+    let Emission { stmts, vars, mut ops, t, rec_qdd, factor } = emit_roots(lowered, &plan, n, nu);
     let mut body = bindings(d, &vars, Args::XU);
     body.extend(stmts);
     // Bind M's lower triangle to locals and factor it, unless the tree solves.
@@ -650,77 +622,184 @@ pub fn dynamics_block(d: &Derivation, lowered: &Lowered, want: Want) -> (TokenSt
             body.push(quote!(let #name = #tok;));
         }
     }
-    let mref = |i: usize, j: usize| {
-        let name = format_ident!("_m{}_{}", i.max(j), i.min(j));
-        quote!(#name)
-    };
-    let mut chol = (!tree).then(|| Chol::new(n, &mref, &mut ops));
+    let mut chol = (!plan.tree).then(|| Chol::new(n, &mass_entry, &mut ops));
     let qdd: Vec<proc_macro2::Ident> = match &mut chol {
-        _ if rec_qdd => {
+        _ if plan.rec_qdd => {
             let names: Vec<proc_macro2::Ident> = (0..n).map(|i| format_ident!("_qdd{}", i)).collect();
-            for (name, tok) in names.iter().zip(&rec_tokens) {
+            for (name, tok) in names.iter().zip(&rec_qdd) {
                 body.push(quote!(let #name = #tok;));
             }
             names
         }
-        Some(chol) if with_r => chol.solve(&t.r, &mut ops),
+        Some(chol) if plan.with_r => chol.solve(&t.r, &mut ops),
         _ => vec![],
     };
-    // Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j.
-    let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| -> TokenStream {
-        let base = &t.dr_dq[i][k];
-        let terms: Vec<TokenStream> = (0..n)
-            .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
-            .map(|j| {
-                let (dmij, qj) = (&t.dm[k][i][j], &qdd[j]);
-                ops.muls += 1;
-                ops.adds += 1;
-                let dmij = operand(dmij);
-                quote!(- #dmij * #qj)
-            })
-            .collect();
-        quote!(#base #(#terms)*)
-    };
-    let solver = if tree { Solver::Tree } else { Solver::Cholesky };
-    let setup = if tree {
-        let (s_tok, rest) = factor_tokens.split_at(3 * n);
-        let (ud_tok, rest) = rest.split_at(3 * n);
-        let (invd_tok, off_tok) = rest.split_at(n);
-        tree_joints(d, s_tok, ud_tok, invd_tok, off_tok)
-    } else if need_jx && n >= LOOP_SOLVE_MIN_NQ {
-        cholesky_matrix(n)
-    } else {
-        quote!()
-    };
-    let looped = need_jx && n >= LOOP_SOLVE_MIN_NQ;
+    let dq_rhs = |i: usize, k: usize, ops: &mut OpCount| state_rhs_entry(d, &t, &qdd, i, k, ops);
+    let solver = if plan.tree { Solver::Tree } else { Solver::Cholesky };
+    let setup = solver_setup(d, &plan, &factor, n);
+    let looped = plan.looped(n);
     let (row_lets, jx_loop) = if looped { looped_state_jacobian(n, &t, &dq_rhs, &solver, &mut ops) } else { (vec![], quote!()) };
     let (jx_cols, ju_cols) = match &mut chol {
-        Some(chol) => unrolled_solves(chol, &t, &dq_rhs, need_jx && !looped, need_ju, &mut ops),
+        Some(chol) => unrolled_solves(chol, &t, &dq_rhs, plan.need_jx && !looped, plan.need_ju, &mut ops),
         None => (Vec::new(), Vec::new()),
     };
-    let ju_loop = if chol.is_none() && need_ju { looped_input_jacobian(n, nu, &t, &solver, &mut ops) } else { quote!() };
+    let ju_loop = if chol.is_none() && plan.need_ju { looped_input_jacobian(n, nu, &t, &solver, &mut ops) } else { quote!() };
     if let Some(chol) = chol {
         body.extend(chol.stmts);
     }
     body.extend(row_lets);
-    let nx = 2 * n;
-    let qd_idx: Vec<proc_macro2::Literal> = (n..nx).map(proc_macro2::Literal::usize_unsuffixed).collect();
-    let rhs_out = quote!([#(_x[#qd_idx],)* #(#qdd),*]);
-    let jx_out = if looped { quote!(_jx) } else if need_jx { state_matrix(n, &jx_cols) } else { quote!() };
-    let ju_out = if !need_ju {
+    let ret = returned(want, &plan, n, nu, &qdd, &jx_cols, &ju_cols);
+    (fn_block(Args::XU, body, quote!(#setup #jx_loop #ju_loop #ret)), ops)
+}
+
+/// What one dynamics function computes, and how ([`dynamics_block`]).
+struct Plan {
+    /// The state Jacobian is returned.
+    need_jx: bool,
+    /// The input Jacobian is returned.
+    need_ju: bool,
+    /// The Jacobians' solves with M are the tree's
+    /// ([`Form::tree_solves`]), and M is not formed.
+    tree: bool,
+    /// q̈ comes from the recursion.
+    rec_qdd: bool,
+    /// r = Q − h is emitted, to solve M q̈ = r.
+    with_r: bool,
+}
+
+impl Plan {
+    fn new(lowered: &Lowered, want: Want) -> Plan {
+        let need_jx = matches!(want, Want::JacX | Want::All);
+        let need_ju = matches!(want, Want::JacU | Want::All);
+        let tree = lowered.form.tree_solves && (need_jx || need_ju) && lowered.recursive.is_some();
+        // When `rhs` is recursive, q̈ here is too, so that f is the same to
+        // the bit in `rhs` and `rhs_and_jacobians`; the Jacobians use it.
+        let rec_qdd = want != Want::JacU && (lowered.form.rhs_recursive || tree);
+        // q̈ by solving M q̈ = r: for f, and for the state Jacobian's −(∂M/∂q)q̈;
+        // not when it comes from the recursion, and not for the input Jacobian.
+        let with_r = !rec_qdd && (want == Want::Rhs || need_jx);
+        Plan { need_jx, need_ju, tree, rec_qdd, with_r }
+    }
+
+    /// Whether the state Jacobian's solves run in a loop (from
+    /// [`LOOP_SOLVE_MIN_NQ`] coordinates on, [`looped_state_jacobian`]).
+    fn looped(&self, n: usize) -> bool {
+        self.need_jx && n >= LOOP_SOLVE_MIN_NQ
+    }
+}
+
+/// The emitted roots of one dynamics function.
+struct Emission {
+    stmts: Vec<TokenStream>,
+    vars: Vec<String>,
+    ops: OpCount,
+    /// M, r and their derivatives, as [`wanted_roots`] lists them.
+    t: Taken,
+    /// q̈ from the recursion, one token per coordinate (with
+    /// [`Plan::rec_qdd`]).
+    rec_qdd: Vec<TokenStream>,
+    /// The tree's factorization, as [`Lowering::factor_roots`] lists it
+    /// (with [`Plan::tree`]).
+    factor: Vec<TokenStream>,
+}
+
+/// Emits the roots that `plan` needs from the DAG in one pass: those of
+/// [`wanted_roots`], then the recursion's q̈ and the tree's factorization.
+fn emit_roots(lowered: &Lowered, plan: &Plan, n: usize, nu: usize) -> Emission {
+    let mut extra: Vec<Id> = Vec::new();
+    if let Some(rec) = &lowered.recursive {
+        if plan.rec_qdd {
+            extra.extend(&rec.qdd);
+        }
+        if plan.tree {
+            extra.extend(rec.factor_roots());
+        }
+    }
+    let mut roots = wanted_roots(&lowered.roots, !plan.tree, plan.with_r, plan.need_jx, plan.need_ju);
+    roots.extend(&extra);
+    let Emitted { stmts, mut outputs, ops, vars } = emit(&lowered.dag, &roots);
+    let mut extra_tokens = outputs.split_off(outputs.len() - extra.len()).into_iter();
+    let rec_qdd: Vec<TokenStream> = extra_tokens.by_ref().take(if plan.rec_qdd { n } else { 0 }).collect();
+    let factor: Vec<TokenStream> = extra_tokens.collect();
+    let t = Taken::new(outputs, n, nu, !plan.tree, plan.with_r, plan.need_jx, plan.need_ju);
+    Emission { stmts, vars, ops, t, rec_qdd, factor }
+}
+
+/// M_ij for any i, j: the local `_m{i}_{j}` of its lower triangle.
+fn mass_entry(i: usize, j: usize) -> TokenStream {
+    let name = format_ident!("_m{}_{}", i.max(j), i.min(j));
+    quote!(#name)
+}
+
+/// Entry i of the right-hand side for ∂q̈/∂q_k: ∂r_i/∂q_k − Σ_j (∂M_ij/∂q_k) q̈_j,
+/// over the j where ∂M_ij/∂q_k is not identically zero, with the
+/// operations counted.
+fn state_rhs_entry(d: &Derivation, t: &Taken, qdd: &[proc_macro2::Ident], i: usize, k: usize, ops: &mut OpCount) -> TokenStream {
+    let base = &t.dr_dq[i][k];
+    let terms: Vec<TokenStream> = (0..d.nq())
+        .filter(|&j| !d.dmass_dq[k][i][j].is_zero())
+        .map(|j| {
+            let (dmij, qj) = (&t.dm[k][i][j], &qdd[j]);
+            ops.muls += 1;
+            ops.adds += 1;
+            let dmij = operand(dmij);
+            quote!(- #dmij * #qj)
+        })
+        .collect();
+    quote!(#base #(#terms)*)
+}
+
+/// The statements before the looped solves: the tree's joints and
+/// factorization (`factor`) for tree solves, M's Cholesky factor as a
+/// matrix for a looped state Jacobian, else none.
+fn solver_setup(d: &Derivation, plan: &Plan, factor: &[TokenStream], n: usize) -> TokenStream {
+    if plan.tree {
+        let (s_tok, rest) = factor.split_at(3 * n);
+        let (ud_tok, rest) = rest.split_at(3 * n);
+        let (invd_tok, off_tok) = rest.split_at(n);
+        tree_joints(d, s_tok, ud_tok, invd_tok, off_tok)
+    } else if plan.looped(n) {
+        cholesky_matrix(n)
+    } else {
         quote!()
-    } else if tree {
+    }
+}
+
+/// The block's value: f = [q̇, q̈] (q̈ in `qdd`), the state Jacobian (`_jx`
+/// when looped, else from the solved columns `jx_cols`), the input
+/// Jacobian (from `_urows` with tree solves, else from `ju_cols`), or all
+/// three, as `want` says.
+fn returned(
+    want: Want,
+    plan: &Plan,
+    n: usize,
+    nu: usize,
+    qdd: &[proc_macro2::Ident],
+    jx_cols: &[Vec<proc_macro2::Ident>],
+    ju_cols: &[Vec<proc_macro2::Ident>],
+) -> TokenStream {
+    let qd_idx: Vec<proc_macro2::Literal> = (n..2 * n).map(proc_macro2::Literal::usize_unsuffixed).collect();
+    let rhs_out = quote!([#(_x[#qd_idx],)* #(#qdd),*]);
+    let jx_out = if plan.looped(n) {
+        quote!(_jx)
+    } else if plan.need_jx {
+        state_matrix(n, jx_cols)
+    } else {
+        quote!()
+    };
+    let ju_out = if !plan.need_ju {
+        quote!()
+    } else if plan.tree {
         solved_input_matrix(n, nu)
     } else {
-        input_matrix(n, &ju_cols)
+        input_matrix(n, ju_cols)
     };
-    let ret = match want {
+    match want {
         Want::Rhs => rhs_out,
         Want::JacX => jx_out,
         Want::JacU => ju_out,
         Want::All => quote!((#rhs_out, #jx_out, #ju_out)),
-    };
-    (fn_block(Args::XU, body, quote!(#setup #jx_loop #ju_loop #ret)), ops)
+    }
 }
 
 /// The body of `rhs` in the recursive form: q̈ straight from the DAG
