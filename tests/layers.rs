@@ -20,6 +20,7 @@ use std::process::Command;
 const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-runtime", &[]),
     ("lagrangen-ir", &[]),
+    ("lagrangen-syntax", &[]),
     ("lagrangen-derive", &["lagrangen-runtime", "lagrangen-ir"]),
     ("lagrangen-codegen", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),
     ("lagrangen-generated", &["lagrangen-runtime"]),
