@@ -21,7 +21,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-runtime", &[]),
     ("lagrangen-ir", &[]),
     ("lagrangen-syntax", &[]),
-    ("lagrangen-derive", &["lagrangen-runtime", "lagrangen-ir"]),
+    ("lagrangen-derive", &["lagrangen-runtime", "lagrangen-ir", "lagrangen-syntax"]),
     ("lagrangen-codegen", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),
     ("lagrangen-generated", &["lagrangen-runtime"]),
     ("lagrangen-interp", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),

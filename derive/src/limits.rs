@@ -17,13 +17,18 @@
 //! | [`MAX_EXPANDED_TERMS`] | 100 000 | an expansion whose result would not fit in memory or time |
 //! | [`SYMBOLICA_STACK_BYTES`] | 256 MiB | the symbolica thread's stack (reserved, not committed) |
 //!
-//! The text check ([`check_text`]) is a small recursive-descent parser of
-//! the expression language (numbers, names, `+ - * / ^`, parentheses and
-//! one-argument functions). It never recurses deeper than [`MAX_NESTING`]
-//! levels, it evaluates every constant subexpression in floating point, and
-//! it reports a non-finite one as what it is, quoting its text: "division
-//! by zero in `1/0`", "`0/0` is undefined", "`tan(pi/2)` is infinite". It
-//! decides nothing about meaning: symbolica parses the text afterwards.
+//! The text check ([`check_text`]) reads the expression with the reader of
+//! [`lagrangen_syntax`], in the grammar of symbolica's parser (numbers,
+//! names, `+ - * / ^`, parentheses, calls, and juxtaposition as a product),
+//! never deeper than [`MAX_NESTING`] levels nor beyond [`MAX_EXPR_NODES`]
+//! nodes. As each part is read it bounds the literals and the exponents,
+//! evaluates every constant subexpression in floating point, and reports a
+//! non-finite one as what it is, quoting its text: "division by zero in
+//! `1/0`", "`0/0` is undefined", "`tan(pi/2)` is infinite"; the first
+//! error in the text is the one reported. It decides nothing about
+//! meaning: symbolica parses the text afterwards.
+
+use lagrangen_syntax::{BinaryOp, Bounds, Check, ErrorKind, Grammar, Kind, Literal, NodeId, ReadError, Rejected, Tree, UnaryOp};
 
 /// Characters in one expression.
 pub const MAX_EXPR_CHARS: usize = 16_384;
@@ -48,115 +53,195 @@ pub const MAX_EXPANDED_TERMS: f64 = 1.0e5;
 /// pages used are committed.
 pub const SYMBOLICA_STACK_BYTES: usize = 256 << 20;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Tok {
-    Num(usize, usize),
-    Name(usize, usize),
-    Op(u8),
-    Open,
-    Close,
-    Comma,
+/// The grammar of symbolica's parser, which parses the text after the
+/// check: juxtaposition is a product (`2 x`), calls take several arguments.
+const GRAMMAR: Grammar = Grammar { implicit_product: true, multiple_arguments: true };
+
+/// Why [`check_text`] refuses an expression. Its text quotes the part at
+/// fault.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TextError {
+    /// More than [`MAX_EXPR_CHARS`] characters (bytes).
+    TooLong { chars: usize },
+    /// A character that is no part of the expression language.
+    Character(char),
+    /// Not an expression.
+    Syntax(ReadError),
+    /// More than [`MAX_EXPR_NODES`] nodes.
+    TooLarge,
+    /// Nested more than [`MAX_NESTING`] levels deep.
+    TooDeep,
+    /// A number whose exponent is beyond 64 bits.
+    MalformedNumber(String),
+    /// A number with more than [`MAX_LITERAL_DIGITS`] digits in its
+    /// numerator or denominator.
+    NumberOutOfRange(String),
+    /// A constant exponent beyond [`MAX_EXPONENT`], and the power.
+    ExponentOutOfRange { exponent: String, power: String },
+    /// `0/0`.
+    ZeroByZero(String),
+    /// A division by a constant zero.
+    DivisionByZero(String),
+    /// Zero to a negative power.
+    ZeroToNegativePower(String),
+    /// A negative number to a fractional power.
+    NegativeToFractionalPower(String),
+    /// `tan` or `sec` at an odd multiple of π/2.
+    Pole(String),
+    /// `asin` or `acos` of a number outside [-1, 1], and the function.
+    OutsideArcDomain { call: String, function: String },
+    /// `log(0)`.
+    LogOfZero(String),
+    /// The logarithm of a negative number.
+    LogOfNegative(String),
+    /// The square root of a negative number.
+    SqrtOfNegative(String),
+    /// A function whose value is beyond the floating-point numbers.
+    Overflow(String),
+    /// A sum, product or power whose value is not finite.
+    NotFinite(String),
 }
 
-struct Parser<'a> {
-    text: &'a str,
-    toks: Vec<(Tok, usize)>,
-    pos: usize,
-    nodes: usize,
-    depth: usize,
-    max_depth: usize,
-}
-
-/// A parsed node: its source span and, when it holds no names other than
-/// `pi`, its value.
-#[derive(Clone, Copy)]
-struct Node {
-    start: usize,
-    end: usize,
-    value: Option<f64>,
-}
-
-fn tokenize(text: &str) -> Result<Vec<(Tok, usize)>, String> {
-    let b = text.as_bytes();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < b.len() {
-        let c = b[i];
-        let start = i;
-        match c {
-            b' ' | b'\t' => {
-                i += 1;
-                continue;
-            }
-            b'0'..=b'9' | b'.' => {
-                while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
-                    i += 1;
-                }
-                // An exponent: `1e13`, `2.5E-3`.
-                if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-                    let mut j = i + 1;
-                    if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
-                        j += 1;
-                    }
-                    if j < b.len() && b[j].is_ascii_digit() {
-                        while j < b.len() && b[j].is_ascii_digit() {
-                            j += 1;
-                        }
-                        i = j;
-                    }
-                }
-                out.push((Tok::Num(start, i), start));
-            }
-            c if c.is_ascii_alphabetic() || c == b'_' => {
-                while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
-                    i += 1;
-                }
-                out.push((Tok::Name(start, i), start));
-            }
-            b'+' | b'-' | b'*' | b'/' | b'^' => {
-                out.push((Tok::Op(c), start));
-                i += 1;
-            }
-            b'(' => {
-                out.push((Tok::Open, start));
-                i += 1;
-            }
-            b')' => {
-                out.push((Tok::Close, start));
-                i += 1;
-            }
-            b',' => {
-                out.push((Tok::Comma, start));
-                i += 1;
-            }
-            _ => {
-                let ch = text[i..].chars().next().unwrap_or('?');
-                return Err(format!(
-                    "unexpected character {} (expressions use + - * / ^, parentheses, numbers, names and functions)",
-                    crate::text::quoted_char(ch)
-                ));
-            }
+impl std::fmt::Display for TextError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TextError::TooLong { chars } => write!(
+                f,
+                "the expression is {chars} characters long, more than the limit of {MAX_EXPR_CHARS}: split it into [[definition]]s"
+            ),
+            TextError::Character(c) => write!(
+                f,
+                "unexpected character {} (expressions use + - * / ^, parentheses, numbers, names and functions)",
+                crate::text::quoted_char(*c)
+            ),
+            TextError::Syntax(e) => e.fmt(f),
+            TextError::TooLarge => write!(
+                f,
+                "the expression is too large: more than {MAX_EXPR_NODES} numbers, names and operators (the limit); \
+                 split it into [[definition]]s"
+            ),
+            TextError::TooDeep => write!(
+                f,
+                "the expression is nested more than {MAX_NESTING} levels deep (the limit; parentheses, function calls, \
+                 signs and powers each count): name the inner parts as [[definition]]s"
+            ),
+            TextError::MalformedNumber(s) => write!(f, "malformed number `{s}`"),
+            TextError::NumberOutOfRange(s) => write!(
+                f,
+                "the number `{s}` is out of range: exact numbers have at most {MAX_LITERAL_DIGITS} significant \
+                 digits (64-bit rationals); make it a parameter in other units"
+            ),
+            TextError::ExponentOutOfRange { exponent, power } => write!(
+                f,
+                "the exponent `{exponent}` in `{power}` is out of range: lagrangen accepts exponents p with |p| ≤ {MAX_EXPONENT}"
+            ),
+            TextError::ZeroByZero(s) => write!(f, "`{s}` is undefined (zero divided by zero)"),
+            TextError::DivisionByZero(s) => write!(f, "division by zero in `{s}`"),
+            TextError::ZeroToNegativePower(s) => write!(f, "division by zero in `{s}` (zero to a negative power)"),
+            TextError::NegativeToFractionalPower(s) => write!(f, "`{s}` is not a real number (a negative number to a fractional power)"),
+            TextError::Pole(s) => write!(f, "`{s}` is infinite (its argument is an odd multiple of pi/2)"),
+            TextError::OutsideArcDomain { call, function } => write!(f, "`{call}` is not real: the argument of {function} must lie in [-1, 1]"),
+            TextError::LogOfZero(s) => write!(f, "`{s}` is -infinity (the logarithm of zero)"),
+            TextError::LogOfNegative(s) => write!(f, "`{s}` is not real (the logarithm of a negative number)"),
+            TextError::SqrtOfNegative(s) => write!(f, "`{s}` is not real (the square root of a negative number)"),
+            TextError::Overflow(s) => write!(f, "`{s}` overflows: its value is beyond the range of floating-point numbers"),
+            TextError::NotFinite(s) => write!(f, "`{s}` is not finite (its value overflows)"),
         }
     }
-    Ok(out)
 }
 
-/// The exact value of a decimal literal as (numerator digits, denominator
-/// digits), or an error when it is malformed.
-fn literal(s: &str) -> Result<(f64, usize, usize), String> {
-    let (mant, exp) = match s.find(['e', 'E']) {
-        Some(k) => (&s[..k], s[k + 1..].parse::<i64>().map_err(|_| format!("malformed number `{s}`"))?),
-        None => (s, 0),
-    };
-    let mut parts = mant.split('.');
-    let int = parts.next().unwrap_or("");
-    let frac = parts.next().unwrap_or("");
-    if parts.next().is_some() || (int.is_empty() && frac.is_empty()) {
-        return Err(format!("malformed number `{s}`"));
+impl std::error::Error for TextError {}
+
+impl From<ReadError> for TextError {
+    /// The reader's bounds are this module's: their errors name these limits.
+    fn from(e: ReadError) -> TextError {
+        match e.kind {
+            ErrorKind::TooDeep { .. } => TextError::TooDeep,
+            ErrorKind::TooLarge { .. } => TextError::TooLarge,
+            _ => TextError::Syntax(e),
+        }
     }
-    let digits = format!("{int}{frac}");
-    let significant = digits.trim_start_matches('0').len();
-    let scale = exp.saturating_sub(frac.len() as i64);
+}
+
+/// The constant value of each node read so far, `None` where it depends on
+/// a name other than `pi`; refuses a literal beyond the bounds and a
+/// constant part without a finite real value as soon as it is read.
+#[derive(Default)]
+struct Constants {
+    values: Vec<Option<f64>>,
+}
+
+impl Check for Constants {
+    type Error = TextError;
+
+    fn node(&mut self, tree: &Tree<'_>, id: NodeId) -> Result<(), TextError> {
+        let value = self.value(tree, id)?;
+        // A sum, product or power must be finite; a node beyond
+        // MAX_EXPR_NODES is left to the reader, which refuses it as too
+        // large right after this check.
+        if let (Kind::Binary { .. }, Some(v)) = (&tree[id].kind, value)
+            && !v.is_finite()
+            && id.index() < MAX_EXPR_NODES
+        {
+            return Err(TextError::NotFinite(quoted(tree, id)));
+        }
+        self.values.push(value);
+        Ok(())
+    }
+}
+
+/// A node's text for an error message.
+fn quoted(tree: &Tree<'_>, id: NodeId) -> String {
+    tree.source(id).trim().to_owned()
+}
+
+impl Constants {
+    fn of(&self, id: NodeId) -> Option<f64> {
+        self.values[id.index()]
+    }
+
+    fn value(&self, tree: &Tree<'_>, id: NodeId) -> Result<Option<f64>, TextError> {
+        Ok(match &tree[id].kind {
+            Kind::Number(lit) => Some(literal(tree.text(), lit)?),
+            Kind::Name => (tree.source(id) == "pi").then_some(std::f64::consts::PI),
+            Kind::Unary { op, operand } => self.of(*operand).map(|v| if *op == UnaryOp::Minus { -v } else { v }),
+            Kind::Group(inner) => self.of(*inner),
+            Kind::Binary { op, left, right } => {
+                let (a, b) = (self.of(*left), self.of(*right));
+                match op {
+                    BinaryOp::Div => match (a, b) {
+                        (Some(a), Some(b)) if b == 0.0 && a == 0.0 => return Err(TextError::ZeroByZero(quoted(tree, id))),
+                        (_, Some(0.0)) => return Err(TextError::DivisionByZero(quoted(tree, id))),
+                        _ => {}
+                    },
+                    BinaryOp::Pow => power(tree, id, *right, a, b)?,
+                    BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul => {}
+                }
+                a.zip(b).map(|(a, b)| match op {
+                    BinaryOp::Add => a + b,
+                    BinaryOp::Sub => a - b,
+                    BinaryOp::Mul => a * b,
+                    BinaryOp::Div => a / b,
+                    BinaryOp::Pow => a.powf(b),
+                })
+            }
+            Kind::Call { name, args } => match args[..] {
+                [arg] => match self.of(arg) {
+                    Some(x) => call(name.of(tree.text()), x, &quoted(tree, id))?,
+                    None => None,
+                },
+                _ => None,
+            },
+        })
+    }
+}
+
+/// The value of a literal, refused when its numerator or denominator has
+/// more than [`MAX_LITERAL_DIGITS`] significant digits (`1e400`, `1e-400`).
+fn literal(text: &str, lit: &Literal) -> Result<f64, TextError> {
+    let s = lit.span.of(text);
+    let scale = lit.scale().ok_or_else(|| TextError::MalformedNumber(s.to_owned()))?;
+    let significant = lit.digits(text).trim_start_matches('0').len();
     let (num_digits, den_digits) = if significant == 0 {
         (0, 0)
     } else if scale >= 0 {
@@ -164,258 +249,81 @@ fn literal(s: &str) -> Result<(f64, usize, usize), String> {
     } else {
         (significant, usize::try_from(scale.unsigned_abs()).unwrap_or(usize::MAX).saturating_add(1))
     };
-    let value: f64 = s.parse().map_err(|_| format!("malformed number `{s}`"))?;
-    Ok((value, num_digits, den_digits))
+    if num_digits.max(den_digits) > MAX_LITERAL_DIGITS {
+        return Err(TextError::NumberOutOfRange(s.to_owned()));
+    }
+    Ok(lit.value)
 }
 
-impl Parser<'_> {
-    fn peek(&self) -> Option<Tok> {
-        self.toks.get(self.pos).map(|t| t.0)
+/// The checks of a power `b^p` (node `id`, exponent `exponent`) with a
+/// constant exponent: within [`MAX_EXPONENT`], and real and finite when the
+/// base is constant too.
+fn power(tree: &Tree<'_>, id: NodeId, exponent: NodeId, b: Option<f64>, p: Option<f64>) -> Result<(), TextError> {
+    let Some(p) = p else { return Ok(()) };
+    if !(p.abs() <= MAX_EXPONENT as f64) {
+        return Err(TextError::ExponentOutOfRange { exponent: quoted(tree, exponent), power: quoted(tree, id) });
     }
-    fn at(&self) -> usize {
-        self.toks.get(self.pos).map_or(self.text.len(), |t| t.1)
+    match b {
+        Some(b) if b == 0.0 && p < 0.0 => Err(TextError::ZeroToNegativePower(quoted(tree, id))),
+        Some(b) if b < 0.0 && p.fract() != 0.0 => Err(TextError::NegativeToFractionalPower(quoted(tree, id))),
+        _ => Ok(()),
     }
-    fn src(&self, n: Node) -> &str {
-        self.text[n.start..n.end].trim()
-    }
-    fn node(&mut self, start: usize, end: usize, value: Option<f64>) -> Result<Node, String> {
-        self.nodes += 1;
-        if self.nodes > MAX_EXPR_NODES {
-            return Err(format!(
-                "the expression is too large: more than {MAX_EXPR_NODES} numbers, names and operators (the limit); \
-                 split it into [[definition]]s"
-            ));
-        }
-        Ok(Node { start, end, value })
-    }
-    fn enter(&mut self) -> Result<(), String> {
-        self.depth += 1;
-        self.max_depth = self.max_depth.max(self.depth);
-        if self.depth > MAX_NESTING {
-            return Err(format!(
-                "the expression is nested more than {MAX_NESTING} levels deep (the limit; parentheses, function calls, \
-                 signs and powers each count): name the inner parts as [[definition]]s"
-            ));
-        }
-        Ok(())
-    }
+}
 
-    /// sum := product (('+' | '-') product)*
-    fn sum(&mut self) -> Result<Node, String> {
-        self.enter()?;
-        let mut acc = self.product()?;
-        while let Some(Tok::Op(op @ (b'+' | b'-'))) = self.peek() {
-            self.pos += 1;
-            let r = self.product()?;
-            let v = acc.value.zip(r.value).map(|(a, b)| if op == b'+' { a + b } else { a - b });
-            acc = self.node(acc.start, r.end, v)?;
-            self.finite(acc)?;
-        }
-        self.depth -= 1;
-        Ok(acc)
+/// The value of the one-argument function `name` at a constant argument, or
+/// an error at a pole or outside the real domain (`s`: the call's text).
+/// `None`: an unknown function (symbolica reports it).
+fn call(name: &str, x: f64, s: &str) -> Result<Option<f64>, TextError> {
+    // cos of an odd multiple of π/2 is ~6e-17 in floating point: a pole
+    // of tan and sec within rounding of the argument.
+    let at_pole = |x: f64| x.cos().abs() <= 4.0 * f64::EPSILON * x.abs().max(1.0);
+    let v = match name {
+        "sin" => x.sin(),
+        "cos" => x.cos(),
+        "tan" | "sec" if at_pole(x) => return Err(TextError::Pole(s.to_owned())),
+        "tan" => x.tan(),
+        "sec" => 1.0 / x.cos(),
+        "asin" | "acos" if x.abs() > 1.0 => return Err(TextError::OutsideArcDomain { call: s.to_owned(), function: name.to_owned() }),
+        "asin" => x.asin(),
+        "acos" => x.acos(),
+        "atan" => x.atan(),
+        "exp" => x.exp(),
+        "log" if x == 0.0 => return Err(TextError::LogOfZero(s.to_owned())),
+        "log" if x < 0.0 => return Err(TextError::LogOfNegative(s.to_owned())),
+        "log" => x.ln(),
+        "sqrt" if x < 0.0 => return Err(TextError::SqrtOfNegative(s.to_owned())),
+        "sqrt" => x.sqrt(),
+        _ => return Ok(None),
+    };
+    if !v.is_finite() {
+        return Err(TextError::Overflow(s.to_owned()));
     }
-
-    /// product := unary (('*' | '/' | juxtaposition) unary)*
-    fn product(&mut self) -> Result<Node, String> {
-        let mut acc = self.unary()?;
-        loop {
-            let op = match self.peek() {
-                Some(Tok::Op(op @ (b'*' | b'/'))) => {
-                    self.pos += 1;
-                    op
-                }
-                Some(Tok::Num(..) | Tok::Name(..) | Tok::Open) => b'*',
-                _ => break,
-            };
-            let r = self.unary()?;
-            if op == b'/' {
-                match (acc.value, r.value) {
-                    (Some(a), Some(b)) if b == 0.0 && a == 0.0 => {
-                        return Err(format!("`{}` is undefined (zero divided by zero)", &self.text[acc.start..r.end].trim()));
-                    }
-                    (_, Some(0.0)) => {
-                        return Err(format!("division by zero in `{}`", &self.text[acc.start..r.end].trim()));
-                    }
-                    _ => {}
-                }
-            }
-            let v = acc.value.zip(r.value).map(|(a, b)| if op == b'*' { a * b } else { a / b });
-            acc = self.node(acc.start, r.end, v)?;
-            self.finite(acc)?;
-        }
-        Ok(acc)
-    }
-
-    /// unary := ('-' | '+') unary | power
-    fn unary(&mut self) -> Result<Node, String> {
-        if let Some(Tok::Op(op @ (b'-' | b'+'))) = self.peek() {
-            let start = self.at();
-            self.pos += 1;
-            self.enter()?;
-            let r = self.unary()?;
-            self.depth -= 1;
-            return self.node(start, r.end, r.value.map(|v| if op == b'-' { -v } else { v }));
-        }
-        self.power()
-    }
-
-    /// power := primary ('^' unary)?   (right-associative)
-    fn power(&mut self) -> Result<Node, String> {
-        let base = self.primary()?;
-        if let Some(Tok::Op(b'^')) = self.peek() {
-            self.pos += 1;
-            self.enter()?;
-            let e = self.unary()?;
-            self.depth -= 1;
-            let whole = &self.text[base.start..e.end];
-            if let Some(p) = e.value {
-                if !(p.abs() <= MAX_EXPONENT as f64) {
-                    return Err(format!(
-                        "the exponent `{}` in `{}` is out of range: lagrangen accepts exponents p with |p| ≤ {MAX_EXPONENT}",
-                        self.src(e),
-                        whole.trim()
-                    ));
-                }
-                if let Some(b) = base.value {
-                    if b == 0.0 && p < 0.0 {
-                        return Err(format!("division by zero in `{}` (zero to a negative power)", whole.trim()));
-                    }
-                    if b < 0.0 && p.fract() != 0.0 {
-                        return Err(format!("`{}` is not a real number (a negative number to a fractional power)", whole.trim()));
-                    }
-                }
-            }
-            let v = base.value.zip(e.value).map(|(b, p)| b.powf(p));
-            let n = self.node(base.start, e.end, v)?;
-            self.finite(n)?;
-            return Ok(n);
-        }
-        Ok(base)
-    }
-
-    /// primary := number | name | name '(' sum (',' sum)* ')' | '(' sum ')'
-    fn primary(&mut self) -> Result<Node, String> {
-        let start = self.at();
-        match self.peek() {
-            Some(Tok::Num(a, b)) => {
-                self.pos += 1;
-                let s = &self.text[a..b];
-                let (v, nd, dd) = literal(s)?;
-                if nd.max(dd) > MAX_LITERAL_DIGITS {
-                    return Err(format!(
-                        "the number `{s}` is out of range: exact numbers have at most {MAX_LITERAL_DIGITS} significant \
-                         digits (64-bit rationals); make it a parameter in other units"
-                    ));
-                }
-                self.node(a, b, Some(v))
-            }
-            Some(Tok::Name(a, b)) => {
-                self.pos += 1;
-                let name = &self.text[a..b];
-                if self.peek() == Some(Tok::Open) {
-                    self.pos += 1;
-                    let arg = self.sum()?;
-                    let mut args = 1;
-                    while self.peek() == Some(Tok::Comma) {
-                        self.pos += 1;
-                        self.sum()?;
-                        args += 1;
-                    }
-                    if self.peek() != Some(Tok::Close) {
-                        return Err(format!("missing `)` after the argument of `{name}`"));
-                    }
-                    let end = self.at() + 1;
-                    self.pos += 1;
-                    let value = if args == 1 { arg.value.map(|x| self.call(name, x, start, end)).transpose()? } else { None };
-                    return self.node(start, end, value.flatten());
-                }
-                self.node(a, b, (name == "pi").then_some(std::f64::consts::PI))
-            }
-            Some(Tok::Open) => {
-                self.pos += 1;
-                let inner = self.sum()?;
-                if self.peek() != Some(Tok::Close) {
-                    return Err("missing `)`".into());
-                }
-                let end = self.at() + 1;
-                self.pos += 1;
-                self.node(start, end, inner.value)
-            }
-            Some(Tok::Close) => Err("unexpected `)`".into()),
-            Some(Tok::Comma) => Err("unexpected `,`".into()),
-            Some(Tok::Op(op)) => Err(format!("unexpected `{}`", op as char)),
-            None => Err("the expression ends too early".into()),
-        }
-    }
-
-    /// The value of a one-argument function at a constant argument, or an
-    /// error at a pole or outside the real domain. `None`: an unknown
-    /// function (symbolica reports it).
-    fn call(&self, name: &str, x: f64, start: usize, end: usize) -> Result<Option<f64>, String> {
-        let s = self.text[start..end].trim();
-        // cos of an odd multiple of π/2 is ~6e-17 in floating point: a pole
-        // of tan and sec within rounding of the argument.
-        let at_pole = |x: f64| x.cos().abs() <= 4.0 * f64::EPSILON * x.abs().max(1.0);
-        let v = match name {
-            "sin" => x.sin(),
-            "cos" => x.cos(),
-            "tan" | "sec" if at_pole(x) => return Err(format!("`{s}` is infinite (its argument is an odd multiple of pi/2)")),
-            "tan" => x.tan(),
-            "sec" => 1.0 / x.cos(),
-            "asin" | "acos" if x.abs() > 1.0 => return Err(format!("`{s}` is not real: the argument of {name} must lie in [-1, 1]")),
-            "asin" => x.asin(),
-            "acos" => x.acos(),
-            "atan" => x.atan(),
-            "exp" => x.exp(),
-            "log" if x == 0.0 => return Err(format!("`{s}` is -infinity (the logarithm of zero)")),
-            "log" if x < 0.0 => return Err(format!("`{s}` is not real (the logarithm of a negative number)")),
-            "log" => x.ln(),
-            "sqrt" if x < 0.0 => return Err(format!("`{s}` is not real (the square root of a negative number)")),
-            "sqrt" => x.sqrt(),
-            _ => return Ok(None),
-        };
-        if !v.is_finite() {
-            return Err(format!("`{s}` overflows: its value is beyond the range of floating-point numbers"));
-        }
-        Ok(Some(v))
-    }
-
-    fn finite(&self, n: Node) -> Result<(), String> {
-        match n.value {
-            Some(v) if !v.is_finite() => Err(format!("`{}` is not finite (its value overflows)", self.src(n))),
-            _ => Ok(()),
-        }
-    }
+    Ok(Some(v))
 }
 
 /// Checks an expression's text against the bounds above and for constant
 /// subexpressions that are not finite, before symbolica parses it. The
 /// error says what is wrong and quotes the offending part.
-pub fn check_text(text: &str) -> Result<(), String> {
+pub fn check_text(text: &str) -> Result<(), TextError> {
     text_size(text).map(|_| ())
 }
 
 /// The size of an expression's text as (nodes, nesting depth), after the
 /// checks of [`check_text`]: how close it comes to [`MAX_EXPR_NODES`] and
 /// [`MAX_NESTING`].
-pub fn text_size(text: &str) -> Result<(usize, usize), String> {
+pub fn text_size(text: &str) -> Result<(usize, usize), TextError> {
     if text.len() > MAX_EXPR_CHARS {
-        return Err(format!(
-            "the expression is {} characters long, more than the limit of {MAX_EXPR_CHARS}: split it into [[definition]]s",
-            text.len()
-        ));
+        return Err(TextError::TooLong { chars: text.len() });
     }
-    let toks = tokenize(text)?;
-    if toks.is_empty() {
-        return Err("empty expression".into());
+    if let Some((_, c)) = lagrangen_syntax::first_foreign_char(text) {
+        return Err(TextError::Character(c));
     }
-    let mut p = Parser { text, toks, pos: 0, nodes: 0, depth: 0, max_depth: 0 };
-    p.sum()?;
-    match p.peek() {
-        None => Ok((p.nodes, p.max_depth)),
-        Some(Tok::Close) => Err("unexpected `)`".into()),
-        Some(_) => Err(format!("unexpected text at `{}`", &text[p.at()..].chars().take(20).collect::<String>())),
-    }
+    let bounds = Bounds { max_depth: MAX_NESTING, max_nodes: MAX_EXPR_NODES };
+    let tree = lagrangen_syntax::read_checked(text, GRAMMAR, bounds, &mut Constants::default()).map_err(|r| match r {
+        Rejected::Syntax(e) => TextError::from(e),
+        Rejected::Check(e) => e,
+    })?;
+    Ok((tree.len(), tree.depth()))
 }
 
 #[cfg(test)]
@@ -458,7 +366,7 @@ mod tests {
             ("l2^4294967297", "the exponent `4294967297` in `l2^4294967297` is out of range"),
             ("(2 + cos(theta))^-1000000", "the exponent `-1000000`"),
         ] {
-            let e = check_text(s).expect_err(s);
+            let e = check_text(s).expect_err(s).to_string();
             assert!(e.contains(want), "{s}: got `{e}`, want `{want}`");
         }
     }
@@ -466,17 +374,17 @@ mod tests {
     #[test]
     fn nesting_and_size_are_bounded() {
         let deep = format!("{}theta{}", "sin(".repeat(300), ")".repeat(300));
-        assert!(check_text(&deep).unwrap_err().contains("nested more than 32 levels"));
+        assert!(check_text(&deep).unwrap_err().to_string().contains("nested more than 32 levels"));
         let sums = format!("{}m4{}", "m4*(1/2 + ".repeat(200), ")".repeat(200));
-        assert!(check_text(&sums).unwrap_err().contains("nested more than 32 levels"));
+        assert!(check_text(&sums).unwrap_err().to_string().contains("nested more than 32 levels"));
         let signs = format!("{}x", "-".repeat(100_000));
-        assert!(check_text(&signs).unwrap_err().contains("characters long"));
+        assert!(check_text(&signs).unwrap_err().to_string().contains("characters long"));
         let signs = format!("{}x", "-".repeat(100));
-        assert!(check_text(&signs).unwrap_err().contains("nested"));
+        assert!(check_text(&signs).unwrap_err().to_string().contains("nested"));
         let powers = (0..100).map(|_| "x").collect::<Vec<_>>().join("^");
-        assert!(check_text(&powers).unwrap_err().contains("nested"));
+        assert!(check_text(&powers).unwrap_err().to_string().contains("nested"));
         let wide = (1..1000).map(|k| format!("cos({k}*theta)")).collect::<Vec<_>>().join("+");
-        assert!(check_text(&wide).unwrap_err().contains("too large"));
+        assert!(check_text(&wide).unwrap_err().to_string().contains("too large"));
         // Just inside the bounds.
         let ok = format!("{}theta{}", "sin(".repeat(15), ")".repeat(15));
         check_text(&ok).unwrap();

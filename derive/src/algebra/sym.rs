@@ -280,7 +280,7 @@ pub fn parse_expr(text: &str) -> Result<Expr, String> {
     if text.contains("**") {
         return Err("use `^` for powers, not `**`".into());
     }
-    crate::limits::check_text(text)?;
+    crate::limits::check_text(text).map_err(|e| e.to_string())?;
     let prepared = exact_decimals(text);
     run(move || {
         let atom = Atom::parse(&prepared, NAMESPACE, ParseSettings::default())
