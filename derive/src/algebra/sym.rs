@@ -216,59 +216,55 @@ fn euler() -> Atom {
 }
 
 /// Rewrites decimal literals (`0.04`, `1e13`, `2.5e-3`) as exact rationals
-/// (`(4/100)`, `(10000000000000)`, `(25/10000)`), so that the algebra stays
-/// exact. [`crate::limits::check_text`] has bounded their digits first.
+/// (`(4/100)`, `(10000000000000)`, `(25/10000)`): their digits times or over
+/// a power of ten, so that the algebra stays exact. A number begins at a
+/// digit that no letter, digit or `_` precedes (`x1e5` is a name) and is
+/// read by [`lagrangen_syntax::scan`]. [`crate::limits::check_text`] has
+/// bounded their digits and refused malformed numbers first.
 fn exact_decimals(text: &str) -> String {
     let b = text.as_bytes();
     let mut out = String::with_capacity(text.len() + 8);
+    let mut copied = 0;
     let mut i = 0;
     while i < b.len() {
-        let c = b[i];
-        let prev_ident = i > 0 && (b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_');
-        if c.is_ascii_digit() && !prev_ident {
-            let start = i;
-            while i < b.len() && b[i].is_ascii_digit() {
+        let after_name = i > 0 && (b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_');
+        let scanned = if b[i].is_ascii_digit() && !after_name { lagrangen_syntax::scan(text, i, lagrangen_syntax::Notation::CODE) } else { None };
+        let lit = match scanned {
+            Some(Ok(lit)) => lit,
+            Some(Err(malformed)) => {
+                i = malformed.span.end;
+                continue;
+            }
+            None => {
                 i += 1;
+                continue;
             }
-            let int = &text[start..i];
-            let mut frac = "";
-            if i + 1 < b.len() && b[i] == b'.' && b[i + 1].is_ascii_digit() {
-                i += 1;
-                let fs = i;
-                while i < b.len() && b[i].is_ascii_digit() {
-                    i += 1;
-                }
-                frac = &text[fs..i];
-            }
-            let mut exp: i64 = 0;
-            if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-                let mut j = i + 1;
-                if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
-                    j += 1;
-                }
-                if j < b.len() && b[j].is_ascii_digit() {
-                    while j < b.len() && b[j].is_ascii_digit() {
-                        j += 1;
-                    }
-                    exp = text[i + 1..j].parse().unwrap_or(0);
-                    i = j;
-                }
-            }
-            let scale = exp.saturating_sub(frac.len() as i64).clamp(-64, 64);
-            let digits = format!("{int}{frac}");
-            let zeros = "0".repeat(scale.unsigned_abs() as usize);
-            if scale > 0 {
-                out.push_str(&format!("({digits}{zeros})"));
-            } else if scale < 0 {
-                out.push_str(&format!("({digits}/1{zeros})"));
-            } else {
-                out.push_str(&digits);
-            }
+        };
+        // A point with no digit after it (`5.`, `5.e3`) is left as written,
+        // for symbolica to refuse as a floating-point number.
+        if lit.fraction.is_some_and(|f| f.is_empty()) {
+            i = lit.integer.end;
             continue;
         }
-        out.push(c as char);
-        i += 1;
+        let Some(scale) = lit.scale() else {
+            i = lit.span.end;
+            continue;
+        };
+        out.push_str(&text[copied..i]);
+        let digits = lit.digits(text);
+        let scale = scale.clamp(-64, 64);
+        let zeros = "0".repeat(scale.unsigned_abs() as usize);
+        if scale > 0 {
+            out.push_str(&format!("({digits}{zeros})"));
+        } else if scale < 0 {
+            out.push_str(&format!("({digits}/1{zeros})"));
+        } else {
+            out.push_str(&digits);
+        }
+        i = lit.span.end;
+        copied = i;
     }
+    out.push_str(&text[copied..]);
     out
 }
 
