@@ -25,7 +25,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-codegen", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),
     ("lagrangen-generated", &["lagrangen-runtime"]),
     ("lagrangen-interp", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),
-    ("lagrangen-numerics", &[]),
+    ("lagrangen-numerics", &["lagrangen-syntax"]),
     ("lagrangen-plot", &[]),
     ("lagrangen-study", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-runtime"]),
     ("lagrangen-paper", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-runtime"]),

@@ -9,13 +9,17 @@
 //!   the paper is `F_g = −39.6·square(2t)`), see [`crate::signal::square`];
 //! - `step(x)`: 0 for x < 0, 1 for x ≥ 0.
 //!
-//! The parse is a small recursive-descent parser, bounded in depth and
-//! size like the mechanism file's (64 levels, 4 096 nodes); evaluation is a
-//! walk of the tree, with no symbolica. Where the argument of `square` or
-//! `step` is affine in t, [`TimeFn::breakpoints`] gives the switching
-//! times, so that the integrators step exactly onto them.
+//! The text is read by the reader of [`lagrangen_syntax`] (one-argument
+//! calls, no juxtaposition), bounded in depth and size like the mechanism
+//! file's (64 levels, 4 096 operations), and built into a tree of its own
+//! as it is read; evaluation is a walk of that tree, with no symbolica.
+//! Where the argument of `square` or `step` is affine in t,
+//! [`TimeFn::breakpoints`] gives the switching times, so that the
+//! integrators step exactly onto them.
 
 use std::f64::consts::PI;
+
+use lagrangen_syntax::{BinaryOp, Bounds, Check, ErrorKind, Grammar, Kind, NodeId, ReadError, Rejected, Span, Tree, UnaryOp};
 
 /// A parsed function of time.
 #[derive(Clone, Debug)]
@@ -49,164 +53,142 @@ enum Fun {
     Step,
 }
 
-const MAX_DEPTH: usize = 64;
-const MAX_NODES: usize = 4096;
-
-struct Parser<'a> {
-    s: &'a [u8],
-    i: usize,
-    depth: usize,
-    nodes: usize,
+impl Fun {
+    /// The function called `name`, if the language has one.
+    fn named(name: &str) -> Option<Fun> {
+        Some(match name {
+            "sin" => Fun::Sin,
+            "cos" => Fun::Cos,
+            "tan" => Fun::Tan,
+            "asin" => Fun::Asin,
+            "acos" => Fun::Acos,
+            "atan" => Fun::Atan,
+            "exp" => Fun::Exp,
+            "log" => Fun::Log,
+            "sqrt" => Fun::Sqrt,
+            "abs" => Fun::Abs,
+            "square" => Fun::Square,
+            "step" => Fun::Step,
+            _ => return None,
+        })
+    }
 }
 
-impl Parser<'_> {
-    fn ws(&mut self) {
-        while self.i < self.s.len() && self.s[self.i].is_ascii_whitespace() {
-            self.i += 1;
+const MAX_CHARS: usize = 16_384;
+const MAX_DEPTH: usize = 64;
+/// Operations: numbers, `t`, `pi`, operators, signs `-` and calls (not
+/// parentheses nor a sign `+`).
+const MAX_NODES: usize = 4096;
+/// No juxtaposition (`2 t` is an error), one argument per call.
+const GRAMMAR: Grammar = Grammar { implicit_product: false, multiple_arguments: false };
+/// The reader's own bounds. A tree has at most one node per byte of its
+/// text, so its bound on nodes never binds before [`MAX_NODES`], which
+/// [`Builder`] counts.
+const BOUNDS: Bounds = Bounds { max_depth: MAX_DEPTH, max_nodes: MAX_CHARS };
+
+/// Why a text is not a function of time. Its text says what is wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParseError {
+    /// Longer than 16 384 characters (bytes).
+    TooLong,
+    /// A character that is not printable ASCII.
+    Character(char),
+    /// `**` for a power.
+    DoubleStar,
+    /// Not an expression.
+    Syntax(ReadError),
+    /// More text after a whole expression: the text from there on.
+    Trailing(String),
+    /// A function other than those of the language.
+    UnknownFunction(String),
+    /// A name other than `t` and `pi`.
+    UnknownName(String),
+    /// A number beyond the range of `f64`.
+    NumberOutOfRange(String),
+    /// More than 4 096 operations.
+    TooLarge,
+}
+
+impl std::fmt::Display for ParseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParseError::TooLong => write!(f, "the expression is longer than 16 384 characters"),
+            ParseError::Character(c) => write!(f, "unexpected character U+{:04X}", *c as u32),
+            ParseError::DoubleStar => write!(f, "use `^` for powers, not `**`"),
+            ParseError::Syntax(ReadError { kind: ErrorKind::Empty, .. }) => write!(f, "the expression ends too early"),
+            ParseError::Syntax(e) => e.fmt(f),
+            ParseError::Trailing(rest) => write!(f, "unexpected text at `{rest}`"),
+            ParseError::UnknownFunction(name) => {
+                write!(f, "unknown function `{name}` (supported: sin cos tan asin acos atan exp log sqrt abs square step)")
+            }
+            ParseError::UnknownName(name) => write!(f, "unknown name `{name}`: an input signal is a function of `t` (time, s) only"),
+            ParseError::NumberOutOfRange(s) => write!(f, "the number `{s}` is out of range"),
+            ParseError::TooLarge => write!(f, "the expression is too large (more than {MAX_NODES} operations)"),
         }
     }
-    fn peek(&mut self) -> Option<u8> {
-        self.ws();
-        self.s.get(self.i).copied()
+}
+
+impl std::error::Error for ParseError {}
+
+/// Builds the [`Node`] of each part as the reader completes it, refusing
+/// what is not a function of time.
+#[derive(Default)]
+struct Builder {
+    /// The node built for each node of the tree read so far; each is the
+    /// operand of one later node, which moves it out.
+    built: Vec<Node>,
+    operations: usize,
+}
+
+impl Builder {
+    fn take(&mut self, id: NodeId) -> Box<Node> {
+        Box::new(std::mem::replace(&mut self.built[id.index()], Node::Num(0.0)))
     }
-    fn node(&mut self, n: Node) -> Result<Node, String> {
-        self.nodes += 1;
-        if self.nodes > MAX_NODES {
-            return Err(format!("the expression is too large (more than {MAX_NODES} operations)"));
-        }
-        Ok(n)
+}
+
+impl Check for Builder {
+    type Error = ParseError;
+
+    fn call(&mut self, tree: &Tree<'_>, name: Span) -> Result<(), ParseError> {
+        let name = name.of(tree.text());
+        Fun::named(name).map(|_| ()).ok_or_else(|| ParseError::UnknownFunction(name.to_owned()))
     }
-    fn enter(&mut self) -> Result<(), String> {
-        self.depth += 1;
-        if self.depth > MAX_DEPTH {
-            return Err(format!("the expression is nested more than {MAX_DEPTH} levels deep"));
+
+    fn node(&mut self, tree: &Tree<'_>, id: NodeId) -> Result<(), ParseError> {
+        let (node, counts) = match &tree[id].kind {
+            Kind::Number(lit) if !lit.value.is_finite() => return Err(ParseError::NumberOutOfRange(tree.source(id).to_owned())),
+            Kind::Number(lit) => (Node::Num(lit.value), true),
+            Kind::Name => match tree.source(id) {
+                "t" => (Node::T, true),
+                "pi" => (Node::Num(PI), true),
+                name => return Err(ParseError::UnknownName(name.to_owned())),
+            },
+            Kind::Unary { op: UnaryOp::Minus, operand } => (Node::Neg(self.take(*operand)), true),
+            Kind::Unary { op: UnaryOp::Plus, operand: inner } | Kind::Group(inner) => (*self.take(*inner), false),
+            Kind::Binary { op, left, right } => {
+                let op = match op {
+                    BinaryOp::Add => b'+',
+                    BinaryOp::Sub => b'-',
+                    BinaryOp::Mul => b'*',
+                    BinaryOp::Div => b'/',
+                    BinaryOp::Pow => b'^',
+                };
+                (Node::Bin(op, self.take(*left), self.take(*right)), true)
+            }
+            Kind::Call { name, args } => {
+                let name = name.of(tree.text());
+                let f = Fun::named(name).ok_or_else(|| ParseError::UnknownFunction(name.to_owned()))?;
+                (Node::Call(f, self.take(args[0])), true)
+            }
+        };
+        if counts {
+            self.operations += 1;
+            if self.operations > MAX_NODES {
+                return Err(ParseError::TooLarge);
+            }
         }
+        self.built.push(node);
         Ok(())
-    }
-    fn sum(&mut self) -> Result<Node, String> {
-        self.enter()?;
-        let mut a = self.product()?;
-        while let Some(op @ (b'+' | b'-')) = self.peek() {
-            self.i += 1;
-            let b = self.product()?;
-            a = self.node(Node::Bin(op, Box::new(a), Box::new(b)))?;
-        }
-        self.depth -= 1;
-        Ok(a)
-    }
-    fn product(&mut self) -> Result<Node, String> {
-        let mut a = self.unary()?;
-        while let Some(op @ (b'*' | b'/')) = self.peek() {
-            self.i += 1;
-            let b = self.unary()?;
-            a = self.node(Node::Bin(op, Box::new(a), Box::new(b)))?;
-        }
-        Ok(a)
-    }
-    fn unary(&mut self) -> Result<Node, String> {
-        match self.peek() {
-            Some(b'-') => {
-                self.i += 1;
-                self.enter()?;
-                let a = self.unary()?;
-                self.depth -= 1;
-                self.node(Node::Neg(Box::new(a)))
-            }
-            Some(b'+') => {
-                self.i += 1;
-                self.enter()?;
-                let a = self.unary();
-                self.depth -= 1;
-                a
-            }
-            _ => self.power(),
-        }
-    }
-    fn power(&mut self) -> Result<Node, String> {
-        let base = self.primary()?;
-        if self.peek() == Some(b'^') {
-            self.i += 1;
-            self.enter()?;
-            let e = self.unary()?;
-            self.depth -= 1;
-            return self.node(Node::Bin(b'^', Box::new(base), Box::new(e)));
-        }
-        Ok(base)
-    }
-    fn primary(&mut self) -> Result<Node, String> {
-        match self.peek() {
-            Some(b'(') => {
-                self.i += 1;
-                let a = self.sum()?;
-                if self.peek() != Some(b')') {
-                    return Err("missing `)`".into());
-                }
-                self.i += 1;
-                Ok(a)
-            }
-            Some(c) if c.is_ascii_digit() || c == b'.' => {
-                let start = self.i;
-                while self.i < self.s.len() && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.') {
-                    self.i += 1;
-                }
-                if self.i < self.s.len() && (self.s[self.i] == b'e' || self.s[self.i] == b'E') {
-                    let mut j = self.i + 1;
-                    if j < self.s.len() && (self.s[j] == b'+' || self.s[j] == b'-') {
-                        j += 1;
-                    }
-                    if j < self.s.len() && self.s[j].is_ascii_digit() {
-                        while j < self.s.len() && self.s[j].is_ascii_digit() {
-                            j += 1;
-                        }
-                        self.i = j;
-                    }
-                }
-                let text = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-                let v: f64 = text.parse().map_err(|_| format!("malformed number `{text}`"))?;
-                if !v.is_finite() {
-                    return Err(format!("the number `{text}` is out of range"));
-                }
-                self.node(Node::Num(v))
-            }
-            Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
-                let start = self.i;
-                while self.i < self.s.len() && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_') {
-                    self.i += 1;
-                }
-                let name = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-                if self.peek() == Some(b'(') {
-                    let f = match name {
-                        "sin" => Fun::Sin,
-                        "cos" => Fun::Cos,
-                        "tan" => Fun::Tan,
-                        "asin" => Fun::Asin,
-                        "acos" => Fun::Acos,
-                        "atan" => Fun::Atan,
-                        "exp" => Fun::Exp,
-                        "log" => Fun::Log,
-                        "sqrt" => Fun::Sqrt,
-                        "abs" => Fun::Abs,
-                        "square" => Fun::Square,
-                        "step" => Fun::Step,
-                        _ => return Err(format!("unknown function `{name}` (supported: sin cos tan asin acos atan exp log sqrt abs square step)")),
-                    };
-                    self.i += 1;
-                    let a = self.sum()?;
-                    if self.peek() != Some(b')') {
-                        return Err(format!("missing `)` after the argument of `{name}`"));
-                    }
-                    self.i += 1;
-                    return self.node(Node::Call(f, Box::new(a)));
-                }
-                match name {
-                    "t" => self.node(Node::T),
-                    "pi" => self.node(Node::Num(PI)),
-                    _ => Err(format!("unknown name `{name}`: an input signal is a function of `t` (time, s) only")),
-                }
-            }
-            Some(c) => Err(format!("unexpected `{}`", c as char)),
-            None => Err("the expression ends too early".into()),
-        }
     }
 }
 
@@ -255,22 +237,26 @@ fn eval(n: &Node, t: f64) -> f64 {
 
 impl TimeFn {
     /// Parses `text`; the error says what is wrong.
-    pub fn parse(text: &str) -> Result<TimeFn, String> {
-        if text.len() > 16_384 {
-            return Err("the expression is longer than 16 384 characters".into());
+    pub fn parse(text: &str) -> Result<TimeFn, ParseError> {
+        if text.len() > MAX_CHARS {
+            return Err(ParseError::TooLong);
         }
         if let Some(c) = text.chars().find(|c| !c.is_ascii() || c.is_ascii_control()) {
-            return Err(format!("unexpected character U+{:04X}", c as u32));
+            return Err(ParseError::Character(c));
         }
         if text.contains("**") {
-            return Err("use `^` for powers, not `**`".into());
+            return Err(ParseError::DoubleStar);
         }
-        let mut p = Parser { s: text.as_bytes(), i: 0, depth: 0, nodes: 0 };
-        let root = p.sum()?;
-        if p.peek().is_some() {
-            return Err(format!("unexpected text at `{}`", &text[p.i..]));
-        }
-        Ok(TimeFn { text: text.to_string(), root })
+        let mut builder = Builder::default();
+        let tree = lagrangen_syntax::read_checked(text, GRAMMAR, BOUNDS, &mut builder).map_err(|r| match r {
+            Rejected::Check(e) => e,
+            Rejected::Syntax(e) => match e.kind {
+                ErrorKind::Trailing { .. } | ErrorKind::UnmatchedClose => ParseError::Trailing(text[e.span.start..].to_owned()),
+                _ => ParseError::Syntax(e),
+            },
+        })?;
+        let root = builder.take(tree.root());
+        Ok(TimeFn { text: text.to_string(), root: *root })
     }
 
     /// The value at time `t` (s).
@@ -371,10 +357,10 @@ mod tests {
             ("1e999", "out of range"),
             ("t +", "ends too early"),
         ] {
-            let e = TimeFn::parse(text).unwrap_err();
+            let e = TimeFn::parse(text).unwrap_err().to_string();
             assert!(e.contains(want), "{text}: {e}");
         }
         let deep = format!("{}t{}", "sin(".repeat(100), ")".repeat(100));
-        assert!(TimeFn::parse(&deep).unwrap_err().contains("nested"));
+        assert!(TimeFn::parse(&deep).unwrap_err().to_string().contains("nested"));
     }
 }
