@@ -29,7 +29,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-plot", &[]),
     ("lagrangen-study", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-runtime"]),
     ("lagrangen-paper", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-runtime"]),
-    ("lagrangen-audit", &["lagrangen-derive", "lagrangen-ir", "lagrangen-numerics", "lagrangen-runtime"]),
+    ("lagrangen-audit", &["lagrangen-derive", "lagrangen-ir", "lagrangen-numerics", "lagrangen-runtime", "lagrangen-syntax"]),
     ("lagrangen-bench", &["lagrangen-derive", "lagrangen-codegen", "lagrangen-paper", "lagrangen-generated", "lagrangen-runtime"]),
     ("lagrangen-buildrs-demo", &["lagrangen-runtime", "lagrangen-codegen"]),
     (

@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use lagrangen_syntax::{Notation, scan};
 use serde::Deserialize;
 
 /// A whole transcription file.
@@ -180,7 +181,7 @@ impl PaperFile {
 /// (`10^4`, `10^-3`), and simple fractions `a/b`. Returns the value and the
 /// number of printed decimals (for the precision of a comparison).
 pub fn printed_number(s: &str) -> Option<(f64, u32)> {
-    let s = s.trim().replace(',', ".").replace(['(', ')', ' '], "");
+    let s = s.trim().replace(['(', ')', ' '], "");
     if let Some((a, b)) = s.split_once('^') {
         let (x, _) = printed_number(a)?;
         let (y, _) = printed_number(b)?;
@@ -191,9 +192,26 @@ pub fn printed_number(s: &str) -> Option<(f64, u32)> {
         let (y, _) = printed_number(b)?;
         return Some((x / y, 0));
     }
-    let v: f64 = s.parse().ok()?;
-    let decimals = s.split_once('.').map(|(_, f)| f.len() as u32).unwrap_or(0);
-    Some((v, decimals))
+    signed_literal(&s)
+}
+
+/// `s` as one literal of [`Notation::PRINTED`] with an optional sign: its
+/// value and the number of characters printed after its decimal separator
+/// (an exponent's included). Also the words of `f64` for the non-finite
+/// numbers (`inf`, `infinity`, `nan`, in any case), as `str::parse` reads
+/// them.
+fn signed_literal(s: &str) -> Option<(f64, u32)> {
+    let unsigned = s.strip_prefix(['-', '+']).unwrap_or(s);
+    if ["inf", "infinity", "nan"].iter().any(|w| unsigned.eq_ignore_ascii_case(w)) {
+        return s.parse().ok().map(|v| (v, 0));
+    }
+    let Some(Ok(lit)) = scan(unsigned, 0, Notation::PRINTED) else { return None };
+    if lit.span.end != unsigned.len() {
+        return None;
+    }
+    let decimals = lit.fraction.map_or(0, |f| unsigned.len() - f.start);
+    let sign = if s.starts_with('-') { -1.0 } else { 1.0 };
+    Some((sign * lit.value, u32::try_from(decimals).ok()?))
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 
 use lagrangen_derive::model::dims::dim_of;
 use lagrangen_derive::units::{Dim, parse_unit};
+use lagrangen_syntax::{Notation, scan};
 
 use super::model::{ModelCtx, parse_paper};
 use super::printed::PGroup;
@@ -147,26 +148,32 @@ impl Auditor<'_> {
     }
 }
 
-/// The decimal literals of a printed expression (`0.056`).
+/// The decimal literals of a printed expression (`0.056`): the numbers with
+/// a decimal point, read by [`scan`] without exponents (in `1.5e3`, `1.5`),
+/// where no letter, digit or `_` precedes them.
 fn decimal_literals(t: &str) -> Vec<String> {
-    let b: Vec<char> = t.chars().collect();
+    let digits_and_point = Notation { exponent: false, ..Notation::CODE };
     let mut out = Vec::new();
     let mut i = 0;
-    while i < b.len() {
-        let prev_ident = i > 0 && (b[i - 1].is_alphanumeric() || b[i - 1] == '_');
-        if b[i].is_ascii_digit() && !prev_ident {
-            let s = i;
-            while i < b.len() && (b[i].is_ascii_digit() || b[i] == '.') {
-                i += 1;
+    while let Some(c) = t[i..].chars().next() {
+        let after_name = t[..i].chars().next_back().is_some_and(|p| p.is_alphanumeric() || p == '_');
+        if c.is_ascii_digit() && !after_name {
+            match scan(t, i, digits_and_point) {
+                Some(Ok(lit)) => {
+                    if lit.fraction.is_some() {
+                        out.push(lit.span.of(t).to_owned());
+                    }
+                    i = lit.span.end;
+                    continue;
+                }
+                Some(Err(malformed)) => {
+                    i = malformed.span.end;
+                    continue;
+                }
+                None => {}
             }
-            let lit: String = b[s..i].iter().collect();
-            if lit.contains('.') {
-                out.push(lit);
-            }
-            continue;
         }
-        i += 1;
+        i += c.len_utf8();
     }
     out
 }
-
