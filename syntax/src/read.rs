@@ -101,8 +101,11 @@ pub fn read_checked<'t, C: Check>(text: &'t str, grammar: Grammar, bounds: Bound
     }
 }
 
+/// A node read, or why not.
 type Read<E> = Result<NodeId, Rejected<E>>;
 
+/// The reading of one text: its tokens, the tree so far, the current
+/// nesting and the caller's check.
 struct Reader<'t, 'c, C: Check> {
     lexer: Lexer<'t>,
     tree: Tree<'t>,
@@ -229,11 +232,7 @@ impl<C: Check> Reader<'_, '_, C> {
             }
             Token::Name => {
                 self.lexer.bump();
-                if self.lexer.peek().0 == Token::Open {
-                    self.call(at)
-                } else {
-                    self.push(at, Kind::Name)
-                }
+                if self.lexer.peek().0 == Token::Open { self.call(at) } else { self.push(at, Kind::Name) }
             }
             Token::Open => {
                 self.lexer.bump();

@@ -4,7 +4,7 @@
 //! never in a panic; a tree printed with every operation parenthesized
 //! reads back as the same tree. Deterministic: a failure names its case.
 
-use lagrangen_syntax::{BinaryOp, Bounds, ErrorKind, Grammar, Kind, Notation, NodeId, ReadError, Tree, UnaryOp, read, scan};
+use lagrangen_syntax::{BinaryOp, Bounds, ErrorKind, Grammar, Kind, NodeId, Notation, ReadError, Tree, UnaryOp, read, scan};
 
 /// SplitMix64: the fuzz's own generator, so that the crate needs nothing.
 struct Rng(u64);

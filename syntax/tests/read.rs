@@ -3,7 +3,8 @@
 //! above, the caller's check, and malformed text.
 
 use lagrangen_syntax::{
-    BinaryOp, Bounds, Check, ErrorKind, Grammar, Kind, NodeId, Problem, ReadError, Rejected, Span, Tree, UnaryOp, read, read_checked,
+    BinaryOp, Bounds, Check, ErrorKind, Grammar, Kind, NodeId, Problem, ReadError, Rejected, Span, Tree, UnaryOp, first_foreign_char, read,
+    read_checked,
 };
 
 /// The shape of a tree, built by hand in the tests.
@@ -158,7 +159,9 @@ fn every_node_has_its_span() {
 fn depth_and_size_just_below_and_just_above_the_bounds() {
     // Levels: the whole text 1, each parenthesis, argument, sign and
     // exponent one more.
-    for (text, depth) in [("x", 1), ("(x)", 2), ("((x))", 3), ("-x", 2), ("--x", 3), ("a^b", 2), ("a^b^c", 3), ("f(g(x))", 3), ("-(a^-b)", 5)] {
+    for (text, depth) in
+        [("x", 1), ("(x)", 2), ("((x))", 3), ("-x", 2), ("--x", 3), ("a^b", 2), ("a^b^c", 3), ("f(g(x))", 3), ("-(a^-b)", 5)]
+    {
         let t = read(text, LOOSE, WIDE).unwrap();
         assert_eq!(t.depth(), depth, "{text}");
         let at = Bounds { max_depth: depth, max_nodes: 100 };
@@ -281,4 +284,13 @@ fn the_callers_check_sees_each_node_in_text_order_and_its_error_comes_first() {
     let two = Bounds { max_depth: 10, max_nodes: 2 };
     let e = read_checked("a + b + bad", LOOSE, two, &mut NoBad::default()).unwrap_err();
     assert_eq!(e.to_string(), "the expression is too large: more than 2 nodes");
+}
+
+#[test]
+fn the_first_foreign_character_is_found_with_its_position() {
+    assert_eq!(first_foreign_char("l2*cos(theta) + sqrt(beta)/2, 1e-3\t"), None);
+    assert_eq!(first_foreign_char("x = 1"), Some((2, '=')));
+    assert_eq!(first_foreign_char("2θ"), Some((1, 'θ')));
+    assert_eq!(first_foreign_char("a\nb"), Some((1, '\n')));
+    assert_eq!(first_foreign_char("a ** b; c"), Some((6, ';')));
 }
