@@ -131,16 +131,17 @@ impl std::fmt::Display for TextError {
                 "the number `{s}` is out of range: exact numbers have at most {MAX_LITERAL_DIGITS} significant \
                  digits (64-bit rationals); make it a parameter in other units"
             ),
-            TextError::ExponentOutOfRange { exponent, power } => write!(
-                f,
-                "the exponent `{exponent}` in `{power}` is out of range: lagrangen accepts exponents p with |p| ≤ {MAX_EXPONENT}"
-            ),
+            TextError::ExponentOutOfRange { exponent, power } => {
+                write!(f, "the exponent `{exponent}` in `{power}` is out of range: lagrangen accepts exponents p with |p| ≤ {MAX_EXPONENT}")
+            }
             TextError::ZeroByZero(s) => write!(f, "`{s}` is undefined (zero divided by zero)"),
             TextError::DivisionByZero(s) => write!(f, "division by zero in `{s}`"),
             TextError::ZeroToNegativePower(s) => write!(f, "division by zero in `{s}` (zero to a negative power)"),
             TextError::NegativeToFractionalPower(s) => write!(f, "`{s}` is not a real number (a negative number to a fractional power)"),
             TextError::Pole(s) => write!(f, "`{s}` is infinite (its argument is an odd multiple of pi/2)"),
-            TextError::OutsideArcDomain { call, function } => write!(f, "`{call}` is not real: the argument of {function} must lie in [-1, 1]"),
+            TextError::OutsideArcDomain { call, function } => {
+                write!(f, "`{call}` is not real: the argument of {function} must lie in [-1, 1]")
+            }
             TextError::LogOfZero(s) => write!(f, "`{s}` is -infinity (the logarithm of zero)"),
             TextError::LogOfNegative(s) => write!(f, "`{s}` is not real (the logarithm of a negative number)"),
             TextError::SqrtOfNegative(s) => write!(f, "`{s}` is not real (the square root of a negative number)"),

@@ -228,7 +228,8 @@ fn exact_decimals(text: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         let after_name = i > 0 && (b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_');
-        let scanned = if b[i].is_ascii_digit() && !after_name { lagrangen_syntax::scan(text, i, lagrangen_syntax::Notation::CODE) } else { None };
+        let scanned =
+            if b[i].is_ascii_digit() && !after_name { lagrangen_syntax::scan(text, i, lagrangen_syntax::Notation::CODE) } else { None };
         let lit = match scanned {
             Some(Ok(lit)) => lit,
             Some(Err(malformed)) => {
