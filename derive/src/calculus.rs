@@ -187,8 +187,8 @@ impl<'a> Ctx<'a> {
     }
 
     /// An error of the symbolic work at the current stage.
-    fn fail(&self, m: String) -> ModelError {
-        unsupported(self.model, &self.stage.borrow(), m)
+    fn fail(&self, m: impl Into<String>) -> ModelError {
+        unsupported(self.model, &self.stage.borrow(), m.into())
     }
 
     /// Fails when exact arithmetic overflowed ([`crate::algebra::expr::take_overflow`])
@@ -416,7 +416,7 @@ fn partial(e: &Expr, x: &str) -> std::result::Result<Expr, String> {
     }
     match crate::algebra::diff::derivative(e, x) {
         Some(d) => Ok(d),
-        None => sym::derivative(e, x),
+        None => sym::derivative(e, x).map_err(String::from),
     }
 }
 
@@ -424,8 +424,14 @@ fn partial(e: &Expr, x: &str) -> std::result::Result<Expr, String> {
 /// total derivative found recursively (definition i may use only the ones
 /// before it): the audit's derivative of printed expressions, where no
 /// gradients are cached. Unexpanded. Symbolica thread only.
-pub fn total_derivative(e: &Expr, x: &str, defs: &[(String, Expr)]) -> std::result::Result<Expr, String> {
-    chain_rule(e, x, defs, &mut |i| total_derivative(&defs[i].1, x, &defs[..i]))
+///
+/// # Errors
+/// What symbolica refused ([`sym::SymError`]).
+pub fn total_derivative(e: &Expr, x: &str, defs: &[(String, Expr)]) -> std::result::Result<Expr, sym::SymError> {
+    fn go(e: &Expr, x: &str, defs: &[(String, Expr)]) -> std::result::Result<Expr, String> {
+        chain_rule(e, x, defs, &mut |i| go(&defs[i].1, x, &defs[..i]))
+    }
+    go(e, x, defs).map_err(sym::SymError)
 }
 
 /// What [`recognize_definitions`] matches radicands with, for `defs`

@@ -290,7 +290,7 @@ fn closed_ab(
     b: &[Vec<Expr>],
 ) -> Result<(Matrix, Matrix)> {
     let n = m.len();
-    let e = |x: String| err(d, String::new(), None, ErrorKind::Unsupported, x);
+    let e = |x: sym::SymError| err(d, String::new(), None, ErrorKind::Unsupported, x.0);
     let minor = |skip_r: usize, skip_c: usize| -> Vec<Vec<Expr>> {
         (0..n).filter(|&r| r != skip_r).map(|r| (0..n).filter(|&cc| cc != skip_c).map(|cc| m[r][cc].clone()).collect()).collect()
     };

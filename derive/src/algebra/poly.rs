@@ -666,7 +666,7 @@ mod tests {
         for c in cases {
             let e = cas({
                 let e = p(c);
-                move || sym::expand(&e)
+                move || sym::expand(&e).map_err(String::from)
             });
             for x in ["x", "y", "qd", "a"] {
                 let native = derivative(&e, x).expect("handled");
@@ -675,7 +675,7 @@ mod tests {
                     let x = x.to_string();
                     move || {
                         let d = sym::derivative(&e, &x)?;
-                        sym::expand(&d)
+                        sym::expand(&d).map_err(String::from)
                     }
                 });
                 assert_eq!(native, want, "d/d{x} of {c}");
@@ -685,7 +685,7 @@ mod tests {
             let native = collect(times_monomial(&e, &mono).unwrap()).unwrap();
             let want = cas({
                 let prod = Expr::mul(vec![e.clone(), mono.clone()]);
-                move || sym::expand(&prod)
+                move || sym::expand(&prod).map_err(String::from)
             });
             assert_eq!(native, want, "{c} times {mono}");
         }
@@ -695,14 +695,14 @@ mod tests {
             let native = expand(&e).expect("handled");
             let want = cas({
                 let e = e.clone();
-                move || sym::expand(&e)
+                move || sym::expand(&e).map_err(String::from)
             });
             assert_eq!(native, want, "expand {c}");
         }
         let e = p("(a*sin(x) + b*cos(x)*qd)^2*m/2 + (l*cos(y))^2");
         let want = cas({
             let e = e.clone();
-            move || sym::expand(&e)
+            move || sym::expand(&e).map_err(String::from)
         });
         assert_eq!(expand(&e), Some(want));
         // A root or a reciprocal of a sum stays one factor, as in the CAS;
@@ -711,7 +711,7 @@ mod tests {
             let e = p(c);
             let want = cas({
                 let e = e.clone();
-                move || sym::expand(&e)
+                move || sym::expand(&e).map_err(String::from)
             });
             assert_eq!(expand(&e), Some(want), "expand {c}");
         }

@@ -75,6 +75,19 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<
     spawn(f)?.wait()
 }
 
+/// What symbolica refused, or what lagrangen could not take from its
+/// result (a number beyond 64-bit rationals, an infinite or undefined
+/// result, an unsupported construct): the message says which.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct SymError(pub String);
+
+impl From<SymError> for String {
+    fn from(e: SymError) -> String {
+        e.0
+    }
+}
+
 /// Work sent to the symbolica thread by [`spawn`], its result not yet taken.
 pub struct Pending<R>(Waiting<R>);
 
@@ -269,8 +282,8 @@ fn exact_decimals(text: &str) -> String {
     out
 }
 
-/// Parses a model expression with symbolica's parser into an [`Expr`].
-pub fn parse_expr(text: &str) -> Result<Expr, String> {
+// The body of `parse_expr`, its errors as text.
+fn parse_expr_impl(text: &str) -> Result<Expr, String> {
     if text.trim().is_empty() {
         return Err("empty expression".into());
     }
@@ -292,6 +305,14 @@ pub fn parse_expr(text: &str) -> Result<Expr, String> {
         Ok(e)
     })
     .map_err(|e| e.0)?
+}
+
+/// Parses a model expression with symbolica's parser into an [`Expr`].
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn parse_expr(text: &str) -> Result<Expr, SymError> {
+    parse_expr_impl(text).map_err(SymError)
 }
 
 /// The error for a number beyond lagrangen's 64-bit rationals; `text` is
@@ -432,8 +453,8 @@ fn balanced(v: &[Expr], op: &dyn Fn(Atom, Atom) -> Atom) -> Atom {
     }
 }
 
-/// ∂e/∂x by symbolica, as it returns it (not expanded).
-pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
+// The body of `derivative`, its errors as text.
+fn derivative_impl(e: &Expr, x: &str) -> Result<Expr, String> {
     let (e, x) = (e.clone(), x.to_owned());
     on_symbolica_thread_do(move || {
         let d = to_atom(&e).derivative(symbol(&x));
@@ -441,9 +462,16 @@ pub fn derivative(e: &Expr, x: &str) -> Result<Expr, String> {
     })
 }
 
-/// ∂e/∂x for each x in `xs`, each expanded, converting `e` once; also the
-/// seconds spent expanding (the rest is differentiation and conversion).
-pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), String> {
+/// ∂e/∂x by symbolica, as it returns it (not expanded).
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn derivative(e: &Expr, x: &str) -> Result<Expr, SymError> {
+    derivative_impl(e, x).map_err(SymError)
+}
+
+// The body of `derivatives_expanded`, its errors as text.
+fn derivatives_expanded_impl(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), String> {
     let e = e.clone();
     let xs: Vec<String> = xs.iter().map(|x| x.to_string()).collect();
     on_symbolica_thread_do(move || {
@@ -461,17 +489,42 @@ pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), S
     })
 }
 
-/// Expands products and integer powers of sums (symbolica's `expand`).
-pub fn expand(e: &Expr) -> Result<Expr, String> {
+/// ∂e/∂x for each x in `xs`, each expanded, converting `e` once; also the
+/// seconds spent expanding (the rest is differentiation and conversion).
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn derivatives_expanded(e: &Expr, xs: &[&str]) -> Result<(Vec<Expr>, f64), SymError> {
+    derivatives_expanded_impl(e, xs).map_err(SymError)
+}
+
+// The body of `expand`, its errors as text.
+fn expand_impl(e: &Expr) -> Result<Expr, String> {
     let e = e.clone();
     on_symbolica_thread_do(move || to_expr(to_atom(&e).expand().as_view()))
 }
 
-/// Puts a rational expression over a common denominator and cancels
-/// (symbolica's `together` and `cancel`).
-pub fn cancel(e: &Expr) -> Result<Expr, String> {
+/// Expands products and integer powers of sums (symbolica's `expand`).
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn expand(e: &Expr) -> Result<Expr, SymError> {
+    expand_impl(e).map_err(SymError)
+}
+
+// The body of `cancel`, its errors as text.
+fn cancel_impl(e: &Expr) -> Result<Expr, String> {
     let e = e.clone();
     on_symbolica_thread_do(move || to_expr(to_atom(&e).together().cancel().as_view()))
+}
+
+/// Puts a rational expression over a common denominator and cancels
+/// (symbolica's `together` and `cancel`).
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn cancel(e: &Expr) -> Result<Expr, SymError> {
+    cancel_impl(e).map_err(SymError)
 }
 
 /// Symbolica's own printed form (for diagnostics).
@@ -480,16 +533,23 @@ pub fn symbolica_string(e: &Expr) -> String {
     on_symbolica_thread_do(move || Ok(to_atom(&e).to_string())).unwrap_or_else(|err| format!("(symbolica's form unavailable: {err})"))
 }
 
-/// Evaluates an expression numerically with symbolica's own evaluator
-/// (`AtomCore::evaluate`), for checking generated code against the CAS.
-/// `values` gives every symbol (π is built in).
-pub fn evaluate(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> Result<f64, String> {
+// The body of `evaluate`, its errors as text.
+fn evaluate_impl(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> Result<f64, String> {
     Ok(evaluate_batch(std::slice::from_ref(e), std::slice::from_ref(values))?[0][0])
 }
 
-/// Evaluates several expressions at several points with symbolica's
-/// evaluator, converting each expression once: `out[point][expr]`.
-pub fn evaluate_batch(
+/// Evaluates an expression numerically with symbolica's own evaluator
+/// (`AtomCore::evaluate`), for checking generated code against the CAS.
+/// `values` gives every symbol (π is built in).
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn evaluate(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> Result<f64, SymError> {
+    evaluate_impl(e, values).map_err(SymError)
+}
+
+// The body of `evaluate_batch`, its errors as text.
+fn evaluate_batch_impl(
     exprs: &[Expr],
     points: &[std::collections::BTreeMap<String, f64>],
 ) -> Result<Vec<Vec<f64>>, String> {
@@ -518,6 +578,18 @@ pub fn evaluate_batch(
         Ok(out)
     })
     .map_err(|e| e.0)?
+}
+
+/// Evaluates several expressions at several points with symbolica's
+/// evaluator, converting each expression once: `out[point][expr]`.
+///
+/// # Errors
+/// What symbolica refused ([`SymError`]).
+pub fn evaluate_batch(
+    exprs: &[Expr],
+    points: &[std::collections::BTreeMap<String, f64>],
+) -> Result<Vec<Vec<f64>>, SymError> {
+    evaluate_batch_impl(exprs, points).map_err(SymError)
 }
 
 #[cfg(test)]
@@ -550,7 +622,7 @@ mod tests {
         assert_eq!(parse_expr("10000000000*10000000000*x - 100000000*1000000000000*x + 2*x").unwrap(), parse_expr("2*x").unwrap());
         // Beyond 64 bits: an error that says so.
         let err = parse_expr("10000000000*10000000000*x").unwrap_err();
-        assert!(err.contains("64-bit"), "{err}");
+        assert!(err.0.contains("64-bit"), "{err}");
     }
 
     #[test]

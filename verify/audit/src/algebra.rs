@@ -28,6 +28,7 @@ use lagrangen_runtime::rng::SplitMix64;
 use lagrangen_derive::algebra::expr::{Expr, Func, Rational, inline_definitions, lookup};
 use lagrangen_derive::calculus::total_derivative;
 use lagrangen_derive::algebra::sym;
+use lagrangen_derive::algebra::sym::SymError;
 use nalgebra::{DMatrix, DVector};
 
 /// The variables of one model for the audit.
@@ -162,7 +163,7 @@ impl Space {
     }
 
     /// The reduced numerator (see the module documentation). Symbolica thread only.
-    pub fn normal(&self, e: &Expr) -> Result<Expr, String> {
+    pub fn normal(&self, e: &Expr) -> Result<Expr, SymError> {
         let x = sym::expand(&self.prepare(e))?;
         // Clear the monomial denominators.
         let mut worst: BTreeMap<Expr, Rational> = BTreeMap::new();
@@ -191,7 +192,7 @@ impl Space {
             }
             x = sym::expand(&y)?;
         }
-        Err("the reduction did not terminate".into())
+        Err(SymError("the reduction did not terminate".into()))
     }
 
     fn reduce_once(&self, x: &Expr) -> (Expr, bool) {
@@ -240,7 +241,7 @@ impl Space {
     }
 
     /// Is `e` identically zero (symbolically)? Symbolica thread only.
-    pub fn is_zero(&self, e: &Expr) -> Result<bool, String> {
+    pub fn is_zero(&self, e: &Expr) -> Result<bool, SymError> {
         Ok(self.normal(e)?.is_zero())
     }
 
@@ -284,7 +285,7 @@ impl Space {
     }
 
     /// Zero numerically and symbolically.
-    pub fn zero(&self, e: &Expr) -> Result<bool, String> {
+    pub fn zero(&self, e: &Expr) -> Result<bool, SymError> {
         if e.is_zero() {
             return Ok(true);
         }
@@ -300,7 +301,7 @@ impl Space {
 
     /// The total derivative ∂e/∂q through the definitions
     /// ([`total_derivative`]), expanded. Symbolica thread only.
-    pub fn dq(&self, e: &Expr, q: &str) -> Result<Expr, String> {
+    pub fn dq(&self, e: &Expr, q: &str) -> Result<Expr, SymError> {
         sym::expand(&total_derivative(e, q, &self.defs)?)
     }
 

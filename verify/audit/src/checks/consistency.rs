@@ -34,7 +34,7 @@ impl Auditor<'_> {
         for g in velocity {
             let vel_part: Key = g.key.iter().filter(|(s, _)| **s == qd || **s == qdd).map(|(s, e)| (s.clone(), *e)).collect();
             let inv = key_expr(&key_ratio(&Key::new(), &vel_part));
-            let coef: Vec<Expr> = g.values.iter().map(|v| sym::expand(&Expr::mul(vec![v.clone(), inv.clone()]))).collect::<R<_>>()?;
+            let coef: Vec<Expr> = g.values.iter().map(|v| sym::expand(&Expr::mul(vec![v.clone(), inv.clone()])).map_err(String::from)).collect::<R<_>>()?;
             let mass_key = key_ratio(&g.key, &vel_part);
             let Some(r) = refg.get(&mass_key) else { continue };
             if mc.space.zero(&sub(&sum(&coef), r))? {

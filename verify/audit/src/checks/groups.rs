@@ -233,7 +233,7 @@ fn closest_group(mc: &ModelCtx, g: &PGroup, derived: &BTreeMap<Key, Expr>, used:
     for (k, d) in cands {
         let kr = key_ratio(&k, &g.key);
         let rho = key_expr(&kr);
-        let scaled: Vec<Expr> = g.values.iter().map(|v| sym::expand(&Expr::mul(vec![rho.clone(), v.clone()]))).collect::<R<_>>()?;
+        let scaled: Vec<Expr> = g.values.iter().map(|v| sym::expand(&Expr::mul(vec![rho.clone(), v.clone()])).map_err(String::from)).collect::<R<_>>()?;
         let o = analyze(&mc.space, &scaled, &d)?;
         let score = match &o {
             Outcome::Match => 0,
