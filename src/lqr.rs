@@ -59,45 +59,103 @@ fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
     serde_json::Value::Array((0..m.nrows()).map(|i| serde_json::json!((0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>())).collect())
 }
 
-pub fn run(o: &Options) -> Result<(), crate::Error> {
-    let rt = crate::child::runtime_model(o.model)?;
-    let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
-    let mut p = rt.default_params();
-    crate::flags::apply_sets(&mut p, o.sets)?;
-    let names = |k: Kind| (0..rt.count(k)).filter_map(|i| rt.variable(k, i)).map(|v| v.name.to_string()).collect::<Vec<_>>();
-    let inputs: Vec<usize> = if o.inputs.is_empty() {
-        (0..nu).collect()
+/// The names of the model's variables of a kind, in order.
+fn names(rt: &RuntimeModel, k: Kind) -> Vec<String> {
+    (0..rt.count(k)).filter_map(|i| rt.variable(k, i)).map(|v| v.name.to_string()).collect()
+}
+
+/// The inputs `--inputs` names (default: all), by index; refused when the
+/// model has none.
+fn controlled_inputs(rt: &RuntimeModel, given: &[String]) -> Result<Vec<usize>, crate::Error> {
+    let inputs: Vec<usize> = if given.is_empty() {
+        (0..rt.nu()).collect()
     } else {
-        o.inputs
+        given
             .iter()
-            .map(|s| rt.index_of(Kind::Input, s).ok_or_else(|| format!("--inputs {s}: not an input of `{}`; its inputs are {}", rt.name(), names(Kind::Input).join(", "))))
+            .map(|s| rt.index_of(Kind::Input, s).ok_or_else(|| format!("--inputs {s}: not an input of `{}`; its inputs are {}", rt.name(), names(rt, Kind::Input).join(", "))))
             .collect::<Result<_, _>>()?
     };
     if inputs.is_empty() {
         return Err(format!("`{}` has no inputs: there is nothing to control", rt.name()).into());
     }
+    Ok(inputs)
+}
+
+/// The initial state: the equilibrium `x_eq` plus the perturbations of
+/// `--x0 NAME=V` (default +0.05 on the first coordinate), SI units.
+fn initial_state(rt: &RuntimeModel, x_eq: &[f64], given: &[String]) -> Result<Vec<f64>, crate::Error> {
+    let mut x0 = x_eq.to_vec();
+    if given.is_empty() {
+        x0[0] += 0.05;
+    }
+    for s in given {
+        let (name, value) = crate::flags::name_value("--x0", s)?;
+        let i = rt.index_of(Kind::State, name).ok_or_else(|| format!("--x0 {s}: `{name}` is not a state; the states are {}", names(rt, Kind::State).join(", ")))?;
+        x0[i] += crate::flags::number("--x0", s, value)?;
+    }
+    Ok(x0)
+}
+
+/// The references of `--track NAME=EXPR`: (coordinate, function of t).
+fn tracks(rt: &RuntimeModel, given: &[String]) -> Result<Vec<(usize, TimeFn)>, crate::Error> {
+    let mut tracks = Vec::new();
+    for s in given {
+        let (name, text) = crate::flags::name_value("--track", s)?;
+        let i = rt.index_of(Kind::Coordinate, name).ok_or_else(|| format!("--track {s}: `{name}` is not a coordinate; the coordinates are {}", names(rt, Kind::Coordinate).join(", ")))?;
+        tracks.push((i, TimeFn::parse(text).map_err(|e| format!("--track {s}: {e}"))?));
+    }
+    Ok(tracks)
+}
+
+/// The Monte Carlo study's line of the report (added to `s`), its
+/// `montecarlo.csv` and its summary for lqr.json.
+fn monte_carlo_summary(rt: &RuntimeModel, mc: &[lqr::Sample], o: &Options, s: &mut String) -> Result<serde_json::Value, crate::Error> {
+    let stable_n = mc.iter().filter(|s| s.stable).count();
+    let mut errs: Vec<f64> = mc.iter().filter(|s| s.stable).map(|s| s.steady_error).collect();
+    errs.sort_by(f64::total_cmp);
+    let pct = |q: f64| if errs.is_empty() { f64::NAN } else { errs[((errs.len() - 1) as f64 * q).round() as usize] };
+    let _ = writeln!(
+        s,
+        "Monte Carlo: {} plants within ±{}% (seed {}): {} stable ({:.1} %); steady error p5 {:.3e}, p50 {:.3e}, p95 {:.3e}",
+        mc.len(),
+        o.spread,
+        o.seed,
+        stable_n,
+        100.0 * stable_n as f64 / mc.len() as f64,
+        pct(0.05),
+        pct(0.5),
+        pct(0.95)
+    );
+    let summary = serde_json::json!({"plants": mc.len(), "spread_percent": o.spread, "seed": o.seed, "stable": stable_n,
+        "steady_error_p5": pct(0.05), "steady_error_p50": pct(0.5), "steady_error_p95": pct(0.95)});
+    // max |q − q_ref| over the coordinates: their unit when they share
+    // one, else each in its own SI unit.
+    let units: Vec<&str> = (0..rt.nq()).filter_map(|i| rt.variable(Kind::Coordinate, i)).map(|v| v.unit).collect();
+    let steady_unit = if units.windows(2).all(|w| w[0] == w[1]) { units.first().copied().unwrap_or("1").to_string() } else { "SI".to_string() };
+    let columns = lagrangen_study::simulate::columns(rt, Kind::Parameter).into_iter().chain([("stable".to_string(), "1".to_string()), ("steady_error".to_string(), steady_unit)]);
+    let mut table = lagrangen_report::Table::new(columns);
+    for smp in mc {
+        table.push_numbers(smp.params.iter().copied().chain([f64::from(u8::from(smp.stable)), smp.steady_error]));
+    }
+    std::fs::write(o.out.join("montecarlo.csv"), table.to_csv()).map_err(|e| format!("{}: {e}", o.out.display()))?;
+    Ok(summary)
+}
+
+pub fn run(o: &Options) -> Result<(), crate::Error> {
+    let rt = crate::child::runtime_model(o.model)?;
+    let (n, nx) = (rt.nq(), rt.nx());
+    let mut p = rt.default_params();
+    crate::flags::apply_sets(&mut p, o.sets)?;
+    let names = |k: Kind| names(&rt, k);
+    let inputs = controlled_inputs(&rt, o.inputs)?;
     let q = diag("--q", o.q, nx, "one per state")?;
     let r = diag("--r", o.r, inputs.len(), "one per controlled input")?;
     if r.diagonal().iter().any(|x| *x <= 0.0) {
         return Err(format!("--r {}: the input weights must be positive", join(o.r)).into());
     }
     let design = lqr::design(&rt, &p, o.at, &inputs, q, r).map_err(|e| format!("--at {}: {e}", o.at))?;
-    // The initial state: the equilibrium plus the perturbation (default +0.05 on the first coordinate).
-    let mut x0 = design.x_eq.clone();
-    if o.x0.is_empty() {
-        x0[0] += 0.05;
-    }
-    for s in o.x0 {
-        let (name, value) = crate::flags::name_value("--x0", s)?;
-        let i = rt.index_of(Kind::State, name).ok_or_else(|| format!("--x0 {s}: `{name}` is not a state; the states are {}", names(Kind::State).join(", ")))?;
-        x0[i] += crate::flags::number("--x0", s, value)?;
-    }
-    let mut tracks = Vec::new();
-    for s in o.track {
-        let (name, text) = crate::flags::name_value("--track", s)?;
-        let i = rt.index_of(Kind::Coordinate, name).ok_or_else(|| format!("--track {s}: `{name}` is not a coordinate; the coordinates are {}", names(Kind::Coordinate).join(", ")))?;
-        tracks.push((i, TimeFn::parse(text).map_err(|e| format!("--track {s}: {e}"))?));
-    }
+    let x0 = initial_state(&rt, &design.x_eq, o.x0)?;
+    let tracks = tracks(&rt, o.track)?;
     let tracking = !tracks.is_empty();
     let reference = Reference::new(design.x_eq.clone(), tracks);
     if !(o.t_end > 0.0 && o.t_end.is_finite()) {
@@ -137,34 +195,7 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
     write_run(&rt, &nominal, o.out)?;
     if o.monte_carlo > 0 {
         let mc = monte_carlo(&rt, &p, &design, &x0, &reference, o, x0_error, nominal.steady_error(n), tracking)?;
-        let stable_n = mc.iter().filter(|s| s.stable).count();
-        let mut errs: Vec<f64> = mc.iter().filter(|s| s.stable).map(|s| s.steady_error).collect();
-        errs.sort_by(f64::total_cmp);
-        let pct = |q: f64| if errs.is_empty() { f64::NAN } else { errs[((errs.len() - 1) as f64 * q).round() as usize] };
-        let _ = writeln!(
-            s,
-            "Monte Carlo: {} plants within ±{}% (seed {}): {} stable ({:.1} %); steady error p5 {:.3e}, p50 {:.3e}, p95 {:.3e}",
-            mc.len(),
-            o.spread,
-            o.seed,
-            stable_n,
-            100.0 * stable_n as f64 / mc.len() as f64,
-            pct(0.05),
-            pct(0.5),
-            pct(0.95)
-        );
-        json["monte_carlo"] = serde_json::json!({"plants": mc.len(), "spread_percent": o.spread, "seed": o.seed, "stable": stable_n,
-            "steady_error_p5": pct(0.05), "steady_error_p50": pct(0.5), "steady_error_p95": pct(0.95)});
-        // max |q − q_ref| over the coordinates: their unit when they share
-        // one, else each in its own SI unit.
-        let units: Vec<&str> = (0..rt.nq()).filter_map(|i| rt.variable(Kind::Coordinate, i)).map(|v| v.unit).collect();
-        let steady_unit = if units.windows(2).all(|w| w[0] == w[1]) { units.first().copied().unwrap_or("1").to_string() } else { "SI".to_string() };
-        let columns = lagrangen_study::simulate::columns(&rt, Kind::Parameter).into_iter().chain([("stable".to_string(), "1".to_string()), ("steady_error".to_string(), steady_unit)]);
-        let mut table = lagrangen_report::Table::new(columns);
-        for smp in &mc {
-            table.push_numbers(smp.params.iter().copied().chain([f64::from(u8::from(smp.stable)), smp.steady_error]));
-        }
-        std::fs::write(o.out.join("montecarlo.csv"), table.to_csv()).map_err(|e| format!("{}: {e}", o.out.display()))?;
+        json["monte_carlo"] = monte_carlo_summary(&rt, &mc, o, &mut s)?;
     }
     std::fs::write(o.out.join("lqr.json"), serde_json::to_string_pretty(&json).map_err(|e| crate::Error::from(e.to_string()))? + "\n").map_err(|e| format!("{}: {e}", o.out.display()))?;
     std::fs::write(o.out.join("report.md"), format!("# LQR of `{}`\n\n```text\n{s}```\n\n![closed loop](closed_loop.svg)\n", rt.name())).map_err(|e| format!("{}: {e}", o.out.display()))?;

@@ -39,6 +39,7 @@
 #![allow(clippy::needless_doctest_main)]
 
 mod builder;
+mod cholesky;
 pub mod dag;
 mod docs;
 mod dynamics;

@@ -131,91 +131,17 @@ impl Lowering {
         match e {
             Expr::Num(r) => self.constant(r.to_f64()),
             Expr::Sym(s) if s == "pi" => self.constant(std::f64::consts::PI),
-            Expr::Sym(s) => {
-                if let Some(&id) = self.def_ids.get(s) {
-                    return id;
-                }
-                if let Some(d) = self.defs.get(s).cloned() {
-                    let id = self.lower(&d);
-                    self.def_ids.insert(*s, id);
-                    return id;
-                }
-                if let Some(&id) = self.var_ids.get(s) {
-                    return id;
-                }
-                let id = self.var(s);
-                self.var_ids.insert(*s, id);
-                id
-            }
+            Expr::Sym(s) => self.lower_symbol(*s),
             Expr::Add(v) => {
                 let key = HashedSum::new(e);
                 if let Some(&id) = self.sums.get(&key) {
                     return id;
                 }
-                // Structural lowering (the checks): the terms as they are.
-                if !self.collect {
-                    let id = self.lower_sum(v);
-                    self.sums.insert(key, id);
-                    return id;
-                }
-                // Without a denominator in any term, one group: the sum itself.
-                if !v.iter().any(has_denominator) {
-                    let id = self.lower_collected(v);
-                    self.sums.insert(key, id);
-                    return id;
-                }
-                // Σ aᵢ/d over terms with the same symbolic denominator d
-                // becomes (Σ aᵢ)/d: one division per denominator.
-                let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
-                for t in v.iter() {
-                    let (c, num, den) = split_fraction(t);
-                    let mut n = num;
-                    n.push(Expr::rat(c));
-                    groups.entry(Expr::mul(den)).or_default().push(Expr::mul(n));
-                }
-                let mut parts = Vec::new();
-                for (den, nums) in groups {
-                    let s = self.lower_collected(&nums);
-                    if matches!(den, Expr::Num(_)) {
-                        parts.push(s);
-                    } else {
-                        let d = self.lower(&den);
-                        parts.push(self.div(s, d));
-                    }
-                }
-                let id = self.add(parts);
+                let id = self.lower_new_sum(v);
                 self.sums.insert(key, id);
                 id
             }
-            Expr::Mul(_) => {
-                let (c, num, den) = split_fraction(e);
-                // The factors constant within a call (parameters, numbers)
-                // as one product of their own, so that a product of the
-                // same parameters is computed once for all the terms that
-                // share it (m2·l2·l1/2 in many entries of a chain's M, h
-                // and Jacobians), and the state-dependent factors after.
-                let (konst, state): (Vec<&Expr>, Vec<&Expr>) = num.iter().partition(|f| self.is_constant(f));
-                let neg = c.num < 0;
-                let c = if neg { c.neg() } else { c };
-                let mut k: Vec<Id> = konst.into_iter().map(|f| self.lower(f)).collect();
-                if !c.is_one() {
-                    k.push(self.constant(c.to_f64()));
-                }
-                let mut nums: Vec<Id> = state.into_iter().map(|f| self.lower(f)).collect();
-                if k.len() >= 2 && !nums.is_empty() {
-                    nums.push(self.mul(k));
-                } else {
-                    nums.extend(k);
-                }
-                let n = self.mul(nums);
-                let r = if den.is_empty() {
-                    n
-                } else {
-                    let d = self.lower(&Expr::mul(den));
-                    self.div(n, d)
-                };
-                if neg { self.neg(r) } else { r }
-            }
+            Expr::Mul(_) => self.lower_product(e),
             Expr::Pow(b, p) => {
                 let base = self.lower(b);
                 if p.num > 0 {
@@ -231,6 +157,87 @@ impl Lowering {
                 self.intern(Node::Fun(*f, a))
             }
         }
+    }
+
+    /// A symbol: a definition (lowered where first used, then shared) or
+    /// an input value.
+    fn lower_symbol(&mut self, s: Symbol) -> Id {
+        if let Some(&id) = self.def_ids.get(&s) {
+            return id;
+        }
+        if let Some(d) = self.defs.get(&s).cloned() {
+            let id = self.lower(&d);
+            self.def_ids.insert(s, id);
+            return id;
+        }
+        if let Some(&id) = self.var_ids.get(&s) {
+            return id;
+        }
+        let id = self.var(&s);
+        self.var_ids.insert(s, id);
+        id
+    }
+
+    /// A sum not lowered before: its terms as they are (structural), or
+    /// collected ([`Lowering::lower_collected`]), with Σ aᵢ/d over terms
+    /// of the same symbolic denominator d as (Σ aᵢ)/d, one division per
+    /// denominator.
+    fn lower_new_sum(&mut self, v: &[Expr]) -> Id {
+        if !self.collect {
+            return self.lower_sum(v);
+        }
+        // Without a denominator in any term, one group: the sum itself.
+        if !v.iter().any(has_denominator) {
+            return self.lower_collected(v);
+        }
+        let mut groups: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
+        for t in v.iter() {
+            let (c, num, den) = split_fraction(t);
+            let mut n = num;
+            n.push(Expr::rat(c));
+            groups.entry(Expr::mul(den)).or_default().push(Expr::mul(n));
+        }
+        let mut parts = Vec::new();
+        for (den, nums) in groups {
+            let s = self.lower_collected(&nums);
+            if matches!(den, Expr::Num(_)) {
+                parts.push(s);
+            } else {
+                let d = self.lower(&den);
+                parts.push(self.div(s, d));
+            }
+        }
+        self.add(parts)
+    }
+
+    /// A product as numerator / denominator, its factors constant within a
+    /// call (parameters, numbers) as one product of their own, so that a
+    /// product of the same parameters is computed once for all the terms
+    /// that share it (m2·l2·l1/2 in many entries of a chain's M, h and
+    /// Jacobians), and the state-dependent factors after.
+    fn lower_product(&mut self, e: &Expr) -> Id {
+        let (c, num, den) = split_fraction(e);
+        let (konst, state): (Vec<&Expr>, Vec<&Expr>) = num.iter().partition(|f| self.is_constant(f));
+        let neg = c.num < 0;
+        let c = if neg { c.neg() } else { c };
+        let mut k: Vec<Id> = konst.into_iter().map(|f| self.lower(f)).collect();
+        if !c.is_one() {
+            k.push(self.constant(c.to_f64()));
+        }
+        let mut nums: Vec<Id> = state.into_iter().map(|f| self.lower(f)).collect();
+        if k.len() >= 2 && !nums.is_empty() {
+            nums.push(self.mul(k));
+        } else {
+            nums.extend(k);
+        }
+        let n = self.mul(nums);
+        let r = if den.is_empty() {
+            n
+        } else {
+            let d = self.lower(&Expr::mul(den));
+            self.div(n, d)
+        };
+        if neg { self.neg(r) } else { r }
     }
 }
 

@@ -19,7 +19,10 @@ const LAYERS: &[&str] = &[
     "error",
     "queue",
     // The algebra.
+    "algebra::rational",
+    "algebra::symbol",
     "algebra::expr",
+    "algebra::printing",
     "algebra::poly",
     "algebra::diff",
     "algebra::trig",

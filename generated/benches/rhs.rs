@@ -53,11 +53,11 @@ fn hand_rhs(x: &[f64; 2], u: &[f64; 2], p: &g::slider_crank::Params) -> [f64; 2]
     [w, (q - h) / m]
 }
 
-struct Lcg(u64);
+/// The project's seeded generator, uniform in [0, 1).
+struct Lcg(lagrangen_runtime::rng::SplitMix64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_f64()
     }
 }
 
@@ -171,7 +171,7 @@ fn row(name: &str, (lo, med, hi): (f64, f64, f64)) {
 fn bench_model<M: Mechanism>(m: M) {
     let p = m.default_params();
     let (nq, nx, nu) = (m.nq(), m.nx(), m.nu());
-    let mut rng = Lcg(1);
+    let mut rng = Lcg(lagrangen_runtime::rng::SplitMix64::new(1));
     let xs: Vec<(Vec<f64>, Vec<f64>)> = (0..STATES)
         .map(|_| {
             let x = (0..nx).map(|i| if i < nq { -3.0 + 6.0 * rng.next() } else { -2.0 + 4.0 * rng.next() }).collect();
@@ -194,7 +194,7 @@ fn main() {
     println!("| function                                 |  min ns   | median ns |  max ns   |");
     println!("|------------------------------------------|-----------|-----------|-----------|");
     let p = g::slider_crank::Params::default();
-    let mut rng = Lcg(7);
+    let mut rng = Lcg(lagrangen_runtime::rng::SplitMix64::new(7));
     let xs: Vec<([f64; 2], [f64; 2])> =
         (0..STATES).map(|_| ([-3.0 + 6.0 * rng.next(), -20.0 + 40.0 * rng.next()], [rng.next(), rng.next()])).collect();
     // Same answer first: the comparison is only meaningful if both agree.

@@ -614,11 +614,8 @@ mod tests {
         let (t, plan, constants) = tape(&d, &roots);
         let mut one = vec![[0.0; 1]; t.registers()];
         let mut four = vec![[0.0; 4]; t.registers()];
-        let mut state = 7u64;
-        let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = lagrangen_runtime::rng::SplitMix64::new(7);
+        let mut next = || rng.next_f64();
         let a = 1.7;
         let (mut failed, mut passed) = (0, 0);
         for _ in 0..400 {

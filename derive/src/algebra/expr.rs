@@ -18,353 +18,15 @@
 //! [`Func`]. A square root is `Pow(x, 1/2)`.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::fmt;
 use std::ops::Neg;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Arc;
 
-thread_local! {
-    static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Records that exact arithmetic overflowed 64 bits on this thread. The
-/// constructors that cannot fail ([`Expr::add`], [`Expr::mul`]) then leave
-/// the two numbers unfolded, which is still the same value, and the
-/// derivation turns the flag into an error that names the key
-/// ([`take_overflow`]), like IEEE's sticky exception flags.
-pub fn note_overflow() {
-    OVERFLOW.with(|c| c.set(true));
-}
-
-/// True, once, if exact arithmetic overflowed on this thread since the last call.
-pub fn take_overflow() -> bool {
-    OVERFLOW.with(|c| c.replace(false))
-}
-
-/// An exact rational `num/den`, `den > 0`, in lowest terms, stored in 64
-/// bits each (16 bytes; an [`Expr`] is 24). Arithmetic runs in 128-bit
-/// intermediates, which cannot overflow for 64-bit operands, and fails
-/// (`None`) only when the reduced result does not fit in 64 bits.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Rational {
-    pub num: i64,
-    pub den: i64,
-}
-
-/// The numeric content of the coefficients `cs` of a sum: the gcd of their
-/// numerators over the lcm of their denominators, negative when every one
-/// is negative (`6/5, 9/10` → 3/10; `−2, −4` → −2; `−2, 4` → 2). Computed in
-/// unsigned 64 bits, so that a gcd of 2⁶³ (every numerator `i64::MIN`)
-/// keeps its sign. None for no nonzero coefficient, or when the content is
-/// not a 64-bit rational.
-pub fn numeric_content(cs: impl IntoIterator<Item = Rational>) -> Option<Rational> {
-    let (mut g, mut l, mut all_negative) = (0u64, 1u64, true);
-    for c in cs {
-        g = gcd_u64(g, c.num.unsigned_abs());
-        l = (l / gcd_u64(l, c.den.unsigned_abs())).checked_mul(c.den.unsigned_abs())?;
-        all_negative &= c.num < 0;
-    }
-    if g == 0 {
-        return None;
-    }
-    let g = i128::from(g);
-    Rational::checked_new(if all_negative { -g } else { g }, i128::from(l))
-}
-
-/// Euclid in hardware 64-bit division.
-fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a
-}
-
-/// gcd(|a|, b) for a 128-bit `a` and a positive 64-bit `b`: one 128-bit
-/// remainder, then 64-bit Euclid.
-fn gcd_wide(a: i128, b: u64) -> u64 {
-    gcd_u64((a.unsigned_abs() % u128::from(b)) as u64, b)
-}
-
-impl Rational {
-    pub const ZERO: Rational = Rational { num: 0, den: 1 };
-    pub const ONE: Rational = Rational { num: 1, den: 1 };
-    pub const HALF: Rational = Rational { num: 1, den: 2 };
-
-    /// `num/den` in lowest terms. Panics on a zero denominator, which is a
-    /// caller's bug. When the reduced value does not fit in 64 bits (only
-    /// `i64::MIN` over a negative denominator), the overflow is flagged
-    /// ([`note_overflow`]) and zero returned; use [`Rational::checked_new`]
-    /// where that can happen.
-    pub fn new(num: i64, den: i64) -> Rational {
-        assert!(den != 0, "zero denominator");
-        if den == 1 {
-            return Rational { num, den };
-        }
-        if den > 0 {
-            // g divides den, so it is a positive i64 and nothing overflows.
-            let g = gcd_u64(num.unsigned_abs(), den as u64) as i64;
-            return Rational { num: num / g, den: den / g };
-        }
-        Rational::checked_new(i128::from(num), i128::from(den)).unwrap_or_else(|| {
-            note_overflow();
-            Rational::ZERO
-        })
-    }
-
-    /// `num/den` in lowest terms, or `None` if `den` is zero or the reduced
-    /// value does not fit in 64 bits.
-    pub fn checked_new(num: i128, den: i128) -> Option<Rational> {
-        if den == 0 {
-            return None;
-        }
-        let g = match (u64::try_from(num.unsigned_abs()), u64::try_from(den.unsigned_abs())) {
-            (Ok(a), Ok(b)) => u128::from(gcd_u64(a, b)),
-            _ => {
-                let (mut a, mut b) = (num.unsigned_abs(), den.unsigned_abs());
-                while b != 0 {
-                    (a, b) = (b, a % b);
-                }
-                a
-            }
-        };
-        let g = i128::try_from(g).ok()?.max(1);
-        let s = if den < 0 { -1 } else { 1 };
-        Some(Rational { num: i64::try_from(s * (num / g)).ok()?, den: i64::try_from(s * (den / g)).ok()? })
-    }
-
-    pub fn int(n: i64) -> Rational {
-        Rational { num: n, den: 1 }
-    }
-    pub fn is_zero(self) -> bool {
-        self.num == 0
-    }
-    pub fn is_one(self) -> bool {
-        self.num == 1 && self.den == 1
-    }
-    pub fn is_integer(self) -> bool {
-        self.den == 1
-    }
-    pub fn to_f64(self) -> f64 {
-        self.num as f64 / self.den as f64
-    }
-
-    /// 1/r, or `None` for zero or for a value whose reciprocal does not fit.
-    pub fn recip(self) -> Option<Rational> {
-        if self.num == 0 {
-            return None;
-        }
-        let s = self.num.signum();
-        Some(Rational { num: s.checked_mul(self.den)?, den: self.num.checked_abs()? })
-    }
-
-    /// The exact product: factors cancelled crosswise first, which leaves
-    /// the result in lowest terms, so that a product that overflows 64 bits
-    /// is one whose exact value does not fit.
-    pub fn checked_mul(self, o: Rational) -> Option<Rational> {
-        if self.den == 1 && o.den == 1 {
-            return Some(Rational::int(self.num.checked_mul(o.num)?));
-        }
-        if self.num == 0 || o.num == 0 {
-            return Some(Rational::ZERO);
-        }
-        // Each gcd divides a positive i64 denominator, so it is an i64.
-        let g1 = gcd_u64(self.num.unsigned_abs(), o.den as u64) as i64;
-        let g2 = gcd_u64(o.num.unsigned_abs(), self.den as u64) as i64;
-        let num = (self.num / g1).checked_mul(o.num / g2)?;
-        let den = (self.den / g2).checked_mul(o.den / g1)?;
-        Some(Rational { num, den })
-    }
-
-    /// The exact sum: with g = gcd(b, d), a/b + c/d = (a·(d/g) + c·(b/g)) /
-    /// (b·d/g), formed in 128 bits, and only gcd(that numerator, g) can
-    /// still divide both (Henrici), so most sums need no gcd at all.
-    pub fn checked_add(self, o: Rational) -> Option<Rational> {
-        if self.den == 1 && o.den == 1 {
-            return Some(Rational::int(self.num.checked_add(o.num)?));
-        }
-        let g = gcd_u64(self.den as u64, o.den as u64);
-        let (b, d) = (self.den / g as i64, o.den / g as i64);
-        let num = i128::from(self.num) * i128::from(d) + i128::from(o.num) * i128::from(b);
-        if num == 0 {
-            return Some(Rational::ZERO);
-        }
-        let den = i128::from(b) * i128::from(o.den);
-        let g2 = if g == 1 {
-            1
-        } else {
-            match i64::try_from(num) {
-                Ok(n) => gcd_u64(n.unsigned_abs(), g),
-                Err(_) => gcd_wide(num, g),
-            }
-        };
-        Some(Rational { num: i64::try_from(div_small(num, g2)).ok()?, den: i64::try_from(div_small(den, g2)).ok()? })
-    }
-}
-
-/// `a / g` for an exact division by a positive `g`, in 64-bit arithmetic
-/// when `a` fits (the common case, and no 128-bit division routine).
-#[inline]
-fn div_small(a: i128, g: u64) -> i128 {
-    if g == 1 {
-        return a;
-    }
-    match i64::try_from(a) {
-        Ok(x) => i128::from(x / g as i64),
-        Err(_) => a / i128::from(g),
-    }
-}
-
-/// −r; the negation of −2⁶³ overflows, is flagged ([`note_overflow`])
-/// and leaves `r` unchanged.
-impl std::ops::Neg for Rational {
-    type Output = Rational;
-    fn neg(self) -> Rational {
-        match self.num.checked_neg() {
-            Some(num) => Rational { num, den: self.den },
-            None => {
-                note_overflow();
-                self
-            }
-        }
-    }
-}
-
-impl fmt::Display for Rational {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.den == 1 {
-            write!(f, "{}", self.num)
-        } else {
-            write!(f, "{}/{}", self.num, self.den)
-        }
-    }
-}
+pub use super::rational::{Rational, float_to_rational, note_overflow, numeric_content, take_overflow};
+pub use super::symbol::Symbol;
 
 /// The unary functions of the expression language (lagrangen-ir's, so
 /// that expressions and the lowered DAG share them).
 pub use lagrangen_ir::Func;
-
-/// A symbol's name, interned: one copy of each name for the whole process,
-/// so that a `Symbol` is a pointer, copied for free and compared for
-/// equality by address. Order and hash are those of the name, so the
-/// canonical order of expressions depends on names only, never on the
-/// order in which they were interned.
-///
-/// Interned names live as long as the process (they are leaked once); a
-/// derivation has as many as the model file and its derived names, so the
-/// set is bounded by the input.
-#[derive(Clone, Copy)]
-pub struct Symbol(&'static Interned);
-
-/// The one copy of a name, with its order key; a [`Symbol`] points at it,
-/// so that a symbol is 8 bytes and an [`Expr`] 24.
-struct Interned {
-    /// The first 8 bytes of the name, big-endian, zero-padded: comparing
-    /// keys orders names as comparing the names does, as far as it decides.
-    key: u64,
-    name: &'static str,
-}
-
-impl Symbol {
-    /// The symbol of `name`, interning it on first use.
-    pub fn new(name: &str) -> Symbol {
-        static NAMES: OnceLock<Mutex<rustc_hash::FxHashMap<&'static str, &'static Interned>>> = OnceLock::new();
-        let mut names = NAMES.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(&i) = names.get(name) {
-            return Symbol(i);
-        }
-        let name: &'static str = Box::leak(name.to_owned().into_boxed_str());
-        let mut key = [0u8; 8];
-        let n = name.len().min(8);
-        key[..n].copy_from_slice(&name.as_bytes()[..n]);
-        let i: &'static Interned = Box::leak(Box::new(Interned { key: u64::from_be_bytes(key), name }));
-        names.insert(name, i);
-        Symbol(i)
-    }
-    /// The name.
-    pub fn as_str(&self) -> &'static str {
-        self.0.name
-    }
-}
-
-impl std::ops::Deref for Symbol {
-    type Target = str;
-    fn deref(&self) -> &str {
-        self.0.name
-    }
-}
-
-impl std::borrow::Borrow<str> for Symbol {
-    fn borrow(&self) -> &str {
-        self.0.name
-    }
-}
-
-impl PartialEq for Symbol {
-    fn eq(&self, o: &Symbol) -> bool {
-        // Interned: one address per name.
-        std::ptr::eq(self.0, o.0)
-    }
-}
-impl Eq for Symbol {}
-
-impl PartialEq<str> for Symbol {
-    fn eq(&self, o: &str) -> bool {
-        self.0.name == o
-    }
-}
-impl PartialEq<&str> for Symbol {
-    fn eq(&self, o: &&str) -> bool {
-        self.0.name == *o
-    }
-}
-impl PartialEq<String> for Symbol {
-    fn eq(&self, o: &String) -> bool {
-        self.0.name == o.as_str()
-    }
-}
-
-impl PartialEq<Symbol> for String {
-    fn eq(&self, o: &Symbol) -> bool {
-        self.as_str() == o.0.name
-    }
-}
-impl PartialEq<Symbol> for str {
-    fn eq(&self, o: &Symbol) -> bool {
-        self == o.0.name
-    }
-}
-
-impl Ord for Symbol {
-    fn cmp(&self, o: &Symbol) -> std::cmp::Ordering {
-        match self.0.key.cmp(&o.0.key) {
-            std::cmp::Ordering::Equal if self == o => std::cmp::Ordering::Equal,
-            std::cmp::Ordering::Equal => self.0.name.cmp(o.0.name),
-            unequal => unequal,
-        }
-    }
-}
-impl PartialOrd for Symbol {
-    fn partial_cmp(&self, o: &Symbol) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-impl std::hash::Hash for Symbol {
-    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
-        self.0.name.hash(h)
-    }
-}
-
-impl fmt::Debug for Symbol {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fmt::Debug::fmt(self.0.name, f)
-    }
-}
-
-impl fmt::Display for Symbol {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.0.name)
-    }
-}
 
 /// An expression. Build it with the constructors, which keep it canonical:
 /// sums and products are flattened and sorted, numbers are folded.
@@ -729,10 +391,6 @@ impl Expr {
         }
     }
 
-    /// LaTeX form; `names` maps a symbol to its LaTeX spelling.
-    pub fn to_latex(&self, names: &dyn Fn(&str) -> String) -> String {
-        latex(self, names, 0)
-    }
 }
 
 pub(crate) fn pow_f64(x: f64, e: Rational) -> f64 {
@@ -744,16 +402,6 @@ pub(crate) fn pow_f64(x: f64, e: Rational) -> f64 {
         1.0 / x.sqrt()
     } else {
         x.powf(e.to_f64())
-    }
-}
-
-/// Precedence: 0 sum, 1 product, 2 power/atom.
-fn prec(e: &Expr) -> u8 {
-    match e {
-        Expr::Add(_) => 0,
-        Expr::Mul(_) => 1,
-        Expr::Num(r) if r.num < 0 || r.den != 1 => 1,
-        _ => 2,
     }
 }
 
@@ -787,152 +435,6 @@ pub fn split_fraction(e: &Expr) -> (Rational, Vec<Expr>, Vec<Expr>) {
     (c, num, den)
 }
 
-impl fmt::Display for Expr {
-    /// A readable infix form with `^`, `/` and function calls, parseable by
-    /// the model-file expression parser.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", text(self))
-    }
-}
-
-fn paren_if(s: String, cond: bool) -> String {
-    if cond { format!("({s})") } else { s }
-}
-
-/// Joins printed terms with ` + `, or ` - ` for a term printed with a
-/// leading minus sign.
-fn join_signed(terms: impl Iterator<Item = String>) -> String {
-    let mut out = String::new();
-    for (i, s) in terms.enumerate() {
-        if i == 0 {
-            out.push_str(&s);
-        } else if let Some(rest) = s.strip_prefix('-') {
-            out.push_str(" - ");
-            out.push_str(rest);
-        } else {
-            out.push_str(" + ");
-            out.push_str(&s);
-        }
-    }
-    out
-}
-
-fn text(e: &Expr) -> String {
-    match e {
-        Expr::Num(r) => r.to_string(),
-        Expr::Sym(s) => s.to_string(),
-        Expr::Add(v) => join_signed(v.iter().map(text)),
-        Expr::Mul(_) => {
-            let (c, num, den) = split_fraction(e);
-            let sign = if c.num < 0 { "-" } else { "" };
-            let c = if c.num < 0 { c.neg() } else { c };
-            let mut parts: Vec<String> = Vec::new();
-            if c.num != 1 || num.is_empty() {
-                parts.push(c.num.to_string());
-            }
-            for f in &num {
-                parts.push(paren_if(text(f), prec(f) < 2));
-            }
-            let mut s = format!("{sign}{}", parts.join("*"));
-            let mut dens: Vec<String> =
-                den.iter().map(|f| paren_if(text(f), prec(f) < 2)).collect();
-            if c.den != 1 {
-                dens.insert(0, c.den.to_string());
-            }
-            if !dens.is_empty() {
-                let d = dens.join("*");
-                s = format!("{s}/{}", paren_if(d, dens.len() > 1));
-            }
-            s
-        }
-        Expr::Pow(b, p) => {
-            if p.num < 0 {
-                let inner = Expr::pow((**b).clone(), p.neg());
-                return format!("1/{}", paren_if(text(&inner), prec(&inner) < 2));
-            }
-            if *p == Rational::HALF {
-                return format!("sqrt({})", text(b));
-            }
-            let bs = paren_if(text(b), prec(b) < 2 || matches!(**b, Expr::Pow(..)));
-            if p.is_integer() { format!("{bs}^{}", p.num) } else { format!("{bs}^({p})") }
-        }
-        Expr::Fun(func, a) => format!("{}({})", func.name(), text(a)),
-    }
-}
-
-fn latex(e: &Expr, names: &dyn Fn(&str) -> String, _depth: usize) -> String {
-    let l = |x: &Expr| latex(x, names, 0);
-    let lp = |x: &Expr| paren_if_latex(l(x), prec(x) < 2);
-    match e {
-        Expr::Num(r) => {
-            if r.den == 1 {
-                r.num.to_string()
-            } else {
-                let s = if r.num < 0 { "-" } else { "" };
-                format!("{s}\\frac{{{}}}{{{}}}", r.num.abs(), r.den)
-            }
-        }
-        Expr::Sym(s) => names(s),
-        Expr::Add(v) => join_signed(v.iter().map(l)),
-        Expr::Mul(_) => {
-            let (c, num, den) = split_fraction(e);
-            let sign = if c.num < 0 { "-" } else { "" };
-            let c = if c.num < 0 { c.neg() } else { c };
-            let mut top: Vec<String> = Vec::new();
-            if c.num != 1 || num.is_empty() {
-                top.push(c.num.to_string());
-            }
-            top.extend(num.iter().map(lp));
-            let top = top.join(" ");
-            let mut bottom: Vec<String> = Vec::new();
-            if c.den != 1 {
-                bottom.push(c.den.to_string());
-            }
-            bottom.extend(den.iter().map(lp));
-            if bottom.is_empty() {
-                format!("{sign}{top}")
-            } else {
-                format!("{sign}\\frac{{{top}}}{{{}}}", bottom.join(" "))
-            }
-        }
-        Expr::Pow(b, p) => {
-            if p.num < 0 {
-                let inner = Expr::pow((**b).clone(), p.neg());
-                return format!("\\frac{{1}}{{{}}}", l(&inner));
-            }
-            if *p == Rational::HALF {
-                return format!("\\sqrt{{{}}}", l(b));
-            }
-            let base = match &**b {
-                Expr::Fun(f, a) if matches!(f, Func::Sin | Func::Cos | Func::Tan) => {
-                    return format!("\\{}^{{{}}} {}", f.name(), p, arg_latex(a, names));
-                }
-                other => paren_if_latex(l(other), prec(other) < 2 || matches!(other, Expr::Pow(..))),
-            };
-            format!("{base}^{{{p}}}")
-        }
-        Expr::Fun(f, a) => {
-            let name = match f {
-                Func::Asin => "\\arcsin".to_string(),
-                Func::Acos => "\\arccos".to_string(),
-                Func::Atan => "\\arctan".to_string(),
-                Func::Log => "\\ln".to_string(),
-                other => format!("\\{}", other.name()),
-            };
-            format!("{name}{}", arg_latex(a, names))
-        }
-    }
-}
-
-fn arg_latex(a: &Expr, names: &dyn Fn(&str) -> String) -> String {
-    let s = latex(a, names, 0);
-    if matches!(a, Expr::Sym(_)) { format!(" {s}") } else { format!("\\left({s}\\right)") }
-}
-
-fn paren_if_latex(s: String, cond: bool) -> String {
-    if cond { format!("\\left({s}\\right)") } else { s }
-}
-
 /// Replaces every definition by its expression, last first, so that a
 /// definition that uses earlier ones is expanded down to coordinates,
 /// velocities, inputs and parameters. `defs` is in dependency order (each
@@ -953,26 +455,10 @@ pub fn lookup(env: &BTreeMap<String, f64>, s: &str) -> f64 {
     env.get(s).copied().unwrap_or(f64::NAN)
 }
 
-/// The exact rational of a short decimal such as a gravity direction
-/// component; otherwise the nearest one over 10^k for the largest k ≤ 12
-/// whose numerator fits in 64 bits (|v| beyond 9.2·10¹⁸ saturates).
-pub fn float_to_rational(v: f64) -> Rational {
-    for den in [1i64, 2, 4, 5, 8, 10, 16, 20, 100, 1000, 10_000, 100_000, 1_000_000] {
-        let num = (v * den as f64).round();
-        if (num / den as f64 - v).abs() < 1e-15 && num.abs() < 9.2e18 {
-            return Rational::new(num as i64, den);
-        }
-    }
-    let mut den = 1_000_000_000_000i64;
-    while den > 1 && (v * den as f64).abs() >= 9.2e18 {
-        den /= 10;
-    }
-    Rational::new((v * den as f64).round() as i64, den)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::algebra::rational::gcd_u64;
 
     #[test]
     fn canonical_order_is_structural() {
@@ -1003,11 +489,9 @@ mod tests {
     /// small, near 2³¹, 2³² and 2⁶³, and i64's extremes; both signs.
     fn samples() -> Vec<i64> {
         let mut v = vec![0, 1, -1, 2, 6, -35, 1 << 31, 1 << 32, (1 << 32) + 1, 3_037_000_499, 3_037_000_500, i64::MAX, i64::MIN, i64::MIN + 1, i64::MAX - 1, -(1 << 62)];
-        let mut x: u64 = 0x2545f4914f6cdd1d;
+        let mut rng = lagrangen_runtime::rng::SplitMix64::new(0x2545f4914f6cdd1d);
         for k in 0..200 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
+            let x = rng.next_u64();
             let shift = (k * 7) % 44;
             let m = (x % 1_000_003) as i64 * (1i64 << shift) * if k % 3 == 0 { -1 } else { 1 };
             v.push(m);

@@ -49,5 +49,8 @@
 pub mod diff;
 pub mod expr;
 pub mod poly;
+mod printing;
+pub mod rational;
+pub mod symbol;
 pub mod sym;
 pub mod trig;
