@@ -1,5 +1,5 @@
 //! lagrangen-numerics: the numerical methods of simulation and control,
-//! with nalgebra as their only dependency.
+//! on nalgebra (and lagrangen-syntax, which reads functions of time).
 //!
 //! - [`ode`]: adaptive DOPRI5 and DOP853 (explicit), Radau IIA of order 5
 //!   (implicit, for stiff closed loops) and fixed-step RK4, with dense

@@ -192,7 +192,7 @@ fn timed(rest: Vec<(String, String)>) -> Table {
     Table::new(std::iter::once(("t".to_string(), "s".to_string())).chain(rest))
 }
 
-/// What [`write`] wrote.
+/// What [`write()`] wrote.
 pub struct Written {
     pub files: Vec<PathBuf>,
 }
