@@ -6,21 +6,9 @@
 
 use lagrangen_syntax::{BinaryOp, Bounds, ErrorKind, Grammar, Kind, NodeId, Notation, ReadError, Tree, UnaryOp, read, scan};
 
-/// SplitMix64: the fuzz's own generator, so that the crate needs nothing.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
+/// The project's seeded generator (a dev-dependency only: the crate itself
+/// needs nothing).
+use lagrangen_runtime::rng::SplitMix64 as Rng;
 
 const ALPHABET: &[u8] = b"0123456789.,eE+-*/^() \tabtxy_";
 
@@ -44,7 +32,7 @@ const GRAMMARS: [Grammar; 2] =
 
 fn random_text(rng: &mut Rng) -> String {
     let len = rng.below(31);
-    let bytes: Vec<u8> = (0..len).map(|_| if rng.below(10) < 7 { ALPHABET[rng.below(ALPHABET.len())] } else { rng.next() as u8 }).collect();
+    let bytes: Vec<u8> = (0..len).map(|_| if rng.below(10) < 7 { ALPHABET[rng.below(ALPHABET.len())] } else { rng.next_u64() as u8 }).collect();
     String::from_utf8_lossy(&bytes).into_owned()
 }
 
@@ -179,7 +167,7 @@ fn check_scans(text: &str) {
 #[test]
 fn random_and_mutated_text_never_panics() {
     let seed = 0x5EED_5107;
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let (mut trees, mut errors) = (0, 0);
     for case in 0..6000 {
         let text = if case % 2 == 0 { random_text(&mut rng) } else { mutated(&mut rng) };
