@@ -3,6 +3,9 @@
 
 use std::fmt;
 
+#[cfg(doc)]
+use super::expr::Expr;
+
 thread_local! {
     static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
