@@ -130,3 +130,38 @@ pub fn paper_symbolic(model: Option<&Path>, sets: &[String], quiet: bool) -> Res
     };
     Ok(PaperSymbolic { derivation, audit, model })
 }
+
+/// The child of [`fmu_symbolic`]: derives `model` once for its
+/// documentation (`derivation.txt`, `derivation.tex` in `docs`), generates
+/// the standalone model crate `crate_name` in `crate_dir` (depending on the
+/// runtime by path), and returns the run-time model as JSON.
+pub fn derive_for_fmu(model: &Path, crate_dir: &Path, crate_name: &str, docs: &Path, command: &str) -> Result<Value, crate::Error> {
+    let m = lagrangen_derive::Model::load(model).map_err(|e| crate::Error::from(e.to_string()))?;
+    let d = lagrangen_derive::derive(&m).map_err(|e| crate::Error::from(e.to_string()))?;
+    std::fs::create_dir_all(docs).map_err(|e| format!("{}: cannot create the folder: {e}", docs.display()))?;
+    for (file, text) in [("derivation.txt", lagrangen_derive::report::text(&d)), ("derivation.tex", lagrangen_derive::report::latex(&d))] {
+        let p = docs.join(file);
+        std::fs::write(&p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+    }
+    lagrangen_codegen::Builder::new()
+        .model(model)
+        .layout(lagrangen_codegen::Layout::Crate { name: crate_name.to_string() })
+        .out_dir(crate_dir)
+        .command(command)
+        .skip_unchanged(false)
+        .cargo_directives(false)
+        .generate()
+        .map_err(|e| crate::Error::from(e.to_string()))?;
+    let rt = RuntimeModel::new(&d)?;
+    serde_json::from_str(&rt.to_json()).map_err(|e| crate::Error::from(e.to_string()))
+}
+
+/// Runs `__fmu-symbolic` (see [`derive_for_fmu`]) and returns the run-time model.
+pub fn fmu_symbolic(model: &Path, crate_dir: &Path, crate_name: &str, docs: &Path, command: &str) -> Result<RuntimeModel, crate::Error> {
+    use std::ffi::OsStr;
+    let v = run(
+        &[OsStr::new("__fmu-symbolic"), model.as_os_str(), OsStr::new("--crate"), crate_dir.as_os_str(), OsStr::new("--crate-name"), OsStr::new(crate_name), OsStr::new("--docs"), docs.as_os_str(), OsStr::new("--command"), OsStr::new(command)],
+        "fmu",
+    )?;
+    Ok(RuntimeModel::from_json(&v.to_string())?)
+}

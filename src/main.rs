@@ -16,9 +16,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 mod child;
 mod flags;
+mod fmu;
 mod lqr;
 mod out_dir;
 mod paper;
+mod zip;
 
 /// mimalloc: the pipeline allocates many small expression nodes and token
 /// trees, and glibc's malloc cost about a quarter of its instructions.
@@ -264,6 +266,50 @@ enum Command {
         set: Vec<String>,
         #[arg(long, short = 'q')]
         quiet: bool,
+    },
+    /// Write an FMU (FMI 3.0 or 2.0; Model Exchange and Co-Simulation) of any
+    /// mechanism file, for Simulink, Dymola, OpenModelica, FMPy and other FMI
+    /// importers: the generated model, compiled by cargo into a shared
+    /// library, with modelDescription.xml and the derivation as its documentation.
+    Fmu {
+        /// The mechanism file (TOML).
+        model: PathBuf,
+        /// A parameter's start value, SI units (repeatable): `--set l2=0.05`.
+        /// Parameters stay tunable in the FMU.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// The FMI version: 3 (3.0) or 2 (2.0).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(2..=3))]
+        fmi: u8,
+        /// The interfaces: Model Exchange, Co-Simulation or both.
+        #[arg(long, value_enum, default_value = "both")]
+        kind: fmu::Kind,
+        /// The FMU file to write (`.fmu`).
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        /// Where the FMU's crates are built (default: `target/fmu` of the
+        /// lagrangen source tree); reused between runs.
+        #[arg(long, value_name = "DIR")]
+        build_dir: Option<PathBuf>,
+        /// Overwrite the FMU file if it exists.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Internal: the symbolic part of `fmu` (the model crate, the derivation
+    /// documents, and the run-time model as JSON in FILE).
+    #[command(name = "__fmu-symbolic", hide = true)]
+    FmuSymbolic {
+        model: PathBuf,
+        #[arg(long = "crate")]
+        crate_dir: PathBuf,
+        #[arg(long)]
+        crate_name: String,
+        #[arg(long)]
+        docs: PathBuf,
+        #[arg(long)]
+        command: String,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Internal: derives MODEL and writes its run-time model to FILE as
     /// JSON, for `simulate` and `lqr`, which then never hold symbolica.
@@ -535,6 +581,8 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
         Command::Bench { links, repeat, build_repeat, models, out } => bench(&links, usize::from(repeat), build_repeat, &models, &out),
         Command::PaperSymbolic { out, model, set, quiet } => paper::symbolic(model.as_deref(), &set, &out, quiet),
         Command::DeriveChild { model, out } => child::answer(&out, child::derive_runtime_model(&model)),
+        Command::Fmu { model, set, fmi, kind, out, build_dir, force } => fmu::run(&fmu::Options { model: &model, sets: &set, fmi, kind, out: &out, build_dir: build_dir.as_deref(), force }),
+        Command::FmuSymbolic { model, crate_dir, crate_name, docs, command, out } => child::answer(&out, child::derive_for_fmu(&model, &crate_dir, &crate_name, &docs, &command)),
         Command::Lqr { model, at, inputs, q, r, track, set, x0, t_end, monte_carlo, spread, seed, out } => lqr::run(&lqr::Options {
             model: &model,
             at: &at,

@@ -26,6 +26,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-generated", &["lagrangen-runtime"]),
     ("lagrangen-interp", &["lagrangen-derive", "lagrangen-ir", "lagrangen-runtime"]),
     ("lagrangen-numerics", &["lagrangen-syntax"]),
+    // The FMI layer: compiled into FMU binaries, so it reaches no symbolica.
+    ("lagrangen-fmi", &["lagrangen-runtime", "lagrangen-numerics"]),
     ("lagrangen-plot", &[]),
     ("lagrangen-report", &[]),
     ("lagrangen-study", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-runtime"]),
@@ -38,6 +40,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
         &[
             "lagrangen-runtime", "lagrangen-ir", "lagrangen-derive", "lagrangen-codegen", "lagrangen-generated", "lagrangen-interp",
             "lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-study", "lagrangen-paper", "lagrangen-audit", "lagrangen-bench",
+            "lagrangen-fmi",
         ],
     ),
 ];
