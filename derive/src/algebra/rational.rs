@@ -3,15 +3,12 @@
 
 use std::fmt;
 
-#[cfg(doc)]
-use super::expr::Expr;
-
 thread_local! {
     static OVERFLOW: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// Records that exact arithmetic overflowed 64 bits on this thread. The
-/// constructors that cannot fail ([`Expr::add`], [`Expr::mul`]) then leave
+/// constructors that cannot fail (`Expr::add`, `Expr::mul`) then leave
 /// the two numbers unfolded, which is still the same value, and the
 /// derivation turns the flag into an error that names the key
 /// ([`take_overflow`]), like IEEE's sticky exception flags.
@@ -25,7 +22,7 @@ pub fn take_overflow() -> bool {
 }
 
 /// An exact rational `num/den`, `den > 0`, in lowest terms, stored in 64
-/// bits each (16 bytes; an [`Expr`] is 24). Arithmetic runs in 128-bit
+/// bits each (16 bytes; an `Expr` is 24). Arithmetic runs in 128-bit
 /// intermediates, which cannot overflow for 64-bit operands, and fails
 /// (`None`) only when the reduced result does not fit in 64 bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
