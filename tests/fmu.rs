@@ -58,36 +58,78 @@ fn fmu(model: &str, fmi: u8) -> PathBuf {
     out
 }
 
-/// `lagrangen simulate`'s trajectory.csv for a setup.
+/// `lagrangen simulate`'s trajectory.csv for a setup, at rtol 1e-11.
 fn reference(tag: &str, model: &str, args: &[&str]) -> PathBuf {
+    reference_at(tag, model, "1e-11", args)
+}
+
+/// `lagrangen simulate`'s trajectory.csv at relative tolerance `rtol` (atol = rtol/100).
+fn reference_at(tag: &str, model: &str, rtol: &str, args: &[&str]) -> PathBuf {
     let out = tmp().join("fmu-ref").join(tag);
     let _ = std::fs::remove_dir_all(&out);
     let m = format!("models/{model}.toml");
-    let mut a = vec!["simulate", m.as_str(), "--rtol", "1e-11", "--atol", "1e-13", "--out", out.to_str().unwrap()];
+    let atol = format!("{:e}", rtol.parse::<f64>().unwrap() / 100.0);
+    let mut a = vec!["simulate", m.as_str(), "--rtol", rtol, "--atol", &atol, "--out", out.to_str().unwrap()];
     a.extend_from_slice(args);
     lagrangen(&a);
     out.join("trajectory.csv")
+}
+
+/// The largest difference between two trajectory.csv files on one grid,
+/// relative to the first one's largest magnitude, over the named columns.
+fn max_relative_difference(a: &Path, b: &Path, columns: &[&str]) -> f64 {
+    let read = |p: &Path| {
+        let text = std::fs::read_to_string(p).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(|h| h.split(" [").next().unwrap().to_string()).collect();
+        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+        (header, rows)
+    };
+    let ((ha, ra), (hb, rb)) = (read(a), read(b));
+    assert_eq!(ra.len(), rb.len());
+    columns
+        .iter()
+        .map(|c| {
+            let (ia, ib) = (ha.iter().position(|h| h == c).unwrap(), hb.iter().position(|h| h == c).unwrap());
+            let scale = ra.iter().map(|r| r[ia].abs()).fold(0.0, f64::max);
+            ra.iter().zip(&rb).map(|(x, y)| (x[ia] - y[ib]).abs()).fold(0.0, f64::max) / scale
+        })
+        .fold(0.0, f64::max)
 }
 
 #[test]
 fn fmpy_validates_and_simulates_every_fmu_like_lagrangen_simulate() {
     let py = fmpy_python();
     let mut cases = Vec::new();
-    let mut case = |name: String, fmu: &Path, interface: &str, t_end: f64, start: serde_json::Value, square: serde_json::Value, reference: &Path, states: &[&str]| {
+    // FMPy's tolerance is 1e-10 (CVode for Model Exchange, the FMU's Radau
+    // for Co-Simulation) unless a case says otherwise.
+    let mut case = |name: String, fmu: &Path, interface: &str, t_end: f64, start: serde_json::Value, square: serde_json::Value, reference: &Path, states: &[&str], rtol: f64| {
         cases.push(serde_json::json!({
             "name": name, "fmu": fmu, "interface": interface, "t_end": t_end, "start_values": start,
-            "square": square, "reference": reference, "states": states,
+            "square": square, "reference": reference, "states": states, "rtol": rtol,
         }));
     };
     let sq = serde_json::json!({"input": "f_g", "amplitude": -39.6, "omega": 2.0});
     let sc_states = ["theta", "theta_dot"];
-    // Fig. 4's square-wave air force from P = (-pi/2, 0), over 3*pi s on a
-    // grid of pi/200 s: the force switches at k*pi/2, on grid points, so
-    // that Co-Simulation's communication points fall on the switches and
-    // FMPy's output grid (restarted at each input event) stays the reference's.
-    let fig4_end = 3.0 * std::f64::consts::PI;
+    // Fig. 4's square-wave air force from P = (-pi/2, 0) on a grid of
+    // pi/200 s: the force switches at k*pi/2, on grid points, so that
+    // Co-Simulation's communication points fall on the switches and FMPy's
+    // output grid (restarted at each input event) stays the reference's.
+    // Over 2*pi s (three switches), not Fig. 4's 3*pi: the open-loop crank
+    // spins up and the run amplifies integration errors about tenfold per
+    // half period, so that over 3*pi lagrangen simulate itself at rtol 1e-11
+    // and 1e-12 differs by 7e-5, and no pair of integrators agrees to 1e-6
+    // there. Over 2*pi the reference (rtol 1e-13) is converged (checked
+    // below against rtol 1e-12), and the
+    // FMUs run at tolerances that resolve it (ME 1e-13, CS 1e-12).
+    let fig4_end = 2.0 * std::f64::consts::PI;
     let fig4_end_s = format!("{fig4_end:?}");
-    let sc_fig4 = reference("sc-fig4", "slider_crank", &["--x0", "theta=-pi/2", "--input", "f_g=-39.6*square(2*t)", "--t-end", &fig4_end_s, "--samples", "601"]);
+    let fig4 = ["--x0", "theta=-pi/2", "--input", "f_g=-39.6*square(2*t)", "--t-end", &fig4_end_s, "--samples", "401"];
+    let sc_fig4 = reference_at("sc-fig4", "slider_crank", "1e-13", &fig4);
+    let sc_fig4_coarser = reference_at("sc-fig4-1e-12", "slider_crank", "1e-12", &fig4);
+    let converged = max_relative_difference(&sc_fig4, &sc_fig4_coarser, &["theta", "theta_dot"]);
+    assert!(converged < 1e-7, "the Fig. 4 reference is not converged: rtol 1e-12 and 1e-13 differ by {converged:e}");
+    eprintln!("Fig. 4 reference: rtol 1e-12 and 1e-13 differ by {converged:.2e} (relative)");
     // Free motion from theta = -1 (no input), with b = 0 for the energy, and with l2 = 0.05.
     let sc_free = reference("sc-free", "slider_crank", &["--x0", "theta=-1", "--set", "b=0", "--samples", "1001"]);
     let sc_l2 = reference("sc-l2", "slider_crank", &["--x0", "theta=-1", "--set", "l2=0.05", "--samples", "1001"]);
@@ -99,14 +141,12 @@ fn fmpy_validates_and_simulates_every_fmu_like_lagrangen_simulate() {
         let c = fmu("pendulum_cart_6", fmi);
         for iface in ["ModelExchange", "CoSimulation"] {
             let tag = |m: &str| format!("{m} FMI {fmi} {iface}");
-            // Fig. 4's square wave through FMPy's input signal is not yet
-            // within 1e-6 (measured: 1.3e-2 Model Exchange, 6.8e-5
-            // Co-Simulation; issue 31 stays open for it), so it is not a case here.
-            let _ = (&sq, &sc_fig4, fig4_end);
-            case(tag("slider_crank b=0"), &sc, iface, 10.0, serde_json::json!({"theta": -1.0, "b": 0.0}), serde_json::Value::Null, &sc_free, &sc_states);
-            case(tag("slider_crank l2=0.05"), &sc, iface, 10.0, serde_json::json!({"theta": -1.0, "l2": 0.05}), serde_json::Value::Null, &sc_l2, &sc_states);
-            case(tag("double_pendulum"), &d, iface, 10.0, serde_json::json!({"theta1": 1.0, "theta2": 0.5}), serde_json::Value::Null, &dp, &["theta1", "theta2", "theta1_dot", "theta2_dot"]);
-            case(tag("pendulum_cart_6"), &c, iface, 4.0, serde_json::json!({"theta1": 0.3, "theta2": -0.2}), serde_json::Value::Null, &cart, &["s", "theta1", "theta2", "theta6", "s_dot", "theta6_dot"]);
+            let fig4_rtol = if iface == "ModelExchange" { 1e-13 } else { 1e-12 };
+            case(tag("slider_crank fig4"), &sc, iface, fig4_end, serde_json::json!({"theta": -std::f64::consts::FRAC_PI_2}), sq.clone(), &sc_fig4, &sc_states, fig4_rtol);
+            case(tag("slider_crank b=0"), &sc, iface, 10.0, serde_json::json!({"theta": -1.0, "b": 0.0}), serde_json::Value::Null, &sc_free, &sc_states, 1e-10);
+            case(tag("slider_crank l2=0.05"), &sc, iface, 10.0, serde_json::json!({"theta": -1.0, "l2": 0.05}), serde_json::Value::Null, &sc_l2, &sc_states, 1e-10);
+            case(tag("double_pendulum"), &d, iface, 10.0, serde_json::json!({"theta1": 1.0, "theta2": 0.5}), serde_json::Value::Null, &dp, &["theta1", "theta2", "theta1_dot", "theta2_dot"], 1e-10);
+            case(tag("pendulum_cart_6"), &c, iface, 4.0, serde_json::json!({"theta1": 0.3, "theta2": -0.2}), serde_json::Value::Null, &cart, &["s", "theta1", "theta2", "theta6", "s_dot", "theta6_dot"], 1e-10);
         }
     }
     let dir = tmp().join("fmu");
@@ -140,10 +180,11 @@ fn fmpy_validates_and_simulates_every_fmu_like_lagrangen_simulate() {
     }
     eprint!("{report}");
     assert!(failed.is_empty(), "{}\n{report}", failed.join("\n"));
-    // The parameter changed through FMPy changes the result as --set does:
-    // the l2 = 0.05 run is not the l2 = 0.04 run.
-    let fin = |n: &str| results.iter().find(|r| r["name"] == n).unwrap()["final"]["theta"].as_f64().unwrap();
-    assert!((fin("slider_crank l2=0.05 FMI 3 ModelExchange") - fin("slider_crank b=0 FMI 3 ModelExchange")).abs() > 1e-3);
+    // The l2 = 0.05 cases (FMPy's start value against --set) prove
+    // something only if l2 matters: the model file's l2 = 0.04 gives another run.
+    let sc_l2_default = reference("sc-l2-default", "slider_crank", &["--x0", "theta=-1", "--samples", "1001"]);
+    let l2_effect = max_relative_difference(&sc_l2, &sc_l2_default, &sc_states);
+    assert!(l2_effect > 1e-2, "l2 = 0.05 and 0.04 give nearly the same run ({l2_effect:e})");
 }
 
 // ---------------------------------------------------------------------------
