@@ -260,3 +260,41 @@ fn the_built_library_refuses_bad_use_through_the_c_abi_with_the_model_files_word
         free(i);
     }
 }
+
+/// `lagrangen fmu` with arguments; its output (success or not).
+fn lagrangen_may_fail(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+#[test]
+fn bad_start_values_and_hostile_names_are_refused_before_an_fmu_is_written() {
+    let dir = tmp().join("fmu-refused");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("x.fmu");
+    let build = dir.join("build");
+    let (out_s, build_s) = (out.to_str().unwrap(), build.to_str().unwrap());
+    // A rod shorter than the crank: the model file's requirement, in its words.
+    let o = lagrangen_may_fail(&["fmu", "models/slider_crank.toml", "--set", "l3=0.01", "-o", out_s, "--build-dir", build_s]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("the connecting rod l3 must be longer than the crank l2"), "{err}");
+    assert!(!out.exists());
+    // An unknown parameter.
+    let o = lagrangen_may_fail(&["fmu", "models/slider_crank.toml", "--set", "l9=1", "-o", out_s, "--build-dir", build_s]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("l9"));
+    assert!(!out.exists());
+    // A model name that would climb out of the build folder never reaches a path.
+    let model = dir.join("evil.toml");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/pendulum_8.toml")).unwrap();
+    let name_line = text.lines().find(|l| l.starts_with("name = ")).unwrap();
+    std::fs::write(&model, text.replacen(name_line, "name = \"../../escaped\"", 1)).unwrap();
+    let o = lagrangen_may_fail(&["fmu", model.to_str().unwrap(), "-o", out_s, "--build-dir", build_s]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("evil.toml: key `name`") && err.contains("not a plain identifier"), "{err}");
+    assert!(!out.exists() && !dir.join("escaped").exists() && !build.join("../../escaped").exists());
+    // An existing file is not overwritten without --force.
+    std::fs::write(&out, "mine").unwrap();
+    let o = lagrangen_may_fail(&["fmu", "models/slider_crank.toml", "-o", out_s, "--build-dir", build_s]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "mine");
+}

@@ -51,13 +51,13 @@ pub fn model_description<M: Mechanism>(m: &M, p: &M::Params, o: &Options) -> Str
     let _ = writeln!(
         s,
         "<fmiModelDescription fmiVersion=\"{version}\" modelName=\"{}\" {token_attr}=\"{}\" description=\"{}\" generationTool=\"{}\" variableNamingConvention=\"flat\"{}>",
-        esc(m.name()),
-        esc(&o.token),
-        esc(&o.description),
-        esc(&o.tool),
+        escape(m.name()),
+        escape(&o.token),
+        escape(&o.description),
+        escape(&o.tool),
         if v3 { "" } else { " numberOfEventIndicators=\"0\"" }
     );
-    let id = esc(&o.identifier);
+    let id = escape(&o.identifier);
     let (dd, fmu_state, ser) = if v3 { ("providesDirectionalDerivatives", "canGetAndSetFMUState", "canSerializeFMUState") } else { ("providesDirectionalDerivative", "canGetAndSetFMUstate", "canSerializeFMUstate") };
     if o.model_exchange {
         let extra = if v3 { " needsCompletedIntegratorStep=\"false\"" } else { " completedIntegratorStepNotNeeded=\"true\"" };
@@ -79,8 +79,8 @@ pub fn model_description<M: Mechanism>(m: &M, p: &M::Params, o: &Options) -> Str
     s
 }
 
-/// XML text with `& < > "` escaped.
-fn esc(t: &str) -> String {
+/// XML (and HTML) text with `& < > "` escaped and line breaks as spaces.
+pub fn escape(t: &str) -> String {
     t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\n', " ")
 }
 
@@ -189,7 +189,7 @@ fn unit_definitions<M: Mechanism>(s: &mut String, m: &M, l: &Layout) {
     }
     s.push_str("  <UnitDefinitions>\n");
     for u in &units {
-        let _ = write!(s, "    <Unit name=\"{}\">", esc(u));
+        let _ = write!(s, "    <Unit name=\"{}\">", escape(u));
         if let Some(b) = base_units(u) {
             s.push_str("<BaseUnit");
             for (n, e) in b.iter().filter(|(_, e)| *e != 0) {
@@ -198,7 +198,7 @@ fn unit_definitions<M: Mechanism>(s: &mut String, m: &M, l: &Layout) {
             s.push_str("/>");
         }
         if let Some((d, f)) = display_unit(u) {
-            let _ = write!(s, "<DisplayUnit name=\"{}\" factor=\"{}\"/>", esc(&d), num(f));
+            let _ = write!(s, "<DisplayUnit name=\"{}\" factor=\"{}\"/>", escape(&d), num(f));
         }
         s.push_str("</Unit>\n");
     }
@@ -234,9 +234,9 @@ fn variable<M: Mechanism>(s: &mut String, m: &M, p: &M::Params, l: &Layout, slot
     let unit = unit_of(m, slot);
     let mut attrs = String::new();
     if !unit.is_empty() {
-        let _ = write!(attrs, " unit=\"{}\"", esc(&unit));
+        let _ = write!(attrs, " unit=\"{}\"", escape(&unit));
         if let Some((d, _)) = display_unit(&unit) {
-            let _ = write!(attrs, " displayUnit=\"{}\"", esc(&d));
+            let _ = write!(attrs, " displayUnit=\"{}\"", escape(&d));
         }
     }
     if let Slot::Derivative(i) = slot {
@@ -251,9 +251,9 @@ fn variable<M: Mechanism>(s: &mut String, m: &M, p: &M::Params, l: &Layout, slot
         let _ = write!(attrs, " start=\"{}\"", num(st));
     }
     let desc = description_of(m, slot);
-    let desc = if desc.is_empty() { String::new() } else { format!(" description=\"{}\"", esc(&desc)) };
+    let desc = if desc.is_empty() { String::new() } else { format!(" description=\"{}\"", escape(&desc)) };
     let init = initial.map(|i| format!(" initial=\"{i}\"")).unwrap_or_default();
-    let nm = esc(&name(m, slot));
+    let nm = escape(&name(m, slot));
     match v {
         Version::Fmi3 => {
             let _ = writeln!(s, "    <Float64 name=\"{nm}\" valueReference=\"{vr}\" causality=\"{causality}\" variability=\"{variability}\"{init}{desc}{attrs}/>");

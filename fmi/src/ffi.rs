@@ -42,6 +42,22 @@ pub(crate) struct Handle<M: Mechanism> {
     pub logging_on: bool,
 }
 
+/// A new instance behind a pointer for the importer, or null with the reason
+/// logged (a start value refused, a panic). Both standards' instantiate end here.
+pub(crate) fn new_handle<M: Mechanism>(export: crate::Export<M>, interface: crate::instance::Interface, name: CString, logger: Logger, logging_on: bool, call: &str) -> *mut c_void {
+    match catch_unwind(AssertUnwindSafe(|| Instance::new(export.model, interface, export.start))) {
+        Ok(Ok(instance)) => Box::into_raw(Box::new(Handle { instance, name, logger, logging_on })) as *mut c_void,
+        Ok(Err(f)) => {
+            log_to(&logger, &name, Status::Error, call, &f.message);
+            std::ptr::null_mut()
+        }
+        Err(_) => {
+            log_to(&logger, &name, Status::Fatal, call, "internal error (a panic in the FMU) while instantiating");
+            std::ptr::null_mut()
+        }
+    }
+}
+
 /// A C string or text for a null pointer.
 pub(crate) unsafe fn text(s: *const c_char) -> Option<String> {
     if s.is_null() {

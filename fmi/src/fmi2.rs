@@ -11,8 +11,8 @@ use std::ffi::{CString, c_char, c_void};
 use lagrangen_runtime::Mechanism;
 
 use crate::Export;
-use crate::ffi::{self, Handle, Logger, call, put, slice, slice_mut, text};
-use crate::instance::{Fault, Instance, Interface, Status};
+use crate::ffi::{self, Logger, call, put, slice, slice_mut, text};
+use crate::instance::{Fault, Interface, Status};
 
 /// `fmi2CallbackFunctions`.
 #[repr(C)]
@@ -82,11 +82,7 @@ pub unsafe fn instantiate<M: Mechanism>(export: Export<M>, name: *const c_char, 
         1 => Interface::CoSimulation,
         t => return fail(&format!("fmuType {t} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)")),
     };
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Instance::new(export.model, interface, export.start))) {
-        Ok(Ok(instance)) => Box::into_raw(Box::new(Handle { instance, name: cname.clone(), logger, logging_on: logging_on != 0 })) as *mut c_void,
-        Ok(Err(f)) => fail(&f.message),
-        Err(_) => fail("internal error (a panic in the FMU) while instantiating"),
-    }
+    ffi::new_handle(export, interface, cname, logger, logging_on != 0, "fmi2Instantiate")
 }
 
 /// `fmi2FreeInstance`.

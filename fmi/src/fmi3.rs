@@ -14,7 +14,7 @@ use lagrangen_runtime::Mechanism;
 
 use crate::Export;
 use crate::ffi::{self, Handle, Logger, call, put, slice, slice_mut, text};
-use crate::instance::{Fault, Instance, Interface, Status};
+use crate::instance::{Fault, Interface, Status};
 
 /// `fmi3GetVersion`.
 pub fn version() -> *const c_char {
@@ -44,14 +44,11 @@ pub unsafe fn instantiate<M: Mechanism>(
     if token.as_deref() != Some(export.token) {
         return fail(&format!("the instantiation token {:?} is not this FMU's ({}): modelDescription.xml and the binary come from different builds", token.unwrap_or_default(), export.token));
     }
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Instance::new(export.model, interface, export.start))) {
-        Ok(Ok(instance)) => {
-            let name = CString::new(name).unwrap_or_default();
-            Box::into_raw(Box::new(Handle { instance, name, logger, logging_on })) as *mut c_void
-        }
-        Ok(Err(f)) => fail(&f.message),
-        Err(_) => fail("internal error (a panic in the FMU) while instantiating"),
-    }
+    let call = match interface {
+        Interface::ModelExchange => "fmi3InstantiateModelExchange",
+        Interface::CoSimulation => "fmi3InstantiateCoSimulation",
+    };
+    ffi::new_handle(export, interface, CString::new(name).unwrap_or_default(), logger, logging_on, call)
 }
 
 /// `fmi3FreeInstance`.

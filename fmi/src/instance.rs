@@ -246,7 +246,7 @@ impl<M: Mechanism> Instance<M> {
     pub fn enter_continuous_time_mode(&mut self) -> Result<(), Fault> {
         match (self.interface, self.phase) {
             (Interface::ModelExchange, Phase::Event) => {
-                self.params_checked()?;
+                self.check_params()?;
                 self.phase = Phase::ContinuousTime;
                 Ok(())
             }
@@ -257,7 +257,7 @@ impl<M: Mechanism> Instance<M> {
     /// Event mode's discrete update: this model has no discrete states and no events.
     pub fn update_discrete_states(&mut self) -> Result<(), Fault> {
         match self.phase {
-            Phase::Event => self.params_checked(),
+            Phase::Event => self.check_params(),
             _ => Err(self.refuse("updating discrete states", "event mode")),
         }
     }
@@ -285,17 +285,13 @@ impl<M: Mechanism> Instance<M> {
         self.last_step = None;
     }
 
+    /// The parameters must have passed `validate` since they last changed.
     fn check_params(&mut self) -> Result<(), Fault> {
         if !self.params_valid {
             self.params.validate().map_err(|e| Fault::error(format!("the parameters of `{}` are refused: {e}", self.model.name())))?;
             self.params_valid = true;
         }
         Ok(())
-    }
-
-    /// The parameters must have passed `validate` (after a change in event or step mode).
-    fn params_checked(&mut self) -> Result<(), Fault> {
-        self.check_params()
     }
 
     // ------------------------------------------------------------------
@@ -548,12 +544,11 @@ impl<M: Mechanism> Instance<M> {
         }
         self.check_params()?;
         let t1 = t + h;
-        let (model, params, u) = (&self.model, &self.params, &self.u);
+        let (model, params, u, jx) = (&self.model, &self.params, &self.u, &mut self.jx);
         let nx = self.layout.nx;
-        let mut jx = vec![0.0; nx * nx];
         let f = |_: &Segment, _t: f64, x: &[f64], dx: &mut [f64]| model.rhs(x, u, params, dx);
         let jac = |_: &Segment, _t: f64, x: &[f64], j: &mut DMatrix<f64>| {
-            model.jacobian_x(x, u, params, &mut jx);
+            model.jacobian_x(x, u, params, jx);
             for r in 0..nx {
                 for c in 0..nx {
                     j[(r, c)] = jx[r * nx + c];

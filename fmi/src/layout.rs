@@ -4,7 +4,7 @@
 //!
 //! | value references | variables | FMI name |
 //! |---|---|---|
-//! | 0 | the time, s | `time` |
+//! | 0 | the time, s | `lagrangen.time` |
 //! | 1 ..= nx | the states x = [q, q̇] | the state's name (`theta`, `theta_dot`) |
 //! | nx+1 ..= 2nx | their derivatives ẋ | `der(theta)`, `der(theta_dot)` |
 //! | then nu | the inputs u | the input's name |
@@ -12,14 +12,19 @@
 //! | then 1 | the total energy E = T + V, J | `lagrangen.energy` |
 //! | then np | the parameters | the parameter's name |
 //!
-//! The model file's names are plain identifiers, so `der(…)` and
-//! `lagrangen.energy` cannot be one of them: no user name can collide with
-//! a name of ours.
+//! The model file's names are plain identifiers (`[a-z][a-z0-9_]*`, none
+//! ending in `_dot`), so `der(…)`, `lagrangen.time` and `lagrangen.energy`
+//! cannot be one of them: no user name can collide with a name of ours. (A
+//! model may well name a coordinate or an output `time`, which is why the
+//! independent variable is not called that.)
 
 use lagrangen_runtime::{Kind, Mechanism};
 
 /// The name of the energy output, which no model file's identifier can be.
 pub const ENERGY: &str = "lagrangen.energy";
+
+/// The name of the independent variable (s), which no model file's identifier can be.
+pub const TIME: &str = "lagrangen.time";
 
 /// What a value reference refers to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -118,7 +123,7 @@ impl Layout {
 pub fn name<M: Mechanism>(m: &M, slot: Slot) -> String {
     let var = |k: Kind, i: usize| m.variable(k, i).map(|v| v.name.to_string()).unwrap_or_default();
     match slot {
-        Slot::Time => "time".into(),
+        Slot::Time => TIME.into(),
         Slot::State(i) => var(Kind::State, i),
         Slot::Derivative(i) => format!("der({})", var(Kind::State, i)),
         Slot::Input(i) => var(Kind::Input, i),

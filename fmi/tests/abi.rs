@@ -77,7 +77,8 @@ impl Mechanism for Pendulum {
             (Kind::Coordinate | Kind::State, 0) => v("theta", "rad", "angle from the downward vertical"),
             (Kind::State, 1) => v("theta_dot", "rad/s", ""),
             (Kind::Input, 0) => v("tau", "N*m", "torque at the pivot"),
-            (Kind::Output, 0) => v("height", "m", "height of the bob"),
+            // A hostile name: the model calls an output `time`.
+            (Kind::Output, 0) => v("time", "m", "height of the bob"),
             (Kind::Parameter, j) if j < 3 => v(NAMES[j], ["kg", "m", "N*m*s/rad"][j], ""),
             _ => None,
         }
@@ -356,6 +357,22 @@ fn energy_drift_of_co_simulation(fmi3: bool) -> f64 {
         let drift = ((get_(ENERGY) - e0) / e0).abs();
         if fmi3 { fmi3FreeInstance(i) } else { fmi2FreeInstance(i) }
         drift
+    }
+}
+
+#[test]
+fn a_model_that_names_an_output_time_keeps_every_fmi_name_distinct() {
+    use lagrangen_fmi::description::{Options, Version, model_description};
+    for version in [Version::Fmi3, Version::Fmi2] {
+        let o = Options { version, model_exchange: true, co_simulation: true, identifier: "pendulum".into(), token: TOKEN.into(), description: String::new(), tool: "test".into(), stop_time: 1.0 };
+        let xml = model_description(&Pendulum, &Pendulum.default_params(), &o);
+        let names: Vec<&str> = xml.split(" name=\"").skip(1).filter_map(|r| r.split('"').next()).collect();
+        let variables: Vec<&str> = names.iter().copied().filter(|n| !["s", "rad", "rad/s", "rad/s^2", "N*m", "m", "J", "kg", "N*m*s/rad", "deg", "deg/s", "deg/s^2", "mm"].contains(n)).collect();
+        let mut unique = variables.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), variables.len(), "{version:?}: a name twice in {variables:?}");
+        assert!(variables.contains(&"time") && variables.contains(&"lagrangen.time"), "{variables:?}");
     }
 }
 
