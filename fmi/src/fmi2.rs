@@ -1,6 +1,6 @@
 //! The FMI 2.0 C ABI (`fmi2Functions.h`, FMI 2.0.4), generic over the
 //! mechanism, exported by [`crate::export_fmi!`] beside FMI 3.0's from the
-//! same [`Instance`]. Model Exchange and Co-Simulation in one binary
+//! same [`Instance`](crate::instance::Instance). Model Exchange and Co-Simulation in one binary
 //! (`fmi2Instantiate`'s `fmuType`); fmi2Real variables only; no FMU states,
 //! no input or output derivatives.
 
