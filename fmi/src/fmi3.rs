@@ -264,7 +264,7 @@ pub unsafe fn enter_step_mode<M: Mechanism>(p: *mut c_void) -> i32 {
     unsafe {
         call::<M>(p, "fmi3EnterStepMode", |h| match h.instance.phase() {
             crate::instance::Phase::Step => Ok(()),
-            ph => Err(Fault::error(format!("entering step mode is not allowed in {ph:?} (this FMU has no event mode in Co-Simulation)"))),
+            ph => Err(Fault::error(format!("entering step mode is not allowed in {} (this FMU has no event mode in Co-Simulation)", ph.noun()))),
         })
     }
 }

@@ -73,7 +73,8 @@ pub enum Phase {
 }
 
 impl Phase {
-    fn noun(self) -> &'static str {
+    /// The state in words, for messages.
+    pub fn noun(self) -> &'static str {
         match self {
             Phase::Instantiated => "instantiated",
             Phase::Initialization => "initialization mode",

@@ -85,7 +85,6 @@ def run(case):
     out["relative_error"] = errs
     e = res["lagrangen.energy"]
     out["energy_drift"] = float(np.max(np.abs(e - e[0])) / max(abs(e[0]), 1e-300))
-    out["final"] = {s: float(res[s][-1]) for s in case["states"]}
     return out
 
 
