@@ -471,6 +471,7 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
     let mut rng = lagrangen_runtime::rng::SplitMix64::new(0x5eed_ab1e);
     let roots: Vec<Id> = m.iter().flatten().chain(r).chain(qdd).copied().collect();
     let mut checked = 0;
+    let mut at = lagrangen_ir::tape::RootsAt::new(&dag.nodes, &roots);
     for attempt in 0..4 * CHECK_STATES {
         if checked == CHECK_STATES {
             break;
@@ -490,7 +491,7 @@ fn check(d: &Derivation, dag: &Dag, m: &[Vec<Id>], r: &[Id], qdd: &[Id]) -> Resu
         for u in &d.u {
             env.insert(u.clone(), 2.0 * rng.next_f64() - 1.0);
         }
-        let values = lagrangen_ir::tape::eval_roots(&dag.nodes, &roots, &|s| env.get(s).copied().unwrap_or(f64::NAN));
+        let values = at.eval(&|s| env.get(s).copied().unwrap_or(f64::NAN));
         let mut v = vec![f64::NAN; dag.nodes.len()];
         for (&r, x) in roots.iter().zip(values) {
             v[r] = x;

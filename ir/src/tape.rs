@@ -480,26 +480,58 @@ impl Tape {
     }
 }
 
+/// Roots of a DAG compiled once and evaluated at any number of points:
+/// the tape, its plan and its constants are built by [`RootsAt::new`], so
+/// that each [`RootsAt::eval`] only runs them (for checks that sample a
+/// DAG at several states).
+pub struct RootsAt {
+    names: Vec<String>,
+    tape: Tape,
+    plan: Plan,
+    constants: Plan,
+    roots: Vec<Id>,
+    values: Vec<f64>,
+    regs: Vec<f64>,
+}
+
+impl RootsAt {
+    /// Compiles `roots` of the DAG `nodes`; every `Var` becomes an input.
+    pub fn new(nodes: &[Node], roots: &[Id]) -> RootsAt {
+        let mut names: Vec<String> = Vec::new();
+        let mut index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+        for n in nodes {
+            if let Node::Var(s) = n
+                && !index.contains_key(s.as_str())
+            {
+                index.insert(s, names.len());
+                names.push(s.clone());
+            }
+        }
+        let mut tape = Tape::new(nodes, |s| index.get(s).map(|&i| Slot::X(reg(i))));
+        let plan = tape.plan(roots).expect("every name is a slot");
+        let constants = tape.constant_plan().expect("every name is a slot");
+        let regs = vec![0.0; tape.registers()];
+        let values = vec![0.0; names.len()];
+        RootsAt { names, tape, plan, constants, roots: roots.to_vec(), values, regs }
+    }
+
+    /// The value of each root, in the order given to [`RootsAt::new`], with
+    /// every `Var` valued by `var` (SI units).
+    pub fn eval(&mut self, var: &dyn Fn(&str) -> f64) -> Vec<f64> {
+        for (v, s) in self.values.iter_mut().zip(&self.names) {
+            *v = var(s);
+        }
+        self.tape.run(&self.constants, &self.values, &[], &[], &mut self.regs);
+        self.tape.run(&self.plan, &self.values, &[], &[], &mut self.regs);
+        self.roots.iter().map(|&r| self.regs[r]).collect()
+    }
+}
+
 /// The value of each of `roots` of the DAG `nodes`, with every `Var`
 /// valued by `var` (SI units): one evaluation, compiled and run once (for
-/// checks and tests; an evaluator that runs many times keeps its [`Tape`]).
+/// checks and tests; to evaluate at several points, keep a [`RootsAt`]).
 pub fn eval_roots(nodes: &[Node], roots: &[Id], var: &dyn Fn(&str) -> f64) -> Vec<f64> {
-    let mut names: Vec<String> = Vec::new();
-    for n in nodes {
-        if let Node::Var(s) = n
-            && !names.contains(s)
-        {
-            names.push(s.clone());
-        }
-    }
-    let values: Vec<f64> = names.iter().map(|s| var(s)).collect();
-    let mut tape = Tape::new(nodes, |s| names.iter().position(|n| n == s).map(|i| Slot::X(reg(i))));
-    let plan = tape.plan(roots).expect("every name is a slot");
-    let constants = tape.constant_plan().expect("every name is a slot");
-    let mut regs = vec![0.0; tape.registers()];
-    tape.run(&constants, &values, &[], &[], &mut regs);
-    tape.run(&plan, &values, &[], &[], &mut regs);
-    roots.iter().map(|&r| regs[r]).collect()
+    RootsAt::new(nodes, roots).eval(var)
 }
 
 #[cfg(test)]
