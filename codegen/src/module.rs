@@ -105,6 +105,12 @@ impl Section {
         }
     }
 
+    /// Whether the section prints a dynamics function: one of the four that
+    /// read the dynamics' DAG (lowered once, by the first of them).
+    pub fn needs_dynamics(self) -> bool {
+        matches!(self, Section::Rhs | Section::JacobianX | Section::JacobianU | Section::RhsAndJacobians)
+    }
+
     /// Whether the section reads `Derivation::linearizations` (the one that
     /// cannot be built while the linearization is being computed).
     pub fn needs_linearization(self) -> bool {

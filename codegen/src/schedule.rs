@@ -114,13 +114,24 @@ pub struct Partial {
 
 impl Partial {
     /// Sections of `d`'s module that do not need the linearizations (`d`
-    /// may be without them), in [`priority`] order (the dynamics' DAG and
-    /// `rhs_and_jacobians` first, the longest chain), on this thread alone,
-    /// while the symbolica thread has the other core, until `stop()`.
+    /// may be without them), on this thread alone, while the symbolica
+    /// thread has the other core, until `stop()`: first the short ones, then
+    /// the dynamics functions in [`priority`] order.
+    ///
+    /// `stop()` is asked between sections, so a section started just before
+    /// the linearization ends runs to its end alone while the other core
+    /// idles. Taking `rhs_and_jacobians` (with the lowering of the dynamics'
+    /// DAG, the longest chain) first made that overshoot as long as it can
+    /// be: when the linearization ended early, the module took about 1.4
+    /// times as long as with nothing printed beside it (pendulum_4). The
+    /// short sections first keep the overshoot short and leave the long
+    /// chain to [`Partial::finish`], where the other thread shares the rest.
     pub fn new(d: &Derivation, stop: &dyn Fn() -> bool) -> Partial {
         let shared = Shared::new(d);
         let mut done = Vec::new();
-        for s in priority(d) {
+        let order = priority(d);
+        let (dynamics, short): (Vec<Section>, Vec<Section>) = order.into_iter().partition(|s| s.needs_dynamics());
+        for s in short.into_iter().chain(dynamics) {
             if s.needs_linearization() {
                 continue;
             }
@@ -152,9 +163,10 @@ mod tests {
         lagrangen_derive::derive(&lagrangen_derive::Model::load(models.join(file)).unwrap()).unwrap()
     }
 
-    /// Wherever the linearization's end cuts the sections printed beside
-    /// it, [`Partial::finish`] gives the text of the straight
-    /// [`crate::module::module_lines`]: before any section, after each
+    /// The sections printed beside the linearization are the short ones,
+    /// then the dynamics functions, `rhs_and_jacobians` first; and wherever
+    /// the linearization's end cuts them, [`Partial::finish`] gives the text
+    /// of the straight [`crate::module::module_lines`]: before any section, after each
     /// number of them, and never; and so does [`module_lines`] on two
     /// threads. pendulum_8 has `jacobian_x` waiting for
     /// `rhs_and_jacobians`, which a cut after one section leaves on the two
@@ -175,8 +187,10 @@ mod tests {
                 let partial = Partial::new(&partial_d, &stop);
                 assert!(partial.done.iter().all(|(s, _)| !s.needs_linearization()), "{file}: the linearizations need the linearized derivation");
                 assert_eq!(partial.done.len(), after.min(Section::ALL.len() - 1), "{file}: stopped after {after}, a section was left out before the stop or taken after it");
-                if after == 1 {
-                    assert_eq!(partial.done[0].0, Section::RhsAndJacobians, "{file}: the longest chain first");
+                let first_dynamics = partial.done.iter().position(|(s, _)| s.needs_dynamics()).unwrap_or(partial.done.len());
+                assert!(partial.done[first_dynamics..].iter().all(|(s, _)| s.needs_dynamics()), "{file}: a short section after a dynamics function");
+                if first_dynamics < partial.done.len() {
+                    assert_eq!(partial.done[first_dynamics].0, Section::RhsAndJacobians, "{file}: of the dynamics, the longest chain first");
                 }
                 assert!(partial.finish(&d) == want, "{file}: stopped after {after} sections, the module differs");
             }
