@@ -144,10 +144,8 @@ pub fn derive_and_generate_with(model: &Model, regen: &Regenerate, strategy: Str
             Ok(DerivedModule { derivation, source, emit_seconds: t.elapsed().as_secs_f64() })
         }
         Strategy::Parallel => {
-            let (derivation, (partial, before)) = lagrangen_derive::derive_beside(model, |d, linearized| {
-                let t = std::time::Instant::now();
-                (schedule::Partial::new(d, linearized), t.elapsed().as_secs_f64())
-            })?;
+            let (derivation, partial) = lagrangen_derive::derive_beside(model, |d, linearized| schedule::Partial::new(d, &|| linearized.wait()))?;
+            let before = partial.busy_seconds();
             let t = std::time::Instant::now();
             let lines = partial.finish(&derivation);
             let source = module_source(&derivation, regen, lines)?;

@@ -9,7 +9,7 @@
 //! in their own submodules. So no model name can produce a second item of
 //! one of our names.
 
-use lagrangen_derive::{Derivation, Expr};
+use lagrangen_derive::{Derivation, Expr, Linearization};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -98,17 +98,11 @@ impl Section {
             Section::JacobianX => jacobian_x(s, it),
             Section::JacobianU => jacobian_u(s, it),
             Section::RhsAndJacobians => rhs_and_jacobians(s, it),
-            Section::Linearizations => linearizations(d, it),
+            Section::Linearizations => linearizations(d, &d.linearizations, it),
             Section::Outputs => outputs(d, it),
             Section::Definitions => definitions(d, it),
             Section::Model => model(d, it),
         }
-    }
-
-    /// Whether the section prints a dynamics function: one of the four that
-    /// read the dynamics' DAG (lowered once, by the first of them).
-    pub fn needs_dynamics(self) -> bool {
-        matches!(self, Section::Rhs | Section::JacobianX | Section::JacobianU | Section::RhsAndJacobians)
     }
 
     /// Whether the section reads `Derivation::linearizations` (the one that
@@ -148,6 +142,15 @@ fn build_order(d: &Derivation) -> Vec<Section> {
 pub(crate) fn print_section(shared: &Shared, s: Section) -> Vec<String> {
     let mut it = Items::new();
     s.build(shared, &mut it);
+    let Items { items, blocks } = it;
+    crate::items::file_lines(items.into_iter().collect(), &blocks)
+}
+
+/// The lines of the linearizations' section of `d` with `lins`, the
+/// linearizations computed for it (before they are in `d`).
+pub(crate) fn print_linearizations(d: &Derivation, lins: &[Linearization]) -> Vec<String> {
+    let mut it = Items::new();
+    linearizations(d, lins, &mut it);
     let Items { items, blocks } = it;
     crate::items::file_lines(items.into_iter().collect(), &blocks)
 }
@@ -531,13 +534,14 @@ fn mass_and_energy(d: &Derivation, it: &mut Items) {
     });
 }
 
-/// `equilibrium_<name>(p)` and `linearize_<name>(p)` for each equilibrium.
-fn linearizations(d: &Derivation, it: &mut Items) {
+/// `equilibrium_<name>(p)` and `linearize_<name>(p)` for each of
+/// `lins`, the linearizations of `d` (in `d`, or still beside it).
+fn linearizations(d: &Derivation, lins: &[Linearization], it: &mut Items) {
     let n = d.nq();
     let nx = 2 * n;
     let nu = d.nu();
     let order = state_order(d);
-    for l in &d.linearizations {
+    for l in lins {
         let qstar = l.q.iter().map(|e| e.to_string()).collect::<Vec<_>>().join(", ");
         let s = simple_fn(d, &l.q, Args::P, false);
         let outs = &s.outputs;

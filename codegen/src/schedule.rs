@@ -9,17 +9,18 @@
 //! threads (token streams stay where they were made); and, fed by
 //! `lagrangen_derive::derive_beside`, it starts printing on the caller's
 //! thread while the symbolica thread still computes the linearizations
-//! ([`Partial`]), which only [`Section::Linearizations`] reads.
+//! ([`Partial`]), which only [`Section::Linearizations`] reads; the
+//! second thread joins the moment the linearization ends.
 //!
 //! The wall time is that of the busier thread; the instructions executed
 //! are about those of one thread.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
-use lagrangen_derive::Derivation;
+use lagrangen_derive::{Derivation, Linearization};
 use lagrangen_derive::helper_thread::HelperThread;
 
-use crate::module::{Section, join, print_section};
+use crate::module::{Section, join, print_linearizations, print_section};
 use crate::state_space::{Carried, Shared};
 
 /// The order in which the threads take sections: first `rhs_and_jacobians`,
@@ -92,6 +93,11 @@ fn section_lines(shared: &Shared, wanted: impl Fn(Section) -> bool) -> Vec<(Sect
             done.push((s, print_section(shared, s)));
         }
     };
+    // One section (the linearizations', after a Partial) is not worth a
+    // second thread's hand-off.
+    if order.len() <= 1 {
+        return work();
+    }
     let (mut done, theirs) = beside(&work);
     done.extend(theirs.into_iter().flatten());
     done
@@ -106,48 +112,63 @@ pub fn module_lines(d: &Derivation) -> Vec<String> {
 /// Sections of a module printed from a derivation whose linearization is
 /// still being computed (`lagrangen_derive::derive_beside`), and what they
 /// computed on the way (the dynamics' DAG); [`Partial::finish`] prints the
-/// rest, the linearizations' among them.
+/// rest: the linearizations' section.
 pub struct Partial {
     done: Vec<(Section, Vec<String>)>,
     carried: Carried,
+    /// From the start of [`Partial::new`] to the end of its last section,
+    /// s (not the wait for the linearization after the work ran out).
+    busy: f64,
 }
 
 impl Partial {
-    /// Sections of `d`'s module that do not need the linearizations (`d`
-    /// may be without them), on this thread alone, while the symbolica
-    /// thread has the other core, until `stop()`: first the short ones, then
-    /// the dynamics functions in [`priority`] order.
-    ///
-    /// `stop()` is asked between sections, so a section started just before
-    /// the linearization ends runs to its end alone while the other core
-    /// idles. Taking `rhs_and_jacobians` (with the lowering of the dynamics'
-    /// DAG, the longest chain) first made that overshoot as long as it can
-    /// be: when the linearization ended early, the module took about 1.4
-    /// times as long as with nothing printed beside it (pendulum_4). The
-    /// short sections first keep the overshoot short and leave the long
-    /// chain to [`Partial::finish`], where the other thread shares the rest.
-    pub fn new(d: &Derivation, stop: &dyn Fn() -> bool) -> Partial {
+    /// The sections of `d`'s module (`d` is without its linearizations), in
+    /// [`priority`] order (the dynamics' DAG and `rhs_and_jacobians` first,
+    /// the longest chain): on this thread from the start, while the
+    /// symbolica thread has the other core, and on a second thread too from
+    /// the moment `linearized()` returns (it blocks until the linearization
+    /// has ended), so that the core the linearization frees is used at once,
+    /// even in the middle of a long section on this thread. That thread
+    /// prints the linearizations' section first, from what `linearized()`
+    /// gave (`None`: the linearization failed; [`Partial::finish`] is then
+    /// not reached).
+    pub fn new(d: &Derivation, linearized: &(dyn Fn() -> Option<Vec<Linearization>> + Sync)) -> Partial {
         let shared = Shared::new(d);
-        let mut done = Vec::new();
-        let order = priority(d);
-        let (dynamics, short): (Vec<Section>, Vec<Section>) = order.into_iter().partition(|s| s.needs_dynamics());
-        for s in short.into_iter().chain(dynamics) {
-            if s.needs_linearization() {
-                continue;
+        let order: Vec<Section> = priority(d).into_iter().filter(|s| !s.needs_linearization()).collect();
+        let next = AtomicUsize::new(0);
+        let caller = std::thread::current().id();
+        let start = std::time::Instant::now();
+        let last_end_nanos = AtomicU64::new(0);
+        let work = || {
+            let mut done = Vec::new();
+            if std::thread::current().id() != caller
+                && let Some(lins) = linearized()
+            {
+                done.push((Section::Linearizations, print_linearizations(d, &lins)));
+                last_end_nanos.fetch_max(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             }
-            if stop() {
-                break;
+            while let Some(&s) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                done.push((s, print_section(&shared, s)));
+                last_end_nanos.fetch_max(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             }
-            done.push((s, print_section(&shared, s)));
-        }
-        Partial { done, carried: shared.carry() }
+            done
+        };
+        let (mut done, theirs) = beside(&work);
+        done.extend(theirs.into_iter().flatten());
+        Partial { done, carried: shared.carry(), busy: last_end_nanos.into_inner() as f64 * 1e-9 }
+    }
+
+    /// How long the sections took beside the linearization, s: from the
+    /// start to the end of the last one.
+    pub fn busy_seconds(&self) -> f64 {
+        self.busy
     }
 
     /// The lines of the module: these sections and the others from `d`,
     /// the same derivation now linearized, on up to two threads; the text
     /// of [`crate::module::module_lines`].
     pub fn finish(self, d: &Derivation) -> Vec<String> {
-        let Partial { mut done, carried } = self;
+        let Partial { mut done, carried, .. } = self;
         let printed: Vec<Section> = done.iter().map(|(s, _)| *s).collect();
         done.extend(section_lines(&Shared::resume(d, carried), |s| !printed.contains(&s)));
         join(done)
@@ -163,14 +184,15 @@ mod tests {
         lagrangen_derive::derive(&lagrangen_derive::Model::load(models.join(file)).unwrap()).unwrap()
     }
 
-    /// The sections printed beside the linearization are the short ones,
-    /// then the dynamics functions, `rhs_and_jacobians` first; and wherever
-    /// the linearization's end cuts them, [`Partial::finish`] gives the text
-    /// of the straight [`crate::module::module_lines`]: before any section, after each
-    /// number of them, and never; and so does [`module_lines`] on two
+    /// Whenever the linearization ends (at once, or after this thread has
+    /// printed a little, some or all of the sections), [`Partial::new`]
+    /// prints every section once, the linearizations' from what it was
+    /// given, and
+    /// [`Partial::finish`] gives the text of the straight
+    /// [`crate::module::module_lines`]; and so does [`module_lines`] on two
     /// threads. pendulum_8 has `jacobian_x` waiting for
-    /// `rhs_and_jacobians`, which a cut after one section leaves on the two
-    /// sides; the slider crank has requirements and outputs.
+    /// `rhs_and_jacobians`, which the two threads can take apart; the
+    /// slider crank has requirements and outputs.
     #[test]
     fn both_strategies_give_the_straight_module_wherever_the_linearization_ends() {
         for file in ["pendulum_8.toml", "slider_crank.toml"] {
@@ -181,18 +203,18 @@ mod tests {
             assert!(lin.iter().any(|l| l.starts_with("pub fn linearize_")), "{file}: Section::Linearizations is not the linearizations' section");
             let mut partial_d = d.clone();
             partial_d.linearizations.clear();
-            for after in [0, 1, 2, 3, 5, 8, 12, usize::MAX] {
-                let taken = AtomicUsize::new(0);
-                let stop = || taken.fetch_add(1, Ordering::SeqCst) >= after;
-                let partial = Partial::new(&partial_d, &stop);
-                assert!(partial.done.iter().all(|(s, _)| !s.needs_linearization()), "{file}: the linearizations need the linearized derivation");
-                assert_eq!(partial.done.len(), after.min(Section::ALL.len() - 1), "{file}: stopped after {after}, a section was left out before the stop or taken after it");
-                let first_dynamics = partial.done.iter().position(|(s, _)| s.needs_dynamics()).unwrap_or(partial.done.len());
-                assert!(partial.done[first_dynamics..].iter().all(|(s, _)| s.needs_dynamics()), "{file}: a short section after a dynamics function");
-                if first_dynamics < partial.done.len() {
-                    assert_eq!(partial.done[first_dynamics].0, Section::RhsAndJacobians, "{file}: of the dynamics, the longest chain first");
-                }
-                assert!(partial.finish(&d) == want, "{file}: stopped after {after} sections, the module differs");
+            for micros in [0u64, 50, 300, 2_000, 50_000] {
+                let ends = || {
+                    std::thread::sleep(std::time::Duration::from_micros(micros));
+                    Some(d.linearizations.clone())
+                };
+                let partial = Partial::new(&partial_d, &ends);
+                let mut sections: Vec<Section> = partial.done.iter().map(|(s, _)| *s).collect();
+                sections.sort_by_key(|s| Section::ALL.iter().position(|a| a == s));
+                sections.dedup();
+                assert_eq!(sections.len(), partial.done.len(), "{file}: a section printed twice beside the linearization");
+                assert_eq!(partial.done.len(), Section::ALL.len(), "{file}: a section left out beside the linearization");
+                assert!(partial.finish(&d) == want, "{file}: with the linearization ending after {micros} µs, the module differs");
             }
         }
     }

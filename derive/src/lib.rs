@@ -42,7 +42,7 @@ pub mod units;
 pub use error::{ErrorKind, ModelError};
 pub use algebra::expr::{Expr, Func, Rational, Symbol};
 pub use derivation::{Derivation, Joint, JointKind, KinematicTree, Linearization, Stability};
-pub use pipeline::{derive, derive_beside};
+pub use pipeline::{Linearized, derive, derive_beside};
 pub use model::{Model, read_text as read_model_text};
 
 /// Loads a mechanism file and derives its equations of motion.

@@ -11,13 +11,12 @@
 //! and then whatever the caller gives it (code generation), run on the
 //! caller's; the checks' errors come first, as if they had run before.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
 
 use crate::algebra::expr::Expr;
 use crate::algebra::sym;
 use crate::calculus::Ctx;
-use crate::derivation::{Derivation, Timings};
+use crate::derivation::{Derivation, Linearization, Timings};
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::lagrange::{self, OneCoordinate};
 use crate::model::Model;
@@ -47,26 +46,66 @@ pub fn derive(model: &Model) -> Result<Derivation> {
     Ok(d)
 }
 
+/// The symbolica thread's linearization, for the caller's work beside it:
+/// [`Linearized::wait`] blocks (without using the core) until it has ended
+/// and gives the linearizations, or `None` when it failed (the error
+/// reaches the caller of [`derive_beside`]).
+#[derive(Default)]
+pub struct Linearized {
+    result: Mutex<Option<Option<Vec<Linearization>>>>,
+    ended: Condvar,
+}
+
+impl Linearized {
+    /// Blocks until the linearization has ended; its linearizations, or
+    /// `None` when it failed.
+    pub fn wait(&self) -> Option<Vec<Linearization>> {
+        let mut r = self.result.lock().unwrap_or_else(|e| e.into_inner());
+        while r.is_none() {
+            r = self.ended.wait(r).unwrap_or_else(|e| e.into_inner());
+        }
+        r.clone().flatten()
+    }
+
+    fn set(&self, linearizations: Option<Vec<Linearization>>) {
+        let mut r = self.result.lock().unwrap_or_else(|e| e.into_inner());
+        if r.is_none() {
+            *r = Some(linearizations);
+        }
+        self.ended.notify_all();
+    }
+}
+
+/// Ends [`Linearized`]'s wait when dropped (with no linearizations, unless
+/// they were set), so that a panicking linearization ends it too.
+struct SetOnDrop(Arc<Linearized>);
+
+impl Drop for SetOnDrop {
+    fn drop(&mut self) {
+        self.0.set(None);
+    }
+}
+
 /// [`derive()`] by the parallel strategy, and `beside(d, linearized)` on
-/// the caller's thread while the symbolica thread linearizes: `d` is the derivation with everything but its
-/// `linearizations` (empty), after the checks have passed, and
-/// `linearized()` tells whether the linearization is done (so `beside` can
-/// stop taking work then). So a caller can start on what does not need the
-/// linearization (code generation) while the second core computes it.
-/// `beside` is not called when the checks fail.
-pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &dyn Fn() -> bool) -> T) -> Result<(Derivation, T)> {
+/// the caller's thread while the symbolica thread linearizes: `d` is the
+/// derivation with everything but its `linearizations` (empty), after the
+/// checks have passed, and `linearized` says when the linearization has
+/// ended (so that `beside` can take the core it frees). So a caller can
+/// start on what does not need the linearization (code generation) while
+/// the second core computes it. `beside` is not called when the checks fail.
+pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &Linearized) -> T) -> Result<(Derivation, T)> {
     let model = model.clone();
     let file = model.file.clone();
     let unavailable = |e: sym::Unavailable| ModelError::new(ErrorKind::Symbolica, &file, "", None, e.0);
     let d = Arc::new(sym::run(move || equations_on_symbolica_thread(model)).map_err(unavailable)??);
-    let done = Arc::new(AtomicBool::new(false));
+    let done = Arc::new(Linearized::default());
     let linearized = {
-        let (d, done) = (Arc::clone(&d), Arc::clone(&done));
+        let (d, ended) = (Arc::clone(&d), SetOnDrop(Arc::clone(&done)));
         sym::spawn(move || {
             let t = std::time::Instant::now();
             let l = crate::linearize::linearize_all(&d);
             drop(d);
-            done.store(true, Ordering::Release);
+            ended.0.set(l.as_ref().ok().cloned());
             (l, t.elapsed().as_secs_f64())
         })
         .map_err(unavailable)?
@@ -74,7 +113,7 @@ pub fn derive_beside<T>(model: &Model, beside: impl FnOnce(&Derivation, &dyn Fn(
     let t = std::time::Instant::now();
     let checked = crate::checks::check_dimensions(&d).and_then(|()| crate::checks::check_domain(&d));
     let checks = t.elapsed().as_secs_f64();
-    let besides = checked.is_ok().then(|| beside(&d, &|| done.load(Ordering::Acquire)));
+    let besides = checked.is_ok().then(|| beside(&d, &done));
     let (linearizations, linearize) = linearized.wait().map_err(unavailable)?;
     checked?;
     let mut d = Arc::try_unwrap(d).unwrap_or_else(|shared| (*shared).clone());
