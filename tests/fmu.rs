@@ -298,3 +298,22 @@ fn bad_start_values_and_hostile_names_are_refused_before_an_fmu_is_written() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "mine");
 }
+
+#[test]
+fn the_kind_chooses_the_interfaces_that_the_description_offers() {
+    let dir = tmp().join("fmu-kind");
+    let build = tmp().join("fmu-build");
+    for (kind, fmi, me, cs) in [("me", "3", true, false), ("cs", "2", false, true), ("both", "2", true, true)] {
+        let out = dir.join(format!("sc-{kind}-{fmi}.fmu"));
+        lagrangen(&["fmu", "models/slider_crank.toml", "--kind", kind, "--fmi", fmi, "-o", out.to_str().unwrap(), "--build-dir", build.to_str().unwrap(), "--force"]);
+        // modelDescription.xml is the first entry, stored: plain text in the archive.
+        let bytes = std::fs::read(&out).unwrap();
+        let text = String::from_utf8_lossy(&bytes);
+        let xml = &text[text.find("<?xml").unwrap()..text.find("</fmiModelDescription>").unwrap()];
+        assert_eq!(xml.contains("<ModelExchange "), me, "--kind {kind}");
+        assert_eq!(xml.contains("<CoSimulation "), cs, "--kind {kind}");
+        assert!(xml.contains(&format!("fmiVersion=\"{fmi}.0\"")));
+        let platform = if fmi == "3" { "binaries/x86_64-linux/slider_crank.so" } else { "binaries/linux64/slider_crank.so" };
+        assert!(text.contains(platform), "--fmi {fmi}: no {platform}");
+    }
+}

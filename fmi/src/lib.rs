@@ -28,6 +28,12 @@
 //!
 //! `unsafe` lives in `ffi`, `fmi3` and `fmi2` only; [`instance`] (the state
 //! machine and the calls into the model) is safe Rust.
+//!
+//! Written against the standard's headers (modelica/fmi-standard,
+//! `fmi3Functions.h`; FMI 2.0.4's `fmi2Functions.h`) rather than on the
+//! `fmi-export` crate, which exports FMI 3.0 only, from a derive over a
+//! struct's fields: lagrangen's models need FMI 2.0 too, and their
+//! variables come from the `Mechanism` trait.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
