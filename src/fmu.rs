@@ -55,34 +55,31 @@ fn source_tree() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The FMI platform folder names of this machine (FMI 3, FMI 2) and the
-/// shared library's extension.
-fn platform() -> Result<(String, &'static str, &'static str), crate::Error> {
-    let arch = std::env::consts::ARCH;
-    let (os3, os2, ext) = match std::env::consts::OS {
+/// The `binaries/` folder of this machine in an FMU of `version` (FMI 3:
+/// `<arch>-<os>`; FMI 2: `linux64`, `win64`, `darwin64`, … for x86 only),
+/// and the shared library's extension.
+fn platform(version: Version) -> Result<(String, &'static str), crate::Error> {
+    let (arch, os) = (std::env::consts::ARCH, std::env::consts::OS);
+    let (os3, os2, ext) = match os {
         "linux" => ("linux", "linux", "so"),
         "macos" => ("darwin", "darwin", "dylib"),
         "windows" => ("windows", "win", "dll"),
         os => return Err(format!("an FMU binary for {os} has no FMI platform name; build on Linux, macOS or Windows").into()),
     };
-    let bits = match arch {
-        "x86_64" | "aarch64" => "64",
-        "x86" => "32",
-        a => return Err(format!("FMI 2 has no platform folder for {a}").into()),
+    let folder = match version {
+        Version::Fmi3 => format!("{arch}-{os3}"),
+        Version::Fmi2 => match arch {
+            "x86_64" => format!("{os2}64"),
+            "x86" => format!("{os2}32"),
+            a => return Err(format!("FMI 2.0 names no platform folder for {a} (only 32- and 64-bit x86); write an FMI 3 FMU (--fmi 3)").into()),
+        },
     };
-    let fmi2: &'static str = match (os2, bits) {
-        ("linux", "64") => "linux64",
-        ("linux", _) => "linux32",
-        ("darwin", _) => "darwin64",
-        ("win", "64") => "win64",
-        _ => "win32",
-    };
-    Ok((format!("{arch}-{os3}"), fmi2, ext))
+    Ok((folder, ext))
 }
 
-/// A stable instantiation token from what determines the FMU: the model
-/// file's bytes, the start values, the interfaces and lagrangen's version
-/// (two FNV-1a hashes, as a UUID).
+/// A stable instantiation token from what determines the binary: the
+/// model file's bytes, the start values and lagrangen's version (two
+/// FNV-1a hashes, as a UUID).
 fn token(parts: &[&[u8]]) -> String {
     let mut h = [0xcbf2_9ce4_8422_2325u64, 0x8422_2325_cbf2_9ce4u64];
     for p in parts {
@@ -191,7 +188,7 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         2 => Version::Fmi2,
         v => return Err(format!("--fmi {v}: lagrangen writes FMI 3 and FMI 2 FMUs").into()),
     };
-    let (plat3, plat2, ext) = platform()?;
+    let (plat, ext) = platform(version)?;
     let text = std::fs::read(o.model).map_err(|e| format!("{}: cannot read: {e}", o.model.display()))?;
     let utf8 = String::from_utf8_lossy(&text);
     // The name reaches paths, package names and Rust code before the child
@@ -246,7 +243,6 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
     // collide with the documentation's other entries; index.html names the original.
     let model_file = o.model.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     let read = |p: &Path| std::fs::read(p).map_err(|e| crate::Error::from(format!("{}: cannot read: {e}", p.display())));
-    let plat = if version == Version::Fmi3 { plat3 } else { plat2.to_string() };
     let entries = vec![
         ("modelDescription.xml".to_string(), xml.into_bytes()),
         (format!("binaries/{plat}/{name}.{ext}"), read(&lib)?),
