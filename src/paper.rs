@@ -124,7 +124,7 @@ pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) 
         let audit = audit(quiet)?;
         Ok(json!({
             "model": d.model.name,
-            "latex": lagrangen_derive::report::latex(&d),
+            "latex": lagrangen_derive::report::latex_body(&d),
             "a": a,
             "wall_s": wall.as_secs_f64(),
             "audit": audit.iter().map(|f| json!({"severity": f.severity, "title": f.title, "detail": f.detail})).collect::<Vec<_>>(),

@@ -509,7 +509,7 @@ fn mass_and_energy(d: &Derivation, it: &mut Items) {
     let qs = d.q.join(", ");
     let doc = doc_lines(&format!(
         "The mass matrix M(q), symmetric positive definite, in SI units: kg·m² between angles, kg between lengths, kg·m between an angle and a length. `q = [{qs}]`.\n\n{}\n\n{}",
-        equation("M[0][0]", &d.mass_matrix[0][0]),
+        equation("M[0][0]", &lagrangen_derive::readable::Readable::new(d).form(&d.mass_matrix[0][0])),
         s.ops.doc()
     ));
     let blk = fn_block(Args::Q, s.stmts, quote!([#(#rows),*]));
@@ -622,7 +622,7 @@ fn outputs(d: &Derivation, it: &mut Items) {
             "Output `{}`: {}{unit}. {order}.\n\n{}\n\n{}",
             o.name,
             o.description,
-            equation(&o.name, &o.expr),
+            equation(&o.name, &lagrangen_derive::readable::Readable::new(d).minimal(&o.expr)),
             s.ops.doc()
         ));
         let blk = fn_block(Args::X, s.stmts, quote!(#v));

@@ -74,8 +74,10 @@ pub fn rhs(s: &Shared, it: &mut Items) {
     };
     let q_formula = format!("{q_formula} {}", form.note);
     let (body, ops) = dynamics_block(d, lowered, Want::Rhs);
-    let hs: Vec<String> = d.bias.iter().enumerate().map(|(i, h)| equation(&format!("h[{i}]"), h)).collect();
-    let qs: Vec<String> = d.gen_forces.iter().enumerate().map(|(i, q)| equation(&format!("Q[{i}]"), q)).collect();
+    // The forms a reader checks: by mass, minimal modulo the side relations.
+    let r = lagrangen_derive::readable::Readable::new(d);
+    let hs: Vec<String> = d.bias.iter().enumerate().map(|(i, h)| equation(&format!("h[{i}]"), &r.form(h))).collect();
+    let qs: Vec<String> = d.gen_forces.iter().enumerate().map(|(i, q)| equation(&format!("Q[{i}]"), &r.minimal(q))).collect();
     let doc = doc_lines(&format!(
         "The state-space right-hand side f(x, u) = [q̇, q̈] of M(q)·q̈ + h(q, q̇) = Q(q, u), in SI units per second. {}.\n\n{q_formula}\n\n{}\n\n{}{}\n\nThe mass matrix must be positive definite at x (it is wherever the geometry is valid; see [`Params::validate`]); elsewhere the result is NaN. {}",
         state_order(d),

@@ -244,6 +244,23 @@ pub enum Stability {
     Unstable,
 }
 
+impl Stability {
+    /// The verdict in words, as reports print it ("asymptotically stable").
+    pub fn words(self) -> &'static str {
+        match self {
+            Stability::AsymptoticallyStable => "asymptotically stable",
+            Stability::Marginal => "marginally stable (eigenvalues on the imaginary axis, none to the right)",
+            Stability::Unstable => "unstable",
+        }
+    }
+}
+
+impl std::fmt::Display for Stability {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.words())
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Linearization {
     pub name: String,

@@ -34,6 +34,7 @@ pub mod lower;
 pub mod model;
 pub mod pipeline;
 pub mod queue;
+pub mod readable;
 pub mod report;
 pub mod text;
 pub mod tree;

@@ -257,8 +257,8 @@ fn derive_prints_compact_form_with_beta() {
     assert!(!m_section.contains("l3^2 - l2^2"), "β must not be expanded: {m_section}");
     assert!(m_section.contains("m3*(") && m_section.contains("m4*("), "grouped by mass: {m_section}");
     assert!(m_section.len() < 500, "compact: {} chars", m_section.len());
-    let grav = text.lines().find(|l| l.contains("potential (gravity")).unwrap();
-    assert!(grav.contains("g*l2*m3*cos(theta)/2"), "{grav}");
+    let grav = text.lines().find(|l| l.contains("potential force dV/dtheta")).unwrap();
+    assert!(grav.contains("m3*g*l2*cos(theta)/2"), "{grav}");
 }
 
 #[test]

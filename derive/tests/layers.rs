@@ -26,6 +26,7 @@ const LAYERS: &[&str] = &[
     "algebra::poly",
     "algebra::diff",
     "algebra::trig",
+    "algebra::minimal",
     "algebra::sym",
     "algebra",
     // The model: schema, validation, units.
@@ -43,6 +44,10 @@ const LAYERS: &[&str] = &[
     "checks",
     "tree",
     "linearize",
+    "readable",
+    "report::lines",
+    "report::text",
+    "report::latex",
     "report",
     // Orchestration, and what stands apart.
     "pipeline",

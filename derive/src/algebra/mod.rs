@@ -48,6 +48,7 @@
 
 pub mod diff;
 pub mod expr;
+pub mod minimal;
 pub mod poly;
 mod printing;
 pub mod rational;

@@ -230,9 +230,9 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M. The bodies form a kinematic tree, so M(q) has two factorizations: the articulated-body algorithm on the tree (checked against M⁻¹(Q − h) at random states) and Cholesky. In weighted operations (add or multiply 1, divide or square root 4, sin/cos pair 10), q̈ costs 198 by the tree against 92 by Cholesky, and the Jacobians' factorization and 5 solves 591 against 97. `rhs` uses Cholesky; the Jacobians use Cholesky (unrolled below 6 coordinates).
 ///
-/// `h[0] = -l1*l2*m2*theta2_dot^2*sin(theta2)*cos(theta1)/2 + g*l1*m1*sin(theta1)/2 + l1*l2*m2*theta2_dot^2*sin(theta1)*cos(theta2)/2 + b1*theta1_dot + g*l1*m2*sin(theta1)`
+/// `h[0] = g*l1*m1*sin(theta1)/2 + b1*theta1_dot + m2*(l1*l2*theta2_dot^2*sin(theta1 - theta2)/2 + g*l1*sin(theta1))`
 ///
-/// `h[1] = -l1*l2*m2*theta1_dot^2*sin(theta1)*cos(theta2)/2 + g*l2*m2*sin(theta2)/2 + l1*l2*m2*theta1_dot^2*sin(theta2)*cos(theta1)/2`
+/// `h[1] = m2*(-l1*l2*theta1_dot^2*sin(theta1 - theta2)/2 + g*l2*sin(theta2)/2)`
 ///
 /// `Q[0] = tau1`
 ///

@@ -389,7 +389,7 @@ fn _requirements(p: &Params) -> [f64; 1] {
 }
 /// The mass matrix M(q), symmetric positive definite, in SI units: kg·m² between angles, kg between lengths, kg·m between an angle and a length. `q = [x, q]`.
 ///
-/// `M[0][0] = f64 + j + 2*c1*m0_0*t1*t2*t3*sin(x)*sin(q + x) + 2*c1*m0_0*t1*t2*t3*cos(x)*cos(q + x) + 2*m*t2*t3*y0_0*sin(x)*sin(q + x) + 2*m*t2*t3*y0_0*cos(x)*cos(q + x) + l0_0*t0*c0^2*t2^2 + m*y0_0*t2^2 + m*y0_0*t3^2 + m0_0*t1*c1^2*t3^2 + m0_0*t1*t2^2 + s0*t0*t2^2 + s1*t1*t3^2`
+/// `M[0][0] = f64 + j + m*(2*t2*t3*y0_0*cos(q) + y0_0*t2^2 + y0_0*t3^2) + t0*(l0_0*c0^2*t2^2 + s0*t2^2) + t1*(2*c1*m0_0*t2*t3*cos(q) + m0_0*c1^2*t3^2 + m0_0*t2^2 + s1*t3^2)`
 ///
 /// Operation count: 23 adds/subs, 52 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
@@ -488,9 +488,9 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M. The recursive (articulated-body) form does not apply: 3 bodies for 2 coordinate(s): a tree of one-degree-of-freedom joints has one body per coordinate.
 ///
-/// `h[0] = -2*c1*m0_0*q_dot*t1*t2*t3*x_dot*sin(q + x)*cos(x) - 2*m*q_dot*t2*t3*x_dot*y0_0*sin(q + x)*cos(x) - c1*m0_0*t1*t2*t3*q_dot^2*sin(q + x)*cos(x) - core*std*z0_0 - m*t2*t3*y0_0*q_dot^2*sin(q + x)*cos(x) + 2*c1*m0_0*q_dot*t1*t2*t3*x_dot*sin(x)*cos(q + x) + 2*m*q_dot*t2*t3*x_dot*y0_0*sin(x)*cos(q + x) + c0*l0_0*t0*t2*t4*sin(x) + c1*m0_0*t1*t2*t3*q_dot^2*sin(x)*cos(q + x) + c1*m0_0*t1*t3*t4*sin(q + x) + core*x*z0_0 + m*t2*t3*y0_0*q_dot^2*sin(x)*cos(q + x) + m*t2*t4*y0_0*sin(x) + m*t3*t4*y0_0*sin(q + x) + m0_0*t1*t2*t4*sin(x) + rows*t5*x_dot`
+/// `h[0] = -core*std*z0_0 + c0*l0_0*t0*t2*t4*sin(x) + core*x*z0_0 + m*(-2*q_dot*t2*t3*x_dot*y0_0*sin(q) - t2*t3*y0_0*q_dot^2*sin(q) + t2*t4*y0_0*sin(x) + t3*t4*y0_0*sin(q + x)) + rows*t5*x_dot + t1*(-2*c1*m0_0*q_dot*t2*t3*x_dot*sin(q) - c1*m0_0*t2*t3*q_dot^2*sin(q) + c1*m0_0*t3*t4*sin(q + x) + m0_0*t2*t4*sin(x))`
 ///
-/// `h[1] = -c1*m0_0*t1*t2*t3*x_dot^2*sin(x)*cos(q + x) - jx*k*p - m*t2*t3*y0_0*x_dot^2*sin(x)*cos(q + x) + c1*m0_0*t1*t2*t3*x_dot^2*sin(q + x)*cos(x) + c1*m0_0*t1*t3*t4*sin(q + x) + chol_l*q_dot*t6 + jx*p*q + m*t2*t3*y0_0*x_dot^2*sin(q + x)*cos(x) + m*t3*t4*y0_0*sin(q + x)`
+/// `h[1] = -jx*k*p + chol_l*q_dot*t6 + jx*p*q + m*(t2*t3*y0_0*x_dot^2*sin(q) + t3*t4*y0_0*sin(q + x)) + t1*(c1*m0_0*t2*t3*x_dot^2*sin(q) + c1*m0_0*t3*t4*sin(q + x))`
 ///
 /// `Q[0] = u + c2*(t2*cos(x) + t3*cos(q + x))`
 ///

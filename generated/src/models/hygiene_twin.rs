@@ -397,7 +397,7 @@ fn _requirements(p: &Params) -> [f64; 1] {
 }
 /// The mass matrix M(q), symmetric positive definite, in SI units: kg·m² between angles, kg between lengths, kg·m between an angle and a length. `q = [a_x, a_q]`.
 ///
-/// `M[0][0] = a_f64 + a_j + 2*a_c1*a_m0_0*a_t1*a_t2*a_t3*sin(a_x)*sin(a_q + a_x) + 2*a_c1*a_m0_0*a_t1*a_t2*a_t3*cos(a_x)*cos(a_q + a_x) + 2*a_m*a_t2*a_t3*a_y0_0*sin(a_x)*sin(a_q + a_x) + 2*a_m*a_t2*a_t3*a_y0_0*cos(a_x)*cos(a_q + a_x) + a_l0_0*a_t0*a_c0^2*a_t2^2 + a_m*a_y0_0*a_t2^2 + a_m*a_y0_0*a_t3^2 + a_m0_0*a_t1*a_c1^2*a_t3^2 + a_m0_0*a_t1*a_t2^2 + a_s0*a_t0*a_t2^2 + a_s1*a_t1*a_t3^2`
+/// `M[0][0] = a_f64 + a_j + a_m*(2*a_t2*a_t3*a_y0_0*cos(a_q) + a_y0_0*a_t2^2 + a_y0_0*a_t3^2) + a_t0*(a_l0_0*a_c0^2*a_t2^2 + a_s0*a_t2^2) + a_t1*(2*a_c1*a_m0_0*a_t2*a_t3*cos(a_q) + a_m0_0*a_c1^2*a_t3^2 + a_m0_0*a_t2^2 + a_s1*a_t3^2)`
 ///
 /// Operation count: 23 adds/subs, 52 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
@@ -496,9 +496,9 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M. The recursive (articulated-body) form does not apply: 3 bodies for 2 coordinate(s): a tree of one-degree-of-freedom joints has one body per coordinate.
 ///
-/// `h[0] = -2*a_c1*a_m0_0*a_q_dot*a_t1*a_t2*a_t3*a_x_dot*sin(a_q + a_x)*cos(a_x) - 2*a_m*a_q_dot*a_t2*a_t3*a_x_dot*a_y0_0*sin(a_q + a_x)*cos(a_x) - a_c1*a_m0_0*a_t1*a_t2*a_t3*a_q_dot^2*sin(a_q + a_x)*cos(a_x) - a_core*a_std*a_z0_0 - a_m*a_t2*a_t3*a_y0_0*a_q_dot^2*sin(a_q + a_x)*cos(a_x) + 2*a_c1*a_m0_0*a_q_dot*a_t1*a_t2*a_t3*a_x_dot*sin(a_x)*cos(a_q + a_x) + 2*a_m*a_q_dot*a_t2*a_t3*a_x_dot*a_y0_0*sin(a_x)*cos(a_q + a_x) + a_c0*a_l0_0*a_t0*a_t2*a_t4*sin(a_x) + a_c1*a_m0_0*a_t1*a_t2*a_t3*a_q_dot^2*sin(a_x)*cos(a_q + a_x) + a_c1*a_m0_0*a_t1*a_t3*a_t4*sin(a_q + a_x) + a_core*a_x*a_z0_0 + a_m*a_t2*a_t3*a_y0_0 …` (cut; 169 nodes in all)
+/// `h[0] = -a_core*a_std*a_z0_0 + a_c0*a_l0_0*a_t0*a_t2*a_t4*sin(a_x) + a_core*a_x*a_z0_0 + a_m*(-2*a_q_dot*a_t2*a_t3*a_x_dot*a_y0_0*sin(a_q) - a_t2*a_t3*a_y0_0*a_q_dot^2*sin(a_q) + a_t2*a_t4*a_y0_0*sin(a_x) + a_t3*a_t4*a_y0_0*sin(a_q + a_x)) + a_rows*a_t5*a_x_dot + a_t1*(-2*a_c1*a_m0_0*a_q_dot*a_t2*a_t3*a_x_dot*sin(a_q) - a_c1*a_m0_0*a_t2*a_t3*a_q_dot^2*sin(a_q) + a_c1*a_m0_0*a_t3*a_t4*sin(a_q + a_x) + a_m0_0*a_t2*a_t4*sin(a_x))`
 ///
-/// `h[1] = -a_c1*a_m0_0*a_t1*a_t2*a_t3*a_x_dot^2*sin(a_x)*cos(a_q + a_x) - a_jx*a_k*a_p - a_m*a_t2*a_t3*a_y0_0*a_x_dot^2*sin(a_x)*cos(a_q + a_x) + a_c1*a_m0_0*a_t1*a_t2*a_t3*a_x_dot^2*sin(a_q + a_x)*cos(a_x) + a_c1*a_m0_0*a_t1*a_t3*a_t4*sin(a_q + a_x) + a_chol_l*a_q_dot*a_t6 + a_jx*a_p*a_q + a_m*a_t2*a_t3*a_y0_0*a_x_dot^2*sin(a_q + a_x)*cos(a_x) + a_m*a_t3*a_t4*a_y0_0*sin(a_q + a_x)`
+/// `h[1] = -a_jx*a_k*a_p + a_chol_l*a_q_dot*a_t6 + a_jx*a_p*a_q + a_m*(a_t2*a_t3*a_y0_0*a_x_dot^2*sin(a_q) + a_t3*a_t4*a_y0_0*sin(a_q + a_x)) + a_t1*(a_c1*a_m0_0*a_t2*a_t3*a_x_dot^2*sin(a_q) + a_c1*a_m0_0*a_t3*a_t4*sin(a_q + a_x))`
 ///
 /// `Q[0] = a_u + a_c2*(a_t2*cos(a_x) + a_t3*cos(a_q + a_x))`
 ///

@@ -205,7 +205,7 @@ fn _requirements(p: &Params) -> [f64; 1] {
 }
 /// The mass matrix M(q), symmetric positive definite, in SI units: kg·m² between angles, kg between lengths, kg·m between an angle and a length. `q = [theta]`.
 ///
-/// `M[0][0] = m2*r2^2/3 + m3*r2^4*sin(theta)^2*cos(theta)^2/(4*alpha) + m3*r2^2*cos(theta)^2/4 + m3*r2^2*r3^2*cos(theta)^2/(12*alpha) + 2*m_s*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + m3*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + m3*r2^2*sin(theta)^2 + m_s*r2^4*sin(theta)^2*cos(theta)^2/alpha + m_s*r2^2*sin(theta)^2`
+/// `M[0][0] = m2*r2^2/3 + m3*(r2^2*r3^2*cos(theta)^2/(3*alpha) + r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + r2^2*sin(theta)^2) + m_s*(2*r2^3*sin(theta)^2*cos(theta)/sqrt(alpha) + r2^4*sin(theta)^2*cos(theta)^2/alpha + r2^2*sin(theta)^2)`
 ///
 /// Operation count: 9 adds/subs, 27 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
@@ -260,7 +260,7 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// `q̈ = (tau - (-m_s*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/alpha - m_s*r2^3*theta_dot^2*sin(theta)^3/sqrt(alpha) - m3*r2^3*theta_dot^2*sin(theta)^3/(2*sqrt(alpha)) - m3*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*alpha) - m3*r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/(12*alpha) + m3*r2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*alpha^(3/2)) + m3*r2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*alpha^2) + m3*r2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*alpha) + m3*r2^4*r3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*alpha^2) + 2*m_s*r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + 3*m3*r2^2*theta_do …` (cut; 340 nodes in all) The recursive (articulated-body) form does not apply: 3 bodies for 1 coordinate(s): a tree of one-degree-of-freedom joints has one body per coordinate.
 ///
-/// `h[0] = -m_s*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/alpha - m_s*r2^3*theta_dot^2*sin(theta)^3/sqrt(alpha) - m3*r2^3*theta_dot^2*sin(theta)^3/(2*sqrt(alpha)) - m3*r2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*alpha) - m3*r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/(12*alpha) + m3*r2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*alpha^(3/2)) + m3*r2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*alpha^2) + m3*r2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*alpha) + m3*r2^4*r3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*alpha^2) + 2*m_s*r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + 3*m3*r2^2*theta_dot^2*sin( …` (cut; 230 nodes in all)
+/// `h[0] = k*r2*theta_k*cos(theta)/(r3*sqrt(alpha/r3^2)) + m3*(-r2^3*theta_dot^2*sin(theta)/(2*sqrt(alpha)) - r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/(3*alpha) + r2^3*r3^2*theta_dot^2*cos(theta)^2*sin(theta)/(2*alpha^(3/2)) + r2^4*r3^2*theta_dot^2*cos(theta)^3*sin(theta)/(3*alpha^2) + r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + r2^2*theta_dot^2*sin(theta)*cos(theta)) + m_s*(-r2^2*r3^2*theta_dot^2*sin(theta)*cos(theta)/alpha - r2^3*theta_dot^2*sin(theta)/sqrt(alpha) + 2*r2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(alpha) + 2*r2^2*theta_dot^2*sin(theta)*cos(theta) + r2^3*r3^2*theta_dot^2*co …` (cut; 170 nodes in all)
 ///
 /// `Q[0] = tau + f_b*(r2*sin(theta) + r2^2*sin(theta)*cos(theta)/sqrt(alpha))`
 ///

@@ -219,7 +219,7 @@ fn _requirements(p: &Params) -> [f64; 1] {
 }
 /// The mass matrix M(q), symmetric positive definite, in SI units: kg·m² between angles, kg between lengths, kg·m between an angle and a length. `q = [theta]`.
 ///
-/// `M[0][0] = m2*l2^2/2 + m3*l2^4*sin(theta)^2*cos(theta)^2/(4*beta) + m3*l2^2*cos(theta)^2/4 + m3*l2^2*l3^2*cos(theta)^2/(12*beta) + 2*m4*l2^3*sin(theta)^2*cos(theta)/sqrt(beta) + m3*l2^3*sin(theta)^2*cos(theta)/sqrt(beta) + m3*l2^2*sin(theta)^2 + m4*l2^4*sin(theta)^2*cos(theta)^2/beta + m4*l2^2*sin(theta)^2`
+/// `M[0][0] = m2*l2^2/2 + m3*(l2^2*l3^2*cos(theta)^2/(3*beta) + l2^3*sin(theta)^2*cos(theta)/sqrt(beta) + l2^2*sin(theta)^2) + m4*(2*l2^3*sin(theta)^2*cos(theta)/sqrt(beta) + l2^4*sin(theta)^2*cos(theta)^2/beta + l2^2*sin(theta)^2)`
 ///
 /// Operation count: 9 adds/subs, 27 muls, 2 divs, 1 sqrts, 1 trig/transcendental calls.
 pub fn mass_matrix(q: &[f64; NQ], p: &Params) -> [[f64; NQ]; NQ] {
@@ -272,7 +272,7 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// `q̈ = (tau_u - (-m4*l2^4*theta_dot^2*sin(theta)^3*cos(theta)/beta - m4*l2^3*theta_dot^2*sin(theta)^3/sqrt(beta) - m3*l2^3*theta_dot^2*sin(theta)^3/(2*sqrt(beta)) - m3*l2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*beta) - m3*l2^2*l3^2*theta_dot^2*sin(theta)*cos(theta)/(12*beta) + g*l2*m3*cos(theta)/2 + m3*l2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*beta^(3/2)) + m3*l2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*beta^2) + m3*l2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*beta) + m3*l2^4*l3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*beta^2) + 2*m4*l2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(beta) + 3*m3*l …` (cut; 337 nodes in all) The recursive (articulated-body) form does not apply: 3 bodies for 1 coordinate(s): a tree of one-degree-of-freedom joints has one body per coordinate.
 ///
-/// `h[0] = -m4*l2^4*theta_dot^2*sin(theta)^3*cos(theta)/beta - m4*l2^3*theta_dot^2*sin(theta)^3/sqrt(beta) - m3*l2^3*theta_dot^2*sin(theta)^3/(2*sqrt(beta)) - m3*l2^4*theta_dot^2*sin(theta)^3*cos(theta)/(4*beta) - m3*l2^2*l3^2*theta_dot^2*sin(theta)*cos(theta)/(12*beta) + g*l2*m3*cos(theta)/2 + m3*l2^5*theta_dot^2*sin(theta)^3*cos(theta)^2/(2*beta^(3/2)) + m3*l2^6*theta_dot^2*sin(theta)^3*cos(theta)^3/(4*beta^2) + m3*l2^4*theta_dot^2*cos(theta)^3*sin(theta)/(4*beta) + m3*l2^4*l3^2*theta_dot^2*cos(theta)^3*sin(theta)/(12*beta^2) + 2*m4*l2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(beta) + 3*m3*l2^2*theta_ …` (cut; 227 nodes in all)
+/// `h[0] = b*theta_dot + m3*(-l2^3*theta_dot^2*sin(theta)/(2*sqrt(beta)) - l2^2*l3^2*theta_dot^2*sin(theta)*cos(theta)/(3*beta) + g*l2*cos(theta)/2 + l2^3*l3^2*theta_dot^2*cos(theta)^2*sin(theta)/(2*beta^(3/2)) + l2^4*l3^2*theta_dot^2*cos(theta)^3*sin(theta)/(3*beta^2) + l2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(beta) + l2^2*theta_dot^2*sin(theta)*cos(theta)) + m4*(-l2^2*l3^2*theta_dot^2*sin(theta)*cos(theta)/beta - l2^3*theta_dot^2*sin(theta)/sqrt(beta) + 2*l2^3*theta_dot^2*cos(theta)^2*sin(theta)/sqrt(beta) + 2*l2^2*theta_dot^2*sin(theta)*cos(theta) + l2^3*l3^2*theta_dot^2*cos(theta)^2*sin(theta)/b …` (cut; 166 nodes in all)
 ///
 /// `Q[0] = tau_u + f_g*(l2*sin(theta) + l2^2*sin(theta)*cos(theta)/sqrt(beta))`
 ///

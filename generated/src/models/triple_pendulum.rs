@@ -279,11 +279,11 @@ pub fn energy(x: &[f64; NX], p: &Params) -> f64 {
 ///
 /// q̈ = M⁻¹·(Q − h), solved by an unrolled Cholesky factorization of M. The bodies form a kinematic tree, so M(q) has two factorizations: the articulated-body algorithm on the tree (checked against M⁻¹(Q − h) at random states) and Cholesky. In weighted operations (add or multiply 1, divide or square root 4, sin/cos pair 10), q̈ costs 348 by the tree against 195 by Cholesky, and the Jacobians' factorization and 7 solves 1170 against 243. `rhs` uses Cholesky; the Jacobians use Cholesky (unrolled below 6 coordinates).
 ///
-/// `h[0] = -l1*l2*m3*theta2_dot^2*sin(theta2)*cos(theta1) - l1*l2*m2*theta2_dot^2*sin(theta2)*cos(theta1)/2 - l1*l3*m3*theta3_dot^2*sin(theta3)*cos(theta1)/2 + g*l1*m1*sin(theta1)/2 + l1*l2*m2*theta2_dot^2*sin(theta1)*cos(theta2)/2 + l1*l3*m3*theta3_dot^2*sin(theta1)*cos(theta3)/2 + b1*theta1_dot + g*l1*m2*sin(theta1) + g*l1*m3*sin(theta1) + l1*l2*m3*theta2_dot^2*sin(theta1)*cos(theta2)`
+/// `h[0] = g*l1*m1*sin(theta1)/2 + b1*theta1_dot + m2*(l1*l2*theta2_dot^2*sin(theta1 - theta2)/2 + g*l1*sin(theta1)) + m3*(l1*l3*theta3_dot^2*sin(theta1 - theta3)/2 + g*l1*sin(theta1) + l1*l2*theta2_dot^2*sin(theta1 - theta2))`
 ///
-/// `h[1] = -l1*l2*m3*theta1_dot^2*sin(theta1)*cos(theta2) - l1*l2*m2*theta1_dot^2*sin(theta1)*cos(theta2)/2 - l2*l3*m3*theta3_dot^2*sin(theta3)*cos(theta2)/2 + g*l2*m2*sin(theta2)/2 + l1*l2*m2*theta1_dot^2*sin(theta2)*cos(theta1)/2 + l2*l3*m3*theta3_dot^2*sin(theta2)*cos(theta3)/2 + g*l2*m3*sin(theta2) + l1*l2*m3*theta1_dot^2*sin(theta2)*cos(theta1)`
+/// `h[1] = m2*(-l1*l2*theta1_dot^2*sin(theta1 - theta2)/2 + g*l2*sin(theta2)/2) + m3*(-l1*l2*theta1_dot^2*sin(theta1 - theta2) + l2*l3*theta3_dot^2*sin(theta2 - theta3)/2 + g*l2*sin(theta2))`
 ///
-/// `h[2] = -l1*l3*m3*theta1_dot^2*sin(theta1)*cos(theta3)/2 - l2*l3*m3*theta2_dot^2*sin(theta2)*cos(theta3)/2 + g*l3*m3*sin(theta3)/2 + l1*l3*m3*theta1_dot^2*sin(theta3)*cos(theta1)/2 + l2*l3*m3*theta2_dot^2*sin(theta3)*cos(theta2)/2`
+/// `h[2] = m3*(-l1*l3*theta1_dot^2*sin(theta1 - theta3)/2 - l2*l3*theta2_dot^2*sin(theta2 - theta3)/2 + g*l3*sin(theta3)/2)`
 ///
 /// `Q[0] = tau1`
 ///
