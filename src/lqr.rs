@@ -29,7 +29,7 @@ pub struct Options<'a> {
     pub out: &'a Path,
 }
 
-fn diag(flag: &str, v: &[f64], n: usize, what: &str) -> Result<DMatrix<f64>, crate::Error> {
+pub(crate) fn diag(flag: &str, v: &[f64], n: usize, what: &str) -> Result<DMatrix<f64>, crate::Error> {
     if v.is_empty() {
         return Ok(DMatrix::identity(n, n));
     }
@@ -66,7 +66,7 @@ fn names(rt: &RuntimeModel, k: Kind) -> Vec<String> {
 
 /// The inputs `--inputs` names (default: all), by index; refused when the
 /// model has none.
-fn controlled_inputs(rt: &RuntimeModel, given: &[String]) -> Result<Vec<usize>, crate::Error> {
+pub(crate) fn controlled_inputs(rt: &RuntimeModel, given: &[String]) -> Result<Vec<usize>, crate::Error> {
     let inputs: Vec<usize> = if given.is_empty() {
         (0..rt.nu()).collect()
     } else {

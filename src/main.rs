@@ -15,6 +15,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 mod child;
+mod controller;
 mod flags;
 mod fmu;
 mod lqr;
@@ -294,6 +295,43 @@ enum Command {
         /// Overwrite the FMU file if it exists.
         #[arg(long)]
         force: bool,
+    },
+    /// An LQR for a controller board: a standalone no_std crate in DIR that
+    /// includes the model's generated crate (DIR/model) and holds the gains,
+    /// computed now at the design point, as constants (`Controller::new`,
+    /// `Controller::update`), with optional actuator limits.
+    Controller {
+        /// The mechanism file (TOML).
+        model: PathBuf,
+        /// The equilibrium to design at (a `[[equilibrium]]` name).
+        #[arg(long)]
+        at: String,
+        /// The controlled inputs (default: all).
+        #[arg(long, value_delimiter = ',')]
+        inputs: Vec<String>,
+        /// Diagonal of Q, one per state (default: all 1).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        q: Vec<f64>,
+        /// Diagonal of R, one per controlled input (default: all 1).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        r: Vec<f64>,
+        /// A parameter value of the design point, SI units (repeatable).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// An actuator limit of a controlled input, in its unit (repeatable).
+        #[arg(long = "limit", value_name = "NAME=MIN:MAX", allow_hyphen_values = true)]
+        limit: Vec<String>,
+        /// `input`: K gives the inputs; `acceleration`: K gives an
+        /// acceleration per coordinate and the inputs are M(q) times it
+        /// (the paper's B = [0, 1]ᵀ).
+        #[arg(long, value_enum, default_value = "input")]
+        convention: controller::ConventionArg,
+        /// The crate's folder (new, empty, or written by this command).
+        #[arg(long = "crate", value_name = "DIR")]
+        crate_dir: PathBuf,
+        /// The package name (default: `<model>-controller`).
+        #[arg(long)]
+        crate_name: Option<String>,
     },
     /// Internal: the symbolic part of `fmu` (the model crate, the derivation
     /// documents, and the run-time model as JSON in FILE).
@@ -582,6 +620,18 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
         Command::PaperSymbolic { out, model, set, quiet } => paper::symbolic(model.as_deref(), &set, &out, quiet),
         Command::DeriveChild { model, out } => child::answer(&out, child::derive_runtime_model(&model)),
         Command::Fmu { model, set, fmi, kind, out, build_dir, force } => fmu::run(&fmu::Options { model: &model, sets: &set, fmi, kind, out: &out, build_dir: build_dir.as_deref(), force }),
+        Command::Controller { model, at, inputs, q, r, set, limit, convention, crate_dir, crate_name } => controller::run(&controller::Options {
+            model: &model,
+            at: &at,
+            inputs: &inputs,
+            q: &q,
+            r: &r,
+            sets: &set,
+            limits: &limit,
+            convention,
+            crate_dir: &crate_dir,
+            crate_name: crate_name.as_deref(),
+        }),
         Command::FmuSymbolic { model, crate_dir, crate_name, docs, command, out } => child::answer(&out, child::derive_for_fmu(&model, &crate_dir, &crate_name, &docs, &command)),
         Command::Lqr { model, at, inputs, q, r, track, set, x0, t_end, monte_carlo, spread, seed, out } => lqr::run(&lqr::Options {
             model: &model,

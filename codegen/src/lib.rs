@@ -40,6 +40,7 @@
 
 mod builder;
 mod cholesky;
+pub mod controller;
 pub mod dag;
 mod docs;
 mod dynamics;

@@ -121,6 +121,12 @@ impl Reference {
 /// Runs the nonlinear closed loop of `model` (parameters `p`, which may
 /// differ from the design's) under the fixed gain of `design`.
 pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: &[f64], reference: &Reference, t_end: f64, samples: usize) -> Result<Run, StudyError> {
+    closed_loop_with_tolerances(model, p, design, x0, reference, t_end, samples, (1e-9, 1e-12))
+}
+
+/// [`closed_loop`] with the integrator's (relative, absolute) tolerances.
+#[allow(clippy::too_many_arguments)]
+pub fn closed_loop_with_tolerances<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: &[f64], reference: &Reference, t_end: f64, samples: usize, (rtol, atol): (f64, f64)) -> Result<Run, StudyError> {
     let (nx, nu) = (model.nx(), model.nu());
     let k = &design.lqr.k;
     let control = move |t: f64, x: &[f64]| -> Vec<f64> {
@@ -135,7 +141,7 @@ pub fn closed_loop<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: 
     let grid: Vec<f64> = (0..samples).map(|i| t_end * i as f64 / (samples - 1) as f64).collect();
     // A plant that the fixed gain cannot hold diverges or rings ever faster:
     // bounded work, and the run counts as unstable.
-    let opts = AdaptiveOptions::default().tolerances(1e-9, 1e-12).breakpoints(reference.breakpoints(t_end)).grid(grid).max_steps(100_000);
+    let opts = AdaptiveOptions::default().tolerances(rtol, atol).breakpoints(reference.breakpoints(t_end)).grid(grid).max_steps(100_000);
     let mut jx = vec![0.0; nx * nx];
     let mut ju = vec![0.0; nx * nu];
     let mut f = vec![0.0; nx];
