@@ -107,7 +107,7 @@ fn latex_output() {
     let o = lagrangen().args(["derive", "models/slider_crank.toml", "--format", "latex"]).output().unwrap();
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
-    assert!(s.contains("\\begin{align*}") && s.contains("\\beta"), "{s}");
+    assert!(s.contains("\\documentclass") && s.contains("\\begin{aligned}") && s.contains("\\beta"), "{s}");
 }
 
 #[test]

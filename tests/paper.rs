@@ -355,7 +355,7 @@ fn every_output_file_exists_and_parses() {
         assert!(html.contains(needle), "report.html lacks `{needle}`");
     }
     let md = std::fs::read_to_string(j.dir.join("report.md")).unwrap();
-    for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "\\begin{align*}"] {
+    for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "\\begin{aligned}"] {
         assert!(md.contains(needle), "report.md lacks `{needle}`");
     }
     // results.json has every section.

@@ -22,23 +22,27 @@ pub struct Args {
     pub x: bool,
     /// `u: &[f64; NU]`.
     pub u: bool,
+    /// `qdd: &[f64; NQ]` (accelerations, for the inverse dynamics).
+    pub qdd: bool,
     /// `p: &Params`.
     pub p: bool,
 }
 
 impl Args {
     /// `(x, u, p)`: the dynamics functions.
-    pub const XU: Args = Args { q: false, x: true, u: true, p: true };
+    pub const XU: Args = Args { q: false, x: true, u: true, qdd: false, p: true };
     /// `(x, p)`: energy and outputs.
-    pub const X: Args = Args { q: false, x: true, u: false, p: true };
+    pub const X: Args = Args { q: false, x: true, u: false, qdd: false, p: true };
+    /// `(x, qdd, p)`: the inverse dynamics.
+    pub const XQDD: Args = Args { q: false, x: true, u: false, qdd: true, p: true };
     /// `(q, p)`: the mass matrix and the definitions.
-    pub const Q: Args = Args { q: true, x: false, u: false, p: true };
+    pub const Q: Args = Args { q: true, x: false, u: false, qdd: false, p: true };
     /// `(p)`: linearizations, equilibria, requirements.
-    pub const P: Args = Args { q: false, x: false, u: false, p: true };
+    pub const P: Args = Args { q: false, x: false, u: false, qdd: false, p: true };
 
     /// `let (_x, _u, _p) = (x, u, p);` for the arguments present.
     fn rebind(self) -> TokenStream {
-        let names: Vec<&str> = [("q", self.q), ("x", self.x), ("u", self.u), ("p", self.p)]
+        let names: Vec<&str> = [("q", self.q), ("x", self.x), ("u", self.u), ("qdd", self.qdd), ("p", self.p)]
             .iter()
             .filter(|(_, on)| *on)
             .map(|(n, _)| *n)
@@ -56,7 +60,8 @@ impl Args {
 }
 
 /// Binds the model names that a function body uses: coordinates and
-/// velocities from `_x` (or `_q`), inputs from `_u`, parameters from `_p`.
+/// velocities from `_x` (or `_q`), inputs from `_u`, accelerations from
+/// `_qdd`, parameters from `_p`.
 pub fn bindings(d: &Derivation, vars: &[String], args: Args) -> Vec<TokenStream> {
     let mut out = Vec::new();
     for v in vars {
@@ -71,6 +76,9 @@ pub fn bindings(d: &Derivation, vars: &[String], args: Args) -> Vec<TokenStream>
         } else if let Some(i) = d.u.iter().position(|s| s == v) {
             let i = proc_macro2::Literal::usize_unsuffixed(i);
             out.push(quote!(let #name = _u[#i];));
+        } else if let Some(i) = d.qdd.iter().position(|s| s == v).filter(|_| args.qdd) {
+            let i = proc_macro2::Literal::usize_unsuffixed(i);
+            out.push(quote!(let #name = _qdd[#i];));
         } else {
             out.push(quote!(let #name = _p.#name;));
         }

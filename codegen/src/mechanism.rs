@@ -121,6 +121,11 @@ fn dynamics_methods() -> TokenStream {
 
         #[inline]
         fn energy(&self, x: &[f64], p: &Params) -> f64 { energy(_rt::slices::array(x, "x"), p) }
+
+        #[inline]
+        fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+            _rt::slices::store(&inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p), tau, "tau");
+        }
     }
 }
 

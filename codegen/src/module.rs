@@ -50,6 +50,8 @@ pub enum Section {
     MassAndEnergy,
     /// `rhs`.
     Rhs,
+    /// `inverse_dynamics`.
+    InverseDynamics,
     /// `jacobian_x`.
     JacobianX,
     /// `jacobian_u`.
@@ -69,13 +71,14 @@ pub enum Section {
 impl Section {
     /// Every section, in the order of the file: the one list that orders
     /// the module.
-    pub const ALL: [Section; 13] = [
+    pub const ALL: [Section; 14] = [
         Section::Imports,
         Section::SizesAndNames,
         Section::Params,
         Section::Requirements,
         Section::MassAndEnergy,
         Section::Rhs,
+        Section::InverseDynamics,
         Section::JacobianX,
         Section::JacobianU,
         Section::RhsAndJacobians,
@@ -95,6 +98,7 @@ impl Section {
             Section::Requirements => requirements(d, it),
             Section::MassAndEnergy => mass_and_energy(d, it),
             Section::Rhs => rhs(s, it),
+            Section::InverseDynamics => inverse_dynamics(d, it),
             Section::JacobianX => jacobian_x(s, it),
             Section::JacobianU => jacobian_u(s, it),
             Section::RhsAndJacobians => rhs_and_jacobians(s, it),
@@ -493,6 +497,33 @@ fn requirements(d: &Derivation, it: &mut Items) {
         const _REQUIREMENTS: [(&str, &str); #k] = [#(#pairs),*];
         /// The value of each requirement's expression at `p`.
         fn _requirements(p: &Params) -> [f64; #k] { #h }
+    });
+}
+
+/// `inverse_dynamics`: Q = M(q)·q̈ + h(q, q̇), the generalized forces that
+/// give the accelerations q̈ at the state x.
+fn inverse_dynamics(d: &Derivation, it: &mut Items) {
+    let n = d.nq();
+    let exprs: Vec<Expr> = (0..n)
+        .map(|i| {
+            let mut terms: Vec<Expr> = (0..n).map(|j| Expr::mul(vec![d.mass_matrix[i][j].clone(), Expr::sym(&d.qdd[j])])).collect();
+            terms.push(d.bias[i].clone());
+            Expr::add(terms)
+        })
+        .collect();
+    let s = simple_fn(d, &exprs, Args::XQDD, false);
+    let outs = &s.outputs;
+    let doc = doc_lines(&format!(
+        "The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [{}]`) at the state x, with damping and gravity in h. {}. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.\n\n{}",
+        d.q.join(", "),
+        state_order(d),
+        s.ops.doc()
+    ));
+    let blk = fn_block(Args::XQDD, s.stmts, quote!([#(#outs),*]));
+    let h = it.hole(blk);
+    it.items.push(quote! {
+        #(#doc)*
+        pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] { #h }
     });
 }
 

@@ -105,6 +105,9 @@ impl Mechanism for Pendulum {
     fn mass_matrix(&self, _q: &[f64], p: &P, m: &mut [f64]) {
         m[0] = p.m * p.l * p.l;
     }
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &P, tau: &mut [f64]) {
+        tau[0] = p.m * p.l * p.l * qdd[0] + p.m * G * p.l * x[0].sin() + p.b * x[1];
+    }
     fn energy(&self, x: &[f64], p: &P) -> f64 {
         0.5 * p.m * p.l * p.l * x[1] * x[1] - p.m * G * p.l * x[0].cos()
     }

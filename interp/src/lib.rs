@@ -586,6 +586,23 @@ impl Mechanism for RuntimeModel {
         });
     }
 
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &RuntimeParams, tau: &mut [f64]) {
+        let inner = &*self.inner;
+        let n = inner.nq;
+        check("x", x.len(), 2 * n);
+        check("qdd", qdd.len(), n);
+        check("tau", tau.len(), n);
+        // M·q̈ = r with r = Q − h and Q = B_q·u: at u = 0, r = −h, so the
+        // forces are M·q̈ − r(x, 0), from the registers of the rhs plan.
+        let u = vec![0.0; inner.nu];
+        inner.with_prepared(p, 0, |regs, _| {
+            inner.tape.run(&inner.rhs, x, &u, &p.values, regs);
+            for i in 0..n {
+                tau[i] = (0..n).map(|j| regs[inner.program.mass_matrix[i][j]] * qdd[j]).sum::<f64>() - regs[inner.program.r[i]];
+            }
+        });
+    }
+
     fn energy(&self, x: &[f64], p: &RuntimeParams) -> f64 {
         let inner = &*self.inner;
         check("x", x.len(), 2 * inner.nq);

@@ -126,6 +126,12 @@ pub trait Mechanism {
     fn mass_matrix(&self, q: &[f64], p: &Self::Params, m: &mut [f64]);
     /// The total energy E = T + V at x, J.
     fn energy(&self, x: &[f64], p: &Self::Params) -> f64;
+    /// The inverse dynamics Q = M(q)·q̈ + h(q, q̇) into `tau` (length
+    /// `nq()`): the generalized forces (N·m on an angle, N on a length)
+    /// that give the accelerations `qdd` (length `nq()`, rad/s², m/s²) at
+    /// the state `x`, gravity, springs and damping included. With
+    /// Q = B_q(q)·u, the inputs of a feedforward solve B_q·u = `tau`.
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Self::Params, tau: &mut [f64]);
     /// Output `i` (in the order of `Kind::Output`) at x, in its unit; `None` past the end.
     fn output(&self, i: usize, x: &[f64], p: &Self::Params) -> Option<f64>;
     /// The coordinates q* of the named equilibrium into `q` (length `nq()`).

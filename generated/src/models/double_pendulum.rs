@@ -278,6 +278,39 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let _z0_0 = (_y0_0 - _l1_0 * _z0_1) * _inv0;
     [_x[2], _x[3], _z0_0, _z0_1]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [theta1, theta2]`) at the state x, with damping and gravity in h. `x = [theta1, theta2, theta1_dot, theta2_dot]`, `u = [tau1]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 12 adds/subs, 51 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let b1 = _p.b1;
+    let g = _p.g;
+    let l1 = _p.l1;
+    let l2 = _p.l2;
+    let m1 = _p.m1;
+    let m2 = _p.m2;
+    let theta1 = _x[0];
+    let theta1_ddot = _qdd[0];
+    let theta1_dot = _x[2];
+    let theta2 = _x[1];
+    let theta2_ddot = _qdd[1];
+    let theta2_dot = _x[3];
+    let _t0 = theta2_dot * theta2_dot;
+    let (_s1, _c1) = _m::sin_cos(theta2);
+    let (_s2, _c2) = _m::sin_cos(theta1);
+    let _t3 = l1 * l2 * m2;
+    let _t4 = (_s1 * _s2 + _c2 * _c1) * (0.5 * l1 * l2 * m2);
+    let _t5 = 0.5 * (theta1_dot * (b1 * 2.0)
+        + theta1_ddot * (2.0 * ((m1 + m2 * 3.0) * (l1 * l1) * 0.3333333333333333))
+        + 2.0 * theta2_ddot * _t4 + _s2 * (l1 * g * (m1 + m2 * 2.0)) + _t0 * _t3 * _s2 * _c1
+        - (_t0 * _s1 * _c2 * _t3));
+    let _t6 = theta1_dot * theta1_dot;
+    let _t7 = l1 * l2 * m2 * 3.0;
+    let _t8 = 0.16666666666666666 * (theta2_ddot * (m2 * 2.0 * (l2 * l2))
+        + _s1 * (l2 * m2 * 3.0 * g) + _s1 * _c2 * _t6 * _t7 + theta1_ddot * _t4 * 6.0
+        - (_s2 * _c1 * _t6 * _t7));
+    [_t5, _t8]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [theta1, theta2, theta1_dot, theta2_dot]`, `u = [tau1]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).
 ///
 /// Operation count: 30 adds/subs, 107 muls, 2 divs, 2 sqrts, 2 trig/transcendental calls.
@@ -677,6 +710,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {

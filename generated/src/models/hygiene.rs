@@ -579,6 +579,74 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let _z0_0 = (_y0_0 - _l1_0 * _z0_1) * _inv0;
     [_x[2], _x[3], _z0_0, _z0_1]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [x, q]`) at the state x, with damping and gravity in h. `x = [x, q, x_dot, q_dot]`, `u = [u, c2]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 50 adds/subs, 132 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let c0 = _p.c0;
+    let c1 = _p.c1;
+    let chol_l = _p.chol_l;
+    let core = _p.core;
+    let f64 = _p.f64;
+    let j = _p.j;
+    let jx = _p.jx;
+    let k = _p.k;
+    let l0_0 = _p.l0_0;
+    let m = _p.m;
+    let m0_0 = _p.m0_0;
+    let p = _p.p;
+    let q = _x[1];
+    let q_ddot = _qdd[1];
+    let q_dot = _x[3];
+    let rows = _p.rows;
+    let s0 = _p.s0;
+    let s1 = _p.s1;
+    let std = _p.std;
+    let t0 = _p.t0;
+    let t1 = _p.t1;
+    let t2 = _p.t2;
+    let t3 = _p.t3;
+    let t4 = _p.t4;
+    let t5 = _p.t5;
+    let t6 = _p.t6;
+    let x = _x[0];
+    let x_ddot = _qdd[0];
+    let x_dot = _x[2];
+    let y0_0 = _p.y0_0;
+    let z0_0 = _p.z0_0;
+    let _t0 = q + x;
+    let (_s1, _c1) = _m::sin_cos(_t0);
+    let (_s2, _c2) = _m::sin_cos(x);
+    let _t3 = c1 * m0_0 * t1 * t2 * t3 * 2.0;
+    let _t4 = t2 * t3 * 2.0 * m * y0_0;
+    let _t5 = q_dot * q_dot;
+    let _t6 = c1 * m0_0 * t1 * t2 * t3;
+    let _t7 = t2 * t3 * m * y0_0;
+    let _t8 = _s1 * (c1 * m0_0 * t1 * t3 * t4);
+    let _t9 = _s1 * (t3 * m * y0_0 * t4);
+    let _t10 = t3 * t3;
+    let _t11 = m * y0_0 * _t10;
+    let _t12 = m0_0 * t1 * _t10 * (c1 * c1);
+    let _t13 = t1 * _t10 * s1;
+    let _t14 = f64 + _s1 * _t6 * _s2 + _c2 * _t6 * _c1 + _s1 * _t7 * _s2 + _c2 * _t7 * _c1
+        + _t11 + _t12 + _t13;
+    let _t15 = t2 * t2;
+    let _t16 = q_dot * x_dot * _t3 * _s2 * _c1 + q_dot * x_dot * _t4 * _s2 * _c1
+        + _s2 * (t2 * c0 * l0_0 * t0 * t4) + _t5 * _t6 * _s2 * _c1 + _t8 + x * (core * z0_0)
+        + _t5 * _t7 * _s2 * _c1 + _s2 * (t2 * m * y0_0 * t4) + _t9 + _s2 * (m0_0 * t1 * t2 * t4)
+        + q_ddot * _t14 + x_dot * (rows * t5)
+        + x_ddot * (f64 + _t11 + _t12 + _t13 + j + _s1 * _t3 * _s2 + _c2 * _t3 * _c1
+            + _s1 * _t4 * _s2 + _c2 * _t4 * _c1 + l0_0 * t0 * (c0 * c0) * _t15 + m * y0_0 * _t15
+            + m0_0 * t1 * _t15 + t0 * _t15 * s0)
+        - (q_dot * x_dot * _s1 * _c2 * _t3 + q_dot * x_dot * _s1 * _c2 * _t4
+            + _s1 * _c2 * _t5 * _t6 + core * std * z0_0 + _s1 * _c2 * _t5 * _t7);
+    let _t17 = x_dot * x_dot;
+    let _t18 = _t8 + _t9 + _s1 * _c2 * _t6 * _t17 + q_dot * (chol_l * t6) + q * (jx * p)
+        + _s1 * _c2 * _t7 * _t17 + q_ddot * (f64 + _t11 + _t12 + _t13) + _t14 * x_ddot
+        - (_t6 * _s2 * _c1 * _t17 + jx * k * p + _t7 * _s2 * _c1 * _t17);
+    [_t16, _t18]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [x, q, x_dot, q_dot]`, `u = [u, c2]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).
 ///
 /// Operation count: 94 adds/subs, 246 muls, 2 divs, 2 sqrts, 2 trig/transcendental calls.
@@ -1238,6 +1306,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {

@@ -588,6 +588,76 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let _z0_0 = (_y0_0 - _l1_0 * _z0_1) * _inv0;
     [_x[2], _x[3], _z0_0, _z0_1]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [a_x, a_q]`) at the state x, with damping and gravity in h. `x = [a_x, a_q, a_x_dot, a_q_dot]`, `u = [a_u, a_c2]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 50 adds/subs, 132 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let a_c0 = _p.a_c0;
+    let a_c1 = _p.a_c1;
+    let a_chol_l = _p.a_chol_l;
+    let a_core = _p.a_core;
+    let a_f64 = _p.a_f64;
+    let a_j = _p.a_j;
+    let a_jx = _p.a_jx;
+    let a_k = _p.a_k;
+    let a_l0_0 = _p.a_l0_0;
+    let a_m = _p.a_m;
+    let a_m0_0 = _p.a_m0_0;
+    let a_p = _p.a_p;
+    let a_q = _x[1];
+    let a_q_ddot = _qdd[1];
+    let a_q_dot = _x[3];
+    let a_rows = _p.a_rows;
+    let a_s0 = _p.a_s0;
+    let a_s1 = _p.a_s1;
+    let a_std = _p.a_std;
+    let a_t0 = _p.a_t0;
+    let a_t1 = _p.a_t1;
+    let a_t2 = _p.a_t2;
+    let a_t3 = _p.a_t3;
+    let a_t4 = _p.a_t4;
+    let a_t5 = _p.a_t5;
+    let a_t6 = _p.a_t6;
+    let a_x = _x[0];
+    let a_x_ddot = _qdd[0];
+    let a_x_dot = _x[2];
+    let a_y0_0 = _p.a_y0_0;
+    let a_z0_0 = _p.a_z0_0;
+    let _t0 = a_q + a_x;
+    let (_s1, _c1) = _m::sin_cos(_t0);
+    let (_s2, _c2) = _m::sin_cos(a_x);
+    let _t3 = a_c1 * a_m0_0 * a_t1 * a_t2 * a_t3 * 2.0;
+    let _t4 = a_t2 * a_t3 * 2.0 * a_m * a_y0_0;
+    let _t5 = a_q_dot * a_q_dot;
+    let _t6 = a_c1 * a_m0_0 * a_t1 * a_t2 * a_t3;
+    let _t7 = a_t2 * a_t3 * a_m * a_y0_0;
+    let _t8 = _s1 * (a_c1 * a_m0_0 * a_t1 * a_t3 * a_t4);
+    let _t9 = _s1 * (a_t3 * a_m * a_y0_0 * a_t4);
+    let _t10 = a_t3 * a_t3;
+    let _t11 = a_m * a_y0_0 * _t10;
+    let _t12 = a_m0_0 * a_t1 * _t10 * (a_c1 * a_c1);
+    let _t13 = a_t1 * _t10 * a_s1;
+    let _t14 = a_f64 + _s1 * _t6 * _s2 + _c2 * _t6 * _c1 + _s1 * _t7 * _s2 + _c2 * _t7 * _c1
+        + _t11 + _t12 + _t13;
+    let _t15 = a_t2 * a_t2;
+    let _t16 = a_q_dot * a_x_dot * _t3 * _s2 * _c1 + a_q_dot * a_x_dot * _t4 * _s2 * _c1
+        + _s2 * (a_t2 * a_c0 * a_l0_0 * a_t0 * a_t4) + _t5 * _t6 * _s2 * _c1 + _t8
+        + a_x * (a_core * a_z0_0) + _t5 * _t7 * _s2 * _c1 + _s2 * (a_t2 * a_m * a_y0_0 * a_t4)
+        + _t9 + _s2 * (a_m0_0 * a_t1 * a_t2 * a_t4) + a_q_ddot * _t14
+        + a_x_dot * (a_rows * a_t5)
+        + a_x_ddot * (a_f64 + _t11 + _t12 + _t13 + a_j + _s1 * _t3 * _s2 + _c2 * _t3 * _c1
+            + _s1 * _t4 * _s2 + _c2 * _t4 * _c1 + a_l0_0 * a_t0 * (a_c0 * a_c0) * _t15
+            + a_m * a_y0_0 * _t15 + a_m0_0 * a_t1 * _t15 + a_t0 * _t15 * a_s0)
+        - (a_q_dot * a_x_dot * _s1 * _c2 * _t3 + a_q_dot * a_x_dot * _s1 * _c2 * _t4
+            + _s1 * _c2 * _t5 * _t6 + a_core * a_std * a_z0_0 + _s1 * _c2 * _t5 * _t7);
+    let _t17 = a_x_dot * a_x_dot;
+    let _t18 = _t8 + _t9 + _s1 * _c2 * _t6 * _t17 + a_q_dot * (a_chol_l * a_t6)
+        + a_q * (a_jx * a_p) + _s1 * _c2 * _t7 * _t17 + a_q_ddot * (a_f64 + _t11 + _t12 + _t13)
+        + _t14 * a_x_ddot
+        - (_t6 * _s2 * _c1 * _t17 + a_jx * a_k * a_p + _t7 * _s2 * _c1 * _t17);
+    [_t16, _t18]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [a_x, a_q, a_x_dot, a_q_dot]`, `u = [a_u, a_c2]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).
 ///
 /// Operation count: 94 adds/subs, 246 muls, 2 divs, 2 sqrts, 2 trig/transcendental calls.
@@ -1255,6 +1325,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {

@@ -1027,6 +1027,235 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
             + _t141 * (_t129 + _t314 + _t106 * _t315 + _t117 * _t316));
     [_x[8], _x[9], _x[10], _x[11], _x[12], _x[13], _x[14], _x[15], _t292, _t296, _t300, _t304, _t308, _t312, _t316, _t317]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [theta1, theta2, theta3, theta4, theta5, theta6, theta7, theta8]`) at the state x, with damping and gravity in h. `x = [theta1, theta2, theta3, theta4, theta5, theta6, theta7, theta8, theta1_dot, theta2_dot, theta3_dot, theta4_dot, theta5_dot, theta6_dot, theta7_dot, theta8_dot]`, `u = [tau1]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 260 adds/subs, 787 muls, 0 divs, 0 sqrts, 8 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let g = _p.g;
+    let l1 = _p.l1;
+    let l2 = _p.l2;
+    let l3 = _p.l3;
+    let l4 = _p.l4;
+    let l5 = _p.l5;
+    let l6 = _p.l6;
+    let l7 = _p.l7;
+    let l8 = _p.l8;
+    let m1 = _p.m1;
+    let m2 = _p.m2;
+    let m3 = _p.m3;
+    let m4 = _p.m4;
+    let m5 = _p.m5;
+    let m6 = _p.m6;
+    let m7 = _p.m7;
+    let m8 = _p.m8;
+    let theta1 = _x[0];
+    let theta1_ddot = _qdd[0];
+    let theta1_dot = _x[8];
+    let theta2 = _x[1];
+    let theta2_ddot = _qdd[1];
+    let theta2_dot = _x[9];
+    let theta3 = _x[2];
+    let theta3_ddot = _qdd[2];
+    let theta3_dot = _x[10];
+    let theta4 = _x[3];
+    let theta4_ddot = _qdd[3];
+    let theta4_dot = _x[11];
+    let theta5 = _x[4];
+    let theta5_ddot = _qdd[4];
+    let theta5_dot = _x[12];
+    let theta6 = _x[5];
+    let theta6_ddot = _qdd[5];
+    let theta6_dot = _x[13];
+    let theta7 = _x[6];
+    let theta7_ddot = _qdd[6];
+    let theta7_dot = _x[14];
+    let theta8 = _x[7];
+    let theta8_ddot = _qdd[7];
+    let theta8_dot = _x[15];
+    let _t0 = m3 * 2.0;
+    let _t1 = 2.0 * m4;
+    let _t2 = 2.0 * m5;
+    let _t3 = 2.0 * m6;
+    let _t4 = 2.0 * m7;
+    let _t5 = 2.0 * m8;
+    let _t6 = m2 + _t0 + _t1 + _t2 + _t3 + _t4 + _t5;
+    let _t7 = theta2_dot * theta2_dot;
+    let (_s8, _c8) = _m::sin_cos(theta2);
+    let (_s9, _c9) = _m::sin_cos(theta1);
+    let _t10 = l1 * l2 * _t6;
+    let _t11 = m3 + _t1 + _t2 + _t3 + _t4 + _t5;
+    let _t12 = theta3_dot * theta3_dot;
+    let (_s13, _c13) = _m::sin_cos(theta3);
+    let _t14 = l1 * l3 * _t11;
+    let _t15 = m4 + _t2 + _t3 + _t4 + _t5;
+    let _t16 = theta4_dot * theta4_dot;
+    let (_s17, _c17) = _m::sin_cos(theta4);
+    let _t18 = l1 * l4 * _t15;
+    let _t19 = m5 + _t3 + _t4 + _t5;
+    let _t20 = theta5_dot * theta5_dot;
+    let (_s21, _c21) = _m::sin_cos(theta5);
+    let _t22 = l1 * l5 * _t19;
+    let _t23 = m6 + _t4 + _t5;
+    let _t24 = theta6_dot * theta6_dot;
+    let (_s25, _c25) = _m::sin_cos(theta6);
+    let _t26 = l1 * l6 * _t23;
+    let _t27 = m7 + _t5;
+    let _t28 = theta7_dot * theta7_dot;
+    let (_s29, _c29) = _m::sin_cos(theta7);
+    let _t30 = l1 * l7 * _t27;
+    let _t31 = theta8_dot * theta8_dot;
+    let (_s32, _c32) = _m::sin_cos(theta8);
+    let _t33 = l1 * m8 * l8;
+    let _t34 = m3 * 3.0;
+    let _t35 = m4 * 3.0;
+    let _t36 = m5 * 3.0;
+    let _t37 = m6 * 3.0;
+    let _t38 = m7 * 3.0;
+    let _t39 = m8 * 3.0;
+    let _t40 = (_s8 * _s9 + _c9 * _c8) * (0.5 * l1 * l2 * _t6);
+    let _t41 = (_s13 * _s9 + _c9 * _c13) * (0.5 * l1 * l3 * _t11);
+    let _t42 = (_s17 * _s9 + _c9 * _c17) * (0.5 * l1 * l4 * _t15);
+    let _t43 = (_s21 * _s9 + _c9 * _c21) * (0.5 * l1 * l5 * _t19);
+    let _t44 = (_s25 * _s9 + _c9 * _c25) * (0.5 * l1 * l6 * _t23);
+    let _t45 = (_s29 * _s9 + _c9 * _c29) * (0.5 * l1 * l7 * _t27);
+    let _t46 = (_s32 * _s9 + _c9 * _c32) * (0.5 * l1 * m8 * l8);
+    let _t47 = 0.5 * (theta1_ddot * (2.0 * ((m1 + m2 * 3.0 + _t34 + _t35 + _t36 + _t37 + _t38
+            + _t39) * (l1 * l1) * 0.3333333333333333))
+        + 2.0 * theta2_ddot * _t40 + 2.0 * theta3_ddot * _t41 + 2.0 * theta4_ddot * _t42
+        + 2.0 * theta5_ddot * _t43 + 2.0 * theta6_ddot * _t44 + 2.0 * theta7_ddot * _t45
+        + 2.0 * theta8_ddot * _t46
+        + _s9 * (l1 * g * (_t0 + _t1 + _t2 + _t3 + _t4 + _t5 + m1 + m2 * 2.0))
+        + _t7 * _t10 * _s9 * _c8 + _t12 * _t14 * _s9 * _c13 + _t16 * _t18 * _s9 * _c17
+        + _t20 * _t22 * _s9 * _c21 + _t24 * _t26 * _s9 * _c25 + _t28 * _t30 * _s9 * _c29
+        + _t31 * _t33 * _s9 * _c32
+        - (_t7 * _s8 * _c9 * _t10 + _c9 * _t12 * _s13 * _t14 + _c9 * _t16 * _s17 * _t18
+            + _c9 * _t20 * _s21 * _t22 + _c9 * _t24 * _s25 * _t26 + _c9 * _t28 * _s29 * _t30
+            + _c9 * _t31 * _s32 * _t33));
+    let _t48 = theta1_dot * theta1_dot;
+    let _t49 = l2 * l3 * _t11;
+    let _t50 = l2 * l4 * _t15;
+    let _t51 = l2 * l5 * _t19;
+    let _t52 = l2 * l6 * _t23;
+    let _t53 = l2 * l7 * _t27;
+    let _t54 = l2 * m8 * l8;
+    let _t55 = (_s8 * _s13 + _c8 * _c13) * (0.5 * l2 * l3 * _t11);
+    let _t56 = (_s8 * _s17 + _c8 * _c17) * (0.5 * l2 * l4 * _t15);
+    let _t57 = (_s8 * _s21 + _c8 * _c21) * (0.5 * l2 * l5 * _t19);
+    let _t58 = (_s8 * _s25 + _c8 * _c25) * (0.5 * l2 * l6 * _t23);
+    let _t59 = (_s8 * _s29 + _c8 * _c29) * (0.5 * l2 * l7 * _t27);
+    let _t60 = (_s8 * _s32 + _c8 * _c32) * (0.5 * l2 * m8 * l8);
+    let _t61 = 0.5 * (2.0 * theta1_ddot * _t40
+        + theta2_ddot * (2.0 * (0.3333333333333333 * (m2 + _t34 + _t35 + _t36 + _t37 + _t38
+            + _t39) * (l2 * l2)))
+        + 2.0 * theta3_ddot * _t55 + 2.0 * theta4_ddot * _t56 + 2.0 * theta5_ddot * _t57
+        + 2.0 * theta6_ddot * _t58 + 2.0 * theta7_ddot * _t59 + 2.0 * theta8_ddot * _t60
+        + _s8 * (l2 * _t6 * g) + _s8 * _c9 * _t10 * _t48 + _s8 * _t12 * _c13 * _t49
+        + _s8 * _t16 * _c17 * _t50 + _s8 * _t20 * _c21 * _t51 + _s8 * _t24 * _c25 * _t52
+        + _s8 * _t28 * _c29 * _t53 + _s8 * _t31 * _c32 * _t54
+        - (_t10 * _s9 * _c8 * _t48 + _t12 * _s13 * _c8 * _t49 + _t16 * _s17 * _c8 * _t50
+            + _t20 * _s21 * _c8 * _t51 + _t24 * _s25 * _c8 * _t52 + _t28 * _s29 * _c8 * _t53
+            + _t31 * _s32 * _c8 * _t54));
+    let _t62 = l3 * l4 * _t15;
+    let _t63 = l3 * l5 * _t19;
+    let _t64 = l3 * l6 * _t23;
+    let _t65 = l3 * l7 * _t27;
+    let _t66 = m8 * l3 * l8;
+    let _t67 = (_s13 * _s17 + _c13 * _c17) * (0.5 * l3 * l4 * _t15);
+    let _t68 = (_s13 * _s21 + _c13 * _c21) * (0.5 * l3 * l5 * _t19);
+    let _t69 = (_s13 * _s25 + _c13 * _c25) * (0.5 * l3 * l6 * _t23);
+    let _t70 = (_s13 * _s29 + _c13 * _c29) * (0.5 * l3 * l7 * _t27);
+    let _t71 = (_s13 * _s32 + _c13 * _c32) * (0.5 * m8 * l3 * l8);
+    let _t72 = 0.5 * (2.0 * theta1_ddot * _t41 + 2.0 * theta2_ddot * _t55
+        + theta3_ddot * (2.0 * (0.3333333333333333 * (m3 + _t35 + _t36 + _t37 + _t38
+            + _t39) * (l3 * l3)))
+        + 2.0 * theta4_ddot * _t67 + 2.0 * theta5_ddot * _t68 + 2.0 * theta6_ddot * _t69
+        + 2.0 * theta7_ddot * _t70 + 2.0 * theta8_ddot * _t71 + _s13 * (l3 * _t11 * g)
+        + _c9 * _s13 * _t14 * _t48 + _t7 * _s13 * _c8 * _t49 + _s13 * _t16 * _c17 * _t62
+        + _s13 * _t20 * _c21 * _t63 + _s13 * _t24 * _c25 * _t64 + _s13 * _t28 * _c29 * _t65
+        + _s13 * _t31 * _c32 * _t66
+        - (_t14 * _s9 * _c13 * _t48 + _t7 * _s8 * _c13 * _t49 + _t16 * _s17 * _c13 * _t62
+            + _t20 * _s21 * _c13 * _t63 + _t24 * _s25 * _c13 * _t64 + _t28 * _s29 * _c13 * _t65
+            + _t31 * _s32 * _c13 * _t66));
+    let _t73 = l4 * l5 * _t19;
+    let _t74 = l4 * l6 * _t23;
+    let _t75 = l4 * l7 * _t27;
+    let _t76 = m8 * l4 * l8;
+    let _t77 = (_s17 * _s21 + _c17 * _c21) * (0.5 * l4 * l5 * _t19);
+    let _t78 = (_s17 * _s25 + _c17 * _c25) * (0.5 * l4 * l6 * _t23);
+    let _t79 = (_s17 * _s29 + _c17 * _c29) * (0.5 * l4 * l7 * _t27);
+    let _t80 = (_s17 * _s32 + _c17 * _c32) * (0.5 * m8 * l4 * l8);
+    let _t81 = 0.5 * (2.0 * theta1_ddot * _t42 + 2.0 * theta2_ddot * _t56
+        + 2.0 * theta3_ddot * _t67
+        + theta4_ddot * (2.0 * (0.3333333333333333 * (m4 + _t36 + _t37 + _t38
+            + _t39) * (l4 * l4)))
+        + 2.0 * theta5_ddot * _t77 + 2.0 * theta6_ddot * _t78 + 2.0 * theta7_ddot * _t79
+        + 2.0 * theta8_ddot * _t80 + _s17 * (l4 * _t15 * g) + _c9 * _s17 * _t18 * _t48
+        + _t7 * _s17 * _c8 * _t50 + _t12 * _s17 * _c13 * _t62 + _s17 * _t20 * _c21 * _t73
+        + _s17 * _t24 * _c25 * _t74 + _s17 * _t28 * _c29 * _t75 + _s17 * _t31 * _c32 * _t76
+        - (_t18 * _s9 * _c17 * _t48 + _t7 * _s8 * _c17 * _t50 + _t12 * _s13 * _c17 * _t62
+            + _t20 * _s21 * _c17 * _t73 + _t24 * _s25 * _c17 * _t74 + _t28 * _s29 * _c17 * _t75
+            + _t31 * _s32 * _c17 * _t76));
+    let _t82 = l5 * l6 * _t23;
+    let _t83 = l5 * l7 * _t27;
+    let _t84 = m8 * l5 * l8;
+    let _t85 = (_s21 * _s25 + _c21 * _c25) * (0.5 * l5 * l6 * _t23);
+    let _t86 = (_s21 * _s29 + _c21 * _c29) * (0.5 * l5 * l7 * _t27);
+    let _t87 = (_s21 * _s32 + _c21 * _c32) * (0.5 * m8 * l5 * l8);
+    let _t88 = 0.5 * (2.0 * theta1_ddot * _t43 + 2.0 * theta2_ddot * _t57
+        + 2.0 * theta3_ddot * _t68 + 2.0 * theta4_ddot * _t77
+        + theta5_ddot * (2.0 * (0.3333333333333333 * (m5 + _t37 + _t38 + _t39) * (l5 * l5)))
+        + 2.0 * theta6_ddot * _t85 + 2.0 * theta7_ddot * _t86 + 2.0 * theta8_ddot * _t87
+        + _s21 * (l5 * _t19 * g) + _c9 * _s21 * _t22 * _t48 + _t7 * _s21 * _c8 * _t51
+        + _t12 * _s21 * _c13 * _t63 + _t16 * _s21 * _c17 * _t73 + _s21 * _t24 * _c25 * _t82
+        + _s21 * _t28 * _c29 * _t83 + _s21 * _t31 * _c32 * _t84
+        - (_t22 * _s9 * _c21 * _t48 + _t7 * _s8 * _c21 * _t51 + _t12 * _s13 * _c21 * _t63
+            + _t16 * _s17 * _c21 * _t73 + _t24 * _s25 * _c21 * _t82 + _t28 * _s29 * _c21 * _t83
+            + _t31 * _s32 * _c21 * _t84));
+    let _t89 = l6 * l7 * _t27;
+    let _t90 = m8 * l6 * l8;
+    let _t91 = (_s25 * _s29 + _c25 * _c29) * (0.5 * l6 * l7 * _t27);
+    let _t92 = (_s25 * _s32 + _c25 * _c32) * (0.5 * m8 * l6 * l8);
+    let _t93 = 0.5 * (2.0 * theta1_ddot * _t44 + 2.0 * theta2_ddot * _t58
+        + 2.0 * theta3_ddot * _t69 + 2.0 * theta4_ddot * _t78 + 2.0 * theta5_ddot * _t85
+        + theta6_ddot * (2.0 * (0.3333333333333333 * (m6 + _t38 + _t39) * (l6 * l6)))
+        + 2.0 * theta7_ddot * _t91 + 2.0 * theta8_ddot * _t92 + _s25 * (l6 * _t23 * g)
+        + _c9 * _s25 * _t26 * _t48 + _t7 * _s25 * _c8 * _t52 + _t12 * _s25 * _c13 * _t64
+        + _t16 * _s25 * _c17 * _t74 + _t20 * _s25 * _c21 * _t82 + _s25 * _t28 * _c29 * _t89
+        + _s25 * _t31 * _c32 * _t90
+        - (_t26 * _s9 * _c25 * _t48 + _t7 * _s8 * _c25 * _t52 + _t12 * _s13 * _c25 * _t64
+            + _t16 * _s17 * _c25 * _t74 + _t20 * _s21 * _c25 * _t82 + _t28 * _s29 * _c25 * _t89
+            + _t31 * _s32 * _c25 * _t90));
+    let _t94 = m8 * l7 * l8;
+    let _t95 = (_s29 * _s32 + _c29 * _c32) * (0.5 * m8 * l7 * l8);
+    let _t96 = 0.5 * (2.0 * theta1_ddot * _t45 + 2.0 * theta2_ddot * _t59
+        + 2.0 * theta3_ddot * _t70 + 2.0 * theta4_ddot * _t79 + 2.0 * theta5_ddot * _t86
+        + 2.0 * theta6_ddot * _t91
+        + theta7_ddot * (2.0 * (0.3333333333333333 * (m7 + _t39) * (l7 * l7)))
+        + 2.0 * theta8_ddot * _t95 + _s29 * (l7 * _t27 * g) + _c9 * _s29 * _t30 * _t48
+        + _t7 * _s29 * _c8 * _t53 + _t12 * _s29 * _c13 * _t65 + _t16 * _s29 * _c17 * _t75
+        + _t20 * _s29 * _c21 * _t83 + _t24 * _s29 * _c25 * _t89 + _s29 * _t31 * _c32 * _t94
+        - (_t30 * _s9 * _c29 * _t48 + _t7 * _s8 * _c29 * _t53 + _t12 * _s13 * _c29 * _t65
+            + _t16 * _s17 * _c29 * _t75 + _t20 * _s21 * _c29 * _t83 + _t24 * _s25 * _c29 * _t89
+            + _t31 * _s32 * _c29 * _t94));
+    let _t97 = l1 * m8 * l8 * 3.0;
+    let _t98 = l2 * m8 * l8 * 3.0;
+    let _t99 = m8 * l3 * l8 * 3.0;
+    let _t100 = m8 * l4 * l8 * 3.0;
+    let _t101 = m8 * l5 * l8 * 3.0;
+    let _t102 = m8 * l6 * l8 * 3.0;
+    let _t103 = m8 * l7 * l8 * 3.0;
+    let _t104 = 0.16666666666666666 * (theta8_ddot * (2.0 * m8 * (l8 * l8))
+        + _s32 * (m8 * l8 * 3.0 * g) + _c9 * _s32 * _t48 * _t97 + _t7 * _s32 * _c8 * _t98
+        + _t12 * _s32 * _c13 * _t99 + _t16 * _s32 * _c17 * _t100 + _t20 * _s32 * _c21 * _t101
+        + _t24 * _s32 * _c25 * _t102 + _t28 * _s32 * _c29 * _t103 + theta1_ddot * _t46 * 6.0
+        + theta2_ddot * _t60 * 6.0 + theta3_ddot * _t71 * 6.0 + theta4_ddot * _t80 * 6.0
+        + theta5_ddot * _t87 * 6.0 + theta6_ddot * _t92 * 6.0 + theta7_ddot * _t95 * 6.0
+        - (_s9 * _c32 * _t48 * _t97 + _t7 * _s8 * _c32 * _t98 + _t12 * _s13 * _c32 * _t99
+            + _t16 * _s17 * _c32 * _t100 + _t20 * _s21 * _c32 * _t101
+            + _t24 * _s25 * _c32 * _t102 + _t28 * _s29 * _c32 * _t103));
+    [_t47, _t61, _t72, _t81, _t88, _t93, _t96, _t104]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [theta1, theta2, theta3, theta4, theta5, theta6, theta7, theta8, theta1_dot, theta2_dot, theta3_dot, theta4_dot, theta5_dot, theta6_dot, theta7_dot, theta8_dot]`, `u = [tau1]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences). Computed by `rhs_and_jacobians` (this model is large enough that one copy of that code is worth more than the few operations of f and ∂f/∂u saved).
 ///
 /// Operation count: 1837 adds/subs, 2950 muls, 16 divs, 8 sqrts, 8 trig/transcendental calls.
@@ -2660,6 +2889,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, _i: usize, x: &[f64], _p: &Params) -> Option<f64> {

@@ -816,6 +816,165 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
             + _t107 * (_t95 + _t236 + _t72 * _t237 + _t83 * _t238));
     [_x[7], _x[8], _x[9], _x[10], _x[11], _x[12], _x[13], _t220, _t222, _t226, _t230, _t234, _t238, _t239]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [s, theta1, theta2, theta3, theta4, theta5, theta6]`) at the state x, with damping and gravity in h. `x = [s, theta1, theta2, theta3, theta4, theta5, theta6, s_dot, theta1_dot, theta2_dot, theta3_dot, theta4_dot, theta5_dot, theta6_dot]`, `u = [f]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 165 adds/subs, 507 muls, 0 divs, 0 sqrts, 6 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let g = _p.g;
+    let l1 = _p.l1;
+    let l2 = _p.l2;
+    let l3 = _p.l3;
+    let l4 = _p.l4;
+    let l5 = _p.l5;
+    let l6 = _p.l6;
+    let m1 = _p.m1;
+    let m2 = _p.m2;
+    let m3 = _p.m3;
+    let m4 = _p.m4;
+    let m5 = _p.m5;
+    let m6 = _p.m6;
+    let mc = _p.mc;
+    let s_ddot = _qdd[0];
+    let theta1 = _x[1];
+    let theta1_ddot = _qdd[1];
+    let theta1_dot = _x[8];
+    let theta2 = _x[2];
+    let theta2_ddot = _qdd[2];
+    let theta2_dot = _x[9];
+    let theta3 = _x[3];
+    let theta3_ddot = _qdd[3];
+    let theta3_dot = _x[10];
+    let theta4 = _x[4];
+    let theta4_ddot = _qdd[4];
+    let theta4_dot = _x[11];
+    let theta5 = _x[5];
+    let theta5_ddot = _qdd[5];
+    let theta5_dot = _x[12];
+    let theta6 = _x[6];
+    let theta6_ddot = _qdd[6];
+    let theta6_dot = _x[13];
+    let _t0 = 2.0 * m3;
+    let _t1 = 2.0 * m4;
+    let _t2 = 2.0 * m5;
+    let _t3 = 2.0 * m6;
+    let _t4 = m1 + m2 * 2.0 + _t0 + _t1 + _t2 + _t3;
+    let _t5 = theta1_dot * theta1_dot;
+    let (_s6, _c6) = _m::sin_cos(theta1);
+    let _t7 = m2 + _t0 + _t1 + _t2 + _t3;
+    let _t8 = theta2_dot * theta2_dot;
+    let (_s9, _c9) = _m::sin_cos(theta2);
+    let _t10 = m3 + _t1 + _t2 + _t3;
+    let _t11 = theta3_dot * theta3_dot;
+    let (_s12, _c12) = _m::sin_cos(theta3);
+    let _t13 = m4 + _t2 + _t3;
+    let _t14 = theta4_dot * theta4_dot;
+    let (_s15, _c15) = _m::sin_cos(theta4);
+    let _t16 = m5 + _t3;
+    let _t17 = theta5_dot * theta5_dot;
+    let (_s18, _c18) = _m::sin_cos(theta5);
+    let _t19 = theta6_dot * theta6_dot;
+    let (_s20, _c20) = _m::sin_cos(theta6);
+    let _t21 = m6 * l6;
+    let _t22 = _c6 * (0.5 * l1 * _t4);
+    let _t23 = _c9 * (0.5 * l2 * _t7);
+    let _t24 = _c12 * (0.5 * l3 * _t10);
+    let _t25 = _c15 * (0.5 * l4 * _t13);
+    let _t26 = _c18 * (0.5 * l5 * _t16);
+    let _t27 = 0.5 * (s_ddot * (2.0 * (m1 + m2 + m3 + m4 + m5 + m6 + mc))
+        + 2.0 * theta1_ddot * _t22 + 2.0 * theta2_ddot * _t23 + 2.0 * theta3_ddot * _t24
+        + 2.0 * theta4_ddot * _t25 + 2.0 * theta5_ddot * _t26 + _t21 * theta6_ddot * _c20
+        - (_t5 * _s6 * (l1 * _t4) + _t8 * _s9 * (l2 * _t7) + _t11 * _s12 * (l3 * _t10)
+            + _t14 * _s15 * (l4 * _t13) + _t17 * _s18 * (l5 * _t16) + _t19 * _s20 * _t21));
+    let _t28 = l1 * l2 * _t7;
+    let _t29 = l1 * l3 * _t10;
+    let _t30 = l1 * l4 * _t13;
+    let _t31 = l1 * l5 * _t16;
+    let _t32 = l1 * m6 * l6;
+    let _t33 = m3 * 3.0;
+    let _t34 = m4 * 3.0;
+    let _t35 = m5 * 3.0;
+    let _t36 = m6 * 3.0;
+    let _t37 = (_s6 * _s9 + _c6 * _c9) * (0.5 * l1 * l2 * _t7);
+    let _t38 = (_s6 * _s12 + _c6 * _c12) * (0.5 * l1 * l3 * _t10);
+    let _t39 = (_s6 * _s15 + _c6 * _c15) * (0.5 * l1 * l4 * _t13);
+    let _t40 = (_s6 * _s18 + _c6 * _c18) * (0.5 * l1 * l5 * _t16);
+    let _t41 = (_s6 * _s20 + _c6 * _c20) * (0.5 * l1 * m6 * l6);
+    let _t42 = 0.5 * (2.0 * s_ddot * _t22
+        + theta1_ddot * (2.0 * ((m1 + m2 * 3.0 + _t33 + _t34 + _t35
+            + _t36) * (l1 * l1) * 0.3333333333333333))
+        + 2.0 * theta2_ddot * _t37 + 2.0 * theta3_ddot * _t38 + 2.0 * theta4_ddot * _t39
+        + 2.0 * theta5_ddot * _t40 + 2.0 * theta6_ddot * _t41 + _s6 * (l1 * _t4 * g)
+        + _s6 * _t8 * _c9 * _t28 + _s6 * _t11 * _c12 * _t29 + _s6 * _t14 * _c15 * _t30
+        + _s6 * _t17 * _c18 * _t31 + _s6 * _t19 * _c20 * _t32
+        - (_t8 * _s9 * _c6 * _t28 + _t11 * _s12 * _c6 * _t29 + _t14 * _s15 * _c6 * _t30
+            + _t17 * _s18 * _c6 * _t31 + _t19 * _s20 * _c6 * _t32));
+    let _t43 = l2 * l3 * _t10;
+    let _t44 = l2 * l4 * _t13;
+    let _t45 = l2 * l5 * _t16;
+    let _t46 = m6 * l2 * l6;
+    let _t47 = (_s9 * _s12 + _c9 * _c12) * (0.5 * l2 * l3 * _t10);
+    let _t48 = (_s9 * _s15 + _c9 * _c15) * (0.5 * l2 * l4 * _t13);
+    let _t49 = (_s9 * _s18 + _c9 * _c18) * (0.5 * l2 * l5 * _t16);
+    let _t50 = (_s9 * _s20 + _c9 * _c20) * (0.5 * m6 * l2 * l6);
+    let _t51 = 0.5 * (2.0 * s_ddot * _t23 + 2.0 * theta1_ddot * _t37
+        + theta2_ddot * (2.0 * (0.3333333333333333 * (m2 + _t33 + _t34 + _t35
+            + _t36) * (l2 * l2)))
+        + 2.0 * theta3_ddot * _t47 + 2.0 * theta4_ddot * _t48 + 2.0 * theta5_ddot * _t49
+        + 2.0 * theta6_ddot * _t50 + _s9 * (l2 * _t7 * g) + _t5 * _s9 * _c6 * _t28
+        + _s9 * _t11 * _c12 * _t43 + _s9 * _t14 * _c15 * _t44 + _s9 * _t17 * _c18 * _t45
+        + _s9 * _t19 * _c20 * _t46
+        - (_t5 * _s6 * _c9 * _t28 + _t11 * _s12 * _c9 * _t43 + _t14 * _s15 * _c9 * _t44
+            + _t17 * _s18 * _c9 * _t45 + _t19 * _s20 * _c9 * _t46));
+    let _t52 = l3 * l4 * _t13;
+    let _t53 = l3 * l5 * _t16;
+    let _t54 = m6 * l3 * l6;
+    let _t55 = (_s12 * _s15 + _c12 * _c15) * (0.5 * l3 * l4 * _t13);
+    let _t56 = (_s12 * _s18 + _c12 * _c18) * (0.5 * l3 * l5 * _t16);
+    let _t57 = (_s12 * _s20 + _c12 * _c20) * (0.5 * m6 * l3 * l6);
+    let _t58 = 0.5 * (2.0 * s_ddot * _t24 + 2.0 * theta1_ddot * _t38 + 2.0 * theta2_ddot * _t47
+        + theta3_ddot * (2.0 * (0.3333333333333333 * (m3 + _t34 + _t35 + _t36) * (l3 * l3)))
+        + 2.0 * theta4_ddot * _t55 + 2.0 * theta5_ddot * _t56 + 2.0 * theta6_ddot * _t57
+        + _s12 * (l3 * _t10 * g) + _t5 * _s12 * _c6 * _t29 + _t8 * _s12 * _c9 * _t43
+        + _s12 * _t14 * _c15 * _t52 + _s12 * _t17 * _c18 * _t53 + _s12 * _t19 * _c20 * _t54
+        - (_t5 * _s6 * _c12 * _t29 + _t8 * _s9 * _c12 * _t43 + _t14 * _s15 * _c12 * _t52
+            + _t17 * _s18 * _c12 * _t53 + _t19 * _s20 * _c12 * _t54));
+    let _t59 = l4 * l5 * _t16;
+    let _t60 = m6 * l4 * l6;
+    let _t61 = (_s15 * _s18 + _c15 * _c18) * (0.5 * l4 * l5 * _t16);
+    let _t62 = (_s15 * _s20 + _c15 * _c20) * (0.5 * m6 * l4 * l6);
+    let _t63 = 0.5 * (2.0 * s_ddot * _t25 + 2.0 * theta1_ddot * _t39 + 2.0 * theta2_ddot * _t48
+        + 2.0 * theta3_ddot * _t55
+        + theta4_ddot * (2.0 * (0.3333333333333333 * (m4 + _t35 + _t36) * (l4 * l4)))
+        + 2.0 * theta5_ddot * _t61 + 2.0 * theta6_ddot * _t62 + _s15 * (l4 * _t13 * g)
+        + _t5 * _s15 * _c6 * _t30 + _t8 * _s15 * _c9 * _t44 + _t11 * _s15 * _c12 * _t52
+        + _s15 * _t17 * _c18 * _t59 + _s15 * _t19 * _c20 * _t60
+        - (_t5 * _s6 * _c15 * _t30 + _t8 * _s9 * _c15 * _t44 + _t11 * _s12 * _c15 * _t52
+            + _t17 * _s18 * _c15 * _t59 + _t19 * _s20 * _c15 * _t60));
+    let _t64 = m6 * l5 * l6;
+    let _t65 = (_s18 * _s20 + _c18 * _c20) * (0.5 * m6 * l5 * l6);
+    let _t66 = 0.5 * (2.0 * s_ddot * _t26 + 2.0 * theta1_ddot * _t40 + 2.0 * theta2_ddot * _t49
+        + 2.0 * theta3_ddot * _t56 + 2.0 * theta4_ddot * _t61
+        + theta5_ddot * (2.0 * (0.3333333333333333 * (m5 + _t36) * (l5 * l5)))
+        + 2.0 * theta6_ddot * _t65 + _s18 * (l5 * _t16 * g) + _t5 * _s18 * _c6 * _t31
+        + _t8 * _s18 * _c9 * _t45 + _t11 * _s18 * _c12 * _t53 + _t14 * _s18 * _c15 * _t59
+        + _s18 * _t19 * _c20 * _t64
+        - (_t5 * _s6 * _c18 * _t31 + _t8 * _s9 * _c18 * _t45 + _t11 * _s12 * _c18 * _t53
+            + _t14 * _s15 * _c18 * _t59 + _t19 * _s20 * _c18 * _t64));
+    let _t67 = l1 * m6 * l6 * 3.0;
+    let _t68 = m6 * l2 * l6 * 3.0;
+    let _t69 = m6 * l3 * l6 * 3.0;
+    let _t70 = m6 * l4 * l6 * 3.0;
+    let _t71 = m6 * l5 * l6 * 3.0;
+    let _t72 = 0.16666666666666666 * (theta6_ddot * (2.0 * m6 * (l6 * l6))
+        + _s20 * (m6 * l6 * 3.0 * g) + _t5 * _s20 * _c6 * _t67 + _t8 * _s20 * _c9 * _t68
+        + _t11 * _s20 * _c12 * _t69 + _t14 * _s20 * _c15 * _t70 + _t17 * _s20 * _c18 * _t71
+        + s_ddot * _c20 * (m6 * l6 * 3.0) + theta1_ddot * _t41 * 6.0 + theta2_ddot * _t50 * 6.0
+        + theta3_ddot * _t57 * 6.0 + theta4_ddot * _t62 * 6.0 + theta5_ddot * _t65 * 6.0
+        - (_t5 * _s6 * _c20 * _t67 + _t8 * _s9 * _c20 * _t68 + _t11 * _s12 * _c20 * _t69
+            + _t14 * _s15 * _c20 * _t70 + _t17 * _s18 * _c20 * _t71));
+    [_t27, _t42, _t51, _t58, _t63, _t66, _t72]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [s, theta1, theta2, theta3, theta4, theta5, theta6, s_dot, theta1_dot, theta2_dot, theta3_dot, theta4_dot, theta5_dot, theta6_dot]`, `u = [f]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences). Computed by `rhs_and_jacobians` (this model is large enough that one copy of that code is worth more than the few operations of f and ∂f/∂u saved).
 ///
 /// Operation count: 1223 adds/subs, 1964 muls, 14 divs, 7 sqrts, 6 trig/transcendental calls.
@@ -2016,6 +2175,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, _i: usize, x: &[f64], _p: &Params) -> Option<f64> {

@@ -309,6 +309,46 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let _z0_0 = _t17 / _l0_0;
     [_x[1], _z0_0]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [theta]`) at the state x, with damping and gravity in h. `x = [theta, theta_dot]`, `u = [tau, f_b]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 18 adds/subs, 69 muls, 9 divs, 2 sqrts, 2 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let k = _p.k;
+    let m2 = _p.m2;
+    let m3 = _p.m3;
+    let m_s = _p.m_s;
+    let r2 = _p.r2;
+    let r3 = _p.r3;
+    let theta = _x[0];
+    let theta_ddot = _qdd[0];
+    let theta_dot = _x[1];
+    let _t0 = r2 * r2;
+    let (_s1, _c1) = _m::sin_cos(theta);
+    let _t2 = _c1 * _c1;
+    let _t3 = _s1 * _s1;
+    let _t4 = 4.0 * m_s;
+    let _t5 = _t0 * (m3 + _t4) * 3.0;
+    let _t6 = r3 * r3;
+    let _t7 = _t3 * _t5 + m3 * _t6;
+    let _t8 = _t0 * 0.08333333333333333;
+    let _t9 = _t6 - (_t0 * _t3);
+    let _t10 = m3 + m_s * 2.0;
+    let _t11 = r2 * _t0;
+    let _t12 = _m::sqrt(_t9);
+    let _t13 = theta_dot * theta_dot;
+    let _t14 = _t0 * _t0;
+    let _t15 = 0.25 * (4.0 * theta_ddot * (m2 * _t0 * 0.3333333333333333
+                + _t2 * (0.25 * _t0 * m3) + _t3 * (_t0 * m3) + _t3 * (_t0 * m_s)
+                + (_t2 * _t7 * _t8) / _t9 + (_c1 * _t3 * (_t10 * _t11)) / _t12)
+            + _c1 * _s1 * _t13 * (_t0 * (_t4 + m3 * 3.0)))
+        + (_c1 * _s1 * _t8 * _t13 * (_t2 * _t5 - _t7)) / _t9
+        + (_c1 * _m::asin((r2 * _s1) / r3) * (r2 * k)) / (r3 * _m::sqrt(_t9 / _t6))
+        + (_s1 * _t13 * (_t2 * 2.0 - _t3) * (_t10 * _t11 * 0.5)) / _t12
+        + (_s1 * _t7 * _t13 * (_c1 * _t2) * (0.08333333333333333 * _t14)) / (_t9 * _t9)
+        + (_t2 * _t13 * (_s1 * _t3) * (_t10 * 0.5 * (r2 * _t14))) / (_t12 * (_t12 * _t12));
+    [_t15]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [theta, theta_dot]`, `u = [tau, f_b]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).
 ///
 /// Operation count: 51 adds/subs, 179 muls, 31 divs, 2 sqrts, 2 trig/transcendental calls.
@@ -719,6 +759,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {

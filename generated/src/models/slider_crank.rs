@@ -321,6 +321,47 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let _z0_0 = _t16 / _l0_0;
     [_x[1], _z0_0]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [theta]`) at the state x, with damping and gravity in h. `x = [theta, theta_dot]`, `u = [tau_u, f_g]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 19 adds/subs, 70 muls, 6 divs, 1 sqrts, 1 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let b = _p.b;
+    let g = _p.g;
+    let l2 = _p.l2;
+    let l3 = _p.l3;
+    let m2 = _p.m2;
+    let m3 = _p.m3;
+    let m4 = _p.m4;
+    let theta = _x[0];
+    let theta_ddot = _qdd[0];
+    let theta_dot = _x[1];
+    let (_s0, _c0) = _m::sin_cos(theta);
+    let _t1 = l2 * l2;
+    let _t2 = _c0 * _c0;
+    let _t3 = _s0 * _s0;
+    let _t4 = 4.0 * m4;
+    let _t5 = _t1 * (m3 + _t4) * 3.0;
+    let _t6 = l3 * l3;
+    let _t7 = _t3 * _t5 + m3 * _t6;
+    let _t8 = _t1 * 0.08333333333333333;
+    let _t9 = _t6 - (_t1 * _t3);
+    let _t10 = m3 + 2.0 * m4;
+    let _t11 = l2 * _t1;
+    let _t12 = _m::sqrt(_t9);
+    let _t13 = theta_dot * theta_dot;
+    let _t14 = _t1 * _t1;
+    let _t15 = 0.25 * (_c0 * (g * l2 * m3 * 2.0) + theta_dot * (b * 4.0)
+            + 4.0 * theta_ddot * (m2 * _t1 * 0.5 + _t2 * (0.25 * m3 * _t1) + _t3 * (m3 * _t1)
+                + _t3 * (_t1 * m4) + (_t2 * _t7 * _t8) / _t9
+                + (_c0 * _t3 * (_t10 * _t11)) / _t12)
+            + _c0 * _s0 * _t13 * (_t1 * (_t4 + m3 * 3.0)))
+        + (_c0 * _s0 * _t8 * _t13 * (_t2 * _t5 - _t7)) / _t9
+        + (_s0 * _t13 * (2.0 * _t2 - _t3) * (0.5 * _t10 * _t11)) / _t12
+        + (_s0 * _t7 * _t13 * (_c0 * _t2) * (0.08333333333333333 * _t14)) / (_t9 * _t9)
+        + (_t2 * _t13 * (_s0 * _t3) * (0.5 * _t10 * (l2 * _t14))) / (_t12 * (_t12 * _t12));
+    [_t15]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [theta, theta_dot]`, `u = [tau_u, f_g]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).
 ///
 /// Operation count: 53 adds/subs, 179 muls, 26 divs, 1 sqrts, 1 trig/transcendental calls.
@@ -720,6 +761,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, i: usize, x: &[f64], p: &Params) -> Option<f64> {

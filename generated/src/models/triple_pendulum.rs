@@ -359,6 +359,60 @@ pub fn rhs(x: &[f64; NX], u: &[f64; NU], p: &Params) -> [f64; NX] {
     let _z0_0 = (_y0_0 - _l1_0 * _z0_1 - _l2_0 * _z0_2) * _inv0;
     [_x[3], _x[4], _x[5], _z0_0, _z0_1, _z0_2]
 }
+/// The inverse dynamics Q = M(q)·q̈ + h(q, q̇): the generalized forces (N·m on an angle, N on a length) that give the accelerations `qdd` (rad/s², m/s², in the order of `q = [theta1, theta2, theta3]`) at the state x, with damping and gravity in h. `x = [theta1, theta2, theta3, theta1_dot, theta2_dot, theta3_dot]`, `u = [tau1]`. A feedforward of a reference trajectory is this at (q_ref, q̇_ref, q̈_ref), mapped onto the inputs by Q = B_q(q)·u.
+///
+/// Operation count: 31 adds/subs, 114 muls, 0 divs, 0 sqrts, 3 trig/transcendental calls.
+pub fn inverse_dynamics(x: &[f64; NX], qdd: &[f64; NQ], p: &Params) -> [f64; NQ] {
+    let (_x, _qdd, _p) = (x, qdd, p);
+    let b1 = _p.b1;
+    let g = _p.g;
+    let l1 = _p.l1;
+    let l2 = _p.l2;
+    let l3 = _p.l3;
+    let m1 = _p.m1;
+    let m2 = _p.m2;
+    let m3 = _p.m3;
+    let theta1 = _x[0];
+    let theta1_ddot = _qdd[0];
+    let theta1_dot = _x[3];
+    let theta2 = _x[1];
+    let theta2_ddot = _qdd[1];
+    let theta2_dot = _x[4];
+    let theta3 = _x[2];
+    let theta3_ddot = _qdd[2];
+    let theta3_dot = _x[5];
+    let _t0 = m3 * 2.0;
+    let _t1 = m2 + _t0;
+    let _t2 = theta2_dot * theta2_dot;
+    let (_s3, _c3) = _m::sin_cos(theta2);
+    let (_s4, _c4) = _m::sin_cos(theta1);
+    let _t5 = l1 * l2 * _t1;
+    let _t6 = theta3_dot * theta3_dot;
+    let (_s7, _c7) = _m::sin_cos(theta3);
+    let _t8 = l1 * m3 * l3;
+    let _t9 = m3 * 3.0;
+    let _t10 = (_s3 * _s4 + _c4 * _c3) * (0.5 * l1 * l2 * _t1);
+    let _t11 = (_s7 * _s4 + _c4 * _c7) * (0.5 * l1 * m3 * l3);
+    let _t12 = 0.5 * (theta1_dot * (2.0 * b1)
+        + theta1_ddot * (2.0 * ((m1 + m2 * 3.0 + _t9) * (l1 * l1) * 0.3333333333333333))
+        + 2.0 * theta2_ddot * _t10 + 2.0 * theta3_ddot * _t11
+        + _s4 * (l1 * g * (_t0 + m1 + m2 * 2.0)) + _t2 * _t5 * _s4 * _c3 + _t6 * _t8 * _s4 * _c7
+        - (_t2 * _s3 * _c4 * _t5 + _c4 * _t6 * _s7 * _t8));
+    let _t13 = theta1_dot * theta1_dot;
+    let _t14 = l2 * m3 * l3;
+    let _t15 = (_s3 * _s7 + _c3 * _c7) * (0.5 * l2 * m3 * l3);
+    let _t16 = 0.5 * (2.0 * theta1_ddot * _t10
+        + theta2_ddot * (2.0 * (0.3333333333333333 * (m2 + _t9) * (l2 * l2)))
+        + 2.0 * theta3_ddot * _t15 + _s3 * (l2 * _t1 * g) + _s3 * _c4 * _t5 * _t13
+        + _s3 * _t6 * _c7 * _t14 - (_t5 * _s4 * _c3 * _t13 + _t6 * _s7 * _c3 * _t14));
+    let _t17 = l1 * m3 * l3 * 3.0;
+    let _t18 = l2 * m3 * l3 * 3.0;
+    let _t19 = 0.16666666666666666 * (theta3_ddot * (m3 * 2.0 * (l3 * l3))
+        + _s7 * (m3 * l3 * 3.0 * g) + _c4 * _s7 * _t13 * _t17 + _t2 * _s7 * _c3 * _t18
+        + theta1_ddot * _t11 * 6.0 + theta2_ddot * _t15 * 6.0
+        - (_s4 * _c7 * _t13 * _t17 + _t2 * _s3 * _c7 * _t18));
+    [_t12, _t16, _t19]
+}
 /// The Jacobian ∂f/∂x, row-major: `[i][j]` is ∂f_i/∂x_j, in SI units (per second, divided by the unit of x_j). `x = [theta1, theta2, theta3, theta1_dot, theta2_dot, theta3_dot]`, `u = [tau1]`. The q̈ rows are `M⁻¹·(∂(Q − h)/∂q − (∂M/∂q)·q̈)` and `M⁻¹·∂(Q − h)/∂q̇`, exact (no finite differences).
 ///
 /// Operation count: 99 adds/subs, 276 muls, 3 divs, 3 sqrts, 3 trig/transcendental calls.
@@ -941,6 +995,14 @@ impl _rt::Mechanism for Model {
     #[inline]
     fn energy(&self, x: &[f64], p: &Params) -> f64 {
         energy(_rt::slices::array(x, "x"), p)
+    }
+    #[inline]
+    fn inverse_dynamics(&self, x: &[f64], qdd: &[f64], p: &Params, tau: &mut [f64]) {
+        _rt::slices::store(
+            &inverse_dynamics(_rt::slices::array(x, "x"), _rt::slices::array(qdd, "qdd"), p),
+            tau,
+            "tau",
+        );
     }
     #[inline]
     fn output(&self, _i: usize, x: &[f64], _p: &Params) -> Option<f64> {
