@@ -35,8 +35,10 @@
 //! ```
 
 pub mod algebra;
+pub mod errata;
 mod checks;
 pub mod format;
+mod render;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -59,7 +61,7 @@ pub struct ReportFinding {
     pub detail: String,
 }
 
-/// How bad a finding is.
+/// How bad a finding is, by its effect.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Severity {
@@ -69,15 +71,74 @@ pub enum Severity {
     WrongResult,
     /// Two printed equations contradict each other.
     Inconsistency,
+    /// A correct approximation of the exact expression (not an erratum).
+    Approximation,
+    /// A convention the printed text states (not an erratum).
+    Convention,
+}
+
+impl Severity {
+    /// Report order: the worst first (wrong result, inconsistency, typo),
+    /// then what is not an erratum.
+    pub fn rank(self) -> u8 {
+        match self {
+            Severity::WrongResult => 0,
+            Severity::Inconsistency => 1,
+            Severity::Typo => 2,
+            Severity::Approximation => 3,
+            Severity::Convention => 4,
+        }
+    }
+
+    /// An erratum (a typo, an inconsistency or a wrong result), not an
+    /// approximation or a stated convention.
+    pub fn is_erratum(self) -> bool {
+        self.rank() <= 2
+    }
 }
 
 impl fmt::Display for Severity {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Severity::Typo => "typo (no effect on the results)",
-            Severity::WrongResult => "wrong result",
+            Severity::WrongResult => "changes a published result",
             Severity::Inconsistency => "inconsistency between equations",
+            Severity::Approximation => "approximation (correct)",
+            Severity::Convention => "convention stated by the text",
         })
+    }
+}
+
+/// A printed place: an equation or table, a group (or matrix entry) of it,
+/// a term of the group. `group: None` is the whole equation, `position:
+/// None` the whole group.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Site {
+    pub equation: String,
+    pub group: Option<String>,
+    pub position: Option<usize>,
+}
+
+impl Site {
+    /// The site of a finding.
+    pub fn of(f: &Finding) -> Site {
+        Site { equation: f.equation.clone(), group: f.group.clone(), position: f.position }
+    }
+
+    /// Does this site (a dependency) cover the finding's place? A whole
+    /// equation covers all of it; a whole group every term of it and the
+    /// group itself; a term only that term. A finding on several matrix
+    /// entries (`[1][2] and [2][1]`) is at each of them.
+    pub fn covers(&self, f: &Finding) -> bool {
+        if self.equation != f.equation {
+            return false;
+        }
+        let Some(g) = &self.group else { return true };
+        let Some(fg) = &f.group else { return false };
+        if fg != g && !fg.split(" and ").any(|x| x == g) {
+            return false;
+        }
+        self.position.is_none() || self.position == f.position
     }
 }
 
@@ -97,6 +158,8 @@ pub enum CheckKind {
     Consequence,
     /// A printed number against the computed one.
     Digits,
+    /// The same body modelled differently in two sections.
+    Model,
 }
 
 impl fmt::Display for CheckKind {
@@ -108,6 +171,7 @@ impl fmt::Display for CheckKind {
             CheckKind::Structure => "structure",
             CheckKind::Consequence => "consequence",
             CheckKind::Digits => "digits",
+            CheckKind::Model => "model",
         })
     }
 }
@@ -117,6 +181,10 @@ impl fmt::Display for CheckKind {
 pub struct Finding {
     /// 1-based, in report order.
     pub number: usize,
+    /// The printed places (other than its own) whose printed values its
+    /// evidence uses: what groups it under an erratum ([`errata`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub depends: Vec<Site>,
     /// The printed equation (`"9"`) or table (`"Table 1"`).
     pub equation: String,
     /// The printed group (`"inertia.m3"`), matrix entry (`"A[2][1]"`) or member.
@@ -177,7 +245,10 @@ pub struct Audit {
     pub paper: String,
     pub transcription: String,
     pub equations: Vec<EquationStatus>,
+    /// Every disagreement, in the order the checks produce them.
     pub findings: Vec<Finding>,
+    /// The findings by root cause.
+    pub errata: errata::Errata,
 }
 
 /// Options of [`run`].
@@ -234,51 +305,6 @@ pub fn audit_str(text: &str, root: &Path) -> Result<Audit, AuditError> {
 }
 
 impl Audit {
-    /// The numbered list, one finding per paragraph.
-    pub fn text(&self) -> String {
-        let mut s = String::new();
-        if self.findings.is_empty() {
-            s.push_str("No findings: every printed equation agrees with the derivation.\n");
-        }
-        for f in &self.findings {
-            s.push_str(&format!("{}. [{}] {}\n", f.number, f.severity, f.one_line()));
-            for e in &f.evidence {
-                s.push_str(&format!("     - {e}\n"));
-            }
-            if !f.consequence.is_empty() {
-                s.push_str(&format!("     consequence: {}\n", f.consequence));
-            }
-        }
-        s
-    }
-
-    /// audit.md.
-    pub fn markdown(&self) -> String {
-        let mut s = format!("# Audit of “{}”\n\nTranscription: `{}`.\n\n", self.paper, self.transcription);
-        s.push_str("## Equations\n\n| eq. | title | compared with | printed − derived = 0 | max rel. difference | findings |\n|---|---|---|---|---|---|\n");
-        for e in &self.equations {
-            let z = match e.symbolic_zero {
-                Some(true) => "yes",
-                Some(false) => "no",
-                None => "—",
-            };
-            let d = e.max_relative_difference.map(|v| format!("{v:.2e}")).unwrap_or_else(|| "—".into());
-            s.push_str(&format!("| {} | {} | {} | {} | {} | {} |\n", e.id, e.title, e.counterpart, z, d, e.findings));
-        }
-        s.push_str(&format!("\n## Findings ({})\n\n", self.findings.len()));
-        for f in &self.findings {
-            s.push_str(&format!("{}. **{}: {}** ({}; {} check)\n", f.number, f.location(), f.kind, f.severity, f.check));
-            s.push_str(&format!("   - printed: `{}`\n   - derived: `{}`\n", f.printed, f.derived));
-            for e in &f.evidence {
-                s.push_str(&format!("   - {e}\n"));
-            }
-            if !f.consequence.is_empty() {
-                s.push_str(&format!("   - consequence: {}\n", f.consequence));
-            }
-        }
-        s
-    }
-
     /// Writes `audit.md` and `audit.json` into `out` (created if missing).
     pub fn write(&self, out: &Path) -> Result<(), AuditError> {
         std::fs::create_dir_all(out).map_err(|e| AuditError(format!("{}: cannot create the folder: {e}", out.display())))?;

@@ -56,6 +56,7 @@ impl<'a> Auditor<'a> {
                 let got = units_of[i].clone().map(|d| d.to_string()).unwrap_or_else(|m| m);
                 self.push(Finding {
                     number: 0,
+                    depends: Vec::new(),
                     equation: e.id.clone(),
                     group: Some(format!("member {}", i + 1)),
                     position: None,
@@ -81,6 +82,7 @@ impl<'a> Auditor<'a> {
             let ref_units_ok = units_of[reference].as_ref().is_ok_and(|d| *d == want);
             self.push(Finding {
                 number: 0,
+                depends: Vec::new(),
                 equation: e.id.clone(),
                 group: Some(format!("member {}", i + 1)),
                 position: None,

@@ -15,7 +15,7 @@ use super::precision::{entry_matches, matches_printed};
 use super::printed::{printed_groups, printed_matrix, sum};
 use super::{Auditor, R};
 use crate::format::{Equation, PaperFile};
-use crate::{CheckKind, Finding, Severity};
+use crate::{CheckKind, Finding, Severity, Site};
 
 /// The state matrix A = [[0, 1], [∂q̈/∂q, ∂q̈/∂q̇]] at q = `q0`, q̇ = 0 with
 /// the inputs and `Q_<q>` zero, of a residual R(q, q̇, q̈) = 0
@@ -85,6 +85,18 @@ pub(super) fn input_gain(mc: &ModelCtx, expr: &Expr, residual: bool, q0: f64) ->
     (f(1.0) - f(-1.0)) / 2.0
 }
 
+/// The mass M(q0) of a one-coordinate model at the model's parameter values.
+pub(super) fn mass_at(mc: &ModelCtx, q0: f64) -> f64 {
+    let d = &mc.d;
+    let mut env: BTreeMap<String, f64> = d.model.param_values();
+    env.insert(d.q[0].clone(), q0);
+    for (n, x) in &d.definitions {
+        let v = x.eval(&|s| lookup(&env, s));
+        env.insert(n.clone(), v);
+    }
+    d.mass_matrix[0][0].eval(&|s| lookup(&env, s))
+}
+
 /// The derivation's linearization at the named equilibrium.
 pub(super) fn lin<'m>(mc: &'m ModelCtx, name: &str) -> R<&'m lagrangen_derive::Linearization> {
     mc.d.linearizations.iter().find(|l| l.name == name).ok_or_else(|| format!("the model has no equilibrium `{name}`"))
@@ -132,7 +144,9 @@ pub(super) fn effect_fn<'b>(file: &'b PaperFile, e: &'b Equation, mc: &'b ModelC
                     && pb.len() == 2
                     && entry_matches(pb[1][0], dec[1][0], b_f)
                 {
-                    return (Severity::WrongResult, format!("{used}; the printed B of eq. {bid} ({}) follows the printed form, i.e. the input there is not the torque of eq. {}", fmt_num(pb[1][0]), e.id));
+                    // Eq. {bid}'s B states its input to be an acceleration (a convention);
+                    // the torque of this equation still needs 1/M.
+                    return (Severity::Inconsistency, format!("{used}; the printed B of eq. {bid} ({}) has the same number, but there the input is an acceleration by convention, not the torque of eq. {}", fmt_num(pb[1][0]), e.id));
                 }
                 return (Severity::Inconsistency, used);
             }
@@ -165,6 +179,7 @@ impl Auditor<'_> {
         }
         self.push(Finding {
             number: 0,
+            depends: vec![Site { equation: e.id.clone(), group: None, position: None }],
             equation: e.id.clone(),
             group: None,
             position: None,

@@ -14,7 +14,7 @@ use super::printed::{PGroup, derived_groups, sum};
 use super::{Auditor, R};
 use crate::algebra::{Key, key_expr, key_ratio, sub};
 use crate::format::Equation;
-use crate::{CheckKind, Finding, Severity};
+use crate::{CheckKind, Finding, Severity, Site};
 
 impl Auditor<'_> {
     /// The θ̇² coefficient of a printed equation of motion must be ½·dM/dθ of its printed M.
@@ -42,8 +42,16 @@ impl Auditor<'_> {
             }
             let point = &mc.space.points[0];
             let inertia_names: Vec<String> = inertia.iter().map(|g| g.name.clone()).collect();
+            // It uses the printed inertia of this mass and the terms (not the factor) of this group.
+            let same_mass: Vec<&&PGroup> = inertia.iter().filter(|i| key_ratio(&i.key, &Key::from([(qdd.clone(), 1)])) == mass_key).collect();
+            let mut depends: Vec<Site> = (if same_mass.is_empty() { inertia.iter().collect() } else { same_mass })
+                .iter()
+                .map(|i| Site { equation: e.id.clone(), group: Some(i.name.clone()), position: None })
+                .collect();
+            depends.extend((1..=g.values.len()).map(|p| Site { equation: e.id.clone(), group: Some(g.name.clone()), position: Some(p) }));
             self.push(Finding {
                 number: 0,
+                depends,
                 equation: e.id.clone(),
                 group: Some(g.name.clone()),
                 position: None,
@@ -100,6 +108,7 @@ impl Auditor<'_> {
             let resm: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| full[(i, j)]).collect()).collect();
             self.push(Finding {
                 number: 0,
+                depends: vec![Site { equation: e.id.clone(), group: None, position: None }],
                 equation: e.id.clone(),
                 group: None,
                 position: None,

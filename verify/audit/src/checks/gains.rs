@@ -10,7 +10,7 @@ use super::precision::entry_matches;
 use super::printed::printed_matrix;
 use super::{Auditor, R};
 use crate::format::{Equation, printed_number};
-use crate::{CheckKind, EquationStatus, Finding, Severity};
+use crate::{CheckKind, EquationStatus, Finding, Severity, Site};
 
 impl Auditor<'_> {
     /// Printed gains against R⁻¹BᵀP of the printed P and against the LQR
@@ -44,8 +44,11 @@ impl Auditor<'_> {
                 let cl = &a - &b * &k_from_p;
                 (0..cl.nrows()).map(|i| (0..cl.ncols()).map(|c| cl[(i, c)]).collect()).collect()
             };
+            // K[j] = Σᵢ (R⁻¹Bᵀ)ᵢ P[i][j]: it uses the entries of P that R⁻¹Bᵀ selects.
+            let depends = (0..g.ncols()).filter(|&i| g[(0, i)] != 0.0).map(|i| Site { equation: pid.clone(), group: Some(format!("[{}][{}]", i + 1, j + 1)), position: None }).collect();
             self.push(Finding {
                 number: 0,
+                depends,
                 equation: e.id.clone(),
                 group: Some(format!("K[{}]", j + 1)),
                 position: None,

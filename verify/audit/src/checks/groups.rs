@@ -110,6 +110,7 @@ impl Auditor<'_> {
         let (severity, consequence) = (c.effect)(&delta);
         self.push(Finding {
             number: 0,
+            depends: Vec::new(),
             equation: c.e.id.clone(),
             group: Some(g.name.clone()),
             position: None,
@@ -147,6 +148,7 @@ impl Auditor<'_> {
         let (severity, consequence) = (c.effect)(&delta);
         self.push(Finding {
             number: 0,
+            depends: Vec::new(),
             equation: c.e.id.clone(),
             group: Some(g.name.clone()),
             position: None,
@@ -180,6 +182,7 @@ impl Auditor<'_> {
             let (severity, consequence) = (c.effect)(&neg(d));
             self.push(Finding {
                 number: 0,
+                depends: Vec::new(),
                 equation: c.e.id.clone(),
                 group: None,
                 position: None,
@@ -207,6 +210,7 @@ impl Auditor<'_> {
         let (severity, consequence) = (c.effect)(&group_delta);
         self.push(Finding {
             number: 0,
+            depends: Vec::new(),
             equation: c.e.id.clone(),
             group: Some(g.name.clone()),
             position,

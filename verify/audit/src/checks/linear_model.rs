@@ -102,6 +102,7 @@ impl<'a> Auditor<'a> {
             evidence.push(format!("the printed model's equilibrium (u = 0) is x = 0, not x* = {}", fmt_mat(std::slice::from_ref(&xs))));
             self.push(Finding {
                 number: 0,
+                depends: Vec::new(),
                 equation: e.id.clone(),
                 group: None,
                 position: None,
@@ -110,12 +111,15 @@ impl<'a> Auditor<'a> {
                 printed: e.rhs.join("; "),
                 derived: format!("constant term {}", fmt_mat(&[c_d])),
                 evidence,
-                severity: Severity::Inconsistency,
+                // The printed model is what the paper simulates (its figures of the
+                // linear closed loop): with a steady offset they change.
+                severity: if consequence.is_empty() { Severity::Inconsistency } else { Severity::WrongResult },
                 consequence,
             });
         } else if !evidence.is_empty() {
             self.push(Finding {
                 number: 0,
+                depends: Vec::new(),
                 equation: e.id.clone(),
                 group: None,
                 position: None,

@@ -6,7 +6,7 @@
 use lagrangen_derive::algebra::expr::Expr;
 use nalgebra::DMatrix;
 
-use super::consequence::lin;
+use super::consequence::{lin, mass_at};
 use super::display::{fmt_full, fmt_num};
 use super::model::ModelCtx;
 use super::precision::{digit_kind, entry_matches, half_unit};
@@ -63,9 +63,21 @@ impl<'a> Auditor<'a> {
             }
         }
         if c.starts_with("linearization:") && c.ends_with(":B") {
+            // The printed B is the derived one times M at the equilibrium: it
+            // states that its input is the torque divided by M, an acceleration.
+            let mc: &'a ModelCtx = self.model(e)?;
+            let eqname = c.trim_start_matches("linearization:").split(':').next().unwrap_or("");
+            let m = lin(mc, eqname).map(|l| mass_at(mc, l.q_values[0]))?;
+            let scaled = pv.iter().flatten().zip(dec.iter().flatten()).zip(reference.values.iter().flatten()).all(|((p, d), r)| entry_matches(*p, *d, r * m));
             for f in &mut self.findings[before..] {
-                f.severity = Severity::Inconsistency;
-                f.consequence = "the control U of eqs. 18–23 is an angular acceleration, not the torque τ_U of eqs. 9–12; as a torque the gains scale by M at the equilibrium".into();
+                if scaled {
+                    f.severity = Severity::Convention;
+                    f.kind = format!("convention: the input {} is an angular acceleration (the torque divided by M = {}), as B states", e.input.join(", "), fmt_num(m));
+                    f.consequence = format!("not an erratum: with this B the control {} of the linear design is an acceleration; as a torque it is M·{} (M = {} at {eqname})", e.input.join(", "), e.input.join(", "), fmt_num(m));
+                } else {
+                    f.severity = Severity::Inconsistency;
+                    f.consequence = "the printed B is neither the derived column nor that column times M: its input is neither the torque nor the acceleration".into();
+                }
             }
         }
         self.status.push(EquationStatus {
@@ -158,6 +170,7 @@ impl<'a> Auditor<'a> {
                 evidence.extend(extra_evidence.iter().cloned());
                 self.push(Finding {
                     number: 0,
+                    depends: Vec::new(),
                     equation: e.id.clone(),
                     group: Some(if symmetric && i != j { format!("[{}][{}] and [{}][{}]", i + 1, j + 1, j + 1, i + 1) } else { format!("[{}][{}]", i + 1, j + 1) }),
                     position: None,

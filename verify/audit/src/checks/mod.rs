@@ -17,6 +17,7 @@
 //! order), a unit finding takes the severity of another finding at the same
 //! place ([`Auditor::units_severity`]), and they are numbered from 1.
 
+mod approximation;
 mod chain;
 mod consequence;
 mod consistency;
@@ -31,6 +32,7 @@ mod precision;
 mod printed;
 mod relation;
 mod residual;
+mod sections;
 mod state_space;
 mod table;
 mod units;
@@ -84,11 +86,13 @@ pub(super) fn audit_on_symbolica_thread(file: &PaperFile, root: &Path, name: &st
             });
         }
     }
+    a.sections()?;
     a.units_severity();
     for (i, f) in a.findings.iter_mut().enumerate() {
         f.number = i + 1;
     }
-    Ok(Audit { paper: file.paper.title.clone(), transcription: name.to_string(), equations: a.status, findings: a.findings })
+    let errata = crate::errata::group(&a.findings);
+    Ok(Audit { paper: file.paper.title.clone(), transcription: name.to_string(), equations: a.status, findings: a.findings, errata })
 }
 
 impl<'a> Auditor<'a> {

@@ -14,7 +14,8 @@ use super::printed::{PGroup, derived_groups, printed_groups, sum};
 use super::{Auditor, R};
 use crate::algebra::{neg, sub};
 use crate::format::Equation;
-use crate::{CheckKind, Severity};
+use crate::algebra::Key;
+use crate::{CheckKind, Severity, Site};
 
 impl<'a> Auditor<'a> {
     /// A printed q̈ = f(q, q̇) against the derivation solved for the
@@ -27,6 +28,7 @@ impl<'a> Auditor<'a> {
         if mc.d.nq() != 1 || e.atoms.len() > 1 {
             return Err("state_space entries are supported for one coordinate and at most one atom (the mass)".into());
         }
+        let start = self.findings.len();
         let m_atom = e.atoms.first().cloned();
         let minv = match &m_atom {
             Some(a) => Expr::pow(Expr::sym(a), Rational::int(-1)),
@@ -76,8 +78,48 @@ impl<'a> Auditor<'a> {
                 let cmp = Comparison { e, mc, check: CheckKind::Structure, against: &against, effect: &none };
                 self.compare_groups(&cmp, &mg, &img)?;
             }
+            self.inherited(e, mc, start, &sg, &rhs_groups)?;
         }
         self.consequence(e, mc, &sum(&printed), false)?;
+        Ok(())
+    }
+
+    /// A difference from the derivation (a term finding since `start`) that
+    /// no structure finding with the same fault explains at its place is
+    /// inherited from the printed equation it solves: it depends on the
+    /// group of that equation with the same masses, velocities and inputs
+    /// (the inertia groups for the mass `M.*`; the atoms and q̈ left out).
+    fn inherited(&mut self, e: &Equation, mc: &ModelCtx, start: usize, solved: &[PGroup], rhs: &[PGroup]) -> R<()> {
+        let Some(sid) = &e.solves else { return Ok(()) };
+        let qdd = mc.qdd().to_string();
+        let core = |k: &Key| -> Key { k.iter().filter(|(s, _)| !e.atoms.contains(s) && **s != qdd).map(|(s, p)| (s.clone(), *p)).collect() };
+        let atom_groups = match e.atoms.first() {
+            Some(a) => printed_groups(mc, e, false, Some(a))?,
+            None => Vec::new(),
+        };
+        for i in start..self.findings.len() {
+            let f = &self.findings[i];
+            if f.check != CheckKind::Term || f.equation != e.id {
+                continue;
+            }
+            let Some(gname) = f.group.clone() else { continue };
+            let explained = self.findings[start..].iter().any(|s| s.check == CheckKind::Structure && s.group == f.group && (s.position == f.position || s.position.is_none()) && s.kind == f.kind);
+            if explained {
+                continue;
+            }
+            let (own, inertia) = match (atom_groups.iter().find(|g| g.name == gname), rhs.iter().find(|g| g.name == gname)) {
+                (Some(g), _) => (g, true),
+                (None, Some(g)) => (g, false),
+                _ => continue,
+            };
+            let want = core(&own.key);
+            let depends: Vec<Site> = solved
+                .iter()
+                .filter(|g| (g.key.get(&qdd) == Some(&1)) == inertia && core(&g.key) == want)
+                .map(|g| Site { equation: sid.clone(), group: Some(g.name.clone()), position: None })
+                .collect();
+            self.findings[i].depends.extend(depends);
+        }
         Ok(())
     }
 }

@@ -33,6 +33,7 @@ impl<'a> Auditor<'a> {
             {
                 self.push(Finding {
                     number: 0,
+                    depends: Vec::new(),
                     equation: format!("Table {}", t.id),
                     group: Some(r.symbol.clone()),
                     position: None,
@@ -69,6 +70,7 @@ impl<'a> Auditor<'a> {
             }
             self.push(Finding {
                 number: 0,
+                depends: Vec::new(),
                 equation: format!("Table {}", t.id),
                 group: Some(r.symbol.clone()),
                 position: None,

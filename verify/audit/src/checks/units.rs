@@ -46,6 +46,7 @@ impl Auditor<'_> {
             for (position, printed, has) in items {
                 self.push(Finding {
                     number: 0,
+                    depends: Vec::new(),
                     equation: e.id.clone(),
                     group: Some(g.name.clone()),
                     position,
@@ -127,6 +128,7 @@ impl Auditor<'_> {
             let lhs = e.lhs.clone().unwrap_or_default();
             self.push(Finding {
                 number: 0,
+                depends: Vec::new(),
                 equation: e.id.clone(),
                 group: Some(group),
                 position: (positions.len() == 1).then(|| positions[0]),
