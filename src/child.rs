@@ -87,8 +87,8 @@ pub fn runtime_model(model: &Path) -> Result<RuntimeModel, crate::Error> {
 pub struct PaperSymbolic {
     /// The derivation's contribution to the report.
     pub derivation: lagrangen_paper::DerivationInfo,
-    /// The audit's findings.
-    pub audit: Vec<lagrangen_paper::AuditFinding>,
+    /// The audit by root cause.
+    pub audit: lagrangen_paper::AuditSummary,
     /// The run-time model of `--model FILE`, when one was given.
     pub model: Option<RuntimeModel>,
 }
@@ -120,10 +120,7 @@ pub fn paper_symbolic(model: Option<&Path>, sets: &[String], quiet: bool) -> Res
         a,
         wall: std::time::Duration::from_secs_f64(v["wall_s"].as_f64().unwrap_or(0.0).max(0.0)),
     };
-    let audit = v["audit"]
-        .as_array()
-        .map(|list| list.iter().map(|f| lagrangen_paper::AuditFinding { severity: s(&f["severity"]), title: s(&f["title"]), detail: s(&f["detail"]) }).collect())
-        .unwrap_or_default();
+    let audit = crate::paper::audit_summary(&v["audit"]);
     let model = match v.get("runtime_model") {
         Some(m) if !m.is_null() => Some(RuntimeModel::from_json(&m.to_string())?),
         _ => None,

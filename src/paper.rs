@@ -48,7 +48,7 @@ pub fn run(o: &Options) -> Result<bool, crate::Error> {
     }
 }
 
-fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::DerivationInfo, audit: Vec<lagrangen_paper::AuditFinding>, o: &Options) -> Result<bool, crate::Error> {
+fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::DerivationInfo, audit: lagrangen_paper::AuditSummary, o: &Options) -> Result<bool, crate::Error> {
     let opts = lagrangen_paper::Options {
         force_as_torque: o.force_as_torque,
         derivation: Some(derivation),
@@ -62,25 +62,70 @@ fn study<M: Engine>(engine: &M, params: M::Params, derivation: lagrangen_paper::
     Ok(outcome.all_passed())
 }
 
-/// The audit of the paper's printed equations, for the report. The
-/// transcription and models are read from the workspace (the current folder
-/// when run from it, else the source tree this binary was built from).
-fn audit(quiet: bool) -> Result<Vec<lagrangen_paper::AuditFinding>, crate::Error> {
-    let mut opts = lagrangen_audit::AuditOptions::default();
-    if !opts.paper.exists() {
-        let src = Path::new(env!("CARGO_MANIFEST_DIR"));
-        opts.paper = src.join(&opts.paper);
-        opts.root = src.to_path_buf();
-    }
+/// The audit of the paper's printed equations by root cause, for the
+/// report, as JSON (`lagrangen_audit::errata::Errata`). The transcription
+/// is the workspace's (from the current folder, else the source tree this
+/// binary was built from); its model paths are relative to it.
+fn audit(quiet: bool) -> Result<Value, crate::Error> {
+    let opts = lagrangen_audit::AuditOptions::default();
     if !quiet {
         eprintln!("auditing the paper's printed equations ({})", opts.paper.display());
     }
     let audit = lagrangen_audit::run(&opts).map_err(|e| crate::Error::from(e.to_string()))?;
-    Ok(audit
-        .report_findings()
-        .into_iter()
-        .map(|f| lagrangen_paper::AuditFinding { severity: f.severity, title: f.title, detail: f.detail })
-        .collect())
+    serde_json::to_value(&audit.errata).map_err(|e| crate::Error::from(e.to_string()))
+}
+
+/// The report's audit section from the JSON of [`audit`]: the counts, the
+/// verdict, the errata (evidence and consequences as lines) and the notes.
+pub fn audit_summary(v: &Value) -> lagrangen_paper::AuditSummary {
+    use lagrangen_paper::{AuditErratum, AuditNote, AuditSummary};
+    let s = |v: &Value| v.as_str().unwrap_or_default().to_string();
+    let n = |v: &Value| v.as_u64().unwrap_or(0) as usize;
+    let list = |v: &Value| v.as_array().cloned().unwrap_or_default();
+    let strings = |v: &Value| list(v).iter().map(s).collect::<Vec<_>>();
+    let evidence = |v: &Value| list(v).iter().map(|x| format!("{}: {}", s(&x["kind"]), s(&x["text"]))).collect::<Vec<_>>();
+    let severity = |x: &Value| match x.as_str().unwrap_or_default() {
+        "wrong_result" => "changes a published result",
+        "inconsistency" => "inconsistency between equations",
+        "typo" => "typo (no effect on the results)",
+        "approximation" => "approximation (correct)",
+        "convention" => "convention stated by the text",
+        _ => "",
+    };
+    let errata = list(&v["errata"])
+        .iter()
+        .map(|e| AuditErratum {
+            number: n(&e["number"]),
+            severity: severity(&e["severity"]).into(),
+            changes_result: e["severity"] == "wrong_result",
+            location: strings(&e["locations"]).join("; "),
+            kind: s(&e["kind"]),
+            printed: strings(&e["printed"]).join("; "),
+            corrected: strings(&e["corrected"]).join("; "),
+            evidence: evidence(&e["evidence"]),
+            effect: s(&e["effect"]),
+            consequences: list(&e["consequences"])
+                .iter()
+                .map(|c| AuditNote {
+                    category: String::new(),
+                    title: format!("{}: {}", s(&c["location"]), s(&c["kind"])),
+                    detail: format!("printed `{}`, should be `{}`. {}", s(&c["printed"]), s(&c["derived"]), evidence(&c["evidence"]).join(". ")),
+                })
+                .collect(),
+        })
+        .collect();
+    let mut notes = Vec::new();
+    for (key, category) in [("model_inconsistencies", "model inconsistency between sections"), ("approximations", "approximation (correct, not an erratum)"), ("conventions", "convention the text states (not an erratum)")] {
+        for x in list(&v[key]) {
+            notes.push(AuditNote {
+                category: category.into(),
+                title: format!("{}: {}", s(&x["location"]), s(&x["kind"])),
+                detail: format!("printed `{}`; derived `{}`. {} {}", s(&x["printed"]), s(&x["derived"]), strings(&x["evidence"]).join(". "), s(&x["effect"])),
+            });
+        }
+    }
+    let c = &v["counts"];
+    AuditSummary { verdict: s(&v["verdict"]), errata: n(&c["errata"]), changing: n(&c["changing"]), consequences: n(&c["consequences"]), list: errata, notes }
 }
 
 /// Sets the model's parameter values (`NAME=VALUE`) before the derivation,
@@ -127,7 +172,7 @@ pub fn symbolic(model: Option<&Path>, sets: &[String], out: &Path, quiet: bool) 
             "latex": lagrangen_derive::report::latex_body(&d),
             "a": a,
             "wall_s": wall.as_secs_f64(),
-            "audit": audit.iter().map(|f| json!({"severity": f.severity, "title": f.title, "detail": f.detail})).collect::<Vec<_>>(),
+            "audit": audit,
             "runtime_model": runtime_model,
         }))
     })();

@@ -36,7 +36,7 @@ pub struct PaperMeta {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelMap {
-    /// Path of the mechanism file, relative to the working directory.
+    /// Path of the mechanism file, relative to the folder of the transcription.
     pub file: String,
     /// Paper symbol → model expression.
     #[serde(default)]

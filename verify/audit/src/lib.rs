@@ -47,18 +47,16 @@ use serde::Serialize;
 
 pub use format::PaperFile;
 
-/// The transcription of the paper this repository reproduces.
+/// The transcription of the paper this repository reproduces, relative to
+/// the workspace.
 pub const DEFAULT_PAPER: &str = "verify/audit/papers/slider_crank_engine.toml";
 
-/// A finding in plain text, as a report shows it.
-#[derive(Debug, Clone)]
-pub struct ReportFinding {
-    /// The severity, e.g. `wrong result`.
-    pub severity: String,
-    /// `N. location: kind`.
-    pub title: String,
-    /// Printed and derived forms, the evidence and the consequence.
-    pub detail: String,
+/// [`DEFAULT_PAPER`] from the current folder if it is there, else in the
+/// source tree this crate was built from (so that `lagrangen audit` works
+/// from any folder).
+pub fn default_paper() -> PathBuf {
+    let here = PathBuf::from(DEFAULT_PAPER);
+    if here.exists() { here } else { Path::new(env!("CARGO_MANIFEST_DIR")).join("papers/slider_crank_engine.toml") }
 }
 
 /// How bad a finding is, by its effect.
@@ -254,17 +252,16 @@ pub struct Audit {
 /// Options of [`run`].
 #[derive(Debug, Clone)]
 pub struct AuditOptions {
-    /// The transcription (default [`DEFAULT_PAPER`]).
+    /// The transcription (default [`default_paper`]); the model paths in
+    /// it are relative to its folder.
     pub paper: PathBuf,
-    /// The folder that model paths in the transcription are relative to.
-    pub root: PathBuf,
     /// If set, `audit.md` and `audit.json` are written there.
     pub out: Option<PathBuf>,
 }
 
 impl Default for AuditOptions {
     fn default() -> Self {
-        AuditOptions { paper: PathBuf::from(DEFAULT_PAPER), root: PathBuf::from("."), out: None }
+        AuditOptions { paper: default_paper(), out: None }
     }
 }
 
@@ -280,10 +277,12 @@ impl fmt::Display for AuditError {
 
 impl std::error::Error for AuditError {}
 
-/// Runs the audit of `opts.paper` and writes the reports if `opts.out` is set.
+/// Runs the audit of `opts.paper` (its model paths relative to its
+/// folder) and writes the reports if `opts.out` is set.
 pub fn run(opts: &AuditOptions) -> Result<Audit, AuditError> {
     let file = PaperFile::load(&opts.paper).map_err(|e| AuditError(e.0))?;
-    let audit = audit(&file, &opts.root, &opts.paper.display().to_string())?;
+    let root = opts.paper.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let audit = audit(&file, root, &opts.paper.display().to_string())?;
     if let Some(out) = &opts.out {
         audit.write(out)?;
     }
@@ -314,32 +313,6 @@ impl Audit {
         let text = serde_json::to_string_pretty(self).map_err(|e| AuditError(e.to_string()))? + "\n";
         std::fs::write(&js, text).map_err(|e| AuditError(format!("{}: {e}", js.display())))
     }
-
-    /// The findings as the paper report shows them (`lagrangen_paper::AuditFinding`):
-    /// severity, a one-line title and the details, as plain text.
-    pub fn report_findings(&self) -> Vec<ReportFinding> {
-        self.findings
-            .iter()
-            .map(|f| ReportFinding {
-                severity: f.severity.to_string(),
-                title: format!("{}. {}: {}", f.number, f.location(), f.kind),
-                detail: {
-                    let mut d = format!("printed `{}`; derived `{}`.", f.printed, f.derived);
-                    for e in &f.evidence {
-                        d.push(' ');
-                        d.push_str(e);
-                        if !e.ends_with('.') {
-                            d.push('.');
-                        }
-                    }
-                    if !f.consequence.is_empty() {
-                        d.push_str(&format!(" Consequence: {}", f.consequence));
-                    }
-                    d
-                },
-            })
-            .collect()
-    }
 }
 
 /// How `lagrangen audit` ends when it does not end well.
@@ -348,34 +321,33 @@ pub enum CliError {
     /// The audit could not run.
     #[error(transparent)]
     Audit(#[from] AuditError),
-    /// It ran and found disagreements (the exit status says so unless
+    /// It ran and found errata (the exit status says so unless
     /// `--report-only`).
-    #[error("{count} findings (see {})", report.display())]
+    #[error("{verdict} (see {})", report.display())]
     Findings {
-        /// How many.
-        count: usize,
+        /// The one-line verdict.
+        verdict: String,
         /// `audit.md`.
         report: PathBuf,
     },
 }
 
-/// `lagrangen audit`: runs the audit, prints the numbered findings on stdout,
-/// writes `audit.md` and `audit.json` into `out` (which the caller has
-/// claimed); an error when there are findings, unless `report_only`.
+/// `lagrangen audit`: runs the audit, prints the verdict and the errata on
+/// stdout, writes `audit.md` and `audit.json` into `out` (which the caller
+/// has claimed); an error when there are errata, unless `report_only`.
 pub fn cli(paper: Option<PathBuf>, out: &Path, report_only: bool) -> Result<(), CliError> {
     let opts = AuditOptions {
-        paper: paper.unwrap_or_else(|| PathBuf::from(DEFAULT_PAPER)),
+        paper: paper.unwrap_or_else(default_paper),
         out: Some(out.to_path_buf()),
-        ..Default::default()
     };
     eprintln!("auditing {} (deriving its models with symbolica)", opts.paper.display());
     let audit = run(&opts)?;
     print!("{}", audit.text());
     eprintln!("wrote {} and {}", out.join("audit.md").display(), out.join("audit.json").display());
-    if audit.findings.is_empty() || report_only {
+    if audit.errata.errata.is_empty() || report_only {
         Ok(())
     } else {
-        Err(CliError::Findings { count: audit.findings.len(), report: out.join("audit.md") })
+        Err(CliError::Findings { verdict: audit.errata.verdict.clone(), report: out.join("audit.md") })
     }
 }
 

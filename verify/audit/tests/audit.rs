@@ -222,7 +222,6 @@ fn paper() -> &'static Audit {
     A.get_or_init(|| {
         let opts = audit::AuditOptions {
             paper: root().join(audit::DEFAULT_PAPER),
-            root: root(),
             out: Some(Path::new(env!("CARGO_TARGET_TMPDIR")).join("audit-paper")),
         };
         audit::run(&opts).unwrap_or_else(|e| panic!("{e}"))
@@ -313,7 +312,8 @@ fn paper_eq9_terms() {
     assert!(has_number(&f.printed, M3 * G * L2 / (2.0 * m_faulty), 1e-5), "{}", f.printed);
     assert!(has_number(&f.printed, -B / m_faulty, 1e-4), "{}", f.printed);
     assert_eq!(find("9", None, None, CheckKind::Term).len(), 0);
-    assert_eq!(paper().findings.iter().filter(|f| f.equation == "9").count(), 9, "{}", describe(paper()));
+    // Nine findings and the crank's model, which differs from eq. 6's.
+    assert_eq!(paper().findings.iter().filter(|f| f.equation == "9").count(), 10, "{}", describe(paper()));
 }
 
 #[test]
@@ -339,9 +339,10 @@ fn paper_eq12() {
         assert!(one("12", Some(g), Some(1), CheckKind::Units).evidence[0].contains("unit kg·m^2·s^-2; the acceleration x2_dot has unit s^-2"));
     }
     assert!(one("12", Some("gravity"), None, CheckKind::Structure).kind.contains("missing factor 1/M"));
-    // τ_U undivided: ∂ẋ2/∂τ_U = 1 instead of 1/M(P) = 2/(l2²(m2 + 2m3 + 2m4)); eq. 19's B = [0, 1]ᵀ follows it.
+    // τ_U undivided: ∂ẋ2/∂τ_U = 1 instead of 1/M(P) = 2/(l2²(m2 + 2m3 + 2m4)); eq. 19's B = [0, 1]ᵀ
+    // has the same 1, but there U is an acceleration by convention: an inconsistency, not a result.
     let f = one("12", Some("input"), None, CheckKind::Term);
-    assert_eq!(f.severity, Severity::WrongResult);
+    assert_eq!(f.severity, Severity::Inconsistency);
     assert!(has_number(&f.consequence, 2.0 / (L2 * L2 * (M2 + 2.0 * M3 + 2.0 * M4)), 1e-6), "{}", f.consequence);
     assert!(f.consequence.contains("eq. 19"));
     // As printed, at P: ∂/∂x1 (m3 g l2 cos x1 / 2) = +m3 g l2 / 2 = 0.098, ∂/∂x2 (−b x2) = −b.
@@ -443,7 +444,6 @@ fn paper_reports_are_written() {
     for id in ["7", "10", "17", "20", "21"] {
         assert!(a.findings.iter().all(|f| f.equation != id), "eq. {id}");
     }
-    assert_eq!(a.report_findings().len(), a.findings.len());
 }
 
 /// The complete list of findings on the paper, written out by hand from a
@@ -503,6 +503,8 @@ fn paper_findings_are_exactly_these() {
         ("22", Some("[1][1]"), None, Digits),
         ("22", Some("[1][2] and [2][1]"), None, Digits),
         ("23", Some("K[1]"), None, Consistency),
+        // The crank: m2·r2²/3 in eq. 6, m2·l2²/2 in eq. 9.
+        ("9", Some("inertia.m2"), None, Model),
     ]);
     let mut got: Vec<(String, Option<String>, Option<usize>, String)> =
         paper().findings.iter().map(|f| (f.equation.clone(), f.group.clone(), f.position, f.check.to_string())).collect();

@@ -54,13 +54,60 @@ pub struct DerivationInfo {
     pub wall: Duration,
 }
 
-/// One finding of the audit of the paper (issue 5), shown in the report's
-/// audit section. This job does not produce them; the audit passes them in.
-#[derive(Debug, Clone)]
-pub struct AuditFinding {
-    /// Severity or category, e.g. `error`, `warning`, `note`.
+/// The audit of the paper by root cause (issues 5, 32), as the report
+/// shows it: the counts for a summary box (N errata, k of them change a
+/// published result, C consequences), the one-line verdict, the errata
+/// worst first and the notes. This job does not produce it; the audit
+/// passes it in.
+#[derive(Debug, Clone, Default)]
+pub struct AuditSummary {
+    /// `16 errata, 2 of which change a published result; 12 consequences; …`.
+    pub verdict: String,
+    /// N: errata.
+    pub errata: usize,
+    /// k: errata that change a published result.
+    pub changing: usize,
+    /// C: consequences listed under the errata.
+    pub consequences: usize,
+    /// The errata, worst first.
+    pub list: Vec<AuditErratum>,
+    /// What is not an erratum: model inconsistencies between sections,
+    /// approximations, stated conventions.
+    pub notes: Vec<AuditNote>,
+}
+
+/// One erratum of the audit.
+#[derive(Debug, Clone, Default)]
+pub struct AuditErratum {
+    /// 1-based, worst first.
+    pub number: usize,
+    /// `changes a published result`, `inconsistency between equations`, `typo …`.
     pub severity: String,
-    /// One-line title.
+    /// Whether it changes a published result.
+    pub changes_result: bool,
+    /// `eq. 9, inertia.m4, term 3`.
+    pub location: String,
+    /// What is wrong.
+    pub kind: String,
+    /// The printed text.
+    pub printed: String,
+    /// The corrected text.
+    pub corrected: String,
+    /// The evidence, one line each (`units: …`, `derivation: …`).
+    pub evidence: Vec<String>,
+    /// What it does at the paper's values.
+    pub effect: String,
+    /// The later equations and numbers it breaks.
+    pub consequences: Vec<AuditNote>,
+}
+
+/// A line of the audit with its details: a consequence or a note.
+#[derive(Debug, Clone, Default)]
+pub struct AuditNote {
+    /// For a note: `model inconsistency between sections`, `approximation`,
+    /// `convention`; empty for a consequence.
+    pub category: String,
+    /// `eq. 12, M.m4, term 3: extra factor 1/beta`.
     pub title: String,
     /// Details (plain text).
     pub detail: String,
@@ -75,8 +122,8 @@ pub struct Options<P> {
     pub force_as_torque: bool,
     /// The derivation's contribution to the report.
     pub derivation: Option<DerivationInfo>,
-    /// Audit findings (issue 5); `None` until the audit exists.
-    pub audit: Option<Vec<AuditFinding>>,
+    /// The audit by root cause; `None` when it has not run.
+    pub audit: Option<AuditSummary>,
     /// Points per axis of the l2 × m3 grid of the sweep.
     pub sweep_grid: usize,
     /// Show progress (stage lines and the sweep's bar) on stderr.

@@ -25,17 +25,35 @@ fn leaving_the_domain_stops_with_time_and_state_and_keeps_the_files() {
 }
 
 #[test]
-fn a_run_without_the_derivation_shows_the_audit_findings_in_the_report() {
+fn a_run_without_the_derivation_shows_the_audit_errata_in_the_report() {
     let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-no-derivation");
     let _ = std::fs::remove_dir_all(&out);
-    let audit = vec![paper::AuditFinding { severity: "error".into(), title: "P11 misprint <test>".into(), detail: "10003.9381, not 1000.9381".into() }];
+    let consequence = paper::AuditNote { category: String::new(), title: "eq. 23, K[1]: gain <not R⁻¹BᵀP>".into(), detail: "3121 from the printed P".into() };
+    let erratum = paper::AuditErratum {
+        number: 1,
+        severity: "changes a published result".into(),
+        changes_result: true,
+        location: "eq. 22, [1][1]".into(),
+        kind: "P11 misprint <test>".into(),
+        printed: "1000.9381".into(),
+        corrected: "10003.9381".into(),
+        evidence: vec!["numbers: the Riccati solution".into()],
+        effect: String::new(),
+        consequences: vec![consequence],
+    };
+    let audit = paper::AuditSummary { verdict: "1 erratum, 1 of which changes a published result; 1 consequence.".into(), errata: 1, changing: 1, consequences: 1, list: vec![erratum], notes: vec![] };
     let opts = Options { out: out.clone(), progress: false, sweep_grid: 2, audit: Some(audit), ..Options::default() };
     let o = paper::run(&lagrangen_generated::slider_crank::Model, &opts).unwrap_or_else(|e| panic!("{e}"));
     assert!(o.all_passed(), "{}", o.summary);
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    // The audit's findings appear, escaped; the derivation section says it did not run.
-    assert!(html.contains("P11 misprint &#60;test&#62;") || html.contains("P11 misprint &lt;test&gt;"), "audit finding not shown escaped");
+    // The verdict, the erratum (escaped) and its consequence nested under it.
+    assert!(html.contains("1 erratum, 1 of which changes a published result; 1 consequence."), "verdict not shown");
+    assert!(html.contains("P11 misprint &#60;test&#62;") || html.contains("P11 misprint &lt;test&gt;"), "erratum not shown escaped");
+    let at = html.find("P11 misprint").unwrap();
+    let k = html.find("eq. 23, K[1]").expect("consequence shown");
+    assert!(k > at && html[at..k].contains("Consequences (1)"), "the consequence is under its erratum");
     assert!(html.contains("The derivation was not run."));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(md.contains("| error | P11 misprint <test> |"), "audit finding not in report.md");
+    assert!(md.contains("1. **[changes a published result] eq. 22, [1][1]: P11 misprint <test>**"), "erratum not in report.md");
+    assert!(md.contains("     - **eq. 23, K[1]: gain <not R⁻¹BᵀP>**: 3121 from the printed P"), "consequence not nested in report.md");
 }

@@ -46,7 +46,7 @@ impl ModelCtx {
     pub(super) fn new(file: &PaperFile, id: &str, root: &Path) -> R<ModelCtx> {
         let mm = &file.models[id];
         let path = root.join(&mm.file);
-        let model = Model::load(&path).map_err(|e| e.to_string())?;
+        let model = Model::load(&path).map_err(|e| format!("models.{id}.file = \"{}\" (relative to the transcription's folder, {}): {e}", mm.file, path.display()))?;
         let d = lagrangen_derive::derive(&model).map_err(|e| e.to_string())?;
         let mut map = BTreeMap::new();
         for (k, v) in &mm.symbols {

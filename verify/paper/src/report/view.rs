@@ -9,7 +9,7 @@ use lagrangen_runtime::Parameters;
 use super::{e, f, gas_label, row};
 use crate::control::{self, DigitCheck};
 use crate::sweep::{self, CaseResult, OneAtATime, Sweep};
-use crate::{AuditFinding, Results};
+use crate::{AuditSummary, Results};
 
 /// A figure in the report.
 pub struct FigView {
@@ -124,8 +124,8 @@ pub struct View {
     pub passed: usize,
     /// Whether all passed.
     pub all_passed: bool,
-    /// The audit's findings (issue 5); `None` until the audit runs.
-    pub audit: Option<Vec<AuditFinding>>,
+    /// The audit by root cause; `None` when it has not run.
+    pub audit: Option<AuditSummary>,
     /// Timings.
     pub timings: Vec<RowView>,
     /// Files.
