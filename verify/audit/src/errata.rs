@@ -16,8 +16,9 @@
 //!    ½·dM/dθ test of a misprinted M, the A of a misprinted equation, the
 //!    gains of a misprinted P, a misprint a later equation inherits.
 //! 4. What is left are the roots. Roots in one equation with the same fault
-//!    are one erratum at several places (one misprinted bracket, one factor
-//!    printed once for two groups).
+//!    of whole groups are one erratum at several places (one misprinted
+//!    bracket, one factor printed once for two groups); a table entry, a
+//!    matrix entry or a term is an erratum of its own.
 //!
 //! Errata are ordered by severity (a changed result first), then by the
 //! order of their first finding.
@@ -170,6 +171,14 @@ fn roles(f: &[Finding]) -> Vec<Role> {
     role
 }
 
+/// Two root findings that are one misprint: the same fault of whole groups
+/// (a factor printed once for several groups, a bracket closed too early)
+/// of one printed equation, found by the term or the structure check.
+fn mergeable(a: &Finding, b: &Finding) -> bool {
+    let whole_group = |x: &Finding| x.group.is_some() && x.position.is_none() && matches!(x.check, CheckKind::Term | CheckKind::Structure) && !x.equation.starts_with("Table");
+    whole_group(a) && whole_group(b) && a.equation == b.equation && a.kind == b.kind
+}
+
 /// Follows evidence to the finding it is evidence of.
 fn host(role: &[Role], mut i: usize) -> usize {
     for _ in 0..role.len() {
@@ -212,10 +221,10 @@ pub fn group(f: &[Finding]) -> Errata {
             attached[host(&role, i)].push(i);
         }
     }
-    // 4. Roots in one equation with the same fault are one erratum.
+    // 4. Roots in one equation with the same fault of a whole group are one erratum.
     let mut heads: Vec<Vec<usize>> = Vec::new();
     for i in (0..f.len()).filter(|&i| role[i] == Role::Root) {
-        match heads.iter_mut().find(|h| f[h[0]].equation == f[i].equation && f[h[0]].kind == f[i].kind) {
+        match heads.iter_mut().find(|h| mergeable(&f[h[0]], &f[i])) {
             Some(h) => h.push(i),
             None => heads.push(vec![i]),
         }
