@@ -209,11 +209,26 @@ fn the_paper_job_reproduces_the_paper() {
     assert!(h4.iter().any(|h| h == "F_g [N]"), "{h4:?}");
     let last = rows4.last().unwrap();
     assert!((last[0] - 10.0).abs() < 1e-12);
-    let theta10 = rk4_fig4(10.0);
+    let theta10 = rk4_fig4(10.0, 1.0);
     assert!((last[1] - theta10[0]).abs() < 1e-7, "θ(10) = {} vs independent {}", last[1], theta10[0]);
     let fmin = rows4.iter().map(|r| r[1]).fold(f64::MAX, f64::min);
     let fig4p = r["fig4"].as_array().unwrap().iter().find(|f| f["gas"] == "PistonForce").unwrap();
     assert!(rel(fmin, num(&fig4p["theta_min_rad"])) < 1e-11, "{fmin} vs {}", fig4p["theta_min_rad"]);
+    // The direction the text does not fix: F_g away from the crank, against the same
+    // independent integration with the force negated; it swings to the other side of P.
+    let (_, rows_r) = read_csv(&j.dir.join("fig4_piston_force_reversed.csv"));
+    let theta10_r = rk4_fig4(10.0, -1.0);
+    assert!((rows_r.last().unwrap()[1] - theta10_r[0]).abs() < 1e-7, "θ(10) = {} vs independent {}", rows_r.last().unwrap()[1], theta10_r[0]);
+    let fig4r = &r["fig4_reversed"][0];
+    assert_eq!(fig4r["direction"], "away from the crank");
+    assert_eq!(fig4r["switching_times_hit"], Value::Bool(true));
+    let (lo_t, hi_t) = (num(&fig4p["theta_min_rad"]) + PI / 2.0, num(&fig4p["theta_max_rad"]) + PI / 2.0);
+    let (lo_a, hi_a) = (num(&fig4r["theta_min_rad"]) + PI / 2.0, num(&fig4r["theta_max_rad"]) + PI / 2.0);
+    assert!(-lo_t > hi_t && hi_a > -lo_a, "towards the crank θ goes below P, away above: [{lo_t}, {hi_t}] vs [{lo_a}, {hi_a}]");
+    // The mechanism: at P the peak 0.056 N on the piston is 0.056·l2 N·m on the crank (dx/dθ = ∓l2 at
+    // θ = −π/2), against gravity's stiffness m3·g·l2/2 = 0.098 N·m/rad.
+    assert!(rel(num(&fig4p["torque_at_p_n_m"]).abs(), 0.056 * 0.04) < 1e-9, "{}", fig4p["torque_at_p_n_m"]);
+    assert!(rel(num(&fig4p["stiffness_at_p_n_m_per_rad"]), 0.5 * 9.8 * 0.04 / 2.0) < 1e-6, "{}", fig4p["stiffness_at_p_n_m_per_rad"]);
 
     // Stiffness: the explicit method crawls, the implicit one does not.
     let st = r["stiffness"].as_array().unwrap();
@@ -225,16 +240,17 @@ fn the_paper_job_reproduces_the_paper() {
     assert!(evals("acceleration", "Radau") < 20_000 && evals("torque", "Radau") < 20_000);
 }
 
-/// θ(t_end) of Fig. 4 (F_g on the piston) by classical RK4 with the generated
-/// rhs, stepping exactly onto the switches of 0.028·square(2t) + 0.028.
-fn rk4_fig4(t_end: f64) -> [f64; 2] {
+/// θ(t_end) of Fig. 4 (F_g on the piston, times `sign`) by classical RK4
+/// with the generated rhs, stepping exactly onto the switches of
+/// 0.028·square(2t) + 0.028.
+fn rk4_fig4(t_end: f64, sign: f64) -> [f64; 2] {
     let p = sc::Params::default();
     let mut x = [-PI / 2.0, 0.0];
     let mut t0 = 0.0;
     let mut k = 0;
     while t0 < t_end {
         let t1 = (f64::from(k + 1) * PI / 2.0).min(t_end);
-        let fg = if k % 2 == 0 { 0.056 } else { 0.0 };
+        let fg = if k % 2 == 0 { sign * 0.056 } else { 0.0 };
         let n = 4000;
         let h = (t1 - t0) / f64::from(n);
         let f = |x: [f64; 2]| sc::rhs(&x, &[0.0, fg], &p);
@@ -294,6 +310,7 @@ fn every_output_file_exists_and_parses() {
     let expected = [
         "fig4_piston_force.csv",
         "fig4_force_as_torque.csv",
+        "fig4_piston_force_reversed.csv",
         "fig5_printed.csv",
         "fig5_deviation.csv",
         "fig6_nonlinear.csv",
@@ -358,8 +375,15 @@ fn every_output_file_exists_and_parses() {
     for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "\\begin{aligned}"] {
         assert!(md.contains(needle), "report.md lacks `{needle}`");
     }
+    // The audit section: the verdict (the counts from a reading of the paper, see
+    // verify/audit/tests/errata.rs), worst first, consequences nested under their erratum.
+    let verdict = "16 errata, 2 of which change a published result; 12 consequences";
+    assert!(html.contains(verdict) && md.contains(&format!("**{verdict}")), "the audit's verdict is missing");
+    let (e1, e2, k1) = (md.find("1. **[changes a published result] eq. 18").unwrap(), md.find("2. **[changes a published result] eq. 22, [1][1]").unwrap(), md.find("**eq. 23, K[1]").unwrap());
+    assert!(e1 < e2 && md[..k1].rfind("eq. 22, [1][2] and [2][1]: truncated") > Some(e2), "the gain K1 is under the P12 erratum");
+    assert!(md.contains("away from the crank") && md.contains("The text does not fix the direction of F_g"), "Fig. 4 with both directions of F_g");
     // results.json has every section.
-    for key in ["a", "p", "k", "closed_loop_poles", "fig4", "closed_loops", "stiffness", "sweep", "checks", "timings_s"] {
+    for key in ["a", "p", "k", "closed_loop_poles", "fig4", "fig4_reversed", "closed_loops", "stiffness", "sweep", "checks", "timings_s"] {
         assert!(!j.results[key].is_null(), "results.json lacks {key}");
     }
     let runs = j.results["sweep"]["runs"].as_u64().unwrap();

@@ -190,8 +190,9 @@ fn host(role: &[Role], mut i: usize) -> usize {
     i
 }
 
-/// The evidence of a finding as labelled pieces.
-fn evidence_of(x: &Finding) -> Vec<Evidence> {
+/// The evidence of a finding as labelled pieces; a unit or structure
+/// finding that is evidence of another (`attached`) says first what it found.
+fn evidence_of(x: &Finding, attached: bool) -> Vec<Evidence> {
     let kind = match x.check {
         CheckKind::Term => "derivation",
         CheckKind::Units => "units",
@@ -201,7 +202,7 @@ fn evidence_of(x: &Finding) -> Vec<Evidence> {
         CheckKind::Model => "model",
     };
     let mut v: Vec<Evidence> = x.evidence.iter().map(|t| Evidence { kind: kind.into(), text: t.clone() }).collect();
-    if x.check == CheckKind::Units || x.check == CheckKind::Structure {
+    if attached && (x.check == CheckKind::Units || x.check == CheckKind::Structure) {
         v.insert(0, Evidence { kind: kind.into(), text: format!("{}: {} (printed `{}`, should be {})", x.location(), x.kind, x.printed, x.derived) });
     }
     v
@@ -236,20 +237,20 @@ pub fn group(f: &[Finding]) -> Errata {
             let mut numbers = Vec::new();
             for &i in h {
                 numbers.push(f[i].number);
-                evidence.extend(evidence_of(&f[i]));
+                evidence.extend(evidence_of(&f[i], false));
                 for &j in &attached[i] {
                     numbers.push(f[j].number);
-                    evidence.extend(evidence_of(&f[j]));
+                    evidence.extend(evidence_of(&f[j], true));
                 }
             }
             let consequences: Vec<Consequence> = (0..f.len())
                 .filter(|&c| matches!(role[c], Role::Consequence(k) if h.contains(&k)))
                 .map(|c| {
-                    let mut ev = evidence_of(&f[c]);
+                    let mut ev = evidence_of(&f[c], false);
                     let mut nums = vec![f[c].number];
                     for &j in &attached[c] {
                         nums.push(f[j].number);
-                        ev.extend(evidence_of(&f[j]));
+                        ev.extend(evidence_of(&f[j], true));
                     }
                     if !f[c].consequence.is_empty() {
                         ev.push(Evidence { kind: "consequence".into(), text: f[c].consequence.clone() });

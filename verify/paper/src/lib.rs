@@ -258,8 +258,14 @@ pub struct Variant<P> {
 pub struct Fig4<P> {
     /// How F_g enters.
     pub gas: GasMode,
+    /// Its direction: +1 towards the crank (the model's `f_g`), −1 away.
+    pub sign: f64,
     /// The run over [0, 10] s.
     pub run: Run<P>,
+    /// The torque on the crank of F_g's peak (0.056) at P, N·m.
+    pub torque: f64,
+    /// Gravity's stiffness at P, −M(P)·A₂₁, N·m/rad.
+    pub stiffness: f64,
     /// min θ, rad.
     pub theta_min: f64,
     /// max θ, rad.
@@ -436,20 +442,31 @@ fn compute<M: Engine>(m: &M, opts: &Options<M::Params>, out: &mut report::Out, p
     let t0 = Instant::now();
     let order = if opts.force_as_torque { [GasMode::Torque, GasMode::PistonForce] } else { [GasMode::PistonForce, GasMode::Torque] };
     let mut fig4 = Vec::new();
-    for gas in order {
-        let key = if gas == GasMode::Torque { "fig4 force as torque" } else { "fig4 piston force" };
-        let spec = RunSpec::new(key, Loop::uncontrolled(m, nominal.clone(), gas), [-PI / 2.0, 0.0], T_FIG, Method::Dopri5, 0.001);
+    // The paper does not fix the direction of F_g (eqs. 11, 13): the piston
+    // force is also run away from the crank, after the two readings.
+    let runs = order.into_iter().map(|g| (g, 1.0)).chain([(GasMode::PistonForce, -1.0)]);
+    for (gas, sign) in runs {
+        let key = match (gas, sign < 0.0) {
+            (GasMode::Torque, _) => "fig4 force as torque",
+            (_, false) => "fig4 piston force",
+            (_, true) => "fig4 piston force reversed",
+        };
+        let lp = Loop { gas_sign: sign, ..Loop::uncontrolled(m, nominal.clone(), gas) };
+        let spec = RunSpec::new(key, lp, [-PI / 2.0, 0.0], T_FIG, Method::Dopri5, 0.001);
         let run = sim_or_save(m, out, &spec)?;
         let theta_min = run.x.iter().map(|x| x[0]).fold(f64::INFINITY, f64::min);
         let theta_max = run.x.iter().map(|x| x[0]).fold(f64::NEG_INFINITY, f64::max);
-        checks.push(Check {
-            name: format!("Fig. 4 ({}): the integrator stepped exactly onto every switching time of F_g", gas_name(gas)),
-            passed: run.hits_every_switch() && run.switching_times.len() == 6,
-            detail: format!("{} switching times in (0, 10) s, all among the step ends: {}", run.switching_times.len(), run.hits_every_switch()),
-        });
-        fig4.push(Fig4 { gas, run, theta_min, theta_max });
+        if sign > 0.0 {
+            checks.push(Check {
+                name: format!("Fig. 4 ({}): the integrator stepped exactly onto every switching time of F_g", gas_name(gas)),
+                passed: run.hits_every_switch() && run.switching_times.len() == 6,
+                detail: format!("{} switching times in (0, 10) s, all among the step ends: {}", run.switching_times.len(), run.hits_every_switch()),
+            });
+        }
+        let (torque, stiffness) = fig4_mechanism(m, &nominal, gas, sign);
+        fig4.push(Fig4 { gas, sign, run, theta_min, theta_max, torque, stiffness });
     }
-    timings.push(("Fig. 4 (2 runs)".into(), t0.elapsed()));
+    timings.push(("Fig. 4 (3 runs)".into(), t0.elapsed()));
 
     // --- Figs. 5 and 6, 30 s -------------------------------------------------
     progress.say("Figs. 5 and 6: the closed loops, 30 s each (Radau IIA)");
@@ -570,6 +587,23 @@ fn closed_loops<M: Mechanism>(m: &M, design: &Design<M::Params>, nominal: &M::Pa
         variants.push(Variant { key, label, run, metrics: m, exact, exact_deviation });
     }
     Ok(variants)
+}
+
+/// What explains Fig. 4: the torque on the crank of F_g's peak (0.056, in
+/// the reading `gas`, direction `sign`) at P, M(P)·Δθ̈ in N·m, and gravity's
+/// stiffness there, −M(P)·A₂₁ in N·m/rad.
+fn fig4_mechanism<M: Mechanism>(m: &M, p: &M::Params, gas: GasMode, sign: f64) -> (f64, f64) {
+    let x = [X_EQ[0], X_EQ[1]];
+    let peak = sign * 2.0 * lagrangen_numerics::signal::PAPER_GAS_FORCE_HALF;
+    let u = match gas {
+        GasMode::Off => [0.0, 0.0],
+        GasMode::PistonForce => [0.0, peak],
+        GasMode::Torque => [peak, 0.0],
+    };
+    let mp = engine::mass(m, x[0], p);
+    let torque = mp * (engine::rhs(m, &x, u, p)[1] - engine::rhs(m, &x, [0.0, 0.0], p)[1]);
+    let (a, _) = engine::linearize_p(m, p);
+    (torque, -mp * a[1][0])
 }
 
 fn gas_name(g: GasMode) -> &'static str {

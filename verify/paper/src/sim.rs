@@ -94,6 +94,9 @@ pub struct Loop<P> {
     pub u_mode: UMode,
     /// How F_g enters.
     pub gas: GasMode,
+    /// The direction of F_g, which the paper does not fix (eqs. 11, 13):
+    /// +1 towards the crank (the model's `f_g`), −1 away from it.
+    pub gas_sign: f64,
     /// The controller's nominal parameters (its M(θ) for [`UMode::Acceleration`]).
     pub nominal: P,
     /// B column of the piston force for the linear plants (from the linearization at P).
@@ -114,6 +117,7 @@ impl<P: Clone> Loop<P> {
             k: None,
             u_mode: UMode::Acceleration,
             gas,
+            gas_sign: 1.0,
             nominal: params,
             b_force: [b[0][1], b[1][1]],
             b_torque: [b[0][0], b[1][0]],
@@ -128,7 +132,7 @@ impl<P: Clone> Loop<P> {
             Plant::Nonlinear { plant } => engine::same_params(m, plant, &nominal),
             _ => true,
         };
-        Loop { plant, k: Some(k), u_mode, gas, nominal, b_force: [b[0][1], b[1][1]], b_torque: [b[0][0], b[1][0]], plant_is_nominal }
+        Loop { plant, k: Some(k), u_mode, gas, gas_sign: 1.0, nominal, b_force: [b[0][1], b[1][1]], b_torque: [b[0][0], b[1][0]], plant_is_nominal }
     }
 
     /// The control U(t, x) = −K·(x − x*(t)) (0 without a gain).
@@ -143,6 +147,7 @@ impl<P: Clone> Loop<P> {
     }
 
     fn gas_inputs(&self, fg: f64) -> (f64, f64) {
+        let fg = self.gas_sign * fg;
         match self.gas {
             GasMode::Off => (0.0, 0.0),
             GasMode::PistonForce => (0.0, fg),
@@ -187,6 +192,7 @@ impl<P: Clone> Loop<P> {
     }
 
     fn linear_gas(&self, fg: f64) -> [f64; 2] {
+        let fg = self.gas_sign * fg;
         match self.gas {
             GasMode::Off => [0.0, 0.0],
             GasMode::PistonForce => [self.b_force[0] * fg, self.b_force[1] * fg],
@@ -326,7 +332,7 @@ impl<P: Clone> Run<P> {
     pub fn gas_force(&self) -> Vec<f64> {
         self.t
             .iter()
-            .map(|&t| if self.spec.lp.gas == GasMode::Off { 0.0 } else { signal::paper_gas_force(t) })
+            .map(|&t| if self.spec.lp.gas == GasMode::Off { 0.0 } else { self.spec.lp.gas_sign * signal::paper_gas_force(t) })
             .collect()
     }
 }

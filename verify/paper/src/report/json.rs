@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use serde_json::json;
+use serde_json::{Value, json};
 
 use super::e;
 use crate::control;
@@ -56,7 +56,8 @@ pub fn results_json<P: Clone>(r: &Results<P>) -> serde_json::Value {
         "p_on_printed_a": r.design_printed_a.p, "k_on_printed_a": r.design_printed_a.k,
         "printed_digits_vs_printed_a": r.digits_printed_a.iter().map(|x| json!({"name": x.name, "printed": x.printed, "computed": x.computed, "rounded": x.rounded, "verdict": format!("{:?}", x.verdict), "marked": x.marked()})).collect::<Vec<_>>(),
         "printed_digits": r.digits.iter().map(|x| json!({"name": x.name, "printed": x.printed, "computed": x.computed, "rounded": x.rounded, "verdict": format!("{:?}", x.verdict), "marked": x.marked()})).collect::<Vec<_>>(),
-        "fig4": r.fig4.iter().map(|x| json!({"gas": format!("{:?}", x.gas), "theta_min_rad": x.theta_min, "theta_max_rad": x.theta_max, "switching_times_hit": x.run.hits_every_switch(), "switching_times": x.run.switching_times})).collect::<Vec<_>>(),
+        "fig4": r.fig4.iter().filter(|x| x.sign > 0.0).map(fig4).collect::<Vec<_>>(),
+        "fig4_reversed": r.fig4.iter().filter(|x| x.sign < 0.0).map(fig4).collect::<Vec<_>>(),
         "closed_loops": r.variants.iter().map(m).collect::<Vec<_>>(),
         "stiffness": r.stiff.iter().map(|s| json!({"convention": s.convention, "method": s.method, "accepted_steps": s.run.stats.accepted_steps, "rejected_steps": s.run.stats.rejected_steps, "rhs_evals": s.run.stats.rhs_evals, "jacobian_evals": s.run.stats.jacobian_evals, "lu_decompositions": s.run.stats.lu_decompositions, "wall_s": s.run.wall.as_secs_f64(), "max_abs_dtheta_vs_radau_rad": s.max_dtheta})).collect::<Vec<_>>(),
         "sweep": {
@@ -95,7 +96,7 @@ pub fn summary<P>(r: &Results<P>) -> String {
     let _ = writeln!(s, "{:<44} {:>30} {:>22}", "closed-loop poles [1/s]", poles, "—");
     let _ = writeln!(s, "{:<44} {:>30} {:>22}", "Riccati relative residual", e(d.lqr.relative_residual), "—");
     for x in &r.fig4 {
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("Fig. 4 θ range [rad] ({})", match x.gas { GasMode::Torque => "F_g as torque", _ => "F_g on piston" }), format!("[{:.4}, {:.4}]", x.theta_min, x.theta_max), "inside (-2.3562, -0.7854)");
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("Fig. 4 θ range [rad] ({})", match (x.gas, x.sign < 0.0) { (GasMode::Torque, _) => "F_g as torque", (_, false) => "F_g on piston", (_, true) => "F_g reversed" }), format!("[{:.4}, {:.4}]", x.theta_min, x.theta_max), "inside (-2.3562, -0.7854)");
     }
     for v in &r.variants {
         let m = v.metrics;
@@ -122,3 +123,8 @@ fn short(s: &str) -> String {
     s
 }
 
+/// One Fig. 4 run: its reading and direction of F_g, the mechanism at P
+/// (torque of F_g's peak, N·m; gravity's stiffness, N·m/rad), its θ range.
+fn fig4<P: Clone>(x: &crate::Fig4<P>) -> Value {
+    json!({"gas": format!("{:?}", x.gas), "direction": if x.sign < 0.0 { "away from the crank" } else { "towards the crank" }, "torque_at_p_n_m": x.torque, "stiffness_at_p_n_m_per_rad": x.stiffness, "theta_min_rad": x.theta_min, "theta_max_rad": x.theta_max, "switching_times_hit": x.run.hits_every_switch(), "switching_times": x.run.switching_times})
+}

@@ -9,7 +9,8 @@ use lagrangen_runtime::Parameters;
 use super::{e, f, gas_label, row};
 use crate::control::{self, DigitCheck};
 use crate::sweep::{self, CaseResult, OneAtATime, Sweep};
-use crate::{AuditSummary, Results};
+use crate::sim::GasMode;
+use crate::{AuditSummary, Fig4, Results, X_EQ};
 
 /// A figure in the report.
 pub struct FigView {
@@ -226,30 +227,63 @@ fn design_findings<P>(r: &Results<P>) -> Vec<String> {
     out
 }
 
-/// Fig. 4's table and findings.
+/// The label of a Fig. 4 run: the reading of F_g and, when reversed, its direction.
+fn fig4_label<P>(x: &Fig4<P>) -> String {
+    if x.sign < 0.0 { format!("{}, away from the crank", gas_label(x.gas)) } else { gas_label(x.gas).to_string() }
+}
+
+/// Fig. 4's table and findings: each run's swing against the course, the
+/// mechanism behind it in numbers (the torque of F_g at P against
+/// gravity's stiffness there), and what the direction of F_g, which the
+/// text does not fix, does to it.
 fn fig4_section<P>(r: &Results<P>) -> (Vec<RowView>, Vec<String>) {
     let rows = r
         .fig4
         .iter()
-        .map(|x| row(vec![gas_label(x.gas).into(), f(x.theta_min, 5), f(x.theta_max, 5), f(x.theta_max - x.theta_min, 5), format!("{:.2}°", (x.theta_max - x.theta_min).to_degrees())]))
+        .map(|x| row(vec![fig4_label(x), f(x.theta_min, 5), f(x.theta_max, 5), f(x.theta_max - x.theta_min, 5), format!("{:.2}°", (x.theta_max - x.theta_min).to_degrees())]))
         .collect();
-    let findings = r
+    let mut findings: Vec<String> = r
         .fig4
         .iter()
         .map(|x| {
             let within = x.theta_min > -3.0 * PI / 4.0 && x.theta_max < -PI / 4.0;
+            let delta = x.torque / x.stiffness;
             format!(
-                "{}: θ ∈ [{:.4}, {:.4}] rad, a swing of {:.4} rad ({:.1} % of the {:.4} rad course −3π/4 … −π/4); {}.",
-                gas_label(x.gas),
+                "{}: θ ∈ [{:.4}, {:.4}] rad, a swing of {:.4} rad ({:.1} % of the {:.4} rad course −3π/4 … −π/4); {}. Why: at P the peak of F_g (0.056) is a torque of {:.4e} N·m on the crank, against gravity's stiffness there −M(P)·A₂₁ = {:.4e} N·m/rad: a static deflection of {:.4e} rad, and a step of F_g from rest swings up to about twice that, {:.4e} rad (linear, undamped), against the margin of π/4 = {:.4} rad from P to either end of the course.",
+                fig4_label(x),
                 x.theta_min,
                 x.theta_max,
                 x.theta_max - x.theta_min,
                 100.0 * (x.theta_max - x.theta_min) / (PI / 2.0),
                 PI / 2.0,
-                if within { "it stays short of −π/4 … −3π/4, as the paper states" } else { "it leaves the course −π/4 … −3π/4, unlike the paper's statement" }
+                if within { "it stays short of −π/4 … −3π/4, as the paper states" } else { "it leaves the course −π/4 … −3π/4, unlike the paper's statement" },
+                x.torque,
+                x.stiffness,
+                delta,
+                2.0 * delta.abs(),
+                PI / 4.0
             )
         })
         .collect();
+    let piston: Vec<&Fig4<P>> = r.fig4.iter().filter(|x| x.gas == GasMode::PistonForce).collect();
+    if let [to, away] = piston[..]
+        && to.sign > 0.0
+        && away.sign < 0.0
+    {
+        let side = |x: &Fig4<P>| if x.theta_max - X_EQ[0] > X_EQ[0] - x.theta_min { "towards −π/4 (θ above P)" } else { "towards −3π/4 (θ below P)" };
+        findings.push(format!(
+            "The text does not fix the direction of F_g (eq. 11 subtracts its torque, eq. 13 gives only its size): towards the crank (the model's f_g) θ ∈ [{:.4}, {:.4}] rad, swinging {}; away from the crank θ ∈ [{:.4}, {:.4}] rad, swinging {}. The swings are {:.4} and {:.4} rad: the direction moves Fig. 4 to the other side of P, not its size, and either way it stays {} the course.",
+            to.theta_min,
+            to.theta_max,
+            side(to),
+            away.theta_min,
+            away.theta_max,
+            side(away),
+            to.theta_max - to.theta_min,
+            away.theta_max - away.theta_min,
+            if [to, away].iter().all(|x| x.theta_min > -3.0 * PI / 4.0 && x.theta_max < -PI / 4.0) { "short of" } else { "not within" }
+        ));
+    }
     (rows, findings)
 }
 
