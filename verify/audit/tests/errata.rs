@@ -263,3 +263,23 @@ fn planted_wrong_unit_is_one_erratum_with_its_evidence() {
     assert!(new[0].evidence.iter().any(|x| x.kind == "units" && x.text.contains("gravity")), "{:?}", new[0].evidence);
     assert_eq!(a.errata.counts.consequences, paper().errata.counts.consequences);
 }
+
+// ------------------------------------------------------------ bad input
+
+#[test]
+fn malformed_matrices_are_errors_not_panics() {
+    let t = transcription();
+    let err = |text: &str| audit::audit_str(text, &papers()).err().map(|e| e.to_string()).unwrap_or_else(|| panic!("no error"));
+    // Three gains for a state of two.
+    let e = err(&replace_after(&t, "id = \"23\"", "gains = [\"3121.7079\", \"3162.8480\"]", "gains = [\"3121.7079\", \"3162.8480\", \"1\"]"));
+    assert!(e.contains("equation 23") && e.contains("3 printed gains"), "{e}");
+    // A Q of the wrong size.
+    let e = err(&replace_after(&t, "id = \"20\"", "rows = [[\"10^4\", \"0\"], [\"0\", \"10^4\"]]", "rows = [[\"10^4\"]]"));
+    assert!(e.contains("do not agree"), "{e}");
+    // An empty R.
+    let e = err(&replace_after(&t, "id = \"21\"", "rows = [[\"10^-3\"]]", "rows = [[]]"));
+    assert!(e.contains("eq. 21") && e.contains("non-zero length"), "{e}");
+    // A printed B without its input.
+    let e = err(&replace_after(&t, "id = \"19\"", "input = [\"U\"]\n", ""));
+    assert!(e.contains("equation 19") && e.contains("needs `input`"), "{e}");
+}

@@ -18,10 +18,13 @@ impl Auditor<'_> {
     pub(super) fn gains(&mut self, e: &Equation) -> R<()> {
         let get = |k: &str| -> R<DMatrix<f64>> {
             let id = e.matrices.get(k).ok_or_else(|| format!("gains need matrices.{k}"))?;
-            let (m, _) = printed_matrix(self.file, id)?;
-            Ok(DMatrix::from_fn(m.len(), m[0].len(), |i, j| m[i][j]))
+            super::matrix::dense(self.file, id)
         };
         let (a, b, q, r, p) = (get("a")?, get("b")?, get("q")?, get("r")?, get("p")?);
+        super::matrix::lqr_sizes(e, &a, &b, &q, &r, Some(&p))?;
+        if b.ncols() != 1 || e.gains.len() != a.nrows() {
+            return Err(format!("eq. {}: {} printed gains for a state of {} and {} inputs (one input is supported)", e.id, e.gains.len(), a.nrows(), b.ncols()));
+        }
         let printed: Vec<(f64, u32)> = e.gains.iter().map(|g| printed_number(g).ok_or_else(|| format!("`{g}` is not a number"))).collect::<R<_>>()?;
         let rinv = r.clone().try_inverse().ok_or("R is singular")?;
         let k_from_p = &rinv * b.transpose() * &p;

@@ -28,6 +28,29 @@ struct Reference {
     extra_evidence: Vec<String>,
 }
 
+/// A printed matrix as a dense one; an error if it is empty or ragged.
+pub(super) fn dense(file: &crate::format::PaperFile, id: &str) -> R<DMatrix<f64>> {
+    let (m, _) = printed_matrix(file, id)?;
+    let cols = m.first().map_or(0, Vec::len);
+    if cols == 0 || m.iter().any(|r| r.len() != cols) {
+        return Err(format!("eq. {id}: the matrix needs rows of the same, non-zero length"));
+    }
+    Ok(DMatrix::from_fn(m.len(), cols, |i, j| m[i][j]))
+}
+
+/// The sizes of a printed LQR problem agree: A n×n, B n×m, Q n×n, R m×m
+/// (and P n×n when given); else an error naming the entries.
+pub(super) fn lqr_sizes(e: &Equation, a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: Option<&DMatrix<f64>>) -> R<()> {
+    let n = a.nrows();
+    let m = b.ncols();
+    let ok = a.ncols() == n && b.nrows() == n && q.shape() == (n, n) && r.shape() == (m, m) && p.is_none_or(|p| p.shape() == (n, n));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("eq. {}: the sizes of matrices {:?} do not agree (A {:?}, B {:?}, Q {:?}, R {:?})", e.id, e.matrices, a.shape(), b.shape(), q.shape(), r.shape()))
+    }
+}
+
 /// A dense matrix as rows.
 fn rows_of(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
@@ -44,10 +67,10 @@ impl<'a> Auditor<'a> {
         } else if c == "riccati" {
             let get = |k: &str| -> R<DMatrix<f64>> {
                 let id = e.matrices.get(k).ok_or_else(|| format!("riccati needs matrices.{k}"))?;
-                let (m, _) = printed_matrix(self.file, id)?;
-                Ok(DMatrix::from_fn(m.len(), m[0].len(), |i, j| m[i][j]))
+                dense(self.file, id)
             };
             let (a, b, q, r) = (get("a")?, get("b")?, get("q")?, get("r")?);
+            lqr_sizes(e, &a, &b, &q, &r, Some(&DMatrix::from_fn(pv.len(), pv.first().map_or(0, Vec::len), |i, j| pv[i][j])))?;
             let reference = self.riccati_reference(e, &a, &b, &q, &r)?;
             self.riccati_residual(e, &pv, &dec, &a, &b, &q, &r, &reference.values)?;
             reference
@@ -118,11 +141,15 @@ impl<'a> Auditor<'a> {
         let what = format!("the derivation's linearization at {name} ({})", fmt_num(l.q_values[0]));
         let mut extra_evidence = Vec::new();
         if which == "B" {
+            let (Some(u0), true) = (e.input.first(), l.b_values.len() == 2) else {
+                return Err("a printed B needs `input` and a model with one coordinate".into());
+            };
+            let col = mc.d.u.iter().position(|x| Some(Expr::sym(x)) == mc.translate(u0).ok()).ok_or_else(|| format!("input `{u0}` is not an input of the model"))?;
             extra_evidence.push(format!(
                 "the derived column is ∂(q̈)/∂{} = 1/M at {name}; B = [0, 1]ᵀ holds only if {} is an acceleration (the torque divided by M = {})",
-                mc.translate(&e.input[0])?,
-                e.input[0],
-                fmt_num(1.0 / l.b_values[1][mc.d.u.iter().position(|x| Expr::sym(x) == mc.translate(&e.input[0]).unwrap_or(Expr::zero())).unwrap_or(0)])
+                mc.translate(u0)?,
+                u0,
+                fmt_num(1.0 / l.b_values[1][col])
             ));
         }
         Ok(Reference { values, alternative: None, what, extra_evidence })
