@@ -463,7 +463,7 @@ fn compute<M: Engine>(m: &M, opts: &Options<M::Params>, out: &mut report::Out, p
                 detail: format!("{} switching times in (0, 10) s, all among the step ends: {}", run.switching_times.len(), run.hits_every_switch()),
             });
         }
-        let (torque, stiffness) = fig4_mechanism(m, &nominal, gas, sign);
+        let (torque, stiffness) = fig4_mechanism(m, nominal, gas, sign);
         fig4.push(Fig4 { gas, sign, run, theta_min, theta_max, torque, stiffness });
     }
     timings.push(("Fig. 4 (3 runs)".into(), t0.elapsed()));

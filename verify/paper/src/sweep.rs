@@ -64,7 +64,7 @@ pub struct Sweep<P> {
     pub grid_l2: Vec<f64>,
     /// The m3 grid (kg).
     pub grid_m3: Vec<f64>,
-    /// `grid[i][j]` at (l2[i], m3[j]).
+    /// `grid[i][j]` at (`l2[i]`, `m3[j]`).
     pub grid: Vec<Vec<CaseResult<P>>>,
     /// Number of simulations of the study above (τ_u = M_nominal·U).
     pub runs: usize,
