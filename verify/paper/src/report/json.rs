@@ -1,5 +1,6 @@
 //! `results.json` and the summary printed on stdout.
 
+use std::f64::consts::PI;
 use std::fmt::Write as _;
 
 use serde_json::{Value, json};
@@ -96,7 +97,7 @@ pub fn summary<P>(r: &Results<P>) -> String {
     let _ = writeln!(s, "{:<44} {:>30} {:>22}", "closed-loop poles [1/s]", poles, "—");
     let _ = writeln!(s, "{:<44} {:>30} {:>22}", "Riccati relative residual", e(d.lqr.relative_residual), "—");
     for x in &r.fig4 {
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("Fig. 4 θ range [rad] ({})", match (x.gas, x.sign < 0.0) { (GasMode::Torque, _) => "F_g as torque", (_, false) => "F_g on piston", (_, true) => "F_g reversed" }), format!("[{:.4}, {:.4}]", x.theta_min, x.theta_max), "inside (-2.3562, -0.7854)");
+        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("Fig. 4 θ range [rad] ({})", match (x.gas, x.sign < 0.0) { (GasMode::Torque, _) => "F_g as torque", (_, false) => "F_g on piston", (_, true) => "F_g reversed" }), format!("[{:.4}, {:.4}]", x.theta_min, x.theta_max), if x.theta_min > -0.75 * PI && x.theta_max < -0.25 * PI { "within the course" } else { "leaves the course" });
     }
     for v in &r.variants {
         let m = v.metrics;
