@@ -109,7 +109,13 @@ impl<'a> Auditor<'a> {
                 check: CheckKind::Structure,
                 kind: "the linear model is linearized about the equilibrium but written in the absolute state (missing offset)".into(),
                 printed: e.rhs.join("; "),
-                derived: format!("constant term {}", fmt_mat(&[c_d])),
+                // The printed rows with the derived constant term: A(x − x*) + Bu.
+                derived: format!(
+                    "{}, i.e. A(x − x*) + Bu with x* = {} (constant term {})",
+                    e.rhs.iter().zip(&c_d).map(|(r, c)| if c.abs() > 0.0 { format!("{r} + ({})", fmt_num(*c)) } else { r.clone() }).collect::<Vec<_>>().join("; "),
+                    fmt_mat(std::slice::from_ref(&xs)),
+                    fmt_mat(std::slice::from_ref(&c_d))
+                ),
                 evidence,
                 // The printed model is what the paper simulates (its figures of the
                 // linear closed loop): with a steady offset they change.
