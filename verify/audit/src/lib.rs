@@ -23,13 +23,19 @@
 //!   stability, the gains, the steady offset of a printed linear model).
 //!
 //! Every finding is produced by these comparisons; none is written in the
-//! code. All symbolic work runs on the symbolica thread
+//! code. The findings are then grouped by root cause into errata
+//! ([`errata`]): evidence at a misprint's place and the consequences of a
+//! misprint (what later equations and numbers it breaks, found from the
+//! printed places each finding's evidence uses) go under it; correct
+//! approximations, conventions the text states and models that differ
+//! between sections are notes, not errata. All symbolic work runs on the symbolica thread
 //! (`lagrangen_derive::algebra::sym::run`).
 //!
 //! ```no_run
 //! let audit = lagrangen_audit::run(&lagrangen_audit::AuditOptions::default())?;
-//! for f in &audit.findings {
-//!     println!("{}", f.one_line());
+//! println!("{}", audit.errata.verdict);
+//! for e in &audit.errata.errata {
+//!     println!("{}. [{}] {}: {} ({} consequences)", e.number, e.severity, e.location(), e.kind, e.consequences.len());
 //! }
 //! # Ok::<(), lagrangen_audit::AuditError>(())
 //! ```
