@@ -11,13 +11,18 @@ fn tag(s: Severity) -> String {
     format!("[{s}]")
 }
 
+/// At most `n` characters of `t`, with `…` when cut.
+fn cut(t: &str, n: usize) -> String {
+    if t.chars().count() <= n { t.to_string() } else { format!("{}…", t.chars().take(n).collect::<String>()) }
+}
+
+/// One erratum on stdout: its place and fault, the printed and corrected
+/// text (cut), its effect and its consequences one line each; the evidence
+/// is in audit.md.
 fn erratum_text(e: &Erratum, s: &mut String) {
     s.push_str(&format!("{}. {} {}: {}\n", e.number, tag(e.severity), e.location(), e.kind));
     for (p, c) in e.printed.iter().zip(&e.corrected) {
-        s.push_str(&format!("     printed   `{p}`\n     corrected `{c}`\n"));
-    }
-    for x in &e.evidence {
-        s.push_str(&format!("     - {}: {}\n", x.kind, x.text));
+        s.push_str(&format!("     printed   `{}`\n     corrected `{}`\n", cut(p, 160), cut(c, 160)));
     }
     if !e.effect.is_empty() {
         s.push_str(&format!("     effect: {}\n", e.effect));
@@ -25,10 +30,7 @@ fn erratum_text(e: &Erratum, s: &mut String) {
     if !e.consequences.is_empty() {
         s.push_str(&format!("     consequences ({}):\n", e.consequences.len()));
         for c in &e.consequences {
-            s.push_str(&format!("       * {}: {} (printed `{}`, should be `{}`)\n", c.location, c.kind, c.printed, c.derived));
-            for x in &c.evidence {
-                s.push_str(&format!("           - {}: {}\n", x.kind, x.text));
-            }
+            s.push_str(&format!("       * {}: {}\n", c.location, c.kind));
         }
     }
 }
@@ -94,7 +96,8 @@ fn notes_md(title: &str, notes: &[Note], s: &mut String) {
 }
 
 impl Audit {
-    /// stdout: the verdict, the errata (worst first, consequences nested), the notes.
+    /// stdout: the verdict, the errata (worst first, consequences nested,
+    /// evidence left to [`Audit::markdown`]), the notes.
     pub fn text(&self) -> String {
         let r = &self.errata;
         let mut s = format!("Audit: {}\n", r.verdict);
