@@ -372,9 +372,6 @@ fn every_output_file_exists_and_parses() {
         assert!(html.contains(needle), "report.html lacks `{needle}`");
     }
     let md = std::fs::read_to_string(j.dir.join("report.md")).unwrap();
-    for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "\\begin{aligned}"] {
-        assert!(md.contains(needle), "report.md lacks `{needle}`");
-    }
     // The audit section: the verdict (the counts from a reading of the paper, see
     // verify/audit/tests/errata.rs), worst first, consequences nested under their erratum.
     let verdict = "16 errata, 2 of which change a published result; 12 consequences";
@@ -382,6 +379,9 @@ fn every_output_file_exists_and_parses() {
     let (e1, e2, k1) = (md.find("1. **[changes a published result] eq. 18").unwrap(), md.find("2. **[changes a published result] eq. 22, [1][1]").unwrap(), md.find("**eq. 23, K[1]").unwrap());
     assert!(e1 < e2 && md[..k1].rfind("eq. 22, [1][2] and [2][1]: truncated") > Some(e2), "the gain K1 is under the P12 erratum");
     assert!(md.contains("away from the crank") && md.contains("The text does not fix the direction of F_g"), "Fig. 4 with both directions of F_g");
+    for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "\\begin{aligned}"] {
+        assert!(md.contains(needle), "report.md lacks `{needle}`");
+    }
     // results.json has every section.
     for key in ["a", "p", "k", "closed_loop_poles", "fig4", "fig4_reversed", "closed_loops", "stiffness", "sweep", "checks", "timings_s"] {
         assert!(!j.results[key].is_null(), "results.json lacks {key}");
