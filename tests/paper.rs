@@ -383,8 +383,16 @@ fn every_output_file_exists_and_parses() {
         assert!(md.contains(needle), "report.md lacks `{needle}`");
     }
     // results.json has every section.
-    for key in ["a", "p", "k", "closed_loop_poles", "fig4", "fig4_reversed", "closed_loops", "stiffness", "sweep", "checks", "timings_s"] {
+    for key in ["a", "p", "k", "closed_loop_poles", "fig4", "fig4_reversed", "closed_loops", "stiffness", "sweep", "controllers", "controllers_targets", "checks", "timings_s"] {
         assert!(!j.results[key].is_null(), "results.json lacks {key}");
+    }
+    // The controller comparison: one entry per law, with its figures.
+    let laws: Vec<&str> = j.results["controllers"].as_array().unwrap().iter().map(|e| e["name"].as_str().unwrap()).collect();
+    assert_eq!(laws, ["paper LQR", "feedforward + LQR", "gain-scheduled LQR"]);
+    for e in j.results["controllers"].as_array().unwrap() {
+        for key in ["steady_peak_e1", "steady_rms_e1", "peak_torque", "rms_torque"] {
+            assert!(e[key].as_f64().is_some_and(|v| v.is_finite() && v >= 0.0), "controllers: {key} of {e}");
+        }
     }
     let runs = j.results["sweep"]["runs"].as_u64().unwrap();
     assert_eq!(runs, 6 * 5 + 9 * 9);

@@ -23,6 +23,7 @@
 //! names the geometry.
 
 pub mod control;
+pub mod controllers;
 pub mod engine;
 pub mod metrics;
 pub mod report;
@@ -296,6 +297,9 @@ pub struct Results<P> {
     pub stiff: Vec<StiffRow<P>>,
     /// The parametric study.
     pub sweep: sweep::Sweep<P>,
+    /// Beyond the paper: its LQR, feedforward + LQR and gain-scheduled LQR
+    /// on Fig. 6's task ([`controllers`]).
+    pub controllers: controllers::Comparison,
     /// The checks.
     pub checks: Vec<Check>,
     /// Wall time per stage.
@@ -501,8 +505,16 @@ fn compute<M: Engine>(m: &M, opts: &Options<M::Params>, out: &mut report::Out, p
     let finite = sw.one_at_a_time.iter().flat_map(|r| &r.results).chain(sw.grid.iter().flatten()).all(|c| c.metrics.steady_amp_e1.is_finite());
     checks.push(Check { name: "parametric sweep: every case ran and has a finite steady error".into(), passed: finite, detail: format!("{} runs", sw.runs) });
 
-    Ok(Results { geometry, comparisons, design, digits, design_printed_a, digits_printed_a, fig4, variants, stiff, sweep: sw, checks, timings, options: opts.clone() })
+    let t0 = Instant::now();
+    let ctl = controllers::compare(m, nominal, k, CONTROLLER_PLANTS, CONTROLLER_SEED).map_err(|e| format!("controller comparison: {e}"))?;
+    timings.push((format!("controller comparison (3 laws, {CONTROLLER_PLANTS} Monte Carlo plants)"), t0.elapsed()));
+    Ok(Results { geometry, comparisons, design, digits, design_printed_a, digits_printed_a, fig4, variants, stiff, sweep: sw, controllers: ctl, checks, timings, options: opts.clone() })
 }
+
+/// Monte Carlo plants of the controller comparison (±10 % on every parameter).
+pub const CONTROLLER_PLANTS: usize = 50;
+/// Their seed.
+pub const CONTROLLER_SEED: u64 = 2026;
 
 /// A closed loop of Figs. 5–6: key, label, the loop, and for a linear loop
 /// the equilibrium its exact periodic steady state is about.

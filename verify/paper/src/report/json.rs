@@ -74,6 +74,17 @@ pub fn results_json<P: Clone>(r: &Results<P>) -> serde_json::Value {
             "one_at_a_time": one_at_a_time(&r.sweep.one_at_a_time_true_mass),
             "ranking": Sweep::ranking(&r.sweep.one_at_a_time_true_mass),
         },
+        "controllers": r.controllers.entries.iter().map(|e| {
+            let o = |x: &crate::controllers::Outcome| json!({"steady_peak_e1": x.steady_peak_e1, "steady_rms_e1": x.steady_rms_e1, "peak_torque": x.steady_peak_torque, "rms_torque": x.steady_rms_torque, "peak_torque_whole_run": x.peak_torque});
+            let mut v = o(&e.nominal);
+            v["name"] = json!(e.law.name());
+            v["with_gas"] = o(&e.with_gas);
+            v["monte_carlo_better_fraction"] = if e.monte_carlo_better_fraction.is_finite() { json!(e.monte_carlo_better_fraction) } else { serde_json::Value::Null };
+            v["monte_carlo_plants"] = json!(r.controllers.plants);
+            v["units"] = json!({"e1": "rad", "torque": "N*m", "window": "the last 3 reference periods (3*pi s) of 30 s"});
+            v
+        }).collect::<Vec<_>>(),
+        "controllers_targets": r.controllers.targets().iter().map(|(what, met, detail)| json!({"target": what, "met": met, "measured": detail})).collect::<Vec<_>>(),
         "checks": r.checks.iter().map(|c| json!({"name": c.name, "passed": c.passed, "detail": c.detail})).collect::<Vec<_>>(),
         "all_passed": r.checks.iter().all(|c| c.passed),
         "timings_s": r.timings.iter().map(|(n, d)| json!([n, d.as_secs_f64()])).collect::<Vec<_>>(),
