@@ -43,6 +43,7 @@ mod cholesky;
 pub mod controller;
 pub mod dag;
 mod docs;
+mod drawing;
 mod dynamics;
 mod error;
 mod function;

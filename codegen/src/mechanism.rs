@@ -20,6 +20,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
     let dynamics = dynamics_methods();
     let output = output_method(d);
     let equilibria = equilibrium_methods(d);
+    let drawing = crate::drawing::drawing_methods();
     let doc = crate::docs::doc_literal(&format!(" The model `{name}` as a value, for code generic over [`Mechanism`](_rt::Mechanism)."));
     quote! {
         #[doc = #doc]
@@ -45,6 +46,7 @@ pub fn model_impl(d: &Derivation) -> TokenStream {
             #dynamics
             #output
             #equilibria
+            #drawing
         }
     }
 }

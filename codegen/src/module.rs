@@ -62,6 +62,8 @@ pub enum Section {
     Linearizations,
     /// The `outputs` submodule.
     Outputs,
+    /// `SHAPES`, `DRAWING_LEN` and `drawing`.
+    Drawing,
     /// The `definitions` submodule.
     Definitions,
     /// `Model` and its `Mechanism` impl.
@@ -71,7 +73,7 @@ pub enum Section {
 impl Section {
     /// Every section, in the order of the file: the one list that orders
     /// the module.
-    pub const ALL: [Section; 14] = [
+    pub const ALL: [Section; 15] = [
         Section::Imports,
         Section::SizesAndNames,
         Section::Params,
@@ -84,6 +86,7 @@ impl Section {
         Section::RhsAndJacobians,
         Section::Linearizations,
         Section::Outputs,
+        Section::Drawing,
         Section::Definitions,
         Section::Model,
     ];
@@ -104,6 +107,7 @@ impl Section {
             Section::RhsAndJacobians => rhs_and_jacobians(s, it),
             Section::Linearizations => linearizations(d, &d.linearizations, it),
             Section::Outputs => outputs(d, it),
+            Section::Drawing => crate::drawing::drawing_section(d, it),
             Section::Definitions => definitions(d, it),
             Section::Model => model(d, it),
         }

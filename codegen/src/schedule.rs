@@ -32,7 +32,7 @@ use crate::state_space::{Carried, Shared};
 /// other has work it could share.
 fn priority(d: &Derivation) -> Vec<Section> {
     use Section::*;
-    let mut order = vec![RhsAndJacobians, Linearizations, MassAndEnergy, InverseDynamics, Model, Params, SizesAndNames, Outputs, Definitions, Requirements, Imports];
+    let mut order = vec![RhsAndJacobians, Linearizations, MassAndEnergy, InverseDynamics, Model, Params, SizesAndNames, Outputs, Drawing, Definitions, Requirements, Imports];
     if JacobianX.waits_for(d).is_some() {
         order.extend([Rhs, JacobianU, JacobianX]);
     } else {

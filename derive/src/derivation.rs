@@ -18,6 +18,60 @@ pub struct DerivedOutput {
     pub expr: Expr,
 }
 
+/// One primitive of the mechanism's drawing, its points in q, parameters
+/// and definitions, m in the model's plane.
+#[derive(Debug, Clone)]
+pub struct DrawnShape {
+    pub kind: lagrangen_runtime::ShapeKind,
+    pub label: String,
+    /// `[x, y]` of each point, m.
+    pub points: Vec<[Expr; 2]>,
+}
+
+/// The drawing of the mechanism: the model file's `[[drawing]]`, or, when
+/// it declares none, a point at each body's centre of gravity labelled
+/// with the body's name.
+#[derive(Debug, Clone)]
+pub struct Drawing {
+    pub shapes: Vec<DrawnShape>,
+    /// False for the default drawing (the model declares none).
+    pub declared: bool,
+}
+
+impl Drawing {
+    /// The drawing of `model`: its declared shapes, or the bodies' centres.
+    pub fn of(model: &Model) -> Drawing {
+        use lagrangen_runtime::ShapeKind;
+        if model.drawings.is_empty() {
+            let shapes = model
+                .bodies
+                .iter()
+                .map(|b| DrawnShape {
+                    kind: ShapeKind::Point,
+                    label: b.name.clone(),
+                    points: vec![[b.position[0].expr.clone(), b.position[1].expr.clone()]],
+                })
+                .collect();
+            return Drawing { shapes, declared: false };
+        }
+        let shapes = model
+            .drawings
+            .iter()
+            .map(|d| DrawnShape {
+                kind: d.kind,
+                label: d.label.clone(),
+                points: d.points.iter().map(|[x, y]| [x.expr.clone(), y.expr.clone()]).collect(),
+            })
+            .collect();
+        Drawing { shapes, declared: true }
+    }
+
+    /// Every point's x and y in turn: `[x0, y0, x1, y1, …]`.
+    pub fn coordinates(&self) -> impl Iterator<Item = &Expr> {
+        self.shapes.iter().flat_map(|s| s.points.iter().flatten())
+    }
+}
+
 /// q̈ in closed form and the exact Jacobians, for one coordinate.
 #[derive(Debug, Clone)]
 pub struct ClosedForm {
@@ -76,6 +130,8 @@ pub struct Derivation {
     /// E = T + V, J.
     pub energy: Expr,
     pub outputs: Vec<DerivedOutput>,
+    /// How to draw the mechanism at q.
+    pub drawing: Drawing,
     /// For one coordinate: q̈ and its Jacobians in closed form.
     pub closed_form: Option<ClosedForm>,
     pub linearizations: Vec<Linearization>,

@@ -15,6 +15,7 @@
 //! | [`MAX_EXPONENT`] | 64 | `(2 + cos θ)^-1000000` (never ends), `l2^4294967297` (wraps) |
 //! | [`MAX_LITERAL_DIGITS`] | 18 | `1e400`, numbers beyond 64-bit rationals |
 //! | [`MAX_EXPANDED_TERMS`] | 100 000 | an expansion whose result would not fit in memory or time |
+//! | [`MAX_DRAWING_POINTS`] | 1 024 | a drawing of millions of points (each one evaluated every frame) |
 //! | [`SYMBOLICA_STACK_BYTES`] | 256 MiB | the symbolica thread's stack (reserved, not committed) |
 //!
 //! The text check ([`check_text`]) reads the expression with the reader of
@@ -49,6 +50,8 @@ pub const MAX_LITERAL_DIGITS: usize = 18;
 /// and derives in 0.5 s, the 50-link one 44 251 in 13 s; at this bound
 /// the cost is that of a pendulum of about 75 links, tens of seconds.
 pub const MAX_EXPANDED_TERMS: f64 = 1.0e5;
+/// Points in a model's whole drawing (`[[drawing]]`), over all its shapes.
+pub const MAX_DRAWING_POINTS: usize = 1_024;
 /// The stack of the symbolica thread, bytes. Virtual memory: only the
 /// pages used are committed.
 pub const SYMBOLICA_STACK_BYTES: usize = 256 << 20;

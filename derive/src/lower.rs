@@ -440,6 +440,7 @@ pub fn program(d: &Derivation) -> Program {
     let roots = lower_roots(d, &mut l);
     let energy = l.lower(&d.energy);
     let outputs = d.outputs.iter().map(|o| l.lower(&o.expr)).collect();
+    let drawing = d.drawing.coordinates().map(|e| l.lower(e)).collect();
     let equilibria = d.model.equilibria.iter().map(|e| e.q.iter().map(|q| l.lower(&q.expr)).collect()).collect();
     let requirements = d.model.requirements.iter().map(|r| l.lower(&r.src.expr)).collect();
     Program {
@@ -452,6 +453,7 @@ pub fn program(d: &Derivation) -> Program {
         input_matrix: roots.bq,
         energy,
         outputs,
+        drawing,
         equilibria,
         requirements,
     }

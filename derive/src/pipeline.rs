@@ -201,6 +201,7 @@ fn equations_on_symbolica_thread(model: Model) -> Result<Derivation> {
         dforce_dq,
         energy,
         outputs,
+        drawing: crate::derivation::Drawing::of(&model),
         closed_form,
         linearizations: vec![],
         tree,

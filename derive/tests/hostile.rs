@@ -384,3 +384,49 @@ fn a_pole_of_tan_in_a_body_position_names_the_key_and_the_angle() {
     assert_eq!(e.expr.as_deref(), Some("[\"-pi/2\"]"));
     assert!(e.message.contains("M[0][0]") && e.message.contains("infinite"), "{e}");
 }
+
+/// The crank's `[[drawing]]` of slider_crank.toml, the anchor of the
+/// drawing cases.
+const CRANK_DRAWING: &str = "kind = \"segment\"\nlabel = \"crank\"\npoints = [[\"0\", \"0\"], [\"l2*cos(theta)\", \"l2*sin(theta)\"]]";
+
+#[test]
+fn hostile_drawings_name_the_key_and_the_expression() {
+    let draw = |body: &str| with(CRANK_DRAWING, body);
+    // An unknown kind names the kinds there are.
+    let e = fails(&draw("kind = \"circle\"\npoints = [[\"0\", \"0\"]]"), "drawing[1].kind", "expected one of point, segment, polyline");
+    assert_eq!(e.expr.as_deref(), Some("circle"));
+    // Each kind takes its number of points.
+    fails(&draw("kind = \"segment\"\npoints = [[\"0\", \"0\"]]"), "drawing[1].points", "a segment takes exactly two points, this one has 1");
+    fails(&draw("kind = \"point\"\npoints = []"), "drawing[1].points", "a point takes exactly one point, this one has 0");
+    fails(&draw("kind = \"polyline\"\npoints = [[\"0\", \"0\"]]"), "drawing[1].points", "two or more points");
+    // A point is [x, y].
+    fails(&draw("kind = \"point\"\npoints = [[\"0\", \"0\", \"0\"]]"), "drawing[1].points[0]", "exactly two entries [x, y]");
+    // Its entries are lengths: an angle, a mass or a velocity is refused, naming the expression.
+    let e = fails(&draw("kind = \"point\"\npoints = [[\"theta\", \"0\"]]"), "drawing[1].points[0][0]", "a drawn point must have unit m");
+    assert_eq!(e.expr.as_deref(), Some("theta"));
+    assert_eq!(e.kind, ErrorKind::Dimension);
+    fails(&draw("kind = \"point\"\npoints = [[\"l2\", \"l2 + m3\"]]"), "drawing[1].points[0][1]", "the term `m3` has unit");
+    fails(&draw("kind = \"point\"\npoints = [[\"l2*theta_dot\", \"0\"]]"), "drawing[1].points[0][0]", "unknown symbol `theta_dot`");
+    fails(&draw("kind = \"point\"\npoints = [[\"l2*sin(\", \"0\"]]"), "drawing[1].points[0][0]", "");
+    fails(&draw("kind = \"point\"\npoints = [[\"nope\", \"0\"]]"), "drawing[1].points[0][0]", "unknown symbol `nope`");
+    // A missing or unknown field is the TOML reader's error, naming the table.
+    fails(&draw("points = [[\"0\", \"0\"]]"), "", "kind");
+    fails(&draw("kind = \"point\"\npoints = [[\"0\", \"0\"]]\ncolour = \"red\""), "", "colour");
+    // The whole drawing is bounded.
+    let many = vec!["[\"0\", \"0\"]"; limits::MAX_DRAWING_POINTS + 1].join(", ");
+    fails(&draw(&format!("kind = \"polyline\"\npoints = [{many}]")), "drawing", "more than the limit");
+    // A label is free text: control characters are made inert, not refused.
+    let d = run(&draw("kind = \"point\"\nlabel = \"a\\u001b[31mred\"\npoints = [[\"0\", \"0\"]]")).unwrap();
+    assert!(!d.drawing.shapes[1].label.contains('\u{1b}'), "{:?}", d.drawing.shapes[1].label);
+}
+
+#[test]
+fn a_model_without_a_drawing_draws_each_body_at_its_centre() {
+    let base = slider_crank();
+    let cut = base.find("\n# The drawing").expect("slider_crank.toml ends with its drawing");
+    let d = run(&base[..cut]).unwrap();
+    assert!(!d.drawing.declared);
+    let labels: Vec<&str> = d.drawing.shapes.iter().map(|s| s.label.as_str()).collect();
+    assert_eq!(labels, ["crank", "rod", "piston"]);
+    assert!(d.drawing.shapes.iter().all(|s| s.kind == lagrangen_runtime::ShapeKind::Point && s.points.len() == 1));
+}

@@ -18,10 +18,16 @@
 //!   "defaults": [...], "requirements": [[text, message], ...], "ranges": [[lo, hi], ...],
 //!   "nodes": [["c", "3ff0000000000000"], ["v", "theta"], ["+", [0, 1]], ...],
 //!   "mass_matrix": [[id]], "r": [id], "dmass_dq": [[[id]]], "dr_dq": [[id]], "dr_dqd": [[id]],
-//!   "input_matrix": [[id]], "energy": id, "outputs": [id], "equilibria": [[id]], "requirements_ids": [id] }
+//!   "input_matrix": [[id]], "energy": id, "outputs": [id], "equilibria": [[id]], "requirements_ids": [id],
+//!   "shapes": [["segment", label, points], ...], "drawing": [id] }
 //! ```
+//!
+//! `shapes` and `drawing` (the mechanism's drawing, [`lagrangen_runtime::Shape`])
+//! may be missing, in a file written before they were: then the model has
+//! no drawing.
 
 use lagrangen_ir::{Func, Id, Node, Program};
+use lagrangen_runtime::ShapeKind;
 use lagrangen_derive::ident::check_identifier;
 use lagrangen_derive::text::escape;
 use serde_json::{Value, json};
@@ -62,6 +68,8 @@ pub(crate) fn write(d: &Description) -> String {
         "mass_matrix": p.mass_matrix, "r": p.r, "dmass_dq": p.dmass_dq, "dr_dq": p.dr_dq, "dr_dqd": p.dr_dqd,
         "input_matrix": p.input_matrix, "energy": p.energy, "outputs": p.outputs, "equilibria": p.equilibria,
         "requirement_ids": p.requirements,
+        "shapes": d.shapes.iter().map(|(k, label, n)| json!([k.name(), label, n])).collect::<Vec<_>>(),
+        "drawing": p.drawing,
     });
     doc.to_string() + "\n"
 }
@@ -198,6 +206,10 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
         outputs: ids(d.get("outputs")?, n, "outputs")?,
         equilibria: ids2(d.get("equilibria")?, n, "equilibria")?,
         requirements: ids(d.get("requirement_ids")?, n, "requirement_ids")?,
+        drawing: match v.get("drawing") {
+            Some(x) => ids(x, n, "drawing")?,
+            None => Vec::new(),
+        },
         nodes,
     };
     let desc = Description {
@@ -208,10 +220,29 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
         defaults: array(d.get("defaults")?, "defaults")?.iter().map(|x| bits(x, "defaults")).collect::<Result<_, _>>()?,
         requirement_text: array(d.get("requirements")?, "requirements")?.iter().map(|x| pair(x, "requirements")).collect::<Result<_, _>>()?,
         ranges: array(d.get("ranges")?, "ranges")?.iter().map(range).collect::<Result<_, _>>()?,
+        shapes: match v.get("shapes") {
+            Some(x) => array(x, "shapes")?.iter().enumerate().map(|(i, s)| shape(s, i)).collect::<Result<_, _>>()?,
+            None => Vec::new(),
+        },
         program,
     };
     check_sizes(&desc)?;
     Ok(desc)
+}
+
+/// One entry of `shapes`: `[kind, label, points]`, a kind that takes that
+/// many points.
+fn shape(v: &Value, i: usize) -> Result<(ShapeKind, String, usize), String> {
+    let what = format!("shapes[{i}]");
+    let bad = || format!("`{what}` is not [kind, label, points]");
+    let kind = v.get(0).and_then(Value::as_str).ok_or_else(bad)?;
+    let kind = ShapeKind::of_name(kind).ok_or_else(|| format!("`{what}`: unknown kind `{kind}`"))?;
+    let label = v.get(1).and_then(Value::as_str).map(escape).ok_or_else(bad)?;
+    let points = v.get(2).and_then(Value::as_u64).and_then(|n| usize::try_from(n).ok()).ok_or_else(bad)?;
+    if !kind.takes(points) {
+        return Err(format!("`{what}`: a {} cannot have {points} points", kind.name()));
+    }
+    Ok((kind, label, points))
 }
 
 /// Every list has the length its model's counts give it.
@@ -227,6 +258,7 @@ fn check_sizes(d: &Description) -> Result<(), String> {
         ("equilibria", p.equilibria.len() == d.vars[5].len() && p.equilibria.iter().all(|e| e.len() == nq)),
         ("requirements", p.requirements.len() == d.requirement_text.len()),
         ("ranges", d.ranges.len() == nq),
+        ("drawing", p.drawing.len() % 2 == 0 && Some(p.drawing.len() / 2) == d.shapes.iter().try_fold(0usize, |a, s| a.checked_add(s.2))),
         ("mass_matrix", square(&p.mass_matrix, nq)),
         ("r", p.r.len() == nq),
         ("dmass_dq", p.dmass_dq.len() == nq && p.dmass_dq.iter().all(|m| square(m, nq))),

@@ -28,7 +28,7 @@ use std::sync::Arc;
 use lagrangen_derive::Derivation;
 use lagrangen_derive::lower::program;
 use lagrangen_ir::{Plan, Program, Slot, Tape};
-pub use lagrangen_runtime::{Kind, Mechanism, Parameters, UnknownName, Variable};
+pub use lagrangen_runtime::{Kind, Mechanism, Parameters, Shape, ShapeKind, UnknownName, Variable};
 
 pub mod file;
 
@@ -62,6 +62,8 @@ struct Inner {
     mass: Plan,
     energy: Plan,
     outputs: Vec<Plan>,
+    /// The drawing's points.
+    drawing: Plan,
     /// The registers of M's lower triangle, row by row.
     mass_tri: Vec<usize>,
     /// What the model was built from (names, units, defaults, the DAG).
@@ -113,6 +115,9 @@ pub(crate) struct Description {
     pub(crate) requirement_text: Vec<(String, String)>,
     /// The coordinates' ranges `[low, high]` of the domain rule (SI units).
     pub(crate) ranges: Vec<[f64; 2]>,
+    /// The drawing's shapes: kind, label (made inert) and number of points,
+    /// whose coordinates are `program.drawing` in turn.
+    pub(crate) shapes: Vec<(ShapeKind, String, usize)>,
     pub(crate) program: Program,
 }
 
@@ -140,6 +145,7 @@ impl Description {
             defaults: m.parameters.iter().map(|p| p.value).collect(),
             requirement_text: m.requirements.iter().map(|r| (r.src.text.clone(), r.message.clone())).collect(),
             ranges: m.coordinates.iter().map(|c| { let (lo, hi) = c.sample_range(); [lo, hi] }).collect(),
+            shapes: d.drawing.shapes.iter().map(|s| (s.kind, s.label.clone(), s.points.len())).collect(),
             program: program(d),
         }
     }
@@ -203,9 +209,10 @@ impl RuntimeModel {
         let mass = tape.plan(&tri).map_err(bad)?;
         let energy = tape.plan(&[prog.energy]).map_err(bad)?;
         let outputs = prog.outputs.iter().map(|&o| tape.plan(&[o])).collect::<Result<_, _>>().map_err(bad)?;
+        let drawing = tape.plan(&prog.drawing).map_err(bad)?;
         // Last: it also computes the products hoisted out of the plans above.
         let constants = tape.constant_plan().map_err(bad)?;
-        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, mass_tri: tri, description: desc };
+        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, drawing, mass_tri: tri, description: desc };
         Ok(RuntimeModel { inner: Arc::new(inner) })
     }
 }
@@ -620,6 +627,34 @@ impl Mechanism for RuntimeModel {
             inner.tape.run(plan, x, &[], &p.values, regs);
             regs[inner.program.outputs[i]]
         }))
+    }
+
+    fn shape_count(&self) -> usize {
+        self.inner.shapes.len()
+    }
+
+    fn shape(&self, i: usize) -> Option<Shape<'_>> {
+        self.inner.shapes.get(i).map(|(kind, label, points)| Shape { kind: *kind, label, points: *points })
+    }
+
+    fn drawing_len(&self) -> usize {
+        self.inner.program.drawing.len() / 2
+    }
+
+    fn drawing(&self, q: &[f64], p: &RuntimeParams, out: &mut [f64]) {
+        let inner = &*self.inner;
+        let n = inner.nq;
+        check("q", q.len(), n);
+        check("out", out.len(), inner.program.drawing.len());
+        // The drawing depends on q only: the state's velocities are not read.
+        let mut x = vec![0.0; 2 * n];
+        x[..n].copy_from_slice(q);
+        inner.with_prepared(p, 0, |regs, _| {
+            inner.tape.run(&inner.drawing, &x, &[], &p.values, regs);
+            for (o, &id) in out.iter_mut().zip(&inner.program.drawing) {
+                *o = regs[id];
+            }
+        });
     }
 
     fn equilibrium(&self, name: &str, p: &RuntimeParams, q: &mut [f64]) -> Result<(), UnknownName> {

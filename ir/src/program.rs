@@ -27,6 +27,9 @@ pub struct Program {
     pub energy: Id,
     /// The model's outputs, in declaration order.
     pub outputs: Vec<Id>,
+    /// The drawing's points at q, m: `[x0, y0, x1, y1, …]` over its shapes
+    /// in turn (functions of the coordinates and parameters).
+    pub drawing: Vec<Id>,
     /// Each equilibrium's coordinates (functions of the parameters).
     pub equilibria: Vec<Vec<Id>>,
     /// Each requirement's expression (`> 0` when it holds).

@@ -48,7 +48,7 @@ pub mod rng;
 pub mod slices;
 
 pub use domain::DomainProblem;
-pub use mechanism::{Kind, Mechanism, UnknownName, Variable};
+pub use mechanism::{Kind, Mechanism, Shape, ShapeKind, UnknownName, Variable};
 pub use parameters::{ParamError, Parameters};
 
 /// The version of this crate, which generated code is written against.

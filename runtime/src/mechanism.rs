@@ -68,6 +68,59 @@ impl fmt::Display for UnknownName {
 #[cfg(feature = "std")]
 impl std::error::Error for UnknownName {}
 
+/// The kind of one primitive of a mechanism's drawing ([`Mechanism::shape`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShapeKind {
+    /// One point (a mass, a pin, a slider), drawn as a dot.
+    Point,
+    /// A straight line between two points (a link, a rod).
+    Segment,
+    /// A line through two or more points in turn (an outline).
+    Polyline,
+}
+
+impl ShapeKind {
+    /// Every kind, in the order of [`ShapeKind::name`]'s list.
+    pub const ALL: [ShapeKind; 3] = [ShapeKind::Point, ShapeKind::Segment, ShapeKind::Polyline];
+
+    /// The kind's name in a mechanism file (`kind = "segment"`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            ShapeKind::Point => "point",
+            ShapeKind::Segment => "segment",
+            ShapeKind::Polyline => "polyline",
+        }
+    }
+
+    /// The kind of that name, if there is one.
+    pub fn of_name(name: &str) -> Option<ShapeKind> {
+        ShapeKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Whether a shape of this kind may have `n` points: a point one, a
+    /// segment two, a polyline two or more.
+    pub const fn takes(self, n: usize) -> bool {
+        match self {
+            ShapeKind::Point => n == 1,
+            ShapeKind::Segment => n == 2,
+            ShapeKind::Polyline => n >= 2,
+        }
+    }
+}
+
+/// One primitive of a mechanism's drawing: its kind, the model file's
+/// label, and how many consecutive points of [`Mechanism::drawing`] it
+/// takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shape<'a> {
+    /// What to draw through the points.
+    pub kind: ShapeKind,
+    /// The label in the model file (may be empty).
+    pub label: &'a str,
+    /// How many points (x, y pairs) of the drawing it takes.
+    pub points: usize,
+}
+
 /// A planar mechanism's equations of motion M(q)·q̈ + h(q, q̇) = Q(q, u) in
 /// state-space form ẋ = f(x, u), x = [q, q̇]: the interface that simulators
 /// and controllers program against, implemented by every generated model
@@ -140,5 +193,28 @@ pub trait Mechanism {
     /// (x* = [q*, 0], u = 0): A into `a` (`nx()`×`nx()`), B into `b`
     /// (`nx()`×`nu()`), both row-major.
     fn linearize(&self, name: &str, p: &Self::Params, a: &mut [f64], b: &mut [f64]) -> Result<(), UnknownName>;
+    /// How many primitives the drawing of the mechanism has (0 for a model
+    /// that has no drawing).
+    fn shape_count(&self) -> usize {
+        0
+    }
+    /// Primitive `i` of the drawing, in the order of [`Mechanism::drawing`]'s
+    /// points; `None` past the end.
+    fn shape(&self, i: usize) -> Option<Shape<'_>> {
+        let _ = i;
+        None
+    }
+    /// The number of points of the drawing: the sum of the shapes' `points`.
+    fn drawing_len(&self) -> usize {
+        (0..self.shape_count()).filter_map(|i| self.shape(i)).map(|s| s.points).sum()
+    }
+    /// The drawing at the coordinates `q` (length `nq()`): the points of
+    /// every shape in turn, as `[x0, y0, x1, y1, …]` in m in the model's
+    /// plane, into `out` (length `2·drawing_len()`).
+    fn drawing(&self, q: &[f64], p: &Self::Params, out: &mut [f64]) {
+        let _ = p;
+        assert_eq!(q.len(), self.nq(), "q must have length nq()");
+        assert_eq!(out.len(), 2 * self.drawing_len(), "out must have length 2·drawing_len()");
+    }
 }
 

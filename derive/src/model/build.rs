@@ -10,7 +10,7 @@ use crate::algebra::expr::Expr;
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::ident::{check_identifier, check_symbol};
 use crate::model::raw::RawModel;
-use crate::model::types::{Body, Coordinate, Definition, Equilibrium, Input, InputKind, Model, Output, Parameter, Requirement, Src};
+use crate::model::types::{Body, Coordinate, Definition, Drawing, Equilibrium, Input, InputKind, Model, Output, Parameter, Requirement, Src};
 use crate::units::{Dim, parse_unit};
 
 /// Which symbols an expression may use.
@@ -167,6 +167,7 @@ impl<'a> Builder<'a> {
         let rayleigh = self.rayleigh(&raw)?;
         let inputs = self.inputs(&raw)?;
         let outputs = self.outputs(&raw)?;
+        let drawings = self.drawings(&raw)?;
         let equilibria = self.equilibria(&raw)?;
         let requirements = self.requirements(&raw)?;
         Ok(Model {
@@ -183,6 +184,7 @@ impl<'a> Builder<'a> {
             rayleigh,
             inputs,
             outputs,
+            drawings,
             equilibria,
             requirements,
         })
@@ -520,6 +522,59 @@ impl<'a> Builder<'a> {
                 format!("output `{}` must give exactly one of `expr` and `derivative_of`", o.name),
             )),
         }
+    }
+
+    /// `[[drawing]]`: a known kind with as many points as it takes (at most
+    /// [`crate::limits::MAX_DRAWING_POINTS`] in all), each point `[x, y]` in
+    /// coordinates, parameters and definitions (their unit, m, is checked
+    /// with the others').
+    fn drawings(&self, raw: &RawModel) -> Result<Vec<Drawing>> {
+        use lagrangen_runtime::ShapeKind;
+        let total: usize = raw.drawing.iter().map(|d| d.points.len()).sum();
+        if total > crate::limits::MAX_DRAWING_POINTS {
+            return Err(self.err(
+                ErrorKind::Structure,
+                "drawing",
+                None,
+                format!("the drawing has {total} points, more than the limit of {}", crate::limits::MAX_DRAWING_POINTS),
+            ));
+        }
+        let mut drawings = Vec::new();
+        for (i, d) in raw.drawing.iter().enumerate() {
+            let key = |f: &str| format!("drawing[{i}].{f}");
+            let names: Vec<&str> = ShapeKind::ALL.iter().map(|k| k.name()).collect();
+            let Some(kind) = ShapeKind::of_name(&d.kind) else {
+                return Err(self.err(
+                    ErrorKind::Structure,
+                    &key("kind"),
+                    Some(&d.kind),
+                    format!("unknown kind of drawing `{}`: expected one of {}", d.kind, names.join(", ")),
+                ));
+            };
+            if !kind.takes(d.points.len()) {
+                let want = match kind {
+                    ShapeKind::Point => "exactly one point",
+                    ShapeKind::Segment => "exactly two points",
+                    ShapeKind::Polyline => "two or more points",
+                };
+                return Err(self.err(
+                    ErrorKind::Structure,
+                    &key("points"),
+                    Some(&format!("{:?}", d.points)),
+                    format!("a {} takes {want}, this one has {}", kind.name(), d.points.len()),
+                ));
+            }
+            let mut points = Vec::with_capacity(d.points.len());
+            for (j, pt) in d.points.iter().enumerate() {
+                let [x, y] = self.pair(pt, &key(&format!("points[{j}]")))?;
+                points.push([
+                    self.expr(x, &key(&format!("points[{j}][0]")), Scope::Config)?,
+                    self.expr(y, &key(&format!("points[{j}][1]")), Scope::Config)?,
+                ]);
+            }
+            drawings.push(Drawing { kind, label: d.label.clone(), points });
+        }
+        Ok(drawings)
     }
 
     /// `[[equilibrium]]`: one parameter-only value per coordinate.

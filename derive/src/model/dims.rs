@@ -185,6 +185,12 @@ pub fn check_model(model: &Model) -> Result<()> {
             }
         }
     }
+    for d in &model.drawings {
+        for pt in &d.points {
+            chk(&pt[0], Dim::LENGTH, "a drawn point")?;
+            chk(&pt[1], Dim::LENGTH, "a drawn point")?;
+        }
+    }
     for o in &model.outputs {
         let d = dim_of(&o.src.expr, &dims).map_err(|m| {
             ModelError::new(ErrorKind::Dimension, &model.file, &o.src.key, Some(&o.src.text), m)

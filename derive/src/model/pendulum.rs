@@ -20,7 +20,7 @@ pub struct PendulumError {
 /// Rod i has mass `m<i>` = 1 kg, length `l<i>` = 1 m, CG at its midpoint and
 /// J = m·l²/12. Without a cart a torque `tau1` acts on rod 1; with a cart
 /// (mass `mc`, coordinate `s` on the rail) a force `f` pushes the cart and
-/// the rods hang from it.
+/// the rods hang from it. The file's `[[drawing]]` draws the rods and the cart.
 pub fn n_link_pendulum(links: usize, cart: bool) -> Result<String, PendulumError> {
     if !(1..=64).contains(&links) {
         return Err(PendulumError { links });
@@ -70,5 +70,23 @@ pub fn n_link_pendulum(links: usize, cart: bool) -> Result<String, PendulumError
     }
     let zeros = vec!["\"0\""; links + usize::from(cart)].join(", ");
     let _ = writeln!(s, "[[equilibrium]]\nname = \"down\"\nq = [{zeros}]\ndescription = \"hanging down (stable)\"");
+    drawing(&mut s, links, cart);
     Ok(s)
+}
+
+/// The `[[drawing]]` of the pendulum: the rods as one polyline from the
+/// pivot (the cart) through the joints to the tip, and the cart as a point.
+fn drawing(s: &mut String, links: usize, cart: bool) {
+    let origin = if cart { "s" } else { "0" };
+    let mut points = vec![format!("[\"{origin}\", \"0\"]")];
+    let (mut px, mut py): (Vec<String>, Vec<String>) = (if cart { vec!["s".into()] } else { vec![] }, vec![]);
+    for i in 1..=links {
+        px.push(format!("l{i}*sin(theta{i})"));
+        py.push(format!("l{i}*cos(theta{i})"));
+        points.push(format!("[\"{}\", \"-{}\"]", px.join(" + "), py.join(" - ")));
+    }
+    let _ = writeln!(s, "\n[[drawing]]\nkind = \"polyline\"\nlabel = \"rods\"\npoints = [{}]", points.join(", "));
+    if cart {
+        let _ = writeln!(s, "\n[[drawing]]\nkind = \"point\"\nlabel = \"cart\"\npoints = [[\"s\", \"0\"]]");
+    }
 }

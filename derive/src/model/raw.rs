@@ -132,6 +132,18 @@ pub struct RawOutput {
     pub description: String,
 }
 
+/// `[[drawing]]`: one primitive of the mechanism's picture, its points as
+/// `[x, y]` expressions of the coordinates, parameters and definitions, m.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDrawing {
+    /// `"point"`, `"segment"` or `"polyline"`.
+    pub kind: String,
+    pub points: Vec<Vec<String>>,
+    #[serde(default)]
+    pub label: String,
+}
+
 /// `[[equilibrium]]`: a named point of interest (q, with q̇ = 0 and u = 0).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -181,6 +193,8 @@ pub struct RawModel {
     #[serde(default)]
     pub output: Vec<RawOutput>,
     #[serde(default)]
+    pub drawing: Vec<RawDrawing>,
+    #[serde(default)]
     pub equilibrium: Vec<RawEquilibrium>,
     #[serde(default)]
     pub requirement: Vec<RawRequirement>,
@@ -200,6 +214,7 @@ pub(super) fn sanitized(mut raw: RawModel) -> RawModel {
     raw.input.iter_mut().for_each(|x| fix(&mut x.description));
     raw.output.iter_mut().for_each(|x| fix(&mut x.description));
     raw.equilibrium.iter_mut().for_each(|x| fix(&mut x.description));
+    raw.drawing.iter_mut().for_each(|x| fix(&mut x.label));
     raw.requirement.iter_mut().for_each(|x| fix(&mut x.message));
     raw
 }

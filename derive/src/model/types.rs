@@ -101,6 +101,16 @@ pub struct Output {
     pub is_derivative: bool,
 }
 
+/// One primitive of the mechanism's drawing (`[[drawing]]`).
+#[derive(Debug, Clone)]
+pub struct Drawing {
+    pub kind: lagrangen_runtime::ShapeKind,
+    /// Free text (made inert), may be empty.
+    pub label: String,
+    /// The points `[x, y]`, m, in coordinates, parameters and definitions.
+    pub points: Vec<[Src; 2]>,
+}
+
 #[derive(Debug, Clone)]
 pub struct Equilibrium {
     pub name: String,
@@ -132,6 +142,8 @@ pub struct Model {
     pub rayleigh: Option<Src>,
     pub inputs: Vec<Input>,
     pub outputs: Vec<Output>,
+    /// The declared drawing, in the file's order (empty: none declared).
+    pub drawings: Vec<Drawing>,
     pub equilibria: Vec<Equilibrium>,
     pub requirements: Vec<Requirement>,
 }

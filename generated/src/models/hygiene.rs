@@ -1175,6 +1175,40 @@ pub mod outputs {
         q_dot * x_dot
     }
 }
+/// The shapes of the mechanism's drawing, in the order of [`drawing`]'s points.
+pub const SHAPES: [_rt::Shape<'static>; 3] = [
+    _rt::Shape { kind: _rt::ShapeKind::Point, label: "nq", points: 1 },
+    _rt::Shape { kind: _rt::ShapeKind::Point, label: "nx", points: 1 },
+    _rt::Shape { kind: _rt::ShapeKind::Point, label: "model", points: 1 },
+];
+/// The number of points of the drawing (the sum of the shapes' points).
+pub const DRAWING_LEN: usize = 3;
+/// The drawing at q, in m in the model's plane: the points of every shape of [`SHAPES`] in turn, as `[x0, y0, x1, y1, …]` (the model file declares no `[[drawing]]`: a point at each body's centre of gravity). Shapes: `nq` (point, point 0), `nx` (point, point 1), `model` (point, point 2).
+///
+/// Operation count: 5 adds/subs, 10 muls, 0 divs, 0 sqrts, 2 trig/transcendental calls.
+pub fn drawing(q: &[f64; NQ], p: &Params) -> [f64; 2 * DRAWING_LEN] {
+    let (_q, _p) = (q, p);
+    let c0 = _p.c0;
+    let c1 = _p.c1;
+    let q = _q[1];
+    let t2 = _p.t2;
+    let t3 = _p.t3;
+    let x = _q[0];
+    let (_s0, _c0) = _m::sin_cos(x);
+    let _t1 = c0 * t2;
+    let _t2 = _s0 * _t1;
+    let _t3 = -(_t1 * _c0);
+    let _t4 = x + q;
+    let (_s5, _c5) = _m::sin_cos(_t4);
+    let _t6 = c1 * t3;
+    let _t7 = t2 * _s0;
+    let _t8 = _s5 * _t6 + _t7;
+    let _t9 = t2 * _c0;
+    let _t10 = -(_t6 * _c5 + _t9);
+    let _t11 = _t7 + t3 * _s5;
+    let _t12 = -(_t9 + t3 * _c5);
+    [_t2, _t3, _t8, _t10, _t11, _t12]
+}
 /// The model file's named definitions (such as β) as functions, so
 /// that the formulas in the docs that mention them can be followed.
 pub mod definitions {
@@ -1357,5 +1391,21 @@ impl _rt::Mechanism for Model {
         _rt::slices::store(am.as_flattened(), a, "a");
         _rt::slices::store(bm.as_flattened(), b, "b");
         Ok(())
+    }
+    #[inline]
+    fn shape_count(&self) -> usize {
+        SHAPES.len()
+    }
+    #[inline]
+    fn shape(&self, i: usize) -> Option<_rt::Shape<'_>> {
+        SHAPES.get(i).copied()
+    }
+    #[inline]
+    fn drawing_len(&self) -> usize {
+        DRAWING_LEN
+    }
+    #[inline]
+    fn drawing(&self, q: &[f64], p: &Params, out: &mut [f64]) {
+        _rt::slices::store(&drawing(_rt::slices::array(q, "q"), p), out, "out");
     }
 }
