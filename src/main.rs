@@ -533,7 +533,7 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
     let mut setup: Vec<String> = sets.iter().map(|s| format!("--set {s}")).collect();
     setup.extend(x0.iter().map(|s| format!("--x0 {s}")));
     setup.extend(inputs.iter().map(|s| format!("--input {s}")));
-    let written = sim::write(&rt, &traj, &opts, &setup, out)?;
+    let written = sim::write(&rt, &p, &traj, &opts, &setup, out)?;
     println!("model {}: {} samples, {} right-hand sides; energy {:.9e} J to {:.9e} J, relative drift {:.3e}", rt.name(), traj.t.len(), traj.stats.rhs_evals, traj.energy[0], traj.energy[traj.energy.len() - 1], traj.energy_drift());
     for f in &written.files {
         eprintln!("wrote {}", f.display());

@@ -28,7 +28,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("lagrangen-numerics", &["lagrangen-syntax"]),
     // The FMI layer: compiled into FMU binaries, so it reaches no symbolica.
     ("lagrangen-fmi", &["lagrangen-runtime", "lagrangen-numerics"]),
-    ("lagrangen-plot", &[]),
+    // The animation reads a mechanism's drawing through the trait.
+    ("lagrangen-plot", &["lagrangen-runtime"]),
     ("lagrangen-report", &[]),
     ("lagrangen-study", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-runtime"]),
     ("lagrangen-paper", &["lagrangen-numerics", "lagrangen-plot", "lagrangen-report", "lagrangen-runtime"]),

@@ -9,6 +9,10 @@
 //!   [`write_svg_and_png`] writes both files.
 //! * [`Heatmap`] is a 2-D grid drawn as a colour map; [`render_heatmap_svg`],
 //!   [`render_heatmap_png`] and [`write_heatmap_svg_and_png`] do the same for it.
+//! * [`Animation`] is a mechanism's drawing at a sequence of times:
+//!   [`animation_svg`] (CSS-animated SVG, no script), [`animation_html`] (the
+//!   same with a pause checkbox, to inline into a report) and
+//!   [`animation_strip_png`] (frames side by side, for print).
 //!
 //! # Data checks
 //! Every input is checked before anything is drawn or written, and bad input is
@@ -41,17 +45,21 @@
 //! spaces letters unevenly). The SVG carries `<text>` elements with
 //! `font-family="sans-serif"`, which the viewer renders with its own font.
 
+mod animation;
 mod axis;
 mod error;
 mod figure;
 mod font;
 mod heatmap;
 mod legend;
+mod motion;
 mod panel;
 mod png_backend;
 mod render;
 mod style;
 
+pub use animation::{Animation, MAX_FRAMES, Stroke, animation_html, animation_strip_png, animation_svg, write_animation};
+pub use motion::{DEFAULT_FRAMES, mechanism_animation};
 pub use error::PlotError;
 pub use figure::{Figure, LineStyle, Panel, Series};
 pub use heatmap::Heatmap;

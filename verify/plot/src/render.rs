@@ -103,7 +103,7 @@ fn svg_of<D: Drawable>(item: &D) -> Result<String, PlotError> {
 }
 
 /// The checked item drawn on a white RGB bitmap, as the bytes of a PNG file.
-fn png_of<D: Drawable>(item: &D) -> Result<Vec<u8>, PlotError> {
+pub(crate) fn png_of<D: Drawable>(item: &D) -> Result<Vec<u8>, PlotError> {
     check_size(item.size())?;
     item.validate()?;
     ensure_font()?;
@@ -137,7 +137,7 @@ fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, PlotError> {
 }
 
 /// Writes `bytes` to `path`, creating missing parent folders.
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), PlotError> {
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), PlotError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
             path: dir.to_path_buf(),

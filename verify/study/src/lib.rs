@@ -3,7 +3,8 @@
 //!
 //! - [`simulate`]: a trajectory under inputs that are functions of time,
 //!   its outputs, energy and power balance, written as CSV with units,
-//!   SVG/PNG figures and a report (`lagrangen simulate`).
+//!   SVG/PNG figures and a report (`lagrangen simulate`), with the
+//!   mechanism in motion ([`motion`]: an animated SVG and a strip of frames).
 //! - [`lqr`]: the LQR design at a named equilibrium, the nonlinear closed
 //!   loop from a perturbed state or tracking a reference, and Monte Carlo
 //!   robustness over perturbed plants (`lagrangen lqr`).
@@ -12,6 +13,7 @@
 
 mod error;
 pub mod lqr;
+pub mod motion;
 pub mod simulate;
 
 pub use error::StudyError;

@@ -198,10 +198,12 @@ pub struct Written {
 }
 
 /// Writes the trajectory (CSV with units), the outputs, the energy and the
-/// power balance, figures (SVG and PNG) and a short report (md and html)
-/// into `out`.
-pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setup: &[String], out: &Path) -> Result<Written, StudyError> {
-    let mut files = Vec::new();
+/// power balance, figures (SVG and PNG), the mechanism in motion (with the
+/// parameters `p` of the simulation, [`crate::motion`]) and a short report
+/// (md and html) into `out`.
+pub fn write<M: Mechanism>(model: &M, p: &M::Params, traj: &Trajectory, opts: &SimOptions, setup: &[String], out: &Path) -> Result<Written, StudyError> {
+    let motion = crate::motion::write(model, p, traj, out)?;
+    let mut files: Vec<PathBuf> = motion.as_ref().map(|m| m.files.clone()).unwrap_or_default();
     let mut put = |name: &str, bytes: &[u8]| -> Result<(), StudyError> {
         let path = out.join(name);
         std::fs::write(&path, bytes).map_err(|source| StudyError::Write { path: path.clone(), source })?;
@@ -271,6 +273,9 @@ pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setu
     let _ = writeln!(md, "| relative energy drift max\\|E − E(0)\\|/\\|E(0)\\| | {drift:.3e} |");
     let _ = writeln!(md, "\nThe drift measures the integration error only without inputs and damping (b = 0, u = 0).\n");
     let _ = writeln!(md, "![simulation](simulation.svg)\n\nFiles: `trajectory.csv` (t, x = [q, q̇], u), `outputs.csv`, `energy.csv` (E, input power, dE/dt, dissipated power), `simulation.svg`, `simulation.png`.");
+    if motion.is_some() {
+        let _ = writeln!(md, "\n## The mechanism in motion\n\n![animation](animation.svg)\n\nFrames for print: `animation.png`.");
+    }
     put("report.md", md.as_bytes())?;
     let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
     let rows: String = md
@@ -284,9 +289,10 @@ pub fn write<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setu
     let html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Simulation of {name}</title>\
          <style>body{{font-family:sans-serif;max-width:1040px;margin:auto}}td,th{{text-align:left;padding:2px 8px}}img,svg{{max-width:100%;height:auto}}</style></head>\
-         <body><h1>Simulation of <code>{name}</code></h1><table>{rows}</table><p>The drift measures the integration error only without inputs and damping.</p>{svg}</body></html>\n",
+         <body><h1>Simulation of <code>{name}</code></h1><table>{rows}</table><p>The drift measures the integration error only without inputs and damping.</p>{svg}{motion}</body></html>\n",
         name = esc(model.name()),
-        svg = svg.trim_start_matches(|c| c != '<').trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>")
+        svg = svg.trim_start_matches(|c| c != '<').trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>"),
+        motion = motion.as_ref().map(|m| format!("<h2>The mechanism in motion</h2>{}", m.html)).unwrap_or_default()
     );
     put("report.html", html.as_bytes())?;
     Ok(Written { files })
