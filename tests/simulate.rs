@@ -155,3 +155,35 @@ fn bad_flags_name_the_flag_and_the_value() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn simulate_writes_the_mechanism_in_motion_where_the_trajectory_puts_it() {
+    let out = tmp("motion");
+    let o = lagrangen(&["simulate", "models/double_pendulum.toml", "--x0", "theta1=2,theta2=-1", "--t-end", "3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The rod lengths from the model file, read as TOML here.
+    let raw: toml::Value = toml::from_str(&std::fs::read_to_string("models/double_pendulum.toml").unwrap()).unwrap();
+    let param = |n: &str| raw["parameter"].as_array().unwrap().iter().find(|p| p["name"].as_str() == Some(n)).unwrap()["value"].as_float().unwrap();
+    let (l1, l2) = (param("l1"), param("l2"));
+    let (_, rows) = csv(&out.join("trajectory.csv"));
+    let svg = std::fs::read_to_string(out.join("animation.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).expect("animation.svg parses");
+    let frames: Vec<_> = doc.descendants().filter(|n| n.attribute("class") == Some("anim-f")).collect();
+    assert!(frames.len() >= 200, "{} frames", frames.len());
+    for f in &frames {
+        let label = f.descendants().find(|n| n.has_tag_name("text")).unwrap().text().unwrap();
+        let t: f64 = label.trim_start_matches("t = ").trim_end_matches(" s").parse().unwrap();
+        let row = rows.iter().find(|r| (r[0] - t).abs() < 5e-4).unwrap_or_else(|| panic!("no sample at {t} s"));
+        let (a, b) = (row[1], row[2]);
+        let want = [0.0, 0.0, l1 * a.sin(), -l1 * a.cos(), l1 * a.sin() + l2 * b.sin(), -l1 * a.cos() - l2 * b.cos()];
+        let pts: Vec<f64> = f.descendants().find(|n| n.has_tag_name("polyline")).unwrap().attribute("points").unwrap().split([' ', ',']).map(|v| v.parse().unwrap()).collect();
+        assert_eq!(pts.len(), 6);
+        for (g, w) in pts.iter().zip(want) {
+            assert!((g - w).abs() <= 6e-8, "at {t} s: drawn {pts:?}, by hand {want:?}");
+        }
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<input type=\"checkbox\" id=\"anim-pause\">") && html.contains("class=\"anim-f\""), "report.html does not inline the animation");
+    assert!(!html.contains("<script"));
+    assert!(out.join("animation.png").is_file());
+}

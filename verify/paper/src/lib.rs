@@ -393,7 +393,7 @@ pub fn run<M: Engine>(engine: &M, opts: &Options<M::Params>) -> Result<Outcome, 
             progress.say("writing figures, CSV files and the report");
             let t = Instant::now();
             let mut results = results;
-            report::write_all(&mut out, &mut results, t).map_err(|e| PaperError { message: e.to_string(), files: out.files.clone() })?;
+            report::write_all(engine, &mut out, &mut results, t).map_err(|e| PaperError { message: e.to_string(), files: out.files.clone() })?;
             progress.say(&format!("done: {} files in {}", out.files.len(), opts.out.display()));
             Ok(Outcome { checks: results.checks.clone(), files: out.files.clone(), summary: report::summary(&results) })
         }

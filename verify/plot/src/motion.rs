@@ -19,7 +19,7 @@ pub const DEFAULT_FRAMES: usize = 250;
 ///
 /// # Errors
 /// A model without a drawing, or `t` and `x` of different lengths or empty.
-pub fn mechanism_animation<M: Mechanism>(model: &M, p: &M::Params, t: &[f64], x: &[Vec<f64>], title: &str, frames: usize) -> Result<Animation, PlotError> {
+pub fn mechanism_animation<M: Mechanism, X: AsRef<[f64]>>(model: &M, p: &M::Params, t: &[f64], x: &[X], title: &str, frames: usize) -> Result<Animation, PlotError> {
     let strokes: Vec<Stroke> = (0..model.shape_count())
         .filter_map(|i| model.shape(i))
         .map(|s| Stroke { kind: s.kind, label: s.label.to_string(), points: s.points })
@@ -31,8 +31,8 @@ pub fn mechanism_animation<M: Mechanism>(model: &M, p: &M::Params, t: &[f64], x:
         return Err(invalid(format!("{} times for {} states", t.len(), x.len())));
     }
     let n = model.nq();
-    if let Some(k) = x.iter().position(|r| r.len() < n) {
-        return Err(invalid(format!("state {k} has {} entries, the model has {n} coordinates", x[k].len())));
+    if let Some(k) = x.iter().position(|r| r.as_ref().len() < n) {
+        return Err(invalid(format!("state {k} has {} entries, the model has {n} coordinates", x[k].as_ref().len())));
     }
     let frames = frames.clamp(1, t.len());
     let picks: Vec<usize> = (0..frames).map(|i| if frames == 1 { 0 } else { i * (t.len() - 1) / (frames - 1) }).collect();
@@ -40,7 +40,7 @@ pub fn mechanism_animation<M: Mechanism>(model: &M, p: &M::Params, t: &[f64], x:
     let frames: Vec<Vec<[f64; 2]>> = picks
         .iter()
         .map(|&k| {
-            model.drawing(&x[k][..n], p, &mut out);
+            model.drawing(&x[k].as_ref()[..n], p, &mut out);
             out.chunks(2).map(|c| [c[0], c[1]]).collect()
         })
         .collect();

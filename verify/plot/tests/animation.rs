@@ -187,5 +187,5 @@ fn bad_animations_are_errors() {
     a.strokes[0].label = "<b>&".into();
     assert!(animation_svg(&a, "anim").unwrap().contains("&lt;b&gt;&amp;"), "labels are escaped");
     let m = lagrangen_generated::slider_crank::Model;
-    assert!(mechanism_animation(&m, &m.default_params(), &[0.0], &[], "", 10).is_err());
+    assert!(mechanism_animation(&m, &m.default_params(), &[0.0], &Vec::<Vec<f64>>::new(), "", 10).is_err());
 }

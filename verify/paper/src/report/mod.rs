@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use askama::Template;
-use lagrangen_runtime::Parameters;
+use lagrangen_runtime::{Mechanism, Parameters};
 use lagrangen_plot::{Figure, Heatmap};
 
 use crate::Results;
@@ -16,6 +16,7 @@ use crate::sim::GasMode;
 
 mod figures;
 mod json;
+pub mod motion;
 mod view;
 
 pub use json::summary;
@@ -86,7 +87,7 @@ impl Out {
         Ok(Out { dir: dir.to_path_buf(), files: Vec::new() })
     }
 
-    fn record(&mut self, p: PathBuf) {
+    pub(crate) fn record(&mut self, p: PathBuf) {
         if !self.files.contains(&p) {
             self.files.push(p);
         }
@@ -150,12 +151,14 @@ pub fn file_key(name: &str) -> String {
 #[template(path = "report.html")]
 struct HtmlReport<'a> {
     v: &'a View,
+    motion: &'a [motion::MotionView],
 }
 
 #[derive(Template)]
 #[template(path = "report.md", escape = "none")]
 struct MdReport<'a> {
     v: &'a View,
+    motion: &'a [motion::MotionView],
 }
 
 fn f(v: f64, p: usize) -> String {
@@ -179,17 +182,18 @@ fn gas_label(g: GasMode) -> &'static str {
 }
 
 /// Writes every output file and the two reports: the trajectories, the
-/// figures with their data files, `results.json`, `report.md` and
-/// `report.html`.
+/// figures with their data files, the mechanism in motion (the drawing of
+/// `m`, [`motion`]), `results.json`, `report.md` and `report.html`.
 ///
 /// # Errors
 /// The first file that cannot be written or figure that cannot be drawn.
-pub fn write_all<P: Parameters>(out: &mut Out, r: &mut Results<P>, t_start: Instant) -> Result<(), ReportError> {
+pub fn write_all<M: Mechanism<Params: Parameters>>(m: &M, out: &mut Out, r: &mut Results<M::Params>, t_start: Instant) -> Result<(), ReportError> {
     figures::trajectories(out, r)?;
     let mut figs = vec![figures::fig4(out, r)?];
     figs.extend(figures::closed_loops(out, r)?);
     figs.extend(figures::sweep(out, r)?);
     figures::stiffness_csv(out, r)?;
+    let motion = motion::animations(m, out, r)?;
     r.timings.push(("figures and CSV files".into(), t_start.elapsed()));
     out.text("results.json", &(serde_json::to_string_pretty(&json::results_json(r))? + "\n"))?;
     // The reports list themselves among the files.
@@ -200,9 +204,9 @@ pub fn write_all<P: Parameters>(out: &mut Out, r: &mut Results<P>, t_start: Inst
         }
     }
     let view = view::build(r, figs, files);
-    let md = MdReport { v: &view }.render().map_err(|e| ReportError::Template { file: "report.md", message: e.to_string() })?;
+    let md = MdReport { v: &view, motion: &motion }.render().map_err(|e| ReportError::Template { file: "report.md", message: e.to_string() })?;
     out.text("report.md", &md)?;
-    let html = HtmlReport { v: &view }.render().map_err(|e| ReportError::Template { file: "report.html", message: e.to_string() })?;
+    let html = HtmlReport { v: &view, motion: &motion }.render().map_err(|e| ReportError::Template { file: "report.html", message: e.to_string() })?;
     out.text("report.html", &html)
 }
 
