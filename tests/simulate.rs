@@ -183,7 +183,7 @@ fn simulate_writes_the_mechanism_in_motion_where_the_trajectory_puts_it() {
         }
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("<input type=\"checkbox\" id=\"anim-pause\">") && html.contains("class=\"anim-f\""), "report.html does not inline the animation");
+    assert!(html.contains("<input type=\"checkbox\" id=\"anim-pause\"/>") && html.contains("class=\"anim-f\""), "report.html does not inline the animation");
     assert!(!html.contains("<script"));
     assert!(out.join("animation.png").is_file());
 }

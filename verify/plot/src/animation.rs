@@ -268,7 +268,7 @@ pub fn animation_html(a: &Animation, id: &str) -> Result<String, PlotError> {
     let svg = svg_element(a, id)?;
     Ok(format!(
         "<div class=\"animation\"><style>#{id}-pause:checked ~ svg .{id}-f {{ animation-play-state: paused; }}</style>\
-         <input type=\"checkbox\" id=\"{id}-pause\"><label for=\"{id}-pause\"> pause</label><br>{svg}</div>"
+         <input type=\"checkbox\" id=\"{id}-pause\"/><label for=\"{id}-pause\"> pause</label><br/>{svg}</div>"
     ))
 }
 

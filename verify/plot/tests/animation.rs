@@ -72,7 +72,8 @@ fn every_frame_draws_the_crank_pin_and_the_piston_where_the_kinematics_put_them(
     }
     // The same numbers in the HTML block, with its pause checkbox.
     let html = animation_html(&a, "anim").unwrap();
-    assert!(html.contains(r#"<input type="checkbox" id="anim-pause">"#) && html.contains("animation-play-state: paused"));
+    assert!(html.contains(r#"<input type="checkbox" id="anim-pause"/>"#) && html.contains("animation-play-state: paused"));
+    roxmltree::Document::parse(&html).expect("the block is well-formed XML, for polyglot XHTML reports");
     assert!(html.contains(&svg[svg.find("<svg").unwrap()..svg.len() - 1]), "the block inlines the same SVG");
     assert!(!svg.contains("<script"), "no script");
 }
