@@ -3,7 +3,8 @@
 //! Emits optimized, dependency-free Rust for derived equations of motion:
 //! one module per model with `Params`, `rhs`, `jacobian_x`, `jacobian_u`,
 //! `rhs_and_jacobians`, `mass_matrix`, `energy`, `equilibrium_<e>` and
-//! `linearize_<e>`, the `outputs` and `definitions` submodules, and `Model`,
+//! `linearize_<e>`, the drawing (`SHAPES`, `DRAWING_LEN`, `drawing(q, p)`),
+//! the `outputs` and `definitions` submodules, and `Model`,
 //! which implements the `Mechanism` trait of the `lagrangen-runtime` crate
 //! (every generated module depends on it, as prost's output depends on
 //! `prost`). Code is built as tokens (proc-macro2 + quote) and printed

@@ -1,9 +1,9 @@
 //! Assembles the generated module of one model: sizes and names, `Params`,
-//! the free functions on fixed-size arrays, the `outputs` and `definitions`
+//! the free functions on fixed-size arrays, the drawing, the `outputs` and `definitions`
 //! submodules, and `Model`, which implements the `Mechanism` trait
 //! ([`crate::mechanism`]).
 //!
-//! Names at module level are fixed (`rhs`, `Params`, `NQ`, …), prefixed by
+//! Names at module level are fixed (`rhs`, `Params`, `NQ`, `SHAPES`, `drawing`, …), prefixed by
 //! kind (`linearize_<equilibrium>`, `equilibrium_<equilibrium>`), or
 //! underscored (`_REQUIREMENTS`); the names of outputs and definitions live
 //! in their own submodules. So no model name can produce a second item of
