@@ -294,34 +294,54 @@ impl<'a> Strip<'a> {
     }
 }
 
+/// The height of the strip's legend row, px.
+const STRIP_LEGEND_H: u32 = 30;
+
 impl Drawable for Strip<'_> {
     fn size(&self) -> (u32, u32) {
         let rows = self.picks.len().div_ceil(self.cols);
         let title = if self.a.title.is_empty() { 0 } else { 40 };
-        (self.cell.0 * self.cols as u32, self.cell.1 * rows as u32 + title)
+        (self.cell.0 * self.cols as u32, self.cell.1 * rows as u32 + title + STRIP_LEGEND_H)
     }
     fn validate(&self) -> Result<(), PlotError> {
         self.a.validate()
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         let page = titled_page(root, &self.a.title)?;
+        let (_, h) = page.dim_in_pixel();
+        let (frames, legend) = page.split_vertically(h.saturating_sub(STRIP_LEGEND_H));
         let rows = self.picks.len().div_ceil(self.cols);
-        let cells = page.split_evenly((rows, self.cols));
+        let cells = frames.split_evenly((rows, self.cols));
+        let v = View::of(self.a, 300.0, f64::from(self.cell.1) - 50.0, 10.0, 28.0);
+        let corner = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
         for (cell, &k) in cells.iter().zip(&self.picks) {
-            let v = View::of(self.a, 300.0, f64::from(self.cell.1) - 50.0, 10.0, 28.0);
             cell.draw(&Text::new(time_label(self.a.times[k]), (12, 6), (FONT, 15))).map_err(render_err)?;
+            let frame_box = [corner(v.left, v.top), corner(v.left + v.w, v.top + v.h)];
+            cell.draw(&Rectangle::new(frame_box, RGBColor(0xdd, 0xdd, 0xdd).stroke_width(1))).map_err(render_err)?;
             let pts = &self.a.frames[k];
             let mut at = 0;
             for (i, s) in self.a.strokes.iter().enumerate() {
                 let (r, g, b) = series_colour(i);
                 let c = RGBColor(r, g, b);
-                let p: Vec<(i32, i32)> = pts[at..at + s.points].iter().map(|&q| v.px(q)).map(|(x, y)| (x.round() as i32, y.round() as i32)).collect();
+                let p: Vec<(i32, i32)> = pts[at..at + s.points].iter().map(|&q| v.px(q)).map(|(x, y)| corner(x, y)).collect();
                 at += s.points;
                 match s.kind {
                     ShapeKind::Point => cell.draw(&Circle::new(p[0], DOT_PX as i32, c.filled())).map_err(render_err)?,
                     _ => cell.draw(&PathElement::new(p, c.stroke_width(STROKE_PX as u32))).map_err(render_err)?,
                 }
             }
+        }
+        // The legend: each labelled stroke's mark and label.
+        let mut x = 12i32;
+        for (i, st) in self.a.strokes.iter().enumerate().filter(|(_, st)| !st.label.is_empty()) {
+            let (r, g, b) = series_colour(i);
+            let c = RGBColor(r, g, b);
+            match st.kind {
+                ShapeKind::Point => legend.draw(&Circle::new((x + 9, 12), DOT_PX as i32, c.filled())).map_err(render_err)?,
+                _ => legend.draw(&PathElement::new(vec![(x, 12), (x + 18, 12)], c.stroke_width(STROKE_PX as u32))).map_err(render_err)?,
+            }
+            legend.draw(&Text::new(st.label.clone(), (x + 24, 4), (FONT, 14))).map_err(render_err)?;
+            x += 24 + 8 * st.label.chars().count() as i32 + 18;
         }
         Ok(())
     }
