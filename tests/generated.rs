@@ -304,7 +304,15 @@ macro_rules! trait_equals_free_functions {
             m.mass_matrix(&x[..g::NQ], &p, &mut mm);
             assert_eq!(&mm[..], g::mass_matrix(&qa, &p).as_flattened(), "{}: mass_matrix", stringify!($m));
             assert_eq!(m.energy(x, &p), g::energy(&xa, &p), "{}: energy", stringify!($m));
+            let mut dr = vec![0.0; 2 * m.drawing_len()];
+            m.drawing(&x[..g::NQ], &p, &mut dr);
+            assert_eq!(&dr[..], &g::drawing(&qa, &p)[..], "{}: drawing", stringify!($m));
         }
+        assert_eq!((m.shape_count(), m.drawing_len()), (g::SHAPES.len(), g::DRAWING_LEN));
+        for (i, s) in g::SHAPES.iter().enumerate() {
+            assert_eq!(m.shape(i), Some(*s));
+        }
+        assert_eq!(m.shape(g::SHAPES.len()), None);
         assert_eq!((m.nq(), m.nx(), m.nu()), (g::NQ, g::NX, g::NU));
         assert_eq!((g::Model::NQ, g::Model::NX, g::Model::NU), (g::NQ, g::NX, g::NU));
         for (kind, table) in [(Kind::Coordinate, &g::COORDINATES[..]), (Kind::State, &g::STATES[..]), (Kind::Input, &g::INPUTS[..]), (Kind::Parameter, &g::PARAMETERS[..]), (Kind::Output, &g::OUTPUTS[..]), (Kind::Equilibrium, &g::EQUILIBRIA[..])] {
@@ -477,7 +485,7 @@ fn hygiene_twin_is_the_renamed_hygiene_model() {
 
 /// Every value the hygiene model or its twin computes at state x, input u,
 /// in one list: f, ∂f/∂x, ∂f/∂u (from `rhs_and_jacobians`), M, `rhs`,
-/// E, the outputs by index, then `extra` (free functions by name).
+/// E, the outputs by index, the drawing, then `extra` (free functions by name).
 fn all_values<M: Mechanism>(m: &M, x: &[f64], u: &[f64], p: &M::Params, extra: &[f64]) -> Vec<f64> {
     let (nq, nx, nu) = (m.nq(), m.nx(), m.nu());
     let (mut f, mut jx, mut ju, mut mm, mut g) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu], vec![0.0; nq * nq], vec![0.0; nx]);
@@ -487,6 +495,9 @@ fn all_values<M: Mechanism>(m: &M, x: &[f64], u: &[f64], p: &M::Params, extra: &
     let mut v = [f, jx, ju, mm, g].concat();
     v.push(m.energy(x, p));
     v.extend((0..m.count(Kind::Output)).map(|i| m.output(i, x, p).unwrap()));
+    let mut dr = vec![0.0; 2 * m.drawing_len()];
+    m.drawing(&x[..nq], p, &mut dr);
+    v.extend(dr);
     v.extend(extra);
     v
 }
