@@ -30,6 +30,15 @@ pub enum ConventionArg {
     Acceleration,
 }
 
+/// The control law (`--law`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LawArg {
+    /// u = −K·(x − x_ref).
+    Lqr,
+    /// The inverse dynamics along the reference plus the LQR feedback.
+    Feedforward,
+}
+
 /// What `lagrangen controller` was asked for.
 pub struct Options<'a> {
     pub model: &'a Path,
@@ -40,6 +49,7 @@ pub struct Options<'a> {
     pub sets: &'a [String],
     pub limits: &'a [String],
     pub convention: ConventionArg,
+    pub law: LawArg,
     pub crate_dir: &'a Path,
     pub crate_name: Option<&'a str>,
 }
@@ -76,25 +86,9 @@ fn limits(rt: &RuntimeModel, controlled: &[usize], given: &[String]) -> Result<V
 /// [0; I], after checking that the controlled inputs are one generalized
 /// force per coordinate (B_q = M·∂q̈/∂u = I at x*).
 fn acceleration_design(rt: &RuntimeModel, p: &<RuntimeModel as Mechanism>::Params, at: &str, controlled: &[usize], q: DMatrix<f64>, r: DMatrix<f64>) -> Result<lqr::Design, crate::Error> {
-    let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
+    let (n, nx) = (rt.nq(), rt.nx());
     let base = lqr::design(rt, p, at, controlled, q.clone(), r.clone()).map_err(|e| format!("--at {at}: {e}"))?;
-    if controlled.len() != n {
-        return Err(format!("--convention acceleration: the controlled inputs must be one generalized force per coordinate ({n}), found {}", controlled.len()).into());
-    }
-    let mut m = vec![0.0; n * n];
-    rt.mass_matrix(&base.x_eq[..n], p, &mut m);
-    let (mut a, mut b) = (vec![0.0; nx * nx], vec![0.0; nx * nu]);
-    rt.linearize(at, p, &mut a, &mut b).map_err(|_| format!("--at {at}: no such equilibrium"))?;
-    // B_q = M·(rows n.. of B) for the controlled inputs must be the identity.
-    for i in 0..n {
-        for (j, &c) in controlled.iter().enumerate() {
-            let bq: f64 = (0..n).map(|k| m[i * n + k] * b[(n + k) * nu + c]).sum();
-            let want = if i == j { 1.0 } else { 0.0 };
-            if (bq - want).abs() > 1e-9 {
-                return Err(format!("--convention acceleration: input `{}` is not the generalized force of coordinate {} (B_q[{i}][{j}] = {bq:.6e})", rt.variable(Kind::Input, c).map_or("?", |v| v.name), i + 1).into());
-            }
-        }
-    }
+    generalized_forces(rt, p, at, &base.x_eq, controlled, "--convention acceleration")?;
     let a = base.a.clone();
     let bacc = DMatrix::from_fn(nx, n, |i, j| if i == n + j { 1.0 } else { 0.0 });
     let rank = riccati::controllability_rank(&a, &bacc, 1e-9);
@@ -121,11 +115,36 @@ fn command_line(o: &Options) -> String {
     for l in o.limits {
         c += &format!(" --limit {l}");
     }
-    c += &format!(" --convention {} --crate {}", format!("{:?}", o.convention).to_lowercase(), o.crate_dir.display());
+    c += &format!(" --convention {} --law {} --crate {}", format!("{:?}", o.convention).to_lowercase(), format!("{:?}", o.law).to_lowercase(), o.crate_dir.display());
     if let Some(n) = o.crate_name {
         c += &format!(" --crate-name {n}");
     }
     c
+}
+
+/// Checks that the controlled inputs are one generalized force per
+/// coordinate, in coordinate order: B_q = M·∂q̈/∂u = I at x* (what the
+/// acceleration convention and the feedforward assume); `flag` names the
+/// option that needs it.
+fn generalized_forces(rt: &RuntimeModel, p: &<RuntimeModel as Mechanism>::Params, at: &str, x_eq: &[f64], controlled: &[usize], flag: &str) -> Result<(), crate::Error> {
+    let (n, nx, nu) = (rt.nq(), rt.nx(), rt.nu());
+    if controlled.len() != n {
+        return Err(format!("{flag}: the controlled inputs must be one generalized force per coordinate ({n}), found {}", controlled.len()).into());
+    }
+    let mut m = vec![0.0; n * n];
+    rt.mass_matrix(&x_eq[..n], p, &mut m);
+    let (mut a, mut b) = (vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    rt.linearize(at, p, &mut a, &mut b).map_err(|_| format!("--at {at}: no such equilibrium"))?;
+    for i in 0..n {
+        for (j, &c) in controlled.iter().enumerate() {
+            let bq: f64 = (0..n).map(|k| m[i * n + k] * b[(n + k) * nu + c]).sum();
+            let want = if i == j { 1.0 } else { 0.0 };
+            if (bq - want).abs() > 1e-9 {
+                return Err(format!("{flag}: input `{}` is not the generalized force of coordinate {} (B_q[{i}][{j}] = {bq:.6e})", rt.variable(Kind::Input, c).map_or("?", |v| v.name), i + 1).into());
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `lagrangen controller`.
@@ -158,6 +177,9 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         ConventionArg::Input => lqr::design(&rt, &p, o.at, &controlled, q, r).map_err(|e| format!("--at {}: {e}", o.at))?,
         ConventionArg::Acceleration => acceleration_design(&rt, &p, o.at, &controlled, q, r)?,
     };
+    if o.law == LawArg::Feedforward {
+        generalized_forces(&rt, &p, o.at, &design.x_eq, &controlled, "--law feedforward")?;
+    }
     crate::out_dir::claim(o.crate_dir)?;
     let command = command_line(o);
     let model_pkg = format!("{package}-model");
@@ -182,6 +204,7 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         design_params: names(Kind::Parameter).into_iter().filter_map(|n| p.get(&n).map(|v| (n, v))).collect(),
         poles: design.lqr.closed_loop_poles.iter().map(|c| (c.re, c.im)).collect(),
         runtime_path: source_tree().join("runtime").to_string_lossy().replace('\\', "/"),
+        feedforward: o.law == LawArg::Feedforward,
     };
     let write = |rel: &str, text: &str| -> Result<(), crate::Error> {
         let path = o.crate_dir.join(rel);
@@ -199,6 +222,7 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         "model": name,
         "at": o.at,
         "convention": format!("{:?}", o.convention).to_lowercase(),
+        "law": format!("{:?}", o.law).to_lowercase(),
         "states": spec.states,
         "controlled_inputs": controlled.iter().map(|&i| spec.inputs[i].clone()).collect::<Vec<_>>(),
         "k": spec.k,

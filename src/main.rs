@@ -326,6 +326,11 @@ enum Command {
         /// (the paper's B = [0, 1]ᵀ).
         #[arg(long, value_enum, default_value = "input")]
         convention: controller::ConventionArg,
+        /// `lqr`: u = −K·(x − x_ref); `feedforward`: the model's inverse
+        /// dynamics along the reference plus that feedback (the controlled
+        /// inputs one generalized force per coordinate).
+        #[arg(long, value_enum, default_value = "lqr")]
+        law: controller::LawArg,
         /// The crate's folder (new, empty, or written by this command).
         #[arg(long = "crate", value_name = "DIR")]
         crate_dir: PathBuf,
@@ -620,7 +625,7 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
         Command::PaperSymbolic { out, model, set, quiet } => paper::symbolic(model.as_deref(), &set, &out, quiet),
         Command::DeriveChild { model, out } => child::answer(&out, child::derive_runtime_model(&model)),
         Command::Fmu { model, set, fmi, kind, out, build_dir, force } => fmu::run(&fmu::Options { model: &model, sets: &set, fmi, kind, out: &out, build_dir: build_dir.as_deref(), force }),
-        Command::Controller { model, at, inputs, q, r, set, limit, convention, crate_dir, crate_name } => controller::run(&controller::Options {
+        Command::Controller { model, at, inputs, q, r, set, limit, convention, law, crate_dir, crate_name } => controller::run(&controller::Options {
             model: &model,
             at: &at,
             inputs: &inputs,
@@ -629,6 +634,7 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
             sets: &set,
             limits: &limit,
             convention,
+            law,
             crate_dir: &crate_dir,
             crate_name: crate_name.as_deref(),
         }),

@@ -181,3 +181,85 @@ fn bad_requests_are_refused_before_anything_is_written() {
     assert!(!out.status.success());
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "nothing was added");
 }
+
+#[test]
+fn feedforward_controller_tracks_a_reference_the_model_can_follow() {
+    let dir = scratch("feedforward");
+    controller(&dir, &["--q", "1e4,1e4", "--r", "1e-3", "--convention", "acceleration", "--law", "feedforward"]);
+    // θ*(t) = −π/2 + 0.3·sin 2t, with its exact velocity and acceleration,
+    // from x(0) = x*(0), on the nominal generated plant (RK4, h = 1e-4 s, 3 s).
+    let harness = scratch("feedforward-harness");
+    std::fs::create_dir_all(harness.join("src")).unwrap();
+    std::fs::write(harness.join("Cargo.toml"), format!("[package]\nname = \"harness3\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n[dependencies]\nctl = {{ package = \"slider-crank-controller\", path = {:?} }}\n\n[workspace]\n", dir.to_str().unwrap())).unwrap();
+    std::fs::write(
+        harness.join("src/main.rs"),
+        r#"
+use ctl::{plant, Controller, X_EQ};
+fn reference(t: f64) -> ([f64; 2], [f64; 1]) {
+    ([X_EQ[0] + 0.3 * (2.0 * t).sin(), 0.6 * (2.0 * t).cos()], [-1.2 * (2.0 * t).sin()])
+}
+fn f(c: &mut Controller, p: &plant::Params, t: f64, x: &[f64; 2]) -> [f64; 2] {
+    let (r, a) = reference(t);
+    let u = c.update_tracking(t, x, &r, &a).u;
+    plant::rhs(x, &u, p)
+}
+fn main() {
+    let p = plant::Params::default();
+    let mut c = Controller::new(p.clone());
+    let mut x = reference(0.0).0;
+    let h = 1e-4;
+    let mut worst: f64 = 0.0;
+    for step in 0..30000 {
+        let t = step as f64 * h;
+        let k1 = f(&mut c, &p, t, &x);
+        let x2 = [x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]];
+        let k2 = f(&mut c, &p, t + 0.5 * h, &x2);
+        let x3 = [x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]];
+        let k3 = f(&mut c, &p, t + 0.5 * h, &x3);
+        let x4 = [x[0] + h * k3[0], x[1] + h * k3[1]];
+        let k4 = f(&mut c, &p, t + h, &x4);
+        for i in 0..2 {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        worst = worst.max((x[0] - reference(t + h).0[0]).abs());
+    }
+    // Without the feedforward (the same gains, q̈* taken as 0): for comparison.
+    let mut c = Controller::new(p.clone());
+    let mut y = reference(0.0).0;
+    let mut worst_fb: f64 = 0.0;
+    for step in 0..30000 {
+        let t = step as f64 * h;
+        let g = |c: &mut Controller, t: f64, x: &[f64; 2]| {
+            let (r, _) = reference(t);
+            let tau_fb = c.update(t, x, &r).u[0]
+                - plant::inverse_dynamics(&r, &[0.0], &p)[0];
+            plant::rhs(x, &[tau_fb, 0.0], &p)
+        };
+        let k1 = g(&mut c, t, &y);
+        let y2 = [y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1]];
+        let k2 = g(&mut c, t + 0.5 * h, &y2);
+        let y3 = [y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1]];
+        let k3 = g(&mut c, t + 0.5 * h, &y3);
+        let y4 = [y[0] + h * k3[0], y[1] + h * k3[1]];
+        let k4 = g(&mut c, t + h, &y4);
+        for i in 0..2 {
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        worst_fb = worst_fb.max((y[0] - reference(t + h).0[0]).abs());
+    }
+    std::fs::write("out.txt", format!("{worst:e} {worst_fb:e}")).unwrap();
+}
+"#,
+    )
+    .unwrap();
+    let out = cargo(&harness, &["run", "--release", "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(harness.join("out.txt")).unwrap();
+    let v: Vec<f64> = text.split(' ').map(|s| s.parse().unwrap()).collect();
+    assert!(v[0] < 1e-6, "with feedforward the tracking error stays below 1e-6 rad: {}", v[0]);
+    assert!(v[1] > 100.0 * v[0], "the feedback alone lags the reference: {} vs {}", v[1], v[0]);
+    // The feedforward needs one generalized force per coordinate.
+    let bad = scratch("feedforward-bad");
+    let out = lagrangen(&["controller", "models/slider_crank.toml", "--at", "p", "--inputs", "f_g", "--law", "feedforward", "--crate", bad.to_str().unwrap()]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--law feedforward"), "{}", String::from_utf8_lossy(&out.stderr));
+}

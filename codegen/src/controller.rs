@@ -12,6 +12,10 @@
 //!   B = [0, 1]ᵀ; the controlled inputs must be one generalized force per
 //!   coordinate, in coordinate order, as the generator checks).
 //!
+//! With feedforward, the inverse dynamics along the reference,
+//! Q_ff = M(q*)·q̈* + h(q*, q̇*) at the controller's parameters, is added to
+//! the feedback's generalized forces (u_c = Q_ff + the feedback above).
+//!
 //! Each controlled input may be limited to [min, max] (saturation, with a
 //! flag). The crate is `no_std` without its `std` feature, allocates
 //! nothing, forbids `unsafe`, and has no panicking operation: fixed-size
@@ -58,6 +62,10 @@ pub struct ControllerSpec {
     pub poles: Vec<(f64, f64)>,
     /// The path of `lagrangen-runtime`, as the manifest writes it.
     pub runtime_path: String,
+    /// Whether the law adds the inverse dynamics along the reference
+    /// (feedforward + LQR); the controlled inputs are then one generalized
+    /// force per coordinate.
+    pub feedforward: bool,
 }
 
 /// A float literal that reads back as the same `f64`.
@@ -183,16 +191,24 @@ impl Controller {{
     }}
 
     /// The inputs at time `t` (s) for the measured state `x` and the
-    /// reference state `reference` (both SI, the order of [`NX`]'s states;
-    /// `reference` = [`X_EQ`] to regulate). The law has no memory: `t` is
-    /// taken for laws that depend on time and is not used by this one.
+    /// reference state `reference` (both SI, in the order of the states),
+    /// with the reference at rest (q̈* = 0): `reference` = [`X_EQ`]
+    /// regulates. See [`Controller::update_tracking`].
     pub fn update(&mut self, t: f64, x: &[f64; NX], reference: &[f64; NX]) -> Output {{
-        let _ = t;
+        self.update_tracking(t, x, reference, &[0.0; plant::NQ])
+    }}
+
+    /// The inputs at time `t` (s) for the measured state `x`, the reference
+    /// state `reference` and the reference's accelerations `qdd_ref`
+    /// (rad/s², m/s²; {ff_doc}). The law has no memory and does not depend
+    /// on `t` itself.
+    pub fn update_tracking(&mut self, t: f64, x: &[f64; NX], reference: &[f64; NX], qdd_ref: &[f64; plant::NQ]) -> Output {{
+        let _ = (t, qdd_ref);
         let mut v = [0.0; NC];
         for (vj, row) in v.iter_mut().zip(K.iter()) {{
             *vj = -row.iter().zip(x.iter().zip(reference)).map(|(k, (a, b))| k * (a - b)).sum::<f64>();
         }}
-{apply}
+{apply}{feedforward}
         let mut out = Output {{ u: [0.0; NU], saturated: [false; NC] }};
         for ((value, flag), (limits, &input)) in v.iter().zip(out.saturated.iter_mut()).zip(LIMITS.iter().zip(CONTROLLED.iter())) {{
             // NaN passes through unclamped (and unflagged).
@@ -210,7 +226,13 @@ impl Controller {{
     }}
 }}
 "#,
-        mass_doc = if mass { ", for M(q)" } else { " (this law does not use them)" },
+        mass_doc = if mass || spec.feedforward { ", for M(q) and the inverse dynamics" } else { " (this law does not use them)" },
+        ff_doc = if spec.feedforward { "the feedforward's q̈*" } else { "this law has no feedforward and does not use them" },
+        feedforward = if spec.feedforward {
+            "\n        // Feedforward: Q_ff = M(q*)·q̈* + h(q*, q̇*), the generalized forces\n        // that move the model along the reference.\n        let ff = plant::inverse_dynamics(reference, qdd_ref, &self.params);\n        let mut v = v;\n        for (vj, f) in v.iter_mut().zip(ff.iter()) {\n            *vj += f;\n        }"
+        } else {
+            ""
+        },
         apply = if mass {
             "        // The generalized forces of the accelerations: M(q)·U.\n        let mut q = [0.0; plant::NQ];\n        for (qi, xi) in q.iter_mut().zip(x.iter()) {\n            *qi = *xi;\n        }\n        let m = plant::mass_matrix(&q, &self.params);\n        let mut tau = [0.0; NC];\n        for (t, row) in tau.iter_mut().zip(m.iter()) {\n            *t = row.iter().zip(&v).map(|(a, b)| a * b).sum();\n        }\n        let v = tau;"
                 .to_string()
