@@ -336,6 +336,7 @@ fn text_report_fits_100_columns_and_reads_signs_as_operators() {
         for l in text.lines() {
             assert!(l.chars().count() <= 100, "{name}: {} columns: {l}", l.chars().count());
             assert!(!l.contains("+ -") && !l.contains("+-"), "{name}: {l}");
+            assert!(!l.contains("*1 ") && !l.ends_with("*1"), "{name}: a factor 1 printed: {l}");
         }
         assert!(!text.contains("Stable") && !text.contains("Unstable"), "verdict in words: {name}");
     }

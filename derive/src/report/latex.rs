@@ -174,7 +174,9 @@ fn group_pieces(groups: &[(Expr, Expr)], names: &dyn Fn(&str) -> String) -> Vec<
         } else {
             let c = c.to_latex(names);
             vec![match c.strip_prefix('-') {
+                Some("1") => format!("-{}", k.to_latex(names)),
                 Some(rest) => format!("-{} {rest}", k.to_latex(names)),
+                None if c == "1" => k.to_latex(names),
                 None => format!("{} {c}", k.to_latex(names)),
             }]
         };

@@ -44,6 +44,7 @@ fn group_pieces(groups: &[(Expr, Expr)]) -> Vec<Vec<String>> {
 pub fn key_times(key: &str, times: &str, coef: &str) -> String {
     match coef.strip_prefix('-') {
         Some(rest) => format!("-{}", key_times(key, times, rest)),
+        None if coef == "1" => key.to_string(),
         None => match coef.strip_prefix("1/") {
             Some(den) => format!("{key}/{den}"),
             None => format!("{key}{times}{coef}"),
