@@ -21,22 +21,56 @@ pub fn errors<P>(run: &Run<P>) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// max |e_i| over the grid points with `from ≤ t ≤ to`.
-pub fn max_abs(t: &[f64], e: &[[f64; 2]], i: usize, from: f64, to: f64) -> f64 {
-    t.iter().zip(e).filter(|(t, _)| **t >= from && **t <= to).map(|(_, e)| e[i].abs()).fold(0.0, f64::max)
+/// The samples of e_i on the window [`from`, `to`] (s): the grid points
+/// strictly inside it, and at each end the value at exactly `from` and `to`,
+/// linearly interpolated between the two grid points around it (or the end
+/// sample where the window reaches past the grid). So the window is exactly
+/// `to − from` long whatever the grid.
+fn window(t: &[f64], e: &[[f64; 2]], i: usize, from: f64, to: f64) -> Vec<(f64, f64)> {
+    let at = |s: f64| -> Option<f64> {
+        let k = t.partition_point(|&tk| tk < s);
+        match k {
+            _ if t.is_empty() => None,
+            0 => Some(e[0][i]),
+            k if k == t.len() => Some(e[k - 1][i]),
+            k if t[k] == s => Some(e[k][i]),
+            k => {
+                let w = (s - t[k - 1]) / (t[k] - t[k - 1]);
+                Some(e[k - 1][i] + w * (e[k][i] - e[k - 1][i]))
+            }
+        }
+    };
+    let (lo, hi) = (from.max(*t.first().unwrap_or(&from)), to.min(*t.last().unwrap_or(&to)));
+    if lo > hi {
+        return Vec::new();
+    }
+    let mut v = Vec::new();
+    v.extend(at(lo).map(|x| (lo, x)));
+    v.extend(t.iter().zip(e).filter(|(t, _)| **t > lo && **t < hi).map(|(&t, e)| (t, e[i])));
+    if hi > lo {
+        v.extend(at(hi).map(|x| (hi, x)));
+    }
+    v
 }
 
-/// Mean and half peak-to-peak of e_i over `from ≤ t ≤ to`.
+/// max |e_i| over `from ≤ t ≤ to` (the grid points inside and the values
+/// interpolated at both ends).
+pub fn max_abs(t: &[f64], e: &[[f64; 2]], i: usize, from: f64, to: f64) -> f64 {
+    window(t, e, i, from, to).iter().map(|(_, v)| v.abs()).fold(0.0, f64::max)
+}
+
+/// Mean and half peak-to-peak of e_i over `from ≤ t ≤ to`: the mean is the
+/// trapezoidal integral over exactly [from, to] (the ends interpolated onto
+/// the window's bounds, not the nearest grid points) divided by `to − from`.
 pub fn mean_and_half_p2p(t: &[f64], e: &[[f64; 2]], i: usize, from: f64, to: f64) -> (f64, f64) {
-    let v: Vec<f64> = t.iter().zip(e).filter(|(t, _)| **t >= from && **t <= to).map(|(_, e)| e[i]).collect();
-    if v.is_empty() {
+    let v = window(t, e, i, from, to);
+    let (Some(first), Some(last)) = (v.first(), v.last()) else {
         return (f64::NAN, f64::NAN);
-    }
-    // Mean by the trapezoidal rule on the (uniform) grid.
-    let n = v.len();
-    let mean = if n == 1 { v[0] } else { (v.iter().sum::<f64>() - 0.5 * (v[0] + v[n - 1])) / (n - 1) as f64 };
-    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    };
+    let span = last.0 - first.0;
+    let mean = if span > 0.0 { v.windows(2).map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0)).sum::<f64>() / span } else { first.1 };
+    let hi = v.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    let lo = v.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
     (mean, 0.5 * (hi - lo))
 }
 
@@ -146,5 +180,29 @@ mod tests {
         let e: Vec<[f64; 2]> = t.iter().map(|&t| [0.3 + 0.02 * (2.0 * t + 0.4).sin(), 0.0]).collect();
         let (m, a) = mean_and_half_p2p(&t, &e, 0, 0.0, 3.0 * PI);
         assert!((m - 0.3).abs() < 1e-9 && (a - 0.02).abs() < 1e-7, "{m} {a}");
+    }
+
+    /// The job's grid (2 ms over [0, 30] s) does not hit 30 − 3π s: the
+    /// window must still be exactly 3π s long. e₁ = 2t + 1 has the mean
+    /// (from + to) + 1 over [from, to], exactly; e₂ = 0.3 + 0.02·sin(2t + 0.4)
+    /// has the mean 0.3 over any whole number of periods π.
+    #[test]
+    fn steady_window_is_exactly_three_periods_on_a_grid_that_misses_its_start() {
+        let t: Vec<f64> = (0..=15000).map(|k| k as f64 * 0.002).collect();
+        let from = 30.0 - 3.0 * PI;
+        // The first grid point in the window is 0.78 ms after its start.
+        let first_inside = t.iter().copied().find(|&t| t >= from).unwrap();
+        assert!((first_inside - from - 7.78e-4).abs() < 1e-6, "{}", first_inside - from);
+        let e: Vec<[f64; 2]> = t.iter().map(|&t| [2.0 * t + 1.0, 0.3 + 0.02 * (2.0 * t + 0.4).sin()]).collect();
+        let m = steady_metrics(&t, &e);
+        assert_eq!((m.steady_from, m.steady_to), (from, 30.0));
+        let want = from + 30.0 + 1.0;
+        assert!((m.steady_mean_e1 - want).abs() < 1e-10, "mean e1 {} want {want}", m.steady_mean_e1);
+        // Half peak-to-peak of the line: (to − from), from the interpolated ends.
+        assert!((m.steady_amp_e1 - 3.0 * PI).abs() < 1e-10, "amp e1 {}", m.steady_amp_e1);
+        assert!((m.steady_peak_e1 - 61.0).abs() < 1e-10);
+        // The grid's trapezoidal error on the sinusoid is ~h²·|e''|/12 ≈ 3e-8 at
+        // each end; the window cut at the grid point would bias it by ~1.6e-6.
+        assert!((m.steady_mean_e2 - 0.3).abs() < 1e-9, "mean e2 {}", m.steady_mean_e2);
     }
 }
