@@ -7,5 +7,6 @@
 //!   its header.
 
 pub mod csv;
+pub mod mathml;
 
 pub use csv::{Cell, Table};

@@ -1,0 +1,41 @@
+//! LaTeX → MathML for the reports, with no script and no network: Chromium
+//! and Firefox typeset MathML natively. [`parse`] reads the LaTeX subset that
+//! lagrangen prints into a [`Node`] tree, [`breaking`] breaks sums that are
+//! wider than the page, and [`document`] splits a LaTeX document (derive's
+//! `--format latex`) into paragraphs and displayed formulas.
+
+mod breaking;
+pub mod document;
+mod node;
+mod parse;
+
+pub use document::{Block, blocks};
+pub use node::{Columns, Node};
+pub use parse::parse;
+
+/// The widest line of a displayed formula, em of the math font: an A4 page
+/// in portrait with 15 mm margins holds 180 mm ≈ 680 px, 42 em at 16 px; the
+/// budget keeps a margin for the estimate ([`Node::width`]).
+pub const LINE_BUDGET_EM: f64 = 36.0;
+
+fn annotated(tree: &Node, latex: &str) -> String {
+    let mut body = String::new();
+    tree.mathml(&mut body);
+    let tex = latex.trim().replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+    format!("<semantics><mrow>{body}</mrow><annotation encoding=\"application/x-tex\">{tex}</annotation></semantics>")
+}
+
+/// A displayed formula: `<math display="block">`, its long sums broken into
+/// lines of at most [`LINE_BUDGET_EM`], the LaTeX kept as an annotation.
+pub fn display(latex: &str) -> String {
+    let tree = breaking::fit(parse(latex), LINE_BUDGET_EM);
+    format!("<math display=\"block\">{}</math>", annotated(&tree, latex))
+}
+
+/// A formula in running text: `<math>`.
+pub fn inline(latex: &str) -> String {
+    format!("<math>{}</math>", annotated(&parse(latex), latex))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,91 @@
+//! The converter against MathML written by hand, and the line breaking.
+
+use super::{Block, Node, blocks, display, parse};
+
+fn ml(latex: &str) -> String {
+    let mut s = String::new();
+    parse(latex).mathml(&mut s);
+    s
+}
+
+#[test]
+fn fractions_roots_scripts_and_accents_by_hand() {
+    assert_eq!(ml("\\frac{a}{2}"), "<mfrac><mi>a</mi><mn>2</mn></mfrac>");
+    assert_eq!(ml("\\sqrt{\\beta}"), "<msqrt><mi>β</mi></msqrt>");
+    assert_eq!(ml("l_{2}^{3}"), "<msubsup><mi>l</mi><mn>2</mn><mn>3</mn></msubsup>");
+    assert_eq!(ml("\\beta^{3/2}"), "<msup><mi>β</mi><mrow><mn>3</mn><mo>/</mo><mn>2</mn></mrow></msup>");
+    assert_eq!(ml("\\dot{\\theta}"), "<mover accent=\"true\"><mi>θ</mi><mo>\u{02d9}</mo></mover>");
+    assert_eq!(ml("\\ddot{x}"), "<mover accent=\"true\"><mi>x</mi><mo>\u{00a8}</mo></mover>");
+    assert_eq!(ml("M_{11}"), "<msub><mi>M</mi><mn>11</mn></msub>");
+    assert_eq!(ml("\\text{with } F_g"), "<mrow><mtext>with </mtext><msub><mi>F</mi><mi>g</mi></msub></mrow>");
+}
+
+#[test]
+fn functions_fences_and_operators_by_hand() {
+    // sin²θ: the square on the name, then the invisible function application.
+    assert_eq!(ml("\\sin^{2} \\theta"), "<mrow><msup><mi>sin</mi><mn>2</mn></msup><mo>\u{2061}</mo><mi>θ</mi></mrow>");
+    assert_eq!(
+        ml("m \\left(a - b\\right)"),
+        "<mrow><mi>m</mi><mrow><mo fence=\"true\" stretchy=\"true\">(</mo><mi>a</mi><mo>\u{2212}</mo><mi>b</mi><mo fence=\"true\" stretchy=\"true\">)</mo></mrow></mrow>"
+    );
+    assert_eq!(ml("a \\cdot b"), "<mrow><mi>a</mi><mo>\u{22c5}</mo><mi>b</mi></mrow>");
+    assert_eq!(ml("x \\quad y"), "<mrow><mi>x</mi><mspace width=\"1em\"></mspace><mi>y</mi></mrow>");
+    assert_eq!(ml("0.028"), "<mn>0.028</mn>");
+}
+
+#[test]
+fn aligned_and_matrices_become_tables() {
+    let t = parse("\\begin{aligned} M_{11} &= a \\\\ &+ b \\end{aligned}");
+    let Node::Table(rows, _) = &t else { panic!("{t:?}") };
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0].len(), 2);
+    // A trailing \\ adds no empty row.
+    let Node::Table(rows, _) = parse("\\begin{aligned} a &= b \\\\ \\end{aligned}") else { panic!() };
+    assert_eq!(rows.len(), 1);
+    let m = ml("\\begin{bmatrix} 0 & 1 \\\\ 2 & 3 \\end{bmatrix}");
+    assert_eq!(m.matches("<mtr>").count(), 2);
+    assert_eq!(m.matches("<mtd>").count(), 4);
+    assert!(m.starts_with("<mrow><mo fence=\"true\" stretchy=\"true\">[</mo><mtable>"), "{m}");
+}
+
+#[test]
+fn unknown_commands_are_shown_not_dropped() {
+    assert_eq!(ml("\\foo x"), "<mrow><merror><mtext>\\foo</mtext></merror><mi>x</mi></mrow>");
+}
+
+/// A sum of 30 fractions is far wider than a page: it is broken before its
+/// `+` into rows whose estimated width is within the budget, and no term is
+/// lost.
+#[test]
+fn long_sums_are_broken_into_lines_within_the_budget() {
+    let terms: Vec<String> = (1..=30).map(|k| format!("\\frac{{l_{{2}}^{{{k}}} \\sin \\theta}}{{{k} \\beta}}")).collect();
+    let latex = format!("M_{{11}} = m_{{3}} \\left({}\\right)", terms.join(" + "));
+    assert!(parse(&latex).width() > 3.0 * super::LINE_BUDGET_EM);
+    let fitted = super::breaking::fit(parse(&latex), super::LINE_BUDGET_EM);
+    let Node::Table(rows, _) = &fitted else { panic!("{fitted:?}") };
+    assert!(rows.len() >= 4, "{} rows", rows.len());
+    for r in rows {
+        let w: f64 = r.iter().map(Node::width).sum();
+        assert!(w <= super::LINE_BUDGET_EM, "a row of {w} em");
+    }
+    let html = display(&latex);
+    assert_eq!(html.matches("<mfrac>").count(), 30);
+    assert_eq!(html.matches("<mo>+</mo>").count(), 29);
+}
+
+#[test]
+fn documents_split_into_text_and_formulas() {
+    let doc = "\\documentclass{article}\n\\usepackage{amsmath}\n\\begin{document}\n\\section*{Mass matrix}\nThe entries, with $\\beta$ defined below. % a comment\n\n\\begin{align*}\nM_{11} &= a \\\\\n  &+ b\n\\end{align*}\n\\[ x = 1 \\]\n\\end{document}\n";
+    let b = blocks(doc);
+    assert_eq!(
+        b,
+        vec![
+            Block::Heading("Mass matrix".into()),
+            Block::Text("The entries, with $\\beta$ defined below.".into()),
+            Block::Math("\\begin{aligned}\nM_{11} &= a \\\\\n  &+ b\n\\end{aligned}".into()),
+            Block::Math("x = 1".into()),
+        ]
+    );
+    assert!(b[1].html().contains("<math><semantics><mrow><mi>β</mi></mrow>"), "{}", b[1].html());
+    assert_eq!(b[3].markdown(), "```math\nx = 1\n```");
+}
