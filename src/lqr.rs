@@ -11,6 +11,8 @@ use lagrangen_study::lqr::{self, Design, Reference, Run};
 use lagrangen_plot::{Figure, Panel, Series};
 use lagrangen_numerics::timefn::TimeFn;
 use nalgebra::DMatrix;
+use lagrangen_report::mathml;
+use lagrangen_report::page::{Fact, FigureView, Item, Page, Section};
 
 /// The command's options, as parsed by clap in main.rs.
 pub struct Options<'a> {
@@ -184,6 +186,7 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         effort,
         if stable { "converges" } else { "does not converge" }
     );
+    let closed = ClosedLoop { t_end: o.t_end, final_error: nominal.final_error(), x0_error, steady_error: nominal.steady_error(n), effort, stable };
     let mut json = serde_json::json!({
         "model": rt.name(), "at": o.at, "inputs": inputs.iter().map(|&j| names(Kind::Input)[j].clone()).collect::<Vec<_>>(),
         "a": json_matrix(&design.a), "b": json_matrix(&design.b), "q": json_matrix(&design.q), "r": json_matrix(&design.r),
@@ -193,15 +196,79 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         "closed_loop": {"final_error": nominal.final_error(), "initial_error": x0_error, "steady_error": nominal.steady_error(n), "peak_effort": effort, "converges": stable},
     });
     write_run(&rt, &nominal, o.out)?;
+    let before_mc = s.len();
     if o.monte_carlo > 0 {
         let mc = monte_carlo(&rt, &p, &design, &x0, &reference, o, x0_error, nominal.steady_error(n), tracking)?;
         json["monte_carlo"] = monte_carlo_summary(&rt, &mc, o, &mut s)?;
     }
+    let mc_line = s[before_mc..].trim().to_string();
     std::fs::write(o.out.join("lqr.json"), serde_json::to_string_pretty(&json).map_err(|e| crate::Error::from(e.to_string()))? + "\n").map_err(|e| format!("{}: {e}", o.out.display()))?;
-    std::fs::write(o.out.join("report.md"), format!("# LQR of `{}`\n\n```text\n{s}```\n\n![closed loop](closed_loop.svg)\n", rt.name())).map_err(|e| format!("{}: {e}", o.out.display()))?;
+    let svg = std::fs::read_to_string(o.out.join("closed_loop.svg")).map_err(|e| format!("{}: {e}", o.out.join("closed_loop.svg").display()))?;
+    let input_names: Vec<String> = inputs.iter().map(|&j| names(Kind::Input)[j].clone()).collect();
+    let page = report_page(&rt, o, &design, &input_names, &closed, &mc_line, &svg);
+    for (file, text) in [("report.md", page.markdown()), ("report.html", page.html())] {
+        let text = text.map_err(|e| format!("{file}: {e}"))?;
+        std::fs::write(o.out.join(file), text).map_err(|e| format!("{}: {e}", o.out.join(file).display()))?;
+    }
     print!("{s}");
-    eprintln!("wrote lqr.json, closed_loop.csv, closed_loop.svg/png, report.md{} in {}", if o.monte_carlo > 0 { ", montecarlo.csv" } else { "" }, o.out.display());
+    eprintln!("wrote lqr.json, closed_loop.csv, closed_loop.svg/png, report.md, report.html{} in {}", if o.monte_carlo > 0 { ", montecarlo.csv" } else { "" }, o.out.display());
     Ok(())
+}
+
+/// The nominal closed loop's figures of merit (the state's SI units).
+struct ClosedLoop {
+    t_end: f64,
+    final_error: f64,
+    x0_error: f64,
+    steady_error: f64,
+    effort: f64,
+    stable: bool,
+}
+
+/// report.md and report.html of `lagrangen lqr` (lagrangen-report's one
+/// template family): the design as typeset matrices, the closed loop, the
+/// Monte Carlo line and the figure.
+fn report_page(rt: &RuntimeModel, o: &Options, d: &Design, inputs: &[String], c: &ClosedLoop, mc_line: &str, svg: &str) -> Page {
+    let rows = |m: &DMatrix<f64>| -> Vec<Vec<f64>> { (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect() };
+    let mat = |name: &str, m: &DMatrix<f64>| Item::math(format!("{name} = {}", mathml::matrix(&rows(m), 6)));
+    let nx = rt.nx();
+    let poles: Vec<String> = d.lqr.closed_loop_poles.iter().map(|p| format!("{:.6}{:+.6}i", p.re, p.im)).collect();
+    let verdict = if c.stable { "converges" } else { "does not converge" };
+    let mut design = Section::new("design", format!("Design at `{}`", o.at))
+        .with(Item::Para(format!("ẋ = A·(x − x*) + B·u about the equilibrium `{}`, inputs {}; u = −K·(x − x_ref) minimizes ∫ (xᵀQx + uᵀRu) dt.", o.at, inputs.join(", "))))
+        .with(Item::math("\\dot{x} = A \\left(x - x^{*}\\right) + B u, \\quad u = -K \\left(x - x_{\\mathrm{ref}}\\right), \\quad K = R^{-1} B^{\\top} P"));
+    for (name, m) in [("A", &d.a), ("B", &d.b), ("Q", &d.q), ("R", &d.r), ("P", &d.lqr.p), ("K", &d.lqr.k)] {
+        design = design.with(mat(name, m));
+    }
+    design = design.with(Item::Facts(vec![
+        Fact::new("controllability", format!("rank {} of {}{}", d.controllability_rank, nx, if d.controllability_rank == nx { " (controllable)" } else { " (not controllable)" })),
+        Fact::new("closed-loop poles (eigenvalues of A − BK) [1/s]", poles.join(", ")),
+        Fact::new("relative residual of the Riccati equation", format!("{:.3e}", d.lqr.relative_residual)),
+    ]));
+    let closed = Section::new("closed-loop", "Nonlinear closed loop")
+        .with(Item::Facts(vec![
+            Fact::new("time", format!("0 to {} s", c.t_end)),
+            Fact::new("initial error max|x(0) − x_ref(0)|", format!("{:.3e}", c.x0_error)),
+            Fact::new("final error", format!("{:.3e}", c.final_error)),
+            Fact::new("steady error", format!("{:.3e}", c.steady_error)),
+            Fact::new("peak effort max|u|", format!("{:.4e}", c.effort)),
+            Fact::new("verdict", verdict),
+        ]))
+        .with(Item::Figure(FigureView::new("closed_loop", "The closed loop", "States, errors x − x_ref and the control effort u on the run-time model. Data: closed_loop.csv.", svg)));
+    let mut sections = vec![design, closed];
+    if !mc_line.is_empty() {
+        sections.push(Section::new("monte-carlo", "Monte Carlo robustness").with(Item::Para(format!("{mc_line}. The gains stay at the nominal design; data: montecarlo.csv."))));
+    }
+    Page {
+        title: format!("LQR of {}", rt.name()),
+        lead: vec![format!("Model `{}`, the design at the equilibrium `{}` and its nonlinear closed loop on the run-time model.", rt.name(), o.at)],
+        summary: vec![
+            Fact::new("closed loop", format!("{verdict} over {} s; steady error {:.3e}", c.t_end, c.steady_error)),
+            Fact::new("slowest closed-loop pole", format!("real part {:.4} 1/s", d.lqr.closed_loop_poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max))),
+            Fact::new("Riccati residual", format!("{:.3e}", d.lqr.relative_residual)),
+        ],
+        sections,
+    }
 }
 
 fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), crate::Error> {

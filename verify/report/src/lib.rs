@@ -8,5 +8,6 @@
 
 pub mod csv;
 pub mod mathml;
+pub mod page;
 
 pub use csv::{Cell, Table};

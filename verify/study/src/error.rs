@@ -53,6 +53,14 @@ pub enum StudyError {
     /// A figure could not be drawn.
     #[error(transparent)]
     Figure(#[from] lagrangen_plot::PlotError),
+    /// A report template failed to render (a bug of lagrangen).
+    #[error("{file}: {message}")]
+    Template {
+        /// `report.md` or `report.html`.
+        file: &'static str,
+        /// What askama said.
+        message: String,
+    },
     /// A file could not be written.
     #[error("{}: cannot write: {source}", path.display())]
     Write {

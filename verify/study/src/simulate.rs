@@ -13,7 +13,6 @@
 //! grid. Without inputs and damping, E is constant, and its drift measures
 //! the integration error.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use lagrangen_runtime::{Kind, Mechanism};
@@ -23,6 +22,7 @@ use lagrangen_numerics::ode::{self, AdaptiveOptions};
 use lagrangen_plot::{Figure, Panel, Series};
 use lagrangen_numerics::timefn::TimeFn;
 use lagrangen_report::Table;
+use lagrangen_report::page::{Fact, FigureView, Item, Page, Section};
 
 use crate::StudyError;
 
@@ -259,41 +259,54 @@ pub fn write<M: Mechanism>(model: &M, p: &M::Params, traj: &Trajectory, opts: &S
     let png = lagrangen_plot::render_png(&fig)?;
     put("simulation.svg", svg.as_bytes())?;
     put("simulation.png", &png)?;
-    // Report.
-    let drift = traj.energy_drift();
-    let mut md = format!("# Simulation of `{}`\n\n", model.name());
-    let _ = writeln!(md, "| | |\n|---|---|");
-    let _ = writeln!(md, "| method | {} (rtol {:e}, atol {:e}) |", opts.method.name(), opts.rtol, opts.atol);
-    let _ = writeln!(md, "| time | 0 to {} s, {} samples |", opts.t_end, traj.t.len());
-    for s in setup {
-        let _ = writeln!(md, "| setting | `{s}` |");
-    }
-    let _ = writeln!(md, "| right-hand sides | {} |", traj.stats.rhs_evals);
-    let _ = writeln!(md, "| energy E(0), E(end) | {:.9e} J, {:.9e} J |", traj.energy[0], traj.energy[traj.energy.len() - 1]);
-    let _ = writeln!(md, "| relative energy drift max\\|E − E(0)\\|/\\|E(0)\\| | {drift:.3e} |");
-    let _ = writeln!(md, "\nThe drift measures the integration error only without inputs and damping (b = 0, u = 0).\n");
-    let _ = writeln!(md, "![simulation](simulation.svg)\n\nFiles: `trajectory.csv` (t, x = [q, q̇], u), `outputs.csv`, `energy.csv` (E, input power, dE/dt, dissipated power), `simulation.svg`, `simulation.png`.");
-    if motion.is_some() {
-        let _ = writeln!(md, "\n## The mechanism in motion\n\n![animation](animation.svg)\n\nFrames for print: `animation.png`.");
-    }
+    // Report: report.md and report.html from the one template family.
+    let page = report_page(model, traj, opts, setup, &svg, motion.as_ref().map(|m| m.html.as_str()));
+    let md = page.markdown().map_err(|e| StudyError::Template { file: "report.md", message: e.to_string() })?;
     put("report.md", md.as_bytes())?;
-    let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
-    let rows: String = md
-        .lines()
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| |"))
-        .map(|l| {
-            let c: Vec<&str> = l.trim_matches('|').split(" | ").collect();
-            format!("<tr><th>{}</th><td>{}</td></tr>", esc(c[0].trim()), esc(c.get(1).unwrap_or(&"").trim().trim_matches('`')))
-        })
-        .collect();
-    let html = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Simulation of {name}</title>\
-         <style>body{{font-family:sans-serif;max-width:1040px;margin:auto}}td,th{{text-align:left;padding:2px 8px}}img,svg{{max-width:100%;height:auto}}</style></head>\
-         <body><h1>Simulation of <code>{name}</code></h1><table>{rows}</table><p>The drift measures the integration error only without inputs and damping.</p>{svg}{motion}</body></html>\n",
-        name = esc(model.name()),
-        svg = svg.trim_start_matches(|c| c != '<').trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>"),
-        motion = motion.as_ref().map(|m| format!("<h2>The mechanism in motion</h2>{}", m.html)).unwrap_or_default()
-    );
+    let html = page.html().map_err(|e| StudyError::Template { file: "report.html", message: e.to_string() })?;
     put("report.html", html.as_bytes())?;
     Ok(Written { files })
+}
+
+/// The report of a simulation: the run's settings and work, the energy
+/// balance (J), the figure and, when the model has a drawing, the mechanism
+/// in motion (`motion`: the animation's HTML block, [`crate::motion`]).
+fn report_page<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, setup: &[String], svg: &str, motion: Option<&str>) -> Page {
+    let drift = traj.energy_drift();
+    let mut facts = vec![
+        Fact::new("method", format!("{} (rtol {:e}, atol {:e})", opts.method.name(), opts.rtol, opts.atol)),
+        Fact::new("time", format!("0 to {} s, {} samples", opts.t_end, traj.t.len())),
+    ];
+    facts.extend(setup.iter().map(|s| Fact::new("setting", s.clone())));
+    facts.push(Fact::new("right-hand sides", traj.stats.rhs_evals.to_string()));
+    let (e0, e1) = (traj.energy[0], traj.energy[traj.energy.len() - 1]);
+    let energy = vec![
+        Fact::new("energy E(0), E(end)", format!("{e0:.9e} J, {e1:.9e} J")),
+        Fact::new("relative energy drift max|E − E(0)|/|E(0)|", format!("{drift:.3e}")),
+    ];
+    let motion = motion.map(|html| {
+        Section::new("motion", "The mechanism in motion")
+            .with(Item::Html { html: html.to_string(), markdown: "![animation](animation.svg)\n\nFrames for print: `animation.png`.".into() })
+    });
+    Page {
+        title: format!("Simulation of {}", model.name()),
+        lead: vec![format!("Model `{}`, integrated through the Mechanism trait.", model.name())],
+        summary: vec![Fact::new("relative energy drift", format!("{drift:.3e}")), Fact::new("time", format!("0 to {} s", opts.t_end))],
+        sections: vec![
+            Section::new("run", "The run").with(Item::Facts(facts)),
+            Section::new("energy", "Energy balance")
+                .with(Item::math("E = T + V, \\quad \\frac{dE}{dt} = \\dot{q}^{\\top} Q_{u} - P_{d}"))
+                .with(Item::Para("T is the kinetic and V the potential energy; Q_u the generalized forces of the inputs; P_d the power dissipated by damping. The drift measures the integration error only without inputs and damping (b = 0, u = 0).".into()))
+                .with(Item::Facts(energy)),
+            Section::new("figure", "Trajectories").with(Item::Figure(FigureView::new(
+                "simulation",
+                "Simulation",
+                "Coordinates, velocities, inputs, outputs, energy and power balance over time. Data: trajectory.csv (t, x = [q, q̇], u), outputs.csv, energy.csv (E, input power, dE/dt, dissipated power).",
+                svg,
+            ))),
+        ]
+        .into_iter()
+        .chain(motion)
+        .collect(),
+    }
 }

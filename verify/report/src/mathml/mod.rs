@@ -37,5 +37,32 @@ pub fn inline(latex: &str) -> String {
     format!("<math>{}</math>", annotated(&parse(latex), latex))
 }
 
+/// A number as LaTeX with `digits` significant digits: plain between 10⁻³
+/// and 10⁵, else `m \cdot 10^{e}`.
+pub fn number(v: f64, digits: usize) -> String {
+    if !v.is_finite() {
+        return if v.is_nan() { "\\text{NaN}".into() } else if v > 0.0 { "\\infty".into() } else { "-\\infty".into() };
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        return "0".into();
+    }
+    if (1e-3..1e5).contains(&a) {
+        let decimals = (digits as i32 - 1 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        return if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    }
+    let s = format!("{v:.p$e}", p = digits.saturating_sub(1));
+    let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+    format!("{m} \\cdot 10^{{{e}}}")
+}
+
+/// A matrix as LaTeX: `\begin{bmatrix} … \end{bmatrix}`, each entry with
+/// `digits` significant digits.
+pub fn matrix(rows: &[Vec<f64>], digits: usize) -> String {
+    let body: Vec<String> = rows.iter().map(|r| r.iter().map(|v| number(*v, digits)).collect::<Vec<_>>().join(" & ")).collect();
+    format!("\\begin{{bmatrix}} {} \\end{{bmatrix}}", body.join(" \\\\ "))
+}
+
 #[cfg(test)]
 mod tests;

@@ -89,3 +89,12 @@ fn documents_split_into_text_and_formulas() {
     assert!(b[1].html().contains("<math><semantics><mrow><mi>β</mi></mrow>"), "{}", b[1].html());
     assert_eq!(b[3].markdown(), "```math\nx = 1\n```");
 }
+
+#[test]
+fn numbers_and_matrices_as_latex() {
+    assert_eq!(super::number(-1.5, 4), "-1.5");
+    assert_eq!(super::number(1234.5678, 6), "1234.57");
+    assert_eq!(super::number(2.5e-7, 3), "2.50 \\cdot 10^{-7}");
+    assert_eq!(super::number(0.0, 3), "0");
+    assert_eq!(super::matrix(&[vec![0.0, 1.0], vec![-2.0, 3.0]], 3), "\\begin{bmatrix} 0 & 1 \\\\ -2 & 3 \\end{bmatrix}");
+}
