@@ -11,7 +11,7 @@ use std::f64::consts::PI;
 use lagrangen_runtime::Parameters;
 use lagrangen_plot::{Figure, Heatmap, Panel, Series};
 
-use super::view::FigView;
+use lagrangen_report::page::FigureView;
 use super::{Out, file_key, gas_label};
 use crate::sim::{GasMode, Run, UMode, reference};
 use crate::sweep::OneAtATime;
@@ -74,12 +74,12 @@ pub fn trajectories<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<(), 
     Ok(())
 }
 
-fn fig_view(key: &str, title: &str, caption: String, svg: String) -> FigView {
-    FigView { title: title.into(), caption, svg_file: format!("{key}.svg"), png_file: format!("{key}.png"), svg }
+fn fig_view(key: &str, title: &str, caption: String, svg: String) -> FigureView {
+    FigureView::new(key, title, caption, &svg)
 }
 
 /// Fig. 4: the uncontrolled engine, in both ways of applying F_g.
-pub fn fig4<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<FigView, ReportError> {
+pub fn fig4<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<FigureView, ReportError> {
     let lim = |label: &str, v: f64| Series::new(label, vec![0.0, T_FIG], vec![v, v]).dashed();
     let p = &r.fig4[0];
     let o = &r.fig4[1];
@@ -133,7 +133,7 @@ fn closed_fig<P>(title: &str, vs: &[&Variant<P>]) -> Figure {
 }
 
 /// Figs. 5 and 6, and the steady error of every closed loop.
-pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, ReportError> {
+pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigureView>, ReportError> {
     let mut figures = Vec::new();
     let fig5 = [r.variant("fig5_printed"), r.variant("fig5_deviation"), r.variant("fig5_deviation_gas")];
     let svg = out.figure("fig5", &closed_fig("Fig. 5: linear closed loop, U of eq. 23, x(0) = (0, 0)", &fig5))?;
@@ -188,7 +188,7 @@ fn one_at_a_time_table<P: Parameters>(study: &[OneAtATime<P>]) -> Table {
 
 /// The one-at-a-time study (both conventions of τ_u) and the l2 × m3 grid:
 /// CSV files and figures.
-pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigView>, ReportError> {
+pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigureView>, ReportError> {
     let sw = &r.sweep;
     let mut figures = Vec::new();
     let mut pa = Panel::new("(a) steady amplitude of e1 (half peak-to-peak), τ = M_nominal·U", "parameter change [%]", "amplitude of e1 [mrad]");

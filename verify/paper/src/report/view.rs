@@ -4,6 +4,8 @@
 
 use std::f64::consts::PI;
 
+use lagrangen_report::mathml::{self, Block};
+use lagrangen_report::page::{Fact, FigureView};
 use lagrangen_runtime::Parameters;
 
 use super::{e, f, gas_label, row};
@@ -11,20 +13,6 @@ use crate::control::{self, DigitCheck};
 use crate::sweep::{self, CaseResult, OneAtATime, Sweep};
 use crate::sim::GasMode;
 use crate::{AuditSummary, Fig4, Results, X_EQ};
-
-/// A figure in the report.
-pub struct FigView {
-    /// Title.
-    pub title: String,
-    /// Caption.
-    pub caption: String,
-    /// SVG file name.
-    pub svg_file: String,
-    /// PNG file name.
-    pub png_file: String,
-    /// The SVG document, inlined in the HTML.
-    pub svg: String,
-}
 
 /// A row of a table of strings.
 pub struct RowView {
@@ -86,8 +74,11 @@ pub struct View {
     pub conventions: Vec<String>,
     /// Notes on the numerics.
     pub numerics: Vec<String>,
-    /// The derived equations, LaTeX.
-    pub latex: Option<String>,
+    /// The summary box: checks, the audit, three headline numbers.
+    pub summary: Vec<Fact>,
+    /// The derived equations (`lagrangen derive --format latex`) as
+    /// headings, paragraphs and formulas; `None` when the derivation did not run.
+    pub equations: Option<Vec<Block>>,
     /// A, P, K, poles, computed vs printed.
     pub matrices: Vec<RowView>,
     /// The digit checks.
@@ -117,8 +108,8 @@ pub struct View {
     pub ranking_rows: Vec<RowView>,
     /// Sweep findings.
     pub sweep_findings: Vec<String>,
-    /// Figures.
-    pub figures: Vec<FigView>,
+    /// Figures, each shown in the section that discusses it ([`View::figs`]).
+    pub figures: Vec<FigureView>,
     /// Checks.
     pub checks: Vec<CheckView>,
     /// Number of checks passed.
@@ -127,6 +118,8 @@ pub struct View {
     pub all_passed: bool,
     /// The audit by root cause; `None` when it has not run.
     pub audit: Option<AuditSummary>,
+    /// The audit's verdict in one line (its counts).
+    pub audit_line: String,
     /// Timings.
     pub timings: Vec<RowView>,
     /// Files.
@@ -466,7 +459,7 @@ fn geometry_section<P>(r: &Results<P>) -> (Vec<RowView>, Vec<RowView>) {
 }
 
 /// Everything the templates show.
-pub fn build<P: Parameters>(r: &Results<P>, figures: Vec<FigView>, files: Vec<String>) -> View {
+pub fn build<P: Parameters>(r: &Results<P>, figures: Vec<FigureView>, files: Vec<String>) -> View {
     let digits: Vec<DigitView> = r.digits.iter().zip(&r.digits_printed_a).map(|(a, b)| digit_view(a, b)).collect();
     let (fig4_rows, fig4_findings) = fig4_section(r);
     let (stiff_rows, stiff_findings) = stiffness_section(r);
@@ -481,7 +474,8 @@ pub fn build<P: Parameters>(r: &Results<P>, figures: Vec<FigView>, files: Vec<St
         comparisons,
         conventions: conventions(),
         numerics: numerics(r),
-        latex: r.options.derivation.as_ref().map(|d| d.latex.clone()),
+        summary: summary(r, passed, checks.len()),
+        equations: r.options.derivation.as_ref().map(|d| mathml::blocks(&d.latex)),
         matrices: matrices(r),
         digits,
         design_findings: design_findings(r),
@@ -501,7 +495,55 @@ pub fn build<P: Parameters>(r: &Results<P>, figures: Vec<FigView>, files: Vec<St
         passed,
         checks,
         audit: r.options.audit.clone(),
+        audit_line: audit_line(r.options.audit.as_ref()),
         timings: r.timings.iter().map(|(n, d)| row(vec![n.clone(), format!("{:.3}", d.as_secs_f64())])).collect(),
         files,
     }
+}
+
+/// The section a figure is shown in, by its file key.
+fn section_of(key: &str) -> &'static str {
+    match key {
+        "fig4" => "fig4",
+        k if k.starts_with("sweep") => "parametric",
+        _ => "tracking",
+    }
+}
+
+impl View {
+    /// The figures of a section (`fig4`, `tracking`, `parametric`), in order.
+    pub fn figs(&self, section: &str) -> Vec<&FigureView> {
+        self.figures.iter().filter(|f| section_of(&f.key) == section).collect()
+    }
+
+    /// One figure by its file key.
+    pub fn fig(&self, key: &str) -> Option<&FigureView> {
+        self.figures.iter().find(|f| f.key == key)
+    }
+}
+
+/// The audit's verdict in one line: N errata, k of which change a
+/// published result, C consequences (the audit's own counts).
+fn audit_line(audit: Option<&AuditSummary>) -> String {
+    match audit {
+        None => "the audit of the paper did not run".into(),
+        Some(a) => format!("{} errata, {} of which change a published result; {} consequences", a.errata, a.changing, a.consequences),
+    }
+}
+
+/// The summary box: the checks, the audit and three headline numbers (the
+/// gains against eq. 23, the nonlinear loop's steady error, the poles).
+fn summary<P>(r: &Results<P>, passed: usize, total: usize) -> Vec<Fact> {
+    let d = &r.design;
+    let pk = control::paper_k();
+    let k_rel = (0..2).map(|j| ((d.k[j] - pk[j]) / pk[j]).abs()).fold(0.0, f64::max);
+    let vn = r.variant("fig6_nonlinear").metrics;
+    let poles = d.lqr.closed_loop_poles.iter().map(cplx).collect::<Vec<_>>().join(", ");
+    vec![
+        Fact::new("checks", if passed == total { format!("all {total} passed") } else { format!("{passed} of {total} passed, {} failed", total - passed) }),
+        Fact::new("audit of the paper", audit_line(r.options.audit.as_ref())),
+        Fact::new("LQR gains K against eq. 23", format!("K = [{:.4}, {:.4}], within a relative {k_rel:.1e} of the printed [{}, {}]", d.k[0], d.k[1], pk[0], pk[1])),
+        Fact::new("steady tracking error, nonlinear loop (Fig. 6)", format!("peak max abs e₁ = {:.3e} rad, mean {:.3e} rad over the last 3π s", vn.steady_peak_e1, vn.steady_mean_e1)),
+        Fact::new("closed-loop poles eig(A − BK) at P", format!("{poles} (1/s): {}", if d.lqr.closed_loop_poles.iter().all(|p| p.re < 0.0) { "asymptotically stable" } else { "not asymptotically stable" })),
+    ]
 }

@@ -66,7 +66,10 @@ fn items(n: Node) -> Vec<Node> {
 }
 
 /// The continuation of a broken line: indented under the right-hand side.
-fn continued(line: Vec<Node>) -> Node {
+fn continued(mut line: Vec<Node>) -> Node {
+    if let Some(first) = line.first_mut() {
+        super::parse::infix(first);
+    }
     let mut v = vec![Node::Space(1.0)];
     v.extend(line);
     Node::Row(v)

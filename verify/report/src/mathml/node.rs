@@ -23,6 +23,9 @@ pub enum Node {
     Mn(String),
     /// An operator, a fence or a separator.
     Mo(String),
+    /// A binary operator where its position alone would make it a prefix
+    /// (the `+` that starts a continued line).
+    BinOp(String),
     /// A stretchy fence of `\left`/`\right` (empty for `\left.`).
     Fence(String),
     /// Text (`\text{…}`).
@@ -54,7 +57,7 @@ fn esc(s: &str) -> String {
 impl Node {
     /// Whether this is the operator `s`.
     pub fn is_mo(&self, s: &str) -> bool {
-        matches!(self, Node::Mo(o) if o == s)
+        matches!(self, Node::Mo(o) | Node::BinOp(o) if o == s)
     }
 
     /// An estimate of the rendered width, em of the math font: letters ½ em,
@@ -70,6 +73,7 @@ impl Node {
                 "\u{2061}" | "\u{2062}" => 0.0,
                 _ => 0.45 * s.chars().count() as f64,
             },
+            Node::BinOp(_) => 1.35,
             Node::Fence(s) => {
                 if s.is_empty() {
                     0.0
@@ -107,8 +111,16 @@ impl Node {
             }
             Node::Mo(s) => {
                 // Parentheses and brackets in a row do not stretch unless they are fences.
-                let attr = if matches!(s.as_str(), "(" | ")" | "[" | "]" | "{" | "}" | "|") { " stretchy=\"false\"" } else { "" };
+                let attr = match s.as_str() {
+                    "(" | ")" | "[" | "]" | "{" | "}" | "|" => " stretchy=\"false\"",
+                    // An ordinary symbol in TeX: no space around it (3/2).
+                    "/" => " lspace=\"0\" rspace=\"0\"",
+                    _ => "",
+                };
                 let _ = write!(out, "<mo{attr}>{}</mo>", esc(s));
+            }
+            Node::BinOp(s) => {
+                let _ = write!(out, "<mo form=\"infix\">{}</mo>", esc(s));
             }
             Node::Fence(s) => {
                 let _ = write!(out, "<mo fence=\"true\" stretchy=\"true\">{}</mo>", esc(s));
@@ -164,7 +176,9 @@ impl Node {
             }
             Node::Table(rows, cols) => {
                 // MathML Core renders mtd as a table cell: CSS aligns it.
-                out.push_str("<mtable>");
+                // Aligned equations keep display style (full-size fractions),
+                // as LaTeX's `aligned` does; matrices are in text style.
+                out.push_str(if *cols == Columns::Aligned { "<mtable displaystyle=\"true\">" } else { "<mtable>" });
                 for r in rows {
                     out.push_str("<mtr>");
                     for (j, c) in r.iter().enumerate() {

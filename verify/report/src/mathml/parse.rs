@@ -22,6 +22,9 @@ struct Parser<'a> {
     i: usize,
 }
 
+/// A thin space (TeX's `\,`), em.
+const THIN: f64 = 0.1667;
+
 const FUNCTIONS: &[&str] = &[
     "sin", "cos", "tan", "cot", "sec", "csc", "arcsin", "arccos", "arctan", "sinh", "cosh", "tanh", "ln", "log", "exp", "det", "max", "min", "sgn", "lim",
 ];
@@ -73,7 +76,7 @@ fn symbol(name: &str) -> Option<Node> {
         "top" | "intercal" => Some(Node::Mi("T".into(), true)),
         "quad" => Some(Node::Space(1.0)),
         "qquad" => Some(Node::Space(2.0)),
-        "," | "thinspace" => Some(Node::Space(0.1667)),
+        "," | "thinspace" => Some(Node::Space(THIN)),
         ":" | ">" | "medspace" => Some(Node::Space(0.2222)),
         ";" | "thickspace" => Some(Node::Space(0.2778)),
         "!" => Some(Node::Space(-0.1667)),
@@ -287,10 +290,16 @@ impl Parser<'_> {
         if let Some(g) = greek(n) {
             v.push(Node::Mi(g.to_string(), g.is_uppercase()));
         } else if FUNCTIONS.contains(&n) {
+            // A thin space between a factor and the function, as TeX's \mathop.
+            if v.last().is_some_and(|p| !matches!(p, Node::Mo(_) | Node::Space(_) | Node::Fence(_))) {
+                v.push(Node::Space(THIN));
+            }
             v.push(Node::Mi(name.clone(), true));
-            // Scripts on the name (sin²θ), then the function application.
+            // Scripts on the name (sin²θ), then the function application
+            // and a thin space before the argument.
             self.scripts(v);
             v.push(Node::Mo("\u{2061}".into()));
+            v.push(Node::Space(THIN));
         } else if let Some(s) = symbol(n) {
             v.push(s);
         } else if let Some(a) = accent(n) {
@@ -399,7 +408,13 @@ impl Parser<'_> {
         let mut rows: Vec<Vec<Node>> = Vec::new();
         let mut cells: Vec<Node> = Vec::new();
         loop {
-            let (v, end) = self.list();
+            let (mut v, end) = self.list();
+            // `&+ m_4` on a later row continues a sum: the sign is binary.
+            if !rows.is_empty() || !cells.is_empty() {
+                if let Some(first) = v.first_mut() {
+                    infix(first);
+                }
+            }
             cells.push(row(v));
             match end {
                 End::Amp => {}
@@ -412,6 +427,15 @@ impl Parser<'_> {
                     return (rows, other);
                 }
             }
+        }
+    }
+}
+
+/// Marks a leading `+` or `−` as a binary operator.
+pub(super) fn infix(n: &mut Node) {
+    if let Node::Mo(s) = n {
+        if s == "+" || s == "\u{2212}" {
+            *n = Node::BinOp(std::mem::take(s));
         }
     }
 }

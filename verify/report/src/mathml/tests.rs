@@ -13,7 +13,7 @@ fn fractions_roots_scripts_and_accents_by_hand() {
     assert_eq!(ml("\\frac{a}{2}"), "<mfrac><mi>a</mi><mn>2</mn></mfrac>");
     assert_eq!(ml("\\sqrt{\\beta}"), "<msqrt><mi>β</mi></msqrt>");
     assert_eq!(ml("l_{2}^{3}"), "<msubsup><mi>l</mi><mn>2</mn><mn>3</mn></msubsup>");
-    assert_eq!(ml("\\beta^{3/2}"), "<msup><mi>β</mi><mrow><mn>3</mn><mo>/</mo><mn>2</mn></mrow></msup>");
+    assert_eq!(ml("\\beta^{3/2}"), "<msup><mi>β</mi><mrow><mn>3</mn><mo lspace=\"0\" rspace=\"0\">/</mo><mn>2</mn></mrow></msup>");
     assert_eq!(ml("\\dot{\\theta}"), "<mover accent=\"true\"><mi>θ</mi><mo>\u{02d9}</mo></mover>");
     assert_eq!(ml("\\ddot{x}"), "<mover accent=\"true\"><mi>x</mi><mo>\u{00a8}</mo></mover>");
     assert_eq!(ml("M_{11}"), "<msub><mi>M</mi><mn>11</mn></msub>");
@@ -22,8 +22,15 @@ fn fractions_roots_scripts_and_accents_by_hand() {
 
 #[test]
 fn functions_fences_and_operators_by_hand() {
-    // sin²θ: the square on the name, then the invisible function application.
-    assert_eq!(ml("\\sin^{2} \\theta"), "<mrow><msup><mi>sin</mi><mn>2</mn></msup><mo>\u{2061}</mo><mi>θ</mi></mrow>");
+    // sin²θ: the square on the name, then the invisible function
+    // application and a thin space; a thin space between factor and function.
+    assert_eq!(ml("\\sin^{2} \\theta"), "<mrow><msup><mi>sin</mi><mn>2</mn></msup><mo>\u{2061}</mo><mspace width=\"0.1667em\"></mspace><mi>θ</mi></mrow>");
+    assert_eq!(
+        ml("a \\cos b"),
+        "<mrow><mi>a</mi><mspace width=\"0.1667em\"></mspace><mi>cos</mi><mo>\u{2061}</mo><mspace width=\"0.1667em\"></mspace><mi>b</mi></mrow>"
+    );
+    // `&+ b` on a later row of an alignment continues the sum: a binary +.
+    assert!(ml("\\begin{aligned} x &= a \\\\ &+ b \\end{aligned}").contains("<mo form=\"infix\">+</mo>"));
     assert_eq!(
         ml("m \\left(a - b\\right)"),
         "<mrow><mi>m</mi><mrow><mo fence=\"true\" stretchy=\"true\">(</mo><mi>a</mi><mo>\u{2212}</mo><mi>b</mi><mo fence=\"true\" stretchy=\"true\">)</mo></mrow></mrow>"
@@ -70,7 +77,9 @@ fn long_sums_are_broken_into_lines_within_the_budget() {
     }
     let html = display(&latex);
     assert_eq!(html.matches("<mfrac>").count(), 30);
-    assert_eq!(html.matches("<mo>+</mo>").count(), 29);
+    assert_eq!(html.matches("<mo>+</mo>").count() + html.matches("<mo form=\"infix\">+</mo>").count(), 29);
+    // Every continued line starts with its binary +.
+    assert_eq!(html.matches("<mo form=\"infix\">+</mo>").count(), rows.len() - 1);
 }
 
 #[test]
