@@ -17,6 +17,8 @@ use lagrangen_generated::slider_crank as sc;
 use nalgebra::Matrix2;
 use serde_json::Value;
 
+mod support;
+
 struct Job {
     dir: PathBuf,
     output: Output,
@@ -379,7 +381,7 @@ fn every_output_file_exists_and_parses() {
     let (e1, e2, k1) = (md.find("1. **[changes a published result] eq. 18").unwrap(), md.find("2. **[changes a published result] eq. 22, [1][1]").unwrap(), md.find("**eq. 23, K[1]").unwrap());
     assert!(e1 < e2 && md[..k1].rfind("eq. 22, [1][2] and [2][1]: truncated") > Some(e2), "the gain K1 is under the P12 erratum");
     assert!(md.contains("away from the crank") && md.contains("The text does not fix the direction of F_g"), "Fig. 4 with both directions of F_g");
-    for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "\\begin{aligned}"] {
+    for needle in ["## Control design", "## Fig. 4", "## Tracking errors", "## Stiffness", "## Parametric error", "## Audit of the paper", "## Checks", "## Timings", "](fig5.svg)", "```math\n"] {
         assert!(md.contains(needle), "report.md lacks `{needle}`");
     }
     // results.json has every section.
@@ -408,21 +410,9 @@ fn decode_png(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
     (info.width, info.height, px)
 }
 
-fn chromium() -> Option<PathBuf> {
-    let fixed = Path::new("/usr/bin/chromium");
-    if fixed.is_file() {
-        return Some(fixed.to_path_buf());
-    }
-    std::env::var_os("PATH").and_then(|p| std::env::split_paths(&p).map(|d| d.join("chromium")).find(|c| c.is_file()))
-}
-
 #[test]
 fn the_report_renders_in_headless_chromium() {
-    let Some(chrome) = chromium() else {
-        assert!(std::env::var_os("CI").is_none(), "chromium is missing in CI (.ci/run installs Debian's chromium package)");
-        eprintln!("SKIPPED the_report_renders_in_headless_chromium: chromium is not installed (apt-get install chromium); this test runs in CI");
-        return;
-    };
+    let Some(chrome) = support::chromium::require("the_report_renders_in_headless_chromium") else { return };
     let j = job();
     assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
     let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-test");
@@ -450,6 +440,37 @@ fn the_report_renders_in_headless_chromium() {
     assert!(colours.len() > 32, "screenshot has only {} colours", colours.len());
     // The green "all checks passed" banner (#e6f4ea) is on the first screen.
     assert!(px.contains(&[0xe6, 0xf4, 0xea]), "the pass banner is not rendered");
+}
+
+/// Every equation of report.html is typeset by Chromium's MathML (fractions
+/// stacked, superscripts raised; the same page with `<math>` renamed is not),
+/// and no formula, table or figure sticks out of the page, on a wide screen
+/// and at the width of an A4 page.
+#[test]
+fn the_report_shows_typeset_math_within_the_page() {
+    let Some(chrome) = support::chromium::require("the_report_shows_typeset_math_within_the_page") else { return };
+    let j = job();
+    assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
+    let html = std::fs::read_to_string(j.dir.join("report.html")).unwrap();
+    // The derivation's LaTeX is shown as MathML, not as source.
+    // (only the formulas' annotations, which browsers do not show, keep it).
+    let mut shown = html.clone();
+    while let (Some(a), Some(b)) = (shown.find("<annotation"), shown.find("</annotation>")) {
+        shown.replace_range(a..b + "</annotation>".len(), "");
+    }
+    assert!(!shown.contains("\\begin{align") && !shown.contains("\\frac{") && !shown.contains("\\theta"), "LaTeX source shown in report.html");
+    let n_displays = html.matches("<math display=\"block\">").count();
+    // One displayed formula per environment of `lagrangen derive --format latex`.
+    let tex_file = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-derivation.tex");
+    let o = Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(["derive", "--format", "latex", "--force", "-o"]).arg(&tex_file).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let tex = std::fs::read_to_string(&tex_file).unwrap();
+    let envs = tex.matches("\\begin{equation").count() + tex.matches("\\begin{align").count() + tex.matches("\\[").count();
+    assert!(n_displays >= envs && envs > 0, "{n_displays} displayed formulas for {envs} environments");
+    assert!(n_displays >= 5, "{n_displays} displayed formulas");
+    let work = Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-math-paper");
+    // The derived M and the θ̇² coefficient have more than 10 fractions and superscripts.
+    support::chromium::assert_typeset(&chrome, &html, &work, 10, 10);
 }
 
 /// Relative difference with a floor of 1e-300 (so two zeros agree).
