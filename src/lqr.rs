@@ -234,8 +234,8 @@ fn report_page(rt: &RuntimeModel, o: &Options, d: &Design, inputs: &[String], c:
     let nx = rt.nx();
     let poles: Vec<String> = d.lqr.closed_loop_poles.iter().map(|p| format!("{:.6}{:+.6}i", p.re, p.im)).collect();
     let verdict = if c.stable { "converges" } else { "does not converge" };
-    let mut design = Section::new("design", format!("Design at `{}`", o.at))
-        .with(Item::Para(format!("ẋ = A·(x − x*) + B·u about the equilibrium `{}`, inputs {}; u = −K·(x − x_ref) minimizes ∫ (xᵀQx + uᵀRu) dt.", o.at, inputs.join(", "))))
+    let mut design = Section::new("design", format!("Design at the equilibrium {}", o.at))
+        .with(Item::Para(format!("ẋ = A·(x − x*) + B·u about the equilibrium {}, inputs {}; u = −K·(x − x_ref) minimizes ∫ (xᵀQx + uᵀRu) dt.", o.at, inputs.join(", "))))
         .with(Item::math("\\dot{x} = A \\left(x - x^{*}\\right) + B u, \\quad u = -K \\left(x - x_{\\mathrm{ref}}\\right), \\quad K = R^{-1} B^{\\top} P"));
     for (name, m) in [("A", &d.a), ("B", &d.b), ("Q", &d.q), ("R", &d.r), ("P", &d.lqr.p), ("K", &d.lqr.k)] {
         design = design.with(mat(name, m));
@@ -261,7 +261,7 @@ fn report_page(rt: &RuntimeModel, o: &Options, d: &Design, inputs: &[String], c:
     }
     Page {
         title: format!("LQR of {}", rt.name()),
-        lead: vec![format!("Model `{}`, the design at the equilibrium `{}` and its nonlinear closed loop on the run-time model.", rt.name(), o.at)],
+        lead: vec![format!("Model {}, the design at the equilibrium {} and its nonlinear closed loop on the run-time model.", rt.name(), o.at)],
         summary: vec![
             Fact::new("closed loop", format!("{verdict} over {} s; steady error {:.3e}", c.t_end, c.steady_error)),
             Fact::new("slowest closed-loop pole", format!("real part {:.4} 1/s", d.lqr.closed_loop_poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max))),

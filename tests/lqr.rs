@@ -11,6 +11,8 @@ use lagrangen_generated::triple_pendulum as tp;
 use nalgebra::DMatrix;
 use serde_json::Value;
 
+mod support;
+
 fn lagrangen(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
 }
@@ -131,4 +133,28 @@ fn bad_flags_name_the_flag_and_the_value() {
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains(want), "{args:?}: expected `{want}` in: {err}");
     }
+}
+
+/// `lqr` writes report.html too, from the same templates as the paper job:
+/// the shared style sheet, the design as typeset matrices (MathML measured
+/// in Chromium), nothing outside the page; report.md has math blocks.
+#[test]
+fn the_report_is_typeset_with_the_shared_templates() {
+    let out = tmp("report");
+    let o = lagrangen(&["lqr", "models/triple_pendulum.toml", "--at", "up", "--t-end", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let css = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("verify/report/templates/report.css")).unwrap();
+    assert!(html.contains(css.trim()), "report.html does not carry the shared style sheet");
+    roxmltree::Document::parse_with_options(&html, roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() }).unwrap_or_else(|e| panic!("report.html does not parse: {e}"));
+    // A, B, Q, R, P, K: six matrices, each a table of its entries (6 × 6 for A).
+    let j: Value = serde_json::from_str(&std::fs::read_to_string(out.join("lqr.json")).unwrap()).unwrap();
+    let nx = j["a"].as_array().unwrap().len();
+    assert_eq!(html.matches("<mtable>").count(), 6, "one table per matrix");
+    assert!(html.matches("<mtr>").count() >= 4 * nx, "{} matrix rows", html.matches("<mtr>").count());
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("```math\nK = \\begin{bmatrix}"), "{md}");
+    let Some(chrome) = support::chromium::require("the_report_is_typeset_with_the_shared_templates") else { return };
+    // R⁻¹, Bᵀ, x*: superscripts.
+    support::chromium::assert_typeset(&chrome, &html, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-math-lqr"), 0, 3);
 }

@@ -7,6 +7,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod support;
+
 fn lagrangen(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
 }
@@ -186,4 +188,22 @@ fn simulate_writes_the_mechanism_in_motion_where_the_trajectory_puts_it() {
     assert!(html.contains("<input type=\"checkbox\" id=\"anim-pause\"/>") && html.contains("class=\"anim-f\""), "report.html does not inline the animation");
     assert!(!html.contains("<script"));
     assert!(out.join("animation.png").is_file());
+/// report.html and report.md come from the one template family: the shared
+/// style sheet (the file itself, read here), the energy balance typeset as
+/// MathML in Chromium (and not without it), nothing outside the page.
+#[test]
+fn the_report_is_typeset_with_the_shared_templates() {
+    let out = tmp("report");
+    let o = lagrangen(&["simulate", "models/double_pendulum.toml", "--t-end", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let css = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("verify/report/templates/report.css")).unwrap();
+    assert!(html.contains(css.trim()), "report.html does not carry the shared style sheet");
+    roxmltree::Document::parse_with_options(&html, roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() }).unwrap_or_else(|e| panic!("report.html does not parse: {e}"));
+    assert!(!html.contains("<script") && html.contains("<math display=\"block\">") && html.contains("<svg"), "self-contained, with math and the figure");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("```math\n") && md.contains("](simulation.svg)"), "{md}");
+    let Some(chrome) = support::chromium::require("the_report_is_typeset_with_the_shared_templates") else { return };
+    // dE/dt is a fraction; q̇ᵀ a superscript.
+    support::chromium::assert_typeset(&chrome, &html, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-math-simulate"), 1, 1);
 }

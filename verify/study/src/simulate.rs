@@ -290,7 +290,7 @@ fn report_page<M: Mechanism>(model: &M, traj: &Trajectory, opts: &SimOptions, se
     });
     Page {
         title: format!("Simulation of {}", model.name()),
-        lead: vec![format!("Model `{}`, integrated through the Mechanism trait.", model.name())],
+        lead: vec![format!("Model {}, integrated through the Mechanism trait.", model.name())],
         summary: vec![Fact::new("relative energy drift", format!("{drift:.3e}")), Fact::new("time", format!("0 to {} s", opts.t_end))],
         sections: vec![
             Section::new("run", "The run").with(Item::Facts(facts)),

@@ -391,7 +391,7 @@ impl Parser<'_> {
             "cases" => Columns::Left,
             _ => Columns::Centered,
         };
-        let t = table(rows, cols);
+        let t = table(if cols == Columns::Aligned { continued(rows) } else { rows }, cols);
         let fenced = |o: &str, c: &str, t: Node| Node::Row(vec![Node::Fence(o.into()), t, Node::Fence(c.into())]);
         match base {
             "bmatrix" => fenced("[", "]", t),
@@ -408,13 +408,7 @@ impl Parser<'_> {
         let mut rows: Vec<Vec<Node>> = Vec::new();
         let mut cells: Vec<Node> = Vec::new();
         loop {
-            let (mut v, end) = self.list();
-            // `&+ m_4` on a later row continues a sum: the sign is binary.
-            if !rows.is_empty() || !cells.is_empty() {
-                if let Some(first) = v.first_mut() {
-                    infix(first);
-                }
-            }
+            let (v, end) = self.list();
             cells.push(row(v));
             match end {
                 End::Amp => {}
@@ -453,6 +447,24 @@ fn script(base: Node, c: char, s: Node) -> Node {
     }
 }
 
+/// In an alignment, `&+ m_4` on a later row continues the sum of the row
+/// above: a sign that starts a right-hand cell there is binary.
+fn continued(mut rows: Vec<Vec<Node>>) -> Vec<Vec<Node>> {
+    for r in rows.iter_mut().skip(1) {
+        for c in r.iter_mut().skip(1) {
+            match c {
+                Node::Row(v) => {
+                    if let Some(first) = v.first_mut() {
+                        infix(first);
+                    }
+                }
+                other => infix(other),
+            }
+        }
+    }
+    rows
+}
+
 fn table(rows: Vec<Vec<Node>>, cols: Columns) -> Node {
     Node::Table(rows, cols)
 }
@@ -466,6 +478,6 @@ pub fn parse(latex: &str) -> Node {
     if rows.len() == 1 && rows[0].len() == 1 {
         rows[0].pop().unwrap_or(Node::Row(Vec::new()))
     } else {
-        Node::Table(rows, Columns::Aligned)
+        Node::Table(continued(rows), Columns::Aligned)
     }
 }

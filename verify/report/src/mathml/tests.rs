@@ -52,6 +52,8 @@ fn aligned_and_matrices_become_tables() {
     let m = ml("\\begin{bmatrix} 0 & 1 \\\\ 2 & 3 \\end{bmatrix}");
     assert_eq!(m.matches("<mtr>").count(), 2);
     assert_eq!(m.matches("<mtd>").count(), 4);
+    // A negative entry on a later row of a matrix keeps its unary minus.
+    assert!(ml("\\begin{bmatrix} 1 \\\\ -2 \\end{bmatrix}").contains("<mtd><mrow><mo>\u{2212}</mo><mn>2</mn></mrow></mtd>"));
     assert!(m.starts_with("<mrow><mo fence=\"true\" stretchy=\"true\">[</mo><mtable>"), "{m}");
 }
 
