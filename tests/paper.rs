@@ -686,3 +686,36 @@ fn the_steady_peak_and_the_ranking_of_the_parameters_follow_from_the_data() {
     assert_eq!(row("sweep", "m3")[2], row("sweep_true_mass", "m3")[2]);
     assert!(rel(num(&row("sweep", "m3")[4]), num(&row("sweep_true_mass", "m3")[4])) > 1e-3);
 }
+
+/// The summary on stdout fits 100 columns, reads verdicts as words (no
+/// `Debug` names of enums), and says of each Fig. 4 range whether it stays
+/// within the course [−3π/4, −π/4] or leaves it, as the range itself shows.
+#[test]
+fn the_stdout_summary_fits_100_columns_and_reads_as_words() {
+    let j = job();
+    assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
+    let out = String::from_utf8_lossy(&j.output.stdout);
+    for l in out.lines() {
+        assert!(l.chars().count() <= 100, "{} columns: {l}", l.chars().count());
+    }
+    for debug in ["AsymptoticallyStable", "Marginal", "Unstable", "PistonForce", "Torque,", "DigitDropped", "Truncated", "Rounded", "Some(", "None"] {
+        assert!(!out.contains(debug), "stdout shows `{debug}`:\n{out}");
+    }
+    assert!(!out.contains(" inside ("), "the old misleading \"range inside band\" line:\n{out}");
+    let (lo, hi) = (-3.0 * PI / 4.0, -PI / 4.0);
+    let ranges: Vec<(f64, f64)> = ["fig4", "fig4_reversed"].iter().flat_map(|k| j.results[*k].as_array().unwrap().iter()).map(|x| (num(&x["theta_min_rad"]), num(&x["theta_max_rad"]))).collect();
+    let lines: Vec<&str> = out.lines().filter(|l| l.starts_with("Fig. 4,")).collect();
+    assert_eq!(lines.len(), ranges.len(), "{out}");
+    for ((min, max), line) in ranges.iter().zip(&lines) {
+        assert!(line.contains(&format!("[{min:.4}, {max:.4}]")), "{line}");
+        let within = *min > lo && *max < hi;
+        let word = if within { ", within [-3π/4, -π/4]" } else { ", leaves [-3π/4, -π/4]" };
+        assert!(line.contains(word), "θ ∈ [{min}, {max}] against [{lo}, {hi}]: {line}");
+    }
+    // Both cases occur: on the piston the swing stays inside, as a raw torque it leaves.
+    assert!(lines.iter().any(|l| l.contains("within")) && lines.iter().any(|l| l.contains("leaves")), "{lines:?}");
+    // The derivation's stability line, in words (`lagrangen derive`, run beside the job).
+    let beside = String::from_utf8_lossy(&j.beside.stdout);
+    let stability: Vec<&str> = beside.lines().filter(|l| l.trim_start().starts_with("stability:")).collect();
+    assert!(!stability.is_empty() && stability.iter().all(|l| l.contains("stable") && !l.contains("Stable")), "{stability:?}");
+}

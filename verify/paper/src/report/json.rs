@@ -1,13 +1,8 @@
-//! `results.json` and the summary printed on stdout.
-
-use std::f64::consts::PI;
-use std::fmt::Write as _;
+//! `results.json`.
 
 use serde_json::{Value, json};
 
-use super::e;
 use crate::control;
-use crate::sim::GasMode;
 use crate::sweep::{self, OneAtATime, Sweep};
 use crate::{Results, Variant};
 
@@ -89,50 +84,6 @@ pub fn results_json<P: Clone>(r: &Results<P>) -> serde_json::Value {
         "all_passed": r.checks.iter().all(|c| c.passed),
         "timings_s": r.timings.iter().map(|(n, d)| json!([n, d.as_secs_f64()])).collect::<Vec<_>>(),
     })
-}
-
-/// The summary table printed on stdout.
-pub fn summary<P>(r: &Results<P>) -> String {
-    let d = &r.design;
-    let mut s = String::new();
-    let _ = writeln!(s, "lagrangen paper: reproduction of the slider-crank paper (output in {})", r.options.out.display());
-    let _ = writeln!(s, "geometry: {}", r.geometry.describe());
-    for c in &r.comparisons {
-        let _ = writeln!(s, "{:<44} {:>30.7} {:>22.7}  (another geometry: a comparison, not a check)", c.name, c.computed, c.paper);
-    }
-    let _ = writeln!(s, "{:<44} {:>30} {:>22}  verdict (derived A | printed A)", "quantity", "computed", "paper");
-    for (dc, d2) in r.digits.iter().zip(&r.digits_printed_a) {
-        let _ = writeln!(s, "{:<44} {:>30.7} {:>22}  {} | {:.7}: {}", dc.name, dc.computed, dc.printed, dc.verdict.describe(), d2.computed, d2.verdict.describe());
-    }
-    let poles = d.lqr.closed_loop_poles.iter().map(|c| format!("{:.5}", c.re)).collect::<Vec<_>>().join(", ");
-    let _ = writeln!(s, "{:<44} {:>30} {:>22}", "closed-loop poles [1/s]", poles, "—");
-    let _ = writeln!(s, "{:<44} {:>30} {:>22}", "Riccati relative residual", e(d.lqr.relative_residual), "—");
-    for x in &r.fig4 {
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("Fig. 4 θ range [rad] ({})", match (x.gas, x.sign < 0.0) { (GasMode::Torque, _) => "F_g as torque", (_, false) => "F_g on piston", (_, true) => "F_g reversed" }), format!("[{:.4}, {:.4}]", x.theta_min, x.theta_max), if x.theta_min > -0.75 * PI && x.theta_max < -0.25 * PI { "within the course" } else { "leaves the course" });
-    }
-    for v in &r.variants {
-        let m = v.metrics;
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{}: max|e1| 0-10 s / 5-10 s [rad]", v.key), format!("{:.4} / {:.3e}", m.max_e1_0_10, m.max_e1_5_10), "—");
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{}: steady e1 mean ± amp [rad]", v.key), format!("{:.3e} ± {:.3e}", m.steady_mean_e1, m.steady_amp_e1), "—");
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{}: steady peak |e1| [rad]", v.key), format!("{:.3e}", m.steady_peak_e1), "—");
-    }
-    for st in &r.stiff {
-        let _ = writeln!(s, "{:<44} {:>30} {:>22}", format!("{} | {}", short(&st.convention), short(&st.method)), format!("{} RHS, {} Jac, {:.1} ms", st.run.stats.rhs_evals, st.run.stats.jacobian_evals, st.run.wall.as_secs_f64() * 1e3), "—");
-    }
-    let _ = writeln!(s, "{:<44} {:>30}", "parametric sweep runs", r.sweep.runs);
-    let passed = r.checks.iter().filter(|c| c.passed).count();
-    let _ = writeln!(s, "checks: {passed}/{} passed", r.checks.len());
-    for c in &r.checks {
-        let _ = writeln!(s, "  [{}] {} — {}", if c.passed { "PASS" } else { "FAIL" }, c.name, c.detail);
-    }
-    let total: f64 = r.timings.iter().map(|(_, d)| d.as_secs_f64()).sum();
-    let _ = writeln!(s, "total time {total:.1} s; report: {}", r.options.out.join("report.html").display());
-    s
-}
-
-fn short(s: &str) -> String {
-    let s: String = s.chars().take(21).collect();
-    s
 }
 
 /// One Fig. 4 run: its reading and direction of F_g, the mechanism at P

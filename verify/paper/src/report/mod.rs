@@ -17,9 +17,10 @@ use crate::sim::GasMode;
 mod figures;
 mod json;
 pub mod motion;
+mod stdout;
 mod view;
 
-pub use json::summary;
+pub use stdout::summary;
 pub use view::View;
 
 /// Why an output file could not be written.
