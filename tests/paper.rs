@@ -719,3 +719,23 @@ fn the_stdout_summary_fits_100_columns_and_reads_as_words() {
     let stability: Vec<&str> = beside.lines().filter(|l| l.trim_start().starts_with("stability:")).collect();
     assert!(!stability.is_empty() && stability.iter().all(|l| l.contains("stable") && !l.contains("Stable")), "{stability:?}");
 }
+
+/// The steady window is exactly 3π s (three periods of the reference), so
+/// the linear loop in deviation coordinates, whose periodic steady state is
+/// a pure sinusoid (A·(x* − P) has no constant part when x* has mean P), has
+/// steady means of e₁ and e₂ at zero to the integration's accuracy. A window
+/// cut at the 2 ms grid (0.78 ms short) biased them by 2.4e-7 rad and
+/// 4.8e-7 rad/s.
+#[test]
+fn the_steady_window_is_three_reference_periods_exactly() {
+    let j = job();
+    assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
+    let loops = j.results["closed_loops"].as_array().unwrap();
+    for l in loops {
+        let w = l["steady_window_s"].as_array().unwrap();
+        assert!((num(&w[1]) - num(&w[0]) - 3.0 * PI).abs() < 1e-12, "{}: window {w:?}", l["key"]);
+    }
+    let dev = loops.iter().find(|l| l["key"] == "fig5_deviation").unwrap();
+    let (m1, m2) = (num(&dev["steady_mean_e1_rad"]), num(&dev["steady_mean_e2_rad_per_s"]));
+    assert!(m1.abs() < 1e-8 && m2.abs() < 1e-8, "steady means of the deviation loop {m1:e} rad, {m2:e} rad/s (exactly 0 over whole periods)");
+}
