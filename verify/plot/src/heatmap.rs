@@ -9,7 +9,7 @@ use crate::axis::{axis_range, min_max, tick_formatter};
 use crate::error::{PlotError, invalid, render_err};
 use crate::font::FONT;
 use crate::render::{Drawable, titled_page};
-use crate::style::{AXIS_DESC_SIZE, TICK_LABEL_SIZE, rgb, viridis};
+use crate::style::{AXIS_DESC_SIZE, LEGEND_SIZE, TICK_LABEL_SIZE, rgb, viridis};
 
 /// Margin around the map and the colour bar, in pixels.
 const MARGIN: u32 = 15;
@@ -47,6 +47,9 @@ pub struct Heatmap {
     pub width: u32,
     /// See `width`.
     pub height: u32,
+    /// A point marked on the map (a ring and its label), e.g. the nominal
+    /// design, in the axes' units.
+    pub marker: Option<(f64, f64, String)>,
 }
 
 impl Heatmap {
@@ -71,7 +74,15 @@ impl Heatmap {
             log_z: false,
             width: 900,
             height: 700,
+            marker: None,
         }
+    }
+
+    /// The same map with the point (`x`, `y`) marked and labelled.
+    #[must_use]
+    pub fn with_marker(mut self, x: f64, y: f64, label: impl Into<String>) -> Self {
+        self.marker = Some((x, y, label.into()));
+        self
     }
 }
 
@@ -146,6 +157,17 @@ impl Heatmap {
             })
         });
         chart.draw_series(cells).map_err(render_err)?;
+        if let Some((x, y, label)) = &self.marker {
+            // A white ring with a black edge shows on every viridis colour;
+            // the label on a white patch beside it (pixel offsets).
+            let w = 8 * label.chars().count() as i32 + 8;
+            let mark = EmptyElement::at((*x, *y))
+                + Circle::new((0, 0), 9, WHITE.stroke_width(4))
+                + Circle::new((0, 0), 11, BLACK.stroke_width(1))
+                + Rectangle::new([(14, -11), (14 + w, 11)], WHITE.mix(0.85).filled())
+                + Text::new(label.clone(), (18, -8), (FONT, LEGEND_SIZE).into_font().color(&BLACK));
+            chart.draw_series(std::iter::once(mark)).map_err(render_err)?;
+        }
         Ok(())
     }
 
@@ -205,6 +227,11 @@ impl Drawable for Heatmap {
 
     fn validate(&self) -> Result<(), PlotError> {
         let name = &self.title;
+        if let Some((x, y, label)) = &self.marker {
+            if !(x.is_finite() && y.is_finite()) {
+                return Err(invalid(format!("heat map {name:?}: the marker {label:?} is at ({x}, {y}) (must be finite)")));
+            }
+        }
         for (axis, c) in [("x", &self.x), ("y", &self.y)] {
             if c.is_empty() {
                 return Err(invalid(format!("heat map {name:?}: no {axis} values")));

@@ -10,7 +10,7 @@ use crate::axis::{axis_range, min_max, tick_formatter};
 use crate::error::{PlotError, render_err};
 use crate::figure::{LineStyle, Panel, Series};
 use crate::font::FONT;
-use crate::legend::draw_legend;
+use crate::legend::{draw_legend, y_range_with_room};
 use crate::style::{
     AXIS_DESC_SIZE, LINE_WIDTH, PANEL_TITLE_SIZE, TICK_LABEL_SIZE, rgb, series_colour,
 };
@@ -32,8 +32,14 @@ pub(crate) fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), PlotError> {
     let (x_range, y_range) = panel_ranges(panel);
+    // The plotting area: the panel less the margins (12 px), the tick and
+    // axis label areas (85 px left, 50 px below) and the caption.
+    let (w, h) = area.dim_in_pixel();
+    let caption = if panel.title.is_empty() { 0.0 } else { 1.6 * PANEL_TITLE_SIZE };
+    let plot_px = (f64::from(w) - 85.0 - 24.0, f64::from(h) - 50.0 - 24.0 - caption);
+    let y_range = y_range_with_room(area, &panel.series, x_range, y_range, plot_px)?;
     let mut chart = draw_axes(panel, area, x_range, y_range)?;
-    draw_curves(&mut chart, &panel.series)?;
+    draw_curves(&mut chart, &panel.series, y_range)?;
     draw_legend(&mut chart, &panel.series, x_range, y_range)
 }
 
@@ -78,17 +84,40 @@ fn draw_axes<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
+/// Whether `b` is drawn on top of `a`: the same abscissae and ordinates
+/// within `tol` everywhere (data units).
+fn coincides(a: &Series, b: &Series, tol: f64) -> bool {
+    a.x.len() == b.x.len() && a.x == b.x && a.y.iter().zip(&b.y).all(|(p, q)| (p - q).abs() <= tol)
+}
+
+/// The style each series is drawn in: its own, except that a solid series
+/// that coincides with an earlier one (within 0.5 % of the panel's y range)
+/// is dashed, so that both show, the dashed one over the solid one.
+pub(crate) fn drawn_styles(series: &[Series], y: (f64, f64)) -> Vec<LineStyle> {
+    let tol = 0.005 * (y.1 - y.0).abs();
+    (0..series.len())
+        .map(|j| {
+            let s = &series[j];
+            if s.style == LineStyle::Solid && series[..j].iter().any(|a| coincides(a, s, tol)) { LineStyle::Dashed } else { s.style }
+        })
+        .collect()
+}
+
 /// Draws each series in its palette colour, solid or dashed (8 px dashes,
-/// 5 px gaps), and gives every labelled one its legend entry.
+/// 5 px gaps; see [`drawn_styles`]), and gives every labelled one its
+/// legend entry.
 fn draw_curves<'a, DB: DrawingBackend + 'a>(
     chart: &mut PanelChart<'a, DB>,
     series: &[Series],
+    y: (f64, f64),
 ) -> Result<(), PlotError> {
+    let styles = drawn_styles(series, y);
     for (i, series) in series.iter().enumerate() {
         let colour = rgb(series_colour(i));
         let stroke = colour.stroke_width(LINE_WIDTH);
         let points = series.x.iter().copied().zip(series.y.iter().copied());
-        let anno = match series.style {
+        let style = styles[i];
+        let anno = match style {
             LineStyle::Solid => chart
                 .draw_series(LineSeries::new(points, stroke))
                 .map_err(render_err)?,
@@ -99,7 +128,7 @@ fn draw_curves<'a, DB: DrawingBackend + 'a>(
         if !series.label.is_empty() {
             // The legend sample: three segments, touching for a solid line
             // and with gaps for a dashed one.
-            let segs: [(i32, i32); 3] = match series.style {
+            let segs: [(i32, i32); 3] = match style {
                 LineStyle::Solid => [(0, 9), (9, 18), (18, 26)],
                 LineStyle::Dashed => [(0, 7), (10, 17), (20, 26)],
             };
@@ -110,4 +139,19 @@ fn draw_curves<'a, DB: DrawingBackend + 'a>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_curve_on_top_of_another_is_dashed_and_a_distinct_one_is_not() {
+        let x: Vec<f64> = (0..50).map(f64::from).collect();
+        let a = Series::new("a", x.clone(), x.iter().map(|v| v.sin()).collect());
+        let same = Series::new("b", x.clone(), x.iter().map(|v| v.sin() + 1e-4).collect());
+        let apart = Series::new("c", x.clone(), x.iter().map(|v| v.sin() + 0.5).collect());
+        let styles = drawn_styles(&[a, same, apart], (-1.0, 1.5));
+        assert_eq!(styles, [LineStyle::Solid, LineStyle::Dashed, LineStyle::Solid]);
+    }
 }
