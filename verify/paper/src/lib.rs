@@ -27,6 +27,7 @@ pub mod controllers;
 pub mod engine;
 pub mod metrics;
 pub mod report;
+pub mod signals;
 pub mod sim;
 pub mod sweep;
 
@@ -252,6 +253,8 @@ pub struct Variant<P> {
     pub exact: Option<LinearSteadyState>,
     /// max |e − e_exact| over the steady window (linear variants), rad.
     pub exact_deviation: Option<f64>,
+    /// U, τ_u and the model's outputs along the run.
+    pub signals: signals::Signals,
 }
 
 /// Fig. 4 (the uncontrolled engine) in one way of applying F_g.
@@ -565,6 +568,7 @@ fn closed_loops<M: Mechanism>(m: &M, design: &Design<M::Params>, nominal: &M::Pa
         ),
     ];
     let mut variants = Vec::new();
+    let model = m;
     for LoopSpec(key, label, lp, eq) in specs {
         let kk = lp.k.unwrap_or([0.0, 0.0]);
         let spec = RunSpec::new(key, lp, [0.0, 0.0], T_LONG, Method::Radau5, DT);
@@ -596,7 +600,8 @@ fn closed_loops<M: Mechanism>(m: &M, design: &Design<M::Params>, nominal: &M::Pa
                 detail: format!("max |e1 − e1_exact| over the last 3 periods = {dev:.2e} rad (limit 1e-7)"),
             });
         }
-        variants.push(Variant { key, label, run, metrics: m, exact, exact_deviation });
+        let signals = signals::of(model, nominal, &run);
+        variants.push(Variant { key, label, run, metrics: m, exact, exact_deviation, signals });
     }
     Ok(variants)
 }

@@ -108,27 +108,41 @@ pub fn fig4<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<FigureView, 
     Ok(fig_view("fig4", "Fig. 4 — the uncontrolled engine", caption, svg))
 }
 
+/// A closed loop's name in a legend, in words.
+fn legend(key: &str) -> &'static str {
+    match key {
+        "fig5_printed" => "eq. 18 as printed",
+        "fig5_deviation" => "linearized about P",
+        "fig5_deviation_gas" => "linearized about P, with F_g",
+        "fig6_nonlinear" => "nonlinear",
+        "fig6_nonlinear_gas" => "nonlinear, with F_g",
+        "fig6_torque" => "nonlinear, U as a raw torque",
+        _ => "closed loop",
+    }
+}
+
 /// A figure of closed loops: θ and θ̇ with the reference, e₁ over 0–10 s,
 /// e₁ and e₂ over 5–10 s.
 fn closed_fig<P>(title: &str, vs: &[&Variant<P>]) -> Figure {
     let mut pa = Panel::new("(a) crank angle and reference", "time t [s]", "θ [rad]");
-    let mut pb = Panel::new("(a) crank speed and reference", "time t [s]", "dθ/dt [rad/s]");
-    let mut pc = Panel::new("(b) error e1 = θ − θ*, 0–10 s", "time t [s]", "e1 [rad]");
-    let mut pd = Panel::new("(c) error e1 in continuous operation, 5–10 s", "time t [s]", "e1 [rad]");
-    let mut pe = Panel::new("(c) error e2 = dθ/dt − x2*, 5–10 s", "time t [s]", "e2 [rad/s]");
+    let mut pb = Panel::new("(b) crank speed and reference", "time t [s]", "dθ/dt [rad/s]");
+    let mut pc = Panel::new("(c) error e1 = θ − θ*, 0–10 s", "time t [s]", "e1 [rad]");
+    let mut pd = Panel::new("(d) error e1 in continuous operation, 5–10 s", "time t [s]", "e1 [rad]");
+    let mut pe = Panel::new("(e) error e2 = dθ/dt − x2*, 5–10 s", "time t [s]", "e2 [rad/s]");
     for v in vs {
         let (t, x) = window(&v.run, 0.0, T_FIG);
         let (t5, x5) = window(&v.run, 5.0, T_FIG);
         let er = |t: &[f64], x: &[[f64; 2]], i: usize| t.iter().zip(x).map(|(t, x)| x[i] - reference(*t)[i]).collect::<Vec<f64>>();
-        pa = pa.with(Series::new(v.key, t.clone(), x.iter().map(|x| x[0]).collect()));
-        pb = pb.with(Series::new(v.key, t.clone(), x.iter().map(|x| x[1]).collect()));
-        pc = pc.with(Series::new(v.key, t.clone(), er(&t, &x, 0)));
-        pd = pd.with(Series::new(v.key, t5.clone(), er(&t5, &x5, 0)));
-        pe = pe.with(Series::new(v.key, t5.clone(), er(&t5, &x5, 1)));
+        let name = legend(v.key);
+        pa = pa.with(Series::new(name, t.clone(), x.iter().map(|x| x[0]).collect()));
+        pb = pb.with(Series::new(name, t.clone(), x.iter().map(|x| x[1]).collect()));
+        pc = pc.with(Series::new(name, t.clone(), er(&t, &x, 0)));
+        pd = pd.with(Series::new(name, t5.clone(), er(&t5, &x5, 0)));
+        pe = pe.with(Series::new(name, t5.clone(), er(&t5, &x5, 1)));
     }
     let tr: Vec<f64> = (0..=2000).map(|i| i as f64 * T_FIG / 2000.0).collect();
-    pa = pa.with(Series::new("reference x1*", tr.clone(), tr.iter().map(|t| reference(*t)[0]).collect()).dashed());
-    pb = pb.with(Series::new("reference x2*", tr.clone(), tr.iter().map(|t| reference(*t)[1]).collect()).dashed());
+    pa = pa.with(Series::new("reference θ*", tr.clone(), tr.iter().map(|t| reference(*t)[0]).collect()).dashed());
+    pb = pb.with(Series::new("reference dθ*/dt", tr.clone(), tr.iter().map(|t| reference(*t)[1]).collect()).dashed());
     Figure::new(title, vec![pa, pb, pc, pd, pe])
 }
 
@@ -155,11 +169,58 @@ pub fn closed_loops<P>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigureView>,
     let mut p1 = Panel::new("e1 over the last 3 reference periods of a 30 s run", "time t [s]", "e1 [rad]");
     for var in &r.variants {
         let (t, x) = window(&var.run, from, T_LONG);
-        p1 = p1.with(Series::new(var.key, t.clone(), t.iter().zip(&x).map(|(t, x)| x[0] - reference(*t)[0]).collect()));
+        p1 = p1.with(Series::new(legend(var.key), t.clone(), t.iter().zip(&x).map(|(t, x)| x[0] - reference(*t)[0]).collect()));
     }
     let svg = out.figure("steady_error", &Figure::new("Steady tracking error, all closed loops", vec![p1]))?;
     figures.push(fig_view("steady_error", "Steady error of every closed loop", format!("e1 over t ∈ [{from:.3}, 30] s (3 periods of the reference)."), svg));
+    figures.push(effort_fig(out, &[r.variant("fig6_nonlinear"), r.variant("fig6_nonlinear_gas")])?);
     Ok(figures)
+}
+
+/// The nonlinear closed loop's control effort (U and the crank torque
+/// τ_u = M(θ)·U over 5–10 s), the model's outputs (the piston's position
+/// and velocity) over 0–10 s, and the phase portrait θ̇ against θ.
+fn effort_fig<P>(out: &mut Out, vs: &[&Variant<P>]) -> Result<FigureView, ReportError> {
+    let mut pu = Panel::new("(a) control U in continuous operation, 5–10 s", "time t [s]", "U [rad/s²]");
+    let mut pt = Panel::new("(b) crank torque τ_u = M(θ)·U, 5–10 s", "time t [s]", "τ_u [N·m]");
+    let n_out = vs.first().map_or(0, |v| v.signals.outputs.len());
+    let letters = ["c", "d", "e", "f", "g", "h"];
+    let mut po: Vec<Panel> = (0..n_out.min(letters.len() - 1))
+        .map(|i| {
+            let o = &vs[0].signals.outputs[i];
+            Panel::new(format!("({}) {}: {}", letters[i], o.name, o.description), "time t [s]", format!("{} [{}]", o.name, o.unit))
+        })
+        .collect();
+    let mut pp = Panel::new(format!("({}) phase portrait, 0–10 s", letters[po.len()]), "crank angle θ [rad]", "dθ/dt [rad/s]");
+    let mut peaks = Vec::new();
+    for (n, v) in vs.iter().enumerate() {
+        let name = legend(v.key);
+        // The loops nearly coincide: the later ones dashed over the first.
+        let line = |s: Series| if n == 0 { s } else { s.dashed() };
+        let idx: Vec<usize> = (0..v.run.t.len()).filter(|&i| v.run.t[i] <= T_FIG + 1e-12).collect();
+        let steady: Vec<usize> = idx.iter().copied().filter(|&i| v.run.t[i] >= 5.0 - 1e-12).collect();
+        let pick = |ix: &[usize], s: &[f64]| ix.iter().map(|&i| s[i]).collect::<Vec<f64>>();
+        let (t, t5) = (pick(&idx, &v.run.t), pick(&steady, &v.run.t));
+        pu = pu.with(line(Series::new(name, t5.clone(), pick(&steady, &v.signals.u))));
+        pt = pt.with(line(Series::new(name, t5.clone(), pick(&steady, &v.signals.tau_u))));
+        for (p, o) in po.iter_mut().zip(&v.signals.outputs) {
+            p.series.push(line(Series::new(name, t.clone(), pick(&idx, &o.values))));
+        }
+        pp = pp.with(line(Series::new(name, idx.iter().map(|&i| v.run.x[i][0]).collect(), idx.iter().map(|&i| v.run.x[i][1]).collect())));
+        let peak = |s: &[f64]| idx.iter().map(|&i| s[i].abs()).fold(0.0, f64::max);
+        peaks.push(format!("{name}: max |U| = {:.4e} rad/s², max |τ_u| = {:.4e} N·m", peak(&v.signals.u), peak(&v.signals.tau_u)));
+    }
+    let tr: Vec<f64> = (0..=400).map(|i| i as f64 * PI / 400.0).collect();
+    pp = pp.with(Series::new("reference", tr.iter().map(|t| reference(*t)[0]).collect(), tr.iter().map(|t| reference(*t)[1]).collect()).dashed());
+    let mut panels = vec![pu, pt];
+    panels.extend(po);
+    panels.push(pp);
+    let svg = out.figure("fig6_effort", &Figure::new("Fig. 6: control effort, piston motion and phase portrait", panels))?;
+    let caption = format!(
+        "The nonlinear closed loop of Fig. 6 without and with F_g. U is the paper's control, an angular acceleration; τ_u = M(θ)·U is the torque on the crank that produces it (the model's mass matrix). Over 0–10 s, from x(0) = (0, 0): {}. The piston's position and velocity are the model's outputs; the phase portrait ends on the reference's ellipse (dashed).",
+        peaks.join("; ")
+    );
+    Ok(fig_view("fig6_effort", "Fig. 6 — control effort, piston and phase portrait", caption, svg))
 }
 
 /// A one-at-a-time CSV table: parameter, change (%), value (SI, the
@@ -220,9 +281,11 @@ pub fn sweep<P: Parameters>(out: &mut Out, r: &Results<P>) -> Result<Vec<FigureV
         }
     }
     out.csv("sweep_l2_m3.csv", &grid)?;
-    let map = Heatmap::new("Steady error amplitude over l2 × m3 (±20 %)", "crank length l2 [m]", "rod mass m3 [kg]", "amplitude of e1 [mrad]", sw.grid_l2.clone(), sw.grid_m3.clone(), z);
+    let (l2, m3) = (engine::param(&r.options.params, "l2"), engine::param(&r.options.params, "m3"));
+    let map = Heatmap::new("Steady error amplitude over l2 × m3 (±20 %)", "crank length l2 [m]", "rod mass m3 [kg]", "amplitude of e1 [mrad]", sw.grid_l2.clone(), sw.grid_m3.clone(), z)
+        .with_marker(l2, m3, "nominal");
     let svg = out.heatmap("sweep_l2_m3", &map)?;
-    let caption = format!("{}×{} grid over ±20 % of l2 and m3, the other parameters nominal; τ_u = M_nominal(θ)·U.", sw.grid_l2.len(), sw.grid_m3.len());
+    let caption = format!("{}×{} grid over ±20 % of l2 and m3, the other parameters nominal; τ_u = M_nominal(θ)·U. The ring marks the nominal design (l2 = {l2} m, m3 = {m3} kg).", sw.grid_l2.len(), sw.grid_m3.len());
     figures.push(fig_view("sweep_l2_m3", "Parametric error over l2 × m3", caption, svg));
     Ok(figures)
 }
