@@ -227,10 +227,10 @@ impl Drawable for Heatmap {
 
     fn validate(&self) -> Result<(), PlotError> {
         let name = &self.title;
-        if let Some((x, y, label)) = &self.marker {
-            if !(x.is_finite() && y.is_finite()) {
-                return Err(invalid(format!("heat map {name:?}: the marker {label:?} is at ({x}, {y}) (must be finite)")));
-            }
+        if let Some((x, y, label)) = &self.marker
+            && !(x.is_finite() && y.is_finite())
+        {
+            return Err(invalid(format!("heat map {name:?}: the marker {label:?} is at ({x}, {y}) (must be finite)")));
         }
         for (axis, c) in [("x", &self.x), ("y", &self.y)] {
             if c.is_empty() {

@@ -56,7 +56,7 @@ pub fn blocks(doc: &str) -> Vec<Block> {
 /// Paragraphs (split at blank lines) and headings of a stretch of text;
 /// comments dropped, simple commands (`\emph{x}`) reduced to their text.
 fn text_blocks(text: &str, out: &mut Vec<Block>) {
-    let lines: Vec<&str> = text.lines().map(|l| strip_comment(l)).collect();
+    let lines: Vec<&str> = text.lines().map(strip_comment).collect();
     for para in lines.join("\n").split("\n\n") {
         let mut buf = String::new();
         for line in para.lines() {

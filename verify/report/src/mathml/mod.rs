@@ -1,6 +1,6 @@
 //! LaTeX → MathML for the reports, with no script and no network: Chromium
 //! and Firefox typeset MathML natively. [`parse`] reads the LaTeX subset that
-//! lagrangen prints into a [`Node`] tree, [`breaking`] breaks sums that are
+//! lagrangen prints into a [`Node`] tree, `breaking` breaks sums that are
 //! wider than the page, and [`document`] splits a LaTeX document (derive's
 //! `--format latex`) into paragraphs and displayed formulas.
 

@@ -427,10 +427,10 @@ impl Parser<'_> {
 
 /// Marks a leading `+` or `−` as a binary operator.
 pub(super) fn infix(n: &mut Node) {
-    if let Node::Mo(s) = n {
-        if s == "+" || s == "\u{2212}" {
-            *n = Node::BinOp(std::mem::take(s));
-        }
+    if let Node::Mo(s) = n
+        && (s == "+" || s == "\u{2212}")
+    {
+        *n = Node::BinOp(std::mem::take(s));
     }
 }
 
