@@ -1,7 +1,8 @@
 //! Output of the paper job: CSV files (a header naming each column and its
 //! unit), SVG and PNG figures, `results.json`, `report.md` and a
-//! self-contained `report.html` (SVGs inline, no scripts, no network), both
-//! rendered with askama from `verify/paper/templates/`.
+//! self-contained `report.html` (SVGs inline, math as MathML, no scripts, no
+//! network), both rendered with askama from `verify/paper/templates/`, which
+//! extend lagrangen-report's base template and style sheet (`askama.toml`).
 
 use lagrangen_report::Table;
 use std::path::{Path, PathBuf};
