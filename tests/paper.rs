@@ -577,6 +577,10 @@ fn the_output_equals_the_output_from_before_the_split() {
 /// before anything is written.
 #[test]
 fn the_paper_study_runs_at_another_geometry() {
+    // After the main job: its symbolic part would hold the queue while the
+    // main job's simulations run, and `lagrangen derive` run beside them
+    // (a_derive_during_the_simulations_neither_waits_nor_aborts) would wait.
+    let _ = job();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-geometry");
     let _ = std::fs::remove_dir_all(&dir);
     let o = Command::new(env!("CARGO_BIN_EXE_lagrangen"))
@@ -738,4 +742,41 @@ fn the_steady_window_is_three_reference_periods_exactly() {
     let dev = loops.iter().find(|l| l["key"] == "fig5_deviation").unwrap();
     let (m1, m2) = (num(&dev["steady_mean_e1_rad"]), num(&dev["steady_mean_e2_rad_per_s"]));
     assert!(m1.abs() < 1e-8 && m2.abs() < 1e-8, "steady means of the deviation loop {m1:e} rad, {m2:e} rad/s (exactly 0 over whole periods)");
+}
+
+/// The figures speak words: no legend shows an internal run key, every
+/// panel label ((a), (b), …) appears once per figure, the heat map marks
+/// the nominal design, and the new panels exist (U and τ_u, the model's
+/// piston outputs, the phase portrait).
+#[test]
+fn the_figures_have_word_legends_unique_panel_labels_and_the_new_panels() {
+    let j = job();
+    assert!(j.output.status.success(), "{}", String::from_utf8_lossy(&j.output.stderr));
+    let texts = |file: &str| -> Vec<String> {
+        let svg = std::fs::read_to_string(j.dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        doc.descendants().filter(|n| n.tag_name().name() == "text").map(|n| n.descendants().filter(|t| t.is_text()).filter_map(|t| t.text()).collect::<String>().trim().to_string()).collect()
+    };
+    let keys = ["fig5_printed", "fig5_deviation", "fig5_deviation_gas", "fig6_nonlinear", "fig6_nonlinear_gas", "fig6_torque", "x1*", "x2*"];
+    for file in ["fig4.svg", "fig5.svg", "fig6.svg", "steady_error.svg", "fig6_effort.svg", "sweep_one_at_a_time.svg"] {
+        let t = texts(file);
+        for k in keys {
+            assert!(!t.iter().any(|s| s.trim() == k), "{file}: a legend reads `{k}`");
+        }
+        let mut labels: Vec<&str> = t.iter().filter_map(|s| s.strip_prefix('(').and_then(|r| r.get(..2)).filter(|l| l.ends_with(')'))).collect();
+        let n = labels.len();
+        assert!(n >= 3 || file == "steady_error.svg", "{file}: {n} panel labels");
+        labels.sort_unstable();
+        labels.dedup();
+        assert_eq!(labels.len(), n, "{file}: a panel label appears twice: {t:?}");
+    }
+    let fig5 = texts("fig5.svg");
+    for words in ["eq. 18 as printed", "linearized about P"] {
+        assert!(fig5.iter().any(|s| s == words), "fig5.svg has no legend `{words}`");
+    }
+    let effort = texts("fig6_effort.svg").join("\n");
+    for needle in ["τ_u", "N·m", "piston_x", "piston_v", "phase portrait", "nonlinear, with F_g"] {
+        assert!(effort.contains(needle), "fig6_effort.svg lacks `{needle}`");
+    }
+    assert!(texts("sweep_l2_m3.svg").iter().any(|s| s == "nominal"), "the heat map does not mark the nominal design");
 }

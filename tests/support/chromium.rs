@@ -167,18 +167,26 @@ pub fn without_mathml(html: &str) -> String {
     html.replace("<math", "<xmath").replace("</math>", "</xmath>")
 }
 
-/// Checks that `html` shows typeset math at `width` px and nothing sticks
-/// out of the page, and that the control without MathML fails the check.
+/// The page as printed: its `@media print` rules applied on screen (measured
+/// at the width of an A4 page less the 15 mm margins of its `@page`, 180 mm
+/// = 680 px).
+pub fn as_printed(html: &str) -> String {
+    html.replace("@media print {", "@media all {")
+}
+
+/// Checks that `html` shows typeset math at 1280 px, at 680 px and as
+/// printed, that nothing sticks out of the page, and that the control
+/// without MathML fails the check.
 /// `min_fracs`, `min_sups`: how many fractions and superscripts the page has
 /// at least (known from its content).
 pub fn assert_typeset(chrome: &Path, html: &str, work: &Path, min_fracs: usize, min_sups: usize) {
-    for width in [1280, 680] {
-        let l = measure(chrome, html, width, &work.join(format!("w{width}")));
-        assert!(l.fracs.len() >= min_fracs && l.sups.len() >= min_sups, "at {width} px: {} fractions, {} superscripts", l.fracs.len(), l.sups.len());
-        assert_eq!(l.stacked_fracs(), l.fracs.len(), "at {width} px: fractions not typeset (numerator not above the denominator): {:?}", l.fracs);
-        assert_eq!(l.raised_sups(), l.sups.len(), "at {width} px: superscripts not raised: {:?}", l.sups);
+    for (width, page, how) in [(1280, html.to_string(), "screen"), (680, html.to_string(), "screen"), (680, as_printed(html), "print")] {
+        let l = measure(chrome, &page, width, &work.join(format!("{how}{width}")));
+        assert!(l.fracs.len() >= min_fracs && l.sups.len() >= min_sups, "{how} at {width} px: {} fractions, {} superscripts", l.fracs.len(), l.sups.len());
+        assert_eq!(l.stacked_fracs(), l.fracs.len(), "{how} at {width} px: fractions not typeset (numerator not above the denominator): {:?}", l.fracs);
+        assert_eq!(l.raised_sups(), l.sups.len(), "{how} at {width} px: superscripts not raised: {:?}", l.sups);
         let over = l.overflows();
-        assert!(over.is_empty(), "at {width} px (A4 portrait holds about 680 px): {over:#?}");
+        assert!(over.is_empty(), "{how} at {width} px (A4 portrait holds about 680 px): {over:#?}");
     }
     let c = measure(chrome, &without_mathml(html), 1280, &work.join("control"));
     let fails = (!c.fracs.is_empty() && 2 * c.stacked_fracs() < c.fracs.len()) || (!c.sups.is_empty() && 2 * c.raised_sups() < c.sups.len());

@@ -96,7 +96,8 @@ fn strip_comment(l: &str) -> &str {
 }
 
 /// Text with the commands outside `$…$` reduced: `\emph{x}` → `x`,
-/// `\noindent` dropped, `~` a space, `--` an en dash, `\\` a space.
+/// `\noindent` and `\begin{itemize}` dropped, `\item` a bullet, `\(…\)` as
+/// `$…$`, `~` a space, `--` an en dash, `\\` a space.
 fn plain(s: &str) -> String {
     let mut out = String::new();
     let mut in_math = false;
@@ -105,6 +106,10 @@ fn plain(s: &str) -> String {
         if c == '$' {
             in_math = !in_math;
             out.push(c);
+        } else if in_math && c == '\\' && it.peek() == Some(&')') {
+            it.next();
+            in_math = false;
+            out.push('$');
         } else if in_math {
             out.push(c);
         } else if c == '\\' {
@@ -117,14 +122,31 @@ fn plain(s: &str) -> String {
                     break;
                 }
             }
-            if name.is_empty() {
-                // `\%`, `\&`, `\\`, …
-                match it.next() {
+            match name.as_str() {
+                // `\%`, `\&`, `\\`; `\(` … `\)` is inline math.
+                "" => match it.next() {
                     Some('\\') | None => out.push(' '),
+                    Some('(' | ')') => {
+                        in_math = !in_math;
+                        out.push('$');
+                    }
+                    Some(',') => out.push('\u{2009}'),
                     Some(d) => out.push(d),
+                },
+                // An environment's name is not text.
+                "begin" | "end" => {
+                    if it.peek() == Some(&'{') {
+                        for d in it.by_ref() {
+                            if d == '}' {
+                                break;
+                            }
+                        }
+                    }
                 }
+                "item" => out.push('•'),
+                // Other commands: the name is dropped, the braces below.
+                _ => {}
             }
-            // A command's braces are dropped below; its name is not text.
         } else if c == '{' || c == '}' {
         } else if c == '~' {
             out.push('\u{a0}');

@@ -109,3 +109,9 @@ fn numbers_and_matrices_as_latex() {
     assert_eq!(super::number(0.0, 3), "0");
     assert_eq!(super::matrix(&[vec![0.0, 1.0], vec![-2.0, 3.0]], 3), "\\begin{bmatrix} 0 & 1 \\\\ -2 & 3 \\end{bmatrix}");
 }
+
+#[test]
+fn text_commands_reduce_to_their_text() {
+    let b = blocks("\\begin{itemize}\n\\item \\emph{Damping} \\(b\\) in N\\,m\\,s -- see \\texttt{b}.\n\\end{itemize}\n");
+    assert_eq!(b, vec![Block::Text("• Damping $b$ in N\u{2009}m\u{2009}s – see b.".into())]);
+}
