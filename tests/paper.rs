@@ -465,7 +465,8 @@ fn the_report_shows_typeset_math_within_the_page() {
     let o = Command::new(env!("CARGO_BIN_EXE_lagrangen")).args(["derive", "--format", "latex", "--force", "-o"]).arg(&tex_file).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let tex = std::fs::read_to_string(&tex_file).unwrap();
-    let envs = tex.matches("\\begin{equation").count() + tex.matches("\\begin{align").count() + tex.matches("\\[").count();
+    // (`aligned` sits inside a display; `align` is one.)
+    let envs = tex.matches("\\begin{equation").count() + tex.matches("\\begin{align}").count() + tex.matches("\\begin{align*}").count() + tex.matches("\\[").count();
     assert!(n_displays >= envs && envs > 0, "{n_displays} displayed formulas for {envs} environments");
     assert!(n_displays >= 5, "{n_displays} displayed formulas");
     let work = Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-math-paper");

@@ -8,7 +8,7 @@ use super::node::{Columns, Node};
 fn opens(n: &Node) -> bool {
     match n {
         Node::Mo(s) => !matches!(s.as_str(), ")" | "]" | "}" | "|" | "\u{2032}"),
-        Node::Fence(s) => matches!(s.as_str(), "" | "(" | "[" | "{" | "\u{27e8}"),
+        Node::Fence(s) | Node::Big(s, _) => matches!(s.as_str(), "" | "(" | "[" | "{" | "\u{27e8}"),
         Node::Space(_) => true,
         _ => false,
     }

@@ -28,6 +28,10 @@ pub enum Node {
     BinOp(String),
     /// A stretchy fence of `\left`/`\right` (empty for `\left.`).
     Fence(String),
+    /// A delimiter of a fixed size, em (`\bigl(` 1.2, `\Bigl(` 1.8, `\biggl(`
+    /// 2.4, `\Biggl(` 3): it may open on one line of an alignment and close
+    /// on another.
+    Big(String, f64),
     /// Text (`\text{…}`).
     Text(String),
     /// Horizontal space, em.
@@ -74,6 +78,7 @@ impl Node {
                 _ => 0.45 * s.chars().count() as f64,
             },
             Node::BinOp(_) => 1.35,
+            Node::Big(_, size) => 0.3 + 0.15 * size,
             Node::Fence(s) => {
                 if s.is_empty() {
                     0.0
@@ -121,6 +126,9 @@ impl Node {
             }
             Node::BinOp(s) => {
                 let _ = write!(out, "<mo form=\"infix\">{}</mo>", esc(s));
+            }
+            Node::Big(s, size) => {
+                let _ = write!(out, "<mo fence=\"true\" stretchy=\"true\" symmetric=\"true\" minsize=\"{size}em\" maxsize=\"{size}em\">{}</mo>", esc(s));
             }
             Node::Fence(s) => {
                 let _ = write!(out, "<mo fence=\"true\" stretchy=\"true\">{}</mo>", esc(s));

@@ -319,6 +319,16 @@ impl Parser<'_> {
                         None => Node::Sqrt(Box::new(a)),
                     });
                 }
+                "bigl" | "bigr" | "big" | "Bigl" | "Bigr" | "Big" | "biggl" | "biggr" | "bigg" | "Biggl" | "Biggr" | "Bigg" => {
+                    let size = match n.trim_end_matches(['l', 'r']) {
+                        "big" => 1.2,
+                        "Big" => 1.8,
+                        "bigg" => 2.4,
+                        _ => 3.0,
+                    };
+                    let d = self.delimiter();
+                    v.push(Node::Big(d, size));
+                }
                 "left" => {
                     let open = self.delimiter();
                     let (mut inner, _) = self.list();
@@ -434,6 +444,14 @@ pub(super) fn infix(n: &mut Node) {
     }
 }
 
+/// Marks the first `+` or `−` of a row, after its leading spaces (`&\quad +`),
+/// as a binary operator.
+fn infix_after_spaces(v: &mut [Node]) {
+    if let Some(first) = v.iter_mut().find(|n| !matches!(n, Node::Space(_))) {
+        infix(first);
+    }
+}
+
 fn row(mut v: Vec<Node>) -> Node {
     if v.len() == 1 { v.pop().unwrap_or(Node::Row(Vec::new())) } else { Node::Row(v) }
 }
@@ -453,11 +471,7 @@ fn continued(mut rows: Vec<Vec<Node>>) -> Vec<Vec<Node>> {
     for r in rows.iter_mut().skip(1) {
         for c in r.iter_mut().skip(1) {
             match c {
-                Node::Row(v) => {
-                    if let Some(first) = v.first_mut() {
-                        infix(first);
-                    }
-                }
+                Node::Row(v) => infix_after_spaces(v),
                 other => infix(other),
             }
         }

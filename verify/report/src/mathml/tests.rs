@@ -86,7 +86,8 @@ fn long_sums_are_broken_into_lines_within_the_budget() {
 
 #[test]
 fn documents_split_into_text_and_formulas() {
-    let doc = "\\documentclass{article}\n\\usepackage{amsmath}\n\\begin{document}\n\\section*{Mass matrix}\nThe entries, with $\\beta$ defined below. % a comment\n\n\\begin{align*}\nM_{11} &= a \\\\\n  &+ b\n\\end{align*}\n\\[ x = 1 \\]\n\\end{document}\n";
+    // (A comment line before \\begin{document} is the preamble's: not shown.)
+    let doc = "% the file\n\\documentclass{article}\n\\usepackage{amsmath}\n\\begin{document}\n\\section*{Mass matrix}\nThe entries, with $\\beta$ defined below. % a comment\n\n\\begin{align*}\nM_{11} &= a \\\\\n  &+ b\n\\end{align*}\n\\[ x = 1 \\]\n\\end{document}\n";
     let b = blocks(doc);
     assert_eq!(
         b,
@@ -114,4 +115,55 @@ fn numbers_and_matrices_as_latex() {
 fn text_commands_reduce_to_their_text() {
     let b = blocks("\\begin{itemize}\n\\item \\emph{Damping} \\(b\\) in N\\,m\\,s -- see \\texttt{b}.\n\\end{itemize}\n");
     assert_eq!(b, vec![Block::Text("• Damping $b$ in N\u{2009}m\u{2009}s – see b.".into())]);
+}
+
+/// The LaTeX of `lagrangen derive`: `\Bigl(` on one row closed by `\Bigr)`
+/// on the next, rows continued with `&\quad +`.
+#[test]
+fn fixed_size_delimiters_may_span_the_rows_of_an_alignment() {
+    let m = ml("\\begin{aligned} M_{11} &= m_{3} \\Bigl(a + b \\\\ &\\qquad + c\\Bigr) \\\\ &\\quad + d \\end{aligned}");
+    assert_eq!(m.matches("minsize=\"1.8em\" maxsize=\"1.8em\">(</mo>").count(), 1, "{m}");
+    assert_eq!(m.matches("minsize=\"1.8em\" maxsize=\"1.8em\">)</mo>").count(), 1, "{m}");
+    assert_eq!(m.matches("<mo form=\"infix\">+</mo>").count(), 2, "{m}");
+    assert!(!m.contains("merror"), "{m}");
+    let b = ml("\\bigl[\\dot{\\theta}^{2}\\bigr]_{1}");
+    assert!(b.contains("<msub><mo fence=\"true\" stretchy=\"true\" symmetric=\"true\" minsize=\"1.2em\" maxsize=\"1.2em\">]</mo><mn>1</mn></msub>"), "{b}");
+}
+
+/// The start of `lagrangen derive --format latex`: a heading with text after
+/// it on the same line, and the notation as a `tabular`.
+#[test]
+fn headings_with_text_and_tabulars() {
+    let doc = "\\begin{document}\n\\paragraph{Linearization {up}} At $q^*$ = (0).\n\n\\begin{tabular}{llp{100mm}}\nsymbol & value & meaning \\\\ \\hline\n$m_{2}$ & 1 kg & crank mass \\\\\n$g$ & 9.8 m/s\\^{}2 & R \\& D \\\\\n\\end{tabular}\n\\end{document}";
+    let b = blocks(doc);
+    assert_eq!(
+        b,
+        vec![
+            Block::Heading("Linearization up".into()),
+            Block::Text("At $q^*$ = (0).".into()),
+            Block::Table(vec![
+                vec!["symbol".into(), "value".into(), "meaning".into()],
+                vec!["$m_{2}$".into(), "1 kg".into(), "crank mass".into()],
+                vec!["$g$".into(), "9.8 m/s^2".into(), "R & D".into()],
+            ]),
+        ]
+    );
+    let html = b[2].html();
+    assert!(html.starts_with("<table><tr><th>symbol</th>") && html.contains("<td><math><semantics><mrow><msub><mi>m</mi><mn>2</mn></msub></mrow>"), "{html}");
+    assert!(b[2].markdown().starts_with("| symbol | value | meaning |\n|---|---|---|\n| $m_{2}$ | 1 kg | crank mass |"), "{}", b[2].markdown());
+}
+
+/// `latex_body`: each formula after a comment line that names it.
+#[test]
+fn comment_lines_name_the_formula_after_them() {
+    let b = blocks("% Mass matrix entry M11\n\\[\nM_{11} = 1\n\\]\n\n% Definition of beta\n\\[ \\beta = 2 \\]\n");
+    assert_eq!(
+        b,
+        vec![
+            Block::Heading("Mass matrix entry M11".into()),
+            Block::Math("M_{11} = 1".into()),
+            Block::Heading("Definition of beta".into()),
+            Block::Math("\\beta = 2".into()),
+        ]
+    );
 }
