@@ -206,12 +206,10 @@ fn plain(s: &str) -> String {
                     Some(d) => out.push(d),
                 },
                 // An environment's name is not text.
-                "begin" | "end" => {
-                    if it.peek() == Some(&'{') {
-                        for d in it.by_ref() {
-                            if d == '}' {
-                                break;
-                            }
+                "begin" | "end" if it.peek() == Some(&'{') => {
+                    for d in it.by_ref() {
+                        if d == '}' {
+                            break;
                         }
                     }
                 }
