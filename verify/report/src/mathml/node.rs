@@ -46,6 +46,9 @@ pub enum Node {
     Root(Box<Node>, Box<Node>),
     /// base, subscript, superscript (either may be absent).
     Script(Box<Node>, Option<Box<Node>>, Option<Box<Node>>),
+    /// A large operator (∑, ∏) with limits below and above: under it in
+    /// displayed formulas, beside it in running text (MathML's movable limits).
+    Limits(Box<Node>, Option<Box<Node>>, Option<Box<Node>>),
     /// base and the accent above it (`˙`, `¨`, `^`, …).
     Accent(Box<Node>, String),
     /// rows of cells.
@@ -96,6 +99,7 @@ impl Node {
                 b.width() + 0.72 * sub.as_ref().map_or(0.0, |s| s.width()).max(sup.as_ref().map_or(0.0, |s| s.width())) + 0.1
             }
             Node::Accent(b, _) => b.width(),
+            Node::Limits(b, sub, sup) => b.width().max(0.72 * sub.as_ref().map_or(0.0, |s| s.width()).max(sup.as_ref().map_or(0.0, |s| s.width()))),
             Node::Table(rows, _) => {
                 let ncols = rows.iter().map(Vec::len).max().unwrap_or(0);
                 (0..ncols).map(|j| rows.iter().filter_map(|r| r.get(j)).map(Node::width).fold(0.0, f64::max) + 0.8).sum()
@@ -168,6 +172,20 @@ impl Node {
                     (Some(_), Some(_)) => "msubsup",
                     (Some(_), None) => "msub",
                     (None, Some(_)) => "msup",
+                    (None, None) => "mrow",
+                };
+                let _ = write!(out, "<{tag}>");
+                b.mathml(out);
+                for s in [sub, sup].into_iter().flatten() {
+                    s.mathml(out);
+                }
+                let _ = write!(out, "</{tag}>");
+            }
+            Node::Limits(b, sub, sup) => {
+                let tag = match (sub, sup) {
+                    (Some(_), Some(_)) => "munderover",
+                    (Some(_), None) => "munder",
+                    (None, Some(_)) => "mover",
                     (None, None) => "mrow",
                 };
                 let _ = write!(out, "<{tag}>");

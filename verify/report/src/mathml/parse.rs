@@ -457,7 +457,12 @@ fn row(mut v: Vec<Node>) -> Node {
 }
 
 fn script(base: Node, c: char, s: Node) -> Node {
+    let large = |b: &Node| matches!(b, Node::Mo(o) if o == "\u{2211}" || o == "\u{220f}");
     match (base, c) {
+        (Node::Limits(b, sub, None), '^') => Node::Limits(b, sub, Some(Box::new(s))),
+        (Node::Limits(b, None, sup), '_') => Node::Limits(b, Some(Box::new(s)), sup),
+        (b, '^') if large(&b) => Node::Limits(Box::new(b), None, Some(Box::new(s))),
+        (b, _) if large(&b) => Node::Limits(Box::new(b), Some(Box::new(s)), None),
         (Node::Script(b, sub, None), '^') => Node::Script(b, sub, Some(Box::new(s))),
         (Node::Script(b, None, sup), '_') => Node::Script(b, Some(Box::new(s)), sup),
         (b, '^') => Node::Script(Box::new(b), None, Some(Box::new(s))),

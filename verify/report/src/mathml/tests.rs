@@ -167,3 +167,9 @@ fn comment_lines_name_the_formula_after_them() {
         ]
     );
 }
+
+#[test]
+fn sums_take_their_limits_under_and_over() {
+    assert_eq!(ml("\\sum_{j}^{n} x"), "<mrow><munderover><mo>\u{2211}</mo><mi>j</mi><mi>n</mi></munderover><mi>x</mi></mrow>");
+    assert_eq!(ml("\\sum_{j \\le k}"), "<munder><mo>\u{2211}</mo><mrow><mi>j</mi><mo>\u{2264}</mo><mi>k</mi></mrow></munder>");
+}
