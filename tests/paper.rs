@@ -707,6 +707,11 @@ fn the_stdout_summary_fits_100_columns_and_reads_as_words() {
         assert!(!out.contains(debug), "stdout shows `{debug}`:\n{out}");
     }
     assert!(!out.contains(" inside ("), "the old misleading \"range inside band\" line:\n{out}");
+    // No development comments left in the reports.
+    for file in ["report.md", "report.html"] {
+        let text = std::fs::read_to_string(j.dir.join(file)).unwrap();
+        assert!(!text.contains("<!--") && !text.contains("TODO") && !text.contains("{#"), "{file} has a development comment");
+    }
     let (lo, hi) = (-3.0 * PI / 4.0, -PI / 4.0);
     let ranges: Vec<(f64, f64)> = ["fig4", "fig4_reversed"].iter().flat_map(|k| j.results[*k].as_array().unwrap().iter()).map(|x| (num(&x["theta_min_rad"]), num(&x["theta_max_rad"]))).collect();
     let lines: Vec<&str> = out.lines().filter(|l| l.starts_with("Fig. 4,")).collect();
