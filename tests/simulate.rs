@@ -188,6 +188,8 @@ fn simulate_writes_the_mechanism_in_motion_where_the_trajectory_puts_it() {
     assert!(html.contains("<input type=\"checkbox\" id=\"anim-pause\"/>") && html.contains("class=\"anim-f\""), "report.html does not inline the animation");
     assert!(!html.contains("<script"));
     assert!(out.join("animation.png").is_file());
+}
+
 /// report.html and report.md come from the one template family: the shared
 /// style sheet (the file itself, read here), the energy balance typeset as
 /// MathML in Chromium (and not without it), nothing outside the page.
