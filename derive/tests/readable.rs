@@ -365,6 +365,7 @@ fn latex_lines_fit_the_width_bound_and_use_one_based_indices() {
     }
     let doc = lagrangen_derive::report::latex(&load("slider_crank"));
     assert!(doc.contains("B_{12}"), "the input matrix is printed");
+    assert!(doc.contains("(1/2 dM11/dtheta)") && !doc.contains("(?"), "the theta_dot^2 coefficient's heading says 1/2 dM/dtheta");
 }
 
 #[test]

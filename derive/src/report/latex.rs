@@ -296,7 +296,7 @@ pub fn equations(d: &Derivation) -> Vec<Equation> {
     for i in 0..n {
         let q = latex_symbol(&d.q[i]);
         for (k, c) in group_by(&d.coriolis[i], &|s| d.qd.iter().any(|v| v == s)) {
-            let title = if n == 1 { format!("Velocity terms of equation 1 (½ dM11/d{})", d.q[0]) } else { format!("Velocity terms of equation {}", i + 1) };
+            let title = if n == 1 { format!("Velocity terms of equation 1 (1/2 dM11/d{})", d.q[0]) } else { format!("Velocity terms of equation {}", i + 1) };
             push(title, aligned(&format!("\\bigl[{}\\bigr]_{{{}}}", k.to_latex(&names), i + 1), &r.groups(&c), &names));
         }
         push(format!("Potential force of equation {}", i + 1), aligned(&format!("\\frac{{\\partial V}}{{\\partial {q}}}"), &r.groups(&d.potential_forces[i]), &names));
