@@ -785,4 +785,11 @@ fn the_figures_have_word_legends_unique_panel_labels_and_the_new_panels() {
         assert!(effort.contains(needle), "fig6_effort.svg lacks `{needle}`");
     }
     assert!(texts("sweep_l2_m3.svg").iter().any(|s| s == "nominal"), "the heat map does not mark the nominal design");
+    // Beyond the paper: the three laws in the figure's legend and in the report.
+    let laws = texts("controllers.svg");
+    for name in ["paper LQR", "feedforward + LQR", "gain-scheduled LQR"] {
+        assert!(laws.iter().any(|s| s == name), "controllers.svg has no legend `{name}`");
+    }
+    let html = std::fs::read_to_string(j.dir.join("report.html")).unwrap();
+    assert!(html.contains("Beyond the paper: three control laws") && html.contains("beats the paper") && html.contains("met: feedforward + LQR"), "the report's controller section");
 }

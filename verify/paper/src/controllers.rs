@@ -157,6 +157,15 @@ pub struct Outcome {
 /// # Errors
 /// When the integration fails (the message names the law and the time).
 pub fn run<M: Mechanism>(m: &M, law: &Law, nominal: &M::Params, plant: &M::Params, gas: bool) -> Result<Outcome, String> {
+    run_traced(m, law, nominal, plant, gas).map(|(o, _)| o)
+}
+
+/// [`run`], and the steady window's samples (t in s, e₁ in rad, τ_u in
+/// N·m), every tenth grid point.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_traced<M: Mechanism>(m: &M, law: &Law, nominal: &M::Params, plant: &M::Params, gas: bool) -> Result<(Outcome, Vec<[f64; 3]>), String> {
     let switching: Vec<f64> = if gas { signal::square_switching_times(signal::PAPER_GAS_FORCE_OMEGA, 0.0, T_END).into_iter().filter(|&t| t > 0.0 && t < T_END).collect() } else { Vec::new() };
     let steps = (T_END / DT).round() as usize;
     let grid: Vec<f64> = (0..=steps).map(|i| T_END * i as f64 / steps as f64).collect();
@@ -178,6 +187,7 @@ pub fn run<M: Mechanism>(m: &M, law: &Law, nominal: &M::Params, plant: &M::Param
     let sol = ode::radau5_segmented(f, jac, 0.0, &[0.0, 0.0], T_END, &opts).map_err(|e| format!("{}: {e}", law.name()))?;
     let from = T_END - 3.0 * crate::sim::REF_PERIOD;
     let (mut peak, mut sq, mut tpeak, mut tsq, mut n, mut all_peak) = (0.0f64, 0.0, 0.0f64, 0.0, 0usize, 0.0f64);
+    let mut trace = Vec::new();
     for (t, x) in sol.t.iter().zip(&sol.x) {
         let (tau, _) = law.torque(m, nominal, *t, x);
         all_peak = all_peak.max(tau.abs());
@@ -187,11 +197,14 @@ pub fn run<M: Mechanism>(m: &M, law: &Law, nominal: &M::Params, plant: &M::Param
             sq += e * e;
             tpeak = tpeak.max(tau.abs());
             tsq += tau * tau;
+            if n % 10 == 0 {
+                trace.push([*t, e, tau]);
+            }
             n += 1;
         }
     }
     let n = n.max(1) as f64;
-    Ok(Outcome { steady_peak_e1: peak, steady_rms_e1: (sq / n).sqrt(), steady_peak_torque: tpeak, steady_rms_torque: (tsq / n).sqrt(), peak_torque: all_peak })
+    Ok((Outcome { steady_peak_e1: peak, steady_rms_e1: (sq / n).sqrt(), steady_peak_torque: tpeak, steady_rms_torque: (tsq / n).sqrt(), peak_torque: all_peak }, trace))
 }
 
 /// One law of the comparison.
@@ -206,6 +219,8 @@ pub struct Entry {
     /// The fraction of the Monte Carlo plants (without F_g) on which its
     /// steady peak |e₁| is below the paper's LQR's (NaN for the paper's own).
     pub monte_carlo_better_fraction: f64,
+    /// The nominal run's steady window: t (s), e₁ (rad), τ_u (N·m).
+    pub trace: Vec<[f64; 3]>,
 }
 
 /// The comparison of the three laws.
@@ -265,11 +280,11 @@ pub fn compare<M: Mechanism>(m: &M, nominal: &M::Params, k: [f64; 2], plants: us
     let mut mc: Vec<Vec<f64>> = Vec::new();
     let mut entries = Vec::new();
     for law in &laws {
-        let nominal_run = run(m, law, nominal, nominal, false)?;
+        let (nominal_run, trace) = run_traced(m, law, nominal, nominal, false)?;
         let gas_run = run(m, law, nominal, nominal, true)?;
         let peaks: Vec<f64> = draws.iter().map(|p| run(m, law, nominal, p, false).map(|o| o.steady_peak_e1).unwrap_or(f64::INFINITY)).collect();
         mc.push(peaks);
-        entries.push(Entry { law: law.clone(), nominal: nominal_run, with_gas: gas_run, monte_carlo_better_fraction: 0.0 });
+        entries.push(Entry { law: law.clone(), nominal: nominal_run, with_gas: gas_run, monte_carlo_better_fraction: 0.0, trace });
     }
     for (i, e) in entries.iter_mut().enumerate() {
         let better = (0..plants).filter(|&j| mc[i][j] < mc[0][j]).count();

@@ -308,3 +308,24 @@ pub fn stiffness_csv<P>(out: &mut Out, r: &Results<P>) -> Result<(), ReportError
     }
     out.csv("stiffness.csv", &table)
 }
+
+/// Beyond the paper: e₁ and the crank torque τ_u of the three control laws
+/// on Fig. 6's task, over the steady window (the nominal plant, no F_g).
+pub fn controllers<P>(out: &mut Out, r: &Results<P>) -> Result<FigureView, ReportError> {
+    let mut pe = Panel::new("(a) error e1 = θ − θ* over the last 3 reference periods", "time t [s]", "e1 [rad]");
+    let mut pt = Panel::new("(b) crank torque τ_u over the last 3 reference periods", "time t [s]", "τ_u [N·m]");
+    for (n, e) in r.controllers.entries.iter().enumerate() {
+        let t: Vec<f64> = e.trace.iter().map(|s| s[0]).collect();
+        let line = |s: Series| if n == 0 { s } else { s.dashed() };
+        pe = pe.with(line(Series::new(e.law.name(), t.clone(), e.trace.iter().map(|s| s[1]).collect())));
+        pt = pt.with(line(Series::new(e.law.name(), t, e.trace.iter().map(|s| s[2]).collect())));
+    }
+    let fig = Figure::new("Beyond the paper: three control laws on Fig. 6's task (nonlinear, no F_g)", vec![pe, pt]);
+    let svg = out.figure("controllers", &fig)?;
+    Ok(fig_view(
+        "controllers",
+        "Three control laws on Fig. 6's task",
+        "The nominal nonlinear engine from x(0) = (0, 0), Q = 10⁴·I, R = 10⁻³ on B = [0, 1]ᵀ for every law, τ_u = M_nominal(θ)·U. The feedforward's torque moves the engine exactly along the reference, so its error is that of the integration; the torques of the three laws nearly coincide (dashed over solid).".into(),
+        svg,
+    ))
+}

@@ -194,6 +194,7 @@ pub fn write_all<M: Mechanism<Params: Parameters>>(m: &M, out: &mut Out, r: &mut
     let mut figs = vec![figures::fig4(out, r)?];
     figs.extend(figures::closed_loops(out, r)?);
     figs.extend(figures::sweep(out, r)?);
+    figs.push(figures::controllers(out, r)?);
     figures::stiffness_csv(out, r)?;
     let motion = motion::animations(m, out, r)?;
     r.timings.push(("figures and CSV files".into(), t_start.elapsed()));

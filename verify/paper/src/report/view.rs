@@ -108,6 +108,10 @@ pub struct View {
     pub ranking_rows: Vec<RowView>,
     /// Sweep findings.
     pub sweep_findings: Vec<String>,
+    /// Beyond the paper: one row per control law.
+    pub controller_rows: Vec<RowView>,
+    /// The targets of the comparison, met or not, with their figures.
+    pub controller_targets: Vec<String>,
     /// Figures, each shown in the section that discusses it ([`View::figs`]).
     pub figures: Vec<FigureView>,
     /// Checks.
@@ -490,6 +494,8 @@ pub fn build<P: Parameters>(r: &Results<P>, figures: Vec<FigureView>, files: Vec
         sweep_rows_true_mass: sweep_table(&r.sweep.one_at_a_time_true_mass),
         ranking_rows: ranking_rows(&r.sweep),
         sweep_findings: sweep_findings(r),
+        controller_rows: controller_rows(r),
+        controller_targets: r.controllers.targets().iter().map(|(what, met, got)| format!("{}: {what} — {got}", if *met { "met" } else { "not met" })).collect(),
         figures,
         all_passed: passed == checks.len(),
         passed,
@@ -501,10 +507,32 @@ pub fn build<P: Parameters>(r: &Results<P>, figures: Vec<FigureView>, files: Vec
     }
 }
 
+/// Beyond the paper: law, steady peak |e₁|, steady RMS e₁, steady peak and
+/// RMS |τ_u|, the steady peak |e₁| with F_g, and the share of Monte Carlo
+/// plants on which the law beats the paper's LQR.
+fn controller_rows<P>(r: &Results<P>) -> Vec<RowView> {
+    r.controllers
+        .entries
+        .iter()
+        .map(|c| {
+            row(vec![
+                c.law.name().to_string(),
+                e(c.nominal.steady_peak_e1),
+                e(c.nominal.steady_rms_e1),
+                format!("{:.4}", c.nominal.steady_peak_torque),
+                format!("{:.4}", c.nominal.steady_rms_torque),
+                e(c.with_gas.steady_peak_e1),
+                if c.monte_carlo_better_fraction.is_finite() { format!("{:.0} % of {}", 100.0 * c.monte_carlo_better_fraction, r.controllers.plants) } else { "—".into() },
+            ])
+        })
+        .collect()
+}
+
 /// The section a figure is shown in, by its file key.
 fn section_of(key: &str) -> &'static str {
     match key {
         "fig4" => "fig4",
+        "controllers" => "controllers",
         k if k.starts_with("sweep") => "parametric",
         _ => "tracking",
     }
