@@ -33,11 +33,21 @@ use std::collections::{BTreeMap, HashSet};
 use crate::algebra::expr::{Expr, Func, Rational};
 use crate::algebra::poly::{expand, monomial};
 
-/// A monomial's bases with their exponents, sorted by base, no zeros.
-type Mon = Vec<(Expr, Rational)>;
+/// A monomial's bases (atoms of type `K`) with their exponents, sorted by
+/// base, no zeros.
+type MonOf<K> = Vec<(K, Rational)>;
+/// A monomial over expressions.
+type Mon = MonOf<Expr>;
 
 /// A sum of monomials: each monomial once, with its nonzero coefficient.
-type Poly = BTreeMap<Mon, Rational>;
+type PolyOf<K> = BTreeMap<MonOf<K>, Rational>;
+/// A sum over expressions.
+type Poly = PolyOf<Expr>;
+
+/// Atoms as small integers for the search: hashing and comparing them
+/// costs a word, where an expression's costs its whole tree. The numbering
+/// is by first appearance in the canonical input, so it is deterministic.
+type Atom = u32;
 
 /// A side relation `Σ cⱼ·mⱼ = 0`.
 #[derive(Clone, Debug, PartialEq)]
@@ -100,7 +110,7 @@ pub struct Budget {
 
 impl Default for Budget {
     fn default() -> Self {
-        Budget { width: 8, depth: 10, patience: 3, max_terms: 48 }
+        Budget { width: 4, depth: 6, patience: 2, max_terms: 48 }
     }
 }
 
@@ -134,7 +144,7 @@ pub fn minimal(e: &Expr, relations: &[Relation], budget: Budget) -> Expr {
 /// (terms, total |exponent|, printed length): what "shorter" means.
 type Cost = (usize, u64, usize);
 
-fn cost(p: &Poly) -> Cost {
+fn cost<K>(p: &PolyOf<K>) -> Cost {
     let weight: u64 = p.keys().flat_map(|m| m.iter()).map(|(_, e)| (e.num.unsigned_abs()).div_ceil(e.den as u64)).sum();
     (p.len(), weight, 0)
 }
@@ -162,7 +172,7 @@ fn term(c: Rational, m: &Mon) -> Expr {
 }
 
 /// p += c·m; None on an overflow.
-fn add_term(p: &mut Poly, m: Mon, c: Rational) -> Option<()> {
+fn add_term<K: Ord>(p: &mut PolyOf<K>, m: MonOf<K>, c: Rational) -> Option<()> {
     match p.entry(m) {
         std::collections::btree_map::Entry::Vacant(v) => {
             if !c.is_zero() {
@@ -186,7 +196,7 @@ fn sub(a: Rational, b: Rational) -> Option<Rational> {
 }
 
 /// `t / r` when every base of `r` occurs in `t` with at least its exponent.
-fn divide(t: &Mon, r: &Mon) -> Option<Mon> {
+fn divide<K: Ord + Clone>(t: &MonOf<K>, r: &MonOf<K>) -> Option<MonOf<K>> {
     let mut out = t.clone();
     for (b, e) in r {
         let i = out.iter().position(|(x, _)| x == b)?;
@@ -203,7 +213,7 @@ fn divide(t: &Mon, r: &Mon) -> Option<Mon> {
     Some(out)
 }
 
-fn times(a: &Mon, b: &Mon) -> Option<Mon> {
+fn times<K: Ord + Clone>(a: &MonOf<K>, b: &MonOf<K>) -> Option<MonOf<K>> {
     let mut out = a.clone();
     for (x, e) in b {
         match out.binary_search_by(|(y, _)| y.cmp(x)) {
@@ -221,12 +231,15 @@ fn times(a: &Mon, b: &Mon) -> Option<Mon> {
     Some(out)
 }
 
+/// A relation over atoms: Σ cⱼ·mⱼ = 0.
+type Rel = Vec<(Rational, MonOf<Atom>)>;
+
 /// Every sum that one rewrite of one term of `p` gives.
-fn neighbours(p: &Poly, relations: &[Relation]) -> Vec<Poly> {
+fn neighbours(p: &PolyOf<Atom>, relations: &[Rel]) -> Vec<PolyOf<Atom>> {
     let mut out = Vec::new();
     for (m, c) in p {
         for r in relations {
-            for (k, (ck, mk)) in r.terms.iter().enumerate() {
+            for (k, (ck, mk)) in r.iter().enumerate() {
                 if mk.is_empty() {
                     continue;
                 }
@@ -241,11 +254,11 @@ fn neighbours(p: &Poly, relations: &[Relation]) -> Vec<Poly> {
 }
 
 /// `p` with its term `c·m` (= c·rest·mₖ) replaced by `−c/cₖ · Σ_{j≠k} cⱼ·rest·mⱼ`.
-fn rewrite(p: &Poly, m: &Mon, c: Rational, rest: &Mon, r: &Relation, k: usize, ck: Rational) -> Option<Poly> {
+fn rewrite(p: &PolyOf<Atom>, m: &MonOf<Atom>, c: Rational, rest: &MonOf<Atom>, r: &Rel, k: usize, ck: Rational) -> Option<PolyOf<Atom>> {
     let mut q = p.clone();
     q.remove(m);
     let factor = (-c).checked_mul(ck.recip()?)?;
-    for (j, (cj, mj)) in r.terms.iter().enumerate() {
+    for (j, (cj, mj)) in r.iter().enumerate() {
         if j != k {
             add_term(&mut q, times(rest, mj)?, factor.checked_mul(*cj)?)?;
         }
@@ -253,18 +266,54 @@ fn rewrite(p: &Poly, m: &Mon, c: Rational, rest: &Mon, r: &Relation, k: usize, c
     Some(q)
 }
 
-/// The beam search of [`minimal`].
+/// The atoms of the search: each distinct base once, numbered in order of
+/// first appearance.
+#[derive(Default)]
+struct Atoms {
+    list: Vec<Expr>,
+    ids: std::collections::HashMap<Expr, Atom>,
+}
+
+impl Atoms {
+    fn id(&mut self, e: &Expr) -> Atom {
+        if let Some(&i) = self.ids.get(e) {
+            return i;
+        }
+        let i = self.list.len() as Atom;
+        self.list.push(e.clone());
+        self.ids.insert(e.clone(), i);
+        i
+    }
+    fn mon(&mut self, m: &Mon) -> MonOf<Atom> {
+        let mut out: MonOf<Atom> = m.iter().map(|(b, e)| (self.id(b), *e)).collect();
+        out.sort_by_key(|(a, _)| *a);
+        out
+    }
+    fn back(&self, m: &MonOf<Atom>) -> Mon {
+        sorted(m.iter().map(|(a, e)| (self.list[*a as usize].clone(), *e)).collect())
+    }
+}
+
+/// The beam search of [`minimal`], on atoms.
 fn search(start: Poly, relations: &[Relation], budget: Budget) -> Poly {
     if start.len() > budget.max_terms || relations.is_empty() {
         return start;
     }
+    let mut atoms = Atoms::default();
+    let first: PolyOf<Atom> = start.iter().map(|(m, c)| (atoms.mon(m), *c)).collect();
+    let rels: Vec<Rel> = relations.iter().map(|r| r.terms.iter().map(|(c, m)| (*c, atoms.mon(m))).collect()).collect();
+    let best = search_atoms(first, &rels, budget);
+    best.iter().map(|(m, c)| (atoms.back(m), *c)).collect()
+}
+
+fn search_atoms(start: PolyOf<Atom>, relations: &[Rel], budget: Budget) -> PolyOf<Atom> {
     let limit = 2 * start.len() + 4;
     let mut best = start.clone();
-    let mut seen: HashSet<Poly> = HashSet::from([start.clone()]);
+    let mut seen: HashSet<PolyOf<Atom>> = HashSet::from([start.clone()]);
     let mut beam = vec![start];
     let mut stale = 0;
     for _ in 0..budget.depth {
-        let mut next: Vec<(Cost, Poly)> = Vec::new();
+        let mut next: Vec<(Cost, PolyOf<Atom>)> = Vec::new();
         for s in &beam {
             for q in neighbours(s, relations) {
                 if q.len() <= limit && seen.insert(q.clone()) {
