@@ -233,10 +233,14 @@ enum Command {
         /// A parameter value, SI units (repeatable).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
-        /// The perturbation of the initial state from the equilibrium
-        /// (default: +0.05 on the first coordinate).
+        /// A state's initial value, absolute, SI units (as in `simulate`);
+        /// the states not given start at the equilibrium.
         #[arg(long = "x0", value_name = "NAME=VALUE", value_delimiter = ',')]
         x0: Vec<String>,
+        /// A state's initial deviation from the equilibrium, SI units
+        /// (neither --x0 nor --perturb: theta=+0.05 on the first coordinate).
+        #[arg(long = "perturb", value_name = "NAME=VALUE", value_delimiter = ',', allow_negative_numbers = true)]
+        perturb: Vec<String>,
         /// End time of the closed loops, s.
         #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         t_end: f64,
@@ -639,7 +643,7 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
             crate_name: crate_name.as_deref(),
         }),
         Command::FmuSymbolic { model, crate_dir, crate_name, docs, command, out } => child::answer(&out, child::derive_for_fmu(&model, &crate_dir, &crate_name, &docs, &command)),
-        Command::Lqr { model, at, inputs, q, r, track, set, x0, t_end, monte_carlo, spread, seed, out } => lqr::run(&lqr::Options {
+        Command::Lqr { model, at, inputs, q, r, track, set, x0, perturb, t_end, monte_carlo, spread, seed, out } => lqr::run(&lqr::Options {
             model: &model,
             at: &at,
             inputs: &inputs,
@@ -648,6 +652,7 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
             track: &track,
             sets: &set,
             x0: &x0,
+            perturb: &perturb,
             t_end,
             monte_carlo,
             spread,

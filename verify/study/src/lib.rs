@@ -8,6 +8,8 @@
 //! - [`lqr`]: the LQR design at a named equilibrium, the nonlinear closed
 //!   loop from a perturbed state or tracking a reference, and Monte Carlo
 //!   robustness over perturbed plants (`lagrangen lqr`).
+//! - [`verdict`]: whether a loop is asymptotically stable, bounded or
+//!   diverges, from its own poles and a run over a horizon they choose.
 //!
 //! The numerics are `lagrangen-numerics`, the figures `lagrangen-plot`.
 
@@ -15,5 +17,6 @@ mod error;
 pub mod lqr;
 pub mod motion;
 pub mod simulate;
+pub mod verdict;
 
 pub use error::StudyError;

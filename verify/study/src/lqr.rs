@@ -75,6 +75,9 @@ pub struct Run {
     /// The model inputs at each time (the controller's and zeros).
     pub u: Vec<Vec<f64>>,
     pub stats: ode::OdeStats,
+    /// Why the integrator stopped before the end time (the run then holds
+    /// what it computed up to there).
+    pub stopped: Option<String>,
 }
 
 impl Run {
@@ -148,7 +151,7 @@ pub fn closed_loop_with_tolerances<M: Mechanism>(model: &M, p: &M::Params, desig
     // The reference is evaluated just inside the current segment (see
     // `ode::Segment::inside`), so that a switching reference takes each
     // segment's value up to its ends.
-    let sol = ode::radau5_segmented(
+    let result = ode::radau5_segmented(
         |seg: &ode::Segment, t, x: &[f64], dx: &mut [f64]| model.rhs(x, &control(seg.inside(t), x), p, dx),
         |seg: &ode::Segment, t, x: &[f64], jm: &mut DMatrix<f64>| {
             let u = control(seg.inside(t), x);
@@ -168,11 +171,19 @@ pub fn closed_loop_with_tolerances<M: Mechanism>(model: &M, p: &M::Params, desig
         x0,
         t_end,
         &opts,
-    )
-    ?;
+    );
+    // A loop that cannot finish keeps what it computed, and says why.
+    let (sol, stopped) = match result {
+        Ok(sol) => (sol, None),
+        Err(e) if !e.partial.t.is_empty() && !matches!(e.kind, ode::OdeErrorKind::InvalidInput(_)) => {
+            let why = e.to_string();
+            (*e.partial, Some(why))
+        }
+        Err(e) => return Err(e.into()),
+    };
     let x_ref = sol.t.iter().map(|&t| reference.at(t)).collect();
     let u = sol.t.iter().zip(&sol.x).map(|(&t, x)| control(t, x)).collect();
-    Ok(Run { t: sol.t, x: sol.x, x_ref, u, stats: sol.stats })
+    Ok(Run { t: sol.t, x: sol.x, x_ref, u, stats: sol.stats, stopped })
 }
 
 /// One plant of a Monte Carlo study.
@@ -180,12 +191,9 @@ pub fn closed_loop_with_tolerances<M: Mechanism>(model: &M, p: &M::Params, desig
 pub struct Sample {
     /// The parameter values drawn, in the model's order.
     pub params: Vec<f64>,
-    /// The closed loop stayed finite and its final error is at most 1 % of
-    /// the initial one (regulation), or its steady error at most ten times
-    /// the nominal plant's (tracking).
-    pub stable: bool,
-    /// max |q − q_ref| over the second half of the run.
-    pub steady_error: f64,
+    /// The verdict on its loop under the nominal gain: its own poles,
+    /// its nonlinear run over its own horizon.
+    pub verdict: crate::verdict::Verdict,
 }
 
 /// The parameter sets of a Monte Carlo study: each parameter drawn
@@ -199,8 +207,23 @@ pub fn draw<P: Parameters>(nominal: &P, names: &[String], n: usize, spread: f64,
         .collect()
 }
 
-/// Whether a regulation run counts as stable: finite, and its final error
-/// at most 1 % of its initial one `x0_error`.
-pub fn is_stable(run: &Run, x0_error: f64) -> bool {
-    run.x.iter().flatten().all(|v| v.is_finite()) && run.final_error() <= 1e-2 * x0_error.max(f64::MIN_POSITIVE)
+/// The verdict on the loop of plant `p` under `design`'s fixed gain:
+/// the poles of its own linearization A_p − B_p·K at the design's
+/// equilibrium, and its nonlinear run from `x0` over the horizon those
+/// poles give (at least `t_end`); see [`crate::verdict`]. Returns the run
+/// too (over the horizon, `samples` samples).
+#[allow(clippy::too_many_arguments)]
+pub fn judge<M: Mechanism>(model: &M, p: &M::Params, design: &Design, x0: &[f64], reference: &Reference, t_end: f64, samples: usize, tracking: bool) -> Result<(crate::verdict::Verdict, Run), StudyError> {
+    let (nx, nu) = (model.nx(), model.nu());
+    let (mut a, mut b) = (vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    model.linearize(&design.at, p, &mut a, &mut b).map_err(|_| StudyError::UnknownEquilibrium { name: design.at.clone(), model: model.name().to_string(), known: "(not at these parameter values)".into() })?;
+    let a = DMatrix::from_row_slice(nx, nx, &a);
+    let b_all = DMatrix::from_row_slice(nx, nu, &b);
+    let b = DMatrix::from_fn(nx, design.inputs.len(), |i, j| b_all[(i, design.inputs[j])]);
+    let poles = crate::verdict::closed_loop_poles(&a, &b, &design.lqr.k).unwrap_or_default();
+    let horizon = crate::verdict::horizon(crate::verdict::slowest(&poles), t_end);
+    let run = closed_loop(model, p, design, x0, reference, horizon, samples)?;
+    let e0 = x0.iter().zip(&reference.at(0.0)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let verdict = crate::verdict::judge(&run, model.nq(), poles, horizon, e0, tracking, run.stopped.clone());
+    Ok((verdict, run))
 }
