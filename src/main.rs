@@ -543,7 +543,11 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
     setup.extend(x0.iter().map(|s| format!("--x0 {s}")));
     setup.extend(inputs.iter().map(|s| format!("--input {s}")));
     let written = sim::write(&rt, &p, &traj, &opts, &setup, out)?;
-    println!("model {}: {} samples, {} right-hand sides; energy {:.9e} J to {:.9e} J, relative drift {:.3e}", rt.name(), traj.t.len(), traj.stats.rhs_evals, traj.energy[0], traj.energy[traj.energy.len() - 1], traj.energy_drift());
+    // Each number with its meaning, in lines under 100 columns.
+    println!("model {}: {} samples over {t_end} s, {} right-hand sides", rt.name(), traj.t.len(), traj.stats.rhs_evals);
+    println!("energy E = T + V: {:.9e} J at t = 0, {:.9e} J at the end", traj.energy[0], traj.energy[traj.energy.len() - 1]);
+    println!("relative drift {:.3e} (max |E − E(0)|/|E(0)|)", traj.energy_drift());
+    println!("  the drift is the integration error only without damping and inputs (b = 0, u = 0)");
     for f in &written.files {
         eprintln!("wrote {}", f.display());
     }

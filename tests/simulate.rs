@@ -59,7 +59,12 @@ fn double_pendulum_without_damping_conserves_energy() {
     assert!(e[0].abs() > 1.0, "a state with energy well away from zero: {}", e[0]);
     // The reported drift agrees.
     let stdout = String::from_utf8_lossy(&o.stdout);
-    let reported: f64 = stdout.split("relative drift ").nth(1).and_then(|s| s.trim().parse().ok()).unwrap_or_else(|| panic!("{stdout}"));
+    let reported: f64 = stdout.split("relative drift ").nth(1).and_then(|s| s.split_whitespace().next()?.parse().ok()).unwrap_or_else(|| panic!("{stdout}"));
+    // The number comes with its meaning, in lines under 100 columns.
+    assert!(stdout.contains("the drift is the integration error only without damping and inputs (b = 0, u = 0)"), "{stdout}");
+    for l in stdout.lines().filter(|l| !l.contains('│') && !l.contains('─')) {
+        assert!(l.chars().count() < 100, "stdout line of {} columns: {l}", l.chars().count());
+    }
     assert!((reported - drift).abs() <= 1e-3 * drift.max(1e-15) + 1e-15, "reported {reported:e}, computed {drift:e}");
     for f in ["outputs.csv", "energy.csv", "simulation.svg", "simulation.png", "report.md", "report.html"] {
         assert!(out.join(f).is_file(), "{f} missing");
