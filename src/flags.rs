@@ -22,12 +22,33 @@ pub fn number(flag: &str, s: &str, text: &str) -> Result<f64, crate::Error> {
 }
 
 /// Applies `--set NAME=VALUE` through `Params::set`, then `validate`.
+/// When the values together are refused, the error names the `--set`
+/// values that are to blame: each one that, applied alone to the model
+/// file's values (which pass), is refused too — so that a zero mass that
+/// makes the mass matrix singular is blamed on that mass, not on the
+/// geometry.
 pub fn apply_sets<P: lagrangen_runtime::Parameters>(p: &mut P, sets: &[String]) -> Result<(), crate::Error> {
+    let file_values = p.clone();
+    let mut parsed = Vec::new();
     for s in sets {
         let (name, value) = name_value("--set", s)?;
         let v = number("--set", s, value)?;
         p.set(name, v).map_err(|e| format!("--set {s}: {e}"))?;
+        parsed.push((s, name, v));
     }
-    p.validate().map_err(|e| crate::Error::from(if sets.is_empty() { e.to_string() } else { format!("--set {}: {e}", sets.join(" --set ")) }))
+    let Err(e) = p.validate() else { return Ok(()) };
+    if sets.is_empty() {
+        return Err(e.to_string().into());
+    }
+    let alone_refused = |name: &str, v: f64| {
+        let mut q = file_values.clone();
+        q.set(name, v).is_ok() && q.validate().is_err()
+    };
+    let blamed: Vec<&(&String, &str, f64)> = if file_values.validate().is_ok() { parsed.iter().filter(|(_, name, v)| alone_refused(name, *v)).collect() } else { Vec::new() };
+    Err(match blamed.as_slice() {
+        [(s, name, v)] if sets.len() == 1 => format!("--set {s}: {e} (`{name}` = {v} makes it so: the model file's values pass)"),
+        [(s, name, v)] => format!("--set {s}: {e} (`{name}` = {v} alone makes it so: the model file's values pass; all given: --set {})", sets.join(" --set ")),
+        _ => format!("--set {}: {e}", sets.join(" --set ")),
+    }
+    .into())
 }
-

@@ -102,13 +102,16 @@ fn same_verdicts<G: Mechanism>(generated: G, name: &str) {
     let d = load(name);
     let runtime = RuntimeModel::new(&d).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(runtime.count(Kind::Parameter), generated.count(Kind::Parameter));
-    let (mut passed, mut requirement_failed, mut domain_failed) = (0, 0, 0);
+    let (mut passed, mut requirement_failed, mut domain_failed, mut bound_failed) = (0, 0, 0, 0);
     let passes = |values: &[(String, f64)]| verdict(&generated, values).is_ok();
     for (i, values) in near_boundaries(&d, 1000, 0xb0a1 + name.len() as u64, &passes).iter().enumerate() {
         let (g, r) = (verdict(&generated, values), verdict(&runtime, values));
         assert_eq!(g, r, "{name}, set {i} {values:?}: the generated and the run-time validate disagree");
         match &g {
             Ok(()) => passed += 1,
+            // A mass declared `positive = true` is refused by its bound
+            // before the mass matrix turns singular.
+            Err(e) if e.starts_with("parameter `") && e.contains("` must be positive (the requirement") => bound_failed += 1,
             Err(e) if e.contains("the requirement") => requirement_failed += 1,
             Err(e) if e.contains("geometry is impossible") => domain_failed += 1,
             Err(e) => panic!("{name}: unexpected refusal {e}"),
@@ -116,7 +119,7 @@ fn same_verdicts<G: Mechanism>(generated: G, name: &str) {
     }
     // The draws reach every verdict, so that the agreement means something.
     assert!(passed > 50 && requirement_failed > 50, "{name}: {passed} passed, {requirement_failed} failed a requirement, {domain_failed} the domain");
-    assert!(domain_failed > 20, "{name}: only {domain_failed} sets failed the domain rule");
+    assert!(domain_failed + bound_failed > 20, "{name}: only {domain_failed} sets failed the domain rule and {bound_failed} a declared bound");
 }
 
 #[test]

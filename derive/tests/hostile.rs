@@ -110,8 +110,8 @@ fn huge_exponents_and_the_exponent_wrap_are_refused() {
     // 2^32 + 1 once wrapped to 1 in the unit check.
     fails(&with("expr = \"l3 - l2\"", "expr = \"l3 - l2^4294967297\""), "requirement[0].expr", "exponent `4294967297`");
     // In units too: powers are bounded before any arithmetic on them.
-    fails(&with("unit = \"kg\"\ndescription = \"crank mass\"", "unit = \"kg^2147483647*kg\"\ndescription = \"crank mass\""), "parameter[0].unit", "out of range");
-    fails(&with("unit = \"kg\"\ndescription = \"crank mass\"", "unit = \"kg^4294967297\"\ndescription = \"crank mass\""), "parameter[0].unit", "not an integer power");
+    fails(&with("unit = \"kg\"\npositive = true\ndescription = \"crank mass\"", "unit = \"kg^2147483647*kg\"\npositive = true\ndescription = \"crank mass\""), "parameter[0].unit", "out of range");
+    fails(&with("unit = \"kg\"\npositive = true\ndescription = \"crank mass\"", "unit = \"kg^4294967297\"\npositive = true\ndescription = \"crank mass\""), "parameter[0].unit", "not an integer power");
     // A product of powers within the bound that symbolica combines beyond it.
     fails(&with("expr = \"l3 - l2\"", "expr = \"l3 - ((l2^60)^60)^(1/3600)\""), "requirement[0].expr", "exponent");
 }
@@ -429,4 +429,37 @@ fn a_model_without_a_drawing_draws_each_body_at_its_centre() {
     let labels: Vec<&str> = d.drawing.shapes.iter().map(|s| s.label.as_str()).collect();
     assert_eq!(labels, ["crank", "rod", "piston"]);
     assert!(d.drawing.shapes.iter().all(|s| s.kind == lagrangen_runtime::ShapeKind::Point && s.points.len() == 1));
+}
+
+#[test]
+fn parameter_bounds_are_checked_and_named() {
+    // l2 is parameter[3] of slider_crank.toml, declared positive.
+    fails(&with("value = 0.04", "value = -0.04"), "parameter[3].value", "parameter `l2` = -0.04: must be positive");
+    fails(&with("value = 0.04", "value = 0"), "parameter[3].value", "must be positive");
+    fails(&with("value = 0.04\nunit = \"m\"", "value = 0.04\nunit = \"m\"\nmin = 0.05"), "parameter[3].value", "must be above min = 0.05");
+    fails(&with("value = 0.04\nunit = \"m\"", "value = 0.04\nunit = \"m\"\nmax = 0.01"), "parameter[3].value", "must be below max = 0.01");
+    fails(&with("value = 0.04\nunit = \"m\"", "value = 0.04\nunit = \"m\"\nmin = 0.1\nmax = 0.02"), "parameter[3].min", "no value lies above 0.1 and below 0.02");
+    fails(&with("value = 0.04\nunit = \"m\"", "value = 0.04\nunit = \"m\"\nmin = nan"), "parameter[3].min", "not a finite number");
+    fails(&with("value = 0.04\nunit = \"m\"", "value = 0.04\nunit = \"m\"\nmax = -inf"), "parameter[3].max", "not a finite number");
+    // positive with a max at or below zero is empty.
+    fails(&with("value = 9.8", "value = 9.8\npositive = true\nmax = 0"), "parameter[5].max", "no value lies above 0 and below 0");
+    // A bound of the wrong type is a TOML error naming the line.
+    let e = run(&with("value = 9.8", "value = 9.8\npositive = \"yes\"")).unwrap_err();
+    assert!(e.to_string().contains("(line 66)") && e.to_string().contains("expected a boolean"), "{e}");
+    // Bounds become requirements, in order, before the file's own.
+    let m = Model::from_str(&with("value = 0.04\nunit = \"m\"", "value = 0.04\nunit = \"m\"\nmin = 0.01\nmax = 0.1"), Path::new("hostile.toml")).unwrap();
+    let texts: Vec<String> = m.requirements.iter().map(|r| r.message.clone()).collect();
+    assert_eq!(
+        texts[..7],
+        [
+            "parameter `m2` must be positive",
+            "parameter `m3` must be positive",
+            "parameter `m4` must be positive",
+            "parameter `l2` must be positive",
+            "parameter `l2` must be above 0.01 m",
+            "parameter `l2` must be below 0.1 m",
+            "parameter `l3` must be positive",
+        ],
+        "{texts:?}"
+    );
 }

@@ -421,7 +421,11 @@ impl fmt::Display for ParamError {
             ParamError::Requirement { expr, value, message } => write!(f, "{message} (the requirement `{expr} > 0` gives {value})"),
             ParamError::Domain { problem, q } => {
                 let at: Vec<String> = q.iter().map(|(n, v)| format!("{n} = {v}")).collect();
-                write!(f, "{problem} at {}: the geometry is impossible for these parameter values", at.join(", "))
+                let why = match problem {
+                    lagrangen_runtime::DomainProblem::MassMatrix => "a mass or inertia is not positive, or the geometry is impossible,",
+                    lagrangen_runtime::DomainProblem::Equations => "the geometry is impossible",
+                };
+                write!(f, "{problem} at {}: {why} for these parameter values", at.join(", "))
             }
         }
     }

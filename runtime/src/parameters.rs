@@ -67,7 +67,10 @@ impl<const NQ: usize> fmt::Display for ParamError<NQ> {
                     }
                     write!(f, "{c} = {v}")?;
                 }
-                f.write_str(": the geometry is impossible for these parameter values")
+                f.write_str(match problem {
+                    DomainProblem::MassMatrix => ": a mass or inertia is not positive, or the geometry is impossible, for these parameter values",
+                    DomainProblem::Equations => ": the geometry is impossible for these parameter values",
+                })
             }
         }
     }

@@ -9,7 +9,7 @@ use std::path::Path;
 use crate::algebra::expr::Expr;
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::ident::{check_identifier, check_symbol};
-use crate::model::raw::RawModel;
+use crate::model::raw::{RawModel, RawParameter};
 use crate::model::types::{Body, Coordinate, Definition, Drawing, Equilibrium, Input, InputKind, Model, Output, Parameter, Requirement, Src};
 use crate::units::{Dim, parse_unit};
 
@@ -247,6 +247,7 @@ impl<'a> Builder<'a> {
                     format!("parameter `{}` has a non-finite value", p.name),
                 ));
             }
+            self.check_bounds(i, p)?;
             self.params.push(Parameter {
                 name: p.name.clone(),
                 value: p.value,
@@ -607,9 +608,57 @@ impl<'a> Builder<'a> {
         Ok(equilibria)
     }
 
-    /// `[[requirement]]`: parameter expressions that must be positive.
+    /// A parameter's `min`, `max` and `positive`: finite, consistent, and
+    /// met by its own value.
+    fn check_bounds(&self, i: usize, p: &RawParameter) -> Result<()> {
+        for (key, v) in [("min", p.min), ("max", p.max)] {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Err(self.err(ErrorKind::Structure, &format!("parameter[{i}].{key}"), None, format!("parameter `{}`: {key} = {v} is not a finite number", p.name)));
+            }
+        }
+        let lo = if p.positive { Some(p.min.map_or(0.0, |m| m.max(0.0))) } else { p.min };
+        if let (Some(lo), Some(hi)) = (lo, p.max) {
+            if lo >= hi {
+                let key = if p.max.is_some() && p.min.is_none() { "max" } else { "min" };
+                return Err(self.err(ErrorKind::Structure, &format!("parameter[{i}].{key}"), None, format!("parameter `{}`: no value lies above {lo} and below {hi}", p.name)));
+            }
+        }
+        if let Some(why) = bound_violation(p, p.value) {
+            return Err(self.err(ErrorKind::Structure, &format!("parameter[{i}].value"), None, format!("parameter `{}` = {}: {why}", p.name, p.value)));
+        }
+        Ok(())
+    }
+
+    /// The requirements that the parameters' `positive`, `min` and `max`
+    /// stand for (`m > 0`, `l - (0.1) > 0`, `(2) - l > 0`), so that every
+    /// `validate` (generated, run-time, the derivation's) refuses values
+    /// outside them, naming the parameter.
+    fn bound_requirements(&self, raw: &RawModel) -> Result<Vec<Requirement>> {
+        let mut out = Vec::new();
+        for (i, p) in raw.parameter.iter().enumerate() {
+            let unit = if p.unit.is_empty() || p.unit == "1" { String::new() } else { format!(" {}", p.unit) };
+            let mut push = |key: &str, text: String, message: String| -> Result<()> {
+                let src = self.expr(&text, &format!("parameter[{i}].{key}"), Scope::Params)?;
+                out.push(Requirement { src, message });
+                Ok(())
+            };
+            if p.positive {
+                push("positive", p.name.clone(), format!("parameter `{}` must be positive", p.name))?;
+            }
+            if let Some(m) = p.min {
+                push("min", format!("{} - ({m:?})", p.name), format!("parameter `{}` must be above {m}{unit}", p.name))?;
+            }
+            if let Some(m) = p.max {
+                push("max", format!("({m:?}) - {}", p.name), format!("parameter `{}` must be below {m}{unit}", p.name))?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// `[[requirement]]`: parameter expressions that must be positive,
+    /// after those of the parameters' bounds.
     fn requirements(&self, raw: &RawModel) -> Result<Vec<Requirement>> {
-        let mut requirements = Vec::new();
+        let mut requirements = self.bound_requirements(raw)?;
         for (i, r) in raw.requirement.iter().enumerate() {
             let src = self.expr(&r.expr, &format!("requirement[{i}].expr"), Scope::Params)?;
             let v = self.at_parameters(&src.expr);
@@ -625,4 +674,18 @@ impl<'a> Builder<'a> {
         }
         Ok(requirements)
     }
+}
+
+/// Why `value` breaks parameter `p`'s bounds, if it does.
+fn bound_violation(p: &RawParameter, value: f64) -> Option<String> {
+    if p.positive && !(value > 0.0) {
+        return Some("must be positive (`positive = true`)".into());
+    }
+    if let Some(m) = p.min.filter(|m| !(value > *m)) {
+        return Some(format!("must be above min = {m}"));
+    }
+    if let Some(m) = p.max.filter(|m| !(value < *m)) {
+        return Some(format!("must be below max = {m}"));
+    }
+    None
 }

@@ -39,11 +39,11 @@ pub fn n_link_pendulum(links: usize, cart: bool) -> Result<String, PendulumError
         let _ = writeln!(s, "[[coordinate]]\nname = \"theta{i}\"\nunit = \"rad\"\ndescription = \"angle of rod {i} from the downward vertical\"\n");
     }
     if cart {
-        let _ = writeln!(s, "[[parameter]]\nname = \"mc\"\nvalue = 1.0\nunit = \"kg\"\ndescription = \"cart mass\"\n");
+        let _ = writeln!(s, "[[parameter]]\nname = \"mc\"\nvalue = 1.0\nunit = \"kg\"\npositive = true\ndescription = \"cart mass\"\n");
     }
     for i in 1..=links {
-        let _ = writeln!(s, "[[parameter]]\nname = \"m{i}\"\nvalue = 1.0\nunit = \"kg\"\ndescription = \"mass of rod {i}\"\n");
-        let _ = writeln!(s, "[[parameter]]\nname = \"l{i}\"\nvalue = 1.0\nunit = \"m\"\ndescription = \"length of rod {i}\"\n");
+        let _ = writeln!(s, "[[parameter]]\nname = \"m{i}\"\nvalue = 1.0\nunit = \"kg\"\npositive = true\ndescription = \"mass of rod {i}\"\n");
+        let _ = writeln!(s, "[[parameter]]\nname = \"l{i}\"\nvalue = 1.0\nunit = \"m\"\npositive = true\ndescription = \"length of rod {i}\"\n");
     }
     let _ = writeln!(s, "[[parameter]]\nname = \"g\"\nvalue = 9.81\nunit = \"m/s^2\"\ndescription = \"gravitational acceleration\"\n");
     let _ = writeln!(s, "[gravity]\nparameter = \"g\"\ndirection = [0.0, -1.0]\n");

@@ -25,6 +25,15 @@ pub struct RawParameter {
     pub unit: String,
     #[serde(default)]
     pub description: String,
+    /// The value must lie strictly above this (SI units).
+    #[serde(default)]
+    pub min: Option<f64>,
+    /// The value must lie strictly below this (SI units).
+    #[serde(default)]
+    pub max: Option<f64>,
+    /// The value must be positive (a mass, a length, an inertia).
+    #[serde(default)]
+    pub positive: bool,
 }
 
 /// `[[definition]]`: a named intermediate expression of coordinates and
