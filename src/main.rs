@@ -202,6 +202,10 @@ enum Command {
         /// Samples on the output grid.
         #[arg(long, default_value_t = 1001, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
         samples: u32,
+        /// Stop at the first sample where a coordinate lies outside the
+        /// range its model file declares (default: warn and go on).
+        #[arg(long)]
+        stop_outside_range: bool,
         /// The output folder.
         #[arg(long, default_value = "out/simulate")]
         out: PathBuf,
@@ -497,7 +501,7 @@ fn generate_code(files: Vec<PathBuf>, models: Option<PathBuf>, out: Option<PathB
 }
 
 #[allow(clippy::too_many_arguments)]
-fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, out: &Path) -> Result<(), crate::Error> {
+fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_end: f64, method: SimMethod, rtol: f64, atol: f64, samples: u32, stop_outside_range: bool, out: &Path) -> Result<(), crate::Error> {
     use lagrangen_runtime::{Kind, Mechanism};
     let rt = child::runtime_model(model)?;
     let mut p = rt.default_params();
@@ -538,7 +542,21 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
     let opts = sim::SimOptions { t_end, method, rtol, atol, samples: samples as usize };
     out_dir::claim(out)?;
     eprintln!("simulating `{}` over {t_end} s ({}) on the run-time model", rt.name(), method.name());
-    let traj = sim::simulate(&rt, &p, &x, &signals, &opts)?;
+    let mut traj = sim::simulate(&rt, &p, &x, &signals, &opts)?;
+    // The declared ranges: a warning where each coordinate first leaves
+    // its own, or the end of the run at the first exit.
+    let ranges: Vec<Option<[f64; 2]>> = (0..rt.nq()).map(|i| rt.declared_range(i)).collect();
+    let exits = sim::range_exits(&traj, &ranges);
+    let mut range_lines = Vec::new();
+    for e in &exits {
+        let v = rt.variable(Kind::Coordinate, e.coordinate).expect("a coordinate");
+        range_lines.push(format!("warning: {} left its declared range [{}, {}] {} at t = {:.6} s ({} = {:.6} {})", v.name, e.range[0], e.range[1], v.unit, e.t, v.name, e.value, v.unit));
+    }
+    if let (true, Some(first)) = (stop_outside_range, exits.first()) {
+        traj.truncate(first.sample + 1);
+        range_lines.truncate(exits.iter().take_while(|e| e.sample == first.sample).count());
+        range_lines.push(format!("stopped there (--stop-outside-range): the files hold t = 0 to {:.6} s", first.t));
+    }
     let mut setup: Vec<String> = sets.iter().map(|s| format!("--set {s}")).collect();
     setup.extend(x0.iter().map(|s| format!("--x0 {s}")));
     setup.extend(inputs.iter().map(|s| format!("--input {s}")));
@@ -548,6 +566,9 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
     println!("energy E = T + V: {:.9e} J at t = 0, {:.9e} J at the end", traj.energy[0], traj.energy[traj.energy.len() - 1]);
     println!("relative drift {:.3e} (max |E − E(0)|/|E(0)|)", traj.energy_drift());
     println!("  the drift is the integration error only without damping and inputs (b = 0, u = 0)");
+    for l in &range_lines {
+        println!("{l}");
+    }
     for f in &written.files {
         eprintln!("wrote {}", f.display());
     }
@@ -663,7 +684,7 @@ fn run(cli: Cli) -> Result<(), crate::Error> {
             seed,
             out: &out,
         }),
-        Command::Simulate { model, set, x0, input, t_end, method, rtol, atol, samples, out } => simulate(&model, &set, &x0, &input, t_end, method, rtol, atol, samples, &out),
+        Command::Simulate { model, set, x0, input, t_end, method, rtol, atol, samples, stop_outside_range, out } => simulate(&model, &set, &x0, &input, t_end, method, rtol, atol, samples, stop_outside_range, &out),
         Command::Audit { paper, out, report_only } => {
             out_dir::claim(&out)?;
             Ok(lagrangen_audit::cli(paper, &out, report_only)?)

@@ -214,3 +214,50 @@ fn the_report_is_typeset_with_the_shared_templates() {
     // dE/dt is a fraction; q̇ᵀ a superscript.
     support::chromium::assert_typeset(&chrome, &html, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("chromium-math-simulate"), 1, 1);
 }
+
+/// A pendulum on a cart pushed by a constant 2 N leaves the rail's
+/// declared range [−1, 1] m: roughly at t = √(2·1 m·2 kg / 2 N) ≈ 1.4 s
+/// (the whole 2 kg accelerates at f/(mc + m1), the rod's swing aside),
+/// and exactly at the first row of trajectory.csv with |s| > 1.
+#[test]
+fn a_coordinate_leaving_its_declared_range_is_reported_or_stops_the_run() {
+    let dir = tmp("range");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("pc1.toml");
+    let o = lagrangen(&["model", "pendulum", "--links", "1", "--cart", "--force", "-o", model.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&model).unwrap().contains("range = [\"-1\", \"1\"]"), "the cart's declared range");
+    let warned_at = |stdout: &str| -> f64 {
+        let l = stdout.lines().find(|l| l.starts_with("warning: s left its declared range [-1, 1] m at t = ")).unwrap_or_else(|| panic!("no warning: {stdout}"));
+        l.split("at t = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap()
+    };
+    // Warn and go on.
+    let out = dir.join("warn");
+    let o = lagrangen(&["simulate", model.to_str().unwrap(), "--input", "f=2", "--t-end", "3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    let t = warned_at(&stdout);
+    let (_, rows) = csv(&out.join("trajectory.csv"));
+    let first = rows.iter().find(|r| r[1].abs() > 1.0).expect("the cart leaves [-1, 1] within 3 s");
+    assert!((first[0] - t).abs() < 1e-6, "warned at {t}, first row outside at {}", first[0]);
+    assert!((1.2..1.7).contains(&t), "t = {t}, physically about 1.4 s");
+    assert!((rows.last().unwrap()[0] - 3.0).abs() < 1e-12, "the run goes on to the end");
+    // Stop there.
+    let out = dir.join("stop");
+    let o = lagrangen(&["simulate", model.to_str().unwrap(), "--input", "f=2", "--t-end", "3", "--stop-outside-range", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert_eq!(warned_at(&stdout), t);
+    assert!(stdout.contains("stopped there (--stop-outside-range)"), "{stdout}");
+    let (_, rows) = csv(&out.join("trajectory.csv"));
+    let (last, before) = rows.split_last().unwrap();
+    assert!((last[0] - t).abs() < 1e-6 && last[1] > 1.0, "the last row is the first outside: {last:?}");
+    assert!(before.iter().all(|r| r[1].abs() <= 1.0), "every earlier row inside");
+    // Without a declared range, no warning.
+    let free = dir.join("free.toml");
+    std::fs::write(&free, std::fs::read_to_string(&model).unwrap().replace("range = [\"-1\", \"1\"]\n", "")).unwrap();
+    let o = lagrangen(&["simulate", free.to_str().unwrap(), "--input", "f=2", "--t-end", "3", "--out", dir.join("free").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("warning:"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

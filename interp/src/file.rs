@@ -16,6 +16,7 @@
 //! { "format": "lagrangen-runtime-model/1", "name": "...", "nq": 1, "nu": 2,
 //!   "vars": [[coordinates], [states], [inputs], [parameters], [outputs], [equilibria]],
 //!   "defaults": [...], "requirements": [[text, message], ...], "ranges": [[lo, hi], ...],
+//!   "declared_ranges": [[lo, hi] or null, ...],
 //!   "nodes": [["c", "3ff0000000000000"], ["v", "theta"], ["+", [0, 1]], ...],
 //!   "mass_matrix": [[id]], "r": [id], "dmass_dq": [[[id]]], "dr_dq": [[id]], "dr_dqd": [[id]],
 //!   "input_matrix": [[id]], "energy": id, "outputs": [id], "equilibria": [[id]], "requirements_ids": [id],
@@ -64,6 +65,7 @@ pub(crate) fn write(d: &Description) -> String {
         "defaults": d.defaults.iter().map(|v| format!("{:016x}", v.to_bits())).collect::<Vec<_>>(),
         "requirements": d.requirement_text,
         "ranges": d.ranges,
+        "declared_ranges": d.declared_ranges,
         "nodes": p.nodes.iter().map(node).collect::<Vec<_>>(),
         "mass_matrix": p.mass_matrix, "r": p.r, "dmass_dq": p.dmass_dq, "dr_dq": p.dr_dq, "dr_dqd": p.dr_dqd,
         "input_matrix": p.input_matrix, "energy": p.energy, "outputs": p.outputs, "equilibria": p.equilibria,
@@ -220,6 +222,10 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
         defaults: array(d.get("defaults")?, "defaults")?.iter().map(|x| bits(x, "defaults")).collect::<Result<_, _>>()?,
         requirement_text: array(d.get("requirements")?, "requirements")?.iter().map(|x| pair(x, "requirements")).collect::<Result<_, _>>()?,
         ranges: array(d.get("ranges")?, "ranges")?.iter().map(range).collect::<Result<_, _>>()?,
+        declared_ranges: match v.get("declared_ranges") {
+            Some(x) => array(x, "declared_ranges")?.iter().map(|r| if r.is_null() { Ok(None) } else { range(r).map(Some) }).collect::<Result<_, _>>()?,
+            None => Vec::new(),
+        },
         shapes: match v.get("shapes") {
             Some(x) => array(x, "shapes")?.iter().enumerate().map(|(i, s)| shape(s, i)).collect::<Result<_, _>>()?,
             None => Vec::new(),

@@ -115,6 +115,9 @@ pub(crate) struct Description {
     pub(crate) requirement_text: Vec<(String, String)>,
     /// The coordinates' ranges `[low, high]` of the domain rule (SI units).
     pub(crate) ranges: Vec<[f64; 2]>,
+    /// The ranges the model file declares (`None`: the coordinate has
+    /// none), SI units.
+    pub(crate) declared_ranges: Vec<Option<[f64; 2]>>,
     /// The drawing's shapes: kind, label (made inert) and number of points,
     /// whose coordinates are `program.drawing` in turn.
     pub(crate) shapes: Vec<(ShapeKind, String, usize)>,
@@ -145,6 +148,7 @@ impl Description {
             defaults: m.parameters.iter().map(|p| p.value).collect(),
             requirement_text: m.requirements.iter().map(|r| (r.src.text.clone(), r.message.clone())).collect(),
             ranges: m.coordinates.iter().map(|c| { let (lo, hi) = c.sample_range(); [lo, hi] }).collect(),
+            declared_ranges: m.coordinates.iter().map(|c| c.range_declared.then_some([c.range.0, c.range.1])).collect(),
             shapes: d.drawing.shapes.iter().map(|s| (s.kind, s.label.clone(), s.points.len())).collect(),
             program: program(d),
         }
@@ -686,5 +690,13 @@ impl Mechanism for RuntimeModel {
         let mut f = vec![0.0; 2 * n];
         self.inner.jacobians(&x, &vec![0.0; nu], p, &mut f, a, b);
         Ok(())
+    }
+}
+
+impl RuntimeModel {
+    /// The range `[low, high]` that the model file declares for coordinate
+    /// `i` (SI units); `None` when it declares none (or `i` is out of range).
+    pub fn declared_range(&self, i: usize) -> Option<[f64; 2]> {
+        self.inner.declared_ranges.get(i).copied().flatten()
     }
 }

@@ -96,6 +96,52 @@ impl Trajectory {
     }
 }
 
+impl Trajectory {
+    /// Keeps the first `len` samples only.
+    pub fn truncate(&mut self, len: usize) {
+        self.t.truncate(len);
+        self.x.truncate(len);
+        self.u.truncate(len);
+        self.outputs.truncate(len);
+        self.energy.truncate(len);
+        self.input_power.truncate(len);
+        self.energy_rate.truncate(len);
+    }
+}
+
+/// Where a coordinate first lies outside its declared range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RangeExit {
+    /// The coordinate (its index).
+    pub coordinate: usize,
+    /// The first sample outside (its index).
+    pub sample: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// The coordinate's value there (its SI unit).
+    pub value: f64,
+    /// The declared range `[low, high]`.
+    pub range: [f64; 2],
+}
+
+/// The first sample at which each coordinate lies outside its range
+/// (`ranges[i]`; `None`: no range), by more than 10⁻¹² of the range's
+/// scale, ordered by time.
+pub fn range_exits(traj: &Trajectory, ranges: &[Option<[f64; 2]>]) -> Vec<RangeExit> {
+    let mut exits: Vec<RangeExit> = ranges
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            let [lo, hi] = (*r)?;
+            let tol = 1e-12 * lo.abs().max(hi.abs()).max(1.0);
+            let k = traj.x.iter().position(|x| !(x[i] >= lo - tol && x[i] <= hi + tol))?;
+            Some(RangeExit { coordinate: i, sample: k, t: traj.t[k], value: traj.x[k][i], range: [lo, hi] })
+        })
+        .collect();
+    exits.sort_by(|a, b| a.sample.cmp(&b.sample).then(a.coordinate.cmp(&b.coordinate)));
+    exits
+}
+
 /// Integrates `model` from `x0` over [0, t_end] with inputs `inputs` (one
 /// per model input, in the model's order).
 pub fn simulate<M: Mechanism + Sync>(
