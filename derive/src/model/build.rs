@@ -617,11 +617,11 @@ impl<'a> Builder<'a> {
             }
         }
         let lo = if p.positive { Some(p.min.map_or(0.0, |m| m.max(0.0))) } else { p.min };
-        if let (Some(lo), Some(hi)) = (lo, p.max) {
-            if lo >= hi {
-                let key = if p.max.is_some() && p.min.is_none() { "max" } else { "min" };
-                return Err(self.err(ErrorKind::Structure, &format!("parameter[{i}].{key}"), None, format!("parameter `{}`: no value lies above {lo} and below {hi}", p.name)));
-            }
+        if let (Some(lo), Some(hi)) = (lo, p.max)
+            && lo >= hi
+        {
+            let key = if p.min.is_none() { "max" } else { "min" };
+            return Err(self.err(ErrorKind::Structure, &format!("parameter[{i}].{key}"), None, format!("parameter `{}`: no value lies above {lo} and below {hi}", p.name)));
         }
         if let Some(why) = bound_violation(p, p.value) {
             return Err(self.err(ErrorKind::Structure, &format!("parameter[{i}].value"), None, format!("parameter `{}` = {}: {why}", p.name, p.value)));
