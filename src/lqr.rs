@@ -265,25 +265,27 @@ pub fn run(o: &Options) -> Result<(), crate::Error> {
         let mc = monte_carlo(&rt, &p, &design, &x0, &reference, o, tracking)?;
         let (summary, table) = monte_carlo_summary(&rt, &mc, o, &mut s);
         json["monte_carlo"] = summary;
-        mc_table = Some(table);
+        mc_table = Some((table, mc));
     }
     let mc_line = s[before_mc..].trim().to_string();
     crate::out_dir::claim(o.out)?;
     let put = |name: &str, text: String| std::fs::write(o.out.join(name), text).map_err(|e| crate::Error::from(format!("{}: {e}", o.out.join(name).display())));
     write_run(&rt, &nominal, o.out)?;
-    if let Some(t) = mc_table {
+    if let Some((t, mc)) = mc_table {
         put("montecarlo.csv", t.to_csv())?;
+        write_monte_carlo_figure(&rt, &design, &mc, o.out)?;
     }
     put("lqr.json", serde_json::to_string_pretty(&json).map_err(|e| crate::Error::from(e.to_string()))? + "\n")?;
     let svg = std::fs::read_to_string(o.out.join("closed_loop.svg")).map_err(|e| format!("{}: {e}", o.out.join("closed_loop.svg").display()))?;
     let input_names: Vec<String> = inputs.iter().map(|&j| names(Kind::Input)[j].clone()).collect();
-    let page = report_page(&rt, o, &design, &input_names, &closed_loop, &mc_line, &svg);
+    let mc_svg = if o.monte_carlo > 0 { Some(std::fs::read_to_string(o.out.join("montecarlo.svg")).map_err(|e| format!("{}: {e}", o.out.join("montecarlo.svg").display()))?) } else { None };
+    let page = report_page(&rt, o, &design, &input_names, &closed_loop, &mc_line, &svg, mc_svg.as_deref());
     for (file, text) in [("report.md", page.markdown()), ("report.html", page.html())] {
         let text = text.map_err(|e| format!("{file}: {e}"))?;
         put(file, text)?;
     }
     print!("{s}");
-    eprintln!("wrote lqr.json, closed_loop.csv, closed_loop.svg/png, report.md, report.html{} in {}", if o.monte_carlo > 0 { ", montecarlo.csv" } else { "" }, o.out.display());
+    eprintln!("wrote lqr.json, closed_loop.csv, closed_loop.svg/png, report.md, report.html{} in {}", if o.monte_carlo > 0 { ", montecarlo.csv, montecarlo.svg/png" } else { "" }, o.out.display());
     Ok(())
 }
 
@@ -302,7 +304,8 @@ struct ClosedLoop {
 /// report.md and report.html of `lagrangen lqr` (lagrangen-report's one
 /// template family): the design as typeset matrices, the closed loop, the
 /// Monte Carlo line and the figure.
-fn report_page(rt: &RuntimeModel, o: &Options, d: &Design, inputs: &[String], c: &ClosedLoop, mc_line: &str, svg: &str) -> Page {
+#[allow(clippy::too_many_arguments)]
+fn report_page(rt: &RuntimeModel, o: &Options, d: &Design, inputs: &[String], c: &ClosedLoop, mc_line: &str, svg: &str, mc_svg: Option<&str>) -> Page {
     let rows = |m: &DMatrix<f64>| -> Vec<Vec<f64>> { (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect() };
     let mat = |name: &str, m: &DMatrix<f64>| Item::math(format!("{name} = {}", mathml::matrix(&rows(m), 6)));
     let nx = rt.nx();
@@ -331,7 +334,11 @@ fn report_page(rt: &RuntimeModel, o: &Options, d: &Design, inputs: &[String], c:
         .with(Item::Figure(FigureView::new("closed_loop", "The closed loop", "States, errors x − x_ref and the control effort u on the run-time model. Data: closed_loop.csv.", svg)));
     let mut sections = vec![design, closed];
     if !mc_line.is_empty() {
-        sections.push(Section::new("monte-carlo", "Monte Carlo robustness").with(Item::Para(format!("{mc_line}. The gains stay at the nominal design; data: montecarlo.csv (each plant's slowest pole, horizon, verdict and reason)."))));
+        let mut mc = Section::new("monte-carlo", "Monte Carlo robustness").with(Item::Para(format!("{mc_line}. The gains stay at the nominal design; data: montecarlo.csv (each plant's slowest pole, horizon, verdict and reason).")));
+        if let Some(svg) = mc_svg {
+            mc = mc.with(Item::Figure(FigureView::new("montecarlo", "The plants of the Monte Carlo study", "The steady error's empirical distribution over the plants that did not diverge, and every plant's closed-loop poles (A_i − B_i·K) with the nominal ones in the complex plane.", svg)));
+        }
+        sections.push(mc);
     }
     Page {
         title: format!("LQR of {}", rt.name()),
@@ -372,6 +379,41 @@ fn write_run(rt: &RuntimeModel, run: &Run, out: &Path) -> Result<(), crate::Erro
     }
     let fig = Figure::new(format!("{}: LQR closed loop", rt.name()), vec![states, errors, effort]);
     lagrangen_plot::write_svg_and_png(&fig, &out.join("closed_loop.svg"), &out.join("closed_loop.png")).map_err(|e| crate::Error::from(e.to_string()))
+}
+
+/// The Monte Carlo figure (`montecarlo.svg`/`.png`): the steady error's
+/// empirical distribution over the plants that did not diverge (the
+/// fraction of them whose steady error is at most x; the number left out
+/// in the title), and the closed-loop poles of every plant (A_i − B_i·K) and
+/// of the nominal loop in the complex plane, 1/s.
+fn write_monte_carlo_figure(rt: &RuntimeModel, design: &Design, mc: &[lqr::Sample], out: &Path) -> Result<(), crate::Error> {
+    let unit = steady_unit(rt);
+    let mut errs: Vec<f64> = mc.iter().filter(|m| m.verdict.behaviour() != Behaviour::Diverges).map(|m| m.verdict.steady_error).filter(|e| e.is_finite()).collect();
+    errs.sort_by(f64::total_cmp);
+    let left_out = mc.len() - errs.len();
+    let n = errs.len().max(1) as f64;
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for (k, e) in errs.iter().enumerate() {
+        x.extend([*e, *e]);
+        y.extend([k as f64 / n, (k + 1) as f64 / n]);
+    }
+    let title = if left_out > 0 { format!("steady error over the plants ({left_out} diverged, left out)") } else { "steady error over the plants".to_string() };
+    let mut panels = Vec::new();
+    if !x.is_empty() {
+        panels.push(Panel::new(title, format!("steady error max |q − q_ref| [{unit}]"), "fraction of plants ≤ x").with(Series::new("empirical distribution", x, y)));
+    }
+    let (re, im): (Vec<f64>, Vec<f64>) = mc.iter().flat_map(|m| m.verdict.poles.iter().map(|p| (p.re, p.im))).unzip();
+    let nominal = &design.lqr.closed_loop_poles;
+    let mut poles = Panel::new("closed-loop poles in the complex plane", "Re λ [1/s]", "Im λ [1/s]");
+    if !re.is_empty() {
+        poles.series.push(Series::new(format!("each plant's A_i − B_i·K ({} plants)", mc.len()), re, im).markers());
+    }
+    poles.series.push(Series::new("nominal A − B·K", nominal.iter().map(|p| p.re).collect(), nominal.iter().map(|p| p.im).collect()).markers());
+    let span = mc.iter().flat_map(|m| m.verdict.poles.iter()).chain(nominal).map(|p| p.im.abs()).fold(1e-3, f64::max);
+    poles.series.push(Series::new("imaginary axis (Re λ = 0)", vec![0.0, 0.0], vec![-span, span]).dashed());
+    panels.push(poles);
+    let fig = Figure::new(format!("{}: Monte Carlo of the nominal LQR", rt.name()), panels);
+    lagrangen_plot::write_svg_and_png(&fig, &out.join("montecarlo.svg"), &out.join("montecarlo.png")).map_err(|e| crate::Error::from(e.to_string()))
 }
 
 /// The verdicts on `o.monte_carlo` plants drawn within ±`o.spread` % of

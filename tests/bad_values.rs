@@ -41,8 +41,7 @@ fn set_values_outside_the_declared_bounds_are_refused_before_any_file() {
     // The paper job: today's failure was inside the heat map after 27 files.
     refused(&["paper", "--quiet", "--set", "l2=-0.04"], "paper_l2", "--set l2=-0.04: parameter `l2` must be positive (the requirement `l2 > 0` gives -0.04)");
     // The generated code refuses it too (Params::validate).
-    let mut p = lagrangen_generated::slider_crank::Params::default();
-    p.l2 = -0.04;
+    let p = lagrangen_generated::slider_crank::Params { l2: -0.04, ..Default::default() };
     let e = p.validate().unwrap_err().to_string();
     assert!(e.contains("parameter `l2` must be positive"), "{e}");
 }

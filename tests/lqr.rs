@@ -23,6 +23,10 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+fn hex((r, g, b): (u8, u8, u8)) -> String {
+    format!("#{r:02X}{g:02X}{b:02X}")
+}
+
 fn mat(v: &Value) -> DMatrix<f64> {
     let rows = v.as_array().unwrap();
     let c = rows[0].as_array().unwrap().len();
@@ -107,6 +111,15 @@ fn triple_pendulum_upright_is_stabilized_and_robust() {
             let i = header.iter().position(|h| *h == name).unwrap();
             assert!((cells[i] / lagrangen_generated::Parameters::get(&p, name).unwrap() - 1.0).abs() <= 0.1 + 1e-12, "{name} outside ±10 %");
         }
+        // The plant's own slowest closed-loop pole, from the generated
+        // closed-form linearization at its parameters and nalgebra.
+        let (a_i, b_i) = tp::linearize_up(&pp);
+        let a_i = DMatrix::from_fn(6, 6, |r, c| a_i[r][c]);
+        let b_i = DMatrix::from_fn(6, 1, |r, _| b_i[r][0]);
+        let slowest = (&a_i - &b_i * &k).complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+        let re = cells[header.iter().position(|h| *h == "slowest_pole_re").unwrap()];
+        assert!((re - slowest).abs() <= 1e-8 * slowest.abs().max(1.0), "plant slowest pole: lagrangen {re}, independent {slowest}");
+        assert!((horizon - 10.0f64.max(10.0 / slowest.abs())).abs() <= 1e-6 * horizon, "horizon {horizon} for slowest pole {slowest}");
         let x0 = [pi + 0.05, pi, pi, 0.0, 0.0, 0.0];
         if stable_by_rk4(&pp, &k, &x_eq, x0, horizon) {
             mine += 1;
@@ -116,6 +129,17 @@ fn triple_pendulum_upright_is_stabilized_and_robust() {
     assert_eq!(plants, 24);
     assert_eq!(j["monte_carlo"]["stable"].as_u64().unwrap(), mine, "stable plants: lagrangen {} vs independent {mine}", j["monte_carlo"]["stable"]);
     assert!(out.join("closed_loop.svg").is_file() && out.join("closed_loop.png").is_file() && out.join("report.md").is_file());
+    // The Monte Carlo figure: one cross per pole, every plant's and the
+    // nominal ones (24·6 + 6), in the complex plane.
+    let svg = std::fs::read_to_string(out.join("montecarlo.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).expect("montecarlo.svg parses");
+    let crosses = |colour: &str| doc.descendants().filter(|n| n.has_tag_name("line") && n.attribute("stroke").is_some_and(|s| s.eq_ignore_ascii_case(colour)) && n.attribute("opacity").is_none_or(|o| o == "1")).count() / 2;
+    let plant_colour = hex(lagrangen_plot::series_colour(0));
+    let nominal_colour = hex(lagrangen_plot::series_colour(1));
+    // The legend draws one more cross of each.
+    assert_eq!(crosses(&plant_colour), 24 * 6 + 1, "the plants' crosses ({plant_colour})");
+    assert_eq!(crosses(&nominal_colour), 6 + 1, "the nominal crosses ({nominal_colour})");
+    assert!(out.join("montecarlo.png").is_file());
 }
 
 #[test]

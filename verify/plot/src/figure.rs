@@ -17,6 +17,9 @@ pub enum LineStyle {
     Solid,
     /// A dashed line (dashes of 8 px, gaps of 5 px), e.g. for references.
     Dashed,
+    /// No line: a cross (×, 4 px arms) at each point, e.g. poles in the
+    /// complex plane.
+    Markers,
 }
 
 /// One curve: `y[k]` against `x[k]`, joined by straight lines in order.
@@ -46,6 +49,12 @@ impl Series {
     /// The same series, dashed.
     pub fn dashed(mut self) -> Self {
         self.style = LineStyle::Dashed;
+        self
+    }
+
+    /// The same series, as a cross at each point and no line.
+    pub fn markers(mut self) -> Self {
+        self.style = LineStyle::Markers;
         self
     }
 }

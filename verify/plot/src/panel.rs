@@ -103,9 +103,9 @@ pub(crate) fn drawn_styles(series: &[Series], y: (f64, f64)) -> Vec<LineStyle> {
         .collect()
 }
 
-/// Draws each series in its palette colour, solid or dashed (8 px dashes,
-/// 5 px gaps; see [`drawn_styles`]), and gives every labelled one its
-/// legend entry.
+/// Draws each series in its palette colour, solid, dashed (8 px dashes,
+/// 5 px gaps; see [`drawn_styles`]) or as crosses, and gives every
+/// labelled one its legend entry.
 fn draw_curves<'a, DB: DrawingBackend + 'a>(
     chart: &mut PanelChart<'a, DB>,
     series: &[Series],
@@ -124,13 +124,18 @@ fn draw_curves<'a, DB: DrawingBackend + 'a>(
             LineStyle::Dashed => chart
                 .draw_series(DashedLineSeries::new(points, 8, 5, stroke))
                 .map_err(render_err)?,
+            LineStyle::Markers => chart
+                .draw_series(points.map(|p| Cross::new(p, 4, stroke)))
+                .map_err(render_err)?,
         };
-        if !series.label.is_empty() {
+        if !series.label.is_empty() && series.style == LineStyle::Markers {
+            anno.label(series.label.as_str()).legend(move |(x, y)| Cross::new((x + 13, y), 4, stroke));
+        } else if !series.label.is_empty() {
             // The legend sample: three segments, touching for a solid line
             // and with gaps for a dashed one.
             let segs: [(i32, i32); 3] = match style {
                 LineStyle::Solid => [(0, 9), (9, 18), (18, 26)],
-                LineStyle::Dashed => [(0, 7), (10, 17), (20, 26)],
+                LineStyle::Dashed | LineStyle::Markers => [(0, 7), (10, 17), (20, 26)],
             };
             anno.label(series.label.as_str()).legend(move |(x, y)| {
                 let seg = |(a, b): (i32, i32)| PathElement::new(vec![(a, 0), (b, 0)], stroke);

@@ -165,6 +165,7 @@ fn svg_is_xml_with_texts_and_one_line_per_series() {
             let stroke = hex(series_colour(i));
             match s.style {
                 LineStyle::Solid => *want.entry((stroke, s.x.len())).or_default() += 1,
+                LineStyle::Markers => unreachable!("no markers in this figure"),
                 LineStyle::Dashed => {
                     let dashes = lines.iter().filter(|(_, c)| *c == stroke).count();
                     assert!(
