@@ -32,19 +32,28 @@ pub struct Options<'a> {
 pub fn run(o: &Options) -> Result<bool, crate::Error> {
     // The built-in model's parameters are checked before anything is
     // written or derived; another file's once its model exists.
+    // So is every plant of the parametric sweep (±20 % of each parameter,
+    // the l2 × m3 grid): a geometry the sweep cannot run is refused here,
+    // with the case and the reason, not in the middle of the job.
+    let sweep_check = |e: String| crate::Error::from(if o.sets.is_empty() { e } else { format!("--set {}: {e}", o.sets.join(" --set ")) });
     let mut builtin = lagrangen_generated::slider_crank::Model.default_params();
     if o.model.is_none() {
         apply_sets(&mut builtin, o.sets)?;
+        lagrangen_paper::sweep::check_cases(&builtin, usize::from(o.sweep_grid)).map_err(sweep_check)?;
     }
-    crate::out_dir::claim(&o.out)?;
     let sym = child::paper_symbolic(o.model, o.sets, o.quiet)?;
     match sym.model {
         Some(rt) => {
             let mut p = rt.default_params();
             apply_sets(&mut p, o.sets)?;
+            lagrangen_paper::sweep::check_cases(&p, usize::from(o.sweep_grid)).map_err(sweep_check)?;
+            crate::out_dir::claim(&o.out)?;
             study(&rt, p, sym.derivation, sym.audit, o)
         }
-        None => study(&lagrangen_generated::slider_crank::Model, builtin, sym.derivation, sym.audit, o),
+        None => {
+            crate::out_dir::claim(&o.out)?;
+            study(&lagrangen_generated::slider_crank::Model, builtin, sym.derivation, sym.audit, o)
+        }
     }
 }
 

@@ -40,6 +40,14 @@ fn set_values_outside_the_declared_bounds_are_refused_before_any_file() {
     refused(&["lqr", "models/triple_pendulum.toml", "--at", "up", "--set", "m2=0"], "lqr_m", "--set m2=0: parameter `m2` must be positive");
     // The paper job: today's failure was inside the heat map after 27 files.
     refused(&["paper", "--quiet", "--set", "l2=-0.04"], "paper_l2", "--set l2=-0.04: parameter `l2` must be positive (the requirement `l2 > 0` gives -0.04)");
+    // A crank whose +20 % sweep case outreaches the rod (1.2 · 0.18 m =
+    // 0.216 m > l3 = 0.2 m): refused before the first file, with the case.
+    refused(&["paper", "--quiet", "--set", "l2=0.18"], "paper_sweep", "--set l2=0.18: the parametric sweep's case l2 +20% (l2 = 0.216) is refused: the rod cannot reach the cylinder axis");
+    // And a crank just short enough (1.2 · 0.16 m = 0.192 m < 0.2 m) passes the check.
+    let p = lagrangen_generated::slider_crank::Params { l2: 0.16, ..Default::default() };
+    assert_eq!(lagrangen_paper::sweep::check_cases(&p, 9), Ok(()));
+    let p = lagrangen_generated::slider_crank::Params { l2: 0.17, ..Default::default() };
+    assert!(lagrangen_paper::sweep::check_cases(&p, 9).unwrap_err().contains("l2 +20%"));
     // The generated code refuses it too (Params::validate).
     let p = lagrangen_generated::slider_crank::Params { l2: -0.04, ..Default::default() };
     let e = p.validate().unwrap_err().to_string();

@@ -106,6 +106,37 @@ pub fn threads() -> usize {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
+/// Checks, before anything runs or is written, that every plant of the
+/// sweep is a real mechanism: each parameter of [`PARAMETERS`] changed by
+/// each of [`CHANGES`] alone, and the `n × n` grid over ±20 % of l2 × m3,
+/// through the parameters' `validate` (bounds, requirements, domain). The
+/// error names the first case refused and why. Parameters the model lacks
+/// are left to [`engine::check`].
+pub fn check_cases<P: lagrangen_runtime::Parameters>(nominal: &P, n_grid: usize) -> Result<(), String> {
+    let refused = |case: String, p: &P| p.validate().map_err(|e| format!("the parametric sweep's case {case} is refused: {e}"));
+    let set = |p: &P, name: &str, v: f64| -> Result<P, String> {
+        let mut q = p.clone();
+        q.set(name, v).map_err(|e| format!("the parametric sweep cannot set `{name}` = {v}: {e}"))?;
+        Ok(q)
+    };
+    for name in PARAMETERS {
+        let Some(v0) = nominal.get(name) else { continue };
+        for &c in &CHANGES {
+            refused(format!("{name} {:+.0}% ({name} = {})", c * 100.0, v0 * (1.0 + c)), &set(nominal, name, v0 * (1.0 + c))?)?;
+        }
+    }
+    let (Some(l2), Some(m3)) = (nominal.get("l2"), nominal.get("m3")) else { return Ok(()) };
+    for i in 0..n_grid {
+        let a = if n_grid == 1 { 0.0 } else { -0.2 + 0.4 * i as f64 / (n_grid - 1) as f64 };
+        for j in 0..n_grid {
+            let b = if n_grid == 1 { 0.0 } else { -0.2 + 0.4 * j as f64 / (n_grid - 1) as f64 };
+            let p = set(&set(nominal, "l2", l2 * (1.0 + a))?, "m3", m3 * (1.0 + b))?;
+            refused(format!("l2 {:+.1}% m3 {:+.1}% (l2 = {}, m3 = {})", a * 100.0, b * 100.0, l2 * (1.0 + a), m3 * (1.0 + b)), &p)?;
+        }
+    }
+    Ok(())
+}
+
 /// Runs the sweep with an `n × n` grid over ±20 % of l2 × m3.
 ///
 /// # Errors
