@@ -167,7 +167,8 @@ fn monte_carlo_summary(rt: &RuntimeModel, mc: &[lqr::Sample], o: &Options, s: &m
     let (asym, bounded, diverges) = (count(Behaviour::AsymptoticallyStable), count(Behaviour::Bounded), count(Behaviour::Diverges));
     let _ = writeln!(s, "Monte Carlo: {} plants within ±{} % (seed {}), fixed nominal K; each plant judged", mc.len(), o.spread, o.seed);
     let _ = writeln!(s, "  over {} time constants of its own slowest pole, at least --t-end: {h0:.4} to {h1:.4} s", verdict::HORIZON_TIME_CONSTANTS);
-    let _ = writeln!(s, "  {stable_n} stable ({:.1} %): {asym} asymptotically stable, {bounded} bounded, {diverges} diverge", 100.0 * stable_n as f64 / mc.len() as f64);
+    let _ = writeln!(s, "  {stable_n} stable ({:.1} %; settled, or tracking with every pole stable):", 100.0 * stable_n as f64 / mc.len() as f64);
+    let _ = writeln!(s, "    {asym} asymptotically stable, {bounded} bounded, {diverges} diverge");
     let by_reason: Vec<(Reason, usize)> = Reason::ALL.iter().map(|&r| (r, mc.iter().filter(|m| m.verdict.reason == r).count())).filter(|(_, n)| *n > 0).collect();
     let _ = writeln!(s, "  by reason: {}", by_reason.iter().map(|(r, n)| format!("{} {n}", r.key())).collect::<Vec<_>>().join(", "));
     let _ = writeln!(s, "  slowest pole's real part over the plants: {p0:.4} to {p1:.4} 1/s");
