@@ -587,13 +587,20 @@ fn params_by_name_and_validate_refuse_bad_values_with_the_model_files_messages()
     let mut p = sc::Params::default();
     p.b = f64::NAN;
     assert!(matches!(p.validate(), Err(lagrangen_generated::ParamError::NotFinite { name: "b", .. })));
-    // No requirement covers a negative rod mass in the double pendulum: the
-    // domain check finds M not positive definite (by hand: M11 = (m1/3 + m2)·l1²).
+    // The double pendulum declares its masses positive: a negative rod mass
+    // is refused by that bound, naming the parameter.
     let mut p = gen_::double_pendulum::Params::default();
     Parameters::set(&mut p, "m1", -5.0).unwrap();
     let e = Parameters::validate(&p).unwrap_err();
+    assert!(matches!(e, lagrangen_generated::ParamError::Requirement { expr: "m1", .. }), "{e:?}");
+    assert!(e.to_string().starts_with("parameter `m1` must be positive"), "{e}");
+    // The hygiene model declares no bound on its link masses: the domain
+    // check finds M not positive definite (M11 grows with −t0 below zero).
+    let mut p = gen_::hygiene::Model.default_params();
+    Parameters::set(&mut p, "t0", -50.0).unwrap();
+    let e = Parameters::validate(&p).unwrap_err();
     assert!(matches!(e, lagrangen_generated::ParamError::Domain { problem: lagrangen_generated::DomainProblem::MassMatrix, .. }), "{e:?}");
-    assert!(e.to_string().contains("theta1 = ") && e.to_string().contains("not positive definite"), "{e}");
+    assert!(e.to_string().contains("at x = ") && e.to_string().contains("not positive definite") && e.to_string().contains("a mass or inertia is not positive"), "{e}");
     // The hygiene model's own requirement, through the trait.
     let m = gen_::hygiene::Model;
     let mut p = m.default_params();
