@@ -135,6 +135,14 @@ pub struct Derivation {
     /// For one coordinate: q̈ and its Jacobians in closed form.
     pub closed_form: Option<ClosedForm>,
     pub linearizations: Vec<Linearization>,
+    /// The holonomic constraints φ(q) = 0 of a closed chain (empty for an
+    /// open one), in the unit of each expression.
+    pub constraints: Vec<Expr>,
+    /// J = ∂φ/∂q, `[constraint][k]`, unit of φ per unit of q_k.
+    pub constraint_jacobian: Vec<Vec<Expr>>,
+    /// J̇·q̇ = Σ_k ∂(J·q̇)/∂q_k·q̇_k, per constraint, unit of φ per s²: the
+    /// constrained accelerations satisfy J·q̈ = −J̇·q̇.
+    pub constraint_bias: Vec<Expr>,
     /// The bodies as a tree of one-degree-of-freedom joints, for the
     /// recursive form of q̈ ([`crate::tree`]), or why they are not one.
     pub tree: std::result::Result<KinematicTree, NotATree>,

@@ -300,3 +300,21 @@ fn times_velocities(e: &Expr, c: Rational, a: &str, b: &str) -> Expr {
         None => Expr::mul(vec![e.clone(), mono]),
     }
 }
+
+/// The constraints φ(q) of a closed chain, J = ∂φ/∂q (through definitions)
+/// and J̇·q̇ = Σ_k ∂(J·q̇)/∂q_k·q̇_k: differentiating J·q̇ = 0 in time
+/// gives J·q̈ = −J̇·q̇. All three empty for a model without constraints.
+pub(crate) fn constraints(ctx: &Ctx<'_>, qd: &[String]) -> Result<(Vec<Expr>, Vec<Vec<Expr>>, Vec<Expr>)> {
+    let phi: Vec<Expr> = ctx.model.constraints.iter().map(|c| c.src.expr.clone()).collect();
+    let jac = phi.iter().map(|p| ctx.grad_q(p)).collect::<Result<Vec<_>>>()?;
+    let mut bias = Vec::with_capacity(phi.len());
+    for row in &jac {
+        let jqd = Expr::add(row.iter().zip(qd).map(|(j, v)| Expr::mul(vec![j.clone(), Expr::sym(v)])).collect());
+        let mut t = Vec::new();
+        for (k, v) in qd.iter().enumerate() {
+            t.push(Expr::mul(vec![ctx.dq(&jqd, k)?, Expr::sym(v)]));
+        }
+        bias.push(ctx.simplify(&Expr::add(t))?);
+    }
+    Ok((phi, jac, bias))
+}

@@ -443,6 +443,9 @@ pub fn program(d: &Derivation) -> Program {
     let drawing = d.drawing.coordinates().map(|e| l.lower(e)).collect();
     let equilibria = d.model.equilibria.iter().map(|e| e.q.iter().map(|q| l.lower(&q.expr)).collect()).collect();
     let requirements = d.model.requirements.iter().map(|r| l.lower(&r.src.expr)).collect();
+    let constraints = d.constraints.iter().map(|e| l.lower(e)).collect();
+    let constraint_jacobian = d.constraint_jacobian.iter().map(|row| row.iter().map(|e| l.lower(e)).collect()).collect();
+    let constraint_bias = d.constraint_bias.iter().map(|e| l.lower(e)).collect();
     Program {
         nodes: l.dag.nodes,
         mass_matrix: roots.m,
@@ -456,5 +459,8 @@ pub fn program(d: &Derivation) -> Program {
         drawing,
         equilibria,
         requirements,
+        constraints,
+        constraint_jacobian,
+        constraint_bias,
     }
 }

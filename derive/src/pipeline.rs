@@ -174,6 +174,9 @@ fn equations_on_symbolica_thread(model: Model) -> Result<Derivation> {
         })
     });
 
+    ctx.at("constraint (J = ∂φ/∂q and J̇·q̇)");
+    let (constraints, constraint_jacobian, constraint_bias) = lagrange::constraints(&ctx, &qd)?;
+
     let tree = crate::tree::kinematic_tree(&ctx, &gen_forces, &dissipative_forces)?;
 
     let mut d = Derivation {
@@ -204,6 +207,9 @@ fn equations_on_symbolica_thread(model: Model) -> Result<Derivation> {
         drawing: crate::derivation::Drawing::of(&model),
         closed_form,
         linearizations: vec![],
+        constraints,
+        constraint_jacobian,
+        constraint_bias,
         tree,
         timings: Timings::default(),
     };

@@ -463,3 +463,66 @@ fn parameter_bounds_are_checked_and_named() {
         "{texts:?}"
     );
 }
+
+fn closed(file: &str) -> String {
+    std::fs::read_to_string(models_dir().join("closed").join(file)).unwrap()
+}
+
+/// Loads `text` (no derivation): the model's first error, checked to name
+/// the file, `key` and `message`.
+#[track_caller]
+fn refused(text: &str, key: &str, message: &str) -> ModelError {
+    let e = Model::from_str(text, Path::new("hostile.toml")).expect_err("accepted");
+    let shown = e.to_string();
+    assert!(shown.starts_with("hostile.toml"), "the error does not name the file: {shown}");
+    assert!(e.key.contains(key), "error at key `{}`, expected `{key}`: {shown}", e.key);
+    assert!(shown.contains(message), "expected `{message}` in: {shown}");
+    e
+}
+
+#[test]
+fn constraints_and_their_marking_are_checked() {
+    let sc = closed("slider_crank_closed.toml");
+    let f = |old: &str, new: &str| {
+        assert!(sc.contains(old), "anchor `{old}`");
+        sc.replacen(old, new, 1)
+    };
+    // Both committed closed chains load.
+    Model::from_str(&sc, Path::new("hostile.toml")).unwrap();
+    Model::from_str(&closed("four_bar.toml"), Path::new("hostile.toml")).unwrap();
+    // As many dependent coordinates as constraints.
+    let independent_phi = f("dependent = true\n", "").replacen("start = \"0\"\n", "", 1);
+    refused(&independent_phi, "constraint", "1 constraints but 0 dependent coordinates (none)");
+    refused(&f("[[constraint]]\nname = \"pin_on_axis\"", "[[constraint]]\nname = \"again\"\nexpr = \"phi\"\n\n[[constraint]]\nname = \"pin_on_axis\""), "constraint", "2 constraints but 1 dependent coordinates (phi)");
+    // The expression: its symbols, its syntax and one unit.
+    let e = refused(&f("expr = \"l2*sin(theta) + l3*sin(phi)\"", "expr = \"l2*sin(theta) + phi_dot\""), "constraint[0].expr", "unknown symbol `phi_dot`");
+    assert_eq!(e.expr.as_deref(), Some("l2*sin(theta) + phi_dot"));
+    refused(&f("expr = \"l2*sin(theta) + l3*sin(phi)\"", "expr = \"l2*sin(theta) + (phi\""), "constraint[0].expr", "");
+    let e = refused(&f("expr = \"l2*sin(theta) + l3*sin(phi)\"", "expr = \"l2*sin(theta) + phi\""), "constraint[0].expr", "");
+    assert_eq!(e.kind, ErrorKind::Dimension, "{e}");
+    // Names share the namespace; keys are known.
+    refused(&f("name = \"pin_on_axis\"", "name = \"theta\""), "constraint[0].name", "already used");
+    refused(&f("start = \"0\"", "start = \"0\"\nstiff = true"), "", "stiff");
+    // A start only on a dependent coordinate, finite.
+    refused(&f("description = \"crank angle from the cylinder axis (theta_2 in the paper)\"", "description = \"crank\"\nstart = \"1\""), "coordinate[0].start", "only a dependent coordinate");
+    refused(&f("start = \"0\"", "start = \"1/0*l2\""), "coordinate[1].start", "");
+    // Equilibria need the tangent-space linearization, not there yet.
+    refused(&format!("{sc}\n[[equilibrium]]\nname = \"p\"\nq = [\"0\", \"0\"]\n"), "equilibrium", "cannot declare [[equilibrium]]s yet");
+    // Marking the crank dependent: sin(phi) = -l2/l3 sin(theta) has no solution
+    // theta for the rod's angles beyond asin(l2/l3); the configuration is named.
+    let swapped = independent_phi.replacen("unit = \"rad\"\ndescription = \"crank angle", "unit = \"rad\"\ndependent = true\ndescription = \"crank angle", 1);
+    let e = refused(&swapped, "constraint[0].expr", "cannot be solved near theta = ");
+    assert!(e.to_string().contains("`pin_on_axis`"), "{e}");
+}
+
+#[test]
+fn a_four_bar_at_a_change_point_is_refused_with_the_configuration() {
+    // b - c = d - a: at theta2 = 0 the coupler and rocker fold onto one line.
+    let fb = closed("four_bar.toml").replacen("value = 0.25\nunit = \"m\"\ndescription = \"rocker length\"", "value = 0.15\nunit = \"m\"\ndescription = \"rocker length\"", 1);
+    // The Grashof requirement says so first.
+    refused(&fb, "requirement[1].expr", "Grashof: the coupler and rocker fold");
+    // Without it, the marking's check finds the singular configuration.
+    let without = fb.replacen("[[requirement]]\nexpr = \"d - a - b + c\"", "[[requirement]]\nexpr = \"1 + 0*(d - a - b + c)\"", 1);
+    let e = refused(&without, "constraint[", "is singular at theta2 = 0.000000");
+    assert!(e.to_string().contains("dependent coordinates (theta3, theta4)"), "{e}");
+}

@@ -10,7 +10,7 @@ use crate::algebra::expr::Expr;
 use crate::error::{ErrorKind, ModelError, Result};
 use crate::ident::{check_identifier, check_symbol};
 use crate::model::raw::{RawModel, RawParameter};
-use crate::model::types::{Body, Coordinate, Definition, Drawing, Equilibrium, Input, InputKind, Model, Output, Parameter, Requirement, Src};
+use crate::model::types::{Body, Constraint, Coordinate, Definition, Drawing, Equilibrium, Input, InputKind, Model, Output, Parameter, Requirement, Src};
 use crate::units::{Dim, parse_unit};
 
 /// Which symbols an expression may use.
@@ -160,6 +160,7 @@ impl<'a> Builder<'a> {
         self.parameters(&raw)?;
         self.coordinates(&raw)?;
         self.ranges(&raw)?;
+        self.starts(&raw)?;
         self.definitions(&raw)?;
         let gravity = self.gravity(&raw)?;
         let bodies = self.bodies(&raw)?;
@@ -170,6 +171,7 @@ impl<'a> Builder<'a> {
         let drawings = self.drawings(&raw)?;
         let equilibria = self.equilibria(&raw)?;
         let requirements = self.requirements(&raw)?;
+        let constraints = self.constraints(&raw)?;
         Ok(Model {
             file: self.path.to_path_buf(),
             source: self.text.to_owned(),
@@ -187,13 +189,14 @@ impl<'a> Builder<'a> {
             drawings,
             equilibria,
             requirements,
+            constraints,
         })
     }
 
     /// The value of a parameter-only expression at the parameter values
-    /// (NaN when it uses anything else).
+    /// and π (NaN when it uses anything else).
     fn at_parameters(&self, e: &Expr) -> f64 {
-        e.eval(&|s| self.params.iter().find(|p| p.name == s).map(|p| p.value).unwrap_or(f64::NAN))
+        e.eval(&|s| if s == "pi" { std::f64::consts::PI } else { self.params.iter().find(|p| p.name == s).map(|p| p.value).unwrap_or(f64::NAN) })
     }
 
     /// `name`, or the file stem, as a valid model name.
@@ -271,6 +274,8 @@ impl<'a> Builder<'a> {
                 description: c.description.clone(),
                 range: (-std::f64::consts::PI, std::f64::consts::PI),
                 range_declared: false,
+                dependent: c.dependent,
+                start: 0.0,
             });
         }
         Ok(())
@@ -305,6 +310,73 @@ impl<'a> Builder<'a> {
             self.coords[i].range_declared = true;
         }
         Ok(())
+    }
+
+    /// `coordinate[i].start`: a parameter expression, only on a dependent
+    /// coordinate; without it, the middle of the sample range.
+    fn starts(&mut self, raw: &RawModel) -> Result<()> {
+        for (i, c) in raw.coordinate.iter().enumerate() {
+            let (lo, hi) = self.coords[i].sample_range();
+            self.coords[i].start = 0.5 * (lo + hi);
+            let Some(text) = &c.start else { continue };
+            let key = format!("coordinate[{i}].start");
+            if !c.dependent {
+                return Err(self.err(
+                    ErrorKind::Structure,
+                    &key,
+                    Some(text),
+                    format!("only a dependent coordinate (`dependent = true`) has a start value; `{}` is independent", c.name),
+                ));
+            }
+            let v = self.at_parameters(&self.expr(text, &key, Scope::Params)?.expr);
+            if !v.is_finite() {
+                return Err(self.err(ErrorKind::Structure, &key, Some(text), format!("the start value must be finite; it evaluates to {v}")));
+            }
+            self.coords[i].start = v;
+        }
+        Ok(())
+    }
+
+    /// `[[constraint]]`: φ(q) = 0 in the configuration, one per dependent
+    /// coordinate (the marking's Jacobian is checked by [`super::closure`]).
+    fn constraints(&mut self, raw: &RawModel) -> Result<Vec<Constraint>> {
+        let mut out = Vec::new();
+        for (i, c) in raw.constraint.iter().enumerate() {
+            self.declare(&c.name, &format!("constraint[{i}].name"))?;
+            let src = self.expr(&c.expr, &format!("constraint[{i}].expr"), Scope::Config)?;
+            out.push(Constraint { name: c.name.clone(), src, description: c.description.clone() });
+        }
+        let dependent: Vec<&str> = self.coords.iter().filter(|c| c.dependent).map(|c| c.name.as_str()).collect();
+        if dependent.len() != out.len() {
+            return Err(self.err(
+                ErrorKind::Structure,
+                "constraint",
+                None,
+                format!(
+                    "the model has {} constraints but {} dependent coordinates ({}): mark exactly one coordinate `dependent = true` per [[constraint]]",
+                    out.len(),
+                    dependent.len(),
+                    if dependent.is_empty() { "none".to_string() } else { dependent.join(", ") }
+                ),
+            ));
+        }
+        if !out.is_empty() && !raw.equilibrium.is_empty() {
+            return Err(self.err(
+                ErrorKind::Structure,
+                "equilibrium",
+                None,
+                "a model with [[constraint]]s cannot declare [[equilibrium]]s yet: the linearization on the constraint manifold is not implemented",
+            ));
+        }
+        if out.len() >= self.coords.len() {
+            return Err(self.err(
+                ErrorKind::Structure,
+                "constraint",
+                None,
+                format!("{} constraints on {} coordinates leave no degree of freedom", out.len(), self.coords.len()),
+            ));
+        }
+        Ok(out)
     }
 
     /// `[[definition]]`: each may use the coordinates, the parameters and

@@ -191,6 +191,12 @@ pub fn check_model(model: &Model) -> Result<()> {
             chk(&pt[1], Dim::LENGTH, "a drawn point")?;
         }
     }
+    for c in &model.constraints {
+        // φ may have any unit (m for a loop closure, rad for an angle), but one.
+        dim_of(&c.src.expr, &dims).map_err(|m| {
+            ModelError::new(ErrorKind::Dimension, &model.file, &c.src.key, Some(&c.src.text), m)
+        })?;
+    }
     for o in &model.outputs {
         let d = dim_of(&o.src.expr, &dims).map_err(|m| {
             ModelError::new(ErrorKind::Dimension, &model.file, &o.src.key, Some(&o.src.text), m)

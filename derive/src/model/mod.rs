@@ -11,6 +11,7 @@ use std::path::Path;
 use crate::error::{ErrorKind, ModelError, Result};
 
 mod build;
+pub mod closure;
 pub mod dims;
 pub mod pendulum;
 mod raw;
@@ -95,6 +96,7 @@ impl Model {
         })?;
         let model = build::Builder::new(path, text).build(raw::sanitized(raw))?;
         dims::check_model(&model)?;
+        closure::check_marking(&model)?;
         Ok(model)
     }
 }

@@ -14,6 +14,13 @@ pub struct RawCoordinate {
     /// `[lo, hi]` as expressions, for domain checks. Angles default to a full turn.
     #[serde(default)]
     pub range: Option<Vec<String>>,
+    /// Solved from the `[[constraint]]`s rather than independent.
+    #[serde(default)]
+    pub dependent: bool,
+    /// A dependent coordinate's first guess for the solve (an expression
+    /// of the parameters); default the middle of its range.
+    #[serde(default)]
+    pub start: Option<String>,
 }
 
 /// `[[parameter]]`: a named constant with a value.
@@ -172,6 +179,17 @@ pub struct RawRequirement {
     pub message: String,
 }
 
+/// `[[constraint]]`: a holonomic constraint φ(q) = 0 between the coordinates.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConstraint {
+    pub name: String,
+    /// φ(q), in coordinates, parameters and definitions; the constraint is φ = 0.
+    pub expr: String,
+    #[serde(default)]
+    pub description: String,
+}
+
 /// A whole mechanism file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -207,6 +225,8 @@ pub struct RawModel {
     pub equilibrium: Vec<RawEquilibrium>,
     #[serde(default)]
     pub requirement: Vec<RawRequirement>,
+    #[serde(default)]
+    pub constraint: Vec<RawConstraint>,
 }
 
 /// The model with every free text (descriptions and messages) made inert
@@ -225,5 +245,6 @@ pub(super) fn sanitized(mut raw: RawModel) -> RawModel {
     raw.equilibrium.iter_mut().for_each(|x| fix(&mut x.description));
     raw.drawing.iter_mut().for_each(|x| fix(&mut x.label));
     raw.requirement.iter_mut().for_each(|x| fix(&mut x.message));
+    raw.constraint.iter_mut().for_each(|x| fix(&mut x.description));
     raw
 }

@@ -25,6 +25,11 @@ pub struct Coordinate {
     pub range: (f64, f64),
     /// True when the range was declared (false: a default full turn, or none).
     pub range_declared: bool,
+    /// Solved from the constraints (`dependent = true`).
+    pub dependent: bool,
+    /// The first guess of the solve for a dependent coordinate, SI (its
+    /// `start`, else the middle of its sample range).
+    pub start: f64,
 }
 
 impl Coordinate {
@@ -124,6 +129,16 @@ pub struct Requirement {
     pub message: String,
 }
 
+/// A holonomic constraint φ(q) = 0 (`[[constraint]]`). Its multiplier λ
+/// has the unit J per unit of φ: N for a length, N·m for an angle.
+#[derive(Debug, Clone)]
+pub struct Constraint {
+    pub name: String,
+    /// φ in coordinates, parameters and definitions.
+    pub src: Src,
+    pub description: String,
+}
+
 /// A validated mechanism.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -146,11 +161,21 @@ pub struct Model {
     pub drawings: Vec<Drawing>,
     pub equilibria: Vec<Equilibrium>,
     pub requirements: Vec<Requirement>,
+    /// The holonomic constraints, as many as the dependent coordinates.
+    pub constraints: Vec<Constraint>,
 }
 
 impl Model {
     pub fn nq(&self) -> usize {
         self.coordinates.len()
+    }
+    /// The number of constraints.
+    pub fn nc(&self) -> usize {
+        self.constraints.len()
+    }
+    /// The indices of the dependent coordinates, in the file's order.
+    pub fn dependent(&self) -> Vec<usize> {
+        (0..self.nq()).filter(|&i| self.coordinates[i].dependent).collect()
     }
     pub fn nu(&self) -> usize {
         self.inputs.len()
