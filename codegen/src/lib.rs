@@ -139,6 +139,7 @@ pub fn derive_and_generate(model: &Model, regen: &Regenerate) -> Result<DerivedM
 /// [`derive_and_generate`] by the given strategy: the same derivation and
 /// the same text either way.
 pub fn derive_and_generate_with(model: &Model, regen: &Regenerate, strategy: Strategy) -> Result<DerivedModule, CodegenError> {
+    refuse_constrained(model)?;
     match strategy {
         Strategy::Sequential => {
             let derivation = lagrangen_derive::derive(model)?;
@@ -157,8 +158,23 @@ pub fn derive_and_generate_with(model: &Model, regen: &Regenerate, strategy: Str
     }
 }
 
+/// Generated code for closed chains (`[[constraint]]`) is not written
+/// yet: such a model is refused, with the file and the key named; the
+/// run-time model (`lagrangen-interp`) runs it.
+fn refuse_constrained(model: &Model) -> Result<(), CodegenError> {
+    let Some(c) = model.constraints.first() else { return Ok(()) };
+    Err(CodegenError::Model(lagrangen_derive::ModelError::new(
+        lagrangen_derive::ErrorKind::Unsupported,
+        &model.file,
+        &c.src.key,
+        Some(&c.src.text),
+        "code generation for models with [[constraint]]s (closed chains) is not supported yet; simulate them with the run-time model (`lagrangen simulate`)",
+    )))
+}
+
 /// The source of one derivation's module from its lines.
 fn module_source(d: &Derivation, regen: &Regenerate, lines: Vec<String>) -> Result<String, CodegenError> {
+    refuse_constrained(&d.model)?;
     let mut source = header::model_header(&d.model.file, &d.model.source, &d.model.name, &d.model.description, regen)?;
     source.reserve(lines.iter().map(|l| l.len() + 1).sum());
     for l in &lines {

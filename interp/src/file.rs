@@ -20,8 +20,13 @@
 //!   "nodes": [["c", "3ff0000000000000"], ["v", "theta"], ["+", [0, 1]], ...],
 //!   "mass_matrix": [[id]], "r": [id], "dmass_dq": [[[id]]], "dr_dq": [[id]], "dr_dqd": [[id]],
 //!   "input_matrix": [[id]], "energy": id, "outputs": [id], "equilibria": [[id]], "requirements_ids": [id],
-//!   "shapes": [["segment", label, points], ...], "drawing": [id] }
+//!   "shapes": [["segment", label, points], ...], "drawing": [id],
+//!   "constraints": [id], "constraint_jacobian": [[id]], "constraint_bias": [id],
+//!   "constraint_vars": [[name, unit of λ, description]], "dependent": [coordinate index] }
 //! ```
+//!
+//! The constraint keys may be missing (a file written before them, or an
+//! open chain): then the model has no constraints.
 //!
 //! `shapes` and `drawing` (the mechanism's drawing, [`lagrangen_runtime::Shape`])
 //! may be missing, in a file written before they were: then the model has
@@ -72,6 +77,9 @@ pub(crate) fn write(d: &Description) -> String {
         "requirement_ids": p.requirements,
         "shapes": d.shapes.iter().map(|(k, label, n)| json!([k.name(), label, n])).collect::<Vec<_>>(),
         "drawing": p.drawing,
+        "constraints": p.constraints, "constraint_jacobian": p.constraint_jacobian, "constraint_bias": p.constraint_bias,
+        "constraint_vars": d.constraint_vars.iter().map(|v| json!([v.name, v.unit, v.description])).collect::<Vec<_>>(),
+        "dependent": d.dependent,
     });
     doc.to_string() + "\n"
 }
@@ -212,7 +220,41 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
             Some(x) => ids(x, n, "drawing")?,
             None => Vec::new(),
         },
+        constraints: match v.get("constraints") {
+            Some(x) => ids(x, n, "constraints")?,
+            None => Vec::new(),
+        },
+        constraint_jacobian: match v.get("constraint_jacobian") {
+            Some(x) => ids2(x, n, "constraint_jacobian")?,
+            None => Vec::new(),
+        },
+        constraint_bias: match v.get("constraint_bias") {
+            Some(x) => ids(x, n, "constraint_bias")?,
+            None => Vec::new(),
+        },
         nodes,
+    };
+    let constraint_vars = match v.get("constraint_vars") {
+        Some(x) => array(x, "constraint_vars")?
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let s = |j: usize| e.get(j).and_then(Value::as_str).ok_or_else(|| format!("`constraint_vars[{i}]` is not [name, unit, description]"));
+                let name = s(0)?;
+                if let Some(why) = check_identifier(name) {
+                    return Err(format!("`constraint_vars[{i}]`: {why}"));
+                }
+                Ok(Var { name: name.to_string(), unit: escape(s(1)?), description: escape(s(2)?) })
+            })
+            .collect::<Result<Vec<_>, String>>()?,
+        None => Vec::new(),
+    };
+    let dependent = match v.get("dependent") {
+        Some(x) => array(x, "dependent")?
+            .iter()
+            .map(|i| i.as_u64().and_then(|i| usize::try_from(i).ok()).ok_or_else(|| format!("`dependent`: `{i}` is not a coordinate index")))
+            .collect::<Result<Vec<_>, String>>()?,
+        None => Vec::new(),
     };
     let desc = Description {
         name,
@@ -231,6 +273,8 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
             None => Vec::new(),
         },
         program,
+        constraint_vars,
+        dependent,
     };
     check_sizes(&desc)?;
     Ok(desc)
@@ -271,6 +315,9 @@ fn check_sizes(d: &Description) -> Result<(), String> {
         ("dr_dq", square(&p.dr_dq, nq)),
         ("dr_dqd", square(&p.dr_dqd, nq)),
         ("input_matrix", square(&p.input_matrix, nu)),
+        ("constraints", p.constraints.len() == d.constraint_vars.len() && p.constraint_bias.len() == p.constraints.len()),
+        ("constraint_jacobian", p.constraint_jacobian.len() == p.constraints.len() && p.constraint_jacobian.iter().all(|r| r.len() == nq)),
+        ("dependent", d.dependent.len() == p.constraints.len() && d.dependent.iter().all(|&k| k < nq) && d.dependent.windows(2).all(|w| w[0] < w[1]) && p.constraints.len() < nq.max(1)),
     ];
     match sizes.iter().find(|(_, ok)| !ok) {
         Some((what, _)) => Err(format!("the run-time model file: `{what}` does not fit a model of {nq} coordinates and {nu} inputs")),

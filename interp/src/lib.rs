@@ -30,6 +30,7 @@ use lagrangen_derive::lower::program;
 use lagrangen_ir::{Plan, Program, Slot, Tape};
 pub use lagrangen_runtime::{Kind, Mechanism, Parameters, Shape, ShapeKind, UnknownName, Variable};
 
+mod closed;
 pub mod file;
 
 /// A name, unit and description, owned.
@@ -64,6 +65,10 @@ struct Inner {
     outputs: Vec<Plan>,
     /// The drawing's points.
     drawing: Plan,
+    /// M, r, J and J̇·q̇ (a closed chain's `rhs`).
+    closed_rhs: Plan,
+    /// φ and J.
+    closure: Plan,
     /// The registers of M's lower triangle, row by row.
     mass_tri: Vec<usize>,
     /// What the model was built from (names, units, defaults, the DAG).
@@ -122,6 +127,10 @@ pub(crate) struct Description {
     /// whose coordinates are `program.drawing` in turn.
     pub(crate) shapes: Vec<(ShapeKind, String, usize)>,
     pub(crate) program: Program,
+    /// Each constraint's name, the unit of its multiplier and description.
+    pub(crate) constraint_vars: Vec<Var>,
+    /// The indices of the dependent coordinates, increasing.
+    pub(crate) dependent: Vec<usize>,
 }
 
 impl Description {
@@ -151,6 +160,8 @@ impl Description {
             declared_ranges: m.coordinates.iter().map(|c| c.range_declared.then_some([c.range.0, c.range.1])).collect(),
             shapes: d.drawing.shapes.iter().map(|s| (s.kind, s.label.clone(), s.points.len())).collect(),
             program: program(d),
+            constraint_vars: closed::constraint_vars(d),
+            dependent: m.dependent(),
         }
     }
 }
@@ -214,9 +225,16 @@ impl RuntimeModel {
         let energy = tape.plan(&[prog.energy]).map_err(bad)?;
         let outputs = prog.outputs.iter().map(|&o| tape.plan(&[o])).collect::<Result<_, _>>().map_err(bad)?;
         let drawing = tape.plan(&prog.drawing).map_err(bad)?;
+        let mut closure_roots = prog.constraints.clone();
+        closure_roots.extend(prog.constraint_jacobian.iter().flatten());
+        let mut closed_roots = rhs_roots.clone();
+        closed_roots.extend(prog.constraint_jacobian.iter().flatten());
+        closed_roots.extend(&prog.constraint_bias);
+        let closed_rhs = tape.plan(&closed_roots).map_err(bad)?;
+        let closure = tape.plan(&closure_roots).map_err(bad)?;
         // Last: it also computes the products hoisted out of the plans above.
         let constants = tape.constant_plan().map_err(bad)?;
-        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, drawing, mass_tri: tri, description: desc };
+        let inner = Inner { tape, constants, rhs, all, mass, energy, outputs, drawing, closed_rhs, closure, mass_tri: tri, description: desc };
         Ok(RuntimeModel { inner: Arc::new(inner) })
     }
 }
@@ -333,6 +351,9 @@ impl Inner {
     }
 
     fn jacobians(&self, x: &[f64], u: &[f64], p: &RuntimeParams, f: &mut [f64], jx: &mut [f64], ju: &mut [f64]) {
+        if self.nc() > 0 {
+            return self.closed_jacobians(x, u, p, f, jx, ju);
+        }
         let n = self.nq;
         let nx = 2 * n;
         self.with_prepared(p, n * n + 2 * n, |regs, work| {
@@ -546,6 +567,9 @@ impl Mechanism for RuntimeModel {
         check("x", x.len(), 2 * n);
         check("u", u.len(), inner.nu);
         check("f", f.len(), 2 * n);
+        if inner.nc() > 0 {
+            return inner.closed_rhs(x, u, p, f, None);
+        }
         inner.with_prepared(p, n * n, |regs, l| {
             inner.tape.run(&inner.rhs, x, u, &p.values, regs);
             f[..n].copy_from_slice(&x[n..]);
@@ -663,6 +687,41 @@ impl Mechanism for RuntimeModel {
                 *o = regs[id];
             }
         });
+    }
+
+    fn constraint_count(&self) -> usize {
+        self.inner.nc()
+    }
+
+    fn is_dependent(&self, i: usize) -> bool {
+        self.inner.dependent.contains(&i)
+    }
+
+    fn constraint(&self, i: usize) -> Option<Variable<'_>> {
+        self.inner.constraint_vars.get(i).map(Var::view)
+    }
+
+    fn constraint_residuals(&self, x: &[f64], p: &RuntimeParams, out: &mut [f64]) {
+        let inner = &*self.inner;
+        check("x", x.len(), 2 * inner.nq);
+        check("out", out.len(), 2 * inner.nc());
+        inner.residuals(x, p, out);
+    }
+
+    fn constraint_forces(&self, x: &[f64], u: &[f64], p: &RuntimeParams, lambda: &mut [f64]) {
+        let inner = &*self.inner;
+        check("x", x.len(), 2 * inner.nq);
+        check("u", u.len(), inner.nu);
+        check("lambda", lambda.len(), inner.nc());
+        if inner.nc() > 0 {
+            let mut f = vec![0.0; 2 * inner.nq];
+            inner.closed_rhs(x, u, p, &mut f, Some(lambda));
+        }
+    }
+
+    fn project(&self, x: &mut [f64], p: &RuntimeParams) -> bool {
+        check("x", x.len(), 2 * self.inner.nq);
+        self.inner.project(x, p)
     }
 
     fn equilibrium(&self, name: &str, p: &RuntimeParams, q: &mut [f64]) -> Result<(), UnknownName> {

@@ -34,6 +34,14 @@ pub struct Program {
     pub equilibria: Vec<Vec<Id>>,
     /// Each requirement's expression (`> 0` when it holds).
     pub requirements: Vec<Id>,
+    /// The holonomic constraints φ(q) of a closed chain (empty for an open
+    /// one); the constrained accelerations solve
+    /// [M Jᵀ; J 0]·[q̈; λ] = [r; −J̇·q̇].
+    pub constraints: Vec<Id>,
+    /// J = ∂φ/∂q, as `[constraint][k]`.
+    pub constraint_jacobian: Vec<Vec<Id>>,
+    /// J̇·q̇, per constraint.
+    pub constraint_bias: Vec<Id>,
 }
 
 impl Program {

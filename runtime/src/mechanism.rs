@@ -193,6 +193,57 @@ pub trait Mechanism {
     /// (x* = [q*, 0], u = 0): A into `a` (`nx()`×`nx()`), B into `b`
     /// (`nx()`×`nu()`), both row-major.
     fn linearize(&self, name: &str, p: &Self::Params, a: &mut [f64], b: &mut [f64]) -> Result<(), UnknownName>;
+    /// The number of holonomic constraints φ(q) = 0 of a closed chain (0,
+    /// the default, for an open one). The coordinates then outnumber the
+    /// degrees of freedom; `rhs` gives the constrained accelerations, from
+    /// [M Jᵀ; J 0]·[q̈; λ] = [Q − h; −J̇·q̇] with J = ∂φ/∂q.
+    fn constraint_count(&self) -> usize {
+        0
+    }
+    /// The number of degrees of freedom, `nq() − constraint_count()`.
+    fn dof(&self) -> usize {
+        self.nq() - self.constraint_count()
+    }
+    /// Whether coordinate `i` is dependent: solved from the constraints
+    /// given the others (false for every coordinate of an open chain).
+    fn is_dependent(&self, i: usize) -> bool {
+        let _ = i;
+        false
+    }
+    /// The name, the unit of the multiplier λᵢ (J per unit of φᵢ: N for a
+    /// length constraint, N·m for an angle) and the description of
+    /// constraint `i`; `None` past the end.
+    fn constraint(&self, i: usize) -> Option<Variable<'_>> {
+        let _ = i;
+        None
+    }
+    /// The constraint residuals at `x` into `out` (length
+    /// `2·constraint_count()`): φ(q), then J(q)·q̇, each in its unit (per s
+    /// for the velocities).
+    fn constraint_residuals(&self, x: &[f64], p: &Self::Params, out: &mut [f64]) {
+        let _ = p;
+        assert_eq!(x.len(), self.nx(), "x must have length nx()");
+        assert_eq!(out.len(), 2 * self.constraint_count(), "out must have length 2·constraint_count()");
+    }
+    /// The multipliers λ at (x, u) into `lambda` (length
+    /// `constraint_count()`), in the units of [`Mechanism::constraint`]:
+    /// the constraints add the generalized forces −Jᵀ·λ to the equations,
+    /// M·q̈ = Q − h − Jᵀ·λ.
+    fn constraint_forces(&self, x: &[f64], u: &[f64], p: &Self::Params, lambda: &mut [f64]) {
+        let _ = (u, p);
+        assert_eq!(x.len(), self.nx(), "x must have length nx()");
+        assert_eq!(lambda.len(), self.constraint_count(), "lambda must have length constraint_count()");
+    }
+    /// Moves `x` onto the constraint manifold in place: the dependent
+    /// coordinates by Newton's method on φ(q) = 0 from their values in `x`,
+    /// the independent ones kept; then the dependent velocities from
+    /// J·q̇ = 0. False when Newton's method did not converge (x then holds
+    /// its last iterate). An open chain's `x` is left as it is.
+    fn project(&self, x: &mut [f64], p: &Self::Params) -> bool {
+        let _ = p;
+        assert_eq!(x.len(), self.nx(), "x must have length nx()");
+        true
+    }
     /// How many primitives the drawing of the mechanism has (0 for a model
     /// that has no drawing).
     fn shape_count(&self) -> usize {
