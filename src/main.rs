@@ -515,6 +515,17 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
         })?;
         x[i] = flags::number("--x0", s, value)?;
     }
+    if rt.constraint_count() > 0 {
+        // A closed chain: the dependent coordinates from their starts (or
+        // from --x0, as first guesses), their velocities from J·q̇ = 0.
+        let given: Vec<usize> = x0.iter().filter_map(|s| flags::name_value("--x0", s).ok()).filter_map(|(n, _)| rt.index_of(Kind::State, n)).collect();
+        let mut guess = x.clone();
+        let closed = if (0..rt.nq()).any(|k| rt.is_dependent(k) && given.contains(&k)) { rt.project(&mut guess, &p) } else { rt.close_from_starts(&mut guess, &p) };
+        if !closed {
+            return Err(format!("--x0: the dependent coordinates of `{}` cannot be solved from the constraints at the independent coordinates given", rt.name()).into());
+        }
+        x = guess;
+    }
     let mut signals: Vec<lagrangen_numerics::timefn::TimeFn> = (0..rt.nu()).map(|_| lagrangen_numerics::timefn::TimeFn::parse("0").expect("0 parses")).collect();
     for s in inputs {
         let (name, text) = flags::name_value("--input", s)?;
@@ -568,6 +579,14 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
     println!("  the drift is the integration error only without damping and inputs (b = 0, u = 0)");
     for l in &range_lines {
         println!("{l}");
+    }
+    if rt.constraint_count() > 0 {
+        let mut r = vec![0.0; 2 * rt.constraint_count()];
+        let worst = traj.x.iter().fold(0.0f64, |w, x| {
+            rt.constraint_residuals(x, &p, &mut r);
+            r.iter().fold(w, |w, v| w.max(v.abs()))
+        });
+        println!("model {}: {} constraints, {} degrees of freedom; largest constraint residual at the samples {worst:.3e} (|phi| and |J*qdot|, each sample projected onto the constraints)", rt.name(), rt.constraint_count(), rt.dof());
     }
     for f in &written.files {
         eprintln!("wrote {}", f.display());

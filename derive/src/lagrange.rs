@@ -301,10 +301,13 @@ fn times_velocities(e: &Expr, c: Rational, a: &str, b: &str) -> Expr {
     }
 }
 
+/// φ, J = ∂φ/∂q (`[constraint][k]`) and J̇·q̇ of a closed chain.
+pub(crate) type Constraints = (Vec<Expr>, Vec<Vec<Expr>>, Vec<Expr>);
+
 /// The constraints φ(q) of a closed chain, J = ∂φ/∂q (through definitions)
 /// and J̇·q̇ = Σ_k ∂(J·q̇)/∂q_k·q̇_k: differentiating J·q̇ = 0 in time
 /// gives J·q̈ = −J̇·q̇. All three empty for a model without constraints.
-pub(crate) fn constraints(ctx: &Ctx<'_>, qd: &[String]) -> Result<(Vec<Expr>, Vec<Vec<Expr>>, Vec<Expr>)> {
+pub(crate) fn constraints(ctx: &Ctx<'_>, qd: &[String]) -> Result<Constraints> {
     let phi: Vec<Expr> = ctx.model.constraints.iter().map(|c| c.src.expr.clone()).collect();
     let jac = phi.iter().map(|p| ctx.grad_q(p)).collect::<Result<Vec<_>>>()?;
     let mut bias = Vec::with_capacity(phi.len());

@@ -22,7 +22,8 @@
 //!   "input_matrix": [[id]], "energy": id, "outputs": [id], "equilibria": [[id]], "requirements_ids": [id],
 //!   "shapes": [["segment", label, points], ...], "drawing": [id],
 //!   "constraints": [id], "constraint_jacobian": [[id]], "constraint_bias": [id],
-//!   "constraint_vars": [[name, unit of λ, description]], "dependent": [coordinate index] }
+//!   "constraint_vars": [[name, unit of λ, description]], "dependent": [coordinate index],
+//!   "starts": [bits of each coordinate's first guess] }
 //! ```
 //!
 //! The constraint keys may be missing (a file written before them, or an
@@ -80,6 +81,7 @@ pub(crate) fn write(d: &Description) -> String {
         "constraints": p.constraints, "constraint_jacobian": p.constraint_jacobian, "constraint_bias": p.constraint_bias,
         "constraint_vars": d.constraint_vars.iter().map(|v| json!([v.name, v.unit, v.description])).collect::<Vec<_>>(),
         "dependent": d.dependent,
+        "starts": d.starts.iter().map(|v| format!("{:016x}", v.to_bits())).collect::<Vec<_>>(),
     });
     doc.to_string() + "\n"
 }
@@ -256,9 +258,10 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
             .collect::<Result<Vec<_>, String>>()?,
         None => Vec::new(),
     };
+    let nq = d.usize("nq")?;
     let desc = Description {
         name,
-        nq: d.usize("nq")?,
+        nq,
         nu: d.usize("nu")?,
         vars,
         defaults: array(d.get("defaults")?, "defaults")?.iter().map(|x| bits(x, "defaults")).collect::<Result<_, _>>()?,
@@ -275,6 +278,10 @@ pub(crate) fn read(text: &str) -> Result<Description, String> {
         program,
         constraint_vars,
         dependent,
+        starts: match v.get("starts") {
+            Some(x) => array(x, "starts")?.iter().map(|x| bits(x, "starts")).collect::<Result<_, _>>()?,
+            None => vec![0.0; nq],
+        },
     };
     check_sizes(&desc)?;
     Ok(desc)
@@ -317,6 +324,7 @@ fn check_sizes(d: &Description) -> Result<(), String> {
         ("input_matrix", square(&p.input_matrix, nu)),
         ("constraints", p.constraints.len() == d.constraint_vars.len() && p.constraint_bias.len() == p.constraints.len()),
         ("constraint_jacobian", p.constraint_jacobian.len() == p.constraints.len() && p.constraint_jacobian.iter().all(|r| r.len() == nq)),
+        ("starts", d.starts.len() == nq && d.starts.iter().all(|v| v.is_finite())),
         ("dependent", d.dependent.len() == p.constraints.len() && d.dependent.iter().all(|&k| k < nq) && d.dependent.windows(2).all(|w| w[0] < w[1]) && p.constraints.len() < nq.max(1)),
     ];
     match sizes.iter().find(|(_, ok)| !ok) {

@@ -131,6 +131,9 @@ pub(crate) struct Description {
     pub(crate) constraint_vars: Vec<Var>,
     /// The indices of the dependent coordinates, increasing.
     pub(crate) dependent: Vec<usize>,
+    /// Each coordinate's first guess for the constraints' solve (SI): a
+    /// dependent coordinate's `start`, else the middle of its range.
+    pub(crate) starts: Vec<f64>,
 }
 
 impl Description {
@@ -162,6 +165,7 @@ impl Description {
             program: program(d),
             constraint_vars: closed::constraint_vars(d),
             dependent: m.dependent(),
+            starts: m.coordinates.iter().map(|c| c.start).collect(),
         }
     }
 }
@@ -189,6 +193,18 @@ impl RuntimeModel {
     /// A message naming what is missing or malformed.
     pub fn from_json(text: &str) -> Result<RuntimeModel, RuntimeModelError> {
         Self::build(file::read(text).map_err(RuntimeModelError::File)?)
+    }
+
+    /// The state on the constraint manifold nearest in its dependent
+    /// coordinates to their `start` values: `x` (length `nx()`) with each
+    /// dependent coordinate set to its start, then projected
+    /// ([`Mechanism::project`]); the independent coordinates and velocities
+    /// are kept. False when the dependent coordinates cannot be solved.
+    pub fn close_from_starts(&self, x: &mut [f64], p: &RuntimeParams) -> bool {
+        for &k in &self.inner.dependent {
+            x[k] = self.inner.starts[k];
+        }
+        self.project(x, p)
     }
 
     /// The number of tape operations (and loads) a call of `rhs` and of

@@ -175,9 +175,9 @@ pub fn simulate<M: Mechanism + Sync>(
         inputs.iter().map(|f| f.at(t)).collect()
     };
     let rhs = |seg: &ode::Segment, t: f64, x: &[f64], dx: &mut [f64]| model.rhs(x, &u_seg(seg, t), p, dx);
-    let sol = match opts.method {
-        Method::Dopri5 => ode::dopri5_segmented(rhs, 0.0, x0, opts.t_end, &aopts),
-        Method::Dop853 => ode::dop853_segmented(rhs, 0.0, x0, opts.t_end, &aopts),
+    let integrate = |t0: f64, x0: &[f64], t1: f64, aopts: &AdaptiveOptions| match opts.method {
+        Method::Dopri5 => ode::dopri5_segmented(rhs, t0, x0, t1, aopts),
+        Method::Dop853 => ode::dop853_segmented(rhs, t0, x0, t1, aopts),
         Method::Radau => {
             let mut jx = vec![0.0; nx * nx];
             let jac = move |seg: &ode::Segment, t: f64, x: &[f64], jm: &mut DMatrix<f64>| {
@@ -188,10 +188,10 @@ pub fn simulate<M: Mechanism + Sync>(
                     }
                 }
             };
-            ode::radau5_segmented(rhs, jac, 0.0, x0, opts.t_end, &aopts)
+            ode::radau5_segmented(rhs, jac, t0, x0, t1, aopts)
         }
-    }
-    ?;
+    };
+    let sol = if model.constraint_count() == 0 { integrate(0.0, x0, opts.t_end, &aopts)? } else { projected(model, p, x0, &aopts, integrate)? };
     // The signals on the grid (at a switching time, the value after it).
     let u: Vec<Vec<f64>> = sol.t.iter().map(|&t| inputs.iter().map(|f| f.at(t)).collect()).collect();
     let no = model.count(Kind::Output);
@@ -222,6 +222,41 @@ pub fn simulate<M: Mechanism + Sync>(
         })
         .collect();
     Ok(Trajectory { t: sol.t, x: sol.x, u, outputs, energy, input_power, energy_rate, stats: sol.stats })
+}
+
+/// A closed chain's integration: from one grid time to the next, each end
+/// projected onto the constraint manifold ([`Mechanism::project`]) before
+/// the next interval starts from it, so that the drift of the constraints
+/// stays at the integrator's tolerance instead of growing over the run.
+fn projected<M: Mechanism>(
+    model: &M,
+    p: &M::Params,
+    x0: &[f64],
+    aopts: &AdaptiveOptions,
+    mut integrate: impl FnMut(f64, &[f64], f64, &AdaptiveOptions) -> Result<ode::OdeSolution, ode::OdeError>,
+) -> Result<ode::OdeSolution, StudyError> {
+    let ode::Output::Grid(grid) = &aopts.output else { unreachable!("simulate asks for a grid") };
+    let mut x = x0.to_vec();
+    model.project(&mut x, p);
+    let mut sol = ode::OdeSolution { t: vec![grid[0]], x: vec![x.clone()], step_times: vec![grid[0]], stats: ode::OdeStats::default() };
+    let steps = AdaptiveOptions { output: ode::Output::Steps, ..aopts.clone() };
+    for w in grid.windows(2) {
+        let part = integrate(w[0], &x, w[1], &steps)?;
+        x = part.last().map(|(_, x)| x.to_vec()).unwrap_or(x);
+        model.project(&mut x, p);
+        let s = &mut sol.stats;
+        let t = &part.stats;
+        s.rhs_evals += t.rhs_evals;
+        s.jacobian_evals += t.jacobian_evals;
+        s.accepted_steps += t.accepted_steps;
+        s.rejected_steps += t.rejected_steps;
+        s.lu_decompositions += t.lu_decompositions;
+        s.segments += t.segments;
+        sol.step_times.extend(part.step_times.iter().skip(1));
+        sol.t.push(w[1]);
+        sol.x.push(x.clone());
+    }
+    Ok(sol)
 }
 
 /// The (name, unit) columns of a kind of the model's variables (a unit
