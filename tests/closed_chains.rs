@@ -237,3 +237,20 @@ fn the_four_bar_agrees_with_its_crank_angle_formulation_and_conserves_energy() {
     assert!(drift <= 1e-8, "energy drift {drift}");
     assert!(worst <= 1e-10, "the constraint residual reached {worst}");
 }
+
+#[test]
+fn a_closed_chain_survives_the_run_time_model_file_bit_for_bit() {
+    let m = model("closed/four_bar.toml");
+    let back = RuntimeModel::from_json(&m.to_json()).unwrap();
+    let (p, q) = (m.default_params(), back.default_params());
+    assert_eq!((back.constraint_count(), back.is_dependent(1), back.is_dependent(0)), (2, true, false));
+    assert_eq!(back.constraint(1).unwrap().name, "loop_y");
+    let mut x = vec![0.0, 0.0, 0.0, 3.0, 0.0, 0.0];
+    assert!(back.close_from_starts(&mut x, &q));
+    let (mut f, mut g, mut la, mut lb) = (vec![0.0; 6], vec![0.0; 6], vec![0.0; 2], vec![0.0; 2]);
+    m.rhs(&x, &[0.5], &p, &mut f);
+    back.rhs(&x, &[0.5], &q, &mut g);
+    m.constraint_forces(&x, &[0.5], &p, &mut la);
+    back.constraint_forces(&x, &[0.5], &q, &mut lb);
+    assert_eq!((f, la), (g, lb));
+}

@@ -33,6 +33,7 @@ const LAYERS: &[&str] = &[
     "model::raw",
     "model::types",
     "model::dims",
+    "model::closure",
     "model::build",
     "model::pendulum",
     "model",
