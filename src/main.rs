@@ -520,9 +520,12 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
         // from --x0, as first guesses), their velocities from J·q̇ = 0.
         let given: Vec<usize> = x0.iter().filter_map(|s| flags::name_value("--x0", s).ok()).filter_map(|(n, _)| rt.index_of(Kind::State, n)).collect();
         let mut guess = x.clone();
-        let closed = if (0..rt.nq()).any(|k| rt.is_dependent(k) && given.contains(&k)) { rt.project(&mut guess, &p) } else { rt.close_from_starts(&mut guess, &p) };
-        if !closed {
-            return Err(format!("--x0: the dependent coordinates of `{}` cannot be solved from the constraints at the independent coordinates given", rt.name()).into());
+        for k in (0..rt.nq()).filter(|&k| rt.is_dependent(k) && !given.contains(&k)) {
+            guess[k] = rt.start(k);
+        }
+        if !rt.project(&mut guess, &p) {
+            let at: Vec<String> = (0..rt.nq()).filter(|&k| !rt.is_dependent(k)).filter_map(|k| rt.variable(Kind::Coordinate, k).map(|v| format!("{} = {}", v.name, x[k]))).collect();
+            return Err(format!("--x0: the dependent coordinates of `{}` cannot be solved from the constraints at {} (from their start values, or the values given)", rt.name(), at.join(", ")).into());
         }
         x = guess;
     }

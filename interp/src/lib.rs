@@ -207,6 +207,12 @@ impl RuntimeModel {
         self.project(x, p)
     }
 
+    /// Coordinate `i`'s first guess for the constraints' solve, SI: a
+    /// dependent coordinate's `start` (else the middle of its range).
+    pub fn start(&self, i: usize) -> f64 {
+        self.inner.starts[i]
+    }
+
     /// The number of tape operations (and loads) a call of `rhs` and of
     /// `rhs_and_jacobians` runs, after the parameter-only part is hoisted
     /// out; for the benchmark's context.
