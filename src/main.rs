@@ -589,7 +589,9 @@ fn simulate(model: &Path, sets: &[String], x0: &[String], inputs: &[String], t_e
             rt.constraint_residuals(x, &p, &mut r);
             r.iter().fold(w, |w, v| w.max(v.abs()))
         });
-        println!("model {}: {} constraints, {} degrees of freedom; largest constraint residual at the samples {worst:.3e} (|phi| and |J*qdot|, each sample projected onto the constraints)", rt.name(), rt.constraint_count(), rt.dof());
+        println!("closed chain: {} constraints, {} degrees of freedom", rt.constraint_count(), rt.dof());
+        println!("largest constraint residual at the samples {worst:.3e} (|phi| and |J*qdot|)");
+        println!("  each sample is projected onto the constraints");
     }
     for f in &written.files {
         eprintln!("wrote {}", f.display());

@@ -19,7 +19,8 @@ fn simulate_solves_the_dependent_coordinates_and_reports_the_residual() {
     let line = stdout.lines().find(|l| l.contains("largest constraint residual")).unwrap_or_else(|| panic!("no residual in {stdout}"));
     let worst: f64 = line.split("samples ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     assert!(worst <= 1e-10, "{line}");
-    assert!(line.contains("2 constraints, 1 degrees of freedom"), "{line}");
+    assert!(stdout.contains("closed chain: 2 constraints, 1 degrees of freedom"), "{stdout}");
+    assert!(stdout.lines().all(|l| l.chars().count() <= 100), "stdout lines within 100 columns: {stdout}");
     let text = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let (a, b, c, d) = (0.1f64, 0.35f64, 0.25f64, 0.3f64);
     let mut rows = 0;
