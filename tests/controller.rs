@@ -36,6 +36,30 @@ fn cargo(dir: &Path, args: &[&str]) -> std::process::Output {
     Command::new(cargo).args(args).current_dir(dir).env("CARGO_TARGET_DIR", Path::new(env!("CARGO_TARGET_TMPDIR")).join("controller-target")).output().unwrap()
 }
 
+/// A binary crate `name` in a scratch folder that depends on the
+/// controller crate in `ctl` (as `ctl`), with `main_rs` as its main.
+fn harness(name: &str, ctl: &Path, main_rs: &str) -> PathBuf {
+    let dir = scratch(name);
+    std::fs::create_dir_all(dir.join("src")).unwrap();
+    let manifest = format!("[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n[dependencies]\nctl = {{ package = \"slider-crank-controller\", path = {:?} }}\n\n[workspace]\n", ctl.to_str().unwrap());
+    std::fs::write(dir.join("Cargo.toml"), manifest).unwrap();
+    std::fs::write(dir.join("src/main.rs"), main_rs).unwrap();
+    dir
+}
+
+/// RK4 steps of `x' = f(t, x)` in the harnesses' Rust, `h` s each.
+const RK4: &str = r#"
+fn rk4(f: &mut impl FnMut(f64, &[f64; 2]) -> [f64; 2], t: f64, x: &mut [f64; 2], h: f64) {
+    let k1 = f(t, x);
+    let k2 = f(t + 0.5 * h, &[x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]]);
+    let k3 = f(t + 0.5 * h, &[x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]]);
+    let k4 = f(t + h, &[x[0] + h * k3[0], x[1] + h * k3[1]]);
+    for i in 0..2 {
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+}
+"#;
+
 #[test]
 fn acceleration_convention_reproduces_the_papers_gains() {
     let dir = scratch("paper");
@@ -54,48 +78,28 @@ fn generated_controller_closes_the_loop_like_the_study() {
     let j = controller(&dir, &["--q", "100,1", "--r", "1"]);
     // A harness crate: RK4 (h = 1e-4 s) on the generated plant under the
     // generated controller, from θ = −π/2 + 0.1, for 2 s.
-    let harness = scratch("loop-harness");
-    std::fs::create_dir_all(harness.join("src")).unwrap();
-    std::fs::write(
-        harness.join("Cargo.toml"),
-        format!("[package]\nname = \"harness\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n[dependencies]\nctl = {{ package = \"slider-crank-controller\", path = {:?} }}\n\n[workspace]\n", dir.to_str().unwrap()),
-    )
-    .unwrap();
-    std::fs::write(
-        harness.join("src/main.rs"),
+    let main_rs = format!(
+        "{RK4}{}",
         r#"
 use ctl::{plant, Controller, X_EQ};
-fn f(c: &mut Controller, p: &plant::Params, t: f64, x: &[f64; 2]) -> [f64; 2] {
-    let u = c.update(t, x, &X_EQ).u;
-    plant::rhs(x, &u, p)
-}
 fn main() {
     let p = plant::Params::default();
     let mut c = Controller::new(p.clone());
+    let mut f = |t: f64, x: &[f64; 2]| plant::rhs(x, &c.update(t, x, &X_EQ).u, &p);
     let mut x = [X_EQ[0] + 0.1, 0.0];
     let h = 1e-4;
     let mut out = String::new();
     for step in 0..20000 {
-        let t = step as f64 * h;
-        let k1 = f(&mut c, &p, t, &x);
-        let x2 = [x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]];
-        let k2 = f(&mut c, &p, t + 0.5 * h, &x2);
-        let x3 = [x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]];
-        let k3 = f(&mut c, &p, t + 0.5 * h, &x3);
-        let x4 = [x[0] + h * k3[0], x[1] + h * k3[1]];
-        let k4 = f(&mut c, &p, t + h, &x4);
-        for i in 0..2 {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk4(&mut f, step as f64 * h, &mut x, h);
         if (step + 1) % 5000 == 0 {
             out += &format!("{:?} {:?} {:?}\n", (step + 1) as f64 * h, x[0], x[1]);
         }
     }
     std::fs::write("trajectory.txt", out).unwrap();
 }
-"#,
-    )
-    .unwrap();
+"#
+    );
+    let harness = harness("loop-harness", &dir, &main_rs);
     let out = cargo(&harness, &["run", "--release", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(harness.join("trajectory.txt")).unwrap();
@@ -141,14 +145,11 @@ fn limits_saturate_and_the_crate_builds_without_std_and_under_clippy() {
     // Saturation, checked by hand: at θ = −π/2 + 0.1 the unclamped torque is
     // M(θ)·(−K·e) with K·e ≈ 312 rad/s² and M ≈ 2.4e-3 kg·m²: about −0.75 N·m,
     // beyond the −0.5 limit; at the equilibrium it is 0.
-    let harness = scratch("limits-harness");
-    std::fs::create_dir_all(harness.join("src")).unwrap();
-    std::fs::write(harness.join("Cargo.toml"), format!("[package]\nname = \"harness2\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n[dependencies]\nctl = {{ package = \"slider-crank-controller\", path = {:?} }}\n\n[workspace]\n", dir.to_str().unwrap())).unwrap();
-    std::fs::write(
-        harness.join("src/main.rs"),
+    let harness = harness(
+        "limits-harness",
+        &dir,
         "use ctl::{plant, Controller, X_EQ};\nfn main() {\n    let mut c = Controller::new(plant::Params::default());\n    let a = c.update(0.0, &[X_EQ[0] + 0.1, 0.0], &X_EQ);\n    let b = c.update(0.0, &X_EQ, &X_EQ);\n    let n = c.update(0.0, &[f64::NAN, 0.0], &X_EQ);\n    std::fs::write(\"out.txt\", format!(\"{:?} {} {} {} {}\", a.u[0], a.saturated[0], b.u[0] == 0.0, b.saturated[0], n.u[0].is_nan())).unwrap();\n}\n",
-    )
-    .unwrap();
+    );
     let out = cargo(&harness, &["run", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(harness.join("out.txt")).unwrap();
@@ -188,70 +189,43 @@ fn feedforward_controller_tracks_a_reference_the_model_can_follow() {
     controller(&dir, &["--q", "1e4,1e4", "--r", "1e-3", "--convention", "acceleration", "--law", "feedforward"]);
     // θ*(t) = −π/2 + 0.3·sin 2t, with its exact velocity and acceleration,
     // from x(0) = x*(0), on the nominal generated plant (RK4, h = 1e-4 s, 3 s).
-    let harness = scratch("feedforward-harness");
-    std::fs::create_dir_all(harness.join("src")).unwrap();
-    std::fs::write(harness.join("Cargo.toml"), format!("[package]\nname = \"harness3\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n[dependencies]\nctl = {{ package = \"slider-crank-controller\", path = {:?} }}\n\n[workspace]\n", dir.to_str().unwrap())).unwrap();
-    std::fs::write(
-        harness.join("src/main.rs"),
+    let main_rs = format!(
+        "{RK4}{}",
         r#"
 use ctl::{plant, Controller, X_EQ};
 fn reference(t: f64) -> ([f64; 2], [f64; 1]) {
     ([X_EQ[0] + 0.3 * (2.0 * t).sin(), 0.6 * (2.0 * t).cos()], [-1.2 * (2.0 * t).sin()])
 }
-fn f(c: &mut Controller, p: &plant::Params, t: f64, x: &[f64; 2]) -> [f64; 2] {
-    let (r, a) = reference(t);
-    let u = c.update_tracking(t, x, &r, &a).u;
-    plant::rhs(x, &u, p)
-}
 fn main() {
     let p = plant::Params::default();
-    let mut c = Controller::new(p.clone());
-    let mut x = reference(0.0).0;
     let h = 1e-4;
-    let mut worst: f64 = 0.0;
-    for step in 0..30000 {
-        let t = step as f64 * h;
-        let k1 = f(&mut c, &p, t, &x);
-        let x2 = [x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]];
-        let k2 = f(&mut c, &p, t + 0.5 * h, &x2);
-        let x3 = [x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]];
-        let k3 = f(&mut c, &p, t + 0.5 * h, &x3);
-        let x4 = [x[0] + h * k3[0], x[1] + h * k3[1]];
-        let k4 = f(&mut c, &p, t + h, &x4);
-        for i in 0..2 {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        worst = worst.max((x[0] - reference(t + h).0[0]).abs());
-    }
-    // Without the feedforward (the same gains, q̈* taken as 0): for comparison.
+    // With the feedforward: update_tracking with the reference's acceleration.
     let mut c = Controller::new(p.clone());
-    let mut y = reference(0.0).0;
-    let mut worst_fb: f64 = 0.0;
+    let mut with = |t: f64, x: &[f64; 2]| {
+        let (r, a) = reference(t);
+        plant::rhs(x, &c.update_tracking(t, x, &r, &a).u, &p)
+    };
+    // The same gains without it: the law's torque less the feedforward's.
+    let mut d = Controller::new(p.clone());
+    let mut without = |t: f64, x: &[f64; 2]| {
+        let (r, _) = reference(t);
+        let tau = d.update(t, x, &r).u[0] - plant::inverse_dynamics(&r, &[0.0], &p)[0];
+        plant::rhs(x, &[tau, 0.0], &p)
+    };
+    let (mut x, mut y) = (reference(0.0).0, reference(0.0).0);
+    let (mut worst, mut worst_fb) = (0.0f64, 0.0f64);
     for step in 0..30000 {
         let t = step as f64 * h;
-        let g = |c: &mut Controller, t: f64, x: &[f64; 2]| {
-            let (r, _) = reference(t);
-            let tau_fb = c.update(t, x, &r).u[0]
-                - plant::inverse_dynamics(&r, &[0.0], &p)[0];
-            plant::rhs(x, &[tau_fb, 0.0], &p)
-        };
-        let k1 = g(&mut c, t, &y);
-        let y2 = [y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1]];
-        let k2 = g(&mut c, t + 0.5 * h, &y2);
-        let y3 = [y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1]];
-        let k3 = g(&mut c, t + 0.5 * h, &y3);
-        let y4 = [y[0] + h * k3[0], y[1] + h * k3[1]];
-        let k4 = g(&mut c, t + h, &y4);
-        for i in 0..2 {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk4(&mut with, t, &mut x, h);
+        rk4(&mut without, t, &mut y, h);
+        worst = worst.max((x[0] - reference(t + h).0[0]).abs());
         worst_fb = worst_fb.max((y[0] - reference(t + h).0[0]).abs());
     }
     std::fs::write("out.txt", format!("{worst:e} {worst_fb:e}")).unwrap();
 }
-"#,
-    )
-    .unwrap();
+"#
+    );
+    let harness = harness("feedforward-harness", &dir, &main_rs);
     let out = cargo(&harness, &["run", "--release", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(harness.join("out.txt")).unwrap();

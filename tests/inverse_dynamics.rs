@@ -15,8 +15,9 @@ fn derivation(name: &str) -> lagrangen_derive::Derivation {
     lagrangen_derive::derive(&lagrangen_derive::Model::load(&path).unwrap()).unwrap()
 }
 
-/// M·q̈ + h from the derivation's expressions, at the model file's values.
-fn by_hand(d: &lagrangen_derive::Derivation, x: &[f64], qdd: &[f64]) -> Vec<f64> {
+/// The values of the parameters (the model file's), the state `x` and the
+/// definitions, for evaluating the derivation's expressions.
+fn values(d: &lagrangen_derive::Derivation, x: &[f64]) -> BTreeMap<String, f64> {
     let n = d.nq();
     let mut env: BTreeMap<String, f64> = d.model.parameters.iter().map(|p| (p.name.clone(), p.value)).collect();
     for i in 0..n {
@@ -27,6 +28,13 @@ fn by_hand(d: &lagrangen_derive::Derivation, x: &[f64], qdd: &[f64]) -> Vec<f64>
         let v = e.eval(&|s| lookup(&env, s));
         env.insert(name.clone(), v);
     }
+    env
+}
+
+/// M·q̈ + h from the derivation's expressions, at the model file's values.
+fn by_hand(d: &lagrangen_derive::Derivation, x: &[f64], qdd: &[f64]) -> Vec<f64> {
+    let n = d.nq();
+    let env = values(d, x);
     let ev = |e: &Expr| e.eval(&|s| lookup(&env, s));
     (0..n).map(|i| (0..n).map(|j| ev(&d.mass_matrix[i][j]) * qdd[j]).sum::<f64>() + ev(&d.bias[i])).collect()
 }
@@ -56,15 +64,7 @@ fn check<M: Mechanism>(m: &M, d: &lagrangen_derive::Derivation, seed: u64) {
         let mut f = vec![0.0; 2 * n];
         m.rhs(&x, &u, &p, &mut f);
         m.inverse_dynamics(&x, &f[n..], &p, &mut tau);
-        let mut env: BTreeMap<String, f64> = d.model.parameters.iter().map(|p| (p.name.clone(), p.value)).collect();
-        for i in 0..n {
-            env.insert(d.q[i].clone(), x[i]);
-            env.insert(d.qd[i].clone(), x[n + i]);
-        }
-        for (name, e) in &d.definitions {
-            let v = e.eval(&|s| lookup(&env, s));
-            env.insert(name.clone(), v);
-        }
+        let env = values(d, &x);
         for i in 0..n {
             let q: f64 = (0..nu).map(|j| d.input_matrix[i][j].eval(&|s| lookup(&env, s)) * u[j]).sum();
             let scale = want.iter().map(|v| v.abs()).fold(1.0, f64::max);
