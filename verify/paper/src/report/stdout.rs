@@ -99,9 +99,10 @@ pub fn summary<P>(r: &Results<P>) -> String {
         pair(&mut s, &format!("  {}", st.method), &format!("{} RHS, {} Jacobians, {:.1} ms", st.run.stats.rhs_evals, st.run.stats.jacobian_evals, st.run.wall.as_secs_f64() * 1e3));
     }
     pair(&mut s, "parametric sweep runs", &r.sweep.runs.to_string());
-    s.push_str("beyond the paper, Fig. 6's task: steady peak |e1| [rad], nominal / with F_g\n");
+    s.push_str("beyond the paper, Fig. 6's task: steady peak |e1| [rad], nominal / with F_g; better on:\n");
+    s.push_str("  the Monte Carlo plants (±10 %) on which the law beats the paper's LQR\n");
     for c in &r.controllers.entries {
-        let better = if c.monte_carlo_better_fraction.is_finite() { format!("; beats the paper's LQR on {:.0} % of {} plants", 100.0 * c.monte_carlo_better_fraction, r.controllers.plants) } else { String::new() };
+        let better = if c.monte_carlo_better_fraction.is_finite() { format!("; better on {:.0}% of {} plants", 100.0 * c.monte_carlo_better_fraction, r.controllers.plants) } else { String::new() };
         pair(&mut s, &format!("  {}", c.law.name()), &format!("{:.3e} / {:.3e}{better}", c.nominal.steady_peak_e1, c.with_gas.steady_peak_e1));
     }
     let passed = r.checks.iter().filter(|c| c.passed).count();
