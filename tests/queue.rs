@@ -78,7 +78,15 @@ fn two_derives_started_together_both_succeed_one_after_the_other() {
     // lagrangen of this user held the queue when they started).
     let waited: Vec<(&str, u32)> = [(ea.as_str(), b.id()), (eb.as_str(), a.id())].into_iter().filter(|(e, _)| e.contains(WAITING)).collect();
     assert!(!waited.is_empty(), "neither waited: they did not meet\nA: {ea}\nB: {eb}");
-    assert!(waited.iter().any(|(msg, other)| msg.contains(&format!("pid {other}"))) || waited.len() == 2, "the waiting message does not name the other process:\nA: {ea}\nB: {eb}");
+    // The message names the holder: the other of the two, unless a third
+    // lagrangen of this user (a process this test does not control) held
+    // the queue when the waiter looked.
+    let named = |msg: &str| msg.split("(pid ").nth(1).and_then(|r| r.split(')').next()).and_then(|p| p.parse::<u32>().ok());
+    let ours = [a.id(), b.id()];
+    assert!(
+        waited.iter().any(|(msg, other)| msg.contains(&format!("pid {other}"))) || waited.len() == 2 || waited.iter().all(|(msg, _)| named(msg).is_some_and(|p| !ours.contains(&p))),
+        "the waiting message does not name the other process:\nA: {ea}\nB: {eb}"
+    );
     for (msg, _) in &waited {
         assert_eq!(msg.matches(WAITING).count(), 1, "the waiting message is printed once: {msg}");
         assert!(msg.contains("SYMBOLICA_LICENSE"), "the message says how a licensed user skips the wait: {msg}");
