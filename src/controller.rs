@@ -74,7 +74,8 @@ fn limits(rt: &RuntimeModel, controlled: &[usize], given: &[String]) -> Result<V
             return Err(format!("--limit {s}: write the range as MIN:MAX, e.g. {name}=-5:5").into());
         };
         let (lo, hi) = (flags::number("--limit", s, lo)?, flags::number("--limit", s, hi)?);
-        if !(lo < hi) {
+        // Written so that NaN fails it too.
+        if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
             return Err(format!("--limit {s}: MIN must be below MAX").into());
         }
         out[j] = Some((lo, hi));

@@ -8,6 +8,9 @@
 //!   and rocker angles in closed form by loop closure and differentiated
 //!   numerically; its energy with no damping and no input; its residuals.
 
+// The hand formulas index as the equations do (q[i], inertia[i]).
+#![allow(clippy::needless_range_loop)]
+
 use std::path::Path;
 
 use lagrangen_derive::{Model, derive};

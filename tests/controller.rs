@@ -103,15 +103,18 @@ fn main() {
     let out = cargo(&harness, &["run", "--release", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(harness.join("trajectory.txt")).unwrap();
-    // The study's closed loop on the run-time model of the same file, with
-    // the gains of controller.json, Radau IIA at rtol 1e-12.
-    let m = lagrangen_derive::Model::load(root().join("models/slider_crank.toml")).unwrap();
-    let rt = lagrangen_interp::RuntimeModel::new(&lagrangen_derive::derive(&m).unwrap()).unwrap();
+    // The study's closed loop on the committed generated model of the same
+    // file, with the gains of controller.json, Radau IIA at rtol 1e-12. (Not
+    // derived here: a test process that takes symbolica's per-user queue
+    // holds it until it exits, and this file's other tests run `lagrangen`
+    // children that queue for it.)
+    let rt = lagrangen_generated::slider_crank::Model;
     let p = rt.default_params();
     let tau = rt.index_of(Kind::Input, "tau_u").unwrap();
     let design = lagrangen_study::lqr::design(&rt, &p, "p", &[tau], nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![100.0, 1.0])), nalgebra::DMatrix::identity(1, 1)).unwrap();
     for c in 0..2 {
-        assert_eq!(design.lqr.k[(0, c)], j["k"][0][c].as_f64().unwrap(), "the crate's K is the study's");
+        let (kd, kc) = (design.lqr.k[(0, c)], j["k"][0][c].as_f64().unwrap());
+        assert!((kd - kc).abs() <= 1e-12 * kd.abs(), "the crate's K is the study's: {kc} vs {kd}");
     }
     let x0 = vec![design.x_eq[0] + 0.1, 0.0];
     let reference = lagrangen_study::lqr::Reference::new(design.x_eq.clone(), vec![]);

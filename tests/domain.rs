@@ -33,6 +33,9 @@ fn requirement(d: &Derivation, k: usize, values: &BTreeMap<String, f64>) -> f64 
     d.model.requirements[k].src.expr.eval(&|s| values.get(s).copied().unwrap_or(if s == "pi" { std::f64::consts::PI } else { f64::NAN }))
 }
 
+/// Whether a set of parameter values (name, SI value) passes a check.
+type Verdict<'a> = &'a dyn Fn(&[(String, f64)]) -> bool;
+
 /// Parameter sets near the boundaries of `d`: each value within ±30 % of
 /// the model file's, then either one parameter of a requirement moved to
 /// within 1e-6 (relative) of where the requirement is 0, by bisection, or
@@ -40,7 +43,7 @@ fn requirement(d: &Derivation, k: usize, values: &BTreeMap<String, f64>) -> f64 
 /// `validate`) changes its verdict, also by bisection, between the file's
 /// value and −10 times it: where the mass matrix stops being positive
 /// definite.
-fn near_boundaries(d: &Derivation, count: usize, seed: u64, passes: &dyn Fn(&[(String, f64)]) -> bool) -> Vec<Values> {
+fn near_boundaries(d: &Derivation, count: usize, seed: u64, passes: Verdict) -> Vec<Values> {
     let mut rng = SplitMix64::new(seed);
     let params = &d.model.parameters;
     let masses: Vec<usize> = (0..params.len()).filter(|&i| params[i].unit == "kg").collect();

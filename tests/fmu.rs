@@ -8,6 +8,9 @@
 //! equations, integrated by Radau IIA at rtol 1e-11), and energy
 //! conservation with b = 0.
 
+// `!(x > y)` is how a check is written so that NaN fails it.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use std::ffi::{CStr, c_char, c_void};
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,6 +1,10 @@
 //! The committed generated code: fresh, and correct against independent
 //! evaluation of the derived expressions and finite differences.
 
+// Matrix checks index as their formulas do (f[i], v[i]), and fields are set
+// one by one on purpose: that is what `validate` must catch.
+#![allow(clippy::needless_range_loop, clippy::field_reassign_with_default)]
+
 use std::collections::BTreeMap;
 use std::path::Path;
 

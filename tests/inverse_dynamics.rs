@@ -3,6 +3,9 @@
 //! independent evaluator, `Expr::eval`), and against the forward dynamics:
 //! the forces that give rhs's q̈ under inputs u are B_q·u.
 
+// The checks index as the equations do (Q[i], B_q[i][j]).
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -238,7 +238,7 @@ fn a_wrong_joint_fails_the_generators_check() {
 fn mechanisms_that_are_not_trees_say_why() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let d = lagrangen_derive::load_and_derive(root.join("models/slider_crank.toml")).unwrap();
-    let why = d.tree.as_ref().err().expect("the slider crank is a closed loop").to_string();
+    let why = d.tree.as_ref().expect_err("the slider crank is a closed loop").to_string();
     assert!(why.contains("3 bodies for 1 coordinate"), "{why}");
 }
 

@@ -51,8 +51,7 @@ fn double_pendulum_without_damping_conserves_energy() {
     assert!((rows.last().unwrap()[0] - 10.0).abs() < 1e-12);
     assert_eq!(rows[0][1..5], [1.0, -0.5, 0.0, 0.3]);
     // E along the written states, by the generated code (b does not enter E).
-    let mut p = dp::Params::default();
-    p.b1 = 0.0;
+    let p = dp::Params { b1: 0.0, ..Default::default() };
     let e: Vec<f64> = rows.iter().map(|r| dp::energy(&[r[1], r[2], r[3], r[4]], &p)).collect();
     let drift = e.iter().fold(0.0f64, |m, v| m.max((v - e[0]).abs())) / e[0].abs();
     assert!(drift <= 1e-8, "relative energy drift {drift:e} over 10 s");

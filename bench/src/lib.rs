@@ -152,11 +152,11 @@ impl CodeSize {
                 if nums.len() >= 5 {
                     pending = Some(FnOps { name: String::new(), adds: nums[0], muls: nums[1], divs: nums[2], sqrts: nums[3], trig: nums[4] });
                 }
-            } else if let Some(rest) = t.strip_prefix("pub fn ") {
-                if let Some(mut f) = pending.take() {
-                    f.name = rest.split(['(', '<']).next().unwrap_or("").to_string();
-                    functions.push(f);
-                }
+            } else if let Some(rest) = t.strip_prefix("pub fn ")
+                && let Some(mut f) = pending.take()
+            {
+                f.name = rest.split(['(', '<']).next().unwrap_or("").to_string();
+                functions.push(f);
             }
         }
         CodeSize { lines: source.lines().count(), bytes: source.len(), functions }
